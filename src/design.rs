@@ -1,0 +1,297 @@
+//! The TWIP's state-feedback gain K of Eq. (45), u_c = −K·x, with eig(A − B·K) = the poles.
+//!
+//! A two-input gain for six poles is not unique. [`GainMethod::Decoupled`] (the default,
+//! REPRODUCTION.md §2) uses the plant's structure: at the upright equilibrium the linear model
+//! splits into a "sum" channel (x1..x4 driven by T_L + T_R) and a "difference" channel (x5, x6
+//! driven by T_L − T_R). Each is single-input, so the gain of each is unique, and
+//! K = ½·[[k_s, k_d], [k_s, −k_d]]. [`GainMethod::Explicit`] takes a gain computed elsewhere
+//! (REPRODUCTION.md §2b).
+
+use nalgebra::{Complex, DMatrix, Matrix2x6};
+
+use crate::disturbance::Disturbance;
+use crate::error::{Error, Result};
+use crate::ismc::{ControllerKind, Ismc, IsmcTuning};
+use crate::linearize::{eigenvalues, LinearTwip};
+use crate::model::{B4Sign, Twip, X1, X5};
+use crate::observer::{ReducedOrderObserver, TwipObserver};
+use crate::params::Params;
+use crate::place::{check_poles, place_single_input, pole_mismatch};
+use crate::simulate::{ClosedLoop, ObserverInput};
+use crate::variation::PlantSchedule;
+
+/// How the state-feedback gain is obtained.
+#[derive(Debug, Clone, PartialEq)]
+pub enum GainMethod {
+    /// Decoupled placement: `yaw_poles` (two of the poles) go to the yaw channel (x5, x6), the
+    /// other four to the sum channel (x1..x4). REPRODUCTION.md §2.
+    Decoupled {
+        /// The two poles given to the yaw channel.
+        yaw_poles: [Complex<f64>; 2],
+    },
+    /// A gain given explicitly, e.g. pasted from MATLAB. Refused when A − B·K is unstable,
+    /// unless `allow_unstable`.
+    Explicit {
+        /// The gain K (2×6), u = −K·x.
+        gain: Matrix2x6<f64>,
+        /// Accept a gain whose closed loop has an eigenvalue with a non-negative real part.
+        allow_unstable: bool,
+    },
+}
+
+/// A state-feedback gain with the closed-loop poles it achieves on the linear model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateFeedback {
+    /// K (2×6), u = −K·x.
+    pub k: Matrix2x6<f64>,
+    /// eig(A − B·K), sorted.
+    pub achieved: Vec<Complex<f64>>,
+}
+
+fn contains_all(haystack: &[Complex<f64>], needles: &[Complex<f64>]) -> Option<Vec<Complex<f64>>> {
+    let mut rest = haystack.to_vec();
+    for n in needles {
+        let i = rest.iter().position(|p| p == n)?;
+        rest.remove(i);
+    }
+    Some(rest)
+}
+
+/// The state-feedback gain for the linearised TWIP.
+///
+/// For [`GainMethod::Decoupled`], `poles` holds all six poles and must contain the two yaw
+/// poles; for [`GainMethod::Explicit`], `poles` is ignored and the achieved poles are reported.
+///
+/// # Errors
+/// [`Error::Placement`] for a pole set that cannot be placed (wrong count, yaw poles not among
+/// the poles, complex poles without conjugates, a linear model that does not decouple), and for
+/// an explicit gain that is not finite or, unless allowed, not stabilising.
+pub fn state_feedback(
+    linear: &LinearTwip,
+    poles: &[Complex<f64>],
+    method: &GainMethod,
+) -> Result<StateFeedback> {
+    let k = match method {
+        GainMethod::Decoupled { yaw_poles } => decoupled_gain(linear, poles, yaw_poles)?,
+        GainMethod::Explicit { gain, .. } => {
+            if !gain.iter().all(|v| v.is_finite()) {
+                return Err(Error::Placement("the explicit gain has non-finite entries".into()));
+            }
+            *gain
+        }
+    };
+    let achieved = closed_loop_poles(linear, &k)?;
+    if let GainMethod::Explicit {
+        allow_unstable: false,
+        ..
+    } = method
+        && let Some(p) = achieved.iter().find(|p| p.re >= 0.0)
+    {
+        return Err(Error::Placement(format!(
+            "the explicit gain leaves A − B·K unstable (eigenvalue {:.6}{:+.6}i); \
+             set allow_unstable = true to run it anyway",
+            p.re, p.im
+        )));
+    }
+    Ok(StateFeedback { k, achieved })
+}
+
+/// eig(A − B·K), sorted.
+///
+/// # Errors
+/// As [`eigenvalues`].
+pub fn closed_loop_poles(linear: &LinearTwip, k: &Matrix2x6<f64>) -> Result<Vec<Complex<f64>>> {
+    let acl = linear.a - linear.b * k;
+    eigenvalues(&DMatrix::from_column_slice(6, 6, acl.as_slice()))
+}
+
+fn decoupled_gain(
+    linear: &LinearTwip,
+    poles: &[Complex<f64>],
+    yaw_poles: &[Complex<f64>; 2],
+) -> Result<Matrix2x6<f64>> {
+    if poles.len() != 6 {
+        return Err(Error::Placement(format!("6 poles needed, {} given", poles.len())));
+    }
+    check_poles(poles)?;
+    check_poles(yaw_poles)?;
+    let sum_poles = contains_all(poles, yaw_poles).ok_or_else(|| {
+        Error::Placement(format!(
+            "the yaw poles {} and {} are not both among the poles",
+            yaw_poles[0], yaw_poles[1]
+        ))
+    })?;
+    // u = T·(v, w) with v = T_L + T_R, w = T_L − T_R, T = ½[[1, 1], [1, −1]].
+    let bv = (linear.b.column(0) + linear.b.column(1)) * 0.5;
+    let bw = (linear.b.column(0) - linear.b.column(1)) * 0.5;
+    let a = &linear.a;
+    let coupling = a.view((X1, X5), (4, 2)).amax()
+        + a.view((X5, X1), (2, 4)).amax()
+        + bv.rows(X5, 2).amax()
+        + bw.rows(X1, 4).amax();
+    if coupling > 1e-12 * a.amax().max(1.0) {
+        return Err(Error::Placement(
+            "the linear model does not split into sum and yaw channels; use another placement"
+                .into(),
+        ));
+    }
+    let a_s = DMatrix::from_iterator(4, 4, a.view((X1, X1), (4, 4)).iter().copied());
+    let b_s = DMatrix::from_iterator(4, 1, bv.rows(X1, 4).iter().copied());
+    let a_d = DMatrix::from_iterator(2, 2, a.view((X5, X5), (2, 2)).iter().copied());
+    let b_d = DMatrix::from_iterator(2, 1, bw.rows(X5, 2).iter().copied());
+    let k_s = place_single_input(&a_s, &b_s, &sum_poles)
+        .map_err(|e| Error::Placement(format!("sum channel: {e}")))?;
+    let k_d = place_single_input(&a_d, &b_d, yaw_poles)
+        .map_err(|e| Error::Placement(format!("yaw channel: {e}")))?;
+    // v = −k_s·x_s, w = −k_d·x_d; T_L = (v + w)/2, T_R = (v − w)/2.
+    let mut k = Matrix2x6::zeros();
+    for j in 0..4 {
+        k[(0, X1 + j)] = 0.5 * k_s[(0, j)];
+        k[(1, X1 + j)] = 0.5 * k_s[(0, j)];
+    }
+    for j in 0..2 {
+        k[(0, X5 + j)] = 0.5 * k_d[(0, j)];
+        k[(1, X5 + j)] = -0.5 * k_d[(0, j)];
+    }
+    let achieved = closed_loop_poles(linear, &k)?;
+    let err = pole_mismatch(poles, &achieved);
+    if err > crate::place::PLACEMENT_RTOL {
+        return Err(Error::Placement(format!(
+            "decoupled gain misses the poles by {err:e} (relative)"
+        )));
+    }
+    Ok(k)
+}
+
+/// Everything the design needs: the nominal model, the poles and the ISMC tuning.
+///
+/// `Default` is the paper's design under REPRODUCTION.md: Table 1, physical b4 sign, poles
+/// (−6, −4.5, −3 ± 0.5i, −1.5 ± 0.25i) placed decoupled with −3 ± 0.5i on yaw, observer poles
+/// (−20, −18, −16), μ = 2, k = 3, δ = 0.1, boundary layer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DesignSpec {
+    /// The nominal parameters the design is computed for.
+    pub params: Params,
+    /// The sign convention of b4 (Eq. 11), for the model and its linearisation.
+    pub b4_sign: B4Sign,
+    /// The six closed-loop poles of A − B·K.
+    pub poles: Vec<Complex<f64>>,
+    /// How K is obtained.
+    pub method: GainMethod,
+    /// The three poles of the reduced-order observer.
+    pub observer_poles: Vec<Complex<f64>>,
+    /// μ, k, δ and the switching function.
+    pub tuning: IsmcTuning,
+}
+
+/// The paper's controller poles (Section 5).
+#[must_use]
+pub fn paper_poles() -> Vec<Complex<f64>> {
+    vec![
+        Complex::new(-6.0, 0.0),
+        Complex::new(-4.5, 0.0),
+        Complex::new(-3.0, 0.5),
+        Complex::new(-3.0, -0.5),
+        Complex::new(-1.5, 0.25),
+        Complex::new(-1.5, -0.25),
+    ]
+}
+
+/// The paper's yaw-channel poles under the decoupled placement (REPRODUCTION.md §2).
+#[must_use]
+pub fn paper_yaw_poles() -> [Complex<f64>; 2] {
+    [Complex::new(-3.0, 0.5), Complex::new(-3.0, -0.5)]
+}
+
+/// The paper's observer poles (Section 5).
+#[must_use]
+pub fn paper_observer_poles() -> Vec<Complex<f64>> {
+    vec![
+        Complex::new(-20.0, 0.0),
+        Complex::new(-18.0, 0.0),
+        Complex::new(-16.0, 0.0),
+    ]
+}
+
+impl Default for DesignSpec {
+    fn default() -> Self {
+        DesignSpec {
+            params: Params::default(),
+            b4_sign: B4Sign::Physical,
+            poles: paper_poles(),
+            method: GainMethod::Decoupled {
+                yaw_poles: paper_yaw_poles(),
+            },
+            observer_poles: paper_observer_poles(),
+            tuning: IsmcTuning::default(),
+        }
+    }
+}
+
+/// A computed design: the linear model, K, the observer and G.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Design {
+    /// What it was computed from.
+    pub spec: DesignSpec,
+    /// The nominal plant.
+    pub twip: Twip,
+    /// The linearisation at the upright equilibrium.
+    pub linear: LinearTwip,
+    /// K and eig(A − B·K).
+    pub feedback: StateFeedback,
+    /// The observer in fixed sizes (for the loop).
+    pub observer: TwipObserver,
+    /// The observer's full design (F, F1, L1, Aq, Bq, Lq and the achieved poles).
+    pub observer_design: ReducedOrderObserver,
+    /// The ISMC for this design (its `kind` is [`ControllerKind::Ismc`]).
+    pub ismc: Ismc,
+}
+
+impl Design {
+    /// Computes the design: linearise, place K, design the observer, build the ISMC.
+    ///
+    /// # Errors
+    /// Any error of [`Twip::new`], [`state_feedback`], [`TwipObserver::design`] or
+    /// [`Ismc::new`].
+    pub fn new(spec: DesignSpec) -> Result<Self> {
+        let twip = Twip::new(spec.params, spec.b4_sign)?;
+        let linear = LinearTwip::at_upright(&twip);
+        let feedback = state_feedback(&linear, &spec.poles, &spec.method)?;
+        let (observer, observer_design) = TwipObserver::design(&linear, &spec.observer_poles)?;
+        let ismc = Ismc::new(
+            &linear.a,
+            &linear.b,
+            feedback.k,
+            spec.tuning,
+            ControllerKind::Ismc,
+        )?;
+        Ok(Design {
+            spec,
+            twip,
+            linear,
+            feedback,
+            observer,
+            observer_design,
+            ismc,
+        })
+    }
+
+    /// The closed loop with the given controller on `plant`, with a disturbance and an
+    /// observer input.
+    #[must_use]
+    pub fn closed_loop(
+        &self,
+        kind: ControllerKind,
+        plant: PlantSchedule,
+        disturbance: Disturbance,
+        observer_input: ObserverInput,
+    ) -> ClosedLoop {
+        ClosedLoop {
+            plant,
+            observer: self.observer,
+            controller: Ismc { kind, ..self.ismc },
+            disturbance,
+            observer_input,
+        }
+    }
+}

@@ -1,0 +1,72 @@
+//! The crate's one error type.
+//!
+//! Every fallible function in `twip` returns [`Result<T>`](Result). Errors carry the context a
+//! user needs to fix the input: which parameter, which key of which file, at what time.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in `twip`, with context.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// One or more physical parameters are NaN, infinite or non-physical.
+    #[error("invalid parameters: {}", .problems.join("; "))]
+    InvalidParameters {
+        /// One message per bad field, naming the field and its value.
+        problems: Vec<String>,
+    },
+    /// A value passed to a library function is out of its domain.
+    #[error("invalid {what}: {why}")]
+    InvalidInput {
+        /// The argument or quantity concerned.
+        what: String,
+        /// Why it was refused.
+        why: String,
+    },
+    /// Matrix shapes that do not fit together.
+    #[error("shape mismatch: {0}")]
+    Shape(String),
+    /// A pole set that cannot be placed on the given system.
+    #[error("pole placement failed: {0}")]
+    Placement(String),
+    /// A numerical routine did not succeed (singular matrix, no convergence).
+    #[error("numerical failure: {0}")]
+    Numerical(String),
+    /// A scenario file that cannot be read or does not describe a valid scenario.
+    #[error("{}: {message}", .path.display())]
+    Scenario {
+        /// The file (or `<embedded:NAME>` for a built-in scenario).
+        path: PathBuf,
+        /// What is wrong, naming the key path where there is one.
+        message: String,
+    },
+    /// An I/O failure, naming the file.
+    #[error("{}: {source}", .path.display())]
+    Io {
+        /// The file or folder concerned.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// A CSV writing failure, naming the file.
+    #[error("{}: {source}", .path.display())]
+    Csv {
+        /// The file concerned.
+        path: PathBuf,
+        /// The underlying error.
+        source: csv::Error,
+    },
+}
+
+/// `Result` with the crate's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl Error {
+    /// Shorthand for [`Error::InvalidInput`].
+    pub(crate) fn input(what: impl Into<String>, why: impl Into<String>) -> Self {
+        Error::InvalidInput {
+            what: what.into(),
+            why: why.into(),
+        }
+    }
+}

@@ -1,0 +1,235 @@
+//! Linearisation of the TWIP at the upright equilibrium (Eqs. 33–37), and the linear-systems
+//! checks the paper relies on: eigenvalues, controllability and observability.
+
+use nalgebra::{Complex, DMatrix, Matrix3x6, Matrix6, Matrix6x2, SMatrix, SVector};
+
+use crate::error::{Error, Result};
+use crate::model::{B4Sign, Input, Plant, State, Twip, X1, X2, X3, X4, X5, X6};
+
+/// A linear time-invariant system ẋ = A·x + B·u, y = C·x of the TWIP's sizes (Eqs. 33–34).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinearTwip {
+    /// The state matrix A (6×6).
+    pub a: Matrix6<f64>,
+    /// The input matrix B (6×2); columns T_L, T_R.
+    pub b: Matrix6x2<f64>,
+    /// The output matrix C (3×6) picking x1, x3, x5 (Eq. 37).
+    pub c: Matrix3x6<f64>,
+}
+
+/// The output matrix C of Eq. (37): y = (x1, x3, x5).
+#[must_use]
+pub fn output_matrix() -> Matrix3x6<f64> {
+    let mut c = Matrix3x6::zeros();
+    c[(0, X1)] = 1.0;
+    c[(1, X3)] = 1.0;
+    c[(2, X5)] = 1.0;
+    c
+}
+
+impl LinearTwip {
+    /// The analytic Jacobians of Eqs. (1)–(6) at x = 0, u = 0.
+    ///
+    /// A has ones at (x1, x2), (x3, x4), (x5, x6), A[x2][x3] = p5/p1 and A[x4][x3] = p9/p1;
+    /// B[x2][·] = (p14 + p15)/p1, B[x4][·] = ∓(p16 + p17)/p1 (sign of `b4_sign`),
+    /// B[x6] = ±p18/p3 (+ for T_L).
+    #[must_use]
+    pub fn at_upright(twip: &Twip) -> Self {
+        let p = &twip.derived().p;
+        let mut a = Matrix6::zeros();
+        a[(X1, X2)] = 1.0;
+        a[(X3, X4)] = 1.0;
+        a[(X5, X6)] = 1.0;
+        a[(X2, X3)] = p[5] / p[1];
+        a[(X4, X3)] = p[9] / p[1];
+        let b4 = match twip.b4_sign() {
+            B4Sign::Physical => -(p[16] + p[17]) / p[1],
+            B4Sign::AsPrinted => (p[16] + p[17]) / p[1],
+        };
+        let b2 = (p[14] + p[15]) / p[1];
+        let b6 = p[18] / p[3];
+        let b = Matrix6x2::new(0.0, 0.0, b2, b2, 0.0, 0.0, b4, b4, 0.0, 0.0, b6, -b6);
+        LinearTwip {
+            a,
+            b,
+            c: output_matrix(),
+        }
+    }
+
+    /// A as a dynamic matrix, for the general algorithms.
+    #[must_use]
+    pub fn a_dyn(&self) -> DMatrix<f64> {
+        DMatrix::from_column_slice(6, 6, self.a.as_slice())
+    }
+
+    /// B as a dynamic matrix.
+    #[must_use]
+    pub fn b_dyn(&self) -> DMatrix<f64> {
+        DMatrix::from_column_slice(6, 2, self.b.as_slice())
+    }
+
+    /// C as a dynamic matrix.
+    #[must_use]
+    pub fn c_dyn(&self) -> DMatrix<f64> {
+        DMatrix::from_column_slice(3, 6, self.c.as_slice())
+    }
+}
+
+/// Central-difference Jacobians (∂f/∂x, ∂f/∂u) of a plant at an equilibrium (x0, u0).
+///
+/// The step for each coordinate is `h·max(1, |x0_i|)`; the truncation error is O(h²).
+///
+/// # Errors
+/// [`Error::InvalidInput`] when `h` is not a positive finite number, or when (x0, u0) is not an
+/// equilibrium (|f(x0, u0)| > 1e-9): linearising elsewhere gives an affine, not a linear, model.
+pub fn numeric_jacobian<P, const N: usize, const M: usize>(
+    plant: &P,
+    x0: &SVector<f64, N>,
+    u0: &SVector<f64, M>,
+    h: f64,
+) -> Result<(SMatrix<f64, N, N>, SMatrix<f64, N, M>)>
+where
+    P: Plant<N, M>,
+{
+    if !(h.is_finite() && h > 0.0) {
+        return Err(Error::input("h", format!("step {h} must be positive and finite")));
+    }
+    let f0 = plant.deriv(x0, u0);
+    if !f0.iter().all(|v| v.is_finite()) || f0.amax() > 1e-9 {
+        return Err(Error::input(
+            "linearisation point",
+            format!("not an equilibrium: |f(x0, u0)| = {:e}", f0.amax()),
+        ));
+    }
+    let mut a = SMatrix::<f64, N, N>::zeros();
+    for i in 0..N {
+        let step = h * x0[i].abs().max(1.0);
+        let (mut xp, mut xm) = (*x0, *x0);
+        xp[i] += step;
+        xm[i] -= step;
+        let col = (plant.deriv(&xp, u0) - plant.deriv(&xm, u0)) / (2.0 * step);
+        a.set_column(i, &col);
+    }
+    let mut b = SMatrix::<f64, N, M>::zeros();
+    for i in 0..M {
+        let step = h * u0[i].abs().max(1.0);
+        let (mut up, mut um) = (*u0, *u0);
+        up[i] += step;
+        um[i] -= step;
+        let col = (plant.deriv(x0, &up) - plant.deriv(x0, &um)) / (2.0 * step);
+        b.set_column(i, &col);
+    }
+    Ok((a, b))
+}
+
+/// The numeric Jacobian of the TWIP at the upright equilibrium, as a [`LinearTwip`].
+///
+/// # Errors
+/// As [`numeric_jacobian`].
+pub fn numeric_linearisation(twip: &Twip, h: f64) -> Result<LinearTwip> {
+    let (a, b) = numeric_jacobian(twip, &State::zeros(), &Input::zeros(), h)?;
+    Ok(LinearTwip {
+        a,
+        b,
+        c: output_matrix(),
+    })
+}
+
+/// The eigenvalues of a square matrix, sorted by real part then imaginary part.
+///
+/// # Errors
+/// [`Error::Shape`] for a non-square matrix, [`Error::InvalidInput`] for non-finite entries,
+/// [`Error::Numerical`] when the Schur iteration does not converge.
+pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<Complex<f64>>> {
+    if !a.is_square() {
+        return Err(Error::Shape(format!(
+            "eigenvalues need a square matrix, got {}×{}",
+            a.nrows(),
+            a.ncols()
+        )));
+    }
+    if !a.iter().all(|v| v.is_finite()) {
+        return Err(Error::input("matrix", "has non-finite entries"));
+    }
+    if a.nrows() == 0 {
+        return Ok(Vec::new());
+    }
+    let schur = nalgebra::Schur::try_new(a.clone(), f64::EPSILON, 10_000)
+        .ok_or_else(|| Error::Numerical("Schur iteration did not converge".into()))?;
+    let mut eig: Vec<Complex<f64>> = schur.complex_eigenvalues().iter().copied().collect();
+    sort_poles(&mut eig);
+    Ok(eig)
+}
+
+/// Sorts poles by real part, then imaginary part (a total order; NaN last).
+pub fn sort_poles(poles: &mut [Complex<f64>]) {
+    poles.sort_by(|x, y| x.re.total_cmp(&y.re).then(x.im.total_cmp(&y.im)));
+}
+
+/// The numerical rank of a matrix: the number of singular values above
+/// `rtol·σ_max` (zero for a zero matrix).
+#[must_use]
+pub fn rank(m: &DMatrix<f64>, rtol: f64) -> usize {
+    if m.is_empty() {
+        return 0;
+    }
+    let sv = m.clone().singular_values();
+    let smax = sv.max();
+    if smax <= 0.0 || !smax.is_finite() {
+        return 0;
+    }
+    sv.iter().filter(|&&s| s > rtol * smax).count()
+}
+
+/// The controllability matrix [B, AB, …, A^(n−1)B].
+///
+/// # Errors
+/// [`Error::Shape`] when A is not square or B has a different number of rows.
+pub fn controllability_matrix(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+    let n = a.nrows();
+    if !a.is_square() || b.nrows() != n {
+        return Err(Error::Shape(format!(
+            "A is {}×{}, B is {}×{}",
+            a.nrows(),
+            a.ncols(),
+            b.nrows(),
+            b.ncols()
+        )));
+    }
+    let m = b.ncols();
+    let mut out = DMatrix::zeros(n, n * m);
+    let mut block = b.clone();
+    for k in 0..n {
+        out.columns_mut(k * m, m).copy_from(&block);
+        block = a * &block;
+    }
+    Ok(out)
+}
+
+/// Relative tolerance used by [`controllability_rank`] and [`observability_rank`].
+pub const RANK_RTOL: f64 = 1e-10;
+
+/// The rank of the controllability matrix (n means (A, B) is controllable).
+///
+/// # Errors
+/// As [`controllability_matrix`].
+pub fn controllability_rank(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<usize> {
+    Ok(rank(&controllability_matrix(a, b)?, RANK_RTOL))
+}
+
+/// The rank of the observability matrix [C; CA; …; CA^(n−1)] (n means (A, C) is observable).
+///
+/// # Errors
+/// [`Error::Shape`] when A is not square or C has a different number of columns.
+pub fn observability_rank(a: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<usize> {
+    if c.ncols() != a.nrows() {
+        return Err(Error::Shape(format!(
+            "A is {}×{}, C is {}×{}",
+            a.nrows(),
+            a.ncols(),
+            c.nrows(),
+            c.ncols()
+        )));
+    }
+    controllability_rank(&a.transpose(), &c.transpose())
+}

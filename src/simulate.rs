@@ -1,0 +1,321 @@
+//! The closed loop: plant + reduced-order observer + ISMC integral, integrated by fixed-step
+//! RK4 as one system of 11 states (REPRODUCTION.md §6).
+//!
+//! The loop state is X = (x, q̂, z): the plant state x (6), the observer state q̂ (3, Eq. 63)
+//! and the ISMC integral z (2, Eq. 48). At every RK4 stage the controller is evaluated on the
+//! stage's state, as a fixed-step Simulink solver does:
+//!
+//! y = C·x,  x̂ = (F + F1·L1)·y + F1·q̂,  u = ISMC(x̂, z),  T = u + d(t),
+//! ẋ = f(x, T),  q̂' = Aq·q̂ + Bq·u_obs + Lq·y,  ż = −G·(A·x̂ + B·u_c)
+//!
+//! where u_obs is the applied torque T or the commanded u ([`ObserverInput`]). Time is
+//! t_k = k·dt from the step index. The run stops when the pendulum falls (|x3| ≥ π/2) or the
+//! state stops being finite; either is an [`Outcome`], never a trace of NaNs.
+
+use std::f64::consts::FRAC_PI_2;
+
+use nalgebra::{SVector, Vector2};
+use serde::{Deserialize, Serialize};
+
+use crate::disturbance::Disturbance;
+use crate::error::{Error, Result};
+use crate::indices::{ControlIndices, ErrorIndices, IndexAccumulator};
+use crate::ismc::Ismc;
+use crate::model::{Input, Output, Plant, State, OUTPUTS, X3};
+use crate::observer::TwipObserver;
+use crate::rk4::rk4_step;
+use crate::variation::PlantSchedule;
+
+/// The number of closed-loop states: plant 6, observer 3, integral 2.
+pub const LOOP_STATES: usize = 11;
+/// The closed-loop state (x, q̂, z).
+pub type LoopState = SVector<f64, LOOP_STATES>;
+
+/// Which torque the observer is fed (REPRODUCTION.md §5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObserverInput {
+    /// The torque applied to the wheels, u + d. Reproduces the paper's tables. The default.
+    #[default]
+    Applied,
+    /// The commanded torque u; the disturbance is unseen by the observer.
+    Commanded,
+}
+
+/// Everything that defines the closed loop apart from the run's length and initial state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClosedLoop {
+    /// The plant, possibly varying from the design parameters.
+    pub plant: PlantSchedule,
+    /// The observer, designed on the nominal linear model.
+    pub observer: TwipObserver,
+    /// The controller, designed on the nominal linear model.
+    pub controller: Ismc,
+    /// Disturbance torques added to the wheel torques.
+    pub disturbance: Disturbance,
+    /// The torque the observer sees.
+    pub observer_input: ObserverInput,
+}
+
+/// The signals of the loop at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Time [s].
+    pub t: f64,
+    /// The plant state x.
+    pub x: State,
+    /// The estimate x̂.
+    pub xhat: State,
+    /// The controller's torque u [N·m].
+    pub u: Input,
+    /// The disturbance d [N·m] (applied torque T = u + d).
+    pub d: Input,
+    /// The sliding variable s.
+    pub s: Vector2<f64>,
+}
+
+/// Split a loop state into (x, q̂, z).
+#[inline]
+fn split(state: &LoopState) -> (State, Output, Vector2<f64>) {
+    (
+        state.fixed_rows::<6>(0).into_owned(),
+        state.fixed_rows::<3>(6).into_owned(),
+        state.fixed_rows::<2>(9).into_owned(),
+    )
+}
+
+impl ClosedLoop {
+    /// The loop's initial state for plant state x0: q̂(0) = −L1·y(0), z(0) = −G·x̂(0).
+    #[must_use]
+    pub fn initial_state(&self, x0: &State) -> LoopState {
+        let y0 = measure(x0);
+        let q0 = self.observer.initial_state(&y0);
+        let xhat0 = self.observer.estimate(&q0, &y0);
+        let z0 = self.controller.initial_integral(&xhat0);
+        let mut s = LoopState::zeros();
+        s.fixed_rows_mut::<6>(0).copy_from(x0);
+        s.fixed_rows_mut::<3>(6).copy_from(&q0);
+        s.fixed_rows_mut::<2>(9).copy_from(&z0);
+        s
+    }
+
+    /// The loop's derivative at (t, X), and the signals at that instant.
+    #[inline]
+    #[must_use]
+    pub fn eval(&self, t: f64, state: &LoopState) -> (LoopState, Sample) {
+        let (x, q, z) = split(state);
+        let y = measure(&x);
+        let xhat = self.observer.estimate(&q, &y);
+        let out = self.controller.control(&xhat, &z);
+        let d = self.disturbance.at(t);
+        let applied = out.u + d;
+        let u_obs = match self.observer_input {
+            ObserverInput::Applied => applied,
+            ObserverInput::Commanded => out.u,
+        };
+        let dx = self.plant.at(t).deriv(&x, &applied);
+        let dq = self.observer.deriv(&q, &u_obs, &y);
+        let mut deriv = LoopState::zeros();
+        deriv.fixed_rows_mut::<6>(0).copy_from(&dx);
+        deriv.fixed_rows_mut::<3>(6).copy_from(&dq);
+        deriv.fixed_rows_mut::<2>(9).copy_from(&out.z_dot);
+        let sample = Sample {
+            t,
+            x,
+            xhat,
+            u: out.u,
+            d,
+            s: out.s,
+        };
+        (deriv, sample)
+    }
+}
+
+/// y = C·x = (x1, x3, x5).
+#[inline]
+#[must_use]
+pub fn measure(x: &State) -> Output {
+    Output::new(x[OUTPUTS[0]], x[OUTPUTS[1]], x[OUTPUTS[2]])
+}
+
+/// The run's length, step and initial plant state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimConfig {
+    /// The fixed step dt [s].
+    pub dt: f64,
+    /// The number of steps; the run covers [0, steps·dt].
+    pub steps: usize,
+    /// The plant's initial state x(0).
+    pub x0: State,
+}
+
+impl SimConfig {
+    /// A run over [0, t_end] with step dt; t_end/dt must be a whole number (to 1e-9).
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for a non-positive or non-finite dt or t_end, a t_end that is not
+    /// a whole number of steps, or a non-finite x0.
+    pub fn new(dt: f64, t_end: f64, x0: State) -> Result<Self> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(Error::input("simulation.dt", format!("{dt} must be > 0")));
+        }
+        if !(t_end.is_finite() && t_end > 0.0) {
+            return Err(Error::input("simulation.t_end", format!("{t_end} must be > 0")));
+        }
+        let n = t_end / dt;
+        if (n - n.round()).abs() > 1e-9 * n.max(1.0) || n.round() > 1e12 {
+            return Err(Error::input(
+                "simulation.t_end",
+                format!("{t_end} is not a whole number of steps of dt = {dt}"),
+            ));
+        }
+        if let Some(i) = x0.iter().position(|v| !v.is_finite()) {
+            return Err(Error::input(format!("simulation.x0[{i}]"), "is not finite"));
+        }
+        Ok(SimConfig {
+            dt,
+            steps: n.round() as usize,
+            x0,
+        })
+    }
+
+    /// The end time steps·dt [s].
+    #[must_use]
+    pub fn t_end(&self) -> f64 {
+        self.steps as f64 * self.dt
+    }
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "outcome", rename_all = "snake_case")]
+pub enum Outcome {
+    /// The run reached its end time.
+    Completed,
+    /// The pendulum fell: |x3| ≥ π/2 at time t.
+    Fell {
+        /// The time of the first sample with |x3| ≥ π/2 [s].
+        t: f64,
+        /// The pitch x3 there [rad].
+        pitch: f64,
+    },
+    /// The state stopped being finite between t − dt and t.
+    NonFinite {
+        /// The time of the first non-finite state [s].
+        t: f64,
+    },
+}
+
+impl Outcome {
+    /// Whether the run reached its end.
+    #[must_use]
+    pub fn completed(&self) -> bool {
+        matches!(self, Outcome::Completed)
+    }
+}
+
+impl std::fmt::Display for Outcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Outcome::Completed => write!(f, "completed"),
+            Outcome::Fell { t, pitch } => write!(f, "fell at t = {t:.3} s (pitch {pitch:.3} rad)"),
+            Outcome::NonFinite { t } => write!(f, "diverged (non-finite state) at t = {t:.3} s"),
+        }
+    }
+}
+
+/// Receives the samples of a run, one per step (t_0, t_1, …).
+pub trait Recorder {
+    /// Takes one sample.
+    ///
+    /// # Errors
+    /// Whatever the recorder's sink reports (e.g. an I/O error); the run stops with it.
+    fn record(&mut self, sample: &Sample) -> Result<()>;
+}
+
+/// Keeps nothing.
+impl Recorder for () {
+    fn record(&mut self, _: &Sample) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// Keeps every sample in memory.
+impl Recorder for Vec<Sample> {
+    fn record(&mut self, sample: &Sample) -> Result<()> {
+        self.push(*sample);
+        Ok(())
+    }
+}
+
+/// The result of a run: how it ended and its indices over the time it ran.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunSummary {
+    /// How the run ended.
+    pub outcome: Outcome,
+    /// Indices of the output errors e = 0 − y for x1, x3, x5.
+    pub outputs: [ErrorIndices; 3],
+    /// Indices of the estimation errors x − x̂ for x2, x4, x6.
+    pub estimation: [ErrorIndices; 3],
+    /// Indices of the commanded torque u.
+    pub control: ControlIndices,
+    /// The time of the last sample [s].
+    pub t_last: f64,
+}
+
+/// Runs the closed loop from `config.x0`, handing every sample to `recorder`.
+///
+/// Allocates nothing per step (the recorder aside).
+///
+/// # Errors
+/// Only what the recorder returns; a fall or divergence is an [`Outcome`], not an error.
+pub fn simulate<R: Recorder + ?Sized>(
+    cl: &ClosedLoop,
+    config: &SimConfig,
+    recorder: &mut R,
+) -> Result<RunSummary> {
+    let dt = config.dt;
+    let mut state = cl.initial_state(&config.x0);
+    let mut outputs = IndexAccumulator::<3>::new();
+    let mut estimation = IndexAccumulator::<3>::new();
+    let mut deriv = |t: f64, s: &LoopState| cl.eval(t, s).0;
+    let mut outcome = Outcome::Completed;
+    let mut t_last = 0.0;
+    for k in 0..=config.steps {
+        let t = k as f64 * dt;
+        let (_, sample) = cl.eval(t, &state);
+        recorder.record(&sample)?;
+        let y = measure(&sample.x);
+        outputs.push(t, &[-y[0], -y[1], -y[2]], &[sample.u[0], sample.u[1]]);
+        let err = sample.x - sample.xhat;
+        estimation.push(t, &[err[1], err[3], err[5]], &[0.0, 0.0]);
+        t_last = t;
+        if sample.x[X3].abs() >= FRAC_PI_2 {
+            outcome = Outcome::Fell {
+                t,
+                pitch: sample.x[X3],
+            };
+            break;
+        }
+        if k == config.steps {
+            break;
+        }
+        let next = rk4_step(&mut deriv, t, &state, dt);
+        if !next.iter().all(|v| v.is_finite()) {
+            outcome = Outcome::NonFinite {
+                t: (k + 1) as f64 * dt,
+            };
+            break;
+        }
+        state = next;
+    }
+    let (outputs, control) = outputs.finish();
+    let (estimation, _) = estimation.finish();
+    Ok(RunSummary {
+        outcome,
+        outputs,
+        estimation,
+        control,
+        t_last,
+    })
+}

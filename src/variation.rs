@@ -1,0 +1,162 @@
+//! Parameter variation: the plant's parameters differ from the design's (the paper's Table 4).
+
+use crate::error::{Error, Result};
+use crate::model::{B4Sign, Twip};
+use crate::params::{Params, PARAM_NAMES};
+
+/// A change of the plant's parameters from the nominal (design) values.
+///
+/// Each selected parameter becomes `nominal · (1 + (scale − 1)·ρ(t))` with ρ(t) = min(t/ramp, 1)
+/// (ρ = 1 from the start when there is no ramp).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Variation {
+    /// The factor applied to the selected parameters once the ramp is over (1.45 for +45 %).
+    pub scale: f64,
+    /// Which parameters are scaled, in the order of [`PARAM_NAMES`].
+    pub selected: [bool; 11],
+    /// Ramp time [s]: `None` for a step change at t = 0.
+    pub ramp: Option<f64>,
+}
+
+impl Variation {
+    /// No variation.
+    #[must_use]
+    pub fn none() -> Self {
+        Variation {
+            scale: 1.0,
+            selected: [false; 11],
+            ramp: None,
+        }
+    }
+
+    /// Every Table 1 parameter except g scaled by `scale` at t = 0 (REPRODUCTION.md §7).
+    #[must_use]
+    pub fn all_but_g(scale: f64) -> Self {
+        let mut selected = [true; 11];
+        selected[10] = false;
+        Variation {
+            scale,
+            selected,
+            ramp: None,
+        }
+    }
+
+    /// The selection from parameter names.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for a name that is not one of [`PARAM_NAMES`].
+    pub fn select(names: &[String]) -> Result<[bool; 11]> {
+        let mut selected = [false; 11];
+        for name in names {
+            let i = PARAM_NAMES.iter().position(|n| n == name).ok_or_else(|| {
+                Error::input(
+                    "variation.parameters",
+                    format!("unknown parameter `{name}`; expected one of {}", PARAM_NAMES.join(", ")),
+                )
+            })?;
+            selected[i] = true;
+        }
+        Ok(selected)
+    }
+
+    /// Checks that the scale is finite and positive and the ramp, if any, positive.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.scale.is_finite() && self.scale > 0.0) {
+            return Err(Error::input("variation.scale", format!("{} must be > 0", self.scale)));
+        }
+        if let Some(r) = self.ramp
+            && !(r.is_finite() && r > 0.0)
+        {
+            return Err(Error::input("variation.ramp", format!("{r} must be > 0")));
+        }
+        Ok(())
+    }
+
+    /// The fraction ρ(t) of the change in force at time t.
+    #[inline]
+    #[must_use]
+    pub fn progress(&self, t: f64) -> f64 {
+        match self.ramp {
+            None => 1.0,
+            Some(r) => (t / r).clamp(0.0, 1.0),
+        }
+    }
+
+    /// The parameters at progress ρ.
+    #[must_use]
+    pub fn apply(&self, nominal: &Params, rho: f64) -> Params {
+        let factor = 1.0 + (self.scale - 1.0) * rho;
+        let mut v = nominal.to_array();
+        for (x, &on) in v.iter_mut().zip(&self.selected) {
+            if on {
+                *x *= factor;
+            }
+        }
+        Params::from_array(v)
+    }
+}
+
+/// The plant over time: the nominal TWIP changed by a [`Variation`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantSchedule {
+    nominal: Params,
+    b4_sign: B4Sign,
+    variation: Variation,
+    /// The plant once the variation is complete.
+    end: Twip,
+}
+
+impl PlantSchedule {
+    /// The plant `nominal` changed by `variation`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameters`] or [`Error::InvalidInput`] when the nominal parameters, the
+    /// variation or the varied parameters are invalid.
+    pub fn new(nominal: Params, b4_sign: B4Sign, variation: Variation) -> Result<Self> {
+        nominal.validate()?;
+        variation.validate()?;
+        let end = Twip::new(variation.apply(&nominal, 1.0), b4_sign)?;
+        Ok(PlantSchedule {
+            nominal,
+            b4_sign,
+            variation,
+            end,
+        })
+    }
+
+    /// A plant that does not vary.
+    ///
+    /// # Errors
+    /// As [`Twip::new`].
+    pub fn fixed(nominal: Params, b4_sign: B4Sign) -> Result<Self> {
+        Self::new(nominal, b4_sign, Variation::none())
+    }
+
+    /// The plant in force at time t. Between two valid parameter sets every interpolated set
+    /// is valid too (all factors stay positive), so this cannot fail.
+    #[inline]
+    #[must_use]
+    pub fn at(&self, t: f64) -> Twip {
+        let rho = self.variation.progress(t);
+        if rho >= 1.0 {
+            self.end
+        } else {
+            Twip::from_valid(self.variation.apply(&self.nominal, rho), self.b4_sign)
+        }
+    }
+
+    /// The plant once the variation is complete.
+    #[must_use]
+    pub fn final_plant(&self) -> &Twip {
+        &self.end
+    }
+
+    /// The variation.
+    #[must_use]
+    pub fn variation(&self) -> &Variation {
+        &self.variation
+    }
+}
