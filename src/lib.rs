@@ -5,6 +5,7 @@
 //! (Crate doc walk-through to follow.)
 #![deny(missing_docs)]
 
+pub mod batch;
 pub mod design;
 pub mod disturbance;
 pub mod error;
@@ -13,9 +14,12 @@ pub mod ismc;
 pub mod linearize;
 pub mod model;
 pub mod observer;
+pub mod output;
+pub mod paper;
 pub mod params;
 pub mod place;
 pub mod rk4;
+pub mod scenario;
 pub mod simulate;
 pub mod variation;
 
