@@ -1,0 +1,140 @@
+//! The paper's Tables 2–4 reproduced under REPRODUCTION.md, and its check values.
+//!
+//! Run with `cargo test --test paper -- --nocapture` to see the side-by-side tables.
+
+use std::path::Path;
+
+use twip::batch::OutputOptions;
+use twip::ismc::ControllerKind;
+use twip::paper::{embedded, run_paper, IndexKind, PaperReport, EMBEDDED_DECOUPLED};
+use twip::scenario::Scenario;
+
+fn report() -> PaperReport {
+    let scenarios = embedded(&EMBEDDED_DECOUPLED).expect("shipped configs parse");
+    let out = OutputOptions { dir: None, every: 1 };
+    let r = run_paper(&scenarios, &out, "decoupled").expect("paper runs");
+    println!("{}", r.to_markdown());
+    r
+}
+
+/// Cells this reading of the paper cannot bring within a factor 2, with the ratio measured
+/// when they were named, and why.
+const UNREACHED: [(u8, IndexKind, ControllerKind, usize, f64, &str); 2] = [
+    (3, IndexKind::Itse, ControllerKind::StateFeedback, 2, 6.36,
+     "decoupled K: its yaw channel leaves x5 a steady error of 0.028 under the left-wheel step, \
+      where the paper's (coupled) K leaves 0.01 (REPRODUCTION.md §2b)"),
+    (3, IndexKind::Itae, ControllerKind::StateFeedback, 2, 2.87,
+     "the same steady yaw error, integrated with weight t over 10–30 s"),
+];
+
+#[test]
+fn tables_2_and_3_reproduced() {
+    let r = report();
+    let mut checked = 0;
+    for c in r.comparisons.iter().filter(|c| c.cell.table <= 3) {
+        let ours = c.ours.expect("every run of Tables 2–3 completes");
+        let ratio = c.ratio.expect("ratio");
+        let label = format!(
+            "Table {} {} {} x{}",
+            c.cell.table,
+            c.cell.index.name(),
+            c.cell.controller.name(),
+            [1, 3, 5][c.cell.output]
+        );
+        match UNREACHED.iter().find(|u| {
+            (u.0, u.1, u.2, u.3) == (c.cell.table, c.cell.index, c.cell.controller, c.cell.output)
+        }) {
+            Some(&(.., measured, why)) => {
+                println!("{label}: ours {ours:.4} vs paper {} (×{ratio:.2}) — not reached: {why}", c.cell.paper);
+                assert!((ratio / measured - 1.0).abs() < 0.05, "{label}: ratio {ratio} drifted from {measured}");
+            }
+            None => {
+                assert!((0.5..=2.0).contains(&ratio), "{label}: ours {ours} vs paper {} (×{ratio:.2})", c.cell.paper);
+            }
+        }
+        checked += 1;
+    }
+    assert_eq!(checked, 24);
+}
+
+#[test]
+fn ismc_beats_state_feedback_in_every_cell_of_tables_2_and_3() {
+    let r = report();
+    for c in r.comparisons.iter().filter(|c| c.cell.table <= 3 && c.cell.controller == ControllerKind::Ismc) {
+        let lqr = r
+            .comparisons
+            .iter()
+            .find(|o| {
+                o.cell.table == c.cell.table
+                    && o.cell.index == c.cell.index
+                    && o.cell.output == c.cell.output
+                    && o.cell.controller == ControllerKind::StateFeedback
+            })
+            .expect("LQR cell");
+        let (a, b) = (c.ours.expect("ran"), lqr.ours.expect("ran"));
+        println!("Table {} {} x{}: ISMC {a:.4} < LQR {b:.4}", c.cell.table, c.cell.index.name(), [1, 3, 5][c.cell.output]);
+        assert!(a < b);
+    }
+}
+
+#[test]
+fn parameter_case_outcome_as_measured() {
+    // REPRODUCTION.md §7: at +45 % the state-feedback loop falls, the ISMC holds.
+    let r = report();
+    let ismc = twip::batch::find(&r.runs, "parameter", ControllerKind::Ismc).expect("run");
+    let sf = twip::batch::find(&r.runs, "parameter", ControllerKind::StateFeedback).expect("run");
+    println!("parameter: ISMC {}, state feedback {}", ismc.summary.outcome, sf.summary.outcome);
+    assert!(ismc.summary.outcome.completed());
+    match sf.summary.outcome {
+        twip::simulate::Outcome::Fell { t, pitch } => {
+            assert!((3.0..6.0).contains(&t), "fell at {t}");
+            assert!(pitch.abs() >= std::f64::consts::FRAC_PI_2);
+        }
+        other => panic!("state feedback should fall at +45 %, got {other}"),
+    }
+    // The paper's claims: observer and output settling hold, the five-fold claim does not.
+    let held: Vec<bool> = r.claims.iter().map(|c| c.held).collect();
+    println!("claims held: {held:?}");
+    assert_eq!(held, [true, true, true, false, false]);
+}
+
+fn regulation_with(edit: &str) -> Scenario {
+    let text = EMBEDDED_DECOUPLED[0].1.to_string() + edit;
+    Scenario::from_toml(&text, Path::new("regulation.toml")).expect("valid edit")
+}
+
+fn itse_x(s: &Scenario, out: usize) -> f64 {
+    s.run(ControllerKind::Ismc, &mut ()).expect("runs").outputs[out].itse
+}
+
+/// REPRODUCTION.md gives these as "≈" values of two significant digits; each must hold to 5 %.
+fn near(ours: f64, check: f64) -> bool {
+    (ours / check - 1.0).abs() <= 0.05
+}
+
+#[test]
+fn reproduction_md_check_values() {
+    let base = regulation_with("");
+    let (x1, x3) = (itse_x(&base, 0), itse_x(&base, 1));
+    println!("regulation ITSE x1 = {x1:.5} (≈ 0.063), x3 = {x3:.6} (≈ 0.0043)");
+    assert!(near(x1, 0.063) && near(x3, 0.0043));
+
+    // With b4 as printed, ITSE(x3) ≈ 0.0024 (REPRODUCTION.md §1).
+    let text = EMBEDDED_DECOUPLED[0].1.replace("b4_sign = \"physical\"", "b4_sign = \"as_printed\"");
+    let printed = Scenario::from_toml(&text, Path::new("r.toml")).expect("valid");
+    let x3p = itse_x(&printed, 1);
+    println!("b4 as printed: ITSE x3 = {x3p:.6} (≈ 0.0024)");
+    assert!(near(x3p, 0.0024));
+
+    // Continuous disturbance: δ = 0.01 gives ITAE(x1) ≈ 0.59 (§4); the commanded observer input
+    // gives ≈ 8.9 (§5).
+    let cont = EMBEDDED_DECOUPLED[1].1;
+    let itae = |text: &str| {
+        let s = Scenario::from_toml(text, Path::new("c.toml")).expect("valid");
+        s.run(ControllerKind::Ismc, &mut ()).expect("runs").outputs[0].itae
+    };
+    let d01 = itae(&cont.replace("delta = 0.1 ", "delta = 0.01"));
+    let cmd = itae(&cont.replace("observer_input = \"applied\"", "observer_input = \"commanded\""));
+    println!("continuous ITAE x1: δ = 0.01 → {d01:.3} (≈ 0.59); commanded input → {cmd:.3} (≈ 8.9)");
+    assert!(near(d01, 0.59) && near(cmd, 8.9));
+}
