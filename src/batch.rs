@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 use crate::ismc::ControllerKind;
-use crate::output::{index_rows, write_csv, IndexRow, TraceWriter};
+use crate::output::{IndexRow, TraceWriter, index_rows, write_csv};
 use crate::scenario::Scenario;
 use crate::simulate::{Recorder, RunSummary, Sample};
 
@@ -124,9 +124,15 @@ pub fn run_all_with_progress(
         if scenarios[..i].iter().any(|o| o.name == s.name) {
             return Err(Error::input(
                 "scenarios",
-                format!("two scenarios are named `{}` ({} and {})", s.name,
-                    scenarios[..i].iter().find(|o| o.name == s.name).map_or(String::new(), |o| o.origin.display().to_string()),
-                    s.origin.display()),
+                format!(
+                    "two scenarios are named `{}` ({} and {})",
+                    s.name,
+                    scenarios[..i]
+                        .iter()
+                        .find(|o| o.name == s.name)
+                        .map_or(String::new(), |o| o.origin.display().to_string()),
+                    s.origin.display()
+                ),
             ));
         }
     }
@@ -194,7 +200,11 @@ pub fn run_all_with_progress(
 
 /// The results of `scenario` with `kind`, if it was run.
 #[must_use]
-pub fn find<'a>(results: &'a [RunResult], scenario: &str, kind: ControllerKind) -> Option<&'a RunResult> {
+pub fn find<'a>(
+    results: &'a [RunResult],
+    scenario: &str,
+    kind: ControllerKind,
+) -> Option<&'a RunResult> {
     results
         .iter()
         .find(|r| r.scenario == scenario && r.controller == kind)

@@ -13,7 +13,7 @@ use serde::Serialize;
 use crate::disturbance::Disturbance;
 use crate::error::{Error, Result};
 use crate::ismc::{ControllerKind, Ismc, IsmcTuning};
-use crate::linearize::{eigenvalues, LinearTwip};
+use crate::linearize::{LinearTwip, eigenvalues};
 use crate::model::{B4Sign, Twip, X1, X5};
 use crate::observer::{ReducedOrderObserver, TwipObserver};
 use crate::params::Params;
@@ -76,7 +76,9 @@ pub fn state_feedback(
         GainMethod::Decoupled { yaw_poles } => decoupled_gain(linear, poles, yaw_poles)?,
         GainMethod::Explicit { gain, .. } => {
             if !gain.iter().all(|v| v.is_finite()) {
-                return Err(Error::Placement("the explicit gain has non-finite entries".into()));
+                return Err(Error::Placement(
+                    "the explicit gain has non-finite entries".into(),
+                ));
             }
             *gain
         }
@@ -112,7 +114,10 @@ fn decoupled_gain(
     yaw_poles: &[Complex<f64>; 2],
 ) -> Result<Matrix2x6<f64>> {
     if poles.len() != 6 {
-        return Err(Error::Placement(format!("6 poles needed, {} given", poles.len())));
+        return Err(Error::Placement(format!(
+            "6 poles needed, {} given",
+            poles.len()
+        )));
     }
     check_poles(poles)?;
     check_poles(yaw_poles)?;
@@ -342,7 +347,11 @@ impl Design {
     /// # Errors
     /// As [`eigenvalues`] and the rank functions (not expected for a computed design).
     pub fn summary(&self) -> Result<DesignSummary> {
-        let (a, b, c) = (self.linear.a_dyn(), self.linear.b_dyn(), self.linear.c_dyn());
+        let (a, b, c) = (
+            self.linear.a_dyn(),
+            self.linear.b_dyn(),
+            self.linear.c_dyn(),
+        );
         Ok(DesignSummary {
             a: rows(&self.linear.a),
             b: rows(&self.linear.b),
@@ -388,7 +397,11 @@ impl DesignSummary {
         mat(&mut s, "A", &self.a);
         mat(&mut s, "B", &self.b);
         poles(&mut s, "eig(A)", &self.eigenvalues);
-        let _ = writeln!(s, "controllability rank = {} of 6, observability rank = {} of 6", self.ctrb_rank, self.obsv_rank);
+        let _ = writeln!(
+            s,
+            "controllability rank = {} of 6, observability rank = {} of 6",
+            self.ctrb_rank, self.obsv_rank
+        );
         mat(&mut s, "K (u = -K x)", &self.k);
         poles(&mut s, "eig(A - B K)", &self.placed_poles);
         mat(&mut s, "L1", &self.l1);

@@ -161,7 +161,12 @@ mod tests {
     fn constant_is_on_in_its_window_only() {
         let d = Term::constant(0.3, 10.0, 30.0);
         assert_eq!(
-            [d.value(9.999), d.value(10.0), d.value(29.999), d.value(30.0)],
+            [
+                d.value(9.999),
+                d.value(10.0),
+                d.value(29.999),
+                d.value(30.0)
+            ],
             [0.0, 0.3, 0.3, 0.0]
         );
     }

@@ -85,7 +85,11 @@ impl ErrorAcc {
             (Some(_), None) => None,
             (Some((t0, a0)), Some((t1, a1))) => {
                 // Linear interpolation of the crossing of the band between the two samples.
-                let frac = if a0 > a1 { (a0 - band) / (a0 - a1) } else { 0.0 };
+                let frac = if a0 > a1 {
+                    (a0 - band) / (a0 - a1)
+                } else {
+                    0.0
+                };
                 Some(t0 + frac.clamp(0.0, 1.0) * (t1 - t0))
             }
         };

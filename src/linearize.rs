@@ -92,7 +92,10 @@ where
     P: Plant<N, M>,
 {
     if !(h.is_finite() && h > 0.0) {
-        return Err(Error::input("h", format!("step {h} must be positive and finite")));
+        return Err(Error::input(
+            "h",
+            format!("step {h} must be positive and finite"),
+        ));
     }
     let f0 = plant.deriv(x0, u0);
     if !f0.iter().all(|v| v.is_finite()) || f0.amax() > 1e-9 {

@@ -1,14 +1,15 @@
 //! `twip`: the command-line simulator. A thin layer over the `twip` library.
 
-use std::io::IsTerminal;
+use std::fmt::Write as _;
+use std::io::{IsTerminal, Write as _};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
-use twip::batch::{run_all_with_progress, OutputOptions, RunResult};
+use twip::batch::{OutputOptions, RunResult, run_all_with_progress};
 use twip::output::index_rows;
-use twip::paper::{embedded, load_dir, EMBEDDED_DECOUPLED};
+use twip::paper::{EMBEDDED_DECOUPLED, EMBEDDED_RECOVERED, embedded, load_dir};
 use twip::scenario::Scenario;
 use twip::{Error, Result};
 
@@ -25,6 +26,8 @@ struct Cli {
 enum PaperDesign {
     /// The decoupled gain derived from the paper's poles (REPRODUCTION.md §2).
     Decoupled,
+    /// The paper's own gain K_paper, recovered from its published numbers (REPRODUCTION.md §2b).
+    Recovered,
 }
 
 #[derive(Subcommand)]
@@ -47,7 +50,12 @@ enum Command {
         #[arg(long, default_value = "out")]
         out: PathBuf,
         /// Which gain the embedded scenarios use.
-        #[arg(long, value_enum, default_value = "decoupled", conflicts_with = "configs")]
+        #[arg(
+            long,
+            value_enum,
+            default_value = "decoupled",
+            conflicts_with = "configs"
+        )]
         design: PaperDesign,
         /// Run the tables over DIR/{regulation,continuous,constant,parameter}.toml instead.
         #[arg(long, value_name = "DIR")]
@@ -90,17 +98,24 @@ fn options(out: &Path, every: u64) -> OutputOptions {
     }
 }
 
-fn cmd_run(files: &[PathBuf], out: &Path, every: u64) -> Result<()> {
+fn cmd_run(files: &[PathBuf], out: &Path, every: u64) -> Result<String> {
     // Every file is read and validated before anything runs or is written.
-    let scenarios: Vec<Scenario> = files.iter().map(|f| Scenario::load(f)).collect::<Result<_>>()?;
-    let results = run_all_with_progress(&scenarios, &options(out, every), &[], &progress_printer())?;
-    println!(
+    let scenarios: Vec<Scenario> = files
+        .iter()
+        .map(|f| Scenario::load(f))
+        .collect::<Result<_>>()?;
+    let results =
+        run_all_with_progress(&scenarios, &options(out, every), &[], &progress_printer())?;
+    let mut text = String::new();
+    let _ = writeln!(
+        text,
         "{:<14} {:<15} {:<6} {:>11} {:>11} {:>11} {:>11} {:>9} {:>9}  outcome",
         "scenario", "controller", "output", "ITSE", "ITAE", "ISE", "IAE", "t_s [s]", "|u|max"
     );
     for r in &results {
         for row in index_rows(&r.scenario, r.controller, &r.summary) {
-            println!(
+            let _ = writeln!(
+                text,
                 "{:<14} {:<15} {:<6} {:>11.5} {:>11.5} {:>11.5} {:>11.5} {:>9} {:>9.3}  {}",
                 row.scenario,
                 row.controller,
@@ -115,16 +130,33 @@ fn cmd_run(files: &[PathBuf], out: &Path, every: u64) -> Result<()> {
             );
         }
     }
-    println!("\nwrote {}/<scenario>/trace_<controller>.csv and indices.csv", out.display());
-    Ok(())
+    let _ = writeln!(
+        text,
+        "\nwrote {}/<scenario>/trace_<controller>.csv and indices.csv",
+        out.display()
+    );
+    Ok(text)
 }
 
-fn cmd_paper(out: &Path, design: PaperDesign, configs: Option<&Path>, every: u64) -> Result<()> {
+fn cmd_paper(
+    out: &Path,
+    design: PaperDesign,
+    configs: Option<&Path>,
+    every: u64,
+) -> Result<String> {
     let (scenarios, label) = match (configs, design) {
-        (Some(dir), _) => (load_dir(dir)?, format!("scenario files in {}", dir.display())),
+        (Some(dir), _) => (
+            load_dir(dir)?,
+            format!("scenario files in {}", dir.display()),
+        ),
         (None, PaperDesign::Decoupled) => (
             embedded(&EMBEDDED_DECOUPLED)?,
             "decoupled K from the paper's poles (REPRODUCTION.md §2), embedded configs".to_string(),
+        ),
+        (None, PaperDesign::Recovered) => (
+            embedded(&EMBEDDED_RECOVERED)?,
+            "K_paper recovered from the paper's numbers (REPRODUCTION.md §2b), embedded configs"
+                .to_string(),
         ),
     };
     let opts = options(out, every);
@@ -132,17 +164,18 @@ fn cmd_paper(out: &Path, design: PaperDesign, configs: Option<&Path>, every: u64
         path: out.to_path_buf(),
         source,
     })?;
-    let report = twip::paper::run_paper_with_progress(&scenarios, &opts, &label, &progress_printer())?;
-    print!("{}", report.to_markdown());
+    let report =
+        twip::paper::run_paper_with_progress(&scenarios, &opts, &label, &progress_printer())?;
     let written = report.write(out)?;
-    println!();
+    let mut text = report.to_markdown();
+    text.push('\n');
     for p in written {
-        println!("wrote {}", p.display());
+        let _ = writeln!(text, "wrote {}", p.display());
     }
-    Ok(())
+    Ok(text)
 }
 
-fn cmd_design(file: Option<&Path>, json: bool) -> Result<()> {
+fn cmd_design(file: Option<&Path>, json: bool) -> Result<String> {
     let design = match file {
         Some(f) => Scenario::load(f)?.design,
         None => twip::design::Design::new(twip::design::DesignSpec::default())?,
@@ -151,11 +184,10 @@ fn cmd_design(file: Option<&Path>, json: bool) -> Result<()> {
     if json {
         let text = serde_json::to_string_pretty(&summary)
             .map_err(|e| Error::Numerical(format!("JSON encoding: {e}")))?;
-        println!("{text}");
+        Ok(text + "\n")
     } else {
-        print!("{}", summary.to_text());
+        Ok(summary.to_text())
     }
-    Ok(())
 }
 
 fn main() -> ExitCode {
@@ -171,7 +203,20 @@ fn main() -> ExitCode {
         Command::Design { file, json } => cmd_design(file.as_deref(), *json),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(text) => {
+            let mut stdout = std::io::stdout().lock();
+            match stdout
+                .write_all(text.as_bytes())
+                .and_then(|()| stdout.flush())
+            {
+                // A closed pipe (`twip paper | head`) is the reader's choice, not a failure.
+                Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+                    eprintln!("twip: error: writing to standard output: {e}");
+                    ExitCode::FAILURE
+                }
+                _ => ExitCode::SUCCESS,
+            }
+        }
         Err(e) => {
             eprintln!("twip: error: {e}");
             ExitCode::FAILURE

@@ -14,9 +14,9 @@
 use nalgebra::{Complex, DMatrix, Matrix3, Matrix3x2, Matrix6x3, SMatrix};
 
 use crate::error::{Error, Result};
-use crate::linearize::{eigenvalues, rank, LinearTwip, RANK_RTOL};
+use crate::linearize::{LinearTwip, RANK_RTOL, eigenvalues, rank};
 use crate::model::{Input, Output, State, X2, X4, X6};
-use crate::place::{check_poles, pole_mismatch, PLACEMENT_RTOL};
+use crate::place::{PLACEMENT_RTOL, check_poles, pole_mismatch};
 
 /// A reduced-order observer designed for a general (A, B, C) with dynamic sizes.
 #[derive(Debug, Clone, PartialEq)]
@@ -105,7 +105,10 @@ impl ReducedOrderObserver {
                 poles.len()
             )));
         }
-        if ![a, b, c, c1].iter().all(|m| m.iter().all(|v| v.is_finite())) {
+        if ![a, b, c, c1]
+            .iter()
+            .all(|m| m.iter().all(|v| v.is_finite()))
+        {
             return Err(Error::input("observer matrices", "have non-finite entries"));
         }
         check_poles(poles)?;
@@ -208,7 +211,10 @@ impl TwipObserver {
     ///
     /// # Errors
     /// As [`ReducedOrderObserver::design`].
-    pub fn design(linear: &LinearTwip, poles: &[Complex<f64>]) -> Result<(Self, ReducedOrderObserver)> {
+    pub fn design(
+        linear: &LinearTwip,
+        poles: &[Complex<f64>],
+    ) -> Result<(Self, ReducedOrderObserver)> {
         let c1 = twip_c1();
         let general = ReducedOrderObserver::design(
             &linear.a_dyn(),
@@ -271,8 +277,9 @@ mod tests {
         let lin = LinearTwip::at_upright(&twip);
         let c1 = lin.c_dyn(); // C1 = C makes [C; C1] singular
         let poles = [-20.0, -18.0, -16.0].map(|p| Complex::new(p, 0.0));
-        let err = ReducedOrderObserver::design(&lin.a_dyn(), &lin.b_dyn(), &lin.c_dyn(), &c1, &poles)
-            .unwrap_err();
+        let err =
+            ReducedOrderObserver::design(&lin.a_dyn(), &lin.b_dyn(), &lin.c_dyn(), &c1, &poles)
+                .unwrap_err();
         assert!(err.to_string().contains("singular"), "{err}");
     }
 
@@ -280,7 +287,11 @@ mod tests {
     fn complex_observer_poles_are_placed() {
         let twip = Twip::new(Params::default(), B4Sign::Physical).expect("valid");
         let lin = LinearTwip::at_upright(&twip);
-        let poles = [Complex::new(-5.0, 2.0), Complex::new(-5.0, -2.0), Complex::new(-9.0, 0.0)];
+        let poles = [
+            Complex::new(-5.0, 2.0),
+            Complex::new(-5.0, -2.0),
+            Complex::new(-9.0, 0.0),
+        ];
         let (_, general) = TwipObserver::design(&lin, &poles).expect("design");
         assert!(pole_mismatch(&poles, &general.achieved_poles) < 1e-10);
     }

@@ -55,12 +55,10 @@ impl AtomicFile {
     /// [`Error::Io`] when flushing or renaming fails.
     pub fn commit(mut self) -> Result<()> {
         if let Some(w) = self.file.take() {
-            let file = w
-                .into_inner()
-                .map_err(|e| Error::Io {
-                    path: self.temp.clone(),
-                    source: e.into_error(),
-                })?;
+            let file = w.into_inner().map_err(|e| Error::Io {
+                path: self.temp.clone(),
+                source: e.into_error(),
+            })?;
             file.sync_data().map_err(io_err(&self.temp))?;
         }
         std::fs::rename(&self.temp, &self.target).map_err(io_err(&self.target))
@@ -204,7 +202,7 @@ impl TraceWriter {
 
 impl Recorder for TraceWriter {
     fn record(&mut self, sample: &Sample) -> Result<()> {
-        let keep = self.count % self.every == 0;
+        let keep = self.count.is_multiple_of(self.every);
         self.count += 1;
         if keep {
             self.writer

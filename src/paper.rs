@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use crate::batch::{find, run_all_with_progress, OutputOptions, RunResult};
+use crate::batch::{OutputOptions, RunResult, find, run_all_with_progress};
 use crate::error::{Error, Result};
 use crate::ismc::ControllerKind;
 use crate::model::{OUTPUT_NAMES, X1, X5};
@@ -21,6 +21,27 @@ pub const EMBEDDED_DECOUPLED: [(&str, &str); 4] = [
     ("continuous", include_str!("../configs/continuous.toml")),
     ("constant", include_str!("../configs/constant.toml")),
     ("parameter", include_str!("../configs/parameter.toml")),
+];
+
+/// The same four scenarios with the paper's own gain K_paper recovered from its published
+/// numbers (REPRODUCTION.md §2b; `configs/recovered/*.toml`), embedded in the binary.
+pub const EMBEDDED_RECOVERED: [(&str, &str); 4] = [
+    (
+        "regulation",
+        include_str!("../configs/recovered/regulation.toml"),
+    ),
+    (
+        "continuous",
+        include_str!("../configs/recovered/continuous.toml"),
+    ),
+    (
+        "constant",
+        include_str!("../configs/recovered/constant.toml"),
+    ),
+    (
+        "parameter",
+        include_str!("../configs/recovered/parameter.toml"),
+    ),
 ];
 
 /// Parses a set of embedded scenario texts.
@@ -46,7 +67,10 @@ pub fn load_dir(dir: &Path) -> Result<Vec<Scenario>> {
             if s.name != *name {
                 return Err(Error::Scenario {
                     path,
-                    message: format!("name = {:?}: the paper's tables need it to be {name:?}", s.name),
+                    message: format!(
+                        "name = {:?}: the paper's tables need it to be {name:?}",
+                        s.name
+                    ),
                 });
             }
             Ok(s)
@@ -113,14 +137,17 @@ pub fn paper_cells() -> Vec<PaperCell> {
     ];
     rows.iter()
         .flat_map(|&(table, scenario, index, controller, values)| {
-            values.into_iter().enumerate().map(move |(output, paper)| PaperCell {
-                table,
-                scenario,
-                index,
-                controller,
-                output,
-                paper,
-            })
+            values
+                .into_iter()
+                .enumerate()
+                .map(move |(output, paper)| PaperCell {
+                    table,
+                    scenario,
+                    index,
+                    controller,
+                    output,
+                    paper,
+                })
         })
         .collect()
 }
@@ -204,7 +231,11 @@ fn fmt_time(t: Option<f64>) -> String {
 ///
 /// # Errors
 /// [`Error::InvalidInput`] when a scenario is missing or lacks a controller; output errors.
-pub fn run_paper(scenarios: &[Scenario], out: &OutputOptions, design_label: &str) -> Result<PaperReport> {
+pub fn run_paper(
+    scenarios: &[Scenario],
+    out: &OutputOptions,
+    design_label: &str,
+) -> Result<PaperReport> {
     run_paper_with_progress(scenarios, out, design_label, &|_, _, _| {})
 }
 
@@ -219,10 +250,12 @@ pub fn run_paper_with_progress(
     progress: &(dyn Fn(usize, usize, &RunResult) + Sync),
 ) -> Result<PaperReport> {
     for name in SCENARIO_NAMES {
-        let s = scenarios
-            .iter()
-            .find(|s| s.name == name)
-            .ok_or_else(|| Error::input("scenarios", format!("the paper scenario `{name}` is missing")))?;
+        let s = scenarios.iter().find(|s| s.name == name).ok_or_else(|| {
+            Error::input(
+                "scenarios",
+                format!("the paper scenario `{name}` is missing"),
+            )
+        })?;
         for kind in [ControllerKind::Ismc, ControllerKind::StateFeedback] {
             if !s.controllers.contains(&kind) {
                 return Err(Error::Scenario {
@@ -234,7 +267,8 @@ pub fn run_paper_with_progress(
     }
     let runs = run_all_with_progress(scenarios, out, &[STEADY_PROBE], progress)?;
     let get = |scenario: &str, kind| {
-        find(&runs, scenario, kind).ok_or_else(|| Error::input("scenarios", format!("{scenario} was not run")))
+        find(&runs, scenario, kind)
+            .ok_or_else(|| Error::input("scenarios", format!("{scenario} was not run")))
     };
     let mut comparisons = Vec::new();
     for cell in paper_cells() {
@@ -259,7 +293,10 @@ pub fn run_paper_with_progress(
     let out_settle = max_settling(&reg.summary.outputs);
     claims.push(Claim {
         text: "regulation: the outputs x1, x3, x5 settle within 5 s (Fig. 6a)".into(),
-        ours: format!("slowest output settled (2 % band) by {}", fmt_time(out_settle)),
+        ours: format!(
+            "slowest output settled (2 % band) by {}",
+            fmt_time(out_settle)
+        ),
         held: out_settle.is_some_and(|t| t <= 5.0),
     });
     let steady = |kind| -> Result<Option<[f64; 2]>> {
@@ -281,7 +318,8 @@ pub fn run_paper_with_progress(
         held: ismc_ss.is_some_and(|[a, b]| a < 1e-3 && b < 1e-3),
     });
     claims.push(Claim {
-        text: "constant disturbance: \"LQR\" keeps steady-state errors 0.02 (x1) and 0.01 (x5)".into(),
+        text: "constant disturbance: \"LQR\" keeps steady-state errors 0.02 (x1) and 0.01 (x5)"
+            .into(),
         ours: format!("at t = {STEADY_PROBE} s: {}", fmt_ss(sf_ss)),
         held: sf_ss.is_some_and(|v| {
             v.iter()
@@ -293,17 +331,33 @@ pub fn run_paper_with_progress(
     let ps = get("parameter", ControllerKind::StateFeedback)?;
     let ti = max_settling(&pi.summary.outputs).filter(|_| pi.summary.outcome.completed());
     let ts = max_settling(&ps.summary.outputs).filter(|_| ps.summary.outcome.completed());
-    let (ours, held) = match (&ps.summary.outcome, ti, ts) {
-        (o, _, _) if !o.completed() => (
-            format!("\"LQR\" {o}; ISMC settled by {}", fmt_time(ti)),
-            false,
-        ),
-        (_, Some(a), Some(b)) => (
-            format!("ISMC settled by {a:.2} s, \"LQR\" by {b:.2} s: ×{:.1}", b / a),
+    let (ours, held) = match (&pi.summary.outcome, &ps.summary.outcome, ti, ts) {
+        (oi, os, _, _) if !oi.completed() || !os.completed() => {
+            let describe = |o: &crate::simulate::Outcome, t: Option<f64>| {
+                if o.completed() {
+                    format!("settled by {}", fmt_time(t))
+                } else {
+                    o.to_string()
+                }
+            };
+            (
+                format!("ISMC {}; \"LQR\" {}", describe(oi, ti), describe(os, ts)),
+                false,
+            )
+        }
+        (_, _, Some(a), Some(b)) => (
+            format!(
+                "ISMC settled by {a:.2} s, \"LQR\" by {b:.2} s: ×{:.1}",
+                b / a
+            ),
             b / a >= 5.0,
         ),
         _ => (
-            format!("ISMC settled by {}, \"LQR\" by {}", fmt_time(ti), fmt_time(ts)),
+            format!(
+                "ISMC settled by {}, \"LQR\" by {}",
+                fmt_time(ti),
+                fmt_time(ts)
+            ),
             false,
         ),
     };
@@ -365,9 +419,18 @@ impl PaperReport {
     pub fn to_markdown(&self) -> String {
         let mut s = String::new();
         let titles = [
-            (2, "Table 2: continuous disturbance, d_L = 0.3 sin t, d_R = 0.3 cos t"),
-            (3, "Table 3: constant disturbance, d_L = 0.3 N·m for 10 s ≤ t < 30 s"),
-            (4, "Table 4: parameter variation, plant at 1.45 × the design parameters"),
+            (
+                2,
+                "Table 2: continuous disturbance, d_L = 0.3 sin t, d_R = 0.3 cos t",
+            ),
+            (
+                3,
+                "Table 3: constant disturbance, d_L = 0.3 N·m for 10 s ≤ t < 30 s",
+            ),
+            (
+                4,
+                "Table 4: parameter variation, plant at 1.45 × the design parameters",
+            ),
         ];
         let _ = writeln!(s, "Design: {}\n", self.design_label);
         for (table, title) in titles {
@@ -379,7 +442,12 @@ impl PaperReport {
             let _ = writeln!(s, "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
             for index in [IndexKind::Itse, IndexKind::Itae] {
                 for kind in [ControllerKind::Ismc, ControllerKind::StateFeedback] {
-                    let _ = write!(s, "| {} | {} |", index.name().to_uppercase(), kind.paper_label());
+                    let _ = write!(
+                        s,
+                        "| {} | {} |",
+                        index.name().to_uppercase(),
+                        kind.paper_label()
+                    );
                     for c in self.comparisons.iter().filter(|c| {
                         c.cell.table == table && c.cell.index == index && c.cell.controller == kind
                     }) {
@@ -428,7 +496,13 @@ impl PaperReport {
         let csv = dir.join("paper_tables.csv");
         let md = dir.join("paper_tables.md");
         write_csv(&csv, &self.table_rows())?;
-        write_text(&md, &format!("# twip: the paper's tables beside ours\n\n{}", self.to_markdown()))?;
+        write_text(
+            &md,
+            &format!(
+                "# twip: the paper's tables beside ours\n\n{}",
+                self.to_markdown()
+            ),
+        )?;
         Ok(vec![csv, md])
     }
 }

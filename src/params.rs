@@ -235,7 +235,10 @@ mod tests {
         };
         assert_eq!(problems.len(), 4, "{problems:?}");
         for name in ["m_b", "r", "j_v", "g"] {
-            assert!(problems.iter().any(|p| p.starts_with(name)), "{name}: {problems:?}");
+            assert!(
+                problems.iter().any(|p| p.starts_with(name)),
+                "{name}: {problems:?}"
+            );
         }
     }
 

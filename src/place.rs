@@ -7,7 +7,7 @@
 use nalgebra::{Complex, DMatrix};
 
 use crate::error::{Error, Result};
-use crate::linearize::{controllability_matrix, eigenvalues, rank, RANK_RTOL};
+use crate::linearize::{RANK_RTOL, controllability_matrix, eigenvalues, rank};
 
 /// Checks a requested pole set: every pole finite, and every complex pole (imaginary part
 /// non-zero) paired with its conjugate, with equal multiplicity.
@@ -162,7 +162,10 @@ mod tests {
         let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 0.0, 0.0]);
         let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
         let k = place_single_input(&a, &b, &[c(-1.0, 0.0), c(-2.0, 0.0)]).expect("placeable");
-        assert!((k[(0, 0)] - 2.0).abs() < 1e-12 && (k[(0, 1)] - 3.0).abs() < 1e-12, "{k}");
+        assert!(
+            (k[(0, 0)] - 2.0).abs() < 1e-12 && (k[(0, 1)] - 3.0).abs() < 1e-12,
+            "{k}"
+        );
     }
 
     #[test]

@@ -8,7 +8,12 @@ use nalgebra::SVector;
 /// k3 = f(t + dt/2, x + dt/2·k2), k4 = f(t + dt, x + dt·k3). Exact for polynomials of degree
 /// ≤ 4 in t; local error O(dt⁵), global O(dt⁴). Allocates nothing.
 #[inline]
-pub fn rk4_step<const N: usize, F>(f: &mut F, t: f64, x: &SVector<f64, N>, dt: f64) -> SVector<f64, N>
+pub fn rk4_step<const N: usize, F>(
+    f: &mut F,
+    t: f64,
+    x: &SVector<f64, N>,
+    dt: f64,
+) -> SVector<f64, N>
 where
     F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>,
 {

@@ -10,14 +10,14 @@ use nalgebra::{Complex, Matrix2x6};
 use serde::{Deserialize, Serialize};
 
 use crate::design::{
-    paper_observer_poles, paper_poles, paper_yaw_poles, Design, DesignSpec, GainMethod,
+    Design, DesignSpec, GainMethod, paper_observer_poles, paper_poles, paper_yaw_poles,
 };
 use crate::disturbance::{Disturbance, Term, Waveform};
 use crate::error::{Error, Result};
 use crate::ismc::{ControllerKind, IsmcTuning, Switching};
 use crate::model::{B4Sign, State};
-use crate::params::{Params, PARAM_NAMES};
-use crate::simulate::{simulate, ClosedLoop, ObserverInput, Recorder, RunSummary, SimConfig};
+use crate::params::{PARAM_NAMES, Params};
+use crate::simulate::{ClosedLoop, ObserverInput, Recorder, RunSummary, SimConfig, simulate};
 use crate::variation::{PlantSchedule, Variation};
 
 /// A pole in a scenario file: a real number, or `[re, im]`.
@@ -90,9 +90,15 @@ impl Default for DesignFile {
     fn default() -> Self {
         let t = IsmcTuning::default();
         DesignFile {
-            poles: paper_poles().into_iter().map(PoleSpec::from_complex).collect(),
+            poles: paper_poles()
+                .into_iter()
+                .map(PoleSpec::from_complex)
+                .collect(),
             placement: PlacementKind::Decoupled,
-            yaw_poles: paper_yaw_poles().into_iter().map(PoleSpec::from_complex).collect(),
+            yaw_poles: paper_yaw_poles()
+                .into_iter()
+                .map(PoleSpec::from_complex)
+                .collect(),
             gain: None,
             allow_unstable: false,
             observer_poles: paper_observer_poles()
@@ -175,7 +181,11 @@ pub struct VariationFile {
 }
 
 fn default_varied() -> Vec<String> {
-    PARAM_NAMES.iter().filter(|n| **n != "g").map(|n| n.to_string()).collect()
+    PARAM_NAMES
+        .iter()
+        .filter(|n| **n != "g")
+        .map(|n| n.to_string())
+        .collect()
 }
 
 fn default_controllers() -> Vec<ControllerKind> {
@@ -256,7 +266,9 @@ fn poles(key: &str, specs: &[PoleSpec]) -> std::result::Result<Vec<Complex<f64>>
 fn term(key: &str, t: &TermFile) -> std::result::Result<Term, String> {
     let wave = matches!(t.kind, Waveform::Sine | Waveform::Cosine);
     if !wave && (t.frequency.is_some() || t.phase.is_some()) {
-        return Err(format!("{key}: a constant term takes no frequency or phase"));
+        return Err(format!(
+            "{key}: a constant term takes no frequency or phase"
+        ));
     }
     if wave && t.frequency.is_none() {
         return Err(format!("{key}.frequency is missing (rad/s)"));
@@ -276,6 +288,26 @@ fn term(key: &str, t: &TermFile) -> std::result::Result<Term, String> {
     Ok(term)
 }
 
+/// "line L, column C (in [table])" for a byte offset into TOML text.
+fn locate(text: &str, offset: usize) -> String {
+    let offset = offset.min(text.len());
+    let before = text.get(..offset).unwrap_or(text);
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    let table = before
+        .lines()
+        .rev()
+        .skip(1)
+        .map(str::trim)
+        .find(|l| l.starts_with('['))
+        .and_then(|l| l.split('#').next())
+        .map(str::trim);
+    match table {
+        Some(t) => format!("line {line}, column {column} (in {t})"),
+        None => format!("line {line}, column {column}"),
+    }
+}
+
 impl ScenarioFile {
     /// Parses TOML text.
     ///
@@ -283,14 +315,24 @@ impl ScenarioFile {
     /// The parser's message (with line and column, and for an unknown key its name and the
     /// allowed ones) as a `String`.
     pub fn parse(text: &str) -> std::result::Result<Self, String> {
-        toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())
+        toml::from_str(text).map_err(|e: toml::de::Error| {
+            let message = e.message().trim_end();
+            match e.span() {
+                Some(span) => format!("{}: {message}", locate(text, span.start)),
+                None => message.to_string(),
+            }
+        })
     }
 
     /// Validates the file and computes the design.
     ///
     /// # Errors
     /// A message naming the key path of the first problem.
-    pub fn build(&self, default_name: &str, origin: &Path) -> std::result::Result<Scenario, String> {
+    pub fn build(
+        &self,
+        default_name: &str,
+        origin: &Path,
+    ) -> std::result::Result<Scenario, String> {
         if self.controllers.is_empty() {
             return Err("controllers: at least one controller is needed".into());
         }
@@ -299,7 +341,10 @@ impl ScenarioFile {
                 return Err(format!("controllers: `{}` is listed twice", c.name()));
             }
         }
-        let name = self.name.clone().unwrap_or_else(|| default_name.to_string());
+        let name = self
+            .name
+            .clone()
+            .unwrap_or_else(|| default_name.to_string());
         if name.is_empty()
             || !name
                 .chars()
@@ -311,20 +356,20 @@ impl ScenarioFile {
             ));
         }
         self.plant.validate().map_err(|e| match e {
-            Error::InvalidParameters { problems } => format!(
-                "plant: {}",
-                problems
-                    .iter()
-                    .map(|p| format!("plant.{p}"))
-                    .collect::<Vec<_>>()
-                    .join("; ")
-            ),
+            Error::InvalidParameters { problems } => problems
+                .iter()
+                .map(|p| format!("plant.{p}"))
+                .collect::<Vec<_>>()
+                .join("; "),
             other => format!("plant: {other}"),
         })?;
         let d = &self.design;
         let pole_set = poles("design.poles", &d.poles)?;
         if pole_set.len() != 6 {
-            return Err(format!("design.poles: 6 poles needed, {} given", pole_set.len()));
+            return Err(format!(
+                "design.poles: 6 poles needed, {} given",
+                pole_set.len()
+            ));
         }
         let observer_poles = poles("design.observer_poles", &d.observer_poles)?;
         if observer_poles.len() != 3 {
@@ -389,9 +434,10 @@ impl ScenarioFile {
         let design = Design::new(spec).map_err(|e| format!("design: {e}"))?;
 
         let s = &self.simulation;
-        let x0: [f64; 6] = s.x0.clone().try_into().map_err(|v: Vec<f64>| {
-            format!("simulation.x0: 6 numbers needed, {} given", v.len())
-        })?;
+        let x0: [f64; 6] =
+            s.x0.clone().try_into().map_err(|v: Vec<f64>| {
+                format!("simulation.x0: 6 numbers needed, {} given", v.len())
+            })?;
         let dt = finite("simulation.dt", s.dt)?;
         let t_end = finite("simulation.t_end", s.t_end)?;
         let sim = SimConfig::new(dt, t_end, State::from(x0)).map_err(|e| match e {
@@ -425,9 +471,8 @@ impl ScenarioFile {
                 variation
             }
         };
-        let plant = PlantSchedule::new(self.plant, d.b4_sign, variation).map_err(|e| {
-            format!("variation: the varied plant is invalid: {e}")
-        })?;
+        let plant = PlantSchedule::new(self.plant, d.b4_sign, variation)
+            .map_err(|e| format!("variation: the varied plant is invalid: {e}"))?;
         Ok(Scenario {
             name,
             description: self.description.clone().unwrap_or_default(),

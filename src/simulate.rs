@@ -21,7 +21,7 @@ use crate::disturbance::Disturbance;
 use crate::error::{Error, Result};
 use crate::indices::{ControlIndices, ErrorIndices, IndexAccumulator};
 use crate::ismc::Ismc;
-use crate::model::{Input, Output, Plant, State, OUTPUTS, X3};
+use crate::model::{Input, OUTPUTS, Output, Plant, State, X3};
 use crate::observer::TwipObserver;
 use crate::rk4::rk4_step;
 use crate::variation::PlantSchedule;
@@ -160,7 +160,10 @@ impl SimConfig {
             return Err(Error::input("simulation.dt", format!("{dt} must be > 0")));
         }
         if !(t_end.is_finite() && t_end > 0.0) {
-            return Err(Error::input("simulation.t_end", format!("{t_end} must be > 0")));
+            return Err(Error::input(
+                "simulation.t_end",
+                format!("{t_end} must be > 0"),
+            ));
         }
         let n = t_end / dt;
         if (n - n.round()).abs() > 1e-9 * n.max(1.0) || n.round() > 1e12 {

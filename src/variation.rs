@@ -2,7 +2,7 @@
 
 use crate::error::{Error, Result};
 use crate::model::{B4Sign, Twip};
-use crate::params::{Params, PARAM_NAMES};
+use crate::params::{PARAM_NAMES, Params};
 
 /// A change of the plant's parameters from the nominal (design) values.
 ///
@@ -51,7 +51,10 @@ impl Variation {
             let i = PARAM_NAMES.iter().position(|n| n == name).ok_or_else(|| {
                 Error::input(
                     "variation.parameters",
-                    format!("unknown parameter `{name}`; expected one of {}", PARAM_NAMES.join(", ")),
+                    format!(
+                        "unknown parameter `{name}`; expected one of {}",
+                        PARAM_NAMES.join(", ")
+                    ),
                 )
             })?;
             selected[i] = true;
@@ -65,7 +68,10 @@ impl Variation {
     /// [`Error::InvalidInput`] naming the field.
     pub fn validate(&self) -> Result<()> {
         if !(self.scale.is_finite() && self.scale > 0.0) {
-            return Err(Error::input("variation.scale", format!("{} must be > 0", self.scale)));
+            return Err(Error::input(
+                "variation.scale",
+                format!("{} must be > 0", self.scale),
+            ));
         }
         if let Some(r) = self.ramp
             && !(r.is_finite() && r > 0.0)

@@ -2,13 +2,17 @@
 //! sliding surface (§4).
 
 use nalgebra::{Complex, Matrix2x6, SVector, Vector2};
-use twip::design::{paper_poles, Design, DesignSpec, GainMethod};
+use twip::design::{Design, DesignSpec, GainMethod, paper_poles};
 use twip::model::State;
 use twip::place::pole_mismatch;
 
 const K_PRINTED: [[f64; 6]; 2] = [
-    [-11.603467, -19.565606, -63.115812, -14.221999, -5.433220, -3.524251],
-    [-11.603467, -19.565606, -63.115812, -14.221999, 5.433220, 3.524251],
+    [
+        -11.603467, -19.565606, -63.115812, -14.221999, -5.433220, -3.524251,
+    ],
+    [
+        -11.603467, -19.565606, -63.115812, -14.221999, 5.433220, 3.524251,
+    ],
 ];
 
 fn paper() -> Design {
@@ -21,7 +25,11 @@ fn decoupled_gain_equals_the_printed_k() {
     println!("K = {}", d.feedback.k);
     for (i, row) in K_PRINTED.iter().enumerate() {
         for (j, &v) in row.iter().enumerate() {
-            assert!((d.feedback.k[(i, j)] - v).abs() <= 1e-6, "K[{i}][{j}] = {} vs {v}", d.feedback.k[(i, j)]);
+            assert!(
+                (d.feedback.k[(i, j)] - v).abs() <= 1e-6,
+                "K[{i}][{j}] = {} vs {v}",
+                d.feedback.k[(i, j)]
+            );
         }
     }
 }
@@ -30,7 +38,10 @@ fn decoupled_gain_equals_the_printed_k() {
 fn closed_loop_poles_are_the_requested_ones() {
     let d = paper();
     let err = pole_mismatch(&paper_poles(), &d.feedback.achieved);
-    println!("eig(A − BK) = {:?}; relative mismatch {err:e}", d.feedback.achieved);
+    println!(
+        "eig(A − BK) = {:?}; relative mismatch {err:e}",
+        d.feedback.achieved
+    );
     assert!(err < 1e-9);
 }
 
@@ -38,7 +49,14 @@ fn closed_loop_poles_are_the_requested_ones() {
 fn other_pole_sets_and_the_printed_b4_sign_are_placed_too() {
     let c = |re, im| Complex::new(re, im);
     let spec = DesignSpec {
-        poles: vec![c(-2.0, 1.0), c(-2.0, -1.0), c(-7.0, 0.0), c(-5.0, 0.0), c(-1.0, 0.0), c(-4.0, 0.0)],
+        poles: vec![
+            c(-2.0, 1.0),
+            c(-2.0, -1.0),
+            c(-7.0, 0.0),
+            c(-5.0, 0.0),
+            c(-1.0, 0.0),
+            c(-4.0, 0.0),
+        ],
         method: GainMethod::Decoupled {
             yaw_poles: [c(-1.0, 0.0), c(-4.0, 0.0)],
         },
@@ -76,7 +94,10 @@ fn explicit_gains_are_checked_for_stability() {
         ..DesignSpec::default()
     };
     let err = Design::new(unstable).unwrap_err().to_string();
-    assert!(err.contains("unstable") && err.contains("allow_unstable"), "{err}");
+    assert!(
+        err.contains("unstable") && err.contains("allow_unstable"),
+        "{err}"
+    );
     let allowed = DesignSpec {
         method: GainMethod::Explicit {
             gain: Matrix2x6::zeros(),
@@ -85,7 +106,12 @@ fn explicit_gains_are_checked_for_stability() {
         ..DesignSpec::default()
     };
     let d = Design::new(allowed).expect("allowed");
-    assert!(d.feedback.achieved.iter().any(|p| (p.re - 5.226669).abs() < 1e-6));
+    assert!(
+        d.feedback
+            .achieved
+            .iter()
+            .any(|p| (p.re - 5.226669).abs() < 1e-6)
+    );
     let k = Matrix2x6::from_row_slice(&K_PRINTED.concat());
     let explicit = DesignSpec {
         method: GainMethod::Explicit {
@@ -155,8 +181,15 @@ fn observer_error_decays_at_the_observer_poles_rate() {
     let e = true_q(&x) - s.fixed_rows::<3>(6).into_owned();
     for (i, rate) in [20.0, 18.0, 16.0].into_iter().enumerate() {
         let expect = e0[i] * (-rate * 0.2f64).exp();
-        println!("e{i}(0.2 s) = {:e}, e{i}(0)·exp(−{rate}·0.2) = {expect:e}", e[i]);
-        assert!((e[i] - expect).abs() <= 1e-6 * e0[i].abs(), "{} vs {expect}", e[i]);
+        println!(
+            "e{i}(0.2 s) = {:e}, e{i}(0)·exp(−{rate}·0.2) = {expect:e}",
+            e[i]
+        );
+        assert!(
+            (e[i] - expect).abs() <= 1e-6 * e0[i].abs(),
+            "{} vs {expect}",
+            e[i]
+        );
     }
 }
 

@@ -3,7 +3,7 @@
 
 use nalgebra::DMatrix;
 use twip::linearize::{
-    controllability_rank, eigenvalues, numeric_linearisation, observability_rank, LinearTwip,
+    LinearTwip, controllability_rank, eigenvalues, numeric_linearisation, observability_rank,
 };
 use twip::model::{B4Sign, Input, Plant, State, Twip, X1, X2, X3, X4, X5, X6};
 use twip::params::Params;
@@ -18,7 +18,11 @@ fn linearisation_matches_the_check_values() {
     let lin = LinearTwip::at_upright(&twip());
     let a = &lin.a;
     let b = &lin.b;
-    println!("A[x2][x3] = {:.6} (check −3.321221), A[x4][x3] = {:.6} (check 27.318065)", a[(X2, X3)], a[(X4, X3)]);
+    println!(
+        "A[x2][x3] = {:.6} (check −3.321221), A[x4][x3] = {:.6} (check 27.318065)",
+        a[(X2, X3)],
+        a[(X4, X3)]
+    );
     assert!((a[(X2, X3)] - -3.321221).abs() < 5e-7);
     assert!((a[(X4, X3)] - 27.318065).abs() < 5e-7);
     for (i, j) in [(X1, X2), (X3, X4), (X5, X6)] {
@@ -26,7 +30,12 @@ fn linearisation_matches_the_check_values() {
     }
     let nonzero = a.iter().filter(|v| **v != 0.0).count();
     assert_eq!(nonzero, 5, "A has exactly five non-zero entries");
-    println!("B[x2] = {:.6}, B[x4] = {:.6}, B[x6] = {:.6}", b[(X2, 0)], b[(X4, 0)], b[(X6, 0)]);
+    println!(
+        "B[x2] = {:.6}, B[x4] = {:.6}, B[x6] = {:.6}",
+        b[(X2, 0)],
+        b[(X4, 0)],
+        b[(X6, 0)]
+    );
     for col in 0..2 {
         assert!((b[(X2, col)] - 0.187559).abs() < 5e-7);
         assert!((b[(X4, col)] - -0.732647).abs() < 5e-7);
@@ -53,8 +62,14 @@ fn eigenvalues_are_plus_minus_5_2267_and_four_zeros() {
 #[test]
 fn controllable_and_observable() {
     let lin = LinearTwip::at_upright(&twip());
-    assert_eq!(controllability_rank(&lin.a_dyn(), &lin.b_dyn()).expect("rank"), 6);
-    assert_eq!(observability_rank(&lin.a_dyn(), &lin.c_dyn()).expect("rank"), 6);
+    assert_eq!(
+        controllability_rank(&lin.a_dyn(), &lin.b_dyn()).expect("rank"),
+        6
+    );
+    assert_eq!(
+        observability_rank(&lin.a_dyn(), &lin.c_dyn()).expect("rank"),
+        6
+    );
     // Measuring only x1 loses yaw: not observable.
     let c = DMatrix::from_row_slice(1, 6, &[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
     assert!(observability_rank(&lin.a_dyn(), &c).expect("rank") < 6);
@@ -67,7 +82,10 @@ fn numeric_jacobian_agrees_with_the_analytic_one() {
         let analytic = LinearTwip::at_upright(&plant);
         let numeric = numeric_linearisation(&plant, 1e-5).expect("equilibrium");
         let scale = analytic.a.amax().max(analytic.b.amax());
-        let err = (numeric.a - analytic.a).amax().max((numeric.b - analytic.b).amax()) / scale;
+        let err = (numeric.a - analytic.a)
+            .amax()
+            .max((numeric.b - analytic.b).amax())
+            / scale;
         println!("{sign:?}: max |J_num − J_analytic| / max|J| = {err:e}");
         assert!(err <= 1e-6, "{err}");
     }
@@ -113,7 +131,10 @@ fn energy_is_conserved_without_torque() {
     };
     let other = Twip::new(q, B4Sign::Physical).expect("valid");
     let xe = integrate(&other, x0, Input::zeros(), dt, 3.0);
-    assert!((plant.energy(&xe) - e0).abs() > 1e-6, "energy must depend on the dynamics");
+    assert!(
+        (plant.energy(&xe) - e0).abs() > 1e-6,
+        "energy must depend on the dynamics"
+    );
 }
 
 #[test]
@@ -124,7 +145,8 @@ fn energy_drift_vanishes_at_least_at_rk4_order() {
     let plant = twip();
     let x0 = State::new(0.0, 0.3, 0.2, 0.2, -0.1, 1.0);
     let e0 = plant.energy(&x0);
-    let drift = |dt: f64| (plant.energy(&integrate(&plant, x0, Input::zeros(), dt, 3.0)) - e0).abs();
+    let drift =
+        |dt: f64| (plant.energy(&integrate(&plant, x0, Input::zeros(), dt, 3.0)) - e0).abs();
     let errs: Vec<f64> = [0.02, 0.01, 0.005].into_iter().map(drift).collect();
     let ratios = [errs[0] / errs[1], errs[1] / errs[2]];
     println!("|ΔE(3 s)| at dt = 20, 10, 5 ms: {errs:?}; ratios {ratios:.2?} (≥ 16 for RK4)");
@@ -151,7 +173,9 @@ fn rk4_global_error_falls_sixteen_fold_per_halving() {
     };
     let errs: Vec<f64> = [0.04, 0.02, 0.01].into_iter().map(err).collect();
     let ratios = [errs[0] / errs[1], errs[1] / errs[2]];
-    println!("RK4 global error at t = 2 s, dt = 40, 20, 10 ms: {errs:?}; ratios {ratios:.2?} (≈ 16)");
+    println!(
+        "RK4 global error at t = 2 s, dt = 40, 20, 10 ms: {errs:?}; ratios {ratios:.2?} (≈ 16)"
+    );
     for r in ratios {
         assert!((14.0..18.0).contains(&r), "{r}");
     }
@@ -162,7 +186,10 @@ fn equal_wheel_torques_never_move_yaw() {
     let plant = twip();
     let x0 = State::new(0.1, -0.2, 0.4, 0.3, 0.0, 0.0);
     let x = integrate(&plant, x0, Input::new(1.5, 1.5), 1e-3, 2.0);
-    println!("after 2 s with T_L = T_R: x5 = {:e}, x6 = {:e}", x[X5], x[X6]);
+    println!(
+        "after 2 s with T_L = T_R: x5 = {:e}, x6 = {:e}",
+        x[X5], x[X6]
+    );
     assert_eq!((x[X5], x[X6]), (0.0, 0.0));
     assert!(x[X1] != x0[X1] && x[X3] != x0[X3]);
 }

@@ -6,12 +6,15 @@ use std::path::Path;
 
 use twip::batch::OutputOptions;
 use twip::ismc::ControllerKind;
-use twip::paper::{embedded, run_paper, IndexKind, PaperReport, EMBEDDED_DECOUPLED};
+use twip::paper::{EMBEDDED_DECOUPLED, IndexKind, PaperReport, embedded, run_paper};
 use twip::scenario::Scenario;
 
 fn report() -> PaperReport {
     let scenarios = embedded(&EMBEDDED_DECOUPLED).expect("shipped configs parse");
-    let out = OutputOptions { dir: None, every: 1 };
+    let out = OutputOptions {
+        dir: None,
+        every: 1,
+    };
     let r = run_paper(&scenarios, &out, "decoupled").expect("paper runs");
     println!("{}", r.to_markdown());
     r
@@ -20,11 +23,23 @@ fn report() -> PaperReport {
 /// Cells this reading of the paper cannot bring within a factor 2, with the ratio measured
 /// when they were named, and why.
 const UNREACHED: [(u8, IndexKind, ControllerKind, usize, f64, &str); 2] = [
-    (3, IndexKind::Itse, ControllerKind::StateFeedback, 2, 6.36,
-     "decoupled K: its yaw channel leaves x5 a steady error of 0.028 under the left-wheel step, \
-      where the paper's (coupled) K leaves 0.01 (REPRODUCTION.md §2b)"),
-    (3, IndexKind::Itae, ControllerKind::StateFeedback, 2, 2.87,
-     "the same steady yaw error, integrated with weight t over 10–30 s"),
+    (
+        3,
+        IndexKind::Itse,
+        ControllerKind::StateFeedback,
+        2,
+        6.36,
+        "decoupled K: its yaw channel leaves x5 a steady error of 0.028 under the left-wheel step, \
+      where the paper's (coupled) K leaves 0.01 (REPRODUCTION.md §2b)",
+    ),
+    (
+        3,
+        IndexKind::Itae,
+        ControllerKind::StateFeedback,
+        2,
+        2.87,
+        "the same steady yaw error, integrated with weight t over 10–30 s",
+    ),
 ];
 
 #[test]
@@ -45,11 +60,21 @@ fn tables_2_and_3_reproduced() {
             (u.0, u.1, u.2, u.3) == (c.cell.table, c.cell.index, c.cell.controller, c.cell.output)
         }) {
             Some(&(.., measured, why)) => {
-                println!("{label}: ours {ours:.4} vs paper {} (×{ratio:.2}) — not reached: {why}", c.cell.paper);
-                assert!((ratio / measured - 1.0).abs() < 0.05, "{label}: ratio {ratio} drifted from {measured}");
+                println!(
+                    "{label}: ours {ours:.4} vs paper {} (×{ratio:.2}) — not reached: {why}",
+                    c.cell.paper
+                );
+                assert!(
+                    (ratio / measured - 1.0).abs() < 0.05,
+                    "{label}: ratio {ratio} drifted from {measured}"
+                );
             }
             None => {
-                assert!((0.5..=2.0).contains(&ratio), "{label}: ours {ours} vs paper {} (×{ratio:.2})", c.cell.paper);
+                assert!(
+                    (0.5..=2.0).contains(&ratio),
+                    "{label}: ours {ours} vs paper {} (×{ratio:.2})",
+                    c.cell.paper
+                );
             }
         }
         checked += 1;
@@ -60,7 +85,11 @@ fn tables_2_and_3_reproduced() {
 #[test]
 fn ismc_beats_state_feedback_in_every_cell_of_tables_2_and_3() {
     let r = report();
-    for c in r.comparisons.iter().filter(|c| c.cell.table <= 3 && c.cell.controller == ControllerKind::Ismc) {
+    for c in r
+        .comparisons
+        .iter()
+        .filter(|c| c.cell.table <= 3 && c.cell.controller == ControllerKind::Ismc)
+    {
         let lqr = r
             .comparisons
             .iter()
@@ -72,7 +101,12 @@ fn ismc_beats_state_feedback_in_every_cell_of_tables_2_and_3() {
             })
             .expect("LQR cell");
         let (a, b) = (c.ours.expect("ran"), lqr.ours.expect("ran"));
-        println!("Table {} {} x{}: ISMC {a:.4} < LQR {b:.4}", c.cell.table, c.cell.index.name(), [1, 3, 5][c.cell.output]);
+        println!(
+            "Table {} {} x{}: ISMC {a:.4} < LQR {b:.4}",
+            c.cell.table,
+            c.cell.index.name(),
+            [1, 3, 5][c.cell.output]
+        );
         assert!(a < b);
     }
 }
@@ -83,7 +117,10 @@ fn parameter_case_outcome_as_measured() {
     let r = report();
     let ismc = twip::batch::find(&r.runs, "parameter", ControllerKind::Ismc).expect("run");
     let sf = twip::batch::find(&r.runs, "parameter", ControllerKind::StateFeedback).expect("run");
-    println!("parameter: ISMC {}, state feedback {}", ismc.summary.outcome, sf.summary.outcome);
+    println!(
+        "parameter: ISMC {}, state feedback {}",
+        ismc.summary.outcome, sf.summary.outcome
+    );
     assert!(ismc.summary.outcome.completed());
     match sf.summary.outcome {
         twip::simulate::Outcome::Fell { t, pitch } => {
@@ -120,7 +157,9 @@ fn reproduction_md_check_values() {
     assert!(near(x1, 0.063) && near(x3, 0.0043));
 
     // With b4 as printed, ITSE(x3) ≈ 0.0024 (REPRODUCTION.md §1).
-    let text = EMBEDDED_DECOUPLED[0].1.replace("b4_sign = \"physical\"", "b4_sign = \"as_printed\"");
+    let text = EMBEDDED_DECOUPLED[0]
+        .1
+        .replace("b4_sign = \"physical\"", "b4_sign = \"as_printed\"");
     let printed = Scenario::from_toml(&text, Path::new("r.toml")).expect("valid");
     let x3p = itse_x(&printed, 1);
     println!("b4 as printed: ITSE x3 = {x3p:.6} (≈ 0.0024)");
@@ -134,7 +173,12 @@ fn reproduction_md_check_values() {
         s.run(ControllerKind::Ismc, &mut ()).expect("runs").outputs[0].itae
     };
     let d01 = itae(&cont.replace("delta = 0.1 ", "delta = 0.01"));
-    let cmd = itae(&cont.replace("observer_input = \"applied\"", "observer_input = \"commanded\""));
-    println!("continuous ITAE x1: δ = 0.01 → {d01:.3} (≈ 0.59); commanded input → {cmd:.3} (≈ 8.9)");
+    let cmd = itae(&cont.replace(
+        "observer_input = \"applied\"",
+        "observer_input = \"commanded\"",
+    ));
+    println!(
+        "continuous ITAE x1: δ = 0.01 → {d01:.3} (≈ 0.59); commanded input → {cmd:.3} (≈ 8.9)"
+    );
     assert!(near(d01, 0.59) && near(cmd, 8.9));
 }
