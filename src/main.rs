@@ -9,7 +9,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 use twip::batch::{OutputOptions, RunResult, run_all_with_progress};
 use twip::output::index_rows;
-use twip::paper::{EMBEDDED_DECOUPLED, EMBEDDED_RECOVERED, embedded, load_dir};
+use twip::paper::load_dir;
 use twip::scenario::Scenario;
 use twip::{Error, Result};
 
@@ -149,15 +149,14 @@ fn cmd_paper(
             load_dir(dir)?,
             format!("scenario files in {}", dir.display()),
         ),
-        (None, PaperDesign::Decoupled) => (
-            embedded(&EMBEDDED_DECOUPLED)?,
-            "decoupled K from the paper's poles (REPRODUCTION.md §2), embedded configs".to_string(),
-        ),
-        (None, PaperDesign::Recovered) => (
-            embedded(&EMBEDDED_RECOVERED)?,
-            "K_paper recovered from the paper's numbers (REPRODUCTION.md §2b), embedded configs"
-                .to_string(),
-        ),
+        (None, PaperDesign::Decoupled) => {
+            let d = twip::paper::PaperDesign::Decoupled;
+            (d.scenarios()?, d.label().to_string())
+        }
+        (None, PaperDesign::Recovered) => {
+            let d = twip::paper::PaperDesign::Recovered;
+            (d.scenarios()?, d.label().to_string())
+        }
     };
     let opts = options(out, every);
     std::fs::create_dir_all(out).map_err(|source| Error::Io {

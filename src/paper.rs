@@ -44,6 +44,41 @@ pub const EMBEDDED_RECOVERED: [(&str, &str); 4] = [
     ),
 ];
 
+/// The two gains the embedded paper scenarios come with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PaperDesign {
+    /// The decoupled K derived from the paper's poles (REPRODUCTION.md §2), the default.
+    Decoupled,
+    /// K_paper, recovered from the paper's published numbers (REPRODUCTION.md §2b).
+    Recovered,
+}
+
+impl PaperDesign {
+    /// The four embedded scenarios with this design.
+    ///
+    /// # Errors
+    /// [`Error::Scenario`] (a bug in a shipped file, caught by the tests).
+    pub fn scenarios(self) -> Result<Vec<Scenario>> {
+        embedded(match self {
+            PaperDesign::Decoupled => &EMBEDDED_DECOUPLED,
+            PaperDesign::Recovered => &EMBEDDED_RECOVERED,
+        })
+    }
+
+    /// A heading for reports.
+    #[must_use]
+    pub fn label(self) -> &'static str {
+        match self {
+            PaperDesign::Decoupled => {
+                "decoupled K from the paper's poles (REPRODUCTION.md §2), embedded configs"
+            }
+            PaperDesign::Recovered => {
+                "K_paper recovered from the paper's numbers (REPRODUCTION.md §2b), embedded configs"
+            }
+        }
+    }
+}
+
 /// Parses a set of embedded scenario texts.
 ///
 /// # Errors
