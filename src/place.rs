@@ -103,6 +103,11 @@ pub fn place_single_input(
             b.ncols()
         )));
     }
+    if n == 0 {
+        return Err(Error::Shape(
+            "a system of order 0 has no poles to place".into(),
+        ));
+    }
     if poles.len() != n {
         return Err(Error::Shape(format!(
             "{} poles requested for a system of order {n}",
