@@ -22,7 +22,7 @@ fn main() -> twip::Result<()> {
         plant,
         Disturbance::none(),
         ObserverInput::Applied,
-    );
+    )?;
     let x0 = State::new(0.1, 0.0, 0.2, 0.0, 0.3, 0.0);
     let config = SimConfig::new(1e-3, 10.0, x0)?;
     let mut trace = Vec::new();

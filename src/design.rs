@@ -7,13 +7,14 @@
 //! K = ½·[[k_s, k_d], [k_s, −k_d]]. [`GainMethod::Explicit`] takes a gain computed elsewhere
 //! (REPRODUCTION.md §2b).
 
-use nalgebra::{Complex, DMatrix, Matrix2x6};
+use nalgebra::{Complex, DMatrix, Matrix2, Matrix2x6, Matrix6};
 use serde::Serialize;
 
 use crate::disturbance::Disturbance;
 use crate::error::{Error, Result};
 use crate::ismc::{ControllerKind, Ismc, IsmcTuning};
 use crate::linearize::{LinearTwip, eigenvalues};
+use crate::lqr::Lqr;
 use crate::model::{B4Sign, Twip, X1, X5};
 use crate::observer::{ReducedOrderObserver, TwipObserver};
 use crate::params::Params;
@@ -30,6 +31,9 @@ pub enum GainMethod {
         /// The two poles given to the yaw channel.
         yaw_poles: [Complex<f64>; 2],
     },
+    /// Robust MIMO placement of all six poles on the coupled plant (Tits–Yang, as SciPy's
+    /// `place_poles` and python-control's `place`), see [`crate::place::place`].
+    Robust,
     /// A gain given explicitly, e.g. pasted from MATLAB. Refused when A − B·K is unstable,
     /// unless `allow_unstable`.
     Explicit {
@@ -74,6 +78,7 @@ pub fn state_feedback(
 ) -> Result<StateFeedback> {
     let k = match method {
         GainMethod::Decoupled { yaw_poles } => decoupled_gain(linear, poles, yaw_poles)?,
+        GainMethod::Robust => robust_gain(linear, poles)?,
         GainMethod::Explicit { gain, .. } => {
             if !gain.iter().all(|v| v.is_finite()) {
                 return Err(Error::Placement(
@@ -106,6 +111,17 @@ pub fn state_feedback(
 pub fn closed_loop_poles(linear: &LinearTwip, k: &Matrix2x6<f64>) -> Result<Vec<Complex<f64>>> {
     let acl = linear.a - linear.b * k;
     eigenvalues(&DMatrix::from_column_slice(6, 6, acl.as_slice()))
+}
+
+fn robust_gain(linear: &LinearTwip, poles: &[Complex<f64>]) -> Result<Matrix2x6<f64>> {
+    let placed = crate::place::place(&linear.a_dyn(), &linear.b_dyn(), poles)?;
+    if placed.pole_error > crate::place::PLACEMENT_RTOL {
+        return Err(Error::Placement(format!(
+            "robust placement misses the poles by {:e} (relative; cond(X) = {:.3e})",
+            placed.pole_error, placed.cond_x
+        )));
+    }
+    Ok(Matrix2x6::from_iterator(placed.gain.iter().copied()))
 }
 
 fn decoupled_gain(
@@ -188,6 +204,8 @@ pub struct DesignSpec {
     pub observer_poles: Vec<Complex<f64>>,
     /// μ, k, δ and the switching function.
     pub tuning: IsmcTuning,
+    /// The LQR weights (Q 6×6, R 2×2) for [`ControllerKind::Lqr`]; `None` computes no LQR.
+    pub lqr: Option<(Matrix6<f64>, Matrix2<f64>)>,
 }
 
 /// The paper's controller poles (Section 5).
@@ -230,6 +248,7 @@ impl Default for DesignSpec {
             },
             observer_poles: paper_observer_poles(),
             tuning: IsmcTuning::default(),
+            lqr: None,
         }
     }
 }
@@ -251,6 +270,8 @@ pub struct Design {
     pub observer_design: ReducedOrderObserver,
     /// The ISMC for this design (its `kind` is [`ControllerKind::Ismc`]).
     pub ismc: Ismc,
+    /// The LQR solution for the spec's weights, if it has any.
+    pub lqr: Option<Lqr>,
 }
 
 impl Design {
@@ -271,6 +292,18 @@ impl Design {
             spec.tuning,
             ControllerKind::Ismc,
         )?;
+        let lqr = match &spec.lqr {
+            None => None,
+            Some((q, r)) => Some(
+                crate::lqr::lqr(
+                    &linear.a_dyn(),
+                    &linear.b_dyn(),
+                    &DMatrix::from_column_slice(6, 6, q.as_slice()),
+                    &DMatrix::from_column_slice(2, 2, r.as_slice()),
+                )
+                .map_err(|e| Error::input("lqr", e.to_string()))?,
+            ),
+        };
         Ok(Design {
             spec,
             twip,
@@ -279,26 +312,40 @@ impl Design {
             observer,
             observer_design,
             ismc,
+            lqr,
         })
     }
 
     /// The closed loop with the given controller on `plant`, with a disturbance and an
     /// observer input.
-    #[must_use]
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for [`ControllerKind::Lqr`] when the spec has no LQR weights.
     pub fn closed_loop(
         &self,
         kind: ControllerKind,
         plant: PlantSchedule,
         disturbance: Disturbance,
         observer_input: ObserverInput,
-    ) -> ClosedLoop {
-        ClosedLoop {
+    ) -> Result<ClosedLoop> {
+        let k_gain = match (kind, &self.lqr) {
+            (ControllerKind::Lqr, Some(l)) => Matrix2x6::from_iterator(l.k.iter().copied()),
+            (ControllerKind::Lqr, None) => {
+                return Err(Error::input("lqr", "the design has no LQR weights"));
+            }
+            _ => self.ismc.k_gain,
+        };
+        Ok(ClosedLoop {
             plant,
             observer: self.observer,
-            controller: Ismc { kind, ..self.ismc },
+            controller: Ismc {
+                kind,
+                k_gain,
+                ..self.ismc
+            },
             disturbance,
             observer_input,
-        }
+        })
     }
 }
 
@@ -327,6 +374,12 @@ pub struct DesignSummary {
     pub observer_poles: Vec<[f64; 2]>,
     /// G = (BᵀB)⁻¹Bᵀ (rows).
     pub g: Vec<Vec<f64>>,
+    /// The LQR gain (rows), when the design has LQR weights.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub k_lqr: Option<Vec<Vec<f64>>>,
+    /// eig(A − B·K_lqr) as [re, im], when the design has LQR weights.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lqr_poles: Option<Vec<[f64; 2]>>,
 }
 
 fn rows<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::RawStorage<f64, R, C>>(
@@ -364,6 +417,8 @@ impl Design {
             aq: rows(&self.observer.aq),
             observer_poles: pairs(&self.observer_design.achieved_poles),
             g: rows(&self.ismc.g),
+            k_lqr: self.lqr.as_ref().map(|l| rows(&l.k)),
+            lqr_poles: self.lqr.as_ref().map(|l| pairs(&l.closed_loop_poles)),
         })
     }
 }
@@ -408,6 +463,10 @@ impl DesignSummary {
         mat(&mut s, "Aq", &self.aq);
         poles(&mut s, "eig(Aq)", &self.observer_poles);
         mat(&mut s, "G = (B^T B)^-1 B^T", &self.g);
+        if let (Some(k), Some(p)) = (&self.k_lqr, &self.lqr_poles) {
+            mat(&mut s, "K_lqr (u = -K_lqr x)", k);
+            poles(&mut s, "eig(A - B K_lqr)", p);
+        }
         s
     }
 }

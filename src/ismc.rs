@@ -59,6 +59,9 @@ pub enum ControllerKind {
     /// u = −K·x̂ alone: the ISMC with its discontinuous part off. This is the paper's "LQR"
     /// baseline, which has "the same feedback gain matrix" (REPRODUCTION.md §3).
     StateFeedback,
+    /// u = −K_lqr·x̂ with K_lqr the optimal gain for the scenario's Q and R
+    /// ([`crate::lqr::lqr`]): a true LQR, with the same observer.
+    Lqr,
 }
 
 impl ControllerKind {
@@ -68,6 +71,7 @@ impl ControllerKind {
         match self {
             ControllerKind::Ismc => "ismc",
             ControllerKind::StateFeedback => "state_feedback",
+            ControllerKind::Lqr => "lqr",
         }
     }
 
@@ -77,6 +81,7 @@ impl ControllerKind {
         match self {
             ControllerKind::Ismc => "ISMC",
             ControllerKind::StateFeedback => "LQR",
+            ControllerKind::Lqr => "optimal LQR",
         }
     }
 }
@@ -211,7 +216,7 @@ impl Ismc {
         let s = self.g * xhat + z;
         let z_dot = -(self.ga * xhat + self.gb * uc);
         let u = match self.kind {
-            ControllerKind::StateFeedback => uc,
+            ControllerKind::StateFeedback | ControllerKind::Lqr => uc,
             ControllerKind::Ismc => {
                 let t = &self.tuning;
                 let phi = s.map(|si| t.switching.apply(si, t.delta));

@@ -46,7 +46,7 @@
 //!     left: vec![Term::sine(0.3, 1.0, 0.0)],
 //!     right: vec![Term::cosine(0.3, 1.0, 0.0)],
 //! };
-//! let cl = design.closed_loop(ControllerKind::Ismc, plant, disturbance, ObserverInput::Applied);
+//! let cl = design.closed_loop(ControllerKind::Ismc, plant, disturbance, ObserverInput::Applied)?;
 //! let config = SimConfig::new(1e-3, 20.0, State::new(0.1, 0.0, 0.2, 0.0, 0.3, 0.0))?;
 //! let run = simulate(&cl, &config, &mut ())?; // `()` keeps no trace; a Vec<Sample> keeps all
 //!
@@ -69,6 +69,7 @@ pub mod error;
 pub mod indices;
 pub mod ismc;
 pub mod linearize;
+pub mod lqr;
 pub mod model;
 pub mod observer;
 pub mod output;

@@ -64,24 +64,52 @@ fn real_block_diagonal(poles: &[Complex<f64>]) -> DMatrix<f64> {
     m
 }
 
+/// How L1 is computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ObserverGain {
+    /// L1 = (C1·A·F1 − Λ)·(C·A·F1)⁺ when C·A·F1 has full column rank (exact, and the TWIP's
+    /// case), the robust dual placement otherwise. The default.
+    #[default]
+    Auto,
+    /// Always the dual problem: L1ᵀ = place((C1·A·F1)ᵀ, (C·A·F1)ᵀ, poles) (Tits–Yang).
+    RobustDual,
+}
+
 impl ReducedOrderObserver {
-    /// Designs the observer for ẋ = A·x + B·u, y = C·x, with y1 = C1·x the part to estimate and
-    /// the observer poles `poles` (r of them, r = n − p).
-    ///
-    /// L1 solves L1·(C·A·F1) = C1·A·F1 − Λ, Λ a real matrix with eigenvalues `poles`, which is
-    /// exact whenever C·A·F1 has full column rank r (the TWIP's C·A·F1 = I). Other cases need
-    /// multi-output placement and are refused.
+    /// [`ReducedOrderObserver::design_with`] with [`ObserverGain::Auto`].
     ///
     /// # Errors
-    /// [`Error::Shape`] for inconsistent sizes or a pole count other than r;
-    /// [`Error::InvalidInput`] when [C; C1] is singular or an entry is not finite;
-    /// [`Error::Placement`] for bad poles, a rank-deficient C·A·F1, or an inaccurate result.
+    /// As [`ReducedOrderObserver::design_with`].
     pub fn design(
         a: &DMatrix<f64>,
         b: &DMatrix<f64>,
         c: &DMatrix<f64>,
         c1: &DMatrix<f64>,
         poles: &[Complex<f64>],
+    ) -> Result<Self> {
+        Self::design_with(a, b, c, c1, poles, ObserverGain::Auto)
+    }
+
+    /// Designs the observer for ẋ = A·x + B·u, y = C·x, with y1 = C1·x the part to estimate and
+    /// the observer poles `poles` (r of them, r = n − p).
+    ///
+    /// eig(Aq) = eig(C1·A·F1 − L1·C·A·F1) is placed at `poles`. Where C·A·F1 has full column
+    /// rank r (the TWIP's C·A·F1 = I), L1 solves L1·(C·A·F1) = C1·A·F1 − Λ exactly, Λ a real
+    /// matrix with eigenvalues `poles`; otherwise (or with [`ObserverGain::RobustDual`]) L1 comes
+    /// from the dual problem eig((C1·A·F1)ᵀ − (C·A·F1)ᵀ·L1ᵀ), placed robustly.
+    ///
+    /// # Errors
+    /// [`Error::Shape`] for inconsistent sizes or a pole count other than r;
+    /// [`Error::InvalidInput`] when [C; C1] is singular or an entry is not finite;
+    /// [`Error::Placement`] for bad poles, an unobservable pair (C·A·F1, C1·A·F1), or an
+    /// inaccurate result.
+    pub fn design_with(
+        a: &DMatrix<f64>,
+        b: &DMatrix<f64>,
+        c: &DMatrix<f64>,
+        c1: &DMatrix<f64>,
+        poles: &[Complex<f64>],
+        gain: ObserverGain,
     ) -> Result<Self> {
         let n = a.nrows();
         let p = c.nrows();
@@ -125,19 +153,20 @@ impl ReducedOrderObserver {
         let f1 = inv.columns(p, r).into_owned();
         let a11 = c1 * a * &f1;
         let a21 = c * a * &f1;
-        let rk = rank(&a21, RANK_RTOL);
-        if rk < r {
-            return Err(Error::Placement(format!(
-                "C·A·F1 has rank {rk} < {r}: the reduced-order observer gain needs multi-output \
-                 placement, which this design does not do"
-            )));
-        }
-        let lambda = real_block_diagonal(poles);
-        let pinv = a21
-            .clone()
-            .pseudo_inverse(1e-12)
-            .map_err(|e| Error::Numerical(format!("pseudo-inverse of C·A·F1: {e}")))?;
-        let l1 = (&a11 - lambda) * pinv;
+        let direct = gain == ObserverGain::Auto && rank(&a21, RANK_RTOL) == r;
+        let l1 = if direct {
+            let lambda = real_block_diagonal(poles);
+            let pinv = a21
+                .clone()
+                .pseudo_inverse(1e-12)
+                .map_err(|e| Error::Numerical(format!("pseudo-inverse of C·A·F1: {e}")))?;
+            (&a11 - lambda) * pinv
+        } else {
+            crate::place::place(&a11.transpose(), &a21.transpose(), poles)
+                .map_err(|e| Error::Placement(format!("observer (dual problem): {e}")))?
+                .gain
+                .transpose()
+        };
         let proj = c1 - &l1 * c;
         let aq = &proj * a * &f1;
         let bq = &proj * b;
@@ -281,6 +310,43 @@ mod tests {
             ReducedOrderObserver::design(&lin.a_dyn(), &lin.b_dyn(), &lin.c_dyn(), &c1, &poles)
                 .unwrap_err();
         assert!(err.to_string().contains("singular"), "{err}");
+    }
+
+    #[test]
+    fn dual_placement_gives_the_same_twip_gain() {
+        let twip = Twip::new(Params::default(), B4Sign::Physical).expect("valid");
+        let lin = LinearTwip::at_upright(&twip);
+        let poles = [-20.0, -18.0, -16.0].map(|p| Complex::new(p, 0.0));
+        let (a, b, c) = (lin.a_dyn(), lin.b_dyn(), lin.c_dyn());
+        let c1 = DMatrix::from_column_slice(3, 6, twip_c1().as_slice());
+        let direct = ReducedOrderObserver::design(&a, &b, &c, &c1, &poles).expect("direct");
+        let dual =
+            ReducedOrderObserver::design_with(&a, &b, &c, &c1, &poles, ObserverGain::RobustDual)
+                .expect("dual");
+        assert!(
+            (&direct.l1 - &dual.l1).amax() < 1e-9,
+            "{} vs {}",
+            direct.l1,
+            dual.l1
+        );
+    }
+
+    #[test]
+    fn observer_with_one_output_uses_the_dual_problem() {
+        // Double integrator measured in position: n = 2, p = 1, r = 1, C·A·F1 = 1 (direct) — and
+        // a triple integrator measured in position with C1 picking (x2, x3): C·A·F1 = [1, 0],
+        // rank 1 < r = 2, so only the dual placement can do it.
+        let a = DMatrix::from_row_slice(3, 3, &[0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]);
+        let b = DMatrix::from_row_slice(3, 1, &[0.0, 0.0, 1.0]);
+        let c = DMatrix::from_row_slice(1, 3, &[1.0, 0.0, 0.0]);
+        let c1 = DMatrix::from_row_slice(2, 3, &[0.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
+        let poles = [Complex::new(-4.0, 1.0), Complex::new(-4.0, -1.0)];
+        let obs = ReducedOrderObserver::design(&a, &b, &c, &c1, &poles).expect("dual placement");
+        assert!(
+            pole_mismatch(&poles, &obs.achieved_poles) < 1e-10,
+            "{:?}",
+            obs.achieved_poles
+        );
     }
 
     #[test]

@@ -54,6 +54,8 @@ pub enum PlacementKind {
     /// Decoupled sum/yaw placement (REPRODUCTION.md §2), with `yaw_poles`.
     #[default]
     Decoupled,
+    /// Robust MIMO placement of all six poles (Tits–Yang).
+    Robust,
     /// An explicit `gain`.
     Explicit,
 }
@@ -167,6 +169,71 @@ pub struct DisturbanceFile {
     pub right: Vec<TermFile>,
 }
 
+/// A weight matrix in the file: its diagonal as a list, or the full matrix as a list of rows.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(
+    untagged,
+    expecting = "a list of numbers (the diagonal) or a list of rows"
+)]
+pub enum WeightSpec {
+    /// The diagonal.
+    Diagonal(Vec<f64>),
+    /// The full matrix, row by row.
+    Full(Vec<Vec<f64>>),
+}
+
+impl WeightSpec {
+    fn matrix<const N: usize>(
+        &self,
+        key: &str,
+    ) -> std::result::Result<nalgebra::SMatrix<f64, N, N>, String> {
+        let mut m = nalgebra::SMatrix::<f64, N, N>::zeros();
+        match self {
+            WeightSpec::Diagonal(d) => {
+                if d.len() != N {
+                    return Err(format!(
+                        "{key}: {N} diagonal entries needed, {} given",
+                        d.len()
+                    ));
+                }
+                for (i, &v) in d.iter().enumerate() {
+                    m[(i, i)] = finite(&format!("{key}[{i}]"), v)?;
+                }
+            }
+            WeightSpec::Full(rows) => {
+                if rows.len() != N || rows.iter().any(|r| r.len() != N) {
+                    return Err(format!("{key}: {N} rows of {N} numbers needed"));
+                }
+                for (i, row) in rows.iter().enumerate() {
+                    for (j, &v) in row.iter().enumerate() {
+                        m[(i, j)] = finite(&format!("{key}[{i}][{j}]"), v)?;
+                    }
+                }
+            }
+        }
+        Ok(m)
+    }
+}
+
+/// The `[lqr]` table: the weights of the `lqr` controller.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LqrFile {
+    /// Q (6×6, symmetric ≥ 0): state weights; default the identity.
+    pub q: WeightSpec,
+    /// R (2×2, symmetric > 0): torque weights; default the identity.
+    pub r: WeightSpec,
+}
+
+impl Default for LqrFile {
+    fn default() -> Self {
+        LqrFile {
+            q: WeightSpec::Diagonal(vec![1.0; 6]),
+            r: WeightSpec::Diagonal(vec![1.0; 2]),
+        }
+    }
+}
+
 /// The `[variation]` table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -217,6 +284,8 @@ pub struct ScenarioFile {
     pub disturbance: DisturbanceFile,
     /// Change of the plant's parameters from the design's.
     pub variation: Option<VariationFile>,
+    /// Weights of the `lqr` controller.
+    pub lqr: Option<LqrFile>,
 }
 
 /// A validated scenario, ready to run.
@@ -389,6 +458,12 @@ impl ScenarioFile {
                 })?;
                 GainMethod::Decoupled { yaw_poles }
             }
+            PlacementKind::Robust => {
+                if d.gain.is_some() {
+                    return Err("design.gain is only read with placement = \"explicit\"".into());
+                }
+                GainMethod::Robust
+            }
             PlacementKind::Explicit => {
                 let rows = d
                     .gain
@@ -423,6 +498,13 @@ impl ScenarioFile {
             Error::InvalidInput { what, why } => format!("design.{what} = {why}"),
             other => format!("design: {other}"),
         })?;
+        let lqr = match (&self.lqr, self.controllers.contains(&ControllerKind::Lqr)) {
+            (None, false) => None,
+            (table, _) => {
+                let t = table.clone().unwrap_or_default();
+                Some((t.q.matrix::<6>("lqr.q")?, t.r.matrix::<2>("lqr.r")?))
+            }
+        };
         let spec = DesignSpec {
             params: self.plant,
             b4_sign: d.b4_sign,
@@ -430,6 +512,7 @@ impl ScenarioFile {
             method,
             observer_poles,
             tuning,
+            lqr,
         };
         let design = Design::new(spec).map_err(|e| format!("design: {e}"))?;
 
@@ -521,8 +604,11 @@ impl Scenario {
     }
 
     /// The closed loop for one controller.
-    #[must_use]
-    pub fn closed_loop(&self, kind: ControllerKind) -> ClosedLoop {
+    ///
+    /// # Errors
+    /// As [`Design::closed_loop`] (not for a scenario that validated: an `lqr` controller
+    /// always has weights).
+    pub fn closed_loop(&self, kind: ControllerKind) -> Result<ClosedLoop> {
         self.design.closed_loop(
             kind,
             self.plant,
@@ -540,6 +626,6 @@ impl Scenario {
         kind: ControllerKind,
         recorder: &mut R,
     ) -> Result<RunSummary> {
-        simulate(&self.closed_loop(kind), &self.sim, recorder)
+        simulate(&self.closed_loop(kind)?, &self.sim, recorder)
     }
 }

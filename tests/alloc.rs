@@ -1,16 +1,23 @@
 //! The closed-loop step allocates nothing on the heap: a counting global allocator sees no
-//! allocation during a whole run with a no-op recorder.
+//! allocation on the simulating thread during a whole run with a no-op recorder.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    // Per thread, so the test harness's own threads do not count.
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -31,10 +38,10 @@ fn closed_loop_run_allocates_nothing() {
         twip::ismc::ControllerKind::Ismc,
         twip::ismc::ControllerKind::StateFeedback,
     ] {
-        let cl = scenario.closed_loop(kind);
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let cl = scenario.closed_loop(kind).expect("no LQR needed");
+        let before = allocations();
         let summary = twip::simulate::simulate(&cl, &scenario.sim, &mut ()).expect("runs");
-        let after = ALLOCATIONS.load(Ordering::SeqCst);
+        let after = allocations();
         println!(
             "{}: {} steps, {} allocations",
             kind.name(),
@@ -45,7 +52,7 @@ fn closed_loop_run_allocates_nothing() {
         assert_eq!(after, before, "the run allocated");
     }
     // The counter works: a Vec allocates.
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = allocations();
     let v = std::hint::black_box(vec![1u8; 16]);
-    assert!(ALLOCATIONS.load(Ordering::SeqCst) > before && v.len() == 16);
+    assert!(allocations() > before && v.len() == 16);
 }

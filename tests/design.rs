@@ -196,12 +196,14 @@ fn observer_error_decays_at_the_observer_poles_rate() {
 #[test]
 fn sliding_variable_starts_at_zero() {
     let d = paper();
-    let cl = d.closed_loop(
-        twip::ismc::ControllerKind::Ismc,
-        twip::variation::PlantSchedule::fixed(d.spec.params, d.spec.b4_sign).expect("valid"),
-        twip::disturbance::Disturbance::none(),
-        twip::simulate::ObserverInput::Applied,
-    );
+    let cl = d
+        .closed_loop(
+            twip::ismc::ControllerKind::Ismc,
+            twip::variation::PlantSchedule::fixed(d.spec.params, d.spec.b4_sign).expect("valid"),
+            twip::disturbance::Disturbance::none(),
+            twip::simulate::ObserverInput::Applied,
+        )
+        .expect("no LQR needed");
     let s0 = cl.initial_state(&State::new(0.1, 0.0, 0.2, 0.0, 0.3, 0.0));
     let (_, sample) = cl.eval(0.0, &s0);
     println!("s(0) = {}", sample.s.transpose());

@@ -181,4 +181,14 @@ fn reproduction_md_check_values() {
         "continuous ITAE x1: δ = 0.01 → {d01:.3} (≈ 0.59); commanded input → {cmd:.3} (≈ 8.9)"
     );
     assert!(near(d01, 0.59) && near(cmd, 8.9));
+
+    // Robust (Tits–Yang) placement of all six poles mixes yaw with pitch: ITSE(x5) ≈ 0.098 in
+    // regulation (§2).
+    let robust = EMBEDDED_DECOUPLED[0]
+        .1
+        .replace("placement = \"decoupled\"", "placement = \"robust\"");
+    let robust = Scenario::from_toml(&robust, Path::new("r.toml")).expect("valid");
+    let x5 = itse_x(&robust, 2);
+    println!("robust placement: regulation ITSE x5 = {x5:.4} (≈ 0.098)");
+    assert!(near(x5, 0.098));
 }

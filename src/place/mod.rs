@@ -1,8 +1,14 @@
 //! Pole placement by state feedback: u = −K·x with eig(A − B·K) = the requested poles.
 //!
-//! This module holds the single-input placement (Ackermann's formula, exact and unique) and the
-//! checks shared by all placement methods: poles finite, complex poles with their conjugates,
-//! and a comparison of achieved with requested poles.
+//! - [`place`] / [`place_with`]: robust multi-input placement for any controllable (A, B)
+//!   (Tits–Yang, or KNV method 0), reporting the achieved poles and cond(X);
+//! - [`place_single_input`]: Ackermann's formula, exact and unique for one input;
+//! - the checks shared by both: poles finite, complex poles with their conjugates, and the
+//!   comparison of achieved with requested poles.
+
+mod robust;
+
+pub use robust::{PlaceMethod, PlaceOptions, Placement, place, place_with};
 
 use nalgebra::{Complex, DMatrix};
 
