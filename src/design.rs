@@ -335,17 +335,17 @@ impl Design {
             }
             _ => self.ismc.k_gain,
         };
-        Ok(ClosedLoop {
+        Ok(ClosedLoop::new(
             plant,
-            observer: self.observer,
-            controller: Ismc {
+            self.observer,
+            Ismc {
                 kind,
                 k_gain,
                 ..self.ismc
             },
             disturbance,
             observer_input,
-        })
+        ))
     }
 }
 

@@ -130,7 +130,7 @@ impl Disturbance {
     #[inline]
     #[must_use]
     pub fn at(&self, t: f64) -> Input {
-        let sum = |terms: &[Term]| terms.iter().map(|term| term.value(t)).sum::<f64>();
+        let sum = |terms: &[Term]| terms.iter().fold(0.0, |acc, term| acc + term.value(t));
         Input::new(sum(&self.left), sum(&self.right))
     }
 

@@ -208,6 +208,20 @@ impl Ismc {
         -(self.g * xhat0)
     }
 
+    /// u from its continuous part u_c = −K·x̂ and the sliding variable s (Eqs. 50–52).
+    #[inline]
+    #[must_use]
+    pub fn control_from(&self, uc: &Vector2<f64>, s: &Vector2<f64>) -> Input {
+        match self.kind {
+            ControllerKind::StateFeedback | ControllerKind::Lqr => *uc,
+            ControllerKind::Ismc => {
+                let t = &self.tuning;
+                let phi = s.map(|si| t.switching.apply(si, t.delta));
+                uc - self.gb_inv * (phi * t.mu + s * t.k)
+            }
+        }
+    }
+
     /// The control law at estimate x̂ and integral state z (Eqs. 45–52).
     #[inline]
     #[must_use]
@@ -215,14 +229,7 @@ impl Ismc {
         let uc = -(self.k_gain * xhat);
         let s = self.g * xhat + z;
         let z_dot = -(self.ga * xhat + self.gb * uc);
-        let u = match self.kind {
-            ControllerKind::StateFeedback | ControllerKind::Lqr => uc,
-            ControllerKind::Ismc => {
-                let t = &self.tuning;
-                let phi = s.map(|si| t.switching.apply(si, t.delta));
-                uc - self.gb_inv * (phi * t.mu + s * t.k)
-            }
-        };
+        let u = self.control_from(&uc, &s);
         ControlOutput { u, s, z_dot }
     }
 }

@@ -148,39 +148,40 @@ pub fn trace_row(s: &Sample) -> [f64; TRACE_WIDTH] {
     row
 }
 
-/// A [`Recorder`] that streams every `every`-th sample to a CSV file, in the shortest form that
-/// reads back to the same f64. Call [`TraceWriter::finish`] to put the file in place.
+/// A [`Recorder`] that streams every `every`-th sample to a CSV file, each float in the
+/// shortest form that reads back to the same f64 (zmij, a shortest round-trip formatter).
+/// Rows are formatted straight into a 1 MiB buffer that is written out whenever it fills, so
+/// memory stays constant however long the run. Call [`TraceWriter::finish`] to put the file in
+/// place.
 pub struct TraceWriter {
-    writer: csv::Writer<AtomicFile>,
+    file: AtomicFile,
     path: PathBuf,
     every: usize,
     count: usize,
+    line: Vec<u8>,
+    floats: zmij::Buffer,
 }
 
 impl TraceWriter {
     /// A writer for `path` keeping every `every`-th sample (1 = all).
     ///
     /// # Errors
-    /// [`Error::Io`] / [`Error::Csv`] when the file cannot be created; [`Error::InvalidInput`]
-    /// for `every` = 0.
+    /// [`Error::Io`] when the file cannot be created; [`Error::InvalidInput`] for `every` = 0.
     pub fn create(path: &Path, every: usize) -> Result<Self> {
         if every == 0 {
             return Err(Error::input("every", "must be at least 1"));
         }
-        let mut writer = csv::WriterBuilder::new()
-            .buffer_capacity(1 << 16)
-            .from_writer(AtomicFile::create(path)?);
-        writer
-            .write_record(TRACE_COLUMNS)
-            .map_err(|source| Error::Csv {
-                path: path.to_path_buf(),
-                source,
-            })?;
+        let mut file = AtomicFile::create(path)?;
+        let mut header = TRACE_COLUMNS.join(",");
+        header.push('\n');
+        file.write_all(header.as_bytes()).map_err(io_err(path))?;
         Ok(TraceWriter {
-            writer,
+            file,
             path: path.to_path_buf(),
             every,
             count: 0,
+            line: Vec::with_capacity(TRACE_CHUNK + TRACE_WIDTH * 32),
+            floats: zmij::Buffer::new(),
         })
     }
 
@@ -188,29 +189,37 @@ impl TraceWriter {
     ///
     /// # Errors
     /// [`Error::Io`].
-    pub fn finish(self) -> Result<()> {
-        let path = self.path;
-        self.writer
-            .into_inner()
-            .map_err(|e| Error::Io {
-                path: path.clone(),
-                source: std::io::Error::other(e.to_string()),
-            })?
-            .commit()
+    pub fn finish(mut self) -> Result<()> {
+        self.file
+            .write_all(&self.line)
+            .map_err(io_err(&self.path))?;
+        self.file.commit()
     }
 }
+
+/// The trace buffer is written out once it holds this many bytes.
+const TRACE_CHUNK: usize = 1 << 20;
 
 impl Recorder for TraceWriter {
     fn record(&mut self, sample: &Sample) -> Result<()> {
         let keep = self.count.is_multiple_of(self.every);
         self.count += 1;
         if keep {
-            self.writer
-                .serialize(trace_row(sample))
-                .map_err(|source| Error::Csv {
-                    path: self.path.clone(),
-                    source,
-                })?;
+            for (i, v) in trace_row(sample).iter().enumerate() {
+                if i > 0 {
+                    self.line.push(b',');
+                }
+                // Samples are finite (the simulator stops before a non-finite state).
+                self.line
+                    .extend_from_slice(self.floats.format(*v).as_bytes());
+            }
+            self.line.push(b'\n');
+            if self.line.len() >= TRACE_CHUNK {
+                self.file
+                    .write_all(&self.line)
+                    .map_err(io_err(&self.path))?;
+                self.line.clear();
+            }
         }
         Ok(())
     }

@@ -14,16 +14,15 @@
 
 use std::f64::consts::FRAC_PI_2;
 
-use nalgebra::{SVector, Vector2};
+use nalgebra::{Matrix6, SMatrix, SVector, Vector2, Vector6};
 use serde::{Deserialize, Serialize};
 
 use crate::disturbance::Disturbance;
 use crate::error::{Error, Result};
 use crate::indices::{ControlIndices, ErrorIndices, IndexAccumulator};
 use crate::ismc::Ismc;
-use crate::model::{Input, OUTPUTS, Output, Plant, State, X3};
+use crate::model::{Input, OUTPUTS, Output, State, X3};
 use crate::observer::TwipObserver;
-use crate::rk4::rk4_step;
 use crate::variation::PlantSchedule;
 
 /// The number of closed-loop states: plant 6, observer 3, integral 2.
@@ -43,18 +42,42 @@ pub enum ObserverInput {
 }
 
 /// Everything that defines the closed loop apart from the run's length and initial state.
+///
+/// Built by [`ClosedLoop::new`], which also precomputes the products the hot path needs
+/// (K·(F + F1·L1), G·F1, …), so that a stage evaluates u, ż and q̂' from y and q̂ directly.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClosedLoop {
-    /// The plant, possibly varying from the design parameters.
-    pub plant: PlantSchedule,
-    /// The observer, designed on the nominal linear model.
-    pub observer: TwipObserver,
-    /// The controller, designed on the nominal linear model.
-    pub controller: Ismc,
-    /// Disturbance torques added to the wheel torques.
-    pub disturbance: Disturbance,
-    /// The torque the observer sees.
-    pub observer_input: ObserverInput,
+    plant: PlantSchedule,
+    observer: TwipObserver,
+    controller: Ismc,
+    disturbance: Disturbance,
+    observer_input: ObserverInput,
+    fused: Fused,
+}
+
+/// Everything linear in (y, q̂) that a stage needs, as one matrix (x̂ = Fy·y + F1·q̂, Eq. 65):
+/// (u_c, s − z, ż + G·B·u_c, q̂' − Bq·u_obs) = M·(y, q̂), with the rows −K·[Fy F1], G·[Fy F1],
+/// −G·A·[Fy F1] and [Lq Aq].
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Fused {
+    m: SMatrix<f64, 9, 6>,
+}
+
+impl Fused {
+    fn new(o: &TwipObserver, c: &Ismc) -> Self {
+        let mut left = Matrix6::zeros();
+        left.fixed_view_mut::<2, 6>(0, 0).copy_from(&(-c.k_gain));
+        left.fixed_view_mut::<2, 6>(2, 0).copy_from(&c.g);
+        left.fixed_view_mut::<2, 6>(4, 0).copy_from(&(-c.ga));
+        let mut right = Matrix6::zeros();
+        right.fixed_view_mut::<6, 3>(0, 0).copy_from(&o.fy);
+        right.fixed_view_mut::<6, 3>(0, 3).copy_from(&o.f1);
+        let mut m = SMatrix::<f64, 9, 6>::zeros();
+        m.fixed_view_mut::<6, 6>(0, 0).copy_from(&(left * right));
+        m.fixed_view_mut::<3, 3>(6, 0).copy_from(&o.lq);
+        m.fixed_view_mut::<3, 3>(6, 3).copy_from(&o.aq);
+        Fused { m }
+    }
 }
 
 /// The signals of the loop at one instant.
@@ -85,6 +108,55 @@ fn split(state: &LoopState) -> (State, Output, Vector2<f64>) {
 }
 
 impl ClosedLoop {
+    /// The closed loop of `plant`, `observer` and `controller` under `disturbance`.
+    #[must_use]
+    pub fn new(
+        plant: PlantSchedule,
+        observer: TwipObserver,
+        controller: Ismc,
+        disturbance: Disturbance,
+        observer_input: ObserverInput,
+    ) -> Self {
+        ClosedLoop {
+            plant,
+            observer,
+            controller,
+            disturbance,
+            observer_input,
+            fused: Fused::new(&observer, &controller),
+        }
+    }
+
+    /// The plant (possibly varying from the design parameters).
+    #[must_use]
+    pub fn plant(&self) -> &PlantSchedule {
+        &self.plant
+    }
+
+    /// The observer, designed on the nominal linear model.
+    #[must_use]
+    pub fn observer(&self) -> &TwipObserver {
+        &self.observer
+    }
+
+    /// The controller, designed on the nominal linear model.
+    #[must_use]
+    pub fn controller(&self) -> &Ismc {
+        &self.controller
+    }
+
+    /// The disturbance torques added to the wheel torques.
+    #[must_use]
+    pub fn disturbance(&self) -> &Disturbance {
+        &self.disturbance
+    }
+
+    /// The torque the observer sees.
+    #[must_use]
+    pub fn observer_input(&self) -> ObserverInput {
+        self.observer_input
+    }
+
     /// The loop's initial state for plant state x0: q̂(0) = −L1·y(0), z(0) = −G·x̂(0).
     #[must_use]
     pub fn initial_state(&self, x0: &State) -> LoopState {
@@ -99,35 +171,99 @@ impl ClosedLoop {
         s
     }
 
-    /// The loop's derivative at (t, X), and the signals at that instant.
+    /// The loop's derivative at (t, X) for the disturbance d = d(t), and (u, s) there.
     #[inline]
-    #[must_use]
-    pub fn eval(&self, t: f64, state: &LoopState) -> (LoopState, Sample) {
+    fn deriv_with(&self, t: f64, state: &LoopState, d: &Input) -> (LoopState, Input, Vector2<f64>) {
         let (x, q, z) = split(state);
         let y = measure(&x);
-        let xhat = self.observer.estimate(&q, &y);
-        let out = self.controller.control(&xhat, &z);
-        let d = self.disturbance.at(t);
-        let applied = out.u + d;
+        let yq = Vector6::new(y[0], y[1], y[2], q[0], q[1], q[2]);
+        let v = self.fused.m * yq;
+        let uc = Vector2::new(v[0], v[1]);
+        let s = Vector2::new(v[2], v[3]) + z;
+        let z_dot = Vector2::new(v[4], v[5]) - self.controller.gb * uc;
+        let u = self.controller.control_from(&uc, &s);
+        let applied = u + d;
         let u_obs = match self.observer_input {
             ObserverInput::Applied => applied,
-            ObserverInput::Commanded => out.u,
+            ObserverInput::Commanded => u,
         };
-        let dx = self.plant.at(t).deriv(&x, &applied);
-        let dq = self.observer.deriv(&q, &u_obs, &y);
+        let dx = self.plant.deriv(t, &x, &applied);
+        // Eq. (63): q̂' = Aq·q̂ + Lq·y + Bq·u_obs.
+        let dq = Output::new(v[6], v[7], v[8]) + self.observer.bq * u_obs;
         let mut deriv = LoopState::zeros();
         deriv.fixed_rows_mut::<6>(0).copy_from(&dx);
         deriv.fixed_rows_mut::<3>(6).copy_from(&dq);
-        deriv.fixed_rows_mut::<2>(9).copy_from(&out.z_dot);
+        deriv.fixed_rows_mut::<2>(9).copy_from(&z_dot);
+        (deriv, u, s)
+    }
+
+    /// The loop's derivative at (t, X).
+    #[inline]
+    #[must_use]
+    pub fn deriv(&self, t: f64, state: &LoopState) -> LoopState {
+        self.deriv_with(t, state, &self.disturbance.at(t)).0
+    }
+
+    /// The loop's derivative at (t, X), and the signals at that instant.
+    #[must_use]
+    pub fn eval(&self, t: f64, state: &LoopState) -> (LoopState, Sample) {
+        let d = self.disturbance.at(t);
+        let (deriv, u, s) = self.deriv_with(t, state, &d);
+        let (x, q, _) = split(state);
+        let xhat = self.observer.estimate(&q, &measure(&x));
+        (
+            deriv,
+            Sample {
+                t,
+                x,
+                xhat,
+                u,
+                d,
+                s,
+            },
+        )
+    }
+
+    /// One RK4 step from (t, X): the state at t + dt and the signals at t. The first stage
+    /// doubles as the sample, and the disturbance is evaluated once per distinct stage time;
+    /// otherwise the same arithmetic as [`crate::rk4::rk4_step`] on [`ClosedLoop::deriv`].
+    /// Allocates nothing.
+    #[inline]
+    #[must_use]
+    pub fn advance(&self, t: f64, state: &LoopState, dt: f64) -> (LoopState, Sample) {
+        let (next, sample, _) = self.advance_with(t, t + dt, state, dt, &self.disturbance.at(t));
+        (next, sample)
+    }
+
+    /// [`ClosedLoop::advance`] with d(t) given, returning d(t_next) for the next step; t_next
+    /// is t + dt as the caller computes it from the step index.
+    #[inline]
+    fn advance_with(
+        &self,
+        t: f64,
+        t_next: f64,
+        state: &LoopState,
+        dt: f64,
+        d_now: &Input,
+    ) -> (LoopState, Sample, Input) {
+        let h = 0.5 * dt;
+        let (k1, u, s) = self.deriv_with(t, state, d_now);
+        let d_mid = self.disturbance.at(t + h);
+        let d_end = self.disturbance.at(t_next);
+        let k2 = self.deriv_with(t + h, &(state + k1 * h), &d_mid).0;
+        let k3 = self.deriv_with(t + h, &(state + k2 * h), &d_mid).0;
+        let k4 = self.deriv_with(t_next, &(state + k3 * dt), &d_end).0;
+        let next = state + (k1 + (k2 + k3) * 2.0 + k4) * (dt / 6.0);
+        let (x, q, _) = split(state);
         let sample = Sample {
             t,
             x,
-            xhat,
-            u: out.u,
-            d,
-            s: out.s,
+            xhat: self.observer.estimate(&q, &measure(&x)),
+            u,
+            d: *d_now,
+            s,
         };
-        (deriv, sample)
+        (next, sample, d_end)
     }
 }
 
@@ -281,12 +417,15 @@ pub fn simulate<R: Recorder + ?Sized>(
     let mut state = cl.initial_state(&config.x0);
     let mut outputs = IndexAccumulator::<3>::new();
     let mut estimation = IndexAccumulator::<3>::new();
-    let mut deriv = |t: f64, s: &LoopState| cl.eval(t, s).0;
     let mut outcome = Outcome::Completed;
     let mut t_last = 0.0;
+    let mut d = cl.disturbance.at(0.0);
     for k in 0..=config.steps {
         let t = k as f64 * dt;
-        let (_, sample) = cl.eval(t, &state);
+        // The last stage's d(t_(k+1)) is the next step's first.
+        let t_next = (k + 1) as f64 * dt;
+        let (next, sample, d_next) = cl.advance_with(t, t_next, &state, dt, &d);
+        d = d_next;
         recorder.record(&sample)?;
         let y = measure(&sample.x);
         outputs.push(t, &[-y[0], -y[1], -y[2]], &[sample.u[0], sample.u[1]]);
@@ -303,11 +442,8 @@ pub fn simulate<R: Recorder + ?Sized>(
         if k == config.steps {
             break;
         }
-        let next = rk4_step(&mut deriv, t, &state, dt);
         if !next.iter().all(|v| v.is_finite()) {
-            outcome = Outcome::NonFinite {
-                t: (k + 1) as f64 * dt,
-            };
+            outcome = Outcome::NonFinite { t: t_next };
             break;
         }
         state = next;

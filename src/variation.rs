@@ -1,7 +1,7 @@
 //! Parameter variation: the plant's parameters differ from the design's (the paper's Table 4).
 
 use crate::error::{Error, Result};
-use crate::model::{B4Sign, Twip};
+use crate::model::{B4Sign, Input, Plant, State, Twip};
 use crate::params::{PARAM_NAMES, Params};
 
 /// A change of the plant's parameters from the nominal (design) values.
@@ -151,6 +151,16 @@ impl PlantSchedule {
             self.end
         } else {
             Twip::from_valid(self.variation.apply(&self.nominal, rho), self.b4_sign)
+        }
+    }
+
+    /// ẋ = f(x, u) of the plant in force at time t (without copying it when it is fixed).
+    #[inline]
+    #[must_use]
+    pub fn deriv(&self, t: f64, x: &State, u: &Input) -> State {
+        match self.variation.ramp {
+            Some(r) if t < r => self.at(t).deriv(x, u),
+            _ => self.end.deriv(x, u),
         }
     }
 

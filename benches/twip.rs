@@ -1,0 +1,120 @@
+//! Criterion benchmarks on fixed inputs: the plant, the closed-loop step, a whole scenario,
+//! `twip paper` end to end, robust pole placement and the Riccati solve.
+//!
+//! `cargo bench` (release build); medians are in README.md with the machine.
+
+use std::hint::black_box;
+use std::path::Path;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use nalgebra::{Complex, DMatrix};
+use twip::batch::OutputOptions;
+use twip::ismc::ControllerKind;
+use twip::model::{Input, Plant, State};
+use twip::rk4::rk4_step;
+use twip::scenario::Scenario;
+use twip::simulate::{LoopState, simulate};
+
+fn continuous() -> Scenario {
+    Scenario::from_toml(
+        twip::paper::EMBEDDED_DECOUPLED[1].1,
+        Path::new("continuous.toml"),
+    )
+    .expect("shipped config")
+}
+
+fn model(c: &mut Criterion) {
+    let s = continuous();
+    let plant = s.design.twip;
+    let x = State::new(0.1, -0.2, 0.2, 0.3, 0.3, -0.1);
+    let u = Input::new(1.5, -0.7);
+    c.bench_function("plant derivative", |b| {
+        b.iter(|| plant.deriv(black_box(&x), black_box(&u)))
+    });
+    let cl = s.closed_loop(ControllerKind::Ismc).expect("loop");
+    let x0: LoopState = cl.initial_state(&s.sim.x0);
+    c.bench_function(
+        "closed-loop RK4 step (11 states, ISMC, with its sample)",
+        |b| b.iter(|| cl.advance(black_box(1.234), black_box(&x0), 1e-3)),
+    );
+    let reg = Scenario::from_toml(twip::paper::EMBEDDED_DECOUPLED[0].1, Path::new("r.toml"))
+        .expect("config");
+    let cl_reg = reg.closed_loop(ControllerKind::Ismc).expect("loop");
+    c.bench_function("closed-loop RK4 step (regulation: no disturbance)", |b| {
+        b.iter(|| cl_reg.advance(black_box(1.234), black_box(&x0), 1e-3))
+    });
+    let mut f = |t: f64, x: &LoopState| cl.deriv(t, x);
+    c.bench_function(
+        "closed-loop RK4 step (generic rk4_step on ClosedLoop::deriv)",
+        |b| b.iter(|| rk4_step(&mut f, black_box(1.234), black_box(&x0), 1e-3)),
+    );
+    let mut g = c.benchmark_group("scenario");
+    g.sample_size(20);
+    for kind in [ControllerKind::Ismc, ControllerKind::StateFeedback] {
+        let cl = s.closed_loop(kind).expect("loop");
+        g.bench_function(
+            format!("50 s continuous, dt = 1 ms, {}", kind.name()),
+            |b| b.iter(|| simulate(&cl, &s.sim, &mut ()).expect("runs")),
+        );
+    }
+    g.finish();
+}
+
+fn paper(c: &mut Criterion) {
+    let dir = std::env::temp_dir().join(format!("twip-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let scenarios = twip::paper::PaperDesign::Decoupled
+        .scenarios()
+        .expect("configs");
+    let mut g = c.benchmark_group("paper");
+    g.sample_size(10);
+    g.bench_function("twip paper, 8 runs, traces and tables written", |b| {
+        b.iter(|| {
+            let out = OutputOptions {
+                dir: Some(dir.clone()),
+                every: 1,
+            };
+            let r = twip::paper::run_paper(&scenarios, &out, "bench").expect("runs");
+            r.write(&dir).expect("write");
+        })
+    });
+    g.bench_function("twip paper, 8 runs, no output", |b| {
+        b.iter(|| {
+            let out = OutputOptions {
+                dir: None,
+                every: 1,
+            };
+            twip::paper::run_paper(&scenarios, &out, "bench").expect("runs")
+        })
+    });
+    g.finish();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn design(c: &mut Criterion) {
+    let s = continuous();
+    let (a, b) = (s.design.linear.a_dyn(), s.design.linear.b_dyn());
+    let poles = twip::design::paper_poles();
+    c.bench_function("place: TWIP 6×2, Tits–Yang", |bch| {
+        bch.iter(|| twip::place::place(black_box(&a), black_box(&b), &poles).expect("placed"))
+    });
+    // A fixed 12-state, 4-input system (entries from a simple deterministic sequence).
+    let n = 12;
+    let seq = |k: usize| (k as f64 * 1.618_034).sin();
+    let a12 = DMatrix::from_fn(n, n, |i, j| seq(i * n + j));
+    let b12 = DMatrix::from_fn(n, 4, |i, j| seq(1000 + i * 4 + j));
+    let p12: Vec<Complex<f64>> = (0..n)
+        .map(|k| Complex::new(-1.0 - 0.5 * k as f64, 0.0))
+        .collect();
+    c.bench_function("place: random 12×4, Tits–Yang", |bch| {
+        bch.iter(|| twip::place::place(black_box(&a12), black_box(&b12), &p12).expect("placed"))
+    });
+    let q = DMatrix::<f64>::identity(6, 6);
+    let r = DMatrix::<f64>::identity(2, 2);
+    c.bench_function("lqr: TWIP Riccati solve", |bch| {
+        bch.iter(|| twip::lqr::lqr(black_box(&a), black_box(&b), &q, &r).expect("solved"))
+    });
+}
+
+criterion_group!(benches, model, paper, design);
+criterion_main!(benches);
