@@ -3,6 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
+use rayon::prelude::*;
+
 use crate::error::{Error, Result};
 use crate::ismc::ControllerKind;
 use crate::output::{IndexRow, TraceWriter, index_rows, write_csv};
@@ -146,44 +148,15 @@ pub fn run_all_with_progress(
         .iter()
         .flat_map(|s| s.controllers.iter().map(move |&k| (s, k)))
         .collect();
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(jobs.len())
-        .max(1);
-    let next = std::sync::atomic::AtomicUsize::new(0);
     let finished = std::sync::atomic::AtomicUsize::new(0);
-    let mut results: Vec<Option<Result<RunResult>>> = (0..jobs.len()).map(|_| None).collect();
-    std::thread::scope(|scope| {
-        let handles: Vec<_> = (0..threads)
-            .map(|_| {
-                scope.spawn(|| {
-                    let mut done = Vec::new();
-                    loop {
-                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                        let Some(&(s, k)) = jobs.get(i) else { break };
-                        let r = run_one(s, k, out, probe_times);
-                        if let Ok(r) = &r {
-                            let n = finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                            progress(n + 1, jobs.len(), r);
-                        }
-                        done.push((i, r));
-                    }
-                    done
-                })
-            })
-            .collect();
-        for h in handles {
-            // A worker panicking would be a bug in this crate; report it as an error.
-            if let Ok(done) = h.join() {
-                for (i, r) in done {
-                    results[i] = Some(r);
-                }
-            }
-        }
-    });
-    let results: Vec<RunResult> = results
-        .into_iter()
-        .map(|r| r.unwrap_or_else(|| Err(Error::Numerical("a simulation worker panicked".into()))))
+    let results: Vec<RunResult> = jobs
+        .par_iter()
+        .map(|&(s, k)| {
+            let r = run_one(s, k, out, probe_times)?;
+            let n = finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            progress(n + 1, jobs.len(), &r);
+            Ok(r)
+        })
         .collect::<Result<_>>()?;
     if let Some(dir) = &out.dir {
         for s in scenarios {

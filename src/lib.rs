@@ -79,6 +79,7 @@ pub mod place;
 pub mod rk4;
 pub mod scenario;
 pub mod simulate;
+pub mod sweep;
 pub mod variation;
 
 pub use error::{Error, Result};

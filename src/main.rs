@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand, ValueEnum};
 
 use twip::batch::{OutputOptions, RunResult, run_all_with_progress};
+use twip::ismc::ControllerKind;
 use twip::output::index_rows;
 use twip::paper::load_dir;
 use twip::scenario::Scenario;
@@ -63,6 +64,49 @@ enum Command {
         /// Keep every N-th sample in the traces.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
         every: u64,
+    },
+    /// Run one scenario over a grid of values and/or Monte-Carlo samples, in parallel; or
+    /// bisect for the value at which each controller stops holding.
+    Sweep {
+        /// The scenario file.
+        file: PathBuf,
+        /// A swept key: KEY=START:STOP:N or KEY=V1,V2,… (e.g. variation.scale=1.0:1.8:17,
+        /// design.delta=0.05,0.1,0.2). Repeat for a grid.
+        #[arg(long = "set", value_name = "KEY=VALUES")]
+        axes: Vec<String>,
+        /// Draw N Monte-Carlo samples of the plant parameters at each grid point.
+        #[arg(long, value_name = "N")]
+        monte_carlo: Option<usize>,
+        /// The factor distribution: uniform:W (1 + W·U(−1, 1)) or normal:SIGMA.
+        #[arg(long, default_value = "uniform:0.1")]
+        spread: String,
+        /// The base seed; sample i uses a generator seeded from (seed, i).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// The parameters perturbed, comma-separated (default: all but g).
+        #[arg(long, value_delimiter = ',')]
+        perturb: Option<Vec<String>>,
+        /// Bisect this key for the value at which each controller stops holding.
+        #[arg(long, value_name = "KEY", conflicts_with_all = ["axes", "monte_carlo"])]
+        find_limit: Option<String>,
+        /// Start of the bisection range (expected to hold).
+        #[arg(long, default_value_t = 1.0, requires = "find_limit")]
+        from: f64,
+        /// End of the bisection range (expected to fail).
+        #[arg(long, default_value_t = 2.0, requires = "find_limit")]
+        to: f64,
+        /// Bisection tolerance on the key.
+        #[arg(long, default_value_t = 1e-3, requires = "find_limit")]
+        tolerance: f64,
+        /// Controllers to run, comma-separated (default: the scenario's).
+        #[arg(long, value_delimiter = ',')]
+        controllers: Option<Vec<String>>,
+        /// Run only every N-th point from K (K/N), for batch systems.
+        #[arg(long, value_name = "K/N")]
+        shard: Option<String>,
+        /// Output folder.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
     },
     /// Print the linear model and the design (A, B, eigenvalues, ranks, K, L1, Aq, G).
     Design {
@@ -174,6 +218,131 @@ fn cmd_paper(
     Ok(text)
 }
 
+#[allow(clippy::too_many_arguments)]
+fn cmd_sweep(
+    file: &Path,
+    axes: &[String],
+    monte_carlo: Option<usize>,
+    spread: &str,
+    seed: u64,
+    perturb: Option<&[String]>,
+    find_limit: Option<&str>,
+    range: (f64, f64, f64),
+    controllers: Option<&[String]>,
+    shard: Option<&str>,
+    out: &Path,
+) -> Result<String> {
+    use twip::sweep::{self, Axis, MonteCarlo, Shard, Spread, SweepSpec};
+    let base = Scenario::load(file)?;
+    let controllers = match controllers {
+        None => None,
+        Some(names) => Some(
+            names
+                .iter()
+                .map(|n| {
+                    [
+                        ControllerKind::Ismc,
+                        ControllerKind::StateFeedback,
+                        ControllerKind::Lqr,
+                    ]
+                    .into_iter()
+                    .find(|k| k.name() == n.trim())
+                    .ok_or_else(|| Error::InvalidInput {
+                        what: "--controllers".into(),
+                        why: format!(
+                            "unknown controller `{n}`; expected ismc, state_feedback or lqr"
+                        ),
+                    })
+                })
+                .collect::<Result<Vec<_>>>()?,
+        ),
+    };
+    let mut text = String::new();
+    if let Some(key) = find_limit {
+        let kinds = controllers.unwrap_or_else(|| base.controllers.clone());
+        let (from, to, tol) = range;
+        let limits: Vec<sweep::Limit> = kinds
+            .iter()
+            .map(|&k| sweep::find_limit(&base, k, key, from, to, tol))
+            .collect::<Result<_>>()?;
+        for l in &limits {
+            let _ = writeln!(text, "{l} ({} runs)", l.evaluations);
+        }
+        return Ok(text);
+    }
+    let parameters = match perturb {
+        None => twip::variation::Variation::all_but_g(2.0)
+            .factors
+            .map(|f| f != 1.0),
+        Some(names) => twip::variation::Variation::select(names)?,
+    };
+    let spec = SweepSpec {
+        axes: axes.iter().map(|a| Axis::parse(a)).collect::<Result<_>>()?,
+        monte_carlo: match monte_carlo {
+            None => None,
+            Some(samples) => Some(MonteCarlo {
+                samples,
+                spread: Spread::parse(spread)?,
+                seed,
+                parameters,
+            }),
+        },
+        shard: shard.map(Shard::parse).transpose()?.unwrap_or(Shard::all()),
+        controllers,
+    };
+    let bar = if std::io::stderr().is_terminal() {
+        indicatif::ProgressBar::new(0)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let rows = sweep::run_sweep(&base, &spec, &|done, total| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    })?;
+    bar.finish_and_clear();
+    let dir = out.join(&base.name);
+    std::fs::create_dir_all(&dir).map_err(|source| Error::Io {
+        path: dir.clone(),
+        source,
+    })?;
+    let name = if spec.shard.count > 1 {
+        format!("sweep_shard{}of{}.csv", spec.shard.index, spec.shard.count)
+    } else {
+        "sweep.csv".to_string()
+    };
+    let path = dir.join(name);
+    sweep::write_csv(&path, &spec, &rows)?;
+    let _ = writeln!(
+        text,
+        "{} points × {} controller(s): {} runs",
+        sweep::point_count(&spec),
+        rows.iter()
+            .map(|r| r.controller)
+            .collect::<std::collections::HashSet<_>>()
+            .len(),
+        rows.len()
+    );
+    for s in sweep::summarize(&rows) {
+        let _ = writeln!(
+            text,
+            "{:<15} holds in {}/{} runs ({:.1} %), fell in {}{}{}",
+            s.controller.name(),
+            s.held,
+            s.runs,
+            100.0 * s.held as f64 / s.runs.max(1) as f64,
+            s.fell,
+            s.worst.map_or(String::new(), |(p, v)| format!(
+                "; worst ITAE sum {v:.4} at point {p}"
+            )),
+            s.earliest_fall.map_or(String::new(), |(p, t)| format!(
+                "; earliest fall t = {t:.3} s at point {p}"
+            )),
+        );
+    }
+    let _ = writeln!(text, "wrote {}", path.display());
+    Ok(text)
+}
+
 fn cmd_design(file: Option<&Path>, json: bool) -> Result<String> {
     let design = match file {
         Some(f) => Scenario::load(f)?.design,
@@ -200,6 +369,33 @@ fn main() -> ExitCode {
             every,
         } => cmd_paper(out, *design, configs.as_deref(), *every),
         Command::Design { file, json } => cmd_design(file.as_deref(), *json),
+        Command::Sweep {
+            file,
+            axes,
+            monte_carlo,
+            spread,
+            seed,
+            perturb,
+            find_limit,
+            from,
+            to,
+            tolerance,
+            controllers,
+            shard,
+            out,
+        } => cmd_sweep(
+            file,
+            axes,
+            *monte_carlo,
+            spread,
+            *seed,
+            perturb.as_deref(),
+            find_limit.as_deref(),
+            (*from, *to, *tolerance),
+            controllers.as_deref(),
+            shard.as_deref(),
+            out,
+        ),
     };
     match result {
         Ok(text) => {

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use crate::batch::{OutputOptions, RunResult, find, run_all_with_progress};
+use crate::batch::{OutputOptions, RunResult, find, run_all, run_all_with_progress};
 use crate::error::{Error, Result};
 use crate::ismc::ControllerKind;
 use crate::model::{OUTPUT_NAMES, X1, X5};
@@ -211,11 +211,30 @@ pub struct Claim {
     pub held: bool,
 }
 
+/// Table 4 taken just inside the stability edge of the state-feedback loop (REPRODUCTION.md
+/// §7): the scale found by bisection, and both controllers run there.
+#[derive(Debug, Clone)]
+pub struct EdgeTable {
+    /// The bisection's result.
+    pub limit: crate::sweep::Limit,
+    /// The `variation.scale` used: the largest value found to hold.
+    pub scale: f64,
+    /// Table 4's cells beside ours at that scale.
+    pub comparisons: Vec<Comparison>,
+    /// The runs (ISMC, state feedback).
+    pub runs: Vec<RunResult>,
+}
+
+/// The tolerance of the edge search on `variation.scale`.
+pub const EDGE_TOLERANCE: f64 = 0.002;
+
 /// Everything `twip paper` reports.
 #[derive(Debug, Clone)]
 pub struct PaperReport {
     /// Every cell of Tables 2–4 beside ours.
     pub comparisons: Vec<Comparison>,
+    /// Table 4 at the state-feedback loop's edge, when the literal run is past it.
+    pub edge: Option<EdgeTable>,
     /// The claims of the text.
     pub claims: Vec<Claim>,
     /// The runs behind them.
@@ -300,7 +319,15 @@ pub fn run_paper_with_progress(
             }
         }
     }
-    let runs = run_all_with_progress(scenarios, out, &[STEADY_PROBE], progress)?;
+    let parameter = scenarios
+        .iter()
+        .find(|s| s.name == "parameter")
+        .ok_or_else(|| Error::input("scenarios", "the paper scenario `parameter` is missing"))?;
+    let (runs, edge) = rayon::join(
+        || run_all_with_progress(scenarios, out, &[STEADY_PROBE], progress),
+        || edge_table(parameter),
+    );
+    let (runs, edge) = (runs?, edge?);
     let get = |scenario: &str, kind| {
         find(&runs, scenario, kind)
             .ok_or_else(|| Error::input("scenarios", format!("{scenario} was not run")))
@@ -401,12 +428,144 @@ pub fn run_paper_with_progress(
         ours,
         held,
     });
+    if let Some(e) = &edge {
+        let ti = max_settling(&e.runs[0].summary.outputs);
+        let ts = max_settling(&e.runs[1].summary.outputs);
+        let (ours, held) = match (ti, ts) {
+            (Some(a), Some(b)) => (
+                format!(
+                    "at scale {:.3}: ISMC settled by {a:.2} s, \"LQR\" by {b:.2} s: ×{:.1}",
+                    e.scale,
+                    b / a
+                ),
+                b / a >= 5.0,
+            ),
+            _ => (
+                format!(
+                    "at scale {:.3}: ISMC by {}, \"LQR\" by {}",
+                    e.scale,
+                    fmt_time(ti),
+                    fmt_time(ts)
+                ),
+                false,
+            ),
+        };
+        claims.push(Claim {
+            text: "parameter variation at the \"LQR\" loop's edge: ISMC settles five times faster"
+                .into(),
+            ours,
+            held,
+        });
+    }
     Ok(PaperReport {
         comparisons,
+        edge,
         claims,
         runs,
         design_label: design_label.to_string(),
     })
+}
+
+/// Bisects `variation.scale` of the parameter scenario between 1 and its own scale for the
+/// edge of the state-feedback loop, and runs Table 4 there. `None` when the literal scale
+/// already holds or the loop fails even without variation.
+fn edge_table(parameter: &Scenario) -> Result<Option<EdgeTable>> {
+    let literal = parameter
+        .plant
+        .variation()
+        .factors
+        .iter()
+        .copied()
+        .fold(1.0f64, f64::max);
+    if literal <= 1.0 {
+        return Ok(None);
+    }
+    let limit = crate::sweep::find_limit(
+        parameter,
+        ControllerKind::StateFeedback,
+        "variation.scale",
+        1.0,
+        literal,
+        EDGE_TOLERANCE,
+    )?;
+    let crate::sweep::LimitFinding::Edge { holds: scale, .. } = limit.finding else {
+        return Ok(None);
+    };
+    let at_edge = crate::sweep::with_overrides(parameter, &[("variation.scale".into(), scale)])?;
+    let runs = run_all(
+        std::slice::from_ref(&at_edge),
+        &OutputOptions {
+            dir: None,
+            every: 1,
+        },
+        &[],
+    )?;
+    let mut comparisons = Vec::new();
+    for cell in paper_cells().into_iter().filter(|c| c.table == 4) {
+        let run = find(&runs, "parameter", cell.controller)
+            .ok_or_else(|| Error::input("scenarios", "parameter was not run at the edge"))?;
+        let ours = value(run, cell.index, cell.output);
+        comparisons.push(Comparison {
+            cell,
+            ours,
+            ratio: ours.map(|v| v / cell.paper),
+            outcome: run.summary.outcome,
+        });
+    }
+    let runs = [ControllerKind::Ismc, ControllerKind::StateFeedback]
+        .iter()
+        .filter_map(|&k| find(&runs, "parameter", k).cloned())
+        .collect();
+    Ok(Some(EdgeTable {
+        limit,
+        scale,
+        comparisons,
+        runs,
+    }))
+}
+
+/// One table of the paper beside ours, as Markdown.
+fn render_table(s: &mut String, title: &str, cells: &[&Comparison]) {
+    let _ = writeln!(s, "### {title}\n");
+    let _ = writeln!(
+        s,
+        "| index | control | x1 paper | x1 ours | ratio | x3 paper | x3 ours | ratio | x5 paper | x5 ours | ratio |"
+    );
+    let _ = writeln!(s, "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for index in [IndexKind::Itse, IndexKind::Itae] {
+        for kind in [ControllerKind::Ismc, ControllerKind::StateFeedback] {
+            let _ = write!(
+                s,
+                "| {} | {} |",
+                index.name().to_uppercase(),
+                kind.paper_label()
+            );
+            for c in cells
+                .iter()
+                .filter(|c| c.cell.index == index && c.cell.controller == kind)
+            {
+                let (ours, ratio) = match (c.ours, c.ratio) {
+                    (Some(v), Some(r)) => (format!("{v:.4}"), format!("{r:.2}")),
+                    _ => ("fell".into(), "–".into()),
+                };
+                let _ = write!(s, " {:.3} | {ours} | {ratio} |", c.cell.paper);
+            }
+            s.push('\n');
+        }
+    }
+    let falls: std::collections::BTreeSet<String> = cells
+        .iter()
+        .filter(|c| !c.outcome.completed())
+        .map(|c| format!("{}: {}", c.cell.controller.paper_label(), c.outcome))
+        .collect();
+    if !falls.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nOur runs: {}.",
+            falls.into_iter().collect::<Vec<_>>().join("; ")
+        );
+    }
+    s.push('\n');
 }
 
 /// One row of `paper_tables.csv`.
@@ -430,23 +589,51 @@ pub struct PaperTableRow {
     pub ratio: String,
 }
 
+/// The CSV rows of a set of comparisons.
+fn table_rows(comparisons: &[Comparison]) -> Vec<PaperTableRow> {
+    comparisons
+        .iter()
+        .map(|c| PaperTableRow {
+            table: c.cell.table,
+            scenario: c.cell.scenario.to_string(),
+            index: c.cell.index.name().to_string(),
+            controller: c.cell.controller.name().to_string(),
+            output: OUTPUT_NAMES[c.cell.output].to_string(),
+            paper: c.cell.paper,
+            ours: c.ours.map_or("fell".into(), |v| v.to_string()),
+            ratio: c.ratio.map_or(String::new(), |r| r.to_string()),
+        })
+        .collect()
+}
+
+/// One row of `paper_table4_edge.csv`: a `paper_tables.csv` row with the scale used.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EdgeRow {
+    /// The `variation.scale` of the run.
+    pub scale: f64,
+    /// 4.
+    pub table: u8,
+    /// `parameter`.
+    pub scenario: String,
+    /// `itse` or `itae`.
+    pub index: String,
+    /// `ismc` or `state_feedback`.
+    pub controller: String,
+    /// `x1`, `x3` or `x5`.
+    pub output: String,
+    /// The printed value.
+    pub paper: f64,
+    /// Our value, or `fell`.
+    pub ours: String,
+    /// ours / paper.
+    pub ratio: String,
+}
+
 impl PaperReport {
     /// The rows of `paper_tables.csv`.
     #[must_use]
     pub fn table_rows(&self) -> Vec<PaperTableRow> {
-        self.comparisons
-            .iter()
-            .map(|c| PaperTableRow {
-                table: c.cell.table,
-                scenario: c.cell.scenario.to_string(),
-                index: c.cell.index.name().to_string(),
-                controller: c.cell.controller.name().to_string(),
-                output: OUTPUT_NAMES[c.cell.output].to_string(),
-                paper: c.cell.paper,
-                ours: c.ours.map_or("fell".into(), |v| v.to_string()),
-                ratio: c.ratio.map_or(String::new(), |r| r.to_string()),
-            })
-            .collect()
+        table_rows(&self.comparisons)
     }
 
     /// The tables and claims as Markdown (also readable on a terminal).
@@ -469,44 +656,24 @@ impl PaperReport {
         ];
         let _ = writeln!(s, "Design: {}\n", self.design_label);
         for (table, title) in titles {
-            let _ = writeln!(s, "### {title}\n");
-            let _ = writeln!(
-                s,
-                "| index | control | x1 paper | x1 ours | ratio | x3 paper | x3 ours | ratio | x5 paper | x5 ours | ratio |"
-            );
-            let _ = writeln!(s, "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
-            for index in [IndexKind::Itse, IndexKind::Itae] {
-                for kind in [ControllerKind::Ismc, ControllerKind::StateFeedback] {
-                    let _ = write!(
-                        s,
-                        "| {} | {} |",
-                        index.name().to_uppercase(),
-                        kind.paper_label()
-                    );
-                    for c in self.comparisons.iter().filter(|c| {
-                        c.cell.table == table && c.cell.index == index && c.cell.controller == kind
-                    }) {
-                        let (ours, ratio) = match (c.ours, c.ratio) {
-                            (Some(v), Some(r)) => (format!("{v:.4}"), format!("{r:.2}")),
-                            _ => ("fell".into(), "–".into()),
-                        };
-                        let _ = write!(s, " {:.3} | {ours} | {ratio} |", c.cell.paper);
-                    }
-                    s.push('\n');
-                }
-            }
-            let falls: Vec<String> = self
+            let cells: Vec<&Comparison> = self
                 .comparisons
                 .iter()
-                .filter(|c| c.cell.table == table && !c.outcome.completed())
-                .map(|c| format!("{}: {}", c.cell.controller.paper_label(), c.outcome))
-                .collect::<std::collections::BTreeSet<_>>()
-                .into_iter()
+                .filter(|c| c.cell.table == table)
                 .collect();
-            if !falls.is_empty() {
-                let _ = writeln!(s, "\nOur runs: {}.", falls.join("; "));
-            }
-            s.push('\n');
+            render_table(&mut s, title, &cells);
+        }
+        if let Some(e) = &self.edge {
+            let title = format!(
+                "Table 4 at the \"LQR\" loop's edge: plant at {:.3} × the design parameters",
+                e.scale
+            );
+            render_table(&mut s, &title, &e.comparisons.iter().collect::<Vec<_>>());
+            let _ = writeln!(
+                s,
+                "Found by bisection on `variation.scale` ({} runs): {}.\n",
+                e.limit.evaluations, e.limit
+            );
         }
         let _ = writeln!(s, "### Claims of the text\n");
         let _ = writeln!(s, "| claim | ours | verdict |");
@@ -531,6 +698,26 @@ impl PaperReport {
         let csv = dir.join("paper_tables.csv");
         let md = dir.join("paper_tables.md");
         write_csv(&csv, &self.table_rows())?;
+        let mut written = vec![csv.clone()];
+        if let Some(e) = &self.edge {
+            let edge_csv = dir.join("paper_table4_edge.csv");
+            let rows: Vec<EdgeRow> = table_rows(&e.comparisons)
+                .into_iter()
+                .map(|r| EdgeRow {
+                    scale: e.scale,
+                    table: r.table,
+                    scenario: r.scenario,
+                    index: r.index,
+                    controller: r.controller,
+                    output: r.output,
+                    paper: r.paper,
+                    ours: r.ours,
+                    ratio: r.ratio,
+                })
+                .collect();
+            write_csv(&edge_csv, &rows)?;
+            written.push(edge_csv);
+        }
         write_text(
             &md,
             &format!(
@@ -538,6 +725,7 @@ impl PaperReport {
                 self.to_markdown()
             ),
         )?;
-        Ok(vec![csv, md])
+        written.push(md);
+        Ok(written)
     }
 }

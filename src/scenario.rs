@@ -297,6 +297,8 @@ pub struct Scenario {
     pub description: String,
     /// Where it came from (a path, or `<embedded:NAME>`).
     pub origin: PathBuf,
+    /// The TOML text it was built from (sweeps rebuild it with keys overridden).
+    pub source: String,
     /// The controllers to run.
     pub controllers: Vec<ControllerKind>,
     /// The computed design.
@@ -542,13 +544,14 @@ impl ScenarioFile {
             None => Variation::none(),
             Some(v) => {
                 let selected = Variation::select(&v.parameters).map_err(|e| e.to_string())?;
-                let variation = Variation {
-                    scale: finite("variation.scale", v.scale)?,
-                    selected,
-                    ramp: match v.ramp {
-                        Some(r) => Some(finite("variation.ramp", r)?),
-                        None => None,
-                    },
+                let scale = finite("variation.scale", v.scale)?;
+                if scale <= 0.0 {
+                    return Err(format!("variation.scale = {scale} must be > 0"));
+                }
+                let mut variation = Variation::scaled(scale, &selected);
+                variation.ramp = match v.ramp {
+                    Some(r) => Some(finite("variation.ramp", r)?),
+                    None => None,
                 };
                 variation.validate().map_err(|e| e.to_string())?;
                 variation
@@ -560,6 +563,7 @@ impl ScenarioFile {
             name,
             description: self.description.clone().unwrap_or_default(),
             origin: origin.to_path_buf(),
+            source: String::new(),
             controllers: self.controllers.clone(),
             design,
             plant,
@@ -582,6 +586,21 @@ impl Scenario {
             message,
         };
         let file = ScenarioFile::parse(text).map_err(wrap)?;
+        let mut scenario = Self::from_file(&file, origin)?;
+        scenario.source = text.to_string();
+        Ok(scenario)
+    }
+
+    /// Validates an already parsed file; `origin` names it in errors, and its file stem is
+    /// the default name.
+    ///
+    /// # Errors
+    /// [`Error::Scenario`] with the origin and a message naming the key.
+    pub fn from_file(file: &ScenarioFile, origin: &Path) -> Result<Self> {
+        let wrap = |message: String| Error::Scenario {
+            path: origin.to_path_buf(),
+            message,
+        };
         let stem = origin
             .file_stem()
             .and_then(|s| s.to_str())

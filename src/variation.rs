@@ -6,14 +6,12 @@ use crate::params::{PARAM_NAMES, Params};
 
 /// A change of the plant's parameters from the nominal (design) values.
 ///
-/// Each selected parameter becomes `nominal · (1 + (scale − 1)·ρ(t))` with ρ(t) = min(t/ramp, 1)
-/// (ρ = 1 from the start when there is no ramp).
+/// Parameter i becomes `nominal_i · (1 + (f_i − 1)·ρ(t))` with f_i its final factor and
+/// ρ(t) = min(t/ramp, 1) (ρ = 1 from the start when there is no ramp).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Variation {
-    /// The factor applied to the selected parameters once the ramp is over (1.45 for +45 %).
-    pub scale: f64,
-    /// Which parameters are scaled, in the order of [`PARAM_NAMES`].
-    pub selected: [bool; 11],
+    /// The final factor of each parameter, in the order of [`PARAM_NAMES`] (1 = unchanged).
+    pub factors: [f64; 11],
     /// Ramp time [s]: `None` for a step change at t = 0.
     pub ramp: Option<f64>,
 }
@@ -23,8 +21,16 @@ impl Variation {
     #[must_use]
     pub fn none() -> Self {
         Variation {
-            scale: 1.0,
-            selected: [false; 11],
+            factors: [1.0; 11],
+            ramp: None,
+        }
+    }
+
+    /// The `selected` parameters scaled by `scale` at t = 0, the others unchanged.
+    #[must_use]
+    pub fn scaled(scale: f64, selected: &[bool; 11]) -> Self {
+        Variation {
+            factors: selected.map(|on| if on { scale } else { 1.0 }),
             ramp: None,
         }
     }
@@ -34,11 +40,7 @@ impl Variation {
     pub fn all_but_g(scale: f64) -> Self {
         let mut selected = [true; 11];
         selected[10] = false;
-        Variation {
-            scale,
-            selected,
-            ramp: None,
-        }
+        Self::scaled(scale, &selected)
     }
 
     /// The selection from parameter names.
@@ -62,16 +64,18 @@ impl Variation {
         Ok(selected)
     }
 
-    /// Checks that the scale is finite and positive and the ramp, if any, positive.
+    /// Checks that every factor is finite and positive and the ramp, if any, positive.
     ///
     /// # Errors
-    /// [`Error::InvalidInput`] naming the field.
+    /// [`Error::InvalidInput`] naming the parameter or the ramp.
     pub fn validate(&self) -> Result<()> {
-        if !(self.scale.is_finite() && self.scale > 0.0) {
-            return Err(Error::input(
-                "variation.scale",
-                format!("{} must be > 0", self.scale),
-            ));
+        for (name, f) in PARAM_NAMES.iter().zip(self.factors) {
+            if !(f.is_finite() && f > 0.0) {
+                return Err(Error::input(
+                    format!("variation factor of {name}"),
+                    format!("{f} must be > 0"),
+                ));
+            }
         }
         if let Some(r) = self.ramp
             && !(r.is_finite() && r > 0.0)
@@ -94,12 +98,9 @@ impl Variation {
     /// The parameters at progress ρ.
     #[must_use]
     pub fn apply(&self, nominal: &Params, rho: f64) -> Params {
-        let factor = 1.0 + (self.scale - 1.0) * rho;
         let mut v = nominal.to_array();
-        for (x, &on) in v.iter_mut().zip(&self.selected) {
-            if on {
-                *x *= factor;
-            }
+        for (x, f) in v.iter_mut().zip(self.factors) {
+            *x *= 1.0 + (f - 1.0) * rho;
         }
         Params::from_array(v)
     }

@@ -129,10 +129,22 @@ fn parameter_case_outcome_as_measured() {
         }
         other => panic!("state feedback should fall at +45 %, got {other}"),
     }
-    // The paper's claims: observer and output settling hold, the five-fold claim does not.
+    // The paper's claims: observer and output settling hold, the five-fold claim does not at
+    // +45 % (the "LQR" loop falls) but does just inside the "LQR" loop's edge.
     let held: Vec<bool> = r.claims.iter().map(|c| c.held).collect();
     println!("claims held: {held:?}");
-    assert_eq!(held, [true, true, true, false, false]);
+    assert_eq!(held, [true, true, true, false, false, true]);
+    // REPRODUCTION.md §7: the state-feedback loop holds to about +30 %; Table 4 is taken there.
+    let edge = r.edge.as_ref().expect("the literal run is past the edge");
+    println!("edge: {} → Table 4 at scale {:.4}", edge.limit, edge.scale);
+    assert!((1.25..1.40).contains(&edge.scale));
+    assert!(edge.runs.iter().all(|run| twip::sweep::holds(&run.summary)));
+    // There the ISMC's ITSE row is within a factor 2 of Table 4's.
+    for c in edge.comparisons.iter().filter(|c| c.cell.controller == ControllerKind::Ismc && c.cell.index == IndexKind::Itse) {
+        let ratio = c.ratio.expect("completed");
+        println!("edge ISMC ITSE x{}: ×{ratio:.2}", [1, 3, 5][c.cell.output]);
+        assert!((0.5..=2.0).contains(&ratio));
+    }
 }
 
 fn regulation_with(edit: &str) -> Scenario {
