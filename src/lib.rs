@@ -76,6 +76,8 @@ pub mod output;
 pub mod paper;
 pub mod params;
 pub mod place;
+pub mod plot;
+pub mod report;
 pub mod rk4;
 pub mod scenario;
 pub mod simulate;

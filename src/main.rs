@@ -64,6 +64,15 @@ enum Command {
         /// Keep every N-th sample in the traces.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
         every: u64,
+        /// Also draw Fig. 5–9 and per-scenario figures (SVG) and write DIR/report.md.
+        #[arg(long)]
+        plots: bool,
+    },
+    /// Draw SVG figures from the traces under DIR (as written by `run` or `paper`).
+    Plot {
+        /// The output folder of an earlier run.
+        #[arg(default_value = "out")]
+        dir: PathBuf,
     },
     /// Run one scenario over a grid of values and/or Monte-Carlo samples, in parallel; or
     /// bisect for the value at which each controller stops holding.
@@ -187,6 +196,7 @@ fn cmd_paper(
     design: PaperDesign,
     configs: Option<&Path>,
     every: u64,
+    plots: bool,
 ) -> Result<String> {
     let (scenarios, label) = match (configs, design) {
         (Some(dir), _) => (
@@ -209,11 +219,25 @@ fn cmd_paper(
     })?;
     let report =
         twip::paper::run_paper_with_progress(&scenarios, &opts, &label, &progress_printer())?;
-    let written = report.write(out)?;
+    let mut written = report.write(out)?;
+    if plots {
+        let drawn = twip::plot::plot_dir(out)?;
+        written.extend(drawn.into_iter().map(|d| d.path));
+        written.push(twip::report::write_report(out, &report)?);
+    }
     let mut text = report.to_markdown();
     text.push('\n');
     for p in written {
         let _ = writeln!(text, "wrote {}", p.display());
+    }
+    Ok(text)
+}
+
+fn cmd_plot(dir: &Path) -> Result<String> {
+    let drawn = twip::plot::plot_dir(dir)?;
+    let mut text = String::new();
+    for d in drawn {
+        let _ = writeln!(text, "wrote {}", d.path.display());
     }
     Ok(text)
 }
@@ -367,7 +391,9 @@ fn main() -> ExitCode {
             design,
             configs,
             every,
-        } => cmd_paper(out, *design, configs.as_deref(), *every),
+            plots,
+        } => cmd_paper(out, *design, configs.as_deref(), *every, *plots),
+        Command::Plot { dir } => cmd_plot(dir),
         Command::Design { file, json } => cmd_design(file.as_deref(), *json),
         Command::Sweep {
             file,

@@ -290,3 +290,99 @@ fn help_on_every_command() {
         );
     }
 }
+
+#[test]
+fn paper_with_plots_writes_figures_and_a_report() {
+    let dir = temp_dir("plots");
+    let o = twip(&["paper", "--plots", "--every", "10", "--out", "p"], &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in [
+        "fig5_estimation_errors.svg",
+        "fig7_continuous.svg",
+        "fig9_parameter.svg",
+        "report.md",
+        "paper_table4_edge.csv",
+    ] {
+        assert!(dir.join("p").join(f).exists(), "{f}");
+    }
+    let o = twip(&["plot", "nothing-here"], &dir);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).starts_with("twip: error: nothing-here"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn sweep_shards_add_up_to_the_whole_sweep() {
+    let dir = temp_dir("sweep");
+    let text = config("parameter.toml").replace("t_end = 50.0", "t_end = 6.0");
+    std::fs::write(dir.join("p.toml"), text).expect("write");
+    let base = [
+        "sweep",
+        "p.toml",
+        "--monte-carlo",
+        "9",
+        "--spread",
+        "uniform:0.2",
+        "--seed",
+        "5",
+        "--out",
+    ];
+    let o = twip(&[&base[..], &["all"]].concat(), &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("holds in"), "{}", stdout(&o));
+    let whole = std::fs::read_to_string(dir.join("all/parameter/sweep.csv")).expect("csv");
+    let mut rows: Vec<String> = Vec::new();
+    for k in 0..3 {
+        let shard = format!("{k}/3");
+        let o = twip(&[&base[..], &["parts", "--shard", &shard]].concat(), &dir);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let part =
+            std::fs::read_to_string(dir.join(format!("parts/parameter/sweep_shard{k}of3.csv")))
+                .expect("csv");
+        assert_eq!(part.lines().next(), whole.lines().next(), "same header");
+        rows.extend(part.lines().skip(1).map(str::to_string));
+    }
+    let key = |r: &String| {
+        r.split(',')
+            .next()
+            .and_then(|v| v.parse::<usize>().ok())
+            .expect("point")
+    };
+    rows.sort_by_key(key);
+    let mut sorted_whole: Vec<String> = whole.lines().skip(1).map(str::to_string).collect();
+    sorted_whole.sort_by_key(key);
+    assert_eq!(rows, sorted_whole);
+    assert_eq!(rows.len(), 18);
+    // Bad sweep input is one clear message.
+    let o = twip(&["sweep", "p.toml", "--set", "design.mu=1:2"], &dir);
+    assert!(
+        !o.status.success() && stderr(&o).contains("START:STOP:N"),
+        "{}",
+        stderr(&o)
+    );
+    let o = twip(
+        &[
+            "sweep",
+            "p.toml",
+            "--find-limit",
+            "variation.scale",
+            "--from",
+            "1.0",
+            "--to",
+            "1.45",
+            "--controllers",
+            "state_feedback",
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    // With a 6 s horizon "holds" means settled within 6 s, so the edge is lower than at 50 s.
+    assert!(
+        stdout(&o).contains("state_feedback holds to variation.scale = 1.2"),
+        "{}",
+        stdout(&o)
+    );
+}

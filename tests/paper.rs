@@ -140,7 +140,11 @@ fn parameter_case_outcome_as_measured() {
     assert!((1.25..1.40).contains(&edge.scale));
     assert!(edge.runs.iter().all(|run| twip::sweep::holds(&run.summary)));
     // There the ISMC's ITSE row is within a factor 2 of Table 4's.
-    for c in edge.comparisons.iter().filter(|c| c.cell.controller == ControllerKind::Ismc && c.cell.index == IndexKind::Itse) {
+    for c in edge
+        .comparisons
+        .iter()
+        .filter(|c| c.cell.controller == ControllerKind::Ismc && c.cell.index == IndexKind::Itse)
+    {
         let ratio = c.ratio.expect("completed");
         println!("edge ISMC ITSE x{}: ×{ratio:.2}", [1, 3, 5][c.cell.output]);
         assert!((0.5..=2.0).contains(&ratio));

@@ -6,12 +6,15 @@ use std::path::Path;
 use twip::ismc::ControllerKind;
 use twip::scenario::Scenario;
 use twip::sweep::{
-    find_limit, run_sweep, with_overrides, Axis, LimitFinding, MonteCarlo, Shard, Spread,
-    SweepSpec,
+    Axis, LimitFinding, MonteCarlo, Shard, Spread, SweepSpec, find_limit, run_sweep, with_overrides,
 };
 
 fn parameter() -> Scenario {
-    Scenario::from_toml(twip::paper::EMBEDDED_DECOUPLED[3].1, Path::new("parameter.toml")).expect("config")
+    Scenario::from_toml(
+        twip::paper::EMBEDDED_DECOUPLED[3].1,
+        Path::new("parameter.toml"),
+    )
+    .expect("config")
 }
 
 fn short(s: &Scenario, t_end: f64) -> Scenario {
@@ -24,15 +27,24 @@ fn axes_spreads_and_shards_parse_or_refuse() {
     assert_eq!(a.values.len(), 5);
     assert_eq!((a.values[0], a.values[4]), (1.0, 1.8));
     assert!((a.values[2] - 1.4).abs() < 1e-15 && a.values.len() == 5);
-    assert_eq!(Axis::parse("design.delta=0.05,0.1").expect("list").values, vec![0.05, 0.1]);
+    assert_eq!(
+        Axis::parse("design.delta=0.05,0.1").expect("list").values,
+        vec![0.05, 0.1]
+    );
     for bad in ["nokey", "=1,2", "k=1:2", "k=1:2:0", "k=a,b", "k=nan"] {
         assert!(Axis::parse(bad).is_err(), "{bad}");
     }
-    assert_eq!(Spread::parse("normal:0.05").expect("ok"), Spread::Normal(0.05));
+    assert_eq!(
+        Spread::parse("normal:0.05").expect("ok"),
+        Spread::Normal(0.05)
+    );
     for bad in ["uniform:1.5", "normal:0.5", "gamma:0.1", "uniform"] {
         assert!(Spread::parse(bad).is_err(), "{bad}");
     }
-    assert_eq!(Shard::parse("2/5").expect("ok"), Shard { index: 2, count: 5 });
+    assert_eq!(
+        Shard::parse("2/5").expect("ok"),
+        Shard { index: 2, count: 5 }
+    );
     for bad in ["5/5", "1/0", "x/2", "3"] {
         assert!(Shard::parse(bad).is_err(), "{bad}");
     }
@@ -41,14 +53,24 @@ fn axes_spreads_and_shards_parse_or_refuse() {
 #[test]
 fn overrides_are_validated_like_a_file() {
     let p = parameter();
-    let s = with_overrides(&p, &[("design.delta".into(), 0.2), ("plant.m_b".into(), 50.0)]).expect("valid");
+    let s = with_overrides(
+        &p,
+        &[("design.delta".into(), 0.2), ("plant.m_b".into(), 50.0)],
+    )
+    .expect("valid");
     assert_eq!(s.design.spec.tuning.delta, 0.2);
     assert_eq!(s.design.spec.params.m_b, 50.0);
-    let err = with_overrides(&p, &[("design.deltaa".into(), 0.2)]).unwrap_err().to_string();
+    let err = with_overrides(&p, &[("design.deltaa".into(), 0.2)])
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("deltaa"), "{err}");
-    let err = with_overrides(&p, &[("design.delta".into(), -1.0)]).unwrap_err().to_string();
+    let err = with_overrides(&p, &[("design.delta".into(), -1.0)])
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("design.delta"), "{err}");
-    let err = with_overrides(&p, &[("design.poles".into(), 1.0)]).unwrap_err().to_string();
+    let err = with_overrides(&p, &[("design.poles".into(), 1.0)])
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("not a number"), "{err}");
 }
 
@@ -68,7 +90,10 @@ fn a_grid_runs_each_point_for_each_controller() {
     assert!(!rows[2].summary.outcome.completed() && !rows[3].summary.outcome.completed());
     // A point's run equals a plain run of the overridden scenario.
     let direct = with_overrides(&base, &[("variation.scale".into(), 1.6)]).expect("valid");
-    assert_eq!(direct.run(ControllerKind::Ismc, &mut ()).expect("runs"), rows[2].summary);
+    assert_eq!(
+        direct.run(ControllerKind::Ismc, &mut ()).expect("runs"),
+        rows[2].summary
+    );
 }
 
 #[test]
@@ -79,7 +104,9 @@ fn monte_carlo_samples_rerun_alone_and_shards_add_up() {
         samples: 12,
         spread: Spread::Uniform(0.3),
         seed: 99,
-        parameters: [true, true, true, true, true, true, true, true, true, true, false],
+        parameters: [
+            true, true, true, true, true, true, true, true, true, true, false,
+        ],
     };
     let spec = |shard| SweepSpec {
         axes: vec![],
@@ -90,13 +117,23 @@ fn monte_carlo_samples_rerun_alone_and_shards_add_up() {
     let all = run_sweep(&base, &spec(Shard::all()), &|_, _| {}).expect("runs");
     let mut parts = Vec::new();
     for k in 0..3 {
-        parts.extend(run_sweep(&base, &spec(Shard { index: k, count: 3 }), &|_, _| {}).expect("runs"));
+        parts.extend(
+            run_sweep(&base, &spec(Shard { index: k, count: 3 }), &|_, _| {}).expect("runs"),
+        );
     }
     parts.sort_by_key(|r| r.point);
     assert_eq!(parts, all, "the shards' rows are the whole sweep's");
     // Sample 7's factors depend on (seed, 7) only, and lie in the spread.
     let f = mc.factors(7).expect("factors");
-    assert_eq!(f, MonteCarlo { samples: 1000, ..mc }.factors(7).expect("factors"));
+    assert_eq!(
+        f,
+        MonteCarlo {
+            samples: 1000,
+            ..mc
+        }
+        .factors(7)
+        .expect("factors")
+    );
     assert_ne!(f, mc.factors(8).expect("factors"));
     assert!(f[..10].iter().all(|v| (0.7..=1.3).contains(v)) && f[10] == 1.0);
     assert_eq!(all[7].sample.expect("sampled").1, f);
@@ -107,7 +144,15 @@ fn monte_carlo_samples_rerun_alone_and_shards_add_up() {
 #[test]
 fn the_state_feedback_edge_is_found_and_bracketed() {
     let base = parameter();
-    let limit = find_limit(&base, ControllerKind::StateFeedback, "variation.scale", 1.0, 1.45, 0.002).expect("runs");
+    let limit = find_limit(
+        &base,
+        ControllerKind::StateFeedback,
+        "variation.scale",
+        1.0,
+        1.45,
+        0.002,
+    )
+    .expect("runs");
     println!("{limit} ({} runs)", limit.evaluations);
     let LimitFinding::Edge { holds, fails } = limit.finding else {
         panic!("state feedback falls at 1.45 and holds at 1.0: {limit}");
@@ -121,6 +166,14 @@ fn the_state_feedback_edge_is_found_and_bracketed() {
     };
     assert!(at(holds) && !at(fails));
     // The ISMC holds over the same range.
-    let ismc = find_limit(&base, ControllerKind::Ismc, "variation.scale", 1.0, 1.45, 0.002).expect("runs");
+    let ismc = find_limit(
+        &base,
+        ControllerKind::Ismc,
+        "variation.scale",
+        1.0,
+        1.45,
+        0.002,
+    )
+    .expect("runs");
     assert_eq!(ismc.finding, LimitFinding::HoldsThroughout, "{ismc}");
 }
