@@ -212,7 +212,8 @@ fn plot_err(path: &Path) -> impl Fn(String) -> Error + '_ {
 /// # Errors
 /// [`Error::InvalidInput`] for a figure without panels or an empty time window.
 pub fn render_svg(fig: &Figure, width: u32, panel_height: u32) -> Result<(String, Layout)> {
-    if fig.panels.is_empty() || !(fig.t_range.1 > fig.t_range.0) {
+    let window = fig.t_range.1 - fig.t_range.0;
+    if fig.panels.is_empty() || window.is_nan() || window <= 0.0 {
         return Err(Error::input("figure", "needs panels and a time window"));
     }
     let height = 40 + panel_height * fig.panels.len() as u32 + 30;
