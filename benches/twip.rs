@@ -100,7 +100,15 @@ fn design(c: &mut Criterion) {
     });
     // A fixed 12-state, 4-input system (entries from a simple deterministic sequence).
     let n = 12;
-    let seq = |k: usize| (k as f64 * 1.618_034).sin();
+    // A fixed pseudo-random sequence in [−1, 1) (SplitMix64), controllable in practice.
+    let seq = |k: usize| {
+        let mut z = (k as u64)
+            .wrapping_add(1)
+            .wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    };
     let a12 = DMatrix::from_fn(n, n, |i, j| seq(i * n + j));
     let b12 = DMatrix::from_fn(n, 4, |i, j| seq(1000 + i * 4 + j));
     let p12: Vec<Complex<f64>> = (0..n)
