@@ -4,6 +4,8 @@
 use std::process::Command;
 
 /// Runs the binary and returns (success, peak resident set size in KiB) from wait4's rusage.
+// The child is reaped by wait4 itself (std's `wait` has no rusage), hence the allow.
+#[allow(clippy::zombie_processes)]
 fn run_measured(args: &[&str], dir: &std::path::Path) -> (bool, i64) {
     let child = Command::new(env!("CARGO_BIN_EXE_twip"))
         .args(args)
