@@ -126,6 +126,34 @@ pub fn write_csv<T: Serialize>(path: &Path, rows: &[T]) -> Result<()> {
         .commit()
 }
 
+/// Writes a header and string records as CSV to `path` atomically (for tables whose columns
+/// are known only at run time).
+///
+/// # Errors
+/// [`Error::Io`] or [`Error::Csv`].
+pub fn write_records<I, R>(path: &Path, header: &[String], records: I) -> Result<()>
+where
+    I: IntoIterator<Item = R>,
+    R: IntoIterator,
+    R::Item: AsRef<[u8]>,
+{
+    let csv_err = |source| Error::Csv {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut w = csv::Writer::from_writer(AtomicFile::create(path)?);
+    w.write_record(header).map_err(csv_err)?;
+    for r in records {
+        w.write_record(r).map_err(csv_err)?;
+    }
+    w.into_inner()
+        .map_err(|e| Error::Io {
+            path: path.to_path_buf(),
+            source: std::io::Error::other(e.to_string()),
+        })?
+        .commit()
+}
+
 /// The number of columns of a trace row.
 pub const TRACE_WIDTH: usize = 19;
 

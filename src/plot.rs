@@ -427,17 +427,18 @@ fn t_end(traces: &BTreeMap<String, Trace>) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// The outputs x1, x3, x5 of every controller, overlaid.
+/// One panel per (column, y label), every controller's trace of that column overlaid.
 ///
 /// # Errors
 /// When a trace lacks a column.
-pub fn outputs_figure(
+pub fn columns_figure(
     title: &str,
     traces: &BTreeMap<String, Trace>,
     t_range: (f64, f64),
+    columns: &[(&str, &str)],
 ) -> Result<Figure> {
     let mut panels = Vec::new();
-    for (c, ylabel) in OUTPUT_AXES {
+    for &(c, ylabel) in columns {
         let mut series = Vec::new();
         for (name, tr) in traces {
             let v = col(tr, c)?;
@@ -453,6 +454,18 @@ pub fn outputs_figure(
         t_range,
         panels,
     })
+}
+
+/// The outputs x1, x3, x5 of every controller, overlaid.
+///
+/// # Errors
+/// When a trace lacks a column.
+pub fn outputs_figure(
+    title: &str,
+    traces: &BTreeMap<String, Trace>,
+    t_range: (f64, f64),
+) -> Result<Figure> {
+    columns_figure(title, traces, t_range, &OUTPUT_AXES)
 }
 
 /// The wheel torques u_L, u_R of every controller.
@@ -464,26 +477,11 @@ pub fn torques_figure(
     traces: &BTreeMap<String, Trace>,
     t_range: (f64, f64),
 ) -> Result<Figure> {
-    let mut panels = Vec::new();
-    for (c, ylabel) in [
+    let axes = [
         ("u_l", "T_L: left torque [N·m]"),
         ("u_r", "T_R: right torque [N·m]"),
-    ] {
-        let mut series = Vec::new();
-        for (name, tr) in traces {
-            let v = col(tr, c)?;
-            series.push(controller_series(name, tr, |_, i| v[i])?);
-        }
-        panels.push(Panel {
-            ylabel: ylabel.to_string(),
-            series,
-        });
-    }
-    Ok(Figure {
-        title: title.to_string(),
-        t_range,
-        panels,
-    })
+    ];
+    columns_figure(title, traces, t_range, &axes)
 }
 
 /// The sliding variables s1, s2 of every controller.
@@ -495,23 +493,12 @@ pub fn sliding_figure(
     traces: &BTreeMap<String, Trace>,
     t_range: (f64, f64),
 ) -> Result<Figure> {
-    let mut panels = Vec::new();
-    for (c, ylabel) in [("s1", "s1 [—]"), ("s2", "s2 [—]")] {
-        let mut series = Vec::new();
-        for (name, tr) in traces {
-            let v = col(tr, c)?;
-            series.push(controller_series(name, tr, |_, i| v[i])?);
-        }
-        panels.push(Panel {
-            ylabel: ylabel.to_string(),
-            series,
-        });
-    }
-    Ok(Figure {
-        title: title.to_string(),
+    columns_figure(
+        title,
+        traces,
         t_range,
-        panels,
-    })
+        &[("s1", "s1 [—]"), ("s2", "s2 [—]")],
+    )
 }
 
 /// The estimation errors x2 − x̂2, x4 − x̂4, x6 − x̂6 of every controller.

@@ -214,6 +214,12 @@ pub fn with_overrides(base: &Scenario, overrides: &[(String, f64)]) -> Result<Sc
         path: base.origin.clone(),
         message,
     };
+    if base.source.trim().is_empty() {
+        return Err(wrap(
+            "the scenario has no TOML source to override (build it with Scenario::from_toml or load)"
+                .into(),
+        ));
+    }
     let mut table: toml::Table = base
         .source
         .parse()
@@ -655,19 +661,9 @@ pub fn find_limit(
 /// # Errors
 /// [`Error::Io`] / [`Error::Csv`].
 pub fn write_csv(path: &Path, spec: &SweepSpec, rows: &[SweepRow]) -> Result<()> {
-    let csv_err = |source| Error::Csv {
-        path: path.to_path_buf(),
-        source,
-    };
-    let mut w = csv::Writer::from_writer(crate::output::AtomicFile::create(path)?);
-    w.write_record(csv_header(spec)).map_err(csv_err)?;
-    for r in rows {
-        w.write_record(csv_record(spec, r)).map_err(csv_err)?;
-    }
-    w.into_inner()
-        .map_err(|e| Error::Io {
-            path: path.to_path_buf(),
-            source: std::io::Error::other(e.to_string()),
-        })?
-        .commit()
+    crate::output::write_records(
+        path,
+        &csv_header(spec),
+        rows.iter().map(|r| csv_record(spec, r)),
+    )
 }
