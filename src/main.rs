@@ -334,8 +334,11 @@ fn cmd_sweep(
     } else {
         "sweep.csv".to_string()
     };
-    let path = dir.join(name);
+    let path = dir.join(&name);
     sweep::write_csv(&path, &spec, &rows)?;
+    let summaries = sweep::summarize(&rows);
+    let summary_path = dir.join(name.replace("sweep", "sweep_summary"));
+    sweep::write_summary_csv(&summary_path, &summaries)?;
     let _ = writeln!(
         text,
         "{} points × {} controller(s): {} runs",
@@ -346,7 +349,7 @@ fn cmd_sweep(
             .len(),
         rows.len()
     );
-    for s in sweep::summarize(&rows) {
+    for s in &summaries {
         let _ = writeln!(
             text,
             "{:<15} holds in {}/{} runs ({:.1} %), fell in {}{}{}",
@@ -363,7 +366,12 @@ fn cmd_sweep(
             )),
         );
     }
-    let _ = writeln!(text, "wrote {}", path.display());
+    let _ = writeln!(
+        text,
+        "wrote {} and {}",
+        path.display(),
+        summary_path.display()
+    );
     Ok(text)
 }
 

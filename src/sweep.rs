@@ -667,3 +667,40 @@ pub fn write_csv(path: &Path, spec: &SweepSpec, rows: &[SweepRow]) -> Result<()>
         rows.iter().map(|r| csv_record(spec, r)),
     )
 }
+
+/// Writes the per-controller summaries to `path` as CSV: `controller, runs, held, share_held,
+/// fell, worst_point, worst_itae_sum, earliest_fall_point, earliest_fall_t`.
+///
+/// # Errors
+/// [`Error::Io`] / [`Error::Csv`].
+pub fn write_summary_csv(path: &Path, summaries: &[SweepSummary]) -> Result<()> {
+    let header: Vec<String> = [
+        "controller",
+        "runs",
+        "held",
+        "share_held",
+        "fell",
+        "worst_point",
+        "worst_itae_sum",
+        "earliest_fall_point",
+        "earliest_fall_t",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let opt = |v: Option<String>| v.unwrap_or_default();
+    let records = summaries.iter().map(|s| {
+        vec![
+            s.controller.name().to_string(),
+            s.runs.to_string(),
+            s.held.to_string(),
+            (s.held as f64 / s.runs.max(1) as f64).to_string(),
+            s.fell.to_string(),
+            opt(s.worst.map(|(p, _)| p.to_string())),
+            opt(s.worst.map(|(_, v)| v.to_string())),
+            opt(s.earliest_fall.map(|(p, _)| p.to_string())),
+            opt(s.earliest_fall.map(|(_, t)| t.to_string())),
+        ]
+    });
+    crate::output::write_records(path, &header, records)
+}

@@ -334,6 +334,13 @@ fn sweep_shards_add_up_to_the_whole_sweep() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).contains("holds in"), "{}", stdout(&o));
     let whole = std::fs::read_to_string(dir.join("all/parameter/sweep.csv")).expect("csv");
+    let summary =
+        std::fs::read_to_string(dir.join("all/parameter/sweep_summary.csv")).expect("summary");
+    assert!(
+        summary.starts_with("controller,runs,held,share_held,fell,"),
+        "{summary}"
+    );
+    assert_eq!(summary.lines().count(), 3);
     let mut rows: Vec<String> = Vec::new();
     for k in 0..3 {
         let shard = format!("{k}/3");
