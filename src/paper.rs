@@ -480,13 +480,14 @@ fn edge_table(parameter: &Scenario) -> Result<Option<EdgeTable>> {
     if literal <= 1.0 {
         return Ok(None);
     }
-    let limit = crate::sweep::find_limit(
+    // Plain bisection: the fewest runs, while the main runs keep the other cores busy.
+    let limit = crate::sweep::find_limit_with(
         parameter,
         ControllerKind::StateFeedback,
         "variation.scale",
-        1.0,
-        literal,
+        (1.0, literal),
         EDGE_TOLERANCE,
+        1,
     )?;
     let crate::sweep::LimitFinding::Edge { holds: scale, .. } = limit.finding else {
         return Ok(None);

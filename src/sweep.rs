@@ -599,6 +599,23 @@ pub fn find_limit(
     to: f64,
     tolerance: f64,
 ) -> Result<Limit> {
+    find_limit_with(base, kind, key, (from, to), tolerance, 0)
+}
+
+/// [`find_limit`] with `probes` interior points per round (0: one per core). One probe a round
+/// is plain bisection, the fewest runs in all; more probes take fewer rounds, the shortest wall
+/// time on an otherwise idle machine.
+///
+/// # Errors
+/// As [`find_limit`].
+pub fn find_limit_with(
+    base: &Scenario,
+    kind: ControllerKind,
+    key: &str,
+    (from, to): (f64, f64),
+    tolerance: f64,
+    probes: usize,
+) -> Result<Limit> {
     if !(tolerance.is_finite() && tolerance > 0.0 && from.is_finite() && to.is_finite()) {
         return Err(Error::input(
             "--find-limit",
@@ -619,7 +636,11 @@ pub fn find_limit(
         (true, true) => LimitFinding::HoldsThroughout,
         (true, false) => {
             let (mut good, mut bad) = (from, to);
-            let k = rayon::current_num_threads().max(1);
+            let k = if probes == 0 {
+                rayon::current_num_threads().max(1)
+            } else {
+                probes
+            };
             while (bad - good).abs() > tolerance {
                 let probes: Vec<f64> = (1..=k)
                     .map(|i| good + (bad - good) * i as f64 / (k + 1) as f64)
