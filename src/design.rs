@@ -16,7 +16,7 @@ use crate::ismc::{ControllerKind, Ismc, IsmcTuning};
 use crate::linearize::{LinearTwip, eigenvalues};
 use crate::lqr::Lqr;
 use crate::model::{B4Sign, Twip, X1, X5};
-use crate::observer::{ReducedOrderObserver, TwipObserver};
+use crate::observer::{ObserverGain, ReducedOrderObserver, TwipObserver};
 use crate::params::Params;
 use crate::place::{check_poles, place_single_input, pole_mismatch};
 use crate::simulate::{ClosedLoop, ObserverInput};
@@ -202,6 +202,8 @@ pub struct DesignSpec {
     pub method: GainMethod,
     /// The three poles of the reduced-order observer.
     pub observer_poles: Vec<Complex<f64>>,
+    /// How the observer gain L1 is computed.
+    pub observer_gain: ObserverGain,
     /// μ, k, δ and the switching function.
     pub tuning: IsmcTuning,
     /// The LQR weights (Q 6×6, R 2×2) for [`ControllerKind::Lqr`]; `None` computes no LQR.
@@ -247,6 +249,7 @@ impl Default for DesignSpec {
                 yaw_poles: paper_yaw_poles(),
             },
             observer_poles: paper_observer_poles(),
+            observer_gain: ObserverGain::Auto,
             tuning: IsmcTuning::default(),
             lqr: None,
         }
@@ -284,7 +287,8 @@ impl Design {
         let twip = Twip::new(spec.params, spec.b4_sign)?;
         let linear = LinearTwip::at_upright(&twip);
         let feedback = state_feedback(&linear, &spec.poles, &spec.method)?;
-        let (observer, observer_design) = TwipObserver::design(&linear, &spec.observer_poles)?;
+        let (observer, observer_design) =
+            TwipObserver::design_with(&linear, &spec.observer_poles, spec.observer_gain)?;
         let ismc = Ismc::new(
             &linear.a,
             &linear.b,

@@ -65,7 +65,8 @@ fn real_block_diagonal(poles: &[Complex<f64>]) -> DMatrix<f64> {
 }
 
 /// How L1 is computed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum ObserverGain {
     /// L1 = (C1·A·F1 − Λ)·(C·A·F1)⁺ when C·A·F1 has full column rank (exact, and the TWIP's
     /// case), the robust dual placement otherwise. The default.
@@ -244,13 +245,26 @@ impl TwipObserver {
         linear: &LinearTwip,
         poles: &[Complex<f64>],
     ) -> Result<(Self, ReducedOrderObserver)> {
+        Self::design_with(linear, poles, ObserverGain::Auto)
+    }
+
+    /// [`TwipObserver::design`] with the way L1 is computed.
+    ///
+    /// # Errors
+    /// As [`ReducedOrderObserver::design_with`].
+    pub fn design_with(
+        linear: &LinearTwip,
+        poles: &[Complex<f64>],
+        gain: ObserverGain,
+    ) -> Result<(Self, ReducedOrderObserver)> {
         let c1 = twip_c1();
-        let general = ReducedOrderObserver::design(
+        let general = ReducedOrderObserver::design_with(
             &linear.a_dyn(),
             &linear.b_dyn(),
             &linear.c_dyn(),
             &DMatrix::from_column_slice(3, 6, c1.as_slice()),
             poles,
+            gain,
         )?;
         let observer = TwipObserver {
             l1: fixed(&general.l1)?,

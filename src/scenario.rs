@@ -16,6 +16,7 @@ use crate::disturbance::{Disturbance, Term, Waveform};
 use crate::error::{Error, Result};
 use crate::ismc::{ControllerKind, IsmcTuning, Switching};
 use crate::model::{B4Sign, State};
+use crate::observer::ObserverGain;
 use crate::params::{PARAM_NAMES, Params};
 use crate::simulate::{ClosedLoop, ObserverInput, Recorder, RunSummary, SimConfig, simulate};
 use crate::variation::{PlantSchedule, Variation};
@@ -76,6 +77,8 @@ pub struct DesignFile {
     pub allow_unstable: bool,
     /// The three observer poles.
     pub observer_poles: Vec<PoleSpec>,
+    /// How L1 is computed: `auto` or `robust_dual`.
+    pub observer_placement: ObserverGain,
     /// μ of Eq. (52).
     pub mu: f64,
     /// k of Eq. (52).
@@ -107,6 +110,7 @@ impl Default for DesignFile {
                 .into_iter()
                 .map(PoleSpec::from_complex)
                 .collect(),
+            observer_placement: ObserverGain::Auto,
             mu: t.mu,
             k: t.k,
             delta: t.delta,
@@ -513,6 +517,7 @@ impl ScenarioFile {
             poles: pole_set,
             method,
             observer_poles,
+            observer_gain: d.observer_placement,
             tuning,
             lqr,
         };

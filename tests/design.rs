@@ -216,3 +216,28 @@ fn sliding_variable_starts_at_zero() {
     s1[0] += 0.05;
     assert!(cl.eval(0.0, &s1).1.s != Vector2::zeros());
 }
+
+#[test]
+fn observer_placement_by_the_dual_problem_matches_for_the_twip() {
+    let text = twip::paper::EMBEDDED_DECOUPLED[0].1;
+    let auto =
+        twip::scenario::Scenario::from_toml(text, std::path::Path::new("a.toml")).expect("valid");
+    let dual_text = text.replace(
+        "observer_poles = [-20.0, -18.0, -16.0]",
+        "observer_poles = [-20.0, -18.0, -16.0]\nobserver_placement = \"robust_dual\"",
+    );
+    assert_ne!(dual_text, text);
+    let dual = twip::scenario::Scenario::from_toml(&dual_text, std::path::Path::new("d.toml"))
+        .expect("valid");
+    let diff = (auto.design.observer.l1 - dual.design.observer.l1).amax();
+    println!("L1 direct vs dual placement: max difference {diff:e}");
+    assert!(diff < 1e-9);
+    let bad = text.replace(
+        "observer_poles = [-20.0, -18.0, -16.0]",
+        "observer_poles = [-20.0, -18.0, -16.0]\nobserver_placement = \"magic\"",
+    );
+    let err = twip::scenario::Scenario::from_toml(&bad, std::path::Path::new("b.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("robust_dual"), "{err}");
+}
