@@ -223,8 +223,8 @@ fn observer_placement_by_the_dual_problem_matches_for_the_twip() {
     let auto =
         twip::scenario::Scenario::from_toml(text, std::path::Path::new("a.toml")).expect("valid");
     let dual_text = text.replace(
-        "observer_poles = [-20.0, -18.0, -16.0]",
-        "observer_poles = [-20.0, -18.0, -16.0]\nobserver_placement = \"robust_dual\"",
+        "observer_placement = \"auto\"",
+        "observer_placement = \"robust_dual\"",
     );
     assert_ne!(dual_text, text);
     let dual = twip::scenario::Scenario::from_toml(&dual_text, std::path::Path::new("d.toml"))
@@ -233,8 +233,8 @@ fn observer_placement_by_the_dual_problem_matches_for_the_twip() {
     println!("L1 direct vs dual placement: max difference {diff:e}");
     assert!(diff < 1e-9);
     let bad = text.replace(
-        "observer_poles = [-20.0, -18.0, -16.0]",
-        "observer_poles = [-20.0, -18.0, -16.0]\nobserver_placement = \"magic\"",
+        "observer_placement = \"auto\"",
+        "observer_placement = \"magic\"",
     );
     let err = twip::scenario::Scenario::from_toml(&bad, std::path::Path::new("b.toml"))
         .unwrap_err()
