@@ -105,25 +105,31 @@ pub fn write_text(path: &Path, text: &str) -> Result<()> {
     f.commit()
 }
 
-/// Writes serde rows as CSV (with a header from the field names) to `path` atomically.
-///
-/// # Errors
-/// [`Error::Io`] or [`Error::Csv`].
-pub fn write_csv<T: Serialize>(path: &Path, rows: &[T]) -> Result<()> {
-    let csv_err = |source| Error::Csv {
+/// Opens `path` for CSV writing through an [`AtomicFile`], hands the writer to `fill`, then
+/// flushes and renames it into place.
+fn with_csv(
+    path: &Path,
+    fill: impl FnOnce(&mut csv::Writer<AtomicFile>) -> csv::Result<()>,
+) -> Result<()> {
+    let mut w = csv::Writer::from_writer(AtomicFile::create(path)?);
+    fill(&mut w).map_err(|source| Error::Csv {
         path: path.to_path_buf(),
         source,
-    };
-    let mut w = csv::Writer::from_writer(AtomicFile::create(path)?);
-    for row in rows {
-        w.serialize(row).map_err(csv_err)?;
-    }
+    })?;
     w.into_inner()
         .map_err(|e| Error::Io {
             path: path.to_path_buf(),
             source: std::io::Error::other(e.to_string()),
         })?
         .commit()
+}
+
+/// Writes serde rows as CSV (with a header from the field names) to `path` atomically.
+///
+/// # Errors
+/// [`Error::Io`] or [`Error::Csv`].
+pub fn write_csv<T: Serialize>(path: &Path, rows: &[T]) -> Result<()> {
+    with_csv(path, |w| rows.iter().try_for_each(|row| w.serialize(row)))
 }
 
 /// Writes a header and string records as CSV to `path` atomically (for tables whose columns
@@ -137,21 +143,10 @@ where
     R: IntoIterator,
     R::Item: AsRef<[u8]>,
 {
-    let csv_err = |source| Error::Csv {
-        path: path.to_path_buf(),
-        source,
-    };
-    let mut w = csv::Writer::from_writer(AtomicFile::create(path)?);
-    w.write_record(header).map_err(csv_err)?;
-    for r in records {
-        w.write_record(r).map_err(csv_err)?;
-    }
-    w.into_inner()
-        .map_err(|e| Error::Io {
-            path: path.to_path_buf(),
-            source: std::io::Error::other(e.to_string()),
-        })?
-        .commit()
+    with_csv(path, |w| {
+        w.write_record(header)?;
+        records.into_iter().try_for_each(|r| w.write_record(r))
+    })
 }
 
 /// The number of columns of a trace row.

@@ -385,10 +385,6 @@ fn series_of(
     })
 }
 
-fn col(trace: &Trace, name: &str) -> Result<Vec<f64>> {
-    Ok(trace.column(name)?.to_vec())
-}
-
 /// The series of one controller: solid for the ISMC, dashed for the others, so overlapping
 /// responses stay visible.
 fn controller_series(
@@ -414,17 +410,48 @@ const OUTPUT_AXES: [(&str, &str); 3] = [
     ("x5", "x5: yaw [rad]"),
 ];
 
-const ESTIMATION_AXES: [(&str, &str, &str); 3] = [
-    ("x2", "xhat2", "x2 − x̂2 [m/s]"),
-    ("x4", "xhat4", "x4 − x̂4 [rad/s]"),
-    ("x6", "xhat6", "x6 − x̂6 [rad/s]"),
-];
-
 fn t_end(traces: &BTreeMap<String, Trace>) -> f64 {
     traces
         .values()
         .filter_map(|t| t.columns.get("t").and_then(|c| c.last().copied()))
         .fold(0.0, f64::max)
+}
+
+/// A panel's y label and its quantity, a linear combination Σ coefficient·column of a trace.
+pub type PanelSpec<'a> = (&'a str, &'a [(&'a str, f64)]);
+
+/// One panel per spec, every controller's trace overlaid.
+///
+/// # Errors
+/// When a trace lacks a column.
+pub fn panels_figure(
+    title: &str,
+    traces: &BTreeMap<String, Trace>,
+    t_range: (f64, f64),
+    panels: &[PanelSpec<'_>],
+) -> Result<Figure> {
+    let mut out = Vec::new();
+    for &(ylabel, terms) in panels {
+        let mut series = Vec::new();
+        for (name, tr) in traces {
+            let cols: Vec<(&[f64], f64)> = terms
+                .iter()
+                .map(|&(c, k)| Ok((tr.column(c)?, k)))
+                .collect::<Result<_>>()?;
+            series.push(controller_series(name, tr, |_, i| {
+                cols.iter().map(|(c, k)| k * c[i]).sum()
+            })?);
+        }
+        out.push(Panel {
+            ylabel: ylabel.to_string(),
+            series,
+        });
+    }
+    Ok(Figure {
+        title: title.to_string(),
+        t_range,
+        panels: out,
+    })
 }
 
 /// One panel per (column, y label), every controller's trace of that column overlaid.
@@ -437,23 +464,13 @@ pub fn columns_figure(
     t_range: (f64, f64),
     columns: &[(&str, &str)],
 ) -> Result<Figure> {
-    let mut panels = Vec::new();
-    for &(c, ylabel) in columns {
-        let mut series = Vec::new();
-        for (name, tr) in traces {
-            let v = col(tr, c)?;
-            series.push(controller_series(name, tr, |_, i| v[i])?);
-        }
-        panels.push(Panel {
-            ylabel: ylabel.to_string(),
-            series,
-        });
-    }
-    Ok(Figure {
-        title: title.to_string(),
-        t_range,
-        panels,
-    })
+    let terms: Vec<[(&str, f64); 1]> = columns.iter().map(|&(c, _)| [(c, 1.0)]).collect();
+    let specs: Vec<PanelSpec<'_>> = columns
+        .iter()
+        .zip(&terms)
+        .map(|(&(_, ylabel), t)| (ylabel, &t[..]))
+        .collect();
+    panels_figure(title, traces, t_range, &specs)
 }
 
 /// The outputs x1, x3, x5 of every controller, overlaid.
@@ -510,23 +527,12 @@ pub fn estimation_figure(
     traces: &BTreeMap<String, Trace>,
     t_range: (f64, f64),
 ) -> Result<Figure> {
-    let mut panels = Vec::new();
-    for (x, xhat, ylabel) in ESTIMATION_AXES {
-        let mut series = Vec::new();
-        for (name, tr) in traces {
-            let (a, b) = (col(tr, x)?, col(tr, xhat)?);
-            series.push(controller_series(name, tr, |_, i| a[i] - b[i])?);
-        }
-        panels.push(Panel {
-            ylabel: ylabel.to_string(),
-            series,
-        });
-    }
-    Ok(Figure {
-        title: title.to_string(),
-        t_range,
-        panels,
-    })
+    let specs: [PanelSpec<'_>; 3] = [
+        ("x2 − x̂2 [m/s]", &[("x2", 1.0), ("xhat2", -1.0)]),
+        ("x4 − x̂4 [rad/s]", &[("x4", 1.0), ("xhat4", -1.0)]),
+        ("x6 − x̂6 [rad/s]", &[("x6", 1.0), ("xhat6", -1.0)]),
+    ];
+    panels_figure(title, traces, t_range, &specs)
 }
 
 /// A figure written, with its layout.
