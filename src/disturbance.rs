@@ -27,11 +27,11 @@ pub struct Term {
     pub amplitude: f64,
     /// Angular frequency ω [rad/s] (sine and cosine).
     pub frequency: f64,
-    /// Phase φ [rad] (sine and cosine).
+    /// Phase φ \[rad\] (sine and cosine).
     pub phase: f64,
-    /// Time the term switches on [s].
+    /// Time the term switches on \[s\].
     pub start: f64,
-    /// Time the term switches off [s]; `f64::INFINITY` for never.
+    /// Time the term switches off \[s\]; `f64::INFINITY` for never.
     pub stop: f64,
 }
 

@@ -29,7 +29,7 @@ pub struct ErrorIndices {
     pub ise: f64,
     /// ∫ |e| dt.
     pub iae: f64,
-    /// The last time |e| exceeds 2 % of its peak [s]; `None` if not settled by the end.
+    /// The last time |e| exceeds 2 % of its peak \[s\]; `None` if not settled by the end.
     pub settling_time: Option<f64>,
     /// max |e|.
     pub peak: f64,

@@ -30,9 +30,9 @@ pub fn output_matrix() -> Matrix3x6<f64> {
 impl LinearTwip {
     /// The analytic Jacobians of Eqs. (1)–(6) at x = 0, u = 0.
     ///
-    /// A has ones at (x1, x2), (x3, x4), (x5, x6), A[x2][x3] = p5/p1 and A[x4][x3] = p9/p1;
-    /// B[x2][·] = (p14 + p15)/p1, B[x4][·] = ∓(p16 + p17)/p1 (sign of `b4_sign`),
-    /// B[x6] = ±p18/p3 (+ for T_L).
+    /// A has ones at (x1, x2), (x3, x4), (x5, x6), A\[x2\]\[x3\] = p5/p1 and A\[x4\]\[x3\] = p9/p1;
+    /// B\[x2\]\[·\] = (p14 + p15)/p1, B\[x4\]\[·\] = ∓(p16 + p17)/p1 (sign of `b4_sign`),
+    /// B\[x6\] = ±p18/p3 (+ for T_L).
     #[must_use]
     pub fn at_upright(twip: &Twip) -> Self {
         let p = &twip.derived().p;

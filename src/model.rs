@@ -6,23 +6,23 @@ use serde::{Deserialize, Serialize};
 use crate::error::Result;
 use crate::params::{Derived, Params};
 
-/// The plant state x = (x1..x6) = (position [m], velocity [m/s], pitch θ [rad], pitch rate
-/// [rad/s], yaw ψ [rad], yaw rate [rad/s]), Eq. (35).
+/// The plant state x = (x1..x6) = (position \[m\], velocity [m/s], pitch θ \[rad\], pitch rate
+/// [rad/s], yaw ψ \[rad\], yaw rate [rad/s]), Eq. (35).
 pub type State = Vector6<f64>;
 /// The wheel torques u = (T_L, T_R) [N·m], Eq. (36).
 pub type Input = Vector2<f64>;
 /// The measured outputs y = (x1, x3, x5), Eq. (37).
 pub type Output = SVector<f64, 3>;
 
-/// Index of x1, the straight-line position [m].
+/// Index of x1, the straight-line position \[m\].
 pub const X1: usize = 0;
 /// Index of x2, the straight-line velocity [m/s].
 pub const X2: usize = 1;
-/// Index of x3, the pitch angle θ [rad].
+/// Index of x3, the pitch angle θ \[rad\].
 pub const X3: usize = 2;
 /// Index of x4, the pitch rate [rad/s].
 pub const X4: usize = 3;
-/// Index of x5, the yaw angle ψ [rad].
+/// Index of x5, the yaw angle ψ \[rad\].
 pub const X5: usize = 4;
 /// Index of x6, the yaw rate [rad/s].
 pub const X6: usize = 5;

@@ -267,7 +267,7 @@ pub struct IndexRow {
     pub ise: f64,
     /// ∫ |e| dt.
     pub iae: f64,
-    /// Settling time [s]; empty when not settled.
+    /// Settling time \[s\]; empty when not settled.
     pub settling_time: Option<f64>,
     /// Peak |u| [N·m].
     pub peak_torque: f64,

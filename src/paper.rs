@@ -244,7 +244,7 @@ pub struct PaperReport {
 }
 
 /// The time just before the constant disturbance is removed, where the steady-state errors are
-/// read [s].
+/// read \[s\].
 pub const STEADY_PROBE: f64 = 30.0;
 
 /// The "LQR" steady-state errors under the constant disturbance the paper reports (x1, x5).

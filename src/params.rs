@@ -11,15 +11,15 @@ use crate::error::{Error, Result};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Params {
-    /// d: distance between the wheels [m]. Table 1: 0.6.
+    /// d: distance between the wheels \[m\]. Table 1: 0.6.
     pub d: f64,
-    /// m_B: mass of the pendulum body [kg]. Table 1: 45.
+    /// m_B: mass of the pendulum body \[kg\]. Table 1: 45.
     pub m_b: f64,
-    /// m_W: mass of one wheel [kg]. Table 1: 2.
+    /// m_W: mass of one wheel \[kg\]. Table 1: 2.
     pub m_w: f64,
-    /// l: distance from the wheel axle to the body's centre of mass [m]. Table 1: 0.135.
+    /// l: distance from the wheel axle to the body's centre of mass \[m\]. Table 1: 0.135.
     pub l: f64,
-    /// r: wheel radius [m]. Table 1: 0.2032.
+    /// r: wheel radius \[m\]. Table 1: 0.2032.
     pub r: f64,
     /// I1: body moment of inertia about its roll axis b1 [kg·m²]. Table 1: 1.9.
     pub i1: f64,

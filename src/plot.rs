@@ -117,7 +117,7 @@ pub struct Panel {
 pub struct Figure {
     /// The title.
     pub title: String,
-    /// The time window [s].
+    /// The time window \[s\].
     pub t_range: (f64, f64),
     /// The panels, top to bottom.
     pub panels: Vec<Panel>,

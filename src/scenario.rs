@@ -124,9 +124,9 @@ impl Default for DesignFile {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimulationFile {
-    /// Fixed RK4 step [s].
+    /// Fixed RK4 step \[s\].
     pub dt: f64,
-    /// End time [s] (a whole number of steps).
+    /// End time \[s\] (a whole number of steps).
     pub t_end: f64,
     /// Initial plant state [m, m/s, rad, rad/s, rad, rad/s].
     pub x0: Vec<f64>,
@@ -155,11 +155,11 @@ pub struct TermFile {
     pub amplitude: f64,
     /// Angular frequency [rad/s] (sine, cosine only).
     pub frequency: Option<f64>,
-    /// Phase [rad] (sine, cosine only).
+    /// Phase \[rad\] (sine, cosine only).
     pub phase: Option<f64>,
-    /// Switch-on time [s]; default 0.
+    /// Switch-on time \[s\]; default 0.
     pub start: Option<f64>,
-    /// Switch-off time [s]; default never.
+    /// Switch-off time \[s\]; default never.
     pub stop: Option<f64>,
 }
 
@@ -247,7 +247,7 @@ pub struct VariationFile {
     /// The parameters scaled; default every Table 1 parameter except g.
     #[serde(default = "default_varied")]
     pub parameters: Vec<String>,
-    /// Ramp time [s] over which the change is applied; default: at t = 0.
+    /// Ramp time \[s\] over which the change is applied; default: at t = 0.
     pub ramp: Option<f64>,
 }
 

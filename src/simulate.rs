@@ -83,7 +83,7 @@ impl Fused {
 /// The signals of the loop at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample {
-    /// Time [s].
+    /// Time \[s\].
     pub t: f64,
     /// The plant state x.
     pub x: State,
@@ -277,7 +277,7 @@ pub fn measure(x: &State) -> Output {
 /// The run's length, step and initial plant state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimConfig {
-    /// The fixed step dt [s].
+    /// The fixed step dt \[s\].
     pub dt: f64,
     /// The number of steps; the run covers [0, steps·dt].
     pub steps: usize,
@@ -318,7 +318,7 @@ impl SimConfig {
         })
     }
 
-    /// The end time steps·dt [s].
+    /// The end time steps·dt \[s\].
     #[must_use]
     pub fn t_end(&self) -> f64 {
         self.steps as f64 * self.dt
@@ -333,14 +333,14 @@ pub enum Outcome {
     Completed,
     /// The pendulum fell: |x3| ≥ π/2 at time t.
     Fell {
-        /// The time of the first sample with |x3| ≥ π/2 [s].
+        /// The time of the first sample with |x3| ≥ π/2 \[s\].
         t: f64,
-        /// The pitch x3 there [rad].
+        /// The pitch x3 there \[rad\].
         pitch: f64,
     },
     /// The state stopped being finite between t − dt and t.
     NonFinite {
-        /// The time of the first non-finite state [s].
+        /// The time of the first non-finite state \[s\].
         t: f64,
     },
 }
@@ -398,7 +398,7 @@ pub struct RunSummary {
     pub estimation: [ErrorIndices; 3],
     /// Indices of the commanded torque u.
     pub control: ControlIndices,
-    /// The time of the last sample [s].
+    /// The time of the last sample \[s\].
     pub t_last: f64,
 }
 

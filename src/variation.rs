@@ -12,7 +12,7 @@ use crate::params::{PARAM_NAMES, Params};
 pub struct Variation {
     /// The final factor of each parameter, in the order of [`PARAM_NAMES`] (1 = unchanged).
     pub factors: [f64; 11],
-    /// Ramp time [s]: `None` for a step change at t = 0.
+    /// Ramp time \[s\]: `None` for a step change at t = 0.
     pub ramp: Option<f64>,
 }
 
