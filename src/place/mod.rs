@@ -80,6 +80,37 @@ pub fn pole_mismatch(requested: &[Complex<f64>], achieved: &[Complex<f64>]) -> f
     worst
 }
 
+/// The checks every placement shares once A is n×n and B has n rows: n poles, finite A and
+/// B, and a pole set that [`check_poles`] accepts.
+fn check_pole_count_and_entries(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    poles: &[Complex<f64>],
+) -> Result<()> {
+    let n = a.nrows();
+    if poles.len() != n {
+        return Err(Error::Shape(format!(
+            "{} poles requested for a system of order {n}",
+            poles.len()
+        )));
+    }
+    if !a.iter().chain(b.iter()).all(|v| v.is_finite()) {
+        return Err(Error::Placement("A or B has non-finite entries".into()));
+    }
+    check_poles(poles)
+}
+
+/// Refuses an uncontrollable pair, naming its controllability rank.
+fn check_controllable(ctrb: &DMatrix<f64>, n: usize) -> Result<()> {
+    let r = rank(ctrb, RANK_RTOL);
+    if r < n {
+        return Err(Error::Placement(format!(
+            "(A, B) is not controllable: controllability rank {r} < {n}"
+        )));
+    }
+    Ok(())
+}
+
 /// Relative pole error above which a computed gain is refused as inaccurate.
 pub const PLACEMENT_RTOL: f64 = 1e-6;
 
@@ -114,23 +145,9 @@ pub fn place_single_input(
             "a system of order 0 has no poles to place".into(),
         ));
     }
-    if poles.len() != n {
-        return Err(Error::Shape(format!(
-            "{} poles requested for a system of order {n}",
-            poles.len()
-        )));
-    }
-    if !a.iter().chain(b.iter()).all(|v| v.is_finite()) {
-        return Err(Error::Placement("A or B has non-finite entries".into()));
-    }
-    check_poles(poles)?;
+    check_pole_count_and_entries(a, b, poles)?;
     let ctrb = controllability_matrix(a, b)?;
-    let r = rank(&ctrb, RANK_RTOL);
-    if r < n {
-        return Err(Error::Placement(format!(
-            "(A, B) is not controllable: controllability rank {r} < {n}"
-        )));
-    }
+    check_controllable(&ctrb, n)?;
     // w solves 𝒞ᵀ·w = e_n, so wᵀ = e_nᵀ·𝒞⁻¹.
     let mut e_n = DMatrix::zeros(n, 1);
     e_n[(n - 1, 0)] = 1.0;

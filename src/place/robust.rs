@@ -29,9 +29,9 @@
 
 use nalgebra::{Complex, DMatrix, DVector};
 
-use super::{check_poles, pole_mismatch};
+use super::{check_controllable, check_pole_count_and_entries, pole_mismatch};
 use crate::error::{Error, Result};
-use crate::linearize::{RANK_RTOL, controllability_rank, eigenvalues};
+use crate::linearize::{RANK_RTOL, controllability_matrix, eigenvalues};
 
 /// The column update of the iteration.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -337,22 +337,13 @@ pub fn place_with(
             b.ncols()
         )));
     }
-    if poles.len() != n {
-        return Err(Error::Shape(format!(
-            "{} poles requested for a system of order {n}",
-            poles.len()
-        )));
-    }
-    if !a.iter().chain(b.iter()).all(|v| v.is_finite()) {
-        return Err(Error::Placement("A or B has non-finite entries".into()));
-    }
+    check_pole_count_and_entries(a, b, poles)?;
     if !(opts.tolerance.is_finite() && opts.tolerance >= 0.0) {
         return Err(Error::input(
             "tolerance",
             format!("{} must be >= 0", opts.tolerance),
         ));
     }
-    check_poles(poles)?;
 
     // B = U0·Σ·Vᵀ (rank r); U1 completes U0 to an orthonormal basis.
     let bsvd = svd(b.clone(), "B")?;
@@ -373,12 +364,7 @@ pub fn place_with(
             )));
         }
     }
-    let crank = controllability_rank(a, b)?;
-    if crank < n {
-        return Err(Error::Placement(format!(
-            "(A, B) is not controllable: controllability rank {crank} < {n}"
-        )));
-    }
+    check_controllable(&controllability_matrix(a, b)?, n)?;
     let (bu, bvt) = match (&bsvd.u, &bsvd.v_t) {
         (Some(u), Some(vt)) => (u, vt),
         _ => return Err(Error::Numerical("SVD of B without vectors".into())),
