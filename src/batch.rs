@@ -1,7 +1,7 @@
 //! Running scenarios: each listed controller, in parallel over the machine's cores, with traces
 //! streamed to `DIR/<scenario>/trace_<controller>.csv` and indices to `DIR/<scenario>/indices.csv`.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use rayon::prelude::*;
 
@@ -181,15 +181,4 @@ pub fn find<'a>(
     results
         .iter()
         .find(|r| r.scenario == scenario && r.controller == kind)
-}
-
-/// Checks that `dir` can hold outputs: it exists as a folder or can be created.
-///
-/// # Errors
-/// [`Error::Io`] naming the folder.
-pub fn prepare_dir(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|source| Error::Io {
-        path: dir.to_path_buf(),
-        source,
-    })
 }

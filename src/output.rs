@@ -12,7 +12,7 @@ use crate::error::{Error, Result};
 use crate::indices::{ControlIndices, ErrorIndices};
 use crate::ismc::ControllerKind;
 use crate::model::OUTPUT_NAMES;
-use crate::simulate::{Outcome, Recorder, RunSummary, Sample};
+use crate::simulate::{Recorder, RunSummary, Sample};
 
 /// A file written under a temporary name and renamed to its target by [`AtomicFile::commit`].
 /// Dropped without a commit, the temporary file is removed.
@@ -292,7 +292,7 @@ pub fn index_rows(scenario: &str, kind: ControllerKind, run: &RunSummary) -> Vec
             scenario: scenario.to_string(),
             controller: kind.name().to_string(),
             output: name.to_string(),
-            outcome: outcome_text(&run.outcome),
+            outcome: run.outcome.to_string(),
             itse: e.itse,
             itae: e.itae,
             ise: e.ise,
@@ -303,12 +303,6 @@ pub fn index_rows(scenario: &str, kind: ControllerKind, run: &RunSummary) -> Vec
             chattering,
         })
         .collect()
-}
-
-/// The outcome as written in CSV and tables.
-#[must_use]
-pub fn outcome_text(o: &Outcome) -> String {
-    o.to_string()
 }
 
 #[cfg(test)]
