@@ -13,7 +13,7 @@ use twip::ismc::ControllerKind;
 use twip::model::{Input, Plant, State};
 use twip::rk4::rk4_step;
 use twip::scenario::Scenario;
-use twip::simulate::{LoopState, simulate};
+use twip::simulate::{LoopState, Run, simulate};
 
 fn continuous() -> Scenario {
     Scenario::from_toml(
@@ -31,22 +31,31 @@ fn model(c: &mut Criterion) {
     c.bench_function("plant derivative", |b| {
         b.iter(|| plant.deriv(black_box(&x), black_box(&u)))
     });
+    // The physics of one RK4 step: four plant calls, each on the state the previous one gave.
+    let mut open_loop = |_t: f64, x: &State| plant.deriv(x, &u);
+    c.bench_function("open-loop RK4 step (6 states: the plant alone)", |b| {
+        b.iter(|| rk4_step(&mut open_loop, 1.234, black_box(&x), 1e-3))
+    });
     let cl = s.closed_loop(ControllerKind::Ismc).expect("loop");
-    let x0: LoopState = cl.initial_state(&s.sim.x0);
-    c.bench_function(
-        "closed-loop RK4 step (11 states, ISMC, with its sample)",
-        |b| b.iter(|| cl.advance(black_box(1.234), black_box(&x0), 1e-3)),
-    );
     let reg = Scenario::from_toml(twip::paper::EMBEDDED_DECOUPLED[0].1, Path::new("r.toml"))
         .expect("config");
     let cl_reg = reg.closed_loop(ControllerKind::Ismc).expect("loop");
-    c.bench_function("closed-loop RK4 step (regulation: no disturbance)", |b| {
-        b.iter(|| cl_reg.advance(black_box(1.234), black_box(&x0), 1e-3))
-    });
+    // Each iteration steps a copy of the same run from x0 (the paper's initial state).
+    for (name, l) in [("regulation", &cl_reg), ("continuous disturbance", &cl)] {
+        let run = Run::new(l, 1e-3, &s.sim.x0).expect("valid");
+        c.bench_function(&format!("closed-loop RK4 step, Run::step ({name})"), |b| {
+            b.iter(|| black_box(run).step())
+        });
+    }
+    let x0: LoopState = cl.initial_state(&s.sim.x0);
+    c.bench_function(
+        "closed-loop RK4 step, ClosedLoop::advance (in and out of (x, q̂, z))",
+        |b| b.iter(|| cl.advance(black_box(0.0), black_box(&x0), 1e-3)),
+    );
     let mut f = |t: f64, x: &LoopState| cl.deriv(t, x);
     c.bench_function(
-        "closed-loop RK4 step (generic rk4_step on ClosedLoop::deriv)",
-        |b| b.iter(|| rk4_step(&mut f, black_box(1.234), black_box(&x0), 1e-3)),
+        "closed-loop RK4 step, generic rk4_step on ClosedLoop::deriv (the definition)",
+        |b| b.iter(|| rk4_step(&mut f, black_box(0.0), black_box(&x0), 1e-3)),
     );
     let mut g = c.benchmark_group("scenario");
     g.sample_size(20);

@@ -80,8 +80,8 @@ impl Term {
         }
         match self.waveform {
             Waveform::Constant => self.amplitude,
-            Waveform::Sine => self.amplitude * (self.frequency * t + self.phase).sin(),
-            Waveform::Cosine => self.amplitude * (self.frequency * t + self.phase).cos(),
+            Waveform::Sine => self.amplitude * libm::sin(self.frequency * t + self.phase),
+            Waveform::Cosine => self.amplitude * libm::cos(self.frequency * t + self.phase),
         }
     }
 

@@ -45,7 +45,7 @@ impl Switching {
                     0.0
                 }
             }
-            Switching::Tanh => (s / delta).tanh(),
+            Switching::Tanh => libm::tanh(s / delta),
         }
     }
 }

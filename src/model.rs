@@ -114,10 +114,10 @@ impl Twip {
     /// Eqs. (2), (4), (6): the accelerations (ẋ2, ẋ4, ẋ6) for torques T_L, T_R.
     ///
     /// a_i(x)·x3 carries sin(x3)/x3·x3, computed as sin(x3) (no division, no special case).
-    #[inline]
+    #[inline(always)]
     fn accelerations(&self, x: &State, u: &Input) -> (f64, f64, f64) {
         let p = &self.derived.p;
-        let (s, c) = x[X3].sin_cos();
+        let (s, c) = libm::sincos(x[X3]);
         let (v, w, r) = (x[X2], x[X4], x[X6]);
         let s2 = s * s;
         let eta1 = p[1] + p[2] * s2; // Eq. (13)
@@ -149,7 +149,7 @@ impl Twip {
     pub fn energy(&self, x: &State) -> f64 {
         let q = &self.params;
         let p = &self.derived.p;
-        let (s, c) = x[X3].sin_cos();
+        let (s, c) = libm::sincos(x[X3]);
         let eta2 = p[3] + p[4] * s * s;
         0.5 * self.derived.mass * x[X2] * x[X2]
             + q.m_b * q.l * c * x[X2] * x[X4]
@@ -161,7 +161,7 @@ impl Twip {
 
 impl Plant<6, 2> for Twip {
     /// Eqs. (1)–(6).
-    #[inline]
+    #[inline(always)]
     fn deriv(&self, x: &State, u: &Input) -> State {
         let (dv, dw, dr) = self.accelerations(x, u);
         State::new(x[X2], dv, x[X4], dw, x[X6], dr)

@@ -156,13 +156,20 @@ impl PlantSchedule {
     }
 
     /// ẋ = f(x, u) of the plant in force at time t (without copying it when it is fixed).
-    #[inline]
+    #[inline(always)]
     #[must_use]
     pub fn deriv(&self, t: f64, x: &State, u: &Input) -> State {
         match self.variation.ramp {
-            Some(r) if t < r => self.at(t).deriv(x, u),
+            Some(r) if t < r => self.deriv_ramping(t, x, u),
             _ => self.end.deriv(x, u),
         }
+    }
+
+    /// ẋ while the parameters are still moving (the plant is rebuilt for time t).
+    #[cold]
+    #[inline(never)]
+    fn deriv_ramping(&self, t: f64, x: &State, u: &Input) -> State {
+        self.at(t).deriv(x, u)
     }
 
     /// The plant once the variation is complete.

@@ -8,7 +8,10 @@
 //! y = C·x,  x̂ = (F + F1·L1)·y + F1·q̂,  u = ISMC(x̂, z),  T = u + d(t),
 //! ẋ = f(x, T),  q̂' = Aq·q̂ + Bq·u_obs + Lq·y,  ż = −G·(A·x̂ + B·u_c)
 //!
-//! where u_obs is the applied torque T or the commanded u ([`ObserverInput`]). Time is
+//! where u_obs is the applied torque T or the commanded u ([`ObserverInput`]). That is the
+//! definition ([`ClosedLoop::deriv`]); the hot path ([`Run`], [`simulate`]) steps the same
+//! system in the coordinates (x, q̂, s), which RK4 maps one to one, so a stage needs one
+//! matrix product and no product before the switching law (`kernel.rs`). Time is
 //! t_k = k·dt from the step index. The run stops when the pendulum falls (|x3| ≥ π/2) or the
 //! state stops being finite; either is an [`Outcome`], never a trace of NaNs.
 
@@ -24,6 +27,9 @@ use crate::ismc::Ismc;
 use crate::model::{Input, OUTPUTS, Output, State, X3};
 use crate::observer::TwipObserver;
 use crate::variation::PlantSchedule;
+
+mod kernel;
+use kernel::{Kernel, LANES, Lanes};
 
 /// The number of closed-loop states: plant 6, observer 3, integral 2.
 pub const LOOP_STATES: usize = 11;
@@ -53,6 +59,7 @@ pub struct ClosedLoop {
     disturbance: Disturbance,
     observer_input: ObserverInput,
     fused: Fused,
+    kernel: Kernel,
 }
 
 /// Everything linear in (y, q̂) that a stage needs, as one matrix (x̂ = Fy·y + F1·q̂, Eq. 65):
@@ -124,6 +131,7 @@ impl ClosedLoop {
             disturbance,
             observer_input,
             fused: Fused::new(&observer, &controller),
+            kernel: Kernel::new(&observer, &controller, observer_input),
         }
     }
 
@@ -224,46 +232,160 @@ impl ClosedLoop {
         )
     }
 
-    /// One RK4 step from (t, X): the state at t + dt and the signals at t. The first stage
-    /// doubles as the sample, and the disturbance is evaluated once per distinct stage time;
-    /// otherwise the same arithmetic as [`crate::rk4::rk4_step`] on [`ClosedLoop::deriv`].
-    /// Allocates nothing.
-    #[inline]
+    /// One RK4 step from (t, X): the state at t + dt and the signals at t.
+    ///
+    /// The step is taken in the coordinates (x, q̂, s) of the hot path (`kernel`), which give
+    /// the same result as [`crate::rk4::rk4_step`] on [`ClosedLoop::deriv`] up to rounding;
+    /// the disturbance is evaluated once per distinct stage time. Allocates nothing.
     #[must_use]
     pub fn advance(&self, t: f64, state: &LoopState, dt: f64) -> (LoopState, Sample) {
-        let (next, sample, _) = self.advance_with(t, t + dt, state, dt, &self.disturbance.at(t));
-        (next, sample)
+        let w = self.kernel_state(state);
+        let d = self.disturbance.at(t);
+        let (next, u, _) = self.step(t, t + dt, &w, dt, &d);
+        (self.loop_state(&next), self.sample(t, &w, u, d))
     }
 
-    /// [`ClosedLoop::advance`] with d(t) given, returning d(t_next) for the next step; t_next
-    /// is t + dt as the caller computes it from the step index.
-    #[inline]
-    fn advance_with(
-        &self,
-        t: f64,
-        t_next: f64,
-        state: &LoopState,
-        dt: f64,
-        d_now: &Input,
-    ) -> (LoopState, Sample, Input) {
-        let h = 0.5 * dt;
-        let (k1, u, s) = self.deriv_with(t, state, d_now);
-        let d_mid = self.disturbance.at(t + h);
-        let d_end = self.disturbance.at(t_next);
-        let k2 = self.deriv_with(t + h, &(state + k1 * h), &d_mid).0;
-        let k3 = self.deriv_with(t + h, &(state + k2 * h), &d_mid).0;
-        let k4 = self.deriv_with(t_next, &(state + k3 * dt), &d_end).0;
-        let next = state + (k1 + (k2 + k3) * 2.0 + k4) * (dt / 6.0);
-        let (x, q, _) = split(state);
-        let sample = Sample {
+    /// X = (x, q̂, z) as W = (x, q̂, s).
+    fn kernel_state(&self, state: &LoopState) -> Lanes {
+        let mut w = [0.0; LANES];
+        w[..LOOP_STATES].copy_from_slice(state.as_slice());
+        let (y, q) = ([w[0], w[2], w[4]], [w[6], w[7], w[8]]);
+        let s = self.kernel.sliding_variable(&y, &q, &[w[9], w[10]]);
+        w[9..11].copy_from_slice(&s);
+        w
+    }
+
+    /// W = (x, q̂, s) as X = (x, q̂, z).
+    fn loop_state(&self, w: &Lanes) -> LoopState {
+        let (y, q) = ([w[0], w[2], w[4]], [w[6], w[7], w[8]]);
+        let z = self.kernel.integral(&y, &q, &[w[9], w[10]]);
+        let mut x = LoopState::from_column_slice(&w[..LOOP_STATES]);
+        x[9] = z[0];
+        x[10] = z[1];
+        x
+    }
+
+    /// The signals at (t, W) for the controller's u there and disturbance d.
+    #[inline(always)]
+    fn sample(&self, t: f64, w: &Lanes, u: Input, d: Input) -> Sample {
+        let x = State::from_column_slice(&w[..6]);
+        let q = Output::new(w[6], w[7], w[8]);
+        Sample {
             t,
             x,
             xhat: self.observer.estimate(&q, &measure(&x)),
             u,
-            d: *d_now,
-            s,
-        };
-        (next, sample, d_end)
+            d,
+            s: Vector2::new(w[9], w[10]),
+        }
+    }
+
+    /// One RK4 step of W from t to t_next = t + dt (as the caller computes it from the step
+    /// index), with d(t) given: W(t_next), u(t) and d(t_next) for the next step.
+    #[inline(always)]
+    fn step(
+        &self,
+        t: f64,
+        t_next: f64,
+        w: &Lanes,
+        dt: f64,
+        d_now: &Input,
+    ) -> (Lanes, Input, Input) {
+        let h = 0.5 * dt;
+        let k = &self.kernel;
+        let plant = &self.plant;
+        let d_mid = self.disturbance.at(t + h);
+        let d_end = self.disturbance.at(t_next);
+        let (k1, u) = k.stage(plant, t, w, d_now);
+        let k2 = k.stage(plant, t + h, &axpy(w, h, &k1), &d_mid).0;
+        let k3 = k.stage(plant, t + h, &axpy(w, h, &k2), &d_mid).0;
+        let k4 = k.stage(plant, t_next, &axpy(w, dt, &k3), &d_end).0;
+        let c = dt / 6.0;
+        let next = std::array::from_fn(|i| w[i] + (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * c);
+        (next, u, d_end)
+    }
+}
+
+/// w + a·k, lane by lane.
+#[inline(always)]
+fn axpy(w: &Lanes, a: f64, k: &Lanes) -> Lanes {
+    std::array::from_fn(|i| w[i] + k[i] * a)
+}
+
+/// A run of a closed loop, stepped by the caller: the loop state at t_k = k·dt.
+///
+/// [`simulate`] is a loop over [`Run::step`]; use `Run` directly to drive the loop from your
+/// own code (co-simulation, custom stopping rules). The state is kept in the hot path's
+/// coordinates and converted only when asked for ([`Run::state`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Run<'a> {
+    cl: &'a ClosedLoop,
+    w: Lanes,
+    k: usize,
+    dt: f64,
+    /// d(t_k).
+    d: Input,
+}
+
+impl<'a> Run<'a> {
+    /// A run of `cl` from plant state `x0` at t = 0 with step `dt` \[s\].
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for a non-positive or non-finite dt, or a non-finite x0.
+    pub fn new(cl: &'a ClosedLoop, dt: f64, x0: &State) -> Result<Self> {
+        SimConfig::new(dt, dt, *x0)?;
+        Ok(Run {
+            cl,
+            w: cl.kernel_state(&cl.initial_state(x0)),
+            k: 0,
+            dt,
+            d: cl.disturbance.at(0.0),
+        })
+    }
+
+    /// The time t_k = k·dt of the current state \[s\].
+    #[must_use]
+    pub fn t(&self) -> f64 {
+        self.k as f64 * self.dt
+    }
+
+    /// The number of steps taken.
+    #[must_use]
+    pub fn steps_taken(&self) -> usize {
+        self.k
+    }
+
+    /// The loop state (x, q̂, z) at [`Run::t`].
+    #[must_use]
+    pub fn state(&self) -> LoopState {
+        self.cl.loop_state(&self.w)
+    }
+
+    /// The plant state x at [`Run::t`].
+    #[must_use]
+    pub fn plant_state(&self) -> State {
+        State::from_column_slice(&self.w[..6])
+    }
+
+    /// Whether every loop state is finite.
+    #[must_use]
+    pub fn is_finite(&self) -> bool {
+        self.w[..LOOP_STATES].iter().all(|v| v.is_finite())
+    }
+
+    /// The signals at t_k, after which the run moves on to t_(k+1) by one RK4 step.
+    /// Allocates nothing.
+    #[inline]
+    pub fn step(&mut self) -> Sample {
+        let t = self.t();
+        // t_(k+1) from the index, not by accumulation; its d is the next step's first.
+        let t_next = (self.k + 1) as f64 * self.dt;
+        let (next, u, d_next) = self.cl.step(t, t_next, &self.w, self.dt, &self.d);
+        let sample = self.cl.sample(t, &self.w, u, self.d);
+        self.w = next;
+        self.d = d_next;
+        self.k += 1;
+        sample
     }
 }
 
@@ -413,19 +535,14 @@ pub fn simulate<R: Recorder + ?Sized>(
     config: &SimConfig,
     recorder: &mut R,
 ) -> Result<RunSummary> {
-    let dt = config.dt;
-    let mut state = cl.initial_state(&config.x0);
+    let mut run = Run::new(cl, config.dt, &config.x0)?;
     let mut outputs = IndexAccumulator::<3>::new();
     let mut estimation = IndexAccumulator::<3>::new();
     let mut outcome = Outcome::Completed;
     let mut t_last = 0.0;
-    let mut d = cl.disturbance.at(0.0);
     for k in 0..=config.steps {
-        let t = k as f64 * dt;
-        // The last stage's d(t_(k+1)) is the next step's first.
-        let t_next = (k + 1) as f64 * dt;
-        let (next, sample, d_next) = cl.advance_with(t, t_next, &state, dt, &d);
-        d = d_next;
+        let sample = run.step();
+        let t = sample.t;
         recorder.record(&sample)?;
         let y = measure(&sample.x);
         outputs.push(t, &[-y[0], -y[1], -y[2]], &[sample.u[0], sample.u[1]]);
@@ -442,11 +559,10 @@ pub fn simulate<R: Recorder + ?Sized>(
         if k == config.steps {
             break;
         }
-        if !next.iter().all(|v| v.is_finite()) {
-            outcome = Outcome::NonFinite { t: t_next };
+        if !run.is_finite() {
+            outcome = Outcome::NonFinite { t: run.t() };
             break;
         }
-        state = next;
     }
     let (outputs, control) = outputs.finish();
     let (estimation, _) = estimation.finish();
