@@ -172,6 +172,16 @@ impl PlantSchedule {
         self.at(t).deriv(x, u)
     }
 
+    /// The plant in force from time t on, if it no longer changes after t.
+    #[inline]
+    #[must_use]
+    pub fn settled_from(&self, t: f64) -> Option<&Twip> {
+        match self.variation.ramp {
+            Some(r) if t < r => None,
+            _ => Some(&self.end),
+        }
+    }
+
     /// The plant once the variation is complete.
     #[must_use]
     pub fn final_plant(&self) -> &Twip {

@@ -17,31 +17,34 @@ use nalgebra::SMatrix;
 use crate::ismc::{ControllerKind, Ismc, Switching};
 use crate::model::{Input, State};
 use crate::observer::TwipObserver;
-use crate::variation::PlantSchedule;
 
-use super::ObserverInput;
+use super::{LoopState, ObserverInput};
 
-/// Lanes of W: x in 0..6, q̂ in 6..9, s in 9..11, and one unused lane (always 0).
+/// Lanes of W: x in 0..6, s in 6..8, q̂ in 8..11, and one unused lane (always 0). Pairs of
+/// lanes line up with pairs of rows of N, so the compiler can use two-wide vector operations.
 pub(crate) const LANES: usize = 12;
 /// A kernel state W, or its derivative.
 pub(crate) type Lanes = [f64; LANES];
 
-/// Rows of N: q̂' (0..3), ṡ (3..5), u_c (5..7), and one zero row.
-const ROWS: usize = 8;
-/// Columns of N: y (0..3), q̂ (3..6), ẏ (6..9).
-const COLS: usize = 9;
-/// Lane of the first row of N in W.
-const Q_LANE: usize = 6;
 /// Lane of s in W.
-const S_LANE: usize = 9;
+const S_LANE: usize = 6;
+/// Lane of q̂ in W.
+const Q_LANE: usize = 8;
+/// Rows of N: ṡ (0..2), q̂' (2..5), a zero row (the unused lane), u_c (6..8). Rows 0..6 are
+/// the derivative's lanes 6..12.
+const ROWS: usize = 8;
+/// The row of u_c.
+const UC_ROW: usize = 6;
 
 /// The constant matrices of a stage, column by column.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Kernel {
-    /// N, column-major: column j is the effect of input j on the rows.
-    n: [[f64; ROWS]; COLS],
-    /// N_u, column-major: the effect of the observer's torque on the rows (u_c rows 0).
-    n_u: [[f64; ROWS]; 2],
+    /// N, column-major: column j is the effect of (y, q̂)_j on the rows.
+    n: [[f64; ROWS]; 6],
+    /// G·Fy, column-major: the effect of ẏ on ṡ.
+    n_dy: [[f64; 2]; 3],
+    /// N_u, column-major: the effect of the observer's torque on ṡ and q̂'.
+    n_u: [[f64; 6]; 2],
     /// (G·B)⁻¹·μ and (G·B)⁻¹·k, row-major.
     gamma_mu: [[f64; 2]; 2],
     gamma_k: [[f64; 2]; 2],
@@ -60,24 +63,18 @@ impl Kernel {
         let g_f1 = c.g * o.f1;
         // −G·(A − B·K) = −G·A + G·B·K.
         let h = c.gb * c.k_gain - c.ga;
-        let h_fy = h * o.fy;
-        let h_f1 = h * o.f1;
-        let gf1_lq = g_f1 * o.lq;
-        let gf1_aq = g_f1 * o.aq;
-        let gf1_bq = g_f1 * o.bq;
-        let k_fy = -(c.k_gain * o.fy);
-        let k_f1 = -(c.k_gain * o.f1);
-        let mut n = [[0.0; ROWS]; COLS];
-        put(&mut n, 0, 0, &o.lq);
-        put(&mut n, 0, 3, &o.aq);
-        put(&mut n, 3, 0, &(gf1_lq + h_fy));
-        put(&mut n, 3, 3, &(gf1_aq + h_f1));
-        put(&mut n, 3, 6, &g_fy);
-        put(&mut n, 5, 0, &k_fy);
-        put(&mut n, 5, 3, &k_f1);
-        let mut n_u = [[0.0; ROWS]; 2];
-        put(&mut n_u, 0, 0, &o.bq);
-        put(&mut n_u, 3, 0, &gf1_bq);
+        let mut n = [[0.0; ROWS]; 6];
+        put(&mut n, 0, 0, &(g_f1 * o.lq + h * o.fy));
+        put(&mut n, 0, 3, &(g_f1 * o.aq + h * o.f1));
+        put(&mut n, 2, 0, &o.lq);
+        put(&mut n, 2, 3, &o.aq);
+        put(&mut n, UC_ROW, 0, &(-(c.k_gain * o.fy)));
+        put(&mut n, UC_ROW, 3, &(-(c.k_gain * o.f1)));
+        let mut n_dy = [[0.0; 2]; 3];
+        put(&mut n_dy, 0, 0, &g_fy);
+        let mut n_u = [[0.0; 6]; 2];
+        put(&mut n_u, 0, 0, &(g_f1 * o.bq));
+        put(&mut n_u, 2, 0, &o.bq);
         let t = &c.tuning;
         let m2 = |m: nalgebra::Matrix2<f64>| [[m[(0, 0)], m[(0, 1)]], [m[(1, 0)], m[(1, 1)]]];
         let m23 = |m: nalgebra::Matrix2x3<f64>| {
@@ -88,6 +85,7 @@ impl Kernel {
         };
         Kernel {
             n,
+            n_dy,
             n_u,
             gamma_mu: m2(c.gb_inv * t.mu),
             gamma_k: m2(c.gb_inv * t.k),
@@ -98,6 +96,27 @@ impl Kernel {
             sliding: c.kind == ControllerKind::Ismc,
             applied: observer_input == ObserverInput::Applied,
         }
+    }
+
+    /// W from the loop state X = (x, q̂, z).
+    pub(crate) fn from_loop_state(&self, state: &LoopState) -> Lanes {
+        let mut w = [0.0; LANES];
+        w[..6].copy_from_slice(&state.as_slice()[..6]);
+        w[Q_LANE..Q_LANE + 3].copy_from_slice(&state.as_slice()[6..9]);
+        let s = self.sliding_variable(&output(&w), &observer_state(&w), &[state[9], state[10]]);
+        w[S_LANE..S_LANE + 2].copy_from_slice(&s);
+        w
+    }
+
+    /// The loop state X = (x, q̂, z) from W.
+    pub(crate) fn to_loop_state(&self, w: &Lanes) -> LoopState {
+        let z = self.integral(&output(w), &observer_state(w), &sliding_variable(w));
+        let mut x = LoopState::zeros();
+        x.as_mut_slice()[..6].copy_from_slice(&w[..6]);
+        x.as_mut_slice()[6..9].copy_from_slice(&w[Q_LANE..Q_LANE + 3]);
+        x[9] = z[0];
+        x[10] = z[1];
+        x
     }
 
     /// s = G·(Fy·y + F1·q̂) + z.
@@ -124,23 +143,27 @@ impl Kernel {
 
     /// The derivative of W at time t under disturbance d, with the controller's u.
     #[inline(always)]
-    pub(crate) fn stage(
+    pub(crate) fn stage<P: Fn(f64, &State, &Input) -> State>(
         &self,
-        plant: &PlantSchedule,
+        plant: &P,
         t: f64,
         w: &Lanes,
         d: &Input,
     ) -> (Lanes, Input) {
-        let input = [w[0], w[2], w[4], w[6], w[7], w[8], w[1], w[3], w[5]];
-        let mut v = [0.0; ROWS];
-        for (col, x) in self.n.iter().zip(input) {
+        let input = [w[0], w[2], w[4], w[Q_LANE], w[Q_LANE + 1], w[Q_LANE + 2]];
+        let mut v = self.n[0].map(|a| a * input[0]);
+        for (col, x) in self.n[1..].iter().zip(&input[1..]) {
             for (vi, ni) in v.iter_mut().zip(col) {
                 *vi += ni * x;
             }
         }
-        let uc = [v[5], v[6]];
+        for (col, dy) in self.n_dy.iter().zip([w[1], w[3], w[5]]) {
+            v[0] += col[0] * dy;
+            v[1] += col[1] * dy;
+        }
+        let uc = [v[UC_ROW], v[UC_ROW + 1]];
         let u = if self.sliding {
-            let s = [w[S_LANE], w[S_LANE + 1]];
+            let s = sliding_variable(w);
             let phi = s.map(|si| self.switching.apply(si, self.delta));
             let g = &self.gamma_mu;
             let k = &self.gamma_k;
@@ -154,14 +177,44 @@ impl Kernel {
         let applied = [u[0] + d[0], u[1] + d[1]];
         let seen = if self.applied { applied } else { u };
         let x = State::new(w[0], w[1], w[2], w[3], w[4], w[5]);
-        let dx = plant.deriv(t, &x, &Input::new(applied[0], applied[1]));
+        let dx = plant(t, &x, &Input::new(applied[0], applied[1]));
         let mut k = [0.0; LANES];
         k[..6].copy_from_slice(dx.as_slice());
-        for i in 0..5 {
-            k[Q_LANE + i] = v[i] + self.n_u[0][i] * seen[0] + self.n_u[1][i] * seen[1];
+        for i in 0..6 {
+            k[S_LANE + i] = v[i] + self.n_u[0][i] * seen[0] + self.n_u[1][i] * seen[1];
         }
         (k, Input::new(u[0], u[1]))
     }
+}
+
+/// The plant state x in W.
+#[inline(always)]
+pub(crate) fn plant_state(w: &Lanes) -> State {
+    State::new(w[0], w[1], w[2], w[3], w[4], w[5])
+}
+
+/// y = (x1, x3, x5) in W.
+#[inline(always)]
+pub(crate) fn output(w: &Lanes) -> [f64; 3] {
+    [w[0], w[2], w[4]]
+}
+
+/// q̂ in W.
+#[inline(always)]
+pub(crate) fn observer_state(w: &Lanes) -> [f64; 3] {
+    [w[Q_LANE], w[Q_LANE + 1], w[Q_LANE + 2]]
+}
+
+/// s in W.
+#[inline(always)]
+pub(crate) fn sliding_variable(w: &Lanes) -> [f64; 2] {
+    [w[S_LANE], w[S_LANE + 1]]
+}
+
+/// Whether the loop's states in W (all lanes but the unused one) are finite.
+#[inline(always)]
+pub(crate) fn is_finite(w: &Lanes) -> bool {
+    w[..LANES - 1].iter().all(|v| v.is_finite())
 }
 
 /// Writes `m` into a column-major array at rows `row0..`, columns `col0..`.

@@ -24,12 +24,12 @@ use crate::disturbance::Disturbance;
 use crate::error::{Error, Result};
 use crate::indices::{ControlIndices, ErrorIndices, IndexAccumulator};
 use crate::ismc::Ismc;
-use crate::model::{Input, OUTPUTS, Output, State, X3};
+use crate::model::{Input, OUTPUTS, Output, Plant, State, X3};
 use crate::observer::TwipObserver;
 use crate::variation::PlantSchedule;
 
 mod kernel;
-use kernel::{Kernel, LANES, Lanes};
+use kernel::{Kernel, Lanes};
 
 /// The number of closed-loop states: plant 6, observer 3, integral 2.
 pub const LOOP_STATES: usize = 11;
@@ -245,38 +245,28 @@ impl ClosedLoop {
         (self.loop_state(&next), self.sample(t, &w, u, d))
     }
 
-    /// X = (x, q̂, z) as W = (x, q̂, s).
+    /// X = (x, q̂, z) as W = (x, s, q̂).
     fn kernel_state(&self, state: &LoopState) -> Lanes {
-        let mut w = [0.0; LANES];
-        w[..LOOP_STATES].copy_from_slice(state.as_slice());
-        let (y, q) = ([w[0], w[2], w[4]], [w[6], w[7], w[8]]);
-        let s = self.kernel.sliding_variable(&y, &q, &[w[9], w[10]]);
-        w[9..11].copy_from_slice(&s);
-        w
+        self.kernel.from_loop_state(state)
     }
 
-    /// W = (x, q̂, s) as X = (x, q̂, z).
+    /// W = (x, s, q̂) as X = (x, q̂, z).
     fn loop_state(&self, w: &Lanes) -> LoopState {
-        let (y, q) = ([w[0], w[2], w[4]], [w[6], w[7], w[8]]);
-        let z = self.kernel.integral(&y, &q, &[w[9], w[10]]);
-        let mut x = LoopState::from_column_slice(&w[..LOOP_STATES]);
-        x[9] = z[0];
-        x[10] = z[1];
-        x
+        self.kernel.to_loop_state(w)
     }
 
     /// The signals at (t, W) for the controller's u there and disturbance d.
     #[inline(always)]
     fn sample(&self, t: f64, w: &Lanes, u: Input, d: Input) -> Sample {
-        let x = State::from_column_slice(&w[..6]);
-        let q = Output::new(w[6], w[7], w[8]);
+        let x = kernel::plant_state(w);
+        let q = Output::from(kernel::observer_state(w));
         Sample {
             t,
             x,
             xhat: self.observer.estimate(&q, &measure(&x)),
             u,
             d,
-            s: Vector2::new(w[9], w[10]),
+            s: Vector2::from(kernel::sliding_variable(w)),
         }
     }
 
@@ -292,17 +282,60 @@ impl ClosedLoop {
         d_now: &Input,
     ) -> (Lanes, Input, Input) {
         let h = 0.5 * dt;
-        let k = &self.kernel;
-        let plant = &self.plant;
         let d_mid = self.disturbance.at(t + h);
         let d_end = self.disturbance.at(t_next);
-        let (k1, u) = k.stage(plant, t, w, d_now);
-        let k2 = k.stage(plant, t + h, &axpy(w, h, &k1), &d_mid).0;
-        let k3 = k.stage(plant, t + h, &axpy(w, h, &k2), &d_mid).0;
-        let k4 = k.stage(plant, t_next, &axpy(w, dt, &k3), &d_end).0;
-        let c = dt / 6.0;
-        let next = std::array::from_fn(|i| w[i] + (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * c);
+        let (next, u) = match self.plant.settled_from(t) {
+            // The usual case, decided once a step: the plant no longer changes.
+            Some(plant) => self.rk4(
+                &|_, x, u| plant.deriv(x, u),
+                t,
+                t_next,
+                w,
+                dt,
+                d_now,
+                &d_mid,
+                &d_end,
+            ),
+            None => self.rk4(
+                &|t, x, u| self.plant.deriv(t, x, u),
+                t,
+                t_next,
+                w,
+                dt,
+                d_now,
+                &d_mid,
+                &d_end,
+            ),
+        };
         (next, u, d_end)
+    }
+
+    /// The RK4 step of W with the plant `plant` and the disturbance at the three stage times.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn rk4<P: Fn(f64, &State, &Input) -> State>(
+        &self,
+        plant: &P,
+        t: f64,
+        t_next: f64,
+        w: &Lanes,
+        dt: f64,
+        d_now: &Input,
+        d_mid: &Input,
+        d_end: &Input,
+    ) -> (Lanes, Input) {
+        let h = 0.5 * dt;
+        let k = &self.kernel;
+        // k1 + 2·k2 + 2·k3 + k4, accumulated as the stages come.
+        let (k1, u) = k.stage(plant, t, w, d_now);
+        let mut sum = k1;
+        let k2 = k.stage(plant, t + h, &axpy(w, h, &k1), d_mid).0;
+        add_scaled(&mut sum, 2.0, &k2);
+        let k3 = k.stage(plant, t + h, &axpy(w, h, &k2), d_mid).0;
+        add_scaled(&mut sum, 2.0, &k3);
+        let k4 = k.stage(plant, t_next, &axpy(w, dt, &k3), d_end).0;
+        add_scaled(&mut sum, 1.0, &k4);
+        (axpy(w, dt / 6.0, &sum), u)
     }
 }
 
@@ -310,6 +343,14 @@ impl ClosedLoop {
 #[inline(always)]
 fn axpy(w: &Lanes, a: f64, k: &Lanes) -> Lanes {
     std::array::from_fn(|i| w[i] + k[i] * a)
+}
+
+/// sum += a·k, lane by lane.
+#[inline(always)]
+fn add_scaled(sum: &mut Lanes, a: f64, k: &Lanes) {
+    for (si, ki) in sum.iter_mut().zip(k) {
+        *si += a * ki;
+    }
 }
 
 /// A run of a closed loop, stepped by the caller: the loop state at t_k = k·dt.
@@ -364,13 +405,13 @@ impl<'a> Run<'a> {
     /// The plant state x at [`Run::t`].
     #[must_use]
     pub fn plant_state(&self) -> State {
-        State::from_column_slice(&self.w[..6])
+        kernel::plant_state(&self.w)
     }
 
     /// Whether every loop state is finite.
     #[must_use]
     pub fn is_finite(&self) -> bool {
-        self.w[..LOOP_STATES].iter().all(|v| v.is_finite())
+        kernel::is_finite(&self.w)
     }
 
     /// The signals at t_k, after which the run moves on to t_(k+1) by one RK4 step.
