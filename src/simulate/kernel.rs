@@ -1,7 +1,7 @@
 //! The closed loop's hot path: the loop of [`super::ClosedLoop`] in coordinates where a stage
 //! is cheap.
 //!
-//! The loop state X = (x, q̂, z) is carried as W = (x, q̂, s) with s = G·x̂ + z, a linear
+//! The loop state X = (x, q̂, z) is carried as W = (x, s, q̂) with s = G·x̂ + z, a linear
 //! change of variables. RK4 commutes with linear changes of variables, so stepping W gives
 //! the same trajectory as stepping X, to rounding. In W the sliding variable is a state, so a
 //! stage needs no matrix product before the switching law, and the integral's derivative
@@ -9,7 +9,8 @@
 //!
 //! ṡ = G·x̂' + ż = G·Fy·ẏ + G·F1·q̂' − G·(A − B·K)·x̂, with ẏ = (x2, x4, x6),
 //!
-//! so that (q̂', ṡ, u_c) = N·(y, q̂, ẏ) + N_u·u_obs for two constant matrices built once.
+//! so that (ṡ, q̂', u_c) = N·(y, q̂) + N_ẏ·ẏ + N_u·u_obs for constant matrices built once
+//! (N_ẏ = G·Fy feeds ṡ only, N_u = (G·F1·Bq, Bq) feeds ṡ and q̂' only).
 //! Everything is in fixed-size arrays; nothing is allocated.
 
 use nalgebra::SMatrix;
@@ -99,7 +100,7 @@ impl Kernel {
     }
 
     /// W from the loop state X = (x, q̂, z).
-    pub(crate) fn from_loop_state(&self, state: &LoopState) -> Lanes {
+    pub(crate) fn kernel_state(&self, state: &LoopState) -> Lanes {
         let mut w = [0.0; LANES];
         w[..6].copy_from_slice(&state.as_slice()[..6]);
         w[Q_LANE..Q_LANE + 3].copy_from_slice(&state.as_slice()[6..9]);
@@ -109,7 +110,7 @@ impl Kernel {
     }
 
     /// The loop state X = (x, q̂, z) from W.
-    pub(crate) fn to_loop_state(&self, w: &Lanes) -> LoopState {
+    pub(crate) fn loop_state(&self, w: &Lanes) -> LoopState {
         let z = self.integral(&output(w), &observer_state(w), &sliding_variable(w));
         let mut x = LoopState::zeros();
         x.as_mut_slice()[..6].copy_from_slice(&w[..6]);

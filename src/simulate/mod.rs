@@ -10,7 +10,7 @@
 //!
 //! where u_obs is the applied torque T or the commanded u ([`ObserverInput`]). That is the
 //! definition ([`ClosedLoop::deriv`]); the hot path ([`Run`], [`simulate`]) steps the same
-//! system in the coordinates (x, q̂, s), which RK4 maps one to one, so a stage needs one
+//! system in the coordinates (x, s, q̂), which RK4 maps one to one, so a stage needs one
 //! matrix product and no product before the switching law (`kernel.rs`). Time is
 //! t_k = k·dt from the step index. The run stops when the pendulum falls (|x3| ≥ π/2) or the
 //! state stops being finite; either is an [`Outcome`], never a trace of NaNs.
@@ -234,7 +234,7 @@ impl ClosedLoop {
 
     /// One RK4 step from (t, X): the state at t + dt and the signals at t.
     ///
-    /// The step is taken in the coordinates (x, q̂, s) of the hot path (`kernel`), which give
+    /// The step is taken in the coordinates (x, s, q̂) of the hot path (`kernel`), which give
     /// the same result as [`crate::rk4::rk4_step`] on [`ClosedLoop::deriv`] up to rounding;
     /// the disturbance is evaluated once per distinct stage time. Allocates nothing.
     #[must_use]
@@ -247,12 +247,12 @@ impl ClosedLoop {
 
     /// X = (x, q̂, z) as W = (x, s, q̂).
     fn kernel_state(&self, state: &LoopState) -> Lanes {
-        self.kernel.from_loop_state(state)
+        self.kernel.kernel_state(state)
     }
 
     /// W = (x, s, q̂) as X = (x, q̂, z).
     fn loop_state(&self, w: &Lanes) -> LoopState {
-        self.kernel.to_loop_state(w)
+        self.kernel.loop_state(w)
     }
 
     /// The signals at (t, W) for the controller's u there and disturbance d.
@@ -284,56 +284,37 @@ impl ClosedLoop {
         let h = 0.5 * dt;
         let d_mid = self.disturbance.at(t + h);
         let d_end = self.disturbance.at(t_next);
+        let times = [t, t + h, t_next];
+        let ds = [*d_now, d_mid, d_end];
         let (next, u) = match self.plant.settled_from(t) {
             // The usual case, decided once a step: the plant no longer changes.
-            Some(plant) => self.rk4(
-                &|_, x, u| plant.deriv(x, u),
-                t,
-                t_next,
-                w,
-                dt,
-                d_now,
-                &d_mid,
-                &d_end,
-            ),
-            None => self.rk4(
-                &|t, x, u| self.plant.deriv(t, x, u),
-                t,
-                t_next,
-                w,
-                dt,
-                d_now,
-                &d_mid,
-                &d_end,
-            ),
+            Some(plant) => self.rk4(&|_, x, u| plant.deriv(x, u), w, dt, times, ds),
+            None => self.rk4(&|t, x, u| self.plant.deriv(t, x, u), w, dt, times, ds),
         };
         (next, u, d_end)
     }
 
-    /// The RK4 step of W with the plant `plant` and the disturbance at the three stage times.
+    /// The RK4 step of W with the plant `plant`, at the stage times (t, t + dt/2, t + dt) and
+    /// their disturbances.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     fn rk4<P: Fn(f64, &State, &Input) -> State>(
         &self,
         plant: &P,
-        t: f64,
-        t_next: f64,
         w: &Lanes,
         dt: f64,
-        d_now: &Input,
-        d_mid: &Input,
-        d_end: &Input,
+        [t, t_mid, t_next]: [f64; 3],
+        [d_now, d_mid, d_end]: [Input; 3],
     ) -> (Lanes, Input) {
         let h = 0.5 * dt;
         let k = &self.kernel;
         // k1 + 2·k2 + 2·k3 + k4, accumulated as the stages come.
-        let (k1, u) = k.stage(plant, t, w, d_now);
+        let (k1, u) = k.stage(plant, t, w, &d_now);
         let mut sum = k1;
-        let k2 = k.stage(plant, t + h, &axpy(w, h, &k1), d_mid).0;
+        let k2 = k.stage(plant, t_mid, &axpy(w, h, &k1), &d_mid).0;
         add_scaled(&mut sum, 2.0, &k2);
-        let k3 = k.stage(plant, t + h, &axpy(w, h, &k2), d_mid).0;
+        let k3 = k.stage(plant, t_mid, &axpy(w, h, &k2), &d_mid).0;
         add_scaled(&mut sum, 2.0, &k3);
-        let k4 = k.stage(plant, t_next, &axpy(w, dt, &k3), d_end).0;
+        let k4 = k.stage(plant, t_next, &axpy(w, dt, &k3), &d_end).0;
         add_scaled(&mut sum, 1.0, &k4);
         (axpy(w, dt / 6.0, &sum), u)
     }
