@@ -19,7 +19,8 @@
 //! 4. **ISMC + observer** ([`ismc`], [`observer`]): s = G·x̂ + z and the law of Eq. (52);
 //!    the reduced-order observer of Eqs. (53)–(65).
 //! 5. **Simulate** ([`simulate`], [`rk4`]): plant, observer and integral as one 11-state
-//!    system, RK4 at a fixed step, the controller evaluated at every stage. A fall or a
+//!    system, RK4 at a fixed step, the controller evaluated at every stage; whole runs with
+//!    [`simulate::simulate`], or step by step with [`simulate::Run`]. A fall or a
 //!    divergence is an [`simulate::Outcome`], not an error.
 //! 6. **Indices** ([`indices`]): ITSE, ITAE, ISE, IAE, settling time, peak torque, effort and
 //!    chattering, accumulated sample by sample.
