@@ -104,7 +104,8 @@ impl Kernel {
         let mut w = [0.0; LANES];
         w[..6].copy_from_slice(&state.as_slice()[..6]);
         w[Q_LANE..Q_LANE + 3].copy_from_slice(&state.as_slice()[6..9]);
-        let s = self.sliding_variable(&output(&w), &observer_state(&w), &[state[9], state[10]]);
+        let s =
+            self.sliding_from_integral(&output(&w), &observer_state(&w), &[state[9], state[10]]);
         w[S_LANE..S_LANE + 2].copy_from_slice(&s);
         w
     }
@@ -121,7 +122,7 @@ impl Kernel {
     }
 
     /// s = G·(Fy·y + F1·q̂) + z.
-    pub(crate) fn sliding_variable(&self, y: &[f64; 3], q: &[f64; 3], z: &[f64; 2]) -> [f64; 2] {
+    fn sliding_from_integral(&self, y: &[f64; 3], q: &[f64; 3], z: &[f64; 2]) -> [f64; 2] {
         std::array::from_fn(|i| {
             let mut acc = z[i];
             for j in 0..3 {
@@ -132,7 +133,7 @@ impl Kernel {
     }
 
     /// z = s − G·(Fy·y + F1·q̂).
-    pub(crate) fn integral(&self, y: &[f64; 3], q: &[f64; 3], s: &[f64; 2]) -> [f64; 2] {
+    fn integral(&self, y: &[f64; 3], q: &[f64; 3], s: &[f64; 2]) -> [f64; 2] {
         std::array::from_fn(|i| {
             let mut acc = 0.0;
             for j in 0..3 {

@@ -17,7 +17,7 @@
 
 use std::f64::consts::FRAC_PI_2;
 
-use nalgebra::{Matrix6, SMatrix, SVector, Vector2, Vector6};
+use nalgebra::{SVector, Vector2};
 use serde::{Deserialize, Serialize};
 
 use crate::disturbance::Disturbance;
@@ -49,8 +49,7 @@ pub enum ObserverInput {
 
 /// Everything that defines the closed loop apart from the run's length and initial state.
 ///
-/// Built by [`ClosedLoop::new`], which also precomputes the products the hot path needs
-/// (K·(F + F1·L1), G·F1, …), so that a stage evaluates u, ż and q̂' from y and q̂ directly.
+/// Built by [`ClosedLoop::new`], which also builds the hot path's constant matrices.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClosedLoop {
     plant: PlantSchedule,
@@ -58,33 +57,7 @@ pub struct ClosedLoop {
     controller: Ismc,
     disturbance: Disturbance,
     observer_input: ObserverInput,
-    fused: Fused,
     kernel: Kernel,
-}
-
-/// Everything linear in (y, q̂) that a stage needs, as one matrix (x̂ = Fy·y + F1·q̂, Eq. 65):
-/// (u_c, s − z, ż + G·B·u_c, q̂' − Bq·u_obs) = M·(y, q̂), with the rows −K·[Fy F1], G·[Fy F1],
-/// −G·A·[Fy F1] and [Lq Aq].
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Fused {
-    m: SMatrix<f64, 9, 6>,
-}
-
-impl Fused {
-    fn new(o: &TwipObserver, c: &Ismc) -> Self {
-        let mut left = Matrix6::zeros();
-        left.fixed_view_mut::<2, 6>(0, 0).copy_from(&(-c.k_gain));
-        left.fixed_view_mut::<2, 6>(2, 0).copy_from(&c.g);
-        left.fixed_view_mut::<2, 6>(4, 0).copy_from(&(-c.ga));
-        let mut right = Matrix6::zeros();
-        right.fixed_view_mut::<6, 3>(0, 0).copy_from(&o.fy);
-        right.fixed_view_mut::<6, 3>(0, 3).copy_from(&o.f1);
-        let mut m = SMatrix::<f64, 9, 6>::zeros();
-        m.fixed_view_mut::<6, 6>(0, 0).copy_from(&(left * right));
-        m.fixed_view_mut::<3, 3>(6, 0).copy_from(&o.lq);
-        m.fixed_view_mut::<3, 3>(6, 3).copy_from(&o.aq);
-        Fused { m }
-    }
 }
 
 /// The signals of the loop at one instant.
@@ -130,7 +103,6 @@ impl ClosedLoop {
             controller,
             disturbance,
             observer_input,
-            fused: Fused::new(&observer, &controller),
             kernel: Kernel::new(&observer, &controller, observer_input),
         }
     }
@@ -179,30 +151,26 @@ impl ClosedLoop {
         s
     }
 
-    /// The loop's derivative at (t, X) for the disturbance d = d(t), and (u, s) there.
-    #[inline]
+    /// The loop's derivative at (t, X) for the disturbance d = d(t), and (u, s) there: the
+    /// equations above, term by term (the reference the hot path is tested against).
     fn deriv_with(&self, t: f64, state: &LoopState, d: &Input) -> (LoopState, Input, Vector2<f64>) {
         let (x, q, z) = split(state);
         let y = measure(&x);
-        let yq = Vector6::new(y[0], y[1], y[2], q[0], q[1], q[2]);
-        let v = self.fused.m * yq;
-        let uc = Vector2::new(v[0], v[1]);
-        let s = Vector2::new(v[2], v[3]) + z;
-        let z_dot = Vector2::new(v[4], v[5]) - self.controller.gb * uc;
-        let u = self.controller.control_from(&uc, &s);
-        let applied = u + d;
+        let control = self.controller.control(&self.observer.estimate(&q, &y), &z);
+        let applied = control.u + d;
         let u_obs = match self.observer_input {
             ObserverInput::Applied => applied,
-            ObserverInput::Commanded => u,
+            ObserverInput::Commanded => control.u,
         };
-        let dx = self.plant.deriv(t, &x, &applied);
-        // Eq. (63): q̂' = Aq·q̂ + Lq·y + Bq·u_obs.
-        let dq = Output::new(v[6], v[7], v[8]) + self.observer.bq * u_obs;
         let mut deriv = LoopState::zeros();
-        deriv.fixed_rows_mut::<6>(0).copy_from(&dx);
-        deriv.fixed_rows_mut::<3>(6).copy_from(&dq);
-        deriv.fixed_rows_mut::<2>(9).copy_from(&z_dot);
-        (deriv, u, s)
+        deriv
+            .fixed_rows_mut::<6>(0)
+            .copy_from(&self.plant.deriv(t, &x, &applied));
+        deriv
+            .fixed_rows_mut::<3>(6)
+            .copy_from(&self.observer.deriv(&q, &u_obs, &y));
+        deriv.fixed_rows_mut::<2>(9).copy_from(&control.z_dot);
+        (deriv, control.u, control.s)
     }
 
     /// The loop's derivative at (t, X).
@@ -239,20 +207,10 @@ impl ClosedLoop {
     /// the disturbance is evaluated once per distinct stage time. Allocates nothing.
     #[must_use]
     pub fn advance(&self, t: f64, state: &LoopState, dt: f64) -> (LoopState, Sample) {
-        let w = self.kernel_state(state);
+        let w = self.kernel.kernel_state(state);
         let d = self.disturbance.at(t);
         let (next, u, _) = self.step(t, t + dt, &w, dt, &d);
-        (self.loop_state(&next), self.sample(t, &w, u, d))
-    }
-
-    /// X = (x, q̂, z) as W = (x, s, q̂).
-    fn kernel_state(&self, state: &LoopState) -> Lanes {
-        self.kernel.kernel_state(state)
-    }
-
-    /// W = (x, s, q̂) as X = (x, q̂, z).
-    fn loop_state(&self, w: &Lanes) -> LoopState {
-        self.kernel.loop_state(w)
+        (self.kernel.loop_state(&next), self.sample(t, &w, u, d))
     }
 
     /// The signals at (t, W) for the controller's u there and disturbance d.
@@ -358,7 +316,7 @@ impl<'a> Run<'a> {
         SimConfig::new(dt, dt, *x0)?;
         Ok(Run {
             cl,
-            w: cl.kernel_state(&cl.initial_state(x0)),
+            w: cl.kernel.kernel_state(&cl.initial_state(x0)),
             k: 0,
             dt,
             d: cl.disturbance.at(0.0),
@@ -380,7 +338,7 @@ impl<'a> Run<'a> {
     /// The loop state (x, q̂, z) at [`Run::t`].
     #[must_use]
     pub fn state(&self) -> LoopState {
-        self.cl.loop_state(&self.w)
+        self.cl.kernel.loop_state(&self.w)
     }
 
     /// The plant state x at [`Run::t`].
