@@ -104,42 +104,32 @@ impl Kernel {
         let mut w = [0.0; LANES];
         w[..6].copy_from_slice(&state.as_slice()[..6]);
         w[Q_LANE..Q_LANE + 3].copy_from_slice(&state.as_slice()[6..9]);
-        let s =
-            self.sliding_from_integral(&output(&w), &observer_state(&w), &[state[9], state[10]]);
-        w[S_LANE..S_LANE + 2].copy_from_slice(&s);
+        let g_xhat = self.g_xhat(&w);
+        w[S_LANE] = state[9] + g_xhat[0];
+        w[S_LANE + 1] = state[10] + g_xhat[1];
         w
     }
 
     /// The loop state X = (x, q̂, z) from W.
     pub(crate) fn loop_state(&self, w: &Lanes) -> LoopState {
-        let z = self.integral(&output(w), &observer_state(w), &sliding_variable(w));
+        let g_xhat = self.g_xhat(w);
         let mut x = LoopState::zeros();
         x.as_mut_slice()[..6].copy_from_slice(&w[..6]);
         x.as_mut_slice()[6..9].copy_from_slice(&w[Q_LANE..Q_LANE + 3]);
-        x[9] = z[0];
-        x[10] = z[1];
+        x[9] = w[S_LANE] - g_xhat[0];
+        x[10] = w[S_LANE + 1] - g_xhat[1];
         x
     }
 
-    /// s = G·(Fy·y + F1·q̂) + z.
-    fn sliding_from_integral(&self, y: &[f64; 3], q: &[f64; 3], z: &[f64; 2]) -> [f64; 2] {
-        std::array::from_fn(|i| {
-            let mut acc = z[i];
-            for j in 0..3 {
-                acc += self.g_fy[i][j] * y[j] + self.g_f1[i][j] * q[j];
-            }
-            acc
-        })
-    }
-
-    /// z = s − G·(Fy·y + F1·q̂).
-    fn integral(&self, y: &[f64; 3], q: &[f64; 3], s: &[f64; 2]) -> [f64; 2] {
+    /// G·x̂ = G·(Fy·y + F1·q̂), the difference s − z.
+    fn g_xhat(&self, w: &Lanes) -> [f64; 2] {
+        let (y, q) = (output(w), observer_state(w));
         std::array::from_fn(|i| {
             let mut acc = 0.0;
             for j in 0..3 {
                 acc += self.g_fy[i][j] * y[j] + self.g_f1[i][j] * q[j];
             }
-            s[i] - acc
+            acc
         })
     }
 
