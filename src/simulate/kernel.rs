@@ -1,15 +1,15 @@
 //! The closed loop's hot path: the loop of [`super::ClosedLoop`] in coordinates where a stage
 //! is cheap.
 //!
-//! The loop state X = (x, q̂, z) is carried as W = (x, s, q̂) with s = G·x̂ + z, a linear
+//! The loop state X = (x, q̂, z) is carried as W = (x, s, q̂) with s = G·x̂ + z (Eq. 46), a linear
 //! change of variables. RK4 commutes with linear changes of variables, so stepping W gives
 //! the same trajectory as stepping X, to rounding. In W the sliding variable is a state, so a
 //! stage needs no matrix product before the switching law, and the integral's derivative
 //! folds into one product with the observer's:
 //!
-//! ṡ = G·x̂' + ż = G·Fy·ẏ + G·F1·q̂' − G·(A − B·K)·x̂, with ẏ = (x2, x4, x6),
-//!
-//! so that (ṡ, q̂', u_c) = N·(y, q̂) + N_ẏ·ẏ + N_u·u_obs for constant matrices built once
+//! ṡ = G·x̂' + ż = G·Fy·ẏ + G·F1·q̂' − G·(A − B·K)·x̂, with ẏ = (x2, x4, x6), x̂ from Eq. (65),
+//! q̂' from Eq. (63) and ż = −G·(A·x̂ + B·u_c) from Eq. (48). Then u follows from (u_c, s) by
+//! Eq. (52), and (ṡ, q̂', u_c) = N·(y, q̂) + N_ẏ·ẏ + N_u·u_obs for constant matrices built once
 //! (N_ẏ = G·Fy feeds ṡ only, N_u = (G·F1·Bq, Bq) feeds ṡ and q̂' only).
 //! Everything is in fixed-size arrays; nothing is allocated.
 
