@@ -159,9 +159,9 @@ impl PlantSchedule {
     #[inline(always)]
     #[must_use]
     pub fn deriv(&self, t: f64, x: &State, u: &Input) -> State {
-        match self.variation.ramp {
-            Some(r) if t < r => self.deriv_ramping(t, x, u),
-            _ => self.end.deriv(x, u),
+        match self.settled_from(t) {
+            Some(plant) => plant.deriv(x, u),
+            None => self.deriv_ramping(t, x, u),
         }
     }
 

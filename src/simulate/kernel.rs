@@ -168,8 +168,7 @@ impl Kernel {
         };
         let applied = [u[0] + d[0], u[1] + d[1]];
         let seen = if self.applied { applied } else { u };
-        let x = State::new(w[0], w[1], w[2], w[3], w[4], w[5]);
-        let dx = plant(t, &x, &Input::new(applied[0], applied[1]));
+        let dx = plant(t, &plant_state(w), &Input::new(applied[0], applied[1]));
         let mut k = [0.0; LANES];
         k[..6].copy_from_slice(dx.as_slice());
         for i in 0..6 {

@@ -269,11 +269,11 @@ impl ClosedLoop {
         let (k1, u) = k.stage(plant, t, w, &d_now);
         let mut sum = k1;
         let k2 = k.stage(plant, t_mid, &axpy(w, h, &k1), &d_mid).0;
-        add_scaled(&mut sum, 2.0, &k2);
+        sum = axpy(&sum, 2.0, &k2);
         let k3 = k.stage(plant, t_mid, &axpy(w, h, &k2), &d_mid).0;
-        add_scaled(&mut sum, 2.0, &k3);
+        sum = axpy(&sum, 2.0, &k3);
         let k4 = k.stage(plant, t_next, &axpy(w, dt, &k3), &d_end).0;
-        add_scaled(&mut sum, 1.0, &k4);
+        sum = axpy(&sum, 1.0, &k4);
         (axpy(w, dt / 6.0, &sum), u)
     }
 }
@@ -282,14 +282,6 @@ impl ClosedLoop {
 #[inline(always)]
 fn axpy(w: &Lanes, a: f64, k: &Lanes) -> Lanes {
     std::array::from_fn(|i| w[i] + k[i] * a)
-}
-
-/// sum += a·k, lane by lane.
-#[inline(always)]
-fn add_scaled(sum: &mut Lanes, a: f64, k: &Lanes) {
-    for (si, ki) in sum.iter_mut().zip(k) {
-        *si += a * ki;
-    }
 }
 
 /// A run of a closed loop, stepped by the caller: the loop state at t_k = k·dt.
