@@ -13,7 +13,7 @@ use twip::ismc::ControllerKind;
 use twip::model::{Input, Plant, State};
 use twip::rk4::rk4_step;
 use twip::scenario::Scenario;
-use twip::simulate::{LoopState, Run, simulate};
+use twip::sim::{LoopState, Run, simulate};
 
 fn continuous() -> Scenario {
     Scenario::from_toml(

@@ -7,7 +7,7 @@ use twip::design::{Design, DesignSpec};
 use twip::disturbance::Disturbance;
 use twip::ismc::ControllerKind;
 use twip::model::State;
-use twip::simulate::{ObserverInput, SimConfig, simulate};
+use twip::sim::{ClosedLoop, ObserverInput, SimConfig, simulate};
 use twip::variation::PlantSchedule;
 
 fn main() -> twip::Result<()> {
@@ -17,7 +17,8 @@ fn main() -> twip::Result<()> {
     println!("K = {}", design.feedback.k);
 
     let plant = PlantSchedule::fixed(design.spec.params, design.spec.b4_sign)?;
-    let closed_loop = design.closed_loop(
+    let closed_loop = ClosedLoop::from_design(
+        &design,
         ControllerKind::Ismc,
         plant,
         Disturbance::none(),

@@ -40,6 +40,27 @@ pub enum Error {
         /// What is wrong, naming the key path where there is one.
         message: String,
     },
+    /// A key of a scenario file whose value cannot be right.
+    #[error("{}: {key}: {why}", .path.display())]
+    ScenarioKey {
+        /// The file (or `<embedded:NAME>` for a built-in scenario).
+        path: PathBuf,
+        /// The key path, e.g. `simulation.dt` or `disturbance.left[0].amplitude`.
+        key: String,
+        /// Why the value was refused, with the value.
+        why: String,
+    },
+    /// A figure that could not be drawn.
+    #[error("figure \"{title}\": drawing failed: {message}")]
+    Figure {
+        /// The figure's title.
+        title: String,
+        /// The drawing backend's message.
+        message: String,
+    },
+    /// A value that could not be written as JSON.
+    #[error("JSON output: {0}")]
+    Json(#[from] serde_json::Error),
     /// An I/O failure, naming the file.
     #[error("{}: {source}", .path.display())]
     Io {
@@ -62,6 +83,38 @@ pub enum Error {
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 impl Error {
+    /// A [`Error::ScenarioKey`] whose file is filled in by [`Error::in_file`].
+    pub(crate) fn key(key: impl Into<String>, why: impl Into<String>) -> Self {
+        Error::ScenarioKey {
+            path: PathBuf::new(),
+            key: key.into(),
+            why: why.into(),
+        }
+    }
+
+    /// The error with its scenario file named (for the scenario variants).
+    #[must_use]
+    pub(crate) fn in_file(self, file: &std::path::Path) -> Self {
+        match self {
+            Error::ScenarioKey { key, why, .. } => Error::ScenarioKey {
+                path: file.to_path_buf(),
+                key,
+                why,
+            },
+            Error::Scenario { message, .. } => Error::Scenario {
+                path: file.to_path_buf(),
+                message,
+            },
+            other => other,
+        }
+    }
+
+    /// An [`Error::InvalidInput`] blamed on a command-line flag.
+    #[must_use]
+    pub fn input_flag(flag: &str, why: impl Into<String>) -> Self {
+        Error::input(flag, why)
+    }
+
     /// Shorthand for [`Error::InvalidInput`].
     pub(crate) fn input(what: impl Into<String>, why: impl Into<String>) -> Self {
         Error::InvalidInput {

@@ -3,25 +3,42 @@
 //! A reproduction of "Observer-Based Integral Sliding Mode Controller for a Two-Wheeled
 //! Inverted Pendulum": the nonlinear TWIP model, its linearisation and pole placement, the
 //! integral sliding mode controller, the reduced-order observer and a fixed-step RK4 closed
-//! loop, with the paper's performance indices. The reading of the paper (typo and sign fixes,
-//! the choices it leaves open) is the one in `REPRODUCTION.md`; the equation numbers below are
-//! the paper's.
+//! loop, with the paper's performance indices. The reading of the paper it implements (typo
+//! and sign fixes, the choices the paper leaves open, the check values) is
+//! `docs/reproduction.md` in the repository; the equation numbers below are the paper's.
+//!
+//! ## Layers
+//!
+//! Each layer is a folder of `src/` and uses only the layers before it:
+//!
+//! | layer | what it holds |
+//! |---|---|
+//! | [`lti`] | general linear-system tools: eigenvalues, ranks, pole placement, LQR |
+//! | [`plant`] | Table 1, the TWIP model (Eqs. 1–32), variation, disturbances, linearisation |
+//! | [`control`] | the gain K (Eq. 45), the ISMC and its baselines (Eqs. 46–52), the observer (Eqs. 53–65) |
+//! | [`sim`] | the closed loop, its RK4 step, runs, outcomes, indices |
+//! | [`io`] | CSV, traces read back by header, SVG figures, Markdown reports |
+//! | [`study`] | scenario files, batches, sweeps, the paper's tables and figures |
+//!
+//! The modules used most also have short paths at the crate root: [`model`], [`params`],
+//! [`design`], [`ismc`], [`observer`], [`scenario`], [`paper`], [`sweep`], …
 //!
 //! ## From model to indices
 //!
 //! 1. **Model** ([`params`], [`model`]): Table 1 as [`params::Params`], the constants
 //!    p1..p18 of Eqs. (15)–(32) computed once, and the plant ẋ = f(x, u) of Eqs. (1)–(14) as
 //!    [`model::Twip`], which implements the small [`model::Plant`] trait.
-//! 2. **Linearise** ([`linearize`]): A and B at the upright equilibrium (Eq. 33), eigenvalues,
-//!    controllability and observability ranks, and a numeric Jacobian to cross-check.
-//! 3. **Place** ([`place`], [`design`]): u = −K·x with eig(A − B·K) the requested poles
+//! 2. **Linearise** ([`linearize`], [`lti`]): A and B at the upright equilibrium (Eq. 33),
+//!    eigenvalues, controllability and observability ranks, and a numeric Jacobian to
+//!    cross-check.
+//! 3. **Place** ([`mod@place`], [`design`]): u = −K·x with eig(A − B·K) the requested poles
 //!    (Eq. 45); the default splits the TWIP into its sum and yaw channels, each single-input.
 //! 4. **ISMC + observer** ([`ismc`], [`observer`]): s = G·x̂ + z and the law of Eq. (52);
 //!    the reduced-order observer of Eqs. (53)–(65).
-//! 5. **Simulate** ([`simulate`], [`rk4`]): plant, observer and integral as one 11-state
+//! 5. **Simulate** ([`sim`], [`rk4`]): plant, observer and integral as one 11-state
 //!    system, RK4 at a fixed step, the controller evaluated at every stage; whole runs with
-//!    [`simulate::simulate`], or step by step with [`simulate::Run`]. A fall or a
-//!    divergence is an [`simulate::Outcome`], not an error.
+//!    [`sim::simulate`], or step by step with [`sim::Run`]. A fall or a divergence is an
+//!    [`sim::Outcome`], not an error.
 //! 6. **Indices** ([`indices`]): ITSE, ITAE, ISE, IAE, settling time, peak torque, effort and
 //!    chattering, accumulated sample by sample.
 //!
@@ -29,9 +46,9 @@
 //! use twip::design::{Design, DesignSpec};
 //! use twip::disturbance::{Disturbance, Term};
 //! use twip::ismc::ControllerKind;
-//! use twip::linearize::eigenvalues;
+//! use twip::lti::eigenvalues;
 //! use twip::model::State;
-//! use twip::simulate::{simulate, ObserverInput, SimConfig};
+//! use twip::sim::{ClosedLoop, ObserverInput, SimConfig, simulate};
 //! use twip::variation::PlantSchedule;
 //!
 //! # fn main() -> twip::Result<()> {
@@ -47,7 +64,13 @@
 //!     left: vec![Term::sine(0.3, 1.0, 0.0)],
 //!     right: vec![Term::cosine(0.3, 1.0, 0.0)],
 //! };
-//! let cl = design.closed_loop(ControllerKind::Ismc, plant, disturbance, ObserverInput::Applied)?;
+//! let cl = ClosedLoop::from_design(
+//!     &design,
+//!     ControllerKind::Ismc,
+//!     plant,
+//!     disturbance,
+//!     ObserverInput::Applied,
+//! )?;
 //! let config = SimConfig::new(1e-3, 20.0, State::new(0.1, 0.0, 0.2, 0.0, 0.3, 0.0))?;
 //! let run = simulate(&cl, &config, &mut ())?; // `()` keeps no trace; a Vec<Sample> keeps all
 //!
@@ -60,30 +83,26 @@
 //! ```
 //!
 //! Scenario files ([`scenario`]) wrap all of this in TOML; [`batch`] runs them and writes
-//! traces ([`output`]); [`paper`] compares the paper's Tables 2–4 with ours.
+//! traces ([`io::csv`]); [`paper`] compares the paper's Tables 2–4 with ours.
 #![deny(missing_docs)]
 
-pub mod batch;
-pub mod design;
-pub mod disturbance;
+// The layers, each a folder, in the order they may import one another: a module uses only
+// the layers above it in this list (checked by `tests/it/layers.rs`).
+pub mod control;
 pub mod error;
-pub mod indices;
-pub mod ismc;
-pub mod linearize;
-pub mod lqr;
-pub mod model;
-pub mod observer;
-pub mod output;
-pub mod paper;
-pub mod params;
-pub mod place;
-pub mod plot;
-pub mod report;
-pub mod rk4;
-pub mod scenario;
-pub mod simulate;
-pub mod sweep;
-pub mod variation;
+pub mod io;
+pub mod lti;
+pub mod plant;
+pub mod sim;
+pub mod study;
+
+// Short paths for the modules a user reaches for most.
+pub use control::{design, ismc, observer};
+
+pub use lti::{lqr, place};
+pub use plant::{disturbance, linearize, model, params, variation};
+pub use sim::{indices, rk4};
+pub use study::{batch, paper, scenario, sweep};
 
 pub use error::{Error, Result};
 pub use nalgebra::Complex;

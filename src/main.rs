@@ -8,10 +8,13 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand, ValueEnum};
 
 use twip::batch::{OutputOptions, RunResult, run_all_with_progress};
+use twip::io::csv::index_rows;
 use twip::ismc::ControllerKind;
-use twip::output::index_rows;
 use twip::paper::load_dir;
+use twip::params::ParamMask;
 use twip::scenario::Scenario;
+use twip::study::figures::plot_dir;
+use twip::sweep::{Axis, MonteCarlo, Shard, Spread, SweepJob, SweepSpec, run_job};
 use twip::{Error, Result};
 
 /// Simulate the observer-based ISMC of a two-wheeled inverted pendulum and reproduce the
@@ -25,9 +28,9 @@ struct Cli {
 
 #[derive(Clone, Copy, ValueEnum)]
 enum PaperDesign {
-    /// The decoupled gain derived from the paper's poles (REPRODUCTION.md §2).
+    /// The decoupled gain derived from the paper's poles (docs/reproduction.md §2).
     Decoupled,
-    /// The paper's own gain K_paper, recovered from its published numbers (REPRODUCTION.md §2b).
+    /// The paper's own gain K_paper, recovered from its published numbers (docs/reproduction.md §2b).
     Recovered,
 }
 
@@ -221,9 +224,9 @@ fn cmd_paper(
         twip::paper::run_paper_with_progress(&scenarios, &opts, &label, &progress_printer())?;
     let mut written = report.write(out)?;
     if plots {
-        let drawn = twip::plot::plot_dir(out)?;
+        let drawn = plot_dir(out)?;
         written.extend(drawn.into_iter().map(|d| d.path));
-        written.push(twip::report::write_report(out, &report)?);
+        written.push(report.write_report(out)?);
     }
     let mut text = report.to_markdown();
     text.push('\n');
@@ -234,7 +237,7 @@ fn cmd_paper(
 }
 
 fn cmd_plot(dir: &Path) -> Result<String> {
-    let drawn = twip::plot::plot_dir(dir)?;
+    let drawn = plot_dir(dir)?;
     let mut text = String::new();
     for d in drawn {
         let _ = writeln!(text, "wrote {}", d.path.display());
@@ -242,137 +245,91 @@ fn cmd_plot(dir: &Path) -> Result<String> {
     Ok(text)
 }
 
-#[allow(clippy::too_many_arguments)]
-fn cmd_sweep(
-    file: &Path,
-    axes: &[String],
+/// The flags of `twip sweep`, turned into a library [`SweepJob`] by [`SweepArgs::job`].
+struct SweepArgs<'a> {
+    axes: &'a [String],
     monte_carlo: Option<usize>,
-    spread: &str,
+    spread: &'a str,
     seed: u64,
-    perturb: Option<&[String]>,
-    find_limit: Option<&str>,
-    range: (f64, f64, f64),
-    controllers: Option<&[String]>,
-    shard: Option<&str>,
-    out: &Path,
-) -> Result<String> {
-    use twip::sweep::{self, Axis, MonteCarlo, Shard, Spread, SweepSpec};
-    let base = Scenario::load(file)?;
-    let controllers = match controllers {
-        None => None,
-        Some(names) => Some(
-            names
+    perturb: Option<&'a [String]>,
+    find_limit: Option<&'a str>,
+    range: (f64, f64),
+    tolerance: f64,
+    controllers: Option<&'a [String]>,
+    shard: Option<&'a str>,
+}
+
+impl SweepArgs<'_> {
+    fn job(&self) -> Result<SweepJob> {
+        let controllers = self
+            .controllers
+            .map(|names| {
+                names
+                    .iter()
+                    .map(|n| ControllerKind::from_name(n))
+                    .collect::<Result<Vec<_>>>()
+            })
+            .transpose()
+            .map_err(|e| match e {
+                Error::InvalidInput { why, .. } => Error::input_flag("--controllers", why),
+                other => other,
+            })?;
+        if let Some(key) = self.find_limit {
+            return Ok(SweepJob::Limit {
+                key: key.to_string(),
+                range: self.range,
+                tolerance: self.tolerance,
+                controllers,
+            });
+        }
+        let parameters = match self.perturb {
+            None => ParamMask::all_but_g(),
+            Some(names) => ParamMask::from_names(names).map_err(|e| match e {
+                Error::InvalidInput { why, .. } => Error::input_flag("--perturb", why),
+                other => other,
+            })?,
+        };
+        Ok(SweepJob::Runs(SweepSpec {
+            axes: self
+                .axes
                 .iter()
-                .map(|n| {
-                    [
-                        ControllerKind::Ismc,
-                        ControllerKind::StateFeedback,
-                        ControllerKind::Lqr,
-                    ]
-                    .into_iter()
-                    .find(|k| k.name() == n.trim())
-                    .ok_or_else(|| Error::InvalidInput {
-                        what: "--controllers".into(),
-                        why: format!(
-                            "unknown controller `{n}`; expected ismc, state_feedback or lqr"
-                        ),
+                .map(|a| Axis::parse(a))
+                .collect::<Result<_>>()?,
+            monte_carlo: self
+                .monte_carlo
+                .map(|samples| -> Result<MonteCarlo> {
+                    Ok(MonteCarlo {
+                        samples,
+                        spread: Spread::parse(self.spread)?,
+                        seed: self.seed,
+                        parameters,
                     })
                 })
-                .collect::<Result<Vec<_>>>()?,
-        ),
-    };
-    let mut text = String::new();
-    if let Some(key) = find_limit {
-        let kinds = controllers.unwrap_or_else(|| base.controllers.clone());
-        let (from, to, tol) = range;
-        let limits: Vec<sweep::Limit> = kinds
-            .iter()
-            .map(|&k| sweep::find_limit(&base, k, key, from, to, tol))
-            .collect::<Result<_>>()?;
-        for l in &limits {
-            let _ = writeln!(text, "{l} ({} runs)", l.evaluations);
-        }
-        return Ok(text);
+                .transpose()?,
+            shard: self
+                .shard
+                .map(Shard::parse)
+                .transpose()?
+                .unwrap_or(Shard::all()),
+            controllers,
+        }))
     }
-    let parameters = match perturb {
-        None => twip::variation::Variation::all_but_g(2.0)
-            .factors
-            .map(|f| f != 1.0),
-        Some(names) => twip::variation::Variation::select(names)?,
-    };
-    let spec = SweepSpec {
-        axes: axes.iter().map(|a| Axis::parse(a)).collect::<Result<_>>()?,
-        monte_carlo: match monte_carlo {
-            None => None,
-            Some(samples) => Some(MonteCarlo {
-                samples,
-                spread: Spread::parse(spread)?,
-                seed,
-                parameters,
-            }),
-        },
-        shard: shard.map(Shard::parse).transpose()?.unwrap_or(Shard::all()),
-        controllers,
-    };
+}
+
+fn cmd_sweep(file: &Path, args: &SweepArgs<'_>, out: &Path) -> Result<String> {
+    let base = Scenario::load(file)?;
+    let job = args.job()?;
     let bar = if std::io::stderr().is_terminal() {
         indicatif::ProgressBar::new(0)
     } else {
         indicatif::ProgressBar::hidden()
     };
-    let rows = sweep::run_sweep(&base, &spec, &|done, total| {
+    let report = run_job(&base, &job, out, &|done, total| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
     })?;
     bar.finish_and_clear();
-    let dir = out.join(&base.name);
-    std::fs::create_dir_all(&dir).map_err(|source| Error::Io {
-        path: dir.clone(),
-        source,
-    })?;
-    let name = if spec.shard.count > 1 {
-        format!("sweep_shard{}of{}.csv", spec.shard.index, spec.shard.count)
-    } else {
-        "sweep.csv".to_string()
-    };
-    let path = dir.join(&name);
-    sweep::write_csv(&path, &spec, &rows)?;
-    let summaries = sweep::summarize(&rows);
-    let summary_path = dir.join(name.replace("sweep", "sweep_summary"));
-    sweep::write_summary_csv(&summary_path, &summaries)?;
-    let _ = writeln!(
-        text,
-        "{} points × {} controller(s): {} runs",
-        sweep::point_count(&spec),
-        rows.iter()
-            .map(|r| r.controller)
-            .collect::<std::collections::HashSet<_>>()
-            .len(),
-        rows.len()
-    );
-    for s in &summaries {
-        let _ = writeln!(
-            text,
-            "{:<15} holds in {}/{} runs ({:.1} %), fell in {}{}{}",
-            s.controller.name(),
-            s.held,
-            s.runs,
-            100.0 * s.held as f64 / s.runs.max(1) as f64,
-            s.fell,
-            s.worst.map_or(String::new(), |(p, v)| format!(
-                "; worst ITAE sum {v:.4} at point {p}"
-            )),
-            s.earliest_fall.map_or(String::new(), |(p, t)| format!(
-                "; earliest fall t = {t:.3} s at point {p}"
-            )),
-        );
-    }
-    let _ = writeln!(
-        text,
-        "wrote {} and {}",
-        path.display(),
-        summary_path.display()
-    );
-    Ok(text)
+    Ok(report.to_text())
 }
 
 fn cmd_design(file: Option<&Path>, json: bool) -> Result<String> {
@@ -382,8 +339,7 @@ fn cmd_design(file: Option<&Path>, json: bool) -> Result<String> {
     };
     let summary = design.summary()?;
     if json {
-        let text = serde_json::to_string_pretty(&summary)
-            .map_err(|e| Error::Numerical(format!("JSON encoding: {e}")))?;
+        let text = serde_json::to_string_pretty(&summary)?;
         Ok(text + "\n")
     } else {
         Ok(summary.to_text())
@@ -419,15 +375,18 @@ fn main() -> ExitCode {
             out,
         } => cmd_sweep(
             file,
-            axes,
-            *monte_carlo,
-            spread,
-            *seed,
-            perturb.as_deref(),
-            find_limit.as_deref(),
-            (*from, *to, *tolerance),
-            controllers.as_deref(),
-            shard.as_deref(),
+            &SweepArgs {
+                axes,
+                monte_carlo: *monte_carlo,
+                spread,
+                seed: *seed,
+                perturb: perturb.as_deref(),
+                find_limit: find_limit.as_deref(),
+                range: (*from, *to),
+                tolerance: *tolerance,
+                controllers: controllers.as_deref(),
+                shard: shard.as_deref(),
+            },
             out,
         ),
     };

@@ -1,0 +1,346 @@
+//! The integral sliding mode controller, Eqs. (46)–(52).
+//!
+//! s = G·x̂ + z,  ż = −G·(A·x̂ + B·u_c),  z(0) = −G·x̂(0)  (so s(0) = 0, Eqs. 46–49)
+//! u = u_c − (G·B)⁻¹·(μ·φ(s) + k·s),  u_c = −K·x̂        (Eqs. 45, 50–52)
+//!
+//! G = (BᵀB)⁻¹Bᵀ is the left pseudo-inverse of B, so G·B = I. φ is the switching function:
+//! the boundary layer s/(|s| + δ) of Eq. (52) by default, sgn(s) of Eq. (50), or tanh(s/δ).
+//!
+//! The integral state z is part of the closed-loop state that the simulator integrates (with
+//! the plant and the observer, REPRODUCTION.md §6), so [`Ismc::control`] is a pure function
+//! of (x̂, z): the RK4 stages may evaluate it at states that are never accepted.
+
+use nalgebra::{Matrix2, Matrix2x6, Matrix6, Matrix6x2, Vector2};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::plant::model::{Input, State};
+
+/// The function φ that replaces sgn(s) in the discontinuous part of the control.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Switching {
+    /// φ(s) = s/(|s| + δ), elementwise: the boundary layer of Eq. (52). The default.
+    #[default]
+    BoundaryLayer,
+    /// φ(s) = sgn(s), Eq. (50): the ideal discontinuous law (chatters).
+    Sign,
+    /// φ(s) = tanh(s/δ): a smooth alternative with the same slope 1/δ at s = 0.
+    Tanh,
+}
+
+impl Switching {
+    /// φ(s) for one component.
+    #[inline]
+    #[must_use]
+    pub fn apply(self, s: f64, delta: f64) -> f64 {
+        match self {
+            Switching::BoundaryLayer => s / (s.abs() + delta),
+            Switching::Sign => {
+                if s > 0.0 {
+                    1.0
+                } else if s < 0.0 {
+                    -1.0
+                } else {
+                    0.0
+                }
+            }
+            Switching::Tanh => libm::tanh(s / delta),
+        }
+    }
+}
+
+/// Which control law runs in the loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerKind {
+    /// The full ISMC law, Eq. (52).
+    Ismc,
+    /// u = −K·x̂ alone: the ISMC with its discontinuous part off. This is the paper's "LQR"
+    /// baseline, which has "the same feedback gain matrix" (REPRODUCTION.md §3).
+    StateFeedback,
+    /// u = −K_lqr·x̂ with K_lqr the optimal gain for the scenario's Q and R
+    /// ([`crate::lti::lqr::lqr`]): a true LQR, with the same observer.
+    Lqr,
+}
+
+impl ControllerKind {
+    /// Every built-in law.
+    pub const ALL: [ControllerKind; 3] = [
+        ControllerKind::Ismc,
+        ControllerKind::StateFeedback,
+        ControllerKind::Lqr,
+    ];
+
+    /// The law called `name` in scenario files.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] (`what` = "controller") naming the known ones.
+    pub fn from_name(name: &str) -> Result<Self> {
+        let name = name.trim();
+        Self::ALL
+            .into_iter()
+            .find(|k| k.name() == name)
+            .ok_or_else(|| {
+                Error::input(
+                    "controller",
+                    format!(
+                        "unknown controller `{name}`; expected one of {}",
+                        Self::ALL.map(ControllerKind::name).join(", ")
+                    ),
+                )
+            })
+    }
+
+    /// The name used in scenario files and CSV (`ismc`, `state_feedback`).
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            ControllerKind::Ismc => "ismc",
+            ControllerKind::StateFeedback => "state_feedback",
+            ControllerKind::Lqr => "lqr",
+        }
+    }
+
+    /// The label the paper's tables use (`ISMC`, `LQR`).
+    #[must_use]
+    pub fn paper_label(self) -> &'static str {
+        match self {
+            ControllerKind::Ismc => "ISMC",
+            ControllerKind::StateFeedback => "LQR",
+            ControllerKind::Lqr => "optimal LQR",
+        }
+    }
+}
+
+/// The tuning of the sliding-mode part: μ, k, δ and φ.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IsmcTuning {
+    /// μ > 0, the gain of the switching term (paper: 2).
+    pub mu: f64,
+    /// k ≥ 0, the gain of the proportional reaching term (paper: 3).
+    pub k: f64,
+    /// δ > 0, the boundary-layer width (REPRODUCTION.md §4: 0.1).
+    pub delta: f64,
+    /// The switching function φ.
+    pub switching: Switching,
+}
+
+impl Default for IsmcTuning {
+    fn default() -> Self {
+        IsmcTuning {
+            mu: 2.0,
+            k: 3.0,
+            delta: 0.1,
+            switching: Switching::BoundaryLayer,
+        }
+    }
+}
+
+impl IsmcTuning {
+    /// Checks μ > 0, k ≥ 0, δ > 0, all finite.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] naming the parameter.
+    pub fn validate(&self) -> Result<()> {
+        let checks = [
+            ("mu", self.mu, self.mu > 0.0, "> 0"),
+            ("k", self.k, self.k >= 0.0, ">= 0"),
+            ("delta", self.delta, self.delta > 0.0, "> 0"),
+        ];
+        for (name, v, ok, rule) in checks {
+            if !v.is_finite() || !ok {
+                return Err(Error::input(name, format!("{v} must be finite and {rule}")));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What the controller puts out at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControlOutput {
+    /// The commanded torque u (T_L, T_R) [N·m].
+    pub u: Input,
+    /// The sliding variable s = G·x̂ + z (Eq. 46).
+    pub s: Vector2<f64>,
+    /// ż = −G·(A·x̂ + B·u_c) (Eq. 48).
+    pub z_dot: Vector2<f64>,
+}
+
+/// The ISMC (or, with [`ControllerKind::StateFeedback`], its continuous part alone).
+///
+/// The matrices G, G·A, G·B and (G·B)⁻¹ are computed once from (A, B) by [`Ismc::new`] and
+/// are private, so they always belong together; read them through the accessors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ismc {
+    /// K (2×6), u_c = −K·x̂.
+    k_gain: Matrix2x6<f64>,
+    /// G = (BᵀB)⁻¹Bᵀ (2×6).
+    g: Matrix2x6<f64>,
+    /// (G·B)⁻¹ (2×2); the identity up to rounding for the pseudo-inverse G.
+    gb_inv: Matrix2<f64>,
+    /// G·A (2×6), precomputed for ż.
+    ga: Matrix2x6<f64>,
+    /// G·B (2×2), precomputed for ż.
+    gb: Matrix2<f64>,
+    /// μ, k, δ, φ.
+    tuning: IsmcTuning,
+    /// ISMC or state feedback alone.
+    kind: ControllerKind,
+}
+
+/// The left pseudo-inverse G = (BᵀB)⁻¹Bᵀ of B.
+///
+/// # Errors
+/// [`Error::Numerical`] when B does not have full column rank.
+pub fn left_pseudo_inverse(b: &Matrix6x2<f64>) -> Result<Matrix2x6<f64>> {
+    let btb = b.transpose() * b;
+    let inv = btb
+        .try_inverse()
+        .ok_or_else(|| Error::Numerical("BᵀB is singular: B lacks full column rank".into()))?;
+    Ok(inv * b.transpose())
+}
+
+impl Ismc {
+    /// The controller for the linear model (A, B) with gain K.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for a bad tuning; [`Error::Numerical`] when B lacks full column
+    /// rank.
+    pub fn new(
+        a: &Matrix6<f64>,
+        b: &Matrix6x2<f64>,
+        k_gain: Matrix2x6<f64>,
+        tuning: IsmcTuning,
+        kind: ControllerKind,
+    ) -> Result<Self> {
+        tuning.validate()?;
+        let g = left_pseudo_inverse(b)?;
+        let gb = g * b;
+        let gb_inv = gb
+            .try_inverse()
+            .ok_or_else(|| Error::Numerical("G·B is singular".into()))?;
+        Ok(Ismc {
+            k_gain,
+            g,
+            gb_inv,
+            ga: g * a,
+            gb,
+            tuning,
+            kind,
+        })
+    }
+
+    /// The same law with another gain K and kind (G and its products depend on (A, B) only,
+    /// so they stay valid): how the state-feedback and LQR baselines share the ISMC's design.
+    #[must_use]
+    pub fn with_gain(&self, k_gain: Matrix2x6<f64>, kind: ControllerKind) -> Self {
+        Ismc {
+            k_gain,
+            kind,
+            ..*self
+        }
+    }
+
+    /// K (2×6), u_c = −K·x̂ (Eq. 45).
+    #[must_use]
+    pub fn k_gain(&self) -> &Matrix2x6<f64> {
+        &self.k_gain
+    }
+
+    /// G = (BᵀB)⁻¹Bᵀ (2×6), the left pseudo-inverse of B (Eq. 46).
+    #[must_use]
+    pub fn g(&self) -> &Matrix2x6<f64> {
+        &self.g
+    }
+
+    /// (G·B)⁻¹ (2×2); the identity up to rounding for the pseudo-inverse G (Eq. 52).
+    #[must_use]
+    pub fn gb_inv(&self) -> &Matrix2<f64> {
+        &self.gb_inv
+    }
+
+    /// G·A (2×6), for ż (Eq. 48).
+    #[must_use]
+    pub fn ga(&self) -> &Matrix2x6<f64> {
+        &self.ga
+    }
+
+    /// G·B (2×2), for ż (Eq. 48).
+    #[must_use]
+    pub fn gb(&self) -> &Matrix2<f64> {
+        &self.gb
+    }
+
+    /// μ, k, δ and the switching function.
+    #[must_use]
+    pub fn tuning(&self) -> &IsmcTuning {
+        &self.tuning
+    }
+
+    /// ISMC, state feedback or LQR.
+    #[must_use]
+    pub fn kind(&self) -> ControllerKind {
+        self.kind
+    }
+
+    /// z(0) = −G·x̂(0), which makes s(0) = 0 (Eq. 49).
+    #[must_use]
+    pub fn initial_integral(&self, xhat0: &State) -> Vector2<f64> {
+        -(self.g * xhat0)
+    }
+
+    /// u from its continuous part u_c = −K·x̂ and the sliding variable s (Eqs. 50–52).
+    #[inline]
+    #[must_use]
+    pub fn control_from(&self, uc: &Vector2<f64>, s: &Vector2<f64>) -> Input {
+        match self.kind {
+            ControllerKind::StateFeedback | ControllerKind::Lqr => *uc,
+            ControllerKind::Ismc => {
+                let t = &self.tuning;
+                let phi = s.map(|si| t.switching.apply(si, t.delta));
+                uc - self.gb_inv * (phi * t.mu + s * t.k)
+            }
+        }
+    }
+
+    /// The control law at estimate x̂ and integral state z (Eqs. 45–52).
+    #[inline]
+    #[must_use]
+    pub fn control(&self, xhat: &State, z: &Vector2<f64>) -> ControlOutput {
+        let uc = -(self.k_gain * xhat);
+        let s = self.g * xhat + z;
+        let z_dot = -(self.ga * xhat + self.gb * uc);
+        let u = self.control_from(&uc, &s);
+        ControlOutput { u, s, z_dot }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn switching_functions() {
+        let d = 0.1;
+        assert!((Switching::BoundaryLayer.apply(0.1, d) - 0.5).abs() < 1e-15);
+        assert_eq!(Switching::Sign.apply(-3.0, d), -1.0);
+        assert_eq!(Switching::Sign.apply(0.0, d), 0.0);
+        assert!((Switching::Tanh.apply(0.1, d) - 1f64.tanh()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn tuning_validation_names_the_parameter() {
+        let bad = IsmcTuning {
+            delta: 0.0,
+            ..IsmcTuning::default()
+        };
+        assert!(bad.validate().unwrap_err().to_string().contains("delta"));
+        let nan = IsmcTuning {
+            mu: f64::NAN,
+            ..IsmcTuning::default()
+        };
+        assert!(nan.validate().unwrap_err().to_string().contains("mu"));
+    }
+}

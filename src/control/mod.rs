@@ -1,0 +1,11 @@
+//! The controller side, designed on the nominal linear model: the state-feedback gain K
+//! ([`design`], Eq. 45), the integral sliding mode law and its baselines ([`ismc`],
+//! Eqs. 46–52), and the reduced-order observer ([`observer`], Eqs. 53–65).
+
+pub mod design;
+pub mod ismc;
+pub mod observer;
+
+pub use design::{Design, DesignSpec, GainMethod};
+pub use ismc::{ControllerKind, Ismc, IsmcTuning, Switching};
+pub use observer::{ObserverGain, ReducedOrderObserver, TwipObserver};

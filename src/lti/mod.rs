@@ -1,0 +1,15 @@
+//! General linear-system tools, for systems of any size in `DMatrix`: eigenvalues, numerical
+//! rank, controllability and observability ([`analysis`]), pole placement ([`mod@place`]) and the
+//! LQR ([`mod@lqr`]). Nothing here knows about the TWIP; the TWIP's own linear model is in the
+//! plant layer (`plant::linearize`).
+
+pub mod analysis;
+pub mod lqr;
+pub mod place;
+
+pub use analysis::{
+    RANK_RTOL, controllability_matrix, controllability_rank, eigenvalues, observability_rank, rank,
+    sort_poles,
+};
+pub use lqr::{Lqr, lqr};
+pub use place::{PlaceMethod, PlaceOptions, Placement, place, place_with};

@@ -1,0 +1,15 @@
+//! The simulator: the closed loop of plant, observer and controller ([`closed_loop`]), its
+//! fast RK4 step (`kernel`), runs stepped by the caller or to the end ([`run`]), how a run
+//! ended ([`outcome`]), the generic RK4 step ([`rk4`]) and the performance indices
+//! ([`indices`]).
+
+pub mod closed_loop;
+pub mod indices;
+mod kernel;
+pub mod outcome;
+pub mod rk4;
+pub mod run;
+
+pub use closed_loop::{ClosedLoop, LOOP_STATES, LoopState, ObserverInput, Sample, measure};
+pub use outcome::Outcome;
+pub use run::{Recorder, Run, RunSummary, SimConfig, simulate};

@@ -1,0 +1,51 @@
+//! How a run ended: completed, fell, or diverged.
+
+use serde::Serialize;
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "outcome", rename_all = "snake_case")]
+pub enum Outcome {
+    /// The run reached its end time.
+    Completed,
+    /// The pendulum fell: |x3| ≥ π/2 at time t.
+    Fell {
+        /// The time of the first sample with |x3| ≥ π/2 \[s\].
+        t: f64,
+        /// The pitch x3 there \[rad\].
+        pitch: f64,
+    },
+    /// The state stopped being finite between t − dt and t.
+    NonFinite {
+        /// The time of the first non-finite state \[s\].
+        t: f64,
+    },
+}
+
+impl Outcome {
+    /// Whether the run reached its end.
+    #[must_use]
+    pub fn completed(&self) -> bool {
+        matches!(self, Outcome::Completed)
+    }
+
+    /// One word for tables: `completed`, `fell` or `diverged`.
+    #[must_use]
+    pub fn short_name(&self) -> &'static str {
+        match self {
+            Outcome::Completed => "completed",
+            Outcome::Fell { .. } => "fell",
+            Outcome::NonFinite { .. } => "diverged",
+        }
+    }
+}
+
+impl std::fmt::Display for Outcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Outcome::Completed => write!(f, "completed"),
+            Outcome::Fell { t, pitch } => write!(f, "fell at t = {t:.3} s (pitch {pitch:.3} rad)"),
+            Outcome::NonFinite { t } => write!(f, "diverged (non-finite state) at t = {t:.3} s"),
+        }
+    }
+}

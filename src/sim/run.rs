@@ -1,0 +1,230 @@
+//! Running a closed loop: [`Run`] steps it from the caller's code, [`simulate`] runs it to
+//! the end and accumulates the indices; [`SimConfig`] is the run's step, length and x(0).
+
+use std::f64::consts::FRAC_PI_2;
+
+use crate::error::{Error, Result};
+use crate::plant::model::{Input, State, X3};
+use crate::sim::indices::{ControlIndices, ErrorIndices, IndexAccumulator};
+
+use super::closed_loop::{ClosedLoop, LoopState, Sample, measure};
+use super::kernel::{self, Lanes};
+use super::outcome::Outcome;
+
+/// A run of a closed loop, stepped by the caller: the loop state at t_k = k·dt.
+///
+/// [`simulate`] is a loop over [`Run::step`]; use `Run` directly to drive the loop from your
+/// own code (co-simulation, custom stopping rules). The state is kept in the hot path's
+/// coordinates and converted only when asked for ([`Run::state`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Run<'a> {
+    cl: &'a ClosedLoop,
+    w: Lanes,
+    k: usize,
+    dt: f64,
+    /// d(t_k).
+    d: Input,
+}
+
+impl<'a> Run<'a> {
+    /// A run of `cl` from plant state `x0` at t = 0 with step `dt` \[s\].
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for a non-positive or non-finite dt, or a non-finite x0.
+    pub fn new(cl: &'a ClosedLoop, dt: f64, x0: &State) -> Result<Self> {
+        SimConfig::new(dt, dt, *x0)?;
+        Ok(Run {
+            cl,
+            w: cl.kernel.kernel_state(&cl.initial_state(x0)),
+            k: 0,
+            dt,
+            d: cl.disturbance.at(0.0),
+        })
+    }
+
+    /// The time t_k = k·dt of the current state \[s\].
+    #[must_use]
+    pub fn t(&self) -> f64 {
+        self.k as f64 * self.dt
+    }
+
+    /// The number of steps taken.
+    #[must_use]
+    pub fn steps_taken(&self) -> usize {
+        self.k
+    }
+
+    /// The loop state (x, q̂, z) at [`Run::t`].
+    #[must_use]
+    pub fn state(&self) -> LoopState {
+        self.cl.kernel.loop_state(&self.w)
+    }
+
+    /// The plant state x at [`Run::t`].
+    #[must_use]
+    pub fn plant_state(&self) -> State {
+        kernel::plant_state(&self.w)
+    }
+
+    /// Whether every loop state is finite.
+    #[must_use]
+    pub fn is_finite(&self) -> bool {
+        kernel::is_finite(&self.w)
+    }
+
+    /// The signals at t_k, after which the run moves on to t_(k+1) by one RK4 step.
+    /// Allocates nothing.
+    #[inline]
+    pub fn step(&mut self) -> Sample {
+        let t = self.t();
+        // t_(k+1) from the index, not by accumulation; its d is the next step's first.
+        let t_next = (self.k + 1) as f64 * self.dt;
+        let (next, u, d_next) = self.cl.step(t, t_next, &self.w, self.dt, &self.d);
+        let sample = self.cl.sample(t, &self.w, u, self.d);
+        self.w = next;
+        self.d = d_next;
+        self.k += 1;
+        sample
+    }
+}
+
+/// The run's length, step and initial plant state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimConfig {
+    /// The fixed step dt \[s\].
+    pub dt: f64,
+    /// The number of steps; the run covers [0, steps·dt].
+    pub steps: usize,
+    /// The plant's initial state x(0).
+    pub x0: State,
+}
+
+impl SimConfig {
+    /// A run over [0, t_end] with step dt; t_end/dt must be a whole number (to 1e-9).
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for a non-positive or non-finite dt or t_end, a t_end that is not
+    /// a whole number of steps, or a non-finite x0.
+    pub fn new(dt: f64, t_end: f64, x0: State) -> Result<Self> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(Error::input("dt", format!("{dt} must be > 0")));
+        }
+        if !(t_end.is_finite() && t_end > 0.0) {
+            return Err(Error::input("t_end", format!("{t_end} must be > 0")));
+        }
+        let n = t_end / dt;
+        if (n - n.round()).abs() > 1e-9 * n.max(1.0) || n.round() > 1e12 {
+            return Err(Error::input(
+                "t_end",
+                format!("{t_end} is not a whole number of steps of dt = {dt}"),
+            ));
+        }
+        if let Some(i) = x0.iter().position(|v| !v.is_finite()) {
+            return Err(Error::input(
+                format!("x0[{i}]"),
+                format!("{} is not finite", x0[i]),
+            ));
+        }
+        Ok(SimConfig {
+            dt,
+            steps: n.round() as usize,
+            x0,
+        })
+    }
+
+    /// The end time steps·dt \[s\].
+    #[must_use]
+    pub fn t_end(&self) -> f64 {
+        self.steps as f64 * self.dt
+    }
+}
+
+/// Receives the samples of a run, one per step (t_0, t_1, …).
+pub trait Recorder {
+    /// Takes one sample.
+    ///
+    /// # Errors
+    /// Whatever the recorder's sink reports (e.g. an I/O error); the run stops with it.
+    fn record(&mut self, sample: &Sample) -> Result<()>;
+}
+
+/// Keeps nothing.
+impl Recorder for () {
+    fn record(&mut self, _: &Sample) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// Keeps every sample in memory.
+impl Recorder for Vec<Sample> {
+    fn record(&mut self, sample: &Sample) -> Result<()> {
+        self.push(*sample);
+        Ok(())
+    }
+}
+
+/// The result of a run: how it ended and its indices over the time it ran.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunSummary {
+    /// How the run ended.
+    pub outcome: Outcome,
+    /// Indices of the output errors e = 0 − y for x1, x3, x5.
+    pub outputs: [ErrorIndices; 3],
+    /// Indices of the estimation errors x − x̂ for x2, x4, x6.
+    pub estimation: [ErrorIndices; 3],
+    /// Indices of the commanded torque u.
+    pub control: ControlIndices,
+    /// The time of the last sample \[s\].
+    pub t_last: f64,
+}
+
+/// Runs the closed loop from `config.x0`, handing every sample to `recorder`.
+///
+/// Allocates nothing per step (the recorder aside).
+///
+/// # Errors
+/// Only what the recorder returns; a fall or divergence is an [`Outcome`], not an error.
+pub fn simulate<R: Recorder + ?Sized>(
+    cl: &ClosedLoop,
+    config: &SimConfig,
+    recorder: &mut R,
+) -> Result<RunSummary> {
+    let mut run = Run::new(cl, config.dt, &config.x0)?;
+    let mut outputs = IndexAccumulator::<3>::new();
+    let mut estimation = IndexAccumulator::<3>::new();
+    let mut outcome = Outcome::Completed;
+    let mut t_last = 0.0;
+    for k in 0..=config.steps {
+        let sample = run.step();
+        let t = sample.t;
+        recorder.record(&sample)?;
+        let y = measure(&sample.x);
+        outputs.push(t, &[-y[0], -y[1], -y[2]], &[sample.u[0], sample.u[1]]);
+        let err = sample.x - sample.xhat;
+        estimation.push(t, &[err[1], err[3], err[5]], &[0.0, 0.0]);
+        t_last = t;
+        if sample.x[X3].abs() >= FRAC_PI_2 {
+            outcome = Outcome::Fell {
+                t,
+                pitch: sample.x[X3],
+            };
+            break;
+        }
+        if k == config.steps {
+            break;
+        }
+        if !run.is_finite() {
+            outcome = Outcome::NonFinite { t: run.t() };
+            break;
+        }
+    }
+    let (outputs, control) = outputs.finish();
+    let (estimation, _) = estimation.finish();
+    Ok(RunSummary {
+        outcome,
+        outputs,
+        estimation,
+        control,
+        t_last,
+    })
+}

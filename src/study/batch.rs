@@ -1,0 +1,184 @@
+//! Running scenarios: each listed controller, in parallel over the machine's cores, with traces
+//! streamed to `DIR/<scenario>/trace_<controller>.csv` and indices to `DIR/<scenario>/indices.csv`.
+
+use std::path::PathBuf;
+
+use rayon::prelude::*;
+
+use crate::control::ismc::ControllerKind;
+use crate::error::{Error, Result};
+use crate::io::csv::{IndexRow, TraceWriter, index_rows, write_csv};
+use crate::sim::{Recorder, RunSummary, Sample};
+use crate::study::scenario::Scenario;
+
+/// One finished run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunResult {
+    /// The scenario's name.
+    pub scenario: String,
+    /// The controller.
+    pub controller: ControllerKind,
+    /// Outcome and indices.
+    pub summary: RunSummary,
+    /// The samples picked by the probe times given to [`run_all`], in order (`None` where the
+    /// run ended before the time).
+    pub probes: Vec<Option<Sample>>,
+}
+
+/// Keeps the last sample strictly before each of a list of times.
+#[derive(Debug, Clone)]
+struct Probe {
+    times: Vec<f64>,
+    picked: Vec<Option<Sample>>,
+}
+
+impl Recorder for Probe {
+    fn record(&mut self, sample: &Sample) -> Result<()> {
+        for (t, slot) in self.times.iter().zip(self.picked.iter_mut()) {
+            if sample.t < *t {
+                *slot = Some(*sample);
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Sends each sample to two recorders.
+struct Tee<'a, A: ?Sized, B: ?Sized>(&'a mut A, &'a mut B);
+
+impl<A: Recorder + ?Sized, B: Recorder + ?Sized> Recorder for Tee<'_, A, B> {
+    fn record(&mut self, sample: &Sample) -> Result<()> {
+        self.0.record(sample)?;
+        self.1.record(sample)
+    }
+}
+
+/// Where and how to write the outputs of a batch.
+#[derive(Debug, Clone)]
+pub struct OutputOptions {
+    /// The output folder; `None` writes nothing.
+    pub dir: Option<PathBuf>,
+    /// Keep every N-th trace sample (1 = all).
+    pub every: usize,
+}
+
+fn run_one(
+    scenario: &Scenario,
+    kind: ControllerKind,
+    out: &OutputOptions,
+    probe_times: &[f64],
+) -> Result<RunResult> {
+    let mut probe = Probe {
+        times: probe_times.to_vec(),
+        picked: vec![None; probe_times.len()],
+    };
+    let summary = match &out.dir {
+        Some(dir) => {
+            let path = dir
+                .join(&scenario.name)
+                .join(format!("trace_{}.csv", kind.name()));
+            let mut trace = TraceWriter::create(&path, out.every)?;
+            let summary = scenario.run(kind, &mut Tee(&mut trace, &mut probe))?;
+            trace.finish()?;
+            summary
+        }
+        None => scenario.run(kind, &mut probe)?,
+    };
+    Ok(RunResult {
+        scenario: scenario.name.clone(),
+        controller: kind,
+        summary,
+        probes: probe.picked,
+    })
+}
+
+/// Runs every scenario with each of its controllers, in parallel, writing traces and
+/// `indices.csv` per scenario when `out.dir` is set, and returns the results in order
+/// (scenario by scenario, controllers as listed).
+///
+/// `probe_times` picks, from every run, the last sample before each time (used for steady-state
+/// readings).
+///
+/// # Errors
+/// [`Error::Io`] / [`Error::Csv`] for output failures, [`Error::InvalidInput`] for two
+/// scenarios with the same name. Outputs of a failed batch that were already complete stay in
+/// place; a file being written when the error came is removed.
+pub fn run_all(
+    scenarios: &[Scenario],
+    out: &OutputOptions,
+    probe_times: &[f64],
+) -> Result<Vec<RunResult>> {
+    run_all_with_progress(scenarios, out, probe_times, &|_, _, _| {})
+}
+
+/// [`run_all`], calling `progress(done, total, &result)` as each run finishes (from the
+/// worker threads).
+///
+/// # Errors
+/// As [`run_all`].
+pub fn run_all_with_progress(
+    scenarios: &[Scenario],
+    out: &OutputOptions,
+    probe_times: &[f64],
+    progress: &(dyn Fn(usize, usize, &RunResult) + Sync),
+) -> Result<Vec<RunResult>> {
+    for (i, s) in scenarios.iter().enumerate() {
+        if scenarios[..i].iter().any(|o| o.name == s.name) {
+            return Err(Error::input(
+                "scenarios",
+                format!(
+                    "two scenarios are named `{}` ({} and {})",
+                    s.name,
+                    scenarios[..i]
+                        .iter()
+                        .find(|o| o.name == s.name)
+                        .map_or(String::new(), |o| o.origin.display().to_string()),
+                    s.origin.display()
+                ),
+            ));
+        }
+    }
+    if let Some(dir) = &out.dir {
+        for s in scenarios {
+            let sub = dir.join(&s.name);
+            std::fs::create_dir_all(&sub).map_err(|source| Error::Io { path: sub, source })?;
+        }
+    }
+    let jobs: Vec<(&Scenario, ControllerKind)> = scenarios
+        .iter()
+        .flat_map(|s| s.controllers.iter().map(move |&k| (s, k)))
+        .collect();
+    let finished = std::sync::atomic::AtomicUsize::new(0);
+    let results: Vec<RunResult> = jobs
+        .par_iter()
+        .map(|&(s, k)| {
+            let r = run_one(s, k, out, probe_times)?;
+            let n = finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            progress(n + 1, jobs.len(), &r);
+            Ok(r)
+        })
+        .collect::<Result<_>>()?;
+    if let Some(dir) = &out.dir {
+        for s in scenarios {
+            let rows: Vec<IndexRow> = results
+                .iter()
+                .filter(|r| r.scenario == s.name)
+                .flat_map(|r| index_rows(&s.name, r.controller, &r.summary))
+                .collect();
+            write_csv(&dir.join(&s.name).join("indices.csv"), &rows)?;
+        }
+    }
+    Ok(results)
+}
+
+/// The results of `scenario` with `kind`, if it was run.
+#[must_use]
+pub fn find<'a>(
+    results: &'a [RunResult],
+    scenario: &str,
+    kind: ControllerKind,
+) -> Option<&'a RunResult> {
+    results
+        .iter()
+        .find(|r| r.scenario == scenario && r.controller == kind)
+}

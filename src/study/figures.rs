@@ -1,0 +1,86 @@
+//! `twip plot`: every figure of an output folder. The four generic figures of each scenario
+//! folder (outputs, torques, sliding variables, estimation errors) and, where the paper's
+//! scenarios are there, its Fig. 5–9.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+use crate::io::figure::{
+    Figure, Layout, estimation_figure, outputs_figure, sliding_figure, t_end, torques_figure,
+    write_figure,
+};
+use crate::io::read::{Trace, read_scenario};
+use crate::study::paper::PaperFigure;
+
+/// A figure written, with its layout.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Drawn {
+    /// The SVG file.
+    pub path: PathBuf,
+    /// Where its panels lie.
+    pub layout: Layout,
+}
+
+/// Draws the four generic figures of every scenario folder under `dir` (those holding
+/// `trace_*.csv`) and, where the paper's scenarios are there, its Fig. 5–9. Returns the files
+/// written.
+///
+/// # Errors
+/// [`Error::InvalidInput`] when `dir` holds no traces; I/O and CSV errors.
+pub fn plot_dir(dir: &Path) -> Result<Vec<Drawn>> {
+    let mut scenarios: BTreeMap<String, BTreeMap<String, Trace>> = BTreeMap::new();
+    let entries = std::fs::read_dir(dir).map_err(|source| Error::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    for e in entries.flatten() {
+        if e.path().is_dir() {
+            let traces = read_scenario(&e.path())?;
+            if !traces.is_empty() {
+                scenarios.insert(e.file_name().to_string_lossy().into_owned(), traces);
+            }
+        }
+    }
+    if scenarios.is_empty() {
+        return Err(Error::input(
+            dir.display().to_string(),
+            "holds no <scenario>/trace_<controller>.csv to plot (run `twip run` or `twip paper` first)",
+        ));
+    }
+    let mut drawn = Vec::new();
+    let mut draw = |path: PathBuf, fig: Figure| -> Result<()> {
+        let layout = write_figure(&path, &fig)?;
+        drawn.push(Drawn { path, layout });
+        Ok(())
+    };
+    for (name, traces) in &scenarios {
+        let d = dir.join(name);
+        let full = (0.0, t_end(traces).max(1e-9));
+        draw(
+            d.join("outputs.svg"),
+            outputs_figure(&format!("{name}: outputs"), traces, full)?,
+        )?;
+        draw(
+            d.join("torques.svg"),
+            torques_figure(&format!("{name}: wheel torques"), traces, full)?,
+        )?;
+        draw(
+            d.join("sliding.svg"),
+            sliding_figure(&format!("{name}: sliding variables"), traces, full)?,
+        )?;
+        draw(
+            d.join("estimation.svg"),
+            estimation_figure(&format!("{name}: estimation errors"), traces, full)?,
+        )?;
+    }
+    for fig in PaperFigure::ALL {
+        let Some(traces) = scenarios.get(fig.scenario().name()) else {
+            continue;
+        };
+        if let Some(f) = fig.draw(traces)? {
+            draw(dir.join(fig.file()), f)?;
+        }
+    }
+    Ok(drawn)
+}

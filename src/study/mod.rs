@@ -1,0 +1,9 @@
+//! Studies built on the simulator: scenario files ([`scenario`]), batches of runs
+//! ([`batch`]), sweeps, Monte-Carlo and limit searches ([`sweep`]), and the paper's tables and
+//! claims ([`paper`]).
+
+pub mod batch;
+pub mod figures;
+pub mod paper;
+pub mod scenario;
+pub mod sweep;

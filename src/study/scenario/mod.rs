@@ -1,0 +1,116 @@
+//! Scenario files: one TOML file describes one simulation scenario (docs/reproduction.md §6–7).
+//!
+//! Every table and key is documented in `configs/README.md`; every level denies unknown keys,
+//! and every number is checked to be finite (TOML accepts `nan` and `inf`). Omitted keys take
+//! the paper's values. [`mod@file`] holds the file as written, `build` validates it.
+
+mod build;
+pub mod file;
+
+use std::path::{Path, PathBuf};
+
+pub use file::{
+    DesignFile, DisturbanceFile, LqrFile, PlacementKind, PoleSpec, ScenarioFile, SimulationFile,
+    TermFile, VariationFile, WeightSpec,
+};
+
+use crate::control::design::Design;
+use crate::control::ismc::ControllerKind;
+use crate::error::{Error, Result};
+use crate::plant::disturbance::Disturbance;
+use crate::plant::variation::PlantSchedule;
+use crate::sim::closed_loop::{ClosedLoop, ObserverInput};
+use crate::sim::run::{Recorder, RunSummary, SimConfig, simulate};
+
+/// A validated scenario, ready to run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// The name (output folder).
+    pub name: String,
+    /// A line describing it.
+    pub description: String,
+    /// Where it came from (a path, or `<embedded:NAME>`).
+    pub origin: PathBuf,
+    /// The TOML text it was built from (sweeps rebuild it with keys overridden).
+    pub source: String,
+    /// The controllers to run.
+    pub controllers: Vec<ControllerKind>,
+    /// The computed design.
+    pub design: Design,
+    /// The plant over time.
+    pub plant: PlantSchedule,
+    /// The disturbance.
+    pub disturbance: Disturbance,
+    /// Step, length and x0.
+    pub sim: SimConfig,
+    /// The observer input.
+    pub observer_input: ObserverInput,
+}
+
+impl Scenario {
+    /// Parses and validates scenario text; `origin` names it in errors, and its file stem is
+    /// the default name.
+    ///
+    /// # Errors
+    /// [`Error::Scenario`] with the origin and a message naming the key (or line and column).
+    pub fn from_toml(text: &str, origin: &Path) -> Result<Self> {
+        let file = ScenarioFile::parse(text).map_err(|e| e.in_file(origin))?;
+        let mut scenario = Self::from_file(&file, origin)?;
+        scenario.source = text.to_string();
+        Ok(scenario)
+    }
+
+    /// Validates an already parsed file; `origin` names it in errors, and its file stem is
+    /// the default name.
+    ///
+    /// # Errors
+    /// [`Error::Scenario`] with the origin and a message naming the key.
+    pub fn from_file(file: &ScenarioFile, origin: &Path) -> Result<Self> {
+        let stem = origin
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("scenario")
+            .trim_start_matches("<embedded:")
+            .trim_end_matches('>');
+        file.build(stem, origin)
+    }
+
+    /// Reads, parses and validates a scenario file.
+    ///
+    /// # Errors
+    /// [`Error::Io`] when the file cannot be read; otherwise as [`Scenario::from_toml`].
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml(&text, path)
+    }
+
+    /// The closed loop for one controller.
+    ///
+    /// # Errors
+    /// As [`ClosedLoop::from_design`] (not for a scenario that validated: an `lqr` controller
+    /// always has weights).
+    pub fn closed_loop(&self, kind: ControllerKind) -> Result<ClosedLoop> {
+        ClosedLoop::from_design(
+            &self.design,
+            kind,
+            self.plant,
+            self.disturbance.clone(),
+            self.observer_input,
+        )
+    }
+
+    /// Runs the scenario with one controller, handing each sample to `recorder`.
+    ///
+    /// # Errors
+    /// Only what the recorder returns.
+    pub fn run<R: Recorder + ?Sized>(
+        &self,
+        kind: ControllerKind,
+        recorder: &mut R,
+    ) -> Result<RunSummary> {
+        simulate(&self.closed_loop(kind)?, &self.sim, recorder)
+    }
+}

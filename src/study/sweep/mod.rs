@@ -1,0 +1,31 @@
+//! Sweeps: many runs of one scenario over a grid of values and/or Monte-Carlo samples of the
+//! plant parameters, in parallel on all cores, and the bisection for the value at which a
+//! controller stops holding.
+//!
+//! A point overrides scenario keys by their dotted path (`variation.scale`, `design.delta`,
+//! `plant.m_b`, …) in the scenario's TOML, so every value passes the same validation as a file.
+//! A Monte-Carlo sample multiplies each chosen plant parameter (of the simulated plant only:
+//! the design stays nominal) by 1 + spread·U(−1, 1) or 1 + spread·N(0, 1), with a generator
+//! seeded from (seed, sample index): any sample can be rerun alone. A run *holds* when it
+//! completes and every output settles (2 % band) within the horizon.
+//!
+//! - [`spec`]: what to sweep, parsed from the command line's words;
+//! - [`overrides`]: keys overridden by dotted path;
+//! - [`runner`]: the parallel runs and the per-controller summary;
+//! - [`limit`]: the bisection for the edge of holding;
+//! - [`table`]: the CSV files;
+//! - [`job`]: a whole `twip sweep` request, run and written.
+
+pub mod job;
+pub mod limit;
+pub mod overrides;
+pub mod runner;
+pub mod spec;
+pub mod table;
+
+pub use job::{SweepJob, SweepReport, run_job};
+pub use limit::{Limit, LimitFinding, find_limit, find_limit_with};
+pub use overrides::with_overrides;
+pub use runner::{SweepRow, SweepSummary, holds, point_count, run_sweep, summarize};
+pub use spec::{Axis, MonteCarlo, Shard, Spread, SweepSpec};
+pub use table::{csv_header, csv_record, write_csv, write_summary_csv};

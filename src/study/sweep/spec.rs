@@ -1,0 +1,204 @@
+//! What a sweep runs: grid axes, Monte-Carlo sampling, the shard, the controllers; each
+//! parsed from the command line's words.
+
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal, Uniform};
+
+use crate::control::ismc::ControllerKind;
+use crate::error::{Error, Result};
+use crate::plant::params::ParamMask;
+
+/// One swept key and its values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    /// Dotted key path, e.g. `variation.scale`.
+    pub key: String,
+    /// The values, in order.
+    pub values: Vec<f64>,
+}
+
+impl Axis {
+    /// Parses `KEY=START:STOP:N` (N values from START to STOP, both included) or
+    /// `KEY=V1,V2,…`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] naming the malformed part.
+    pub fn parse(spec: &str) -> Result<Self> {
+        let bad = |why: &str| Error::input(format!("--set {spec}"), why.to_string());
+        let (key, rest) = spec
+            .split_once('=')
+            .ok_or_else(|| bad("expected KEY=START:STOP:N or KEY=V1,V2,…"))?;
+        let key = key.trim().to_string();
+        if key.is_empty() {
+            return Err(bad("the key is empty"));
+        }
+        let num = |s: &str| -> Result<f64> {
+            let v: f64 = s
+                .trim()
+                .parse()
+                .map_err(|_| bad(&format!("`{s}` is not a number")))?;
+            if v.is_finite() {
+                Ok(v)
+            } else {
+                Err(bad(&format!("`{s}` is not finite")))
+            }
+        };
+        let values = if rest.contains(':') {
+            let parts: Vec<&str> = rest.split(':').collect();
+            let [a, b, n] = parts[..] else {
+                return Err(bad("a range is START:STOP:N"));
+            };
+            let (a, b) = (num(a)?, num(b)?);
+            let n: usize = n
+                .trim()
+                .parse()
+                .map_err(|_| bad("N must be a whole number"))?;
+            match n {
+                0 => return Err(bad("N must be at least 1")),
+                1 => vec![a],
+                _ => (0..n)
+                    .map(|i| a + (b - a) * i as f64 / (n - 1) as f64)
+                    .collect(),
+            }
+        } else {
+            rest.split(',').map(num).collect::<Result<Vec<_>>>()?
+        };
+        Ok(Axis { key, values })
+    }
+}
+
+/// The distribution of a Monte-Carlo factor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Spread {
+    /// factor = 1 + w·U(−1, 1), 0 < w < 1.
+    Uniform(f64),
+    /// factor = 1 + σ·N(0, 1), 0 < σ ≤ 0.3, redrawn while the factor is below 0.05.
+    Normal(f64),
+}
+
+impl Spread {
+    /// Parses `uniform:W` or `normal:SIGMA`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for another form or a width out of range.
+    pub fn parse(spec: &str) -> Result<Self> {
+        let bad = |why: &str| Error::input(format!("--spread {spec}"), why.to_string());
+        let (kind, w) = spec
+            .split_once(':')
+            .ok_or_else(|| bad("expected uniform:W or normal:SIGMA"))?;
+        let w: f64 = w
+            .trim()
+            .parse()
+            .map_err(|_| bad("the width is not a number"))?;
+        match kind.trim() {
+            "uniform" if w > 0.0 && w < 1.0 => Ok(Spread::Uniform(w)),
+            "normal" if w > 0.0 && w <= 0.3 => Ok(Spread::Normal(w)),
+            "uniform" => Err(bad("W must lie in (0, 1)")),
+            "normal" => Err(bad("SIGMA must lie in (0, 0.3]")),
+            _ => Err(bad("the distribution is uniform or normal")),
+        }
+    }
+}
+
+/// Monte-Carlo sampling of the plant parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MonteCarlo {
+    /// The number of samples.
+    pub samples: usize,
+    /// The factor distribution.
+    pub spread: Spread,
+    /// The base seed.
+    pub seed: u64,
+    /// Which parameters are perturbed; default all but g.
+    pub parameters: ParamMask,
+}
+
+/// A mix of the seed and the sample index (SplitMix64), so each sample has its own stream.
+fn sample_seed(seed: u64, index: usize) -> u64 {
+    let mut z = seed ^ (index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+impl MonteCarlo {
+    /// The factors of sample `index` (1 for parameters not perturbed).
+    ///
+    /// # Errors
+    /// [`Error::Numerical`] if the distribution cannot be built (not for parsed spreads).
+    pub fn factors(&self, index: usize) -> Result<[f64; 11]> {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(sample_seed(self.seed, index));
+        let mut f = [1.0; 11];
+        match self.spread {
+            Spread::Uniform(w) => {
+                let d = Uniform::new_inclusive(-1.0, 1.0)
+                    .map_err(|e| Error::Numerical(format!("uniform distribution: {e}")))?;
+                for (fi, on) in f.iter_mut().zip(self.parameters.as_array()) {
+                    if on {
+                        *fi = 1.0 + w * d.sample(&mut rng);
+                    }
+                }
+            }
+            Spread::Normal(s) => {
+                let d = Normal::new(0.0, 1.0)
+                    .map_err(|e| Error::Numerical(format!("normal distribution: {e}")))?;
+                for (fi, on) in f.iter_mut().zip(self.parameters.as_array()) {
+                    if on {
+                        *fi = loop {
+                            let v = 1.0 + s * d.sample(&mut rng);
+                            if v >= 0.05 {
+                                break v;
+                            }
+                        };
+                    }
+                }
+            }
+        }
+        Ok(f)
+    }
+}
+
+/// Which points of the sweep this process runs: every `count`-th from `index`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// K of K/N, 0 ≤ K < N.
+    pub index: usize,
+    /// N of K/N.
+    pub count: usize,
+}
+
+impl Shard {
+    /// The whole sweep.
+    #[must_use]
+    pub fn all() -> Self {
+        Shard { index: 0, count: 1 }
+    }
+
+    /// Parses `K/N`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] unless 0 ≤ K < N.
+    pub fn parse(spec: &str) -> Result<Self> {
+        let bad = || Error::input(format!("--shard {spec}"), "expected K/N with 0 <= K < N");
+        let (k, n) = spec.split_once('/').ok_or_else(bad)?;
+        let index: usize = k.trim().parse().map_err(|_| bad())?;
+        let count: usize = n.trim().parse().map_err(|_| bad())?;
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+/// What to sweep.
+#[derive(Debug, Clone)]
+pub struct SweepSpec {
+    /// The grid axes (their Cartesian product); empty for one grid point.
+    pub axes: Vec<Axis>,
+    /// Monte-Carlo samples at each grid point.
+    pub monte_carlo: Option<MonteCarlo>,
+    /// The part of the sweep to run.
+    pub shard: Shard,
+    /// The controllers to run; `None` for the scenario's own list.
+    pub controllers: Option<Vec<ControllerKind>>,
+}

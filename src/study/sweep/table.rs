@@ -1,0 +1,128 @@
+//! The sweep's CSV files: `sweep.csv` (one row per run) and `sweep_summary.csv` (one row per
+//! controller).
+
+use std::path::Path;
+
+use crate::error::Result;
+use crate::io::csv::write_records;
+use crate::plant::params::PARAM_NAMES;
+use crate::study::sweep::runner::{SweepRow, SweepSummary};
+use crate::study::sweep::spec::SweepSpec;
+
+/// The header of the sweep CSV for a spec.
+#[must_use]
+pub fn csv_header(spec: &SweepSpec) -> Vec<String> {
+    let mut h = vec!["point".to_string()];
+    h.extend(spec.axes.iter().map(|a| a.key.clone()));
+    if let Some(mc) = &spec.monte_carlo {
+        h.push("sample".into());
+        h.extend(
+            PARAM_NAMES
+                .iter()
+                .zip(mc.parameters.as_array())
+                .filter(|(_, on)| *on)
+                .map(|(n, _)| format!("factor_{n}")),
+        );
+    }
+    for c in [
+        "controller",
+        "outcome",
+        "holds",
+        "t_end",
+        "itse_x1",
+        "itse_x3",
+        "itse_x5",
+        "itae_x1",
+        "itae_x3",
+        "itae_x5",
+        "settling_time",
+        "peak_torque",
+        "effort",
+        "chattering",
+    ] {
+        h.push(c.to_string());
+    }
+    h
+}
+
+/// One CSV record for a row (numbers in shortest round-trip form).
+#[must_use]
+pub fn csv_record(spec: &SweepSpec, row: &SweepRow) -> Vec<String> {
+    let mut r = vec![row.point.to_string()];
+    r.extend(row.values.iter().map(|v| v.to_string()));
+    if let (Some(mc), Some((sample, f))) = (&spec.monte_carlo, &row.sample) {
+        r.push(sample.to_string());
+        r.extend(
+            f.iter()
+                .zip(mc.parameters.as_array())
+                .filter(|(_, on)| *on)
+                .map(|(v, _)| v.to_string()),
+        );
+    }
+    let s = &row.summary;
+    let settle = s
+        .outputs
+        .iter()
+        .map(|e| e.settling_time)
+        .try_fold(0.0f64, |m, t| t.map(|t| m.max(t)));
+    r.push(row.controller.name().into());
+    r.push(s.outcome.to_string());
+    r.push(row.holds().to_string());
+    r.push(s.t_last.to_string());
+    r.extend(s.outputs.iter().map(|e| e.itse.to_string()));
+    r.extend(s.outputs.iter().map(|e| e.itae.to_string()));
+    r.push(settle.map_or(String::new(), |t| t.to_string()));
+    r.push(s.control.peak_torque.to_string());
+    r.push(s.control.effort.to_string());
+    r.push(s.control.chattering.to_string());
+    r
+}
+
+/// Writes rows of a sweep to `path` as CSV (atomically).
+///
+/// # Errors
+/// [`crate::Error::Io`] / [`crate::Error::Csv`].
+pub fn write_csv(path: &Path, spec: &SweepSpec, rows: &[SweepRow]) -> Result<()> {
+    write_records(
+        path,
+        &csv_header(spec),
+        rows.iter().map(|r| csv_record(spec, r)),
+    )
+}
+
+/// Writes the per-controller summaries to `path` as CSV: `controller, runs, held, share_held,
+/// fell, worst_point, worst_itae_sum, earliest_fall_point, earliest_fall_t`.
+///
+/// # Errors
+/// [`crate::Error::Io`] / [`crate::Error::Csv`].
+pub fn write_summary_csv(path: &Path, summaries: &[SweepSummary]) -> Result<()> {
+    let header: Vec<String> = [
+        "controller",
+        "runs",
+        "held",
+        "share_held",
+        "fell",
+        "worst_point",
+        "worst_itae_sum",
+        "earliest_fall_point",
+        "earliest_fall_t",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let opt = |v: Option<String>| v.unwrap_or_default();
+    let records = summaries.iter().map(|s| {
+        vec![
+            s.controller.name().to_string(),
+            s.runs.to_string(),
+            s.held.to_string(),
+            (s.held as f64 / s.runs.max(1) as f64).to_string(),
+            s.fell.to_string(),
+            opt(s.worst.map(|(p, _)| p.to_string())),
+            opt(s.worst.map(|(_, v)| v.to_string())),
+            opt(s.earliest_fall.map(|(p, _)| p.to_string())),
+            opt(s.earliest_fall.map(|(_, t)| t.to_string())),
+        ]
+    });
+    write_records(path, &header, records)
+}

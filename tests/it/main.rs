@@ -1,0 +1,20 @@
+//! The integration tests, one binary (one link at opt-level 3 instead of fifteen): each module
+//! is one kind of check. Run one with `cargo test --test it MODULE::`.
+
+mod alloc;
+mod cli;
+mod common;
+mod design;
+mod indices;
+mod layers;
+mod lqr;
+mod memory;
+mod model;
+mod paper;
+mod place;
+mod plot;
+mod readme;
+mod recovered;
+mod robustness;
+mod step;
+mod sweep;
