@@ -1,7 +1,7 @@
 """The continuous-disturbance scenario through python-control, beside twip.
 
 Run by run.sh (which makes the virtual environment and builds twip). The closed loop is the one
-twip simulates (REPRODUCTION.md §6): the nonlinear TWIP, the reduced-order observer fed the
+twip simulates (docs/reproduction.md §6): the nonlinear TWIP, the reduced-order observer fed the
 applied torque, and the ISMC, as one 11-state system, here an `nlsys` integrated by
 `input_output_response` (SciPy's solve_ivp). The design matrices come from
 `twip design --json`, so both tools run the same K, L1 and G.
@@ -22,7 +22,7 @@ TWIP = sys.argv[1]
 CONFIG = sys.argv[2]
 WORK = sys.argv[3]
 
-# Table 1 and Eqs. (15)-(32), with the fixes of REPRODUCTION.md section 1.
+# Table 1 and Eqs. (15)-(32), with the fixes of docs/reproduction.md section 1.
 d, mB, mW, l, r, I1, I2, I3, J, Jv, g = 0.6, 45.0, 2.0, 0.135, 0.2032, 1.9, 2.1, 1.6, 0.02, 0.04, 9.81
 jr = J / r**2
 ip = I2 + mB * l**2

@@ -1,14 +1,13 @@
 //! The TWIP's state-feedback gain K of Eq. (45), u_c = −K·x, with eig(A − B·K) = the poles.
 //!
 //! A two-input gain for six poles is not unique. [`GainMethod::Decoupled`] (the default,
-//! REPRODUCTION.md §2) uses the plant's structure: at the upright equilibrium the linear model
+//! docs/reproduction.md §2) uses the plant's structure: at the upright equilibrium the linear model
 //! splits into a "sum" channel (x1..x4 driven by T_L + T_R) and a "difference" channel (x5, x6
 //! driven by T_L − T_R). Each is single-input, so the gain of each is unique, and
 //! K = ½·[[k_s, k_d], [k_s, −k_d]]. [`GainMethod::Explicit`] takes a gain computed elsewhere
-//! (REPRODUCTION.md §2b).
+//! (docs/reproduction.md §2b).
 
 use nalgebra::{Complex, DMatrix, Matrix2, Matrix2x6, Matrix6};
-use serde::Serialize;
 
 use crate::control::ismc::{ControllerKind, Ismc, IsmcTuning};
 use crate::control::observer::{ObserverGain, ReducedOrderObserver, TwipObserver};
@@ -24,7 +23,7 @@ use crate::plant::params::Params;
 #[derive(Debug, Clone, PartialEq)]
 pub enum GainMethod {
     /// Decoupled placement: `yaw_poles` (two of the poles) go to the yaw channel (x5, x6), the
-    /// other four to the sum channel (x1..x4). REPRODUCTION.md §2.
+    /// other four to the sum channel (x1..x4). docs/reproduction.md §2.
     Decoupled {
         /// The two poles given to the yaw channel.
         yaw_poles: [Complex<f64>; 2],
@@ -185,7 +184,7 @@ fn decoupled_gain(
 
 /// Everything the design needs: the nominal model, the poles and the ISMC tuning.
 ///
-/// `Default` is the paper's design under REPRODUCTION.md: Table 1, physical b4 sign, poles
+/// `Default` is the paper's design under docs/reproduction.md: Table 1, physical b4 sign, poles
 /// (−6, −4.5, −3 ± 0.5i, −1.5 ± 0.25i) placed decoupled with −3 ± 0.5i on yaw, observer poles
 /// (−20, −18, −16), μ = 2, k = 3, δ = 0.1, boundary layer.
 #[derive(Debug, Clone, PartialEq)]
@@ -221,7 +220,7 @@ pub fn paper_poles() -> Vec<Complex<f64>> {
     ]
 }
 
-/// The paper's yaw-channel poles under the decoupled placement (REPRODUCTION.md §2).
+/// The paper's yaw-channel poles under the decoupled placement (docs/reproduction.md §2).
 #[must_use]
 pub fn paper_yaw_poles() -> [Complex<f64>; 2] {
     [Complex::new(-3.0, 0.5), Complex::new(-3.0, -0.5)]
@@ -332,127 +331,5 @@ impl Design {
             _ => *self.ismc.k_gain(),
         };
         Ok(self.ismc.with_gain(k_gain, kind))
-    }
-}
-
-/// What `twip design` reports, as plain lists (serialises to the JSON of `twip design --json`).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct DesignSummary {
-    /// A (rows).
-    pub a: Vec<Vec<f64>>,
-    /// B (rows).
-    pub b: Vec<Vec<f64>>,
-    /// eig(A) as [re, im].
-    pub eigenvalues: Vec<[f64; 2]>,
-    /// rank [B, AB, …, A⁵B].
-    pub ctrb_rank: usize,
-    /// rank [C; CA; …; CA⁵].
-    pub obsv_rank: usize,
-    /// K (rows), u = −K·x.
-    pub k: Vec<Vec<f64>>,
-    /// eig(A − B·K) as [re, im].
-    pub placed_poles: Vec<[f64; 2]>,
-    /// The observer gain L1 (rows).
-    pub l1: Vec<Vec<f64>>,
-    /// Aq (rows).
-    pub aq: Vec<Vec<f64>>,
-    /// eig(Aq) as [re, im].
-    pub observer_poles: Vec<[f64; 2]>,
-    /// G = (BᵀB)⁻¹Bᵀ (rows).
-    pub g: Vec<Vec<f64>>,
-    /// The LQR gain (rows), when the design has LQR weights.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub k_lqr: Option<Vec<Vec<f64>>>,
-    /// eig(A − B·K_lqr) as [re, im], when the design has LQR weights.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub lqr_poles: Option<Vec<[f64; 2]>>,
-}
-
-fn rows<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::RawStorage<f64, R, C>>(
-    m: &nalgebra::Matrix<f64, R, C, S>,
-) -> Vec<Vec<f64>> {
-    (0..m.nrows())
-        .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
-        .collect()
-}
-
-fn pairs(p: &[Complex<f64>]) -> Vec<[f64; 2]> {
-    p.iter().map(|z| [z.re, z.im]).collect()
-}
-
-impl Design {
-    /// The design's matrices and checks, for reports.
-    ///
-    /// # Errors
-    /// As [`eigenvalues`] and the rank functions (not expected for a computed design).
-    pub fn summary(&self) -> Result<DesignSummary> {
-        let (a, b, c) = (
-            self.linear.a_dyn(),
-            self.linear.b_dyn(),
-            self.linear.c_dyn(),
-        );
-        Ok(DesignSummary {
-            a: rows(&self.linear.a),
-            b: rows(&self.linear.b),
-            eigenvalues: pairs(&eigenvalues(&a)?),
-            ctrb_rank: crate::lti::controllability_rank(&a, &b)?,
-            obsv_rank: crate::lti::observability_rank(&a, &c)?,
-            k: rows(&self.feedback.k),
-            placed_poles: pairs(&self.feedback.achieved),
-            l1: rows(&self.observer.l1),
-            aq: rows(&self.observer.aq),
-            observer_poles: pairs(&self.observer_design.achieved_poles),
-            g: rows(self.ismc.g()),
-            k_lqr: self.lqr.as_ref().map(|l| rows(&l.k)),
-            lqr_poles: self.lqr.as_ref().map(|l| pairs(&l.closed_loop_poles)),
-        })
-    }
-}
-
-impl DesignSummary {
-    /// A readable multi-line text.
-    #[must_use]
-    pub fn to_text(&self) -> String {
-        use std::fmt::Write as _;
-        let mut s = String::new();
-        let mat = |s: &mut String, name: &str, m: &[Vec<f64>]| {
-            let _ = writeln!(s, "{name} =");
-            for r in m {
-                let cells: Vec<String> = r.iter().map(|v| format!("{v:>12.6}")).collect();
-                let _ = writeln!(s, "  [{} ]", cells.join(""));
-            }
-        };
-        let poles = |s: &mut String, name: &str, p: &[[f64; 2]]| {
-            let cells: Vec<String> = p
-                .iter()
-                .map(|[re, im]| {
-                    if *im == 0.0 {
-                        format!("{re:.6}")
-                    } else {
-                        format!("{re:.6}{im:+.6}i")
-                    }
-                })
-                .collect();
-            let _ = writeln!(s, "{name} = {}", cells.join(", "));
-        };
-        mat(&mut s, "A", &self.a);
-        mat(&mut s, "B", &self.b);
-        poles(&mut s, "eig(A)", &self.eigenvalues);
-        let _ = writeln!(
-            s,
-            "controllability rank = {} of 6, observability rank = {} of 6",
-            self.ctrb_rank, self.obsv_rank
-        );
-        mat(&mut s, "K (u = -K x)", &self.k);
-        poles(&mut s, "eig(A - B K)", &self.placed_poles);
-        mat(&mut s, "L1", &self.l1);
-        mat(&mut s, "Aq", &self.aq);
-        poles(&mut s, "eig(Aq)", &self.observer_poles);
-        mat(&mut s, "G = (B^T B)^-1 B^T", &self.g);
-        if let (Some(k), Some(p)) = (&self.k_lqr, &self.lqr_poles) {
-            mat(&mut s, "K_lqr (u = -K_lqr x)", k);
-            poles(&mut s, "eig(A - B K_lqr)", p);
-        }
-        s
     }
 }

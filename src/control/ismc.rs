@@ -7,7 +7,7 @@
 //! the boundary layer s/(|s| + δ) of Eq. (52) by default, sgn(s) of Eq. (50), or tanh(s/δ).
 //!
 //! The integral state z is part of the closed-loop state that the simulator integrates (with
-//! the plant and the observer, REPRODUCTION.md §6), so [`Ismc::control`] is a pure function
+//! the plant and the observer, docs/reproduction.md §6), so [`Ismc::control`] is a pure function
 //! of (x̂, z): the RK4 stages may evaluate it at states that are never accepted.
 
 use nalgebra::{Matrix2, Matrix2x6, Matrix6, Matrix6x2, Vector2};
@@ -57,7 +57,7 @@ pub enum ControllerKind {
     /// The full ISMC law, Eq. (52).
     Ismc,
     /// u = −K·x̂ alone: the ISMC with its discontinuous part off. This is the paper's "LQR"
-    /// baseline, which has "the same feedback gain matrix" (REPRODUCTION.md §3).
+    /// baseline, which has "the same feedback gain matrix" (docs/reproduction.md §3).
     StateFeedback,
     /// u = −K_lqr·x̂ with K_lqr the optimal gain for the scenario's Q and R
     /// ([`crate::lti::lqr::lqr`]): a true LQR, with the same observer.
@@ -120,7 +120,7 @@ pub struct IsmcTuning {
     pub mu: f64,
     /// k ≥ 0, the gain of the proportional reaching term (paper: 3).
     pub k: f64,
-    /// δ > 0, the boundary-layer width (REPRODUCTION.md §4: 0.1).
+    /// δ > 0, the boundary-layer width (docs/reproduction.md §4: 0.1).
     pub delta: f64,
     /// The switching function φ.
     pub switching: Switching,

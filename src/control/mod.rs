@@ -5,7 +5,9 @@
 pub mod design;
 pub mod ismc;
 pub mod observer;
+pub mod summary;
 
 pub use design::{Design, DesignSpec, GainMethod};
 pub use ismc::{ControllerKind, Ismc, IsmcTuning, Switching};
 pub use observer::{ObserverGain, ReducedOrderObserver, TwipObserver};
+pub use summary::DesignSummary;

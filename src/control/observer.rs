@@ -7,7 +7,7 @@
 //! x̂ = (F + F1·L1)·y + F1·q̂                                  (Eq. 65)
 //!
 //! with Aq = (C1 − L1·C)·A·F1, Bq = (C1 − L1·C)·B and Lq = (C1 − L1·C)·A·(F + F1·L1). The
-//! printed "F − F1·L1" in Eq. (63) is a typo (REPRODUCTION.md §5): only "+" agrees with Eq. (65)
+//! printed "F − F1·L1" in Eq. (63) is a typo (docs/reproduction.md §5): only "+" agrees with Eq. (65)
 //! and gives the error dynamics e' = Aq·e for e = q − q̂. L1 places eig(Aq) at the observer
 //! poles.
 
@@ -192,7 +192,7 @@ impl ReducedOrderObserver {
     }
 
     /// The initial observer state q̂(0) = ŷ1(0) − L1·y(0) for a guess ŷ1(0) of the unmeasured
-    /// part (REPRODUCTION.md §5 takes ŷ1(0) = 0).
+    /// part (docs/reproduction.md §5 takes ŷ1(0) = 0).
     #[must_use]
     pub fn initial_state(&self, y0: &DMatrix<f64>, y1_guess: &DMatrix<f64>) -> DMatrix<f64> {
         y1_guess - &self.l1 * y0
@@ -278,7 +278,7 @@ impl TwipObserver {
         Ok((observer, general))
     }
 
-    /// q̂(0) = −L1·y(0): the velocities are unknown at start, ŷ1(0) = 0 (REPRODUCTION.md §5).
+    /// q̂(0) = −L1·y(0): the velocities are unknown at start, ŷ1(0) = 0 (docs/reproduction.md §5).
     #[must_use]
     pub fn initial_state(&self, y0: &Output) -> Output {
         -self.l1 * y0

@@ -12,7 +12,7 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::io::csv::write_text;
+use crate::io::atomic::write_text;
 use crate::io::read::Trace;
 
 /// One line of a panel.

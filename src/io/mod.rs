@@ -1,8 +1,10 @@
-//! Writing and reading results: atomic files and CSV ([`csv`]), traces and index tables read
-//! back by their headers ([`read`]), SVG figures ([`figure`]) and Markdown reports built from
-//! structured tables ([`report`]).
+//! Writing and reading results: atomic files ([`atomic`]), CSV tables ([`csv`]), streamed
+//! traces ([`trace`]), traces and index tables read back by their headers ([`read`]), SVG
+//! figures ([`figure`]) and Markdown reports built from structured tables ([`report`]).
 
+pub mod atomic;
 pub mod csv;
 pub mod figure;
 pub mod read;
 pub mod report;
+pub mod trace;

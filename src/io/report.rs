@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use crate::error::Result;
-use crate::io::csv::write_text;
+use crate::io::atomic::write_text;
 
 /// Column alignment.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -1,5 +1,5 @@
 //! Disturbance torques added to the wheel torques: T_L = u_L + d_L(t), T_R = u_R + d_R(t)
-//! (REPRODUCTION.md §6).
+//! (docs/reproduction.md §6).
 
 use serde::{Deserialize, Serialize};
 

@@ -1,4 +1,4 @@
-//! The nonlinear TWIP plant, Eqs. (1)–(14), with the corrections of REPRODUCTION.md §1.
+//! The nonlinear TWIP plant, Eqs. (1)–(14), with the corrections of docs/reproduction.md §1.
 
 use nalgebra::{SVector, Vector2, Vector6};
 use serde::{Deserialize, Serialize};
@@ -44,7 +44,7 @@ pub trait Plant<const N: usize, const M: usize> {
 #[serde(rename_all = "snake_case")]
 pub enum B4Sign {
     /// b4 = −(p16·cos x3 + p17)/η1: a forward torque pitches the body back, as the Lagrange
-    /// equations say (REPRODUCTION.md §1). The default.
+    /// equations say (docs/reproduction.md §1). The default.
     #[default]
     Physical,
     /// b4 = +(p16·cos x3 + p17)/η1, as Eq. (11) is printed.
@@ -141,7 +141,7 @@ impl Twip {
         )
     }
 
-    /// The mechanical energy E (REPRODUCTION.md §1), conserved when T_L = T_R = 0:
+    /// The mechanical energy E (docs/reproduction.md §1), conserved when T_L = T_R = 0:
     ///
     /// E = ½M·x2² + m_B·l·cos(x3)·x2·x4 + ½I_p·x4² + ½η2(x3)·x6² + m_B·g·l·cos(x3),
     /// with M = m_B + 2m_W + 2J/r² and I_p = I2 + m_B·l².

@@ -220,7 +220,7 @@ impl Params {
         }
     }
 
-    /// The constants p1..p18 of Eqs. (15)–(32), with the typo fixes of REPRODUCTION.md §1.
+    /// The constants p1..p18 of Eqs. (15)–(32), with the typo fixes of docs/reproduction.md §1.
     #[must_use]
     pub fn derived(&self) -> Derived {
         Derived::new(self)
@@ -241,7 +241,7 @@ pub struct Derived {
 }
 
 impl Derived {
-    /// Eqs. (15)–(32). Eq. (15) reads `m_B l²` (printed `I²`); Eq. (25) as in REPRODUCTION.md §1.
+    /// Eqs. (15)–(32). Eq. (15) reads `m_B l²` (printed `I²`); Eq. (25) as in docs/reproduction.md §1.
     #[must_use]
     pub fn new(q: &Params) -> Self {
         let jr = q.j / (q.r * q.r);

@@ -1,5 +1,5 @@
 //! The closed loop: plant + reduced-order observer + ISMC integral, integrated by fixed-step
-//! RK4 as one system of 11 states (REPRODUCTION.md §6).
+//! RK4 as one system of 11 states (docs/reproduction.md §6).
 //!
 //! The loop state is X = (x, q̂, z): the plant state x (6), the observer state q̂ (3, Eq. 63)
 //! and the ISMC integral z (2, Eq. 48). At every RK4 stage the controller is evaluated on the
@@ -33,7 +33,7 @@ pub const LOOP_STATES: usize = 11;
 /// The closed-loop state (x, q̂, z).
 pub type LoopState = SVector<f64, LOOP_STATES>;
 
-/// Which torque the observer is fed (REPRODUCTION.md §5).
+/// Which torque the observer is fed (docs/reproduction.md §5).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ObserverInput {

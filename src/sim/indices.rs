@@ -1,5 +1,5 @@
 //! Performance indices of a sampled response: ITSE, ITAE, ISE, IAE, settling time, and
-//! control indices (peak torque, effort, chattering). REPRODUCTION.md §8.
+//! control indices (peak torque, effort, chattering). docs/reproduction.md §8.
 //!
 //! Integrals use the trapezoidal rule over the samples. For an error e(t) on [0, T]:
 //!

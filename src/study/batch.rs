@@ -7,7 +7,8 @@ use rayon::prelude::*;
 
 use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
-use crate::io::csv::{IndexRow, TraceWriter, index_rows, write_csv};
+use crate::io::csv::{IndexRow, index_rows, write_csv};
+use crate::io::trace::TraceWriter;
 use crate::sim::{Recorder, RunSummary, Sample};
 use crate::study::scenario::Scenario;
 

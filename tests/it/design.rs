@@ -1,4 +1,4 @@
-//! The linear design: K of REPRODUCTION.md §2, eig(A − B·K), the observer (§5) and the ISMC's
+//! The linear design: K of docs/reproduction.md §2, eig(A − B·K), the observer (§5) and the ISMC's
 //! sliding surface (§4).
 
 use nalgebra::{Complex, Matrix2x6, SVector, Vector2};

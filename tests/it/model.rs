@@ -1,4 +1,4 @@
-//! Model checks of REPRODUCTION.md §1: the linearisation's check values, the numeric Jacobian,
+//! Model checks of docs/reproduction.md §1: the linearisation's check values, the numeric Jacobian,
 //! energy conservation and RK4's order, and the yaw symmetries.
 
 use nalgebra::DMatrix;

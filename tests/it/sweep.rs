@@ -156,7 +156,7 @@ fn the_state_feedback_edge_is_found_and_bracketed() {
         panic!("state feedback falls at 1.45 and holds at 1.0: {limit}");
     };
     assert!(fails > holds && fails - holds <= 0.002);
-    // REPRODUCTION.md §7: the state-feedback loop holds to about +30 %.
+    // docs/reproduction.md §7: the state-feedback loop holds to about +30 %.
     assert!((1.25..1.40).contains(&holds), "{holds}");
     let at = |v: f64| {
         let s = with_overrides(&base, &[("variation.scale".into(), v)]).expect("valid");

@@ -8,7 +8,8 @@ use serde::Serialize;
 
 use crate::control::ismc::ControllerKind;
 use crate::error::Result;
-use crate::io::csv::{write_csv, write_text};
+use crate::io::atomic::write_text;
+use crate::io::csv::write_csv;
 use crate::io::report::{Report, Section, Table};
 use crate::plant::model::OUTPUT_NAMES;
 use crate::study::paper::configs::PaperScenario;

@@ -48,7 +48,7 @@ impl PoleSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PlacementKind {
-    /// Decoupled sum/yaw placement (REPRODUCTION.md §2), with `yaw_poles`.
+    /// Decoupled sum/yaw placement (docs/reproduction.md §2), with `yaw_poles`.
     #[default]
     Decoupled,
     /// Robust MIMO placement of all six poles (Tits–Yang).

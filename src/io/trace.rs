@@ -1,0 +1,107 @@
+//! Trace files: every step of a run as a CSV row, streamed to disk in constant memory.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+use crate::io::atomic::{AtomicFile, io_err};
+use crate::sim::{Recorder, Sample};
+
+/// The number of columns of a trace row.
+pub const TRACE_WIDTH: usize = 19;
+
+/// The columns of a trace file.
+pub const TRACE_COLUMNS: [&str; TRACE_WIDTH] = [
+    "t", "x1", "x2", "x3", "x4", "x5", "x6", "xhat1", "xhat2", "xhat3", "xhat4", "xhat5", "xhat6",
+    "u_l", "u_r", "d_l", "d_r", "s1", "s2",
+];
+
+/// One trace row: t, x1..x6, x̂1..x̂6, u_l, u_r, d_l, d_r, s1, s2.
+#[must_use]
+pub fn trace_row(s: &Sample) -> [f64; TRACE_WIDTH] {
+    let mut row = [0.0; TRACE_WIDTH];
+    row[0] = s.t;
+    row[1..7].copy_from_slice(s.x.as_slice());
+    row[7..13].copy_from_slice(s.xhat.as_slice());
+    row[13..15].copy_from_slice(s.u.as_slice());
+    row[15..17].copy_from_slice(s.d.as_slice());
+    row[17..19].copy_from_slice(s.s.as_slice());
+    row
+}
+
+/// A [`Recorder`] that streams every `every`-th sample to a CSV file, each float in the
+/// shortest form that reads back to the same f64 (zmij, a shortest round-trip formatter).
+/// Rows are formatted straight into a 1 MiB buffer that is written out whenever it fills, so
+/// memory stays constant however long the run. Call [`TraceWriter::finish`] to put the file in
+/// place.
+pub struct TraceWriter {
+    file: AtomicFile,
+    path: PathBuf,
+    every: usize,
+    count: usize,
+    line: Vec<u8>,
+    floats: zmij::Buffer,
+}
+
+impl TraceWriter {
+    /// A writer for `path` keeping every `every`-th sample (1 = all).
+    ///
+    /// # Errors
+    /// [`Error::Io`] when the file cannot be created; [`Error::InvalidInput`] for `every` = 0.
+    pub fn create(path: &Path, every: usize) -> Result<Self> {
+        if every == 0 {
+            return Err(Error::input("every", "must be at least 1"));
+        }
+        let mut file = AtomicFile::create(path)?;
+        let mut header = TRACE_COLUMNS.join(",");
+        header.push('\n');
+        file.write_all(header.as_bytes()).map_err(io_err(path))?;
+        Ok(TraceWriter {
+            file,
+            path: path.to_path_buf(),
+            every,
+            count: 0,
+            line: Vec::with_capacity(TRACE_CHUNK + TRACE_WIDTH * 32),
+            floats: zmij::Buffer::new(),
+        })
+    }
+
+    /// Flushes the trace and renames it into place.
+    ///
+    /// # Errors
+    /// [`Error::Io`].
+    pub fn finish(mut self) -> Result<()> {
+        self.file
+            .write_all(&self.line)
+            .map_err(io_err(&self.path))?;
+        self.file.commit()
+    }
+}
+
+/// The trace buffer is written out once it holds this many bytes.
+const TRACE_CHUNK: usize = 1 << 20;
+
+impl Recorder for TraceWriter {
+    fn record(&mut self, sample: &Sample) -> Result<()> {
+        let keep = self.count.is_multiple_of(self.every);
+        self.count += 1;
+        if keep {
+            for (i, v) in trace_row(sample).iter().enumerate() {
+                if i > 0 {
+                    self.line.push(b',');
+                }
+                // Samples are finite (the simulator stops before a non-finite state).
+                self.line
+                    .extend_from_slice(self.floats.format(*v).as_bytes());
+            }
+            self.line.push(b'\n');
+            if self.line.len() >= TRACE_CHUNK {
+                self.file
+                    .write_all(&self.line)
+                    .map_err(io_err(&self.path))?;
+                self.line.clear();
+            }
+        }
+        Ok(())
+    }
+}
