@@ -76,21 +76,81 @@ pub fn controllability_matrix(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMat
     Ok(out)
 }
 
-/// Relative tolerance used by [`controllability_rank`] and [`observability_rank`].
+/// Relative tolerance of [`rank`] where the crate uses it on a matrix of its own (B, the
+/// observer's C·A·F1).
 pub const RANK_RTOL: f64 = 1e-10;
 
-/// The rank of the controllability matrix (n means (A, B) is controllable).
+/// The dimension of the controllable subspace of (A, B), by the orthogonal staircase
+/// reduction (the controllability form of Rosenbrock; SLICOT's AB01OD, MATLAB's `ctrbf`).
+///
+/// Step by step, an SVD splits the current input matrix into its range, of dimension r_k, and
+/// the rest; the state is rotated so that the range comes first, and the step repeats on the
+/// part of A that the range does not reach, with the block of A coupling the two as its new
+/// input matrix. The sum of the r_k is the answer. Every transformation is orthogonal, so
+/// nothing is raised to the n-th power: the Krylov matrix [B, AB, …, A^(n−1)B], whose singular
+/// values can span 40 decades for a controllable 10-state pair, is never formed. A singular
+/// value counts when it exceeds n·ε·max(‖A‖_F, ‖B‖_F).
 ///
 /// # Errors
-/// As [`controllability_matrix`].
-pub fn controllability_rank(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<usize> {
-    Ok(rank(&controllability_matrix(a, b)?, RANK_RTOL))
+/// [`Error::Shape`] when A is not square or B has a different number of rows;
+/// [`Error::InvalidInput`] for non-finite entries.
+pub fn controllable_dimension(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<usize> {
+    let n = a.nrows();
+    if !a.is_square() || b.nrows() != n {
+        return Err(Error::Shape(format!(
+            "A is {}×{}, B is {}×{}",
+            a.nrows(),
+            a.ncols(),
+            b.nrows(),
+            b.ncols()
+        )));
+    }
+    if !a.iter().chain(b.iter()).all(|v| v.is_finite()) {
+        return Err(Error::input("(A, B)", "has non-finite entries"));
+    }
+    let tol = n as f64 * f64::EPSILON * a.norm().max(b.norm());
+    let mut a_k = a.clone();
+    let mut b_k = b.clone();
+    let mut reached = 0;
+    while a_k.nrows() > 0 && b_k.ncols() > 0 {
+        let rows = a_k.nrows();
+        // Zero columns pad B_k to at least `rows` columns, so that U comes out square.
+        let mut padded = DMatrix::zeros(rows, b_k.ncols().max(rows));
+        padded.columns_mut(0, b_k.ncols()).copy_from(&b_k);
+        let svd = nalgebra::SVD::new(padded, true, false);
+        let r = svd.singular_values.iter().filter(|&&s| s > tol).count();
+        if r == 0 {
+            break;
+        }
+        reached += r;
+        if r == rows {
+            break;
+        }
+        let Some(u) = svd.u else {
+            return Err(Error::Numerical("SVD did not return U".into()));
+        };
+        let rotated = u.transpose() * &a_k * &u;
+        b_k = rotated.view((r, 0), (rows - r, r)).into_owned();
+        a_k = rotated.view((r, r), (rows - r, rows - r)).into_owned();
+    }
+    Ok(reached)
 }
 
-/// The rank of the observability matrix [C; CA; …; CA^(n−1)] (n means (A, C) is observable).
+/// The rank of (A, B)'s controllability: the dimension of its controllable subspace by the
+/// staircase reduction ([`controllable_dimension`]); n means (A, B) is controllable.
 ///
 /// # Errors
-/// [`Error::Shape`] when A is not square or C has a different number of columns.
+/// As [`controllable_dimension`].
+pub fn controllability_rank(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<usize> {
+    controllable_dimension(a, b)
+}
+
+/// The rank of (A, C)'s observability: the controllable dimension of the dual pair (Aᵀ, Cᵀ);
+/// n means (A, C) is observable.
+///
+/// # Errors
+/// [`Error::Shape`] when A is not square or C has a different number of columns;
+/// [`Error::InvalidInput`] for non-finite entries.
 pub fn observability_rank(a: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<usize> {
     if c.ncols() != a.nrows() {
         return Err(Error::Shape(format!(
@@ -101,5 +161,5 @@ pub fn observability_rank(a: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<usize> {
             c.ncols()
         )));
     }
-    controllability_rank(&a.transpose(), &c.transpose())
+    controllable_dimension(&a.transpose(), &c.transpose())
 }

@@ -8,8 +8,8 @@ pub mod lqr;
 pub mod place;
 
 pub use analysis::{
-    RANK_RTOL, controllability_matrix, controllability_rank, eigenvalues, observability_rank, rank,
-    sort_poles,
+    RANK_RTOL, controllability_matrix, controllability_rank, controllable_dimension, eigenvalues,
+    observability_rank, rank, sort_poles,
 };
 pub use lqr::{Lqr, lqr};
 pub use place::{PlaceMethod, PlaceOptions, Placement, place, place_with};

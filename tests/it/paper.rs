@@ -38,44 +38,77 @@ const UNREACHED: [(u8, IndexKind, ControllerKind, usize, f64, &str); 2] = [
     ),
 ];
 
+fn label(c: &twip::paper::Comparison) -> String {
+    format!(
+        "Table {} {} {} x{}",
+        c.cell.table,
+        c.cell.index.name(),
+        c.cell.controller.name(),
+        [1, 3, 5][c.cell.output]
+    )
+}
+
+fn unreached(
+    c: &twip::paper::Comparison,
+) -> Option<&'static (u8, IndexKind, ControllerKind, usize, f64, &'static str)> {
+    UNREACHED.iter().find(|u| {
+        (u.0, u.1, u.2, u.3) == (c.cell.table, c.cell.index, c.cell.controller, c.cell.output)
+    })
+}
+
 #[test]
 fn tables_2_and_3_reproduced() {
+    // Every cell of Tables 2–3 within a factor 2 of the paper's printed value, except the two
+    // named in UNREACHED.
     let r = report();
     let mut checked = 0;
     for c in r.comparisons.iter().filter(|c| c.cell.table <= 3) {
         let ours = c.ours.expect("every run of Tables 2–3 completes");
         let ratio = c.ratio.expect("ratio");
-        let label = format!(
-            "Table {} {} {} x{}",
-            c.cell.table,
-            c.cell.index.name(),
-            c.cell.controller.name(),
-            [1, 3, 5][c.cell.output]
-        );
-        match UNREACHED.iter().find(|u| {
-            (u.0, u.1, u.2, u.3) == (c.cell.table, c.cell.index, c.cell.controller, c.cell.output)
-        }) {
-            Some(&(.., measured, why)) => {
-                println!(
-                    "{label}: ours {ours:.4} vs paper {} (×{ratio:.2}) — not reached: {why}",
-                    c.cell.paper
-                );
-                assert!(
-                    (ratio / measured - 1.0).abs() < 0.05,
-                    "{label}: ratio {ratio} drifted from {measured}"
-                );
-            }
-            None => {
-                assert!(
-                    (0.5..=2.0).contains(&ratio),
-                    "{label}: ours {ours} vs paper {} (×{ratio:.2})",
-                    c.cell.paper
-                );
-            }
+        if let Some(u) = unreached(c) {
+            println!(
+                "{}: ours {ours:.4} vs paper {} (×{ratio:.2}) — not reached: {}",
+                label(c),
+                c.cell.paper,
+                u.5
+            );
+            continue;
         }
+        println!(
+            "{}: ours {ours:.4} vs paper {} (×{ratio:.2})",
+            label(c),
+            c.cell.paper
+        );
+        assert!(
+            (0.5..=2.0).contains(&ratio),
+            "{}: ours {ours} vs paper {} (×{ratio:.2})",
+            label(c),
+            c.cell.paper
+        );
         checked += 1;
     }
-    assert_eq!(checked, 24);
+    assert_eq!(checked, 24 - UNREACHED.len());
+}
+
+#[test]
+fn regression_unreached_cells_keep_their_ratios() {
+    // The two cells this reading cannot bring within ×2 keep the ratio measured when they were
+    // named (to 5 %): a pin on our own output, so that a change that moves them shows.
+    let r = report();
+    let mut seen = 0;
+    for c in r.comparisons.iter().filter(|c| c.cell.table <= 3) {
+        if let Some(&(.., measured, _)) = unreached(c) {
+            let ratio = c.ratio.expect("ratio");
+            println!("{}: ×{ratio:.3}, pinned at ×{measured}", label(c));
+            assert!(
+                (ratio / measured - 1.0).abs() < 0.05,
+                "{}: ratio {ratio} drifted from {measured}",
+                label(c)
+            );
+            seen += 1;
+        }
+    }
+    assert_eq!(seen, UNREACHED.len());
 }
 
 #[test]

@@ -268,3 +268,128 @@ proptest! {
         prop_assert!(placed.pole_error <= bound, "n {n} m {m}: error {:e} > {bound:e}, cond {:e}", placed.pole_error, placed.cond_x);
     }
 }
+
+/// SciPy's large `place_poles` cases (`test_complex`): an 11×11 A of ones off the diagonal
+/// with a 6×6 block of large integers, an 11×10 B of ones with a zero diagonal and a 6×5
+/// block, and their leading 10×10 / 10×9 parts.
+fn scipy_big_system() -> (DMatrix<f64>, DMatrix<f64>) {
+    let a6 = [
+        -2148.0, -2902.0, -2267.0, -598.0, -1722.0, -1829.0, -165.0, -283.0, -2546.0, -167.0,
+        -754.0, -2285.0, -543.0, -1700.0, -584.0, -2978.0, -925.0, -1300.0, -1583.0, -984.0,
+        -386.0, -2650.0, -764.0, -897.0, -517.0, -1598.0, 2.0, -1709.0, -291.0, -338.0, -153.0,
+        -1804.0, -1106.0, -1168.0, -867.0, -2297.0,
+    ];
+    let b65 = [
+        -108.0, -374.0, -524.0, -1285.0, -1232.0, -161.0, -1204.0, -672.0, -637.0, -15.0, -483.0,
+        -23.0, -931.0, -780.0, -1245.0, -1129.0, -1290.0, -1502.0, -952.0, -1374.0, -62.0, -964.0,
+        -930.0, -939.0, -792.0, -756.0, -1437.0, -491.0, -1543.0, -686.0,
+    ];
+    let mut a = DMatrix::from_fn(11, 11, |i, j| if i == j { 0.0 } else { 1.0 });
+    let mut b = DMatrix::from_fn(11, 10, |i, j| if i == j { 0.0 } else { 1.0 });
+    a.view_mut((0, 0), (6, 6))
+        .copy_from(&DMatrix::from_row_slice(6, 6, &a6));
+    b.view_mut((0, 0), (6, 5))
+        .copy_from(&DMatrix::from_row_slice(6, 5, &b65));
+    (a, b)
+}
+
+#[test]
+fn scipy_big_systems_are_controllable_and_placed() {
+    let (a11, b11) = scipy_big_system();
+    let a10 = a11.view((0, 0), (10, 10)).into_owned();
+    let b10 = b11.view((0, 0), (10, 9)).into_owned();
+    let real = |v: &[f64]| v.iter().map(|&re| c(re, 0.0)).collect::<Vec<_>>();
+    type Case<'a> = (
+        &'a str,
+        &'a DMatrix<f64>,
+        &'a DMatrix<f64>,
+        Vec<Complex<f64>>,
+    );
+    let cases: [Case<'_>; 3] = [
+        (
+            "11×11, B 11×10, mixed poles",
+            &a11,
+            &b11,
+            vec![
+                c(-10.0, 0.0),
+                c(-20.0, 0.0),
+                c(-30.0, 0.0),
+                c(40.0, 0.0),
+                c(50.0, 0.0),
+                c(60.0, 0.0),
+                c(70.0, 0.0),
+                c(-20.0, -5.0),
+                c(-20.0, 5.0),
+                c(5.0, 3.0),
+                c(5.0, -3.0),
+            ],
+        ),
+        (
+            "10×10, B 10×9, real poles",
+            &a10,
+            &b10,
+            real(&[
+                -10.0, -20.0, -30.0, -40.0, -50.0, -60.0, -70.0, -80.0, -90.0, -100.0,
+            ]),
+        ),
+        (
+            "10×10, B 10×9, complex poles",
+            &a10,
+            &b10,
+            (1..=5)
+                .flat_map(|k| {
+                    let v = -10.0 * k as f64;
+                    [c(v, -v), c(v, v)]
+                })
+                .collect(),
+        ),
+    ];
+    for (name, a, b, poles) in cases {
+        let n = a.nrows();
+        // The Krylov matrix [B, AB, …] of these pairs has singular values over ~40 decades, so
+        // its numerical rank says "uncontrollable"; the staircase reduction does not.
+        let krylov = twip::lti::rank(
+            &twip::lti::controllability_matrix(a, b).expect("shapes"),
+            twip::lti::RANK_RTOL,
+        );
+        let staircase = twip::lti::controllability_rank(a, b).expect("shapes");
+        println!("{name}: Krylov-matrix rank {krylov}, staircase rank {staircase} of {n}");
+        assert_eq!(staircase, n, "{name}");
+        let placed = place(a, b, &poles).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let eig = twip::lti::eigenvalues(&(a - b * &placed.gain)).expect("eig");
+        let err = twip::place::pole_mismatch(&poles, &eig);
+        println!("{name}: placed, relative pole error {err:.1e}");
+        assert!(err < 1e-6, "{name}: {err}");
+    }
+}
+
+#[test]
+fn staircase_finds_an_uncontrollable_mode_and_its_dimension() {
+    // Two decoupled chains, the second unreached by B: controllable dimension 3 of 5, whatever
+    // orthogonal change of coordinates hides the structure.
+    let mut a = DMatrix::<f64>::zeros(5, 5);
+    a[(0, 1)] = 1.0;
+    a[(1, 2)] = 1.0;
+    a[(3, 4)] = 1.0;
+    a[(4, 3)] = -2.0;
+    let mut b = DMatrix::<f64>::zeros(5, 1);
+    b[(2, 0)] = 1.0;
+    let q = DMatrix::from_fn(5, 5, |i, j| {
+        ((i * 7 + j * 3) % 5) as f64 + 0.5 * (i == j) as u8 as f64
+    })
+    .qr()
+    .q();
+    let (ah, bh) = (q.transpose() * &a * &q, q.transpose() * &b);
+    for (name, a, b) in [("plain", &a, &b), ("rotated", &ah, &bh)] {
+        let r = twip::lti::controllability_rank(a, b).expect("shapes");
+        println!("{name}: controllable dimension {r} of 5");
+        assert_eq!(r, 3, "{name}");
+        // The dual: the pair is observable from C = Bᵀ only in the same three directions.
+        let o = twip::lti::observability_rank(&a.transpose(), &b.transpose()).expect("shapes");
+        assert_eq!(o, 3, "{name}");
+    }
+    let poles: Vec<Complex<f64>> = (1..=5).map(|k| c(-(k as f64), 0.0)).collect();
+    let err = place(&a, &b, &poles).expect_err("uncontrollable");
+    println!("refused: {err}");
+    assert!(err.to_string().contains("3 < 5"), "{err}");
+}

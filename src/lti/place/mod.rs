@@ -13,7 +13,7 @@ pub use robust::{PlaceMethod, PlaceOptions, Placement, place, place_with};
 use nalgebra::{Complex, DMatrix};
 
 use crate::error::{Error, Result};
-use crate::lti::{RANK_RTOL, controllability_matrix, eigenvalues, rank};
+use crate::lti::{controllability_matrix, controllable_dimension, eigenvalues};
 
 /// Checks a requested pole set: every pole finite, and every complex pole (imaginary part
 /// non-zero) paired with its conjugate, with equal multiplicity.
@@ -100,9 +100,11 @@ fn check_pole_count_and_entries(
     check_poles(poles)
 }
 
-/// Refuses an uncontrollable pair, naming its controllability rank.
-fn check_controllable(ctrb: &DMatrix<f64>, n: usize) -> Result<()> {
-    let r = rank(ctrb, RANK_RTOL);
+/// Refuses an uncontrollable pair, naming the dimension of its controllable subspace (the
+/// staircase reduction, [`controllable_dimension`]).
+fn check_controllable(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<()> {
+    let n = a.nrows();
+    let r = controllable_dimension(a, b)?;
     if r < n {
         return Err(Error::Placement(format!(
             "(A, B) is not controllable: controllability rank {r} < {n}"
@@ -147,7 +149,7 @@ pub fn place_single_input(
     }
     check_pole_count_and_entries(a, b, poles)?;
     let ctrb = controllability_matrix(a, b)?;
-    check_controllable(&ctrb, n)?;
+    check_controllable(a, b)?;
     // w solves 𝒞ᵀ·w = e_n, so wᵀ = e_nᵀ·𝒞⁻¹.
     let mut e_n = DMatrix::zeros(n, 1);
     e_n[(n - 1, 0)] = 1.0;

@@ -31,7 +31,7 @@ use nalgebra::{Complex, DMatrix, DVector};
 
 use super::{check_controllable, check_pole_count_and_entries, pole_mismatch};
 use crate::error::{Error, Result};
-use crate::lti::{RANK_RTOL, controllability_matrix, eigenvalues};
+use crate::lti::{RANK_RTOL, eigenvalues};
 
 /// The column update of the iteration.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -364,7 +364,7 @@ pub fn place_with(
             )));
         }
     }
-    check_controllable(&controllability_matrix(a, b)?, n)?;
+    check_controllable(a, b)?;
     let (bu, bvt) = match (&bsvd.u, &bsvd.v_t) {
         (Some(u), Some(vt)) => (u, vt),
         _ => return Err(Error::Numerical("SVD of B without vectors".into())),
