@@ -61,6 +61,22 @@ pub enum Error {
     /// A value that could not be written as JSON.
     #[error("JSON output: {0}")]
     Json(#[from] serde_json::Error),
+    /// An input file that cannot be read (missing, unreadable), naming it.
+    #[error("{}: {source}", .path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// An output file or folder that cannot be created, naming it.
+    #[error("{}: cannot create: {source}", .path.display())]
+    Create {
+        /// The file or folder.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
     /// An I/O failure, naming the file.
     #[error("{}: {source}", .path.display())]
     Io {

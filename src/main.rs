@@ -7,12 +7,12 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
-use twip::batch::{OutputOptions, RunResult, run_all_with_progress};
-use twip::io::csv::index_rows;
+use twip::batch::{OutputOptions, RunResult, run_all_with_progress, scenario_files};
 use twip::ismc::ControllerKind;
 use twip::paper::load_dir;
 use twip::params::ParamMask;
 use twip::scenario::Scenario;
+use twip::study::compare::index_table;
 use twip::study::figures::plot_dir;
 use twip::sweep::{Axis, MonteCarlo, Shard, Spread, SweepJob, SweepSpec, run_job};
 use twip::{Error, Result};
@@ -47,6 +47,9 @@ enum Command {
         /// Keep every N-th sample in the traces.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
         every: u64,
+        /// Allow up to N steps per run (overrides simulation.max_steps; default 10^8).
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+        max_steps: Option<u64>,
     },
     /// Run the paper's four scenarios and print Tables 2–4 beside the paper's.
     Paper {
@@ -116,6 +119,9 @@ enum Command {
         /// Run only every N-th point from K (K/N), for batch systems.
         #[arg(long, value_name = "K/N")]
         shard: Option<String>,
+        /// Allow up to N steps per run (overrides simulation.max_steps; default 10^8).
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+        max_steps: Option<u64>,
         /// Output folder.
         #[arg(long, default_value = "out")]
         out: PathBuf,
@@ -128,6 +134,62 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+}
+
+/// What a command printed, and whether one of its runs diverged (exit status 3).
+struct Done {
+    text: String,
+    diverged: bool,
+}
+
+impl Done {
+    fn text(text: String) -> Self {
+        Done {
+            text,
+            diverged: false,
+        }
+    }
+
+    fn from_runs(text: String, runs: &[RunResult]) -> Self {
+        let diverged = runs
+            .iter()
+            .any(|r| matches!(r.summary.outcome, twip::sim::Outcome::NonFinite { .. }));
+        Done { text, diverged }
+    }
+}
+
+/// The exit statuses, in the sysexits tradition (README, "Exit status").
+mod exit {
+    /// Every run completed or fell; everything was written.
+    pub const OK: u8 = 0;
+    /// A bad command line (clap's own status).
+    #[allow(dead_code)] // clap exits with it itself; listed here to document it
+    pub const USAGE: u8 = 2;
+    /// Everything was written, but at least one run diverged (a non-finite state).
+    pub const DIVERGED: u8 = 3;
+    /// EX_DATAERR: a scenario file or a flag's value that cannot be right.
+    pub const DATA: u8 = 65;
+    /// EX_NOINPUT: an input file that is missing or unreadable.
+    pub const NO_INPUT: u8 = 66;
+    /// EX_SOFTWARE: a failure inside twip (a figure that cannot be drawn, JSON output).
+    pub const SOFTWARE: u8 = 70;
+    /// EX_CANTCREAT: an output file or folder that cannot be created.
+    pub const CANT_CREATE: u8 = 73;
+    /// EX_IOERR: a failure while writing (a full disk, a broken rename).
+    pub const IO: u8 = 74;
+    /// Interrupted by SIGINT or SIGTERM (128 + SIGINT); temporary outputs removed.
+    pub const INTERRUPTED: u8 = 130;
+}
+
+/// The exit status of an error.
+fn status(e: &Error) -> u8 {
+    match e {
+        Error::Read { .. } => exit::NO_INPUT,
+        Error::Create { .. } => exit::CANT_CREATE,
+        Error::Io { .. } | Error::Csv { .. } => exit::IO,
+        Error::Figure { .. } | Error::Json(_) => exit::SOFTWARE,
+        _ => exit::DATA,
+    }
 }
 
 fn progress_printer() -> impl Fn(usize, usize, &RunResult) + Sync {
@@ -154,44 +216,43 @@ fn options(out: &Path, every: u64) -> OutputOptions {
     }
 }
 
-fn cmd_run(files: &[PathBuf], out: &Path, every: u64) -> Result<String> {
-    // Every file is read and validated before anything runs or is written.
+/// The scenario files, each read and validated before anything runs; a note on stderr for a
+/// file whose `name` sends its outputs to a folder not named after it.
+fn load_all(files: &[PathBuf], max_steps: Option<u64>) -> Result<Vec<Scenario>> {
+    let overrides: Vec<(String, f64)> = max_steps
+        .map(|n| ("simulation.max_steps".to_string(), n as f64))
+        .into_iter()
+        .collect();
     let scenarios: Vec<Scenario> = files
         .iter()
-        .map(|f| Scenario::load(f))
+        .map(|f| Scenario::load_with(f, &overrides))
         .collect::<Result<_>>()?;
-    let results =
-        run_all_with_progress(&scenarios, &options(out, every), &[], &progress_printer())?;
-    let mut text = String::new();
-    let _ = writeln!(
-        text,
-        "{:<14} {:<15} {:<6} {:>11} {:>11} {:>11} {:>11} {:>9} {:>9}  outcome",
-        "scenario", "controller", "output", "ITSE", "ITAE", "ISE", "IAE", "t_s [s]", "|u|max"
-    );
-    for r in &results {
-        for row in index_rows(&r.scenario, r.controller, &r.summary) {
-            let _ = writeln!(
-                text,
-                "{:<14} {:<15} {:<6} {:>11.5} {:>11.5} {:>11.5} {:>11.5} {:>9} {:>9.3}  {}",
-                row.scenario,
-                row.controller,
-                row.output,
-                row.itse,
-                row.itae,
-                row.ise,
-                row.iae,
-                row.settling_time.map_or("-".into(), |t| format!("{t:.3}")),
-                row.peak_torque,
-                row.outcome
+    for (f, s) in files.iter().zip(&scenarios) {
+        let stem = f.file_stem().and_then(|s| s.to_str()).unwrap_or("");
+        if stem != s.name {
+            eprintln!(
+                "twip: note: {} has name = {:?}: its outputs go to <out>/{}/, not <out>/{stem}/",
+                f.display(),
+                s.name,
+                s.name
             );
         }
     }
-    let _ = writeln!(
-        text,
-        "\nwrote {}/<scenario>/trace_<controller>.csv and indices.csv",
-        out.display()
-    );
-    Ok(text)
+    Ok(scenarios)
+}
+
+fn cmd_run(files: &[PathBuf], out: &Path, every: u64, max_steps: Option<u64>) -> Result<Done> {
+    let scenarios = load_all(files, max_steps)?;
+    let results =
+        run_all_with_progress(&scenarios, &options(out, every), &[], &progress_printer())?;
+    let mut text = index_table(&results);
+    text.push('\n');
+    for s in &scenarios {
+        for p in scenario_files(out, s) {
+            let _ = writeln!(text, "wrote {}", p.display());
+        }
+    }
+    Ok(Done::from_runs(text, &results))
 }
 
 fn cmd_paper(
@@ -200,7 +261,7 @@ fn cmd_paper(
     configs: Option<&Path>,
     every: u64,
     plots: bool,
-) -> Result<String> {
+) -> Result<Done> {
     let (scenarios, label) = match (configs, design) {
         (Some(dir), _) => (
             load_dir(dir)?,
@@ -230,19 +291,22 @@ fn cmd_paper(
     }
     let mut text = report.to_markdown();
     text.push('\n');
+    for s in &scenarios {
+        written.extend(scenario_files(out, s));
+    }
     for p in written {
         let _ = writeln!(text, "wrote {}", p.display());
     }
-    Ok(text)
+    Ok(Done::from_runs(text, &report.runs))
 }
 
-fn cmd_plot(dir: &Path) -> Result<String> {
+fn cmd_plot(dir: &Path) -> Result<Done> {
     let drawn = plot_dir(dir)?;
     let mut text = String::new();
     for d in drawn {
         let _ = writeln!(text, "wrote {}", d.path.display());
     }
-    Ok(text)
+    Ok(Done::text(text))
 }
 
 /// The flags of `twip sweep`, turned into a library [`SweepJob`] by [`SweepArgs::job`].
@@ -316,8 +380,13 @@ impl SweepArgs<'_> {
     }
 }
 
-fn cmd_sweep(file: &Path, args: &SweepArgs<'_>, out: &Path) -> Result<String> {
-    let base = Scenario::load(file)?;
+fn cmd_sweep(
+    file: &Path,
+    args: &SweepArgs<'_>,
+    max_steps: Option<u64>,
+    out: &Path,
+) -> Result<Done> {
+    let base = load_all(&[file.to_path_buf()], max_steps)?.remove(0);
     let job = args.job()?;
     let bar = if std::io::stderr().is_terminal() {
         indicatif::ProgressBar::new(0)
@@ -329,10 +398,10 @@ fn cmd_sweep(file: &Path, args: &SweepArgs<'_>, out: &Path) -> Result<String> {
         bar.set_position(done as u64);
     })?;
     bar.finish_and_clear();
-    Ok(report.to_text())
+    Ok(Done::text(report.to_text()))
 }
 
-fn cmd_design(file: Option<&Path>, json: bool) -> Result<String> {
+fn cmd_design(file: Option<&Path>, json: bool) -> Result<Done> {
     let design = match file {
         Some(f) => Scenario::load(f)?.design,
         None => twip::design::Design::new(twip::design::DesignSpec::default())?,
@@ -340,16 +409,28 @@ fn cmd_design(file: Option<&Path>, json: bool) -> Result<String> {
     let summary = design.summary()?;
     if json {
         let text = serde_json::to_string_pretty(&summary)?;
-        Ok(text + "\n")
+        Ok(Done::text(text + "\n"))
     } else {
-        Ok(summary.to_text())
+        Ok(Done::text(summary.to_text()))
     }
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // On SIGINT/SIGTERM, remove the temporary files and folders not yet committed: the old
+    // outputs stay as they were.
+    let _ = ctrlc::set_handler(|| {
+        twip::io::atomic::remove_pending();
+        eprintln!("\ntwip: interrupted; unfinished outputs removed");
+        std::process::exit(i32::from(exit::INTERRUPTED));
+    });
     let result = match &cli.command {
-        Command::Run { files, out, every } => cmd_run(files, out, *every),
+        Command::Run {
+            files,
+            out,
+            every,
+            max_steps,
+        } => cmd_run(files, out, *every, *max_steps),
         Command::Paper {
             out,
             design,
@@ -372,6 +453,7 @@ fn main() -> ExitCode {
             tolerance,
             controllers,
             shard,
+            max_steps,
             out,
         } => cmd_sweep(
             file,
@@ -387,27 +469,32 @@ fn main() -> ExitCode {
                 controllers: controllers.as_deref(),
                 shard: shard.as_deref(),
             },
+            *max_steps,
             out,
         ),
     };
     match result {
-        Ok(text) => {
+        Ok(done) => {
             let mut stdout = std::io::stdout().lock();
             match stdout
-                .write_all(text.as_bytes())
+                .write_all(done.text.as_bytes())
                 .and_then(|()| stdout.flush())
             {
                 // A closed pipe (`twip paper | head`) is the reader's choice, not a failure.
                 Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
                     eprintln!("twip: error: writing to standard output: {e}");
-                    ExitCode::FAILURE
+                    ExitCode::from(exit::IO)
                 }
-                _ => ExitCode::SUCCESS,
+                _ if done.diverged => {
+                    eprintln!("twip: a run diverged (non-finite state); see its outcome above");
+                    ExitCode::from(exit::DIVERGED)
+                }
+                _ => ExitCode::from(exit::OK),
             }
         }
         Err(e) => {
             eprintln!("twip: error: {e}");
-            ExitCode::FAILURE
+            ExitCode::from(status(&e))
         }
     }
 }

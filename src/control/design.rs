@@ -59,6 +59,15 @@ fn contains_all(haystack: &[Complex<f64>], needles: &[Complex<f64>]) -> Option<V
     Some(rest)
 }
 
+/// A pole as `re` or `re±imi`.
+fn fmt_pole(p: Complex<f64>) -> String {
+    if p.im == 0.0 {
+        format!("{:?}", p.re)
+    } else {
+        format!("{:?}{:+?}i", p.re, p.im)
+    }
+}
+
 /// The state-feedback gain for the linearised TWIP.
 ///
 /// For [`GainMethod::Decoupled`], `poles` holds all six poles and must contain the two yaw
@@ -205,6 +214,9 @@ pub struct DesignSpec {
     pub tuning: IsmcTuning,
     /// The LQR weights (Q 6×6, R 2×2) for [`ControllerKind::Lqr`]; `None` computes no LQR.
     pub lqr: Option<(Matrix6<f64>, Matrix2<f64>)>,
+    /// Accept requested poles (controller or observer) with Re ≥ 0, which make the loop
+    /// unstable by design. Off by default: such a pole is refused, naming it.
+    pub allow_unstable: bool,
 }
 
 /// The paper's controller poles (Section 5).
@@ -249,6 +261,7 @@ impl Default for DesignSpec {
             observer_gain: ObserverGain::Auto,
             tuning: IsmcTuning::default(),
             lqr: None,
+            allow_unstable: false,
         }
     }
 }
@@ -278,9 +291,27 @@ impl Design {
     /// Computes the design: linearise, place K, design the observer, build the ISMC.
     ///
     /// # Errors
-    /// Any error of [`Twip::new`], [`state_feedback`], [`TwipObserver::design`] or
+    /// [`Error::InvalidInput`] (`poles` or `observer_poles`) for a requested pole with Re ≥ 0
+    /// unless `allow_unstable`; any error of [`Twip::new`], [`state_feedback`], [`TwipObserver::design`] or
     /// [`Ismc::new`].
     pub fn new(spec: DesignSpec) -> Result<Self> {
+        if !spec.allow_unstable {
+            for (what, poles) in [
+                ("poles", &spec.poles),
+                ("observer_poles", &spec.observer_poles),
+            ] {
+                if let Some(p) = poles.iter().find(|p| p.re >= 0.0 || p.re.is_nan()) {
+                    return Err(Error::input(
+                        what,
+                        format!(
+                            "the pole {} has Re ≥ 0, so the loop would be unstable by design; \
+                             set allow_unstable = true to run it anyway",
+                            fmt_pole(*p)
+                        ),
+                    ));
+                }
+            }
+        }
         let twip = Twip::new(spec.params, spec.b4_sign)?;
         let linear = LinearTwip::at_upright(&twip);
         let feedback = state_feedback(&linear, &spec.poles, &spec.method)?;

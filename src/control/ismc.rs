@@ -150,7 +150,10 @@ impl IsmcTuning {
         ];
         for (name, v, ok, rule) in checks {
             if !v.is_finite() || !ok {
-                return Err(Error::input(name, format!("{v} must be finite and {rule}")));
+                return Err(Error::input(
+                    name,
+                    format!("{v:?} must be finite and {rule}"),
+                ));
             }
         }
         Ok(())

@@ -1,11 +1,197 @@
-//! Files written under a temporary name beside their target and renamed into place, so a
-//! failed run never leaves a partial file and never clobbers an earlier result.
+//! Files and folders written under a temporary name beside their target and renamed into
+//! place, so a failed, killed or concurrent run never leaves a partial file or a folder that
+//! mixes two runs, and never clobbers an earlier result.
+//!
+//! - [`AtomicFile`]: one file, renamed into place by [`AtomicFile::commit`].
+//! - [`StagedDir`]: a folder (a scenario's traces and indices), put in place as a whole by
+//!   [`StagedDir::commit`]; until then the old folder, if any, stays as it was.
+//! - Every temporary path of this process is registered until it is committed or dropped;
+//!   [`remove_pending`] deletes them all (what a signal handler calls before exiting). A
+//!   process killed outright leaves its temporary paths behind; [`clean_stale`] removes those
+//!   of processes that no longer exist, and [`StagedDir::create`] calls it.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use crate::error::{Error, Result};
+
+/// The temporary paths of this process not yet committed or removed.
+static PENDING: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+/// A counter that keeps the staging folders of one process apart.
+static STAGED: AtomicUsize = AtomicUsize::new(0);
+
+fn register(path: &Path) {
+    if let Ok(mut p) = PENDING.lock() {
+        p.push(path.to_path_buf());
+    }
+}
+
+fn unregister(path: &Path) {
+    if let Ok(mut p) = PENDING.lock() {
+        p.retain(|q| q != path);
+    }
+}
+
+/// Removes every temporary file and folder this process has not committed yet. Safe to call
+/// from a signal handler's thread (as `ctrlc` runs it); outputs already committed stay.
+pub fn remove_pending() {
+    let paths = match PENDING.lock() {
+        Ok(mut p) => std::mem::take(&mut *p),
+        Err(_) => return,
+    };
+    for p in paths {
+        if p.is_dir() {
+            let _ = std::fs::remove_dir_all(&p);
+        } else {
+            let _ = std::fs::remove_file(&p);
+        }
+    }
+}
+
+/// The process id in a temporary name written by this module, if it is one:
+/// `.NAME.tmpPID` (a file) or `.twip-NAME.PID.N.tmp` / `.twip-NAME.PID.N.old` (a folder).
+fn temp_owner(name: &str) -> Option<u32> {
+    if !name.starts_with('.') {
+        return None;
+    }
+    if let Some(rest) = name.strip_prefix(".twip-") {
+        let mut parts = rest.rsplit('.');
+        let ext = parts.next()?;
+        if ext != "tmp" && ext != "old" {
+            return None;
+        }
+        parts.next()?.parse::<usize>().ok()?;
+        return parts.next()?.parse().ok();
+    }
+    let i = name.rfind(".tmp")?;
+    name[i + 4..].parse().ok()
+}
+
+/// Removes the temporary files and folders in `dir` left by processes that no longer exist
+/// (a run killed by SIGKILL or a power cut). Needs `/proc` to tell a live process from a dead
+/// one; without it, nothing is removed. Returns the paths removed.
+pub fn clean_stale(dir: &Path) -> Vec<PathBuf> {
+    let mut removed = Vec::new();
+    if !Path::new("/proc/self").exists() {
+        return removed;
+    }
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return removed;
+    };
+    let me = std::process::id();
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(pid) = temp_owner(&name) else {
+            continue;
+        };
+        if pid == me || Path::new(&format!("/proc/{pid}")).exists() {
+            continue;
+        }
+        let path = e.path();
+        let gone = if path.is_dir() {
+            std::fs::remove_dir_all(&path)
+        } else {
+            std::fs::remove_file(&path)
+        };
+        if gone.is_ok() {
+            removed.push(path);
+        }
+    }
+    removed
+}
+
+/// A folder written under a temporary name beside its target, then put in place as a whole.
+/// Dropped without a commit, the temporary folder and everything in it is removed.
+#[derive(Debug)]
+pub struct StagedDir {
+    target: PathBuf,
+    temp: PathBuf,
+    committed: bool,
+}
+
+impl StagedDir {
+    /// Creates the temporary folder for `target` (its parent must exist), after removing the
+    /// stale temporary paths of dead processes beside it.
+    ///
+    /// # Errors
+    /// [`Error::Create`] when the folder cannot be created.
+    pub fn create(target: &Path) -> Result<Self> {
+        let parent = target.parent().unwrap_or(Path::new("."));
+        clean_stale(parent);
+        let name = target
+            .file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or("output");
+        let n = STAGED.fetch_add(1, Ordering::Relaxed);
+        let temp = parent.join(format!(".twip-{name}.{}.{n}.tmp", std::process::id()));
+        std::fs::create_dir(&temp).map_err(|source| Error::Create {
+            path: temp.clone(),
+            source,
+        })?;
+        register(&temp);
+        Ok(StagedDir {
+            target: target.to_path_buf(),
+            temp,
+            committed: false,
+        })
+    }
+
+    /// The temporary folder, where the set is written.
+    #[must_use]
+    pub fn path(&self) -> &Path {
+        &self.temp
+    }
+
+    /// The folder's final path.
+    #[must_use]
+    pub fn target(&self) -> &Path {
+        &self.target
+    }
+
+    /// Puts the folder in place, replacing an earlier one as a whole: the old folder is moved
+    /// aside, the new one renamed into its place, and the old one removed.
+    ///
+    /// # Errors
+    /// [`Error::Io`] when a rename fails (the old folder is put back where possible).
+    pub fn commit(mut self) -> Result<()> {
+        let aside = self.temp.with_extension("old");
+        let had_old = self.target.exists();
+        if had_old {
+            register(&aside);
+            std::fs::rename(&self.target, &aside).map_err(io_err(&self.target))?;
+        }
+        if let Err(source) = std::fs::rename(&self.temp, &self.target) {
+            if had_old {
+                let _ = std::fs::rename(&aside, &self.target);
+                unregister(&aside);
+            }
+            return Err(Error::Io {
+                path: self.target.clone(),
+                source,
+            });
+        }
+        self.committed = true;
+        unregister(&self.temp);
+        if had_old {
+            let _ = std::fs::remove_dir_all(&aside);
+            unregister(&aside);
+        }
+        Ok(())
+    }
+}
+
+impl Drop for StagedDir {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_dir_all(&self.temp);
+            unregister(&self.temp);
+        }
+    }
+}
 
 /// A file written under a temporary name and renamed to its target by [`AtomicFile::commit`].
 /// Dropped without a commit, the temporary file is removed.
@@ -27,14 +213,18 @@ impl AtomicFile {
     /// Creates the temporary file for `target` (its folder must exist).
     ///
     /// # Errors
-    /// [`Error::Io`] when the temporary file cannot be created.
+    /// [`Error::Create`] when the temporary file cannot be created.
     pub fn create(target: &Path) -> Result<Self> {
         let name = target
             .file_name()
             .and_then(|n| n.to_str())
             .unwrap_or("output");
         let temp = target.with_file_name(format!(".{name}.tmp{}", std::process::id()));
-        let file = File::create(&temp).map_err(io_err(&temp))?;
+        let file = File::create(&temp).map_err(|source| Error::Create {
+            path: temp.clone(),
+            source,
+        })?;
+        register(&temp);
         Ok(AtomicFile {
             target: target.to_path_buf(),
             temp,
@@ -54,7 +244,12 @@ impl AtomicFile {
             })?;
             file.sync_data().map_err(io_err(&self.temp))?;
         }
-        std::fs::rename(&self.temp, &self.target).map_err(io_err(&self.target))
+        let renamed = std::fs::rename(&self.temp, &self.target).map_err(io_err(&self.target));
+        if renamed.is_err() {
+            let _ = std::fs::remove_file(&self.temp);
+        }
+        unregister(&self.temp);
+        renamed
     }
 
     /// The path the file will have once committed.
@@ -84,6 +279,7 @@ impl Drop for AtomicFile {
     fn drop(&mut self) {
         if self.file.take().is_some() {
             let _ = std::fs::remove_file(&self.temp);
+            unregister(&self.temp);
         }
     }
 }
@@ -118,5 +314,68 @@ mod tests {
         write_text(&target, "new").expect("write");
         assert_eq!(std::fs::read_to_string(&target).expect("read"), "new");
         std::fs::remove_dir_all(&dir).expect("cleanup");
+    }
+}
+
+#[cfg(test)]
+mod staging_tests {
+    use super::*;
+
+    #[test]
+    fn temporary_names_carry_their_owner() {
+        assert_eq!(temp_owner(".trace_ismc.csv.tmp4242"), Some(4242));
+        assert_eq!(temp_owner(".twip-constant.17.3.tmp"), Some(17));
+        assert_eq!(temp_owner(".twip-my.scenario.v2.17.0.old"), Some(17));
+        assert_eq!(temp_owner("constant"), None);
+        assert_eq!(temp_owner(".twip-constant.tmp"), None);
+        assert_eq!(temp_owner(".hidden"), None);
+    }
+
+    #[test]
+    fn a_staged_folder_replaces_the_old_one_whole_or_not_at_all() {
+        let root = std::env::temp_dir().join(format!("twip-staged-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        std::fs::create_dir_all(root.join("s")).expect("dir");
+        std::fs::write(root.join("s/old_a.csv"), "old").expect("write");
+        std::fs::write(root.join("s/old_b.csv"), "old").expect("write");
+        // Dropped without commit: the old set is untouched and nothing is left beside it.
+        {
+            let staged = StagedDir::create(&root.join("s")).expect("stage");
+            std::fs::write(staged.path().join("new_a.csv"), "new").expect("write");
+        }
+        let names = |dir: &Path| {
+            let mut v: Vec<String> = std::fs::read_dir(dir)
+                .expect("read")
+                .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+                .collect();
+            v.sort();
+            v
+        };
+        assert_eq!(names(&root.join("s")), ["old_a.csv", "old_b.csv"]);
+        assert_eq!(names(&root), ["s"]);
+        // Committed: the new set replaces the old one entirely.
+        let staged = StagedDir::create(&root.join("s")).expect("stage");
+        std::fs::write(staged.path().join("new_a.csv"), "new").expect("write");
+        staged.commit().expect("commit");
+        assert_eq!(names(&root.join("s")), ["new_a.csv"]);
+        assert_eq!(names(&root), ["s"]);
+        std::fs::remove_dir_all(&root).expect("cleanup");
+    }
+
+    #[test]
+    fn stale_paths_of_dead_processes_are_removed_and_live_ones_kept() {
+        let root = std::env::temp_dir().join(format!("twip-stale-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        std::fs::create_dir_all(&root).expect("dir");
+        // A pid that cannot be alive (above the kernel's pid_max of 2^22) and our own.
+        let dead = 4_194_999;
+        let me = std::process::id();
+        std::fs::create_dir(root.join(format!(".twip-s.{dead}.0.tmp"))).expect("dir");
+        std::fs::write(root.join(format!(".x.csv.tmp{dead}")), "").expect("write");
+        std::fs::create_dir(root.join(format!(".twip-s.{me}.9.tmp"))).expect("dir");
+        let removed = clean_stale(&root);
+        assert_eq!(removed.len(), 2, "{removed:?}");
+        assert!(root.join(format!(".twip-s.{me}.9.tmp")).exists());
+        std::fs::remove_dir_all(&root).expect("cleanup");
     }
 }

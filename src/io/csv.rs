@@ -9,8 +9,8 @@ use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
 use crate::io::atomic::AtomicFile;
 use crate::plant::model::OUTPUT_NAMES;
-use crate::sim::RunSummary;
 use crate::sim::indices::{ControlIndices, ErrorIndices};
+use crate::sim::{Outcome, RunSummary};
 
 /// Opens `path` for CSV writing through an [`AtomicFile`], hands the writer to `fill`, then
 /// flushes and renames it into place.
@@ -56,7 +56,8 @@ where
     })
 }
 
-/// One row of `indices.csv`: the indices of one output under one controller.
+/// One row of `indices.csv`: the indices of one output under one controller. A run that
+/// diverged has no indices: its numeric cells are empty (its outcome says where it diverged).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct IndexRow {
     /// Scenario name.
@@ -68,21 +69,21 @@ pub struct IndexRow {
     /// `completed`, `fell at t = …`, or `diverged … at t = …`.
     pub outcome: String,
     /// ∫ t·e² dt.
-    pub itse: f64,
+    pub itse: Option<f64>,
     /// ∫ t·|e| dt.
-    pub itae: f64,
+    pub itae: Option<f64>,
     /// ∫ e² dt.
-    pub ise: f64,
+    pub ise: Option<f64>,
     /// ∫ |e| dt.
-    pub iae: f64,
+    pub iae: Option<f64>,
     /// Settling time \[s\]; empty when not settled.
     pub settling_time: Option<f64>,
     /// Peak |u| [N·m].
-    pub peak_torque: f64,
+    pub peak_torque: Option<f64>,
     /// ∫ |u|² dt.
-    pub effort: f64,
+    pub effort: Option<f64>,
     /// Total variation of u / T.
-    pub chattering: f64,
+    pub chattering: Option<f64>,
 }
 
 /// The three rows (x1, x3, x5) of one run.
@@ -93,6 +94,7 @@ pub fn index_rows(scenario: &str, kind: ControllerKind, run: &RunSummary) -> Vec
         effort,
         chattering,
     } = run.control;
+    let shown = |v: f64| (!matches!(run.outcome, Outcome::NonFinite { .. })).then_some(v);
     run.outputs
         .iter()
         .zip(OUTPUT_NAMES)
@@ -101,14 +103,14 @@ pub fn index_rows(scenario: &str, kind: ControllerKind, run: &RunSummary) -> Vec
             controller: kind.name().to_string(),
             output: name.to_string(),
             outcome: run.outcome.to_string(),
-            itse: e.itse,
-            itae: e.itae,
-            ise: e.ise,
-            iae: e.iae,
-            settling_time: e.settling_time,
-            peak_torque,
-            effort,
-            chattering,
+            itse: shown(e.itse),
+            itae: shown(e.itae),
+            ise: shown(e.ise),
+            iae: shown(e.iae),
+            settling_time: e.settling_time.and_then(shown),
+            peak_torque: shown(peak_torque),
+            effort: shown(effort),
+            chattering: shown(chattering),
         })
         .collect()
 }

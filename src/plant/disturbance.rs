@@ -97,13 +97,13 @@ impl Term {
             ("start", self.start),
         ] {
             if !v.is_finite() {
-                return Err(Error::input(name, format!("{v} is not finite")));
+                return Err(Error::input(name, format!("{v:?} is not finite")));
             }
         }
         if self.stop.is_nan() || self.stop < self.start {
             return Err(Error::input(
                 "stop",
-                format!("{} must be >= start ({})", self.stop, self.start),
+                format!("{:?} must be >= start ({:?})", self.stop, self.start),
             ));
         }
         Ok(())

@@ -204,13 +204,13 @@ impl Params {
         let mut problems = Vec::new();
         for (name, value) in self.fields() {
             if !value.is_finite() {
-                problems.push(format!("{name} = {value} is not finite"));
+                problems.push(format!("{name} = {value:?} is not finite"));
             } else if name == "g" {
                 if value < 0.0 {
-                    problems.push(format!("g = {value} must be >= 0"));
+                    problems.push(format!("g = {value:?} must be >= 0"));
                 }
             } else if value <= 0.0 {
-                problems.push(format!("{name} = {value} must be > 0"));
+                problems.push(format!("{name} = {value:?} must be > 0"));
             }
         }
         if problems.is_empty() {

@@ -50,14 +50,14 @@ impl Variation {
             if !(f.is_finite() && f > 0.0) {
                 return Err(Error::input(
                     format!("factor of {name}"),
-                    format!("{f} must be > 0"),
+                    format!("{f:?} must be > 0"),
                 ));
             }
         }
         if let Some(r) = self.ramp
             && !(r.is_finite() && r > 0.0)
         {
-            return Err(Error::input("ramp", format!("{r} must be > 0")));
+            return Err(Error::input("ramp", format!("{r:?} must be > 0")));
         }
         Ok(())
     }

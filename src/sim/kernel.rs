@@ -221,3 +221,16 @@ fn put<const R: usize, const C: usize, const NR: usize, const NC: usize>(
         }
     }
 }
+
+/// The names of W's lanes, in order (the unused lane last).
+const LANE_NAMES: [&str; LANES] = [
+    "x1", "x2", "x3", "x4", "x5", "x6", "s1", "s2", "q1", "q2", "q3", "unused",
+];
+
+/// The name of the first non-finite lane of W, if any.
+pub(crate) fn first_non_finite(w: &Lanes) -> Option<&'static str> {
+    w[..LANES - 1]
+        .iter()
+        .position(|v| !v.is_finite())
+        .map(|i| LANE_NAMES[i])
+}

@@ -12,4 +12,4 @@ pub mod run;
 
 pub use closed_loop::{ClosedLoop, LOOP_STATES, LoopState, ObserverInput, Sample, measure};
 pub use outcome::Outcome;
-pub use run::{Recorder, Run, RunSummary, SimConfig, simulate};
+pub use run::{DEFAULT_MAX_STEPS, Recorder, Run, RunSummary, SimConfig, simulate};

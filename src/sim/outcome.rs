@@ -19,6 +19,9 @@ pub enum Outcome {
     NonFinite {
         /// The time of the first non-finite state \[s\].
         t: f64,
+        /// The first loop state found non-finite: `x1`..`x6`, `s1`, `s2`, `q1`..`q3` (the
+        /// observer's states).
+        variable: &'static str,
     },
 }
 
@@ -45,7 +48,9 @@ impl std::fmt::Display for Outcome {
         match self {
             Outcome::Completed => write!(f, "completed"),
             Outcome::Fell { t, pitch } => write!(f, "fell at t = {t:.3} s (pitch {pitch:.3} rad)"),
-            Outcome::NonFinite { t } => write!(f, "diverged (non-finite state) at t = {t:.3} s"),
+            Outcome::NonFinite { t, variable } => {
+                write!(f, "diverged ({variable} not finite) at t = {t:.3} s")
+            }
         }
     }
 }

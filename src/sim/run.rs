@@ -66,6 +66,13 @@ impl<'a> Run<'a> {
         kernel::plant_state(&self.w)
     }
 
+    /// The name of the first loop state that is not finite (`x1`..`x6`, `s1`, `s2`,
+    /// `q1`..`q3`), if any.
+    #[must_use]
+    pub fn first_non_finite(&self) -> Option<&'static str> {
+        kernel::first_non_finite(&self.w)
+    }
+
     /// Whether every loop state is finite.
     #[must_use]
     pub fn is_finite(&self) -> bool {
@@ -99,30 +106,76 @@ pub struct SimConfig {
     pub x0: State,
 }
 
+/// The default cap on the number of steps of one run: 10⁸, about 28 hours simulated at
+/// dt = 1 ms, some 15 s of computing and, with every step traced, some 38 GB of CSV.
+pub const DEFAULT_MAX_STEPS: u64 = 100_000_000;
+
+/// The size of one trace row, roughly (19 numbers in shortest form), for the cap's message.
+pub const TRACE_ROW_BYTES: u64 = 380;
+
+/// `bytes` as a short human figure (kB, MB, GB, TB).
+fn human_bytes(bytes: f64) -> String {
+    let units = [("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)];
+    for (name, size) in units {
+        if bytes >= size {
+            return format!("{:.3} {name}", bytes / size);
+        }
+    }
+    format!("{bytes:.0} B")
+}
+
 impl SimConfig {
-    /// A run over [0, t_end] with step dt; t_end/dt must be a whole number (to 1e-9).
+    /// A run over [0, t_end] with step dt and at most [`DEFAULT_MAX_STEPS`] steps; t_end/dt
+    /// must be a whole number (to 1e-9).
     ///
     /// # Errors
-    /// [`Error::InvalidInput`] for a non-positive or non-finite dt or t_end, a t_end that is not
-    /// a whole number of steps, or a non-finite x0.
+    /// As [`SimConfig::with_max_steps`].
     pub fn new(dt: f64, t_end: f64, x0: State) -> Result<Self> {
+        Self::with_max_steps(dt, t_end, x0, DEFAULT_MAX_STEPS)
+    }
+
+    /// A run over [0, t_end] with step dt and at most `max_steps` steps.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] naming `dt`, `t_end` or `x0[i]`: a dt or t_end that is not a
+    /// positive finite number; a dt longer than t_end; more steps than `max_steps` (the message
+    /// gives the count and the size a full trace would have); a t_end that is not a whole
+    /// number of steps; a non-finite x0.
+    pub fn with_max_steps(dt: f64, t_end: f64, x0: State, max_steps: u64) -> Result<Self> {
         if !(dt.is_finite() && dt > 0.0) {
-            return Err(Error::input("dt", format!("{dt} must be > 0")));
+            return Err(Error::input("dt", format!("{dt:?} must be > 0")));
         }
         if !(t_end.is_finite() && t_end > 0.0) {
-            return Err(Error::input("t_end", format!("{t_end} must be > 0")));
+            return Err(Error::input("t_end", format!("{t_end:?} must be > 0")));
+        }
+        if dt > t_end {
+            return Err(Error::input(
+                "dt",
+                format!("{dt:?} is longer than t_end = {t_end:?}: the run would not take one step"),
+            ));
         }
         let n = t_end / dt;
-        if (n - n.round()).abs() > 1e-9 * n.max(1.0) || n.round() > 1e12 {
+        if n > max_steps as f64 {
             return Err(Error::input(
                 "t_end",
-                format!("{t_end} is not a whole number of steps of dt = {dt}"),
+                format!(
+                    "{t_end:?} at dt = {dt:?} is {n:.4e} steps, more than the cap of {max_steps} \
+                     (a full trace would be about {}); raise simulation.max_steps, or pass \
+                     --max-steps, to run it",
+                    human_bytes(n * TRACE_ROW_BYTES as f64)
+                ),
+            ));
+        }
+        if (n - n.round()).abs() > 1e-9 * n.max(1.0) {
+            return Err(Error::input(
+                "t_end",
+                format!("{t_end:?} is not a whole number of steps of dt = {dt:?}"),
             ));
         }
         if let Some(i) = x0.iter().position(|v| !v.is_finite()) {
             return Err(Error::input(
                 format!("x0[{i}]"),
-                format!("{} is not finite", x0[i]),
+                format!("{:?} is not finite", x0[i]),
             ));
         }
         Ok(SimConfig {
@@ -214,7 +267,10 @@ pub fn simulate<R: Recorder + ?Sized>(
             break;
         }
         if !run.is_finite() {
-            outcome = Outcome::NonFinite { t: run.t() };
+            outcome = Outcome::NonFinite {
+                t: run.t(),
+                variable: run.first_non_finite().unwrap_or("state"),
+            };
             break;
         }
     }

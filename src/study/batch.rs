@@ -1,12 +1,13 @@
 //! Running scenarios: each listed controller, in parallel over the machine's cores, with traces
 //! streamed to `DIR/<scenario>/trace_<controller>.csv` and indices to `DIR/<scenario>/indices.csv`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
 use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
+use crate::io::atomic::StagedDir;
 use crate::io::csv::{IndexRow, index_rows, write_csv};
 use crate::io::trace::TraceWriter;
 use crate::sim::{Recorder, RunSummary, Sample};
@@ -63,22 +64,40 @@ pub struct OutputOptions {
     pub every: usize,
 }
 
+/// The file name of a controller's trace in a scenario folder.
+#[must_use]
+pub fn trace_file(kind: ControllerKind) -> String {
+    format!("trace_{}.csv", kind.name())
+}
+
+/// The files a batch writes for one scenario under the output folder `dir`: each controller's
+/// trace, then `indices.csv`.
+#[must_use]
+pub fn scenario_files(dir: &Path, scenario: &Scenario) -> Vec<PathBuf> {
+    let folder = dir.join(&scenario.name);
+    scenario
+        .controllers
+        .iter()
+        .map(|&k| folder.join(trace_file(k)))
+        .chain(std::iter::once(folder.join("indices.csv")))
+        .collect()
+}
+
 fn run_one(
     scenario: &Scenario,
     kind: ControllerKind,
-    out: &OutputOptions,
+    folder: Option<&Path>,
+    every: usize,
     probe_times: &[f64],
 ) -> Result<RunResult> {
     let mut probe = Probe {
         times: probe_times.to_vec(),
         picked: vec![None; probe_times.len()],
     };
-    let summary = match &out.dir {
-        Some(dir) => {
-            let path = dir
-                .join(&scenario.name)
-                .join(format!("trace_{}.csv", kind.name()));
-            let mut trace = TraceWriter::create(&path, out.every)?;
+    let summary = match folder {
+        Some(folder) => {
+            let path = folder.join(trace_file(kind));
+            let mut trace = TraceWriter::create(&path, every)?;
             let summary = scenario.run(kind, &mut Tee(&mut trace, &mut probe))?;
             trace.finish()?;
             summary
@@ -100,10 +119,14 @@ fn run_one(
 /// `probe_times` picks, from every run, the last sample before each time (used for steady-state
 /// readings).
 ///
+/// Each scenario's folder `DIR/<name>/` is written as a whole: its traces and `indices.csv`
+/// go into a temporary folder beside it, which replaces the old folder only once the whole
+/// set is written ([`StagedDir`]). A failed, interrupted or killed batch leaves every old
+/// folder as it was; two batches into the same folder leave one complete set, never a mix.
+///
 /// # Errors
-/// [`Error::Io`] / [`Error::Csv`] for output failures, [`Error::InvalidInput`] for two
-/// scenarios with the same name. Outputs of a failed batch that were already complete stay in
-/// place; a file being written when the error came is removed.
+/// [`Error::Create`] / [`Error::Io`] / [`Error::Csv`] for output failures,
+/// [`Error::InvalidInput`] for two scenarios with the same name.
 pub fn run_all(
     scenarios: &[Scenario],
     out: &OutputOptions,
@@ -139,35 +162,46 @@ pub fn run_all_with_progress(
             ));
         }
     }
-    if let Some(dir) = &out.dir {
-        for s in scenarios {
-            let sub = dir.join(&s.name);
-            std::fs::create_dir_all(&sub).map_err(|source| Error::Io { path: sub, source })?;
+    let staged: Vec<StagedDir> = match &out.dir {
+        Some(dir) => {
+            std::fs::create_dir_all(dir).map_err(|source| Error::Create {
+                path: dir.clone(),
+                source,
+            })?;
+            scenarios
+                .iter()
+                .map(|s| StagedDir::create(&dir.join(&s.name)))
+                .collect::<Result<_>>()?
         }
-    }
-    let jobs: Vec<(&Scenario, ControllerKind)> = scenarios
+        None => Vec::new(),
+    };
+    let jobs: Vec<(usize, &Scenario, ControllerKind)> = scenarios
         .iter()
-        .flat_map(|s| s.controllers.iter().map(move |&k| (s, k)))
+        .enumerate()
+        .flat_map(|(i, s)| s.controllers.iter().map(move |&k| (i, s, k)))
         .collect();
     let finished = std::sync::atomic::AtomicUsize::new(0);
     let results: Vec<RunResult> = jobs
         .par_iter()
-        .map(|&(s, k)| {
-            let r = run_one(s, k, out, probe_times)?;
+        .map(|&(i, s, k)| {
+            let folder = staged.get(i).map(StagedDir::path);
+            let r = run_one(s, k, folder, out.every, probe_times)?;
             let n = finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             progress(n + 1, jobs.len(), &r);
             Ok(r)
         })
         .collect::<Result<_>>()?;
-    if let Some(dir) = &out.dir {
-        for s in scenarios {
-            let rows: Vec<IndexRow> = results
-                .iter()
-                .filter(|r| r.scenario == s.name)
-                .flat_map(|r| index_rows(&s.name, r.controller, &r.summary))
-                .collect();
-            write_csv(&dir.join(&s.name).join("indices.csv"), &rows)?;
-        }
+    for (s, folder) in scenarios.iter().zip(&staged) {
+        let rows: Vec<IndexRow> = results
+            .iter()
+            .filter(|r| r.scenario == s.name)
+            .flat_map(|r| index_rows(&s.name, r.controller, &r.summary))
+            .collect();
+        write_csv(&folder.path().join("indices.csv"), &rows)?;
+    }
+    // Every set is complete: put each folder in place.
+    for folder in staged {
+        folder.commit()?;
     }
     Ok(results)
 }

@@ -3,6 +3,7 @@
 //! claims ([`paper`]).
 
 pub mod batch;
+pub mod compare;
 pub mod figures;
 pub mod paper;
 pub mod scenario;

@@ -85,6 +85,37 @@ fn unplaceable_designs_are_errors() {
 }
 
 #[test]
+fn unstable_requested_poles_are_refused_unless_allowed() {
+    let c = |re, im| Complex::new(re, im);
+    for (what, edit) in [("poles", 0usize), ("observer_poles", 1usize)] {
+        let mut spec = DesignSpec {
+            method: GainMethod::Robust,
+            ..DesignSpec::default()
+        };
+        if edit == 0 {
+            spec.poles[0] = c(1.0, 0.0);
+        } else {
+            spec.observer_poles[2] = c(0.0, 0.0);
+        }
+        let err = Design::new(spec.clone()).expect_err("an unstable pole");
+        println!("{what}: {err}");
+        let msg = err.to_string();
+        assert!(msg.contains(what) && msg.contains("Re ≥ 0"), "{msg}");
+        assert!(msg.contains("allow_unstable"), "{msg}");
+        spec.allow_unstable = true;
+        let d = Design::new(spec).expect("allowed explicitly");
+        if edit == 0 {
+            assert!(
+                d.feedback
+                    .achieved
+                    .iter()
+                    .any(|p| (p.re - 1.0).abs() < 1e-6)
+            );
+        }
+    }
+}
+
+#[test]
 fn explicit_gains_are_checked_for_stability() {
     let unstable = DesignSpec {
         method: GainMethod::Explicit {

@@ -12,7 +12,7 @@ use crate::plant::disturbance::{Disturbance, Term, Waveform};
 use crate::plant::model::State;
 use crate::plant::params::{ParamMask, Params};
 use crate::plant::variation::{PlantSchedule, Variation};
-use crate::sim::run::SimConfig;
+use crate::sim::run::{DEFAULT_MAX_STEPS, SimConfig};
 
 use super::Scenario;
 use super::file::{
@@ -25,7 +25,7 @@ pub(crate) fn finite(key: &str, v: f64) -> Result<f64> {
     if v.is_finite() {
         Ok(v)
     } else {
-        Err(Error::key(key, format!("{v} is not a finite number")))
+        Err(Error::key(key, format!("{v:?} is not a finite number")))
     }
 }
 
@@ -233,8 +233,9 @@ fn design(file: &ScenarioFile) -> Result<Design> {
         observer_gain: d.observer_placement,
         tuning,
         lqr,
+        allow_unstable: d.allow_unstable,
     };
-    Design::new(spec).map_err(|e| Error::key("design", e.to_string()))
+    Design::new(spec).map_err(|e| under("design", e))
 }
 
 /// `[simulation]`: step, horizon and x(0).
@@ -247,7 +248,13 @@ fn simulation(s: &SimulationFile) -> Result<SimConfig> {
     })?;
     let dt = finite("simulation.dt", s.dt)?;
     let t_end = finite("simulation.t_end", s.t_end)?;
-    SimConfig::new(dt, t_end, State::from(x0)).map_err(|e| under("simulation", e))
+    let max_steps = match s.max_steps {
+        Some(0) => return Err(Error::key("simulation.max_steps", "0 must be at least 1")),
+        Some(n) => n,
+        None => DEFAULT_MAX_STEPS,
+    };
+    SimConfig::with_max_steps(dt, t_end, State::from(x0), max_steps)
+        .map_err(|e| under("simulation", e))
 }
 
 /// One disturbance term at key path `key`.
@@ -301,7 +308,7 @@ fn variation(v: Option<&VariationFile>) -> Result<Variation> {
     if scale <= 0.0 {
         return Err(Error::key(
             "variation.scale",
-            format!("{scale} must be > 0"),
+            format!("{scale:?} must be > 0"),
         ));
     }
     let mut variation = Variation::scaled(scale, selected);

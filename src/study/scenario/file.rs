@@ -128,6 +128,9 @@ pub struct SimulationFile {
     pub x0: Vec<f64>,
     /// `applied` (u + d) or `commanded` (u).
     pub observer_input: ObserverInput,
+    /// The most steps a run may take (t_end / dt); default 10⁸.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_steps: Option<u64>,
 }
 
 impl Default for SimulationFile {
@@ -137,6 +140,7 @@ impl Default for SimulationFile {
             t_end: 50.0,
             x0: vec![0.1, 0.0, 0.2, 0.0, 0.3, 0.0],
             observer_input: ObserverInput::Applied,
+            max_steps: None,
         }
     }
 }
@@ -265,10 +269,25 @@ impl ScenarioFile {
     pub fn parse(text: &str) -> Result<Self> {
         toml::from_str(text).map_err(|e: toml::de::Error| {
             let message = e.message().trim_end();
-            let message = match e.span() {
+            let mut message = match e.span() {
                 Some(span) => format!("{}: {message}", locate(text, span.start)),
                 None => message.to_string(),
             };
+            // The parser's rendering of the offending line with a caret under it.
+            let rendered = e.to_string();
+            let snippet: Vec<&str> = rendered
+                .lines()
+                .filter(|l| {
+                    let t = l.trim_start();
+                    t.starts_with('|')
+                        || t.split_once(" |")
+                            .is_some_and(|(n, _)| n.trim().parse::<usize>().is_ok())
+                })
+                .collect();
+            if !snippet.is_empty() {
+                message.push('\n');
+                message.push_str(&snippet.join("\n"));
+            }
             Error::Scenario {
                 path: std::path::PathBuf::new(),
                 message,
@@ -283,10 +302,16 @@ fn locate(text: &str, offset: usize) -> String {
     let before = text.get(..offset).unwrap_or(text);
     let line = before.matches('\n').count() + 1;
     let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-    let table = before
+    // A key on a table header line ([name]) is the table itself, not a key of the table before.
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let this_line = text[line_start..].lines().next().unwrap_or("").trim();
+    if this_line.starts_with('[') {
+        let header = this_line.split('#').next().unwrap_or(this_line).trim();
+        return format!("line {line}, column {column} (the table header {header})");
+    }
+    let table = text[..line_start]
         .lines()
         .rev()
-        .skip(1)
         .map(str::trim)
         .find(|l| l.starts_with('['))
         .and_then(|l| l.split('#').next())

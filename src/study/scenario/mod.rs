@@ -6,6 +6,7 @@
 
 mod build;
 pub mod file;
+pub mod overrides;
 
 use std::path::{Path, PathBuf};
 
@@ -13,6 +14,7 @@ pub use file::{
     DesignFile, DisturbanceFile, LqrFile, PlacementKind, PoleSpec, ScenarioFile, SimulationFile,
     TermFile, VariationFile, WeightSpec,
 };
+pub use overrides::{override_text, with_overrides};
 
 use crate::control::design::Design;
 use crate::control::ismc::ControllerKind;
@@ -78,9 +80,9 @@ impl Scenario {
     /// Reads, parses and validates a scenario file.
     ///
     /// # Errors
-    /// [`Error::Io`] when the file cannot be read; otherwise as [`Scenario::from_toml`].
+    /// [`Error::Read`] when the file cannot be read; otherwise as [`Scenario::from_toml`].
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Read {
             path: path.to_path_buf(),
             source,
         })?;

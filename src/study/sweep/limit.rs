@@ -1,12 +1,25 @@
 //! Bisection for the value of a key at which a controller stops holding.
+//!
+//! Each round evaluates a fixed number of interior points of the bracket (in parallel) and
+//! keeps the first failing point and the point before it, so the bracket shrinks by
+//! (probes + 1) a round. The probes are placed from the bracket alone, never from the number of
+//! threads, so the answer is a function of the inputs. The search stops when the bracket is
+//! within the tolerance, when it cannot shrink any more in floating point, or after
+//! [`MAX_ROUNDS`] rounds, and says which ([`LimitStop`]).
 
 use rayon::prelude::*;
 
 use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
 use crate::study::scenario::Scenario;
-use crate::study::sweep::overrides::with_overrides;
+use crate::study::scenario::with_overrides;
 use crate::study::sweep::runner::holds;
+
+/// Interior points per round when the caller asks for the default (0).
+pub const DEFAULT_PROBES: usize = 3;
+
+/// The most rounds a search makes.
+pub const MAX_ROUNDS: usize = 200;
 
 /// The result of a bisection for the edge of holding.
 #[derive(Debug, Clone, PartialEq)]
@@ -17,6 +30,10 @@ pub struct Limit {
     pub key: String,
     /// What was found.
     pub finding: LimitFinding,
+    /// Why the search stopped.
+    pub stop: LimitStop,
+    /// Rounds made after the two ends.
+    pub rounds: usize,
     /// Runs spent.
     pub evaluations: usize,
 }
@@ -24,7 +41,7 @@ pub struct Limit {
 /// Where a controller stops holding.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum LimitFinding {
-    /// Holds at `holds`, fails at `fails`, |fails − holds| ≤ the tolerance.
+    /// Holds at `holds`, fails at `fails`.
     Edge {
         /// The last value found to hold.
         holds: f64,
@@ -37,6 +54,17 @@ pub enum LimitFinding {
     FailsAtStart,
 }
 
+/// Why a search stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LimitStop {
+    /// The bracket is within the tolerance (or the range's ends decided it).
+    Converged,
+    /// The bracket's ends are adjacent representable values: it cannot shrink further.
+    FloatResolution,
+    /// [`MAX_ROUNDS`] rounds were made without reaching the tolerance.
+    RoundCap,
+}
+
 impl std::fmt::Display for Limit {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let name = self.controller.name();
@@ -45,26 +73,37 @@ impl std::fmt::Display for Limit {
                 f,
                 "{name} holds to {} = {holds:.4} and fails from {fails:.4}",
                 self.key
-            ),
+            )?,
             LimitFinding::HoldsThroughout => {
-                write!(f, "{name} holds over the whole range of {}", self.key)
+                write!(f, "{name} holds over the whole range of {}", self.key)?;
             }
             LimitFinding::FailsAtStart => write!(
                 f,
                 "{name} fails already at the start of the range of {}",
                 self.key
-            ),
+            )?,
+        }
+        match self.stop {
+            LimitStop::Converged => Ok(()),
+            LimitStop::FloatResolution => {
+                write!(f, " (stopped: the bracket reached adjacent floats)")
+            }
+            LimitStop::RoundCap => write!(f, " (stopped after {MAX_ROUNDS} rounds)"),
         }
     }
 }
 
+/// The spacing of f64 values around `x`: the distance to the next value away from zero.
+fn spacing(x: f64) -> f64 {
+    let a = x.abs();
+    a.next_up() - a
+}
+
 /// Bisects `key` over [from, to] for the value at which `kind` stops holding (completed with
-/// every output settled), to `tolerance`. Each round evaluates as many interior points as the
-/// machine has cores, so the bracket shrinks by (cores + 1) per round.
+/// every output settled), to `tolerance`, with [`DEFAULT_PROBES`] probes a round.
 ///
 /// # Errors
-/// As [`with_overrides`] and [`Scenario::run`]; [`Error::InvalidInput`] for a non-positive
-/// tolerance.
+/// As [`find_limit_with`].
 pub fn find_limit(
     base: &Scenario,
     kind: ControllerKind,
@@ -76,12 +115,16 @@ pub fn find_limit(
     find_limit_with(base, kind, key, (from, to), tolerance, 0)
 }
 
-/// [`find_limit`] with `probes` interior points per round (0: one per core). One probe a round
-/// is plain bisection, the fewest runs in all; more probes take fewer rounds, the shortest wall
-/// time on an otherwise idle machine.
+/// [`find_limit`] with `probes` interior points per round (0: [`DEFAULT_PROBES`]). One probe a
+/// round is plain bisection, the fewest runs in all; more probes take fewer rounds, the
+/// shorter wall time on several cores. The result depends on `probes`, never on the number of
+/// threads.
 ///
 /// # Errors
-/// As [`find_limit`].
+/// [`Error::InvalidInput`] (`--find-limit`) for a range that is not finite, a tolerance that
+/// is not positive, or a tolerance below the spacing of floating-point values over the range
+/// (the bracket could never get that narrow); otherwise as [`with_overrides`] and
+/// [`Scenario::run`].
 pub fn find_limit_with(
     base: &Scenario,
     kind: ControllerKind,
@@ -90,10 +133,27 @@ pub fn find_limit_with(
     tolerance: f64,
     probes: usize,
 ) -> Result<Limit> {
-    if !(tolerance.is_finite() && tolerance > 0.0 && from.is_finite() && to.is_finite()) {
+    if !(from.is_finite() && to.is_finite()) {
         return Err(Error::input(
             "--find-limit",
-            "needs a finite range and a positive tolerance",
+            format!("the range {from:?} to {to:?} must be finite"),
+        ));
+    }
+    if !(tolerance.is_finite() && tolerance > 0.0) {
+        return Err(Error::input(
+            "--tolerance",
+            format!("{tolerance:?} must be a positive number"),
+        ));
+    }
+    let resolution = spacing(from).max(spacing(to));
+    if tolerance < 2.0 * resolution {
+        return Err(Error::input(
+            "--tolerance",
+            format!(
+                "{tolerance:?} is below what floating point can resolve between {from:?} and \
+                 {to:?} (values there are {resolution:?} apart); use at least {:?}",
+                2.0 * resolution
+            ),
         ));
     }
     let eval = |v: f64| -> Result<bool> {
@@ -105,28 +165,38 @@ pub fn find_limit_with(
         .map(|&v| eval(v))
         .collect::<Result<_>>()?;
     let mut evaluations = 2;
+    let mut rounds = 0;
+    let mut stop = LimitStop::Converged;
     let finding = match (ends[0], ends[1]) {
         (false, _) => LimitFinding::FailsAtStart,
         (true, true) => LimitFinding::HoldsThroughout,
         (true, false) => {
             let (mut good, mut bad) = (from, to);
-            let k = if probes == 0 {
-                rayon::current_num_threads().max(1)
-            } else {
-                probes
-            };
+            let k = if probes == 0 { DEFAULT_PROBES } else { probes };
             while (bad - good).abs() > tolerance {
-                let probes: Vec<f64> = (1..=k)
+                if rounds == MAX_ROUNDS {
+                    stop = LimitStop::RoundCap;
+                    break;
+                }
+                // Interior points strictly between the ends; none left means adjacent floats.
+                let mut points: Vec<f64> = (1..=k)
                     .map(|i| good + (bad - good) * i as f64 / (k + 1) as f64)
+                    .filter(|&v| v != good && v != bad)
                     .collect();
+                points.dedup();
+                if points.is_empty() {
+                    stop = LimitStop::FloatResolution;
+                    break;
+                }
                 let results: Vec<bool> =
-                    probes.par_iter().map(|&v| eval(v)).collect::<Result<_>>()?;
-                evaluations += probes.len();
+                    points.par_iter().map(|&v| eval(v)).collect::<Result<_>>()?;
+                evaluations += points.len();
+                rounds += 1;
                 // Holding is taken to be monotone in the key: the bracket moves to the first
                 // failing probe and the probe before it.
                 let mut new_good = good;
                 let mut new_bad = bad;
-                for (v, r) in probes.iter().zip(results) {
+                for (v, r) in points.iter().zip(results) {
                     if r {
                         new_good = *v;
                     } else {
@@ -147,6 +217,8 @@ pub fn find_limit_with(
         controller: kind,
         key: key.to_string(),
         finding,
+        stop,
+        rounds,
         evaluations,
     })
 }

@@ -10,7 +10,7 @@
 //! completes and every output settles (2 % band) within the horizon.
 //!
 //! - [`spec`]: what to sweep, parsed from the command line's words;
-//! - [`overrides`]: keys overridden by dotted path;
+//! - keys overridden by path: [`with_overrides`] (from the scenario layer);
 //! - [`runner`]: the parallel runs and the per-controller summary;
 //! - [`limit`]: the bisection for the edge of holding;
 //! - [`table`]: the CSV files;
@@ -18,14 +18,15 @@
 
 pub mod job;
 pub mod limit;
-pub mod overrides;
 pub mod runner;
 pub mod spec;
 pub mod table;
 
+pub use crate::study::scenario::overrides::with_overrides;
 pub use job::{SweepJob, SweepReport, run_job};
-pub use limit::{Limit, LimitFinding, find_limit, find_limit_with};
-pub use overrides::with_overrides;
+pub use limit::{
+    DEFAULT_PROBES, Limit, LimitFinding, LimitStop, MAX_ROUNDS, find_limit, find_limit_with,
+};
 pub use runner::{SweepRow, SweepSummary, holds, point_count, run_sweep, summarize};
 pub use spec::{Axis, MonteCarlo, Shard, Spread, SweepSpec};
 pub use table::{csv_header, csv_record, write_csv, write_summary_csv};

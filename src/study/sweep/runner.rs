@@ -8,7 +8,7 @@ use crate::plant::variation::PlantSchedule;
 use crate::sim::outcome::Outcome;
 use crate::sim::run::RunSummary;
 use crate::study::scenario::Scenario;
-use crate::study::sweep::overrides::with_overrides;
+use crate::study::scenario::with_overrides;
 use crate::study::sweep::spec::SweepSpec;
 
 /// One run of a sweep.
@@ -177,7 +177,7 @@ pub fn summarize(rows: &[SweepRow]) -> Vec<SweepSummary> {
             let earliest_fall = mine
                 .iter()
                 .filter_map(|r| match r.summary.outcome {
-                    Outcome::Fell { t, .. } | Outcome::NonFinite { t } => Some((r.point, t)),
+                    Outcome::Fell { t, .. } | Outcome::NonFinite { t, .. } => Some((r.point, t)),
                     Outcome::Completed => None,
                 })
                 .min_by(|a, b| a.1.total_cmp(&b.1));
