@@ -56,6 +56,63 @@ where
     })
 }
 
+/// A CSV file written record by record (rows stream to disk) and put in place by
+/// [`RecordWriter::finish`]; dropped unfinished, it leaves nothing.
+pub struct RecordWriter {
+    path: std::path::PathBuf,
+    writer: csv::Writer<AtomicFile>,
+}
+
+impl RecordWriter {
+    /// Creates the file's temporary and writes the header.
+    ///
+    /// # Errors
+    /// [`Error::Create`] / [`Error::Csv`].
+    pub fn create(path: &Path, header: &[String]) -> Result<Self> {
+        let mut writer = csv::Writer::from_writer(AtomicFile::create(path)?);
+        writer.write_record(header).map_err(|source| Error::Csv {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Ok(RecordWriter {
+            path: path.to_path_buf(),
+            writer,
+        })
+    }
+
+    /// Writes one record.
+    ///
+    /// # Errors
+    /// [`Error::Csv`] (a full disk, for one).
+    pub fn write<R>(&mut self, record: R) -> Result<()>
+    where
+        R: IntoIterator,
+        R::Item: AsRef<[u8]>,
+    {
+        self.writer
+            .write_record(record)
+            .map_err(|source| Error::Csv {
+                path: self.path.clone(),
+                source,
+            })
+    }
+
+    /// Flushes the file and renames it into place.
+    ///
+    /// # Errors
+    /// [`Error::Io`].
+    pub fn finish(self) -> Result<()> {
+        let path = self.path;
+        self.writer
+            .into_inner()
+            .map_err(|e| Error::Io {
+                path: path.clone(),
+                source: std::io::Error::other(e.to_string()),
+            })?
+            .commit()
+    }
+}
+
 /// One row of `indices.csv`: the indices of one output under one controller. A run that
 /// diverged has no indices: its numeric cells are empty (its outcome says where it diverged).
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -18,3 +18,4 @@ mod recovered;
 mod robustness;
 mod step;
 mod sweep;
+mod trust;

@@ -7,11 +7,12 @@ use std::path::{Path, PathBuf};
 
 use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
+use crate::io::csv::RecordWriter;
 use crate::study::scenario::Scenario;
 use crate::study::sweep::limit::{Limit, find_limit};
-use crate::study::sweep::runner::{SweepSummary, point_count, run_sweep, summarize};
+use crate::study::sweep::runner::{SummaryAcc, SweepSummary, point_count, run_sweep_each};
 use crate::study::sweep::spec::SweepSpec;
-use crate::study::sweep::table::{write_csv, write_summary_csv};
+use crate::study::sweep::table::{csv_header, csv_record, write_summary_csv};
 
 /// What `twip sweep` is asked to do.
 #[derive(Debug, Clone)]
@@ -98,7 +99,8 @@ impl SweepReport {
 /// gets (done, total) as runs finish.
 ///
 /// # Errors
-/// As [`find_limit`] and [`run_sweep`]; [`Error::Io`] / [`Error::Csv`] for the outputs.
+/// As [`find_limit`] and [`run_sweep_each`]; [`Error::Create`] / [`Error::Io`] /
+/// [`Error::Csv`] for the outputs.
 pub fn run_job(
     base: &Scenario,
     job: &SweepJob,
@@ -126,9 +128,8 @@ pub fn run_job(
             })
         }
         SweepJob::Runs(spec) => {
-            let rows = run_sweep(base, spec, progress)?;
             let dir = out.join(&base.name);
-            std::fs::create_dir_all(&dir).map_err(|source| Error::Io {
+            std::fs::create_dir_all(&dir).map_err(|source| Error::Create {
                 path: dir.clone(),
                 source,
             })?;
@@ -138,14 +139,21 @@ pub fn run_job(
                 "sweep.csv".to_string()
             };
             let path = dir.join(&name);
-            write_csv(&path, spec, &rows)?;
-            let summaries = summarize(&rows);
+            // Rows stream to the file as blocks of points finish; the summary accumulates.
+            let mut file = RecordWriter::create(&path, &csv_header(spec))?;
+            let mut acc = SummaryAcc::default();
+            let runs = run_sweep_each(base, spec, progress, &mut |row| {
+                acc.push(&row);
+                file.write(csv_record(spec, &row))
+            })?;
+            file.finish()?;
+            let summaries = acc.finish();
             let summary_path = dir.join(name.replace("sweep", "sweep_summary"));
             write_summary_csv(&summary_path, &summaries)?;
             Ok(SweepReport {
                 limits: Vec::new(),
                 points: point_count(spec),
-                runs: rows.len(),
+                runs,
                 controllers: summaries.len(),
                 summaries,
                 written: vec![path, summary_path],

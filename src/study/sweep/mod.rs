@@ -27,6 +27,9 @@ pub use job::{SweepJob, SweepReport, run_job};
 pub use limit::{
     DEFAULT_PROBES, Limit, LimitFinding, LimitStop, MAX_ROUNDS, find_limit, find_limit_with,
 };
-pub use runner::{SweepRow, SweepSummary, holds, point_count, run_sweep, summarize};
+pub use runner::{
+    MAX_RUNS, SummaryAcc, SweepRow, SweepSummary, checked_point_count, holds, point_count,
+    run_sweep, run_sweep_each, summarize,
+};
 pub use spec::{Axis, MonteCarlo, Shard, Spread, SweepSpec};
 pub use table::{csv_header, csv_record, write_csv, write_summary_csv};

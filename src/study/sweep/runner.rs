@@ -40,26 +40,108 @@ pub fn holds(run: &RunSummary) -> bool {
     run.outcome.completed() && run.outputs.iter().all(|e| e.settling_time.is_some())
 }
 
-/// The number of points of a sweep (all shards).
+/// The most runs one sweep may make (points × controllers, all shards): 10⁸, some 12 days of
+/// computing for 50 s scenarios on one core. A larger request is refused before anything is
+/// allocated.
+pub const MAX_RUNS: u128 = 100_000_000;
+
+/// Points run together and written out before the next block (rows stream to the file).
+const BLOCK: usize = 4096;
+
+/// The number of points of a sweep (all shards), or `None` when it overflows.
+#[must_use]
+pub fn checked_point_count(spec: &SweepSpec) -> Option<u128> {
+    spec.axes
+        .iter()
+        .try_fold(1u128, |n, a| n.checked_mul(a.values.len() as u128))?
+        .checked_mul(spec.monte_carlo.map_or(1, |m| m.samples) as u128)
+}
+
+/// The number of points of a sweep (all shards); saturates at `usize::MAX`.
 #[must_use]
 pub fn point_count(spec: &SweepSpec) -> usize {
-    let grid: usize = spec.axes.iter().map(|a| a.values.len()).product();
-    grid * spec.monte_carlo.map_or(1, |m| m.samples)
+    checked_point_count(spec).map_or(usize::MAX, |n| usize::try_from(n).unwrap_or(usize::MAX))
+}
+
+/// The grid values of grid point `g` (the last axis varies fastest).
+fn grid_values(spec: &SweepSpec, g: usize) -> Vec<f64> {
+    let mut rem = g;
+    let mut values = vec![0.0; spec.axes.len()];
+    for (i, axis) in spec.axes.iter().enumerate().rev() {
+        let n = axis.values.len();
+        values[i] = axis.values[rem % n];
+        rem /= n;
+    }
+    values
+}
+
+/// The scenario at the grid values `values`.
+fn grid_scenario(base: &Scenario, spec: &SweepSpec, values: &[f64]) -> Result<Scenario> {
+    if spec.axes.is_empty() {
+        return Ok(base.clone());
+    }
+    let overrides: Vec<(String, f64)> = spec
+        .axes
+        .iter()
+        .zip(values)
+        .map(|(a, v)| (a.key.clone(), *v))
+        .collect();
+    with_overrides(base, &overrides)
 }
 
 /// Runs the sweep's points of this shard for each controller, in parallel, calling
 /// `progress(done, total)` as runs finish. Rows come in point order, controllers as listed.
 ///
-/// Every grid point is built (and so validated) before anything runs.
-///
 /// # Errors
-/// [`Error::Scenario`] for an override that is not a valid scenario; [`Error::InvalidInput`]
-/// for an empty sweep or a controller the scenario cannot run.
+/// As [`run_sweep_each`].
 pub fn run_sweep(
     base: &Scenario,
     spec: &SweepSpec,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Vec<SweepRow>> {
+    let mut rows = Vec::new();
+    run_sweep_each(base, spec, progress, &mut |r| {
+        rows.push(r);
+        Ok(())
+    })?;
+    Ok(rows)
+}
+
+/// The size of a sweep that is refused, as a readable product.
+fn describe_size(spec: &SweepSpec, controllers: usize, runs: Option<u128>) -> String {
+    let size = spec
+        .axes
+        .iter()
+        .map(|a| a.values.len().to_string())
+        .chain(spec.monte_carlo.map(|m| format!("{} samples", m.samples)))
+        .collect::<Vec<_>>()
+        .join(" × ");
+    let runs = runs.map_or("more than 2^128".to_string(), |r| {
+        format!("{:.3e}", r as f64)
+    });
+    format!(
+        "{size} × {controllers} controller(s) is {runs} runs, more than the {MAX_RUNS} one \
+         sweep may make; split it into smaller sweeps or use fewer values"
+    )
+}
+
+/// [`run_sweep`], handing the rows to `sink` in point order as each block of points finishes,
+/// so that memory does not grow with the sweep. Returns the number of rows.
+///
+/// The sweep's size is checked before anything is built: more than [`MAX_RUNS`] runs is
+/// refused. The first and last grid points are built (and so validated) before anything runs;
+/// each block's points are built as the block starts.
+///
+/// # Errors
+/// [`Error::InvalidInput`] for an empty or too large sweep or a controller the scenario
+/// cannot run; [`Error::ScenarioKey`] / [`Error::Scenario`] for an override that is not a valid
+/// scenario; what `sink` returns.
+pub fn run_sweep_each(
+    base: &Scenario,
+    spec: &SweepSpec,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    sink: &mut dyn FnMut(SweepRow) -> Result<()>,
+) -> Result<usize> {
     let samples = spec.monte_carlo.map_or(1, |m| m.samples);
     if samples == 0 || spec.axes.iter().any(|a| a.values.is_empty()) {
         return Err(Error::input("sweep", "has no points"));
@@ -68,69 +150,94 @@ pub fn run_sweep(
         .controllers
         .clone()
         .unwrap_or_else(|| base.controllers.clone());
-    // The grid, built and validated up front.
-    let mut grid: Vec<(Vec<f64>, Scenario)> = vec![(Vec::new(), base.clone())];
-    if !spec.axes.is_empty() {
-        grid.clear();
-        let sizes: Vec<usize> = spec.axes.iter().map(|a| a.values.len()).collect();
-        let total: usize = sizes.iter().product();
-        for g in 0..total {
-            let mut rem = g;
-            let mut values = vec![0.0; sizes.len()];
-            for (i, axis) in spec.axes.iter().enumerate().rev() {
-                values[i] = axis.values[rem % sizes[i]];
-                rem /= sizes[i];
-            }
-            let overrides: Vec<(String, f64)> = spec
-                .axes
-                .iter()
-                .zip(&values)
-                .map(|(a, v)| (a.key.clone(), *v))
-                .collect();
-            grid.push((values, with_overrides(base, &overrides)?));
-        }
+    let points = checked_point_count(spec);
+    let runs = points.and_then(|p| p.checked_mul(controllers.len() as u128));
+    if runs.is_none_or(|r| r > MAX_RUNS) {
+        return Err(Error::input(
+            "sweep",
+            describe_size(spec, controllers.len(), runs),
+        ));
     }
-    for (_, s) in &grid {
+    let points = usize::try_from(points.unwrap_or(0))
+        .map_err(|_| Error::input("sweep", "has more points than this machine can index"))?;
+    let grid_len = points / samples;
+    // Validate the ends of the grid (and every controller on them) before running anything.
+    for g in [0, grid_len.saturating_sub(1)] {
+        let s = grid_scenario(base, spec, &grid_values(spec, g))?;
         for &k in &controllers {
             s.closed_loop(k)?;
         }
     }
-    let jobs: Vec<(usize, usize, usize, ControllerKind)> = (0..grid.len() * samples)
-        .filter(|p| p % spec.shard.count == spec.shard.index)
-        .flat_map(|p| {
-            controllers
-                .iter()
-                .map(move |&k| (p, p / samples, p % samples, k))
-        })
-        .collect();
+    let mine = (spec.shard.index..points).step_by(spec.shard.count).count();
+    let total = mine * controllers.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
-    jobs.par_iter()
-        .map(|&(point, g, sample, kind)| {
-            let (values, scenario) = &grid[g];
-            let (summary, sample) = match &spec.monte_carlo {
-                None => (scenario.run(kind, &mut ())?, None),
-                Some(mc) => {
-                    let f = mc.factors(sample)?;
-                    let mut s = scenario.clone();
-                    let mut v = *s.plant.variation();
-                    for (vi, fi) in v.factors.iter_mut().zip(f) {
-                        *vi *= fi;
-                    }
-                    s.plant = PlantSchedule::new(s.design.spec.params, s.design.spec.b4_sign, v)?;
-                    (s.run(kind, &mut ())?, Some((sample, f)))
+    let mut written = 0;
+    let mut next = spec.shard.index;
+    while next < points {
+        let block: Vec<usize> = (next..points)
+            .step_by(spec.shard.count)
+            .take(BLOCK)
+            .collect();
+        next = block.last().map_or(points, |&p| p + spec.shard.count);
+        // The grid points of the block, each built once.
+        let mut grid: Vec<(usize, Vec<f64>, Scenario)> = Vec::new();
+        for &p in &block {
+            let g = p / samples;
+            if grid.last().is_none_or(|(last, _, _)| *last != g) {
+                let values = grid_values(spec, g);
+                let s = grid_scenario(base, spec, &values)?;
+                for &k in &controllers {
+                    s.closed_loop(k)?;
                 }
-            };
-            let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            progress(n, jobs.len());
-            Ok(SweepRow {
-                point,
-                values: values.clone(),
-                sample,
-                controller: kind,
-                summary,
+                grid.push((g, values, s));
+            }
+        }
+        let jobs: Vec<(usize, usize, ControllerKind)> = block
+            .iter()
+            .flat_map(|&p| {
+                let gi = grid
+                    .iter()
+                    .position(|(g, _, _)| *g == p / samples)
+                    .unwrap_or(0);
+                controllers.iter().map(move |&k| (p, gi, k))
             })
-        })
-        .collect()
+            .collect();
+        let rows: Vec<SweepRow> = jobs
+            .par_iter()
+            .map(|&(point, gi, kind)| {
+                let (_, values, scenario) = &grid[gi];
+                let sample = point % samples;
+                let (summary, sample) = match &spec.monte_carlo {
+                    None => (scenario.run(kind, &mut ())?, None),
+                    Some(mc) => {
+                        let f = mc.factors(sample)?;
+                        let mut s = scenario.clone();
+                        let mut v = *s.plant.variation();
+                        for (vi, fi) in v.factors.iter_mut().zip(f) {
+                            *vi *= fi;
+                        }
+                        s.plant =
+                            PlantSchedule::new(s.design.spec.params, s.design.spec.b4_sign, v)?;
+                        (s.run(kind, &mut ())?, Some((sample, f)))
+                    }
+                };
+                let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                progress(n, total);
+                Ok(SweepRow {
+                    point,
+                    values: values.clone(),
+                    sample,
+                    controller: kind,
+                    summary,
+                })
+            })
+            .collect::<Result<_>>()?;
+        for r in rows {
+            sink(r)?;
+            written += 1;
+        }
+    }
+    Ok(written)
 }
 
 /// The summary of one controller over a sweep.
@@ -151,47 +258,70 @@ pub struct SweepSummary {
     pub earliest_fall: Option<(usize, f64)>,
 }
 
+/// The per-controller summaries of a sweep, accumulated row by row (so a streamed sweep needs
+/// no rows in memory). Gives the same result as [`summarize`] on the rows in the same order.
+#[derive(Debug, Clone, Default)]
+pub struct SummaryAcc {
+    summaries: Vec<SweepSummary>,
+}
+
+impl SummaryAcc {
+    /// Takes one row.
+    pub fn push(&mut self, r: &SweepRow) {
+        let i = match self
+            .summaries
+            .iter()
+            .position(|s| s.controller == r.controller)
+        {
+            Some(i) => i,
+            None => {
+                self.summaries.push(SweepSummary {
+                    controller: r.controller,
+                    runs: 0,
+                    held: 0,
+                    fell: 0,
+                    worst: None,
+                    earliest_fall: None,
+                });
+                self.summaries.len() - 1
+            }
+        };
+        let s = &mut self.summaries[i];
+        s.runs += 1;
+        if r.holds() {
+            s.held += 1;
+        }
+        match r.summary.outcome {
+            Outcome::Completed => {
+                let itae: f64 = r.summary.outputs.iter().map(|e| e.itae).sum();
+                // The last of equal maxima, as `Iterator::max_by` keeps.
+                if s.worst.is_none_or(|(_, w)| itae.total_cmp(&w).is_ge()) {
+                    s.worst = Some((r.point, itae));
+                }
+            }
+            Outcome::Fell { t, .. } | Outcome::NonFinite { t, .. } => {
+                s.fell += 1;
+                // The first of equal minima, as `Iterator::min_by` keeps.
+                if s.earliest_fall.is_none_or(|(_, e)| t.total_cmp(&e).is_lt()) {
+                    s.earliest_fall = Some((r.point, t));
+                }
+            }
+        }
+    }
+
+    /// The summaries, in the order the controllers first appeared.
+    #[must_use]
+    pub fn finish(self) -> Vec<SweepSummary> {
+        self.summaries
+    }
+}
+
 /// Summaries per controller, in the order the controllers first appear.
 #[must_use]
 pub fn summarize(rows: &[SweepRow]) -> Vec<SweepSummary> {
-    let mut kinds: Vec<ControllerKind> = Vec::new();
+    let mut acc = SummaryAcc::default();
     for r in rows {
-        if !kinds.contains(&r.controller) {
-            kinds.push(r.controller);
-        }
+        acc.push(r);
     }
-    kinds
-        .into_iter()
-        .map(|kind| {
-            let mine: Vec<&SweepRow> = rows.iter().filter(|r| r.controller == kind).collect();
-            let worst = mine
-                .iter()
-                .filter(|r| r.summary.outcome.completed())
-                .map(|r| {
-                    (
-                        r.point,
-                        r.summary.outputs.iter().map(|e| e.itae).sum::<f64>(),
-                    )
-                })
-                .max_by(|a, b| a.1.total_cmp(&b.1));
-            let earliest_fall = mine
-                .iter()
-                .filter_map(|r| match r.summary.outcome {
-                    Outcome::Fell { t, .. } | Outcome::NonFinite { t, .. } => Some((r.point, t)),
-                    Outcome::Completed => None,
-                })
-                .min_by(|a, b| a.1.total_cmp(&b.1));
-            SweepSummary {
-                controller: kind,
-                runs: mine.len(),
-                held: mine.iter().filter(|r| r.holds()).count(),
-                fell: mine
-                    .iter()
-                    .filter(|r| !r.summary.outcome.completed())
-                    .count(),
-                worst,
-                earliest_fall,
-            }
-        })
-        .collect()
+    acc.finish()
 }
