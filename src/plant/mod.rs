@@ -1,15 +1,20 @@
 //! The plant: Table 1's parameters ([`params`]), the nonlinear TWIP of Eqs. (1)–(32)
 //! ([`model`]), its change over a run ([`variation`]), the disturbance torques
-//! ([`disturbance`]) and its linearisation at the upright equilibrium ([`linearize`]).
+//! ([`disturbance`]), its linearisation at the upright equilibrium ([`linearize`]), and the
+//! hardware around it: the wheel motors ([`actuator`]) and the sensors ([`sensor`]).
 
+pub mod actuator;
 pub mod disturbance;
 pub mod linearize;
 pub mod model;
 pub mod params;
+pub mod sensor;
 pub mod variation;
 
+pub use actuator::ActuatorSpec;
 pub use disturbance::{Disturbance, Term, Waveform};
 pub use linearize::{LinearTwip, output_matrix};
 pub use model::{B4Sign, Input, Output, Plant, State, Twip};
 pub use params::{ParamMask, Params};
+pub use sensor::{Sensor, SensorSpec};
 pub use variation::{PlantSchedule, Variation};

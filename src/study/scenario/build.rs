@@ -8,11 +8,14 @@ use nalgebra::{Complex, Matrix2x6, SMatrix};
 use crate::control::design::{Design, DesignSpec, GainMethod};
 use crate::control::ismc::{ControllerKind, IsmcTuning};
 use crate::error::{Error, Result};
+use crate::plant::actuator::ActuatorSpec;
 use crate::plant::disturbance::{Disturbance, Term, Waveform};
 use crate::plant::model::State;
 use crate::plant::params::{ParamMask, Params};
+use crate::plant::sensor::SensorSpec;
 use crate::plant::variation::{PlantSchedule, Variation};
 use crate::sim::run::{DEFAULT_MAX_STEPS, SimConfig};
+use crate::sim::sampled::{Hardware, SamplingSpec};
 
 use super::Scenario;
 use super::file::{
@@ -320,6 +323,57 @@ fn variation(v: Option<&VariationFile>) -> Result<Variation> {
     Ok(variation)
 }
 
+/// Three finite numbers at `key`.
+fn three(key: &str, v: &[f64]) -> Result<[f64; 3]> {
+    let a: [f64; 3] = v.try_into().map_err(|_| {
+        Error::key(
+            key,
+            format!("3 numbers needed (x1, x3, x5), {} given", v.len()),
+        )
+    })?;
+    for (i, x) in a.iter().enumerate() {
+        finite(&format!("{key}[{i}]"), *x)?;
+    }
+    Ok(a)
+}
+
+/// `[sampling]`, `[actuator]`, `[sensor]`: the hardware layer, when any of them is given (a
+/// missing `[sampling]` means the controller ticks every step, without delay).
+fn hardware(file: &ScenarioFile, dt: f64) -> Result<Option<Hardware>> {
+    if file.sampling.is_none() && file.actuator.is_none() && file.sensor.is_none() {
+        return Ok(None);
+    }
+    let sampling = match &file.sampling {
+        None => SamplingSpec::every_step(dt),
+        Some(s) => SamplingSpec {
+            period: finite("sampling.period", s.period)?,
+            delay: finite("sampling.delay", s.delay)?,
+            discretization: s.discretization,
+        },
+    };
+    sampling.steps(dt).map_err(|e| under("sampling", e))?;
+    let a = file.actuator.clone().unwrap_or_default();
+    let actuator = ActuatorSpec {
+        torque_limit: a.torque_limit,
+        stall_torque: a.stall_torque,
+        free_speed: a.free_speed,
+    };
+    actuator.validate().map_err(|e| under("actuator", e))?;
+    let s = file.sensor.clone().unwrap_or_default();
+    let sensor = SensorSpec {
+        noise: three("sensor.noise", &s.noise)?,
+        bias: three("sensor.bias", &s.bias)?,
+        quantum: three("sensor.quantum", &s.quantum)?,
+        seed: s.seed,
+    };
+    sensor.validate().map_err(|e| under("sensor", e))?;
+    Ok(Some(Hardware {
+        sampling,
+        actuator,
+        sensor,
+    }))
+}
+
 impl ScenarioFile {
     /// Validates the file and computes the design; `default_name` is the name when the file
     /// gives none.
@@ -342,6 +396,7 @@ impl ScenarioFile {
         let variation = variation(self.variation.as_ref())?;
         let plant = PlantSchedule::new(self.plant, self.design.b4_sign, variation)
             .map_err(|e| Error::key("variation", format!("the varied plant is invalid: {e}")))?;
+        let hardware = hardware(self, sim.dt)?;
         Ok(Scenario {
             name,
             description: self.description.clone().unwrap_or_default(),
@@ -353,6 +408,7 @@ impl ScenarioFile {
             disturbance,
             sim,
             observer_input: self.simulation.observer_input,
+            hardware,
         })
     }
 }

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 use crate::control::design::{paper_observer_poles, paper_poles, paper_yaw_poles};
 use crate::control::ismc::{ControllerKind, IsmcTuning, Switching};
 use crate::control::observer::ObserverGain;
+use crate::control::sampled::Discretization;
 use crate::error::{Error, Result};
 use crate::plant::disturbance::Waveform;
 use crate::plant::model::B4Sign;
@@ -230,6 +231,57 @@ fn default_controllers() -> Vec<ControllerKind> {
     vec![ControllerKind::Ismc, ControllerKind::StateFeedback]
 }
 
+/// The `[sampling]` table: the controller as firmware runs it (docs/reproduction.md §11).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SamplingFile {
+    /// The sample period \[s\], a whole number of `simulation.dt`.
+    pub period: f64,
+    /// The delay from a tick to its command reaching the wheels \[s\]; default 0.
+    #[serde(default)]
+    pub delay: f64,
+    /// `zoh` or `euler`; default `zoh`.
+    #[serde(default)]
+    pub discretization: Discretization,
+}
+
+/// The `[actuator]` table: the wheel motors' limits.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatorFile {
+    /// The most torque the controller may command on a wheel [N·m].
+    pub torque_limit: Option<f64>,
+    /// A DC motor's torque at zero speed [N·m] (with `free_speed`).
+    pub stall_torque: Option<f64>,
+    /// A DC motor's speed at zero torque [rad/s] (with `stall_torque`).
+    pub free_speed: Option<f64>,
+}
+
+/// The `[sensor]` table: the sensors of x1, x3, x5.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorFile {
+    /// Noise standard deviation per tick [m, rad, rad].
+    pub noise: Vec<f64>,
+    /// Constant offset [m, rad, rad].
+    pub bias: Vec<f64>,
+    /// Resolution [m, rad, rad]; 0 for none.
+    pub quantum: Vec<f64>,
+    /// The noise generator's seed.
+    pub seed: u64,
+}
+
+impl Default for SensorFile {
+    fn default() -> Self {
+        SensorFile {
+            noise: vec![0.0; 3],
+            bias: vec![0.0; 3],
+            quantum: vec![0.0; 3],
+            seed: 1,
+        }
+    }
+}
+
 /// A scenario file as written.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -257,6 +309,12 @@ pub struct ScenarioFile {
     pub variation: Option<VariationFile>,
     /// Weights of the `lqr` controller.
     pub lqr: Option<LqrFile>,
+    /// The sampled controller (with `[actuator]` and `[sensor]`, the hardware layer).
+    pub sampling: Option<SamplingFile>,
+    /// The wheel motors' limits.
+    pub actuator: Option<ActuatorFile>,
+    /// The sensors.
+    pub sensor: Option<SensorFile>,
 }
 
 impl ScenarioFile {

@@ -11,8 +11,8 @@ pub mod overrides;
 use std::path::{Path, PathBuf};
 
 pub use file::{
-    DesignFile, DisturbanceFile, LqrFile, PlacementKind, PoleSpec, ScenarioFile, SimulationFile,
-    TermFile, VariationFile, WeightSpec,
+    ActuatorFile, DesignFile, DisturbanceFile, LqrFile, PlacementKind, PoleSpec, SamplingFile,
+    ScenarioFile, SensorFile, SimulationFile, TermFile, VariationFile, WeightSpec,
 };
 pub use overrides::{override_text, with_overrides};
 
@@ -23,6 +23,7 @@ use crate::plant::disturbance::Disturbance;
 use crate::plant::variation::PlantSchedule;
 use crate::sim::closed_loop::{ClosedLoop, ObserverInput};
 use crate::sim::run::{Recorder, RunSummary, SimConfig, simulate};
+use crate::sim::sampled::{Hardware, SampledLoop, simulate_sampled};
 
 /// A validated scenario, ready to run.
 #[derive(Debug, Clone, PartialEq)]
@@ -47,6 +48,9 @@ pub struct Scenario {
     pub sim: SimConfig,
     /// The observer input.
     pub observer_input: ObserverInput,
+    /// The hardware layer (sampled controller, delay, motors, sensors); `None` for the
+    /// paper's continuous controller.
+    pub hardware: Option<Hardware>,
 }
 
 impl Scenario {
@@ -104,7 +108,29 @@ impl Scenario {
         )
     }
 
-    /// Runs the scenario with one controller, handing each sample to `recorder`.
+    /// The sampled loop for one controller, when the scenario has a hardware layer.
+    ///
+    /// # Errors
+    /// As [`SampledLoop::from_design`].
+    pub fn sampled_loop(&self, kind: ControllerKind) -> Result<Option<SampledLoop>> {
+        self.hardware
+            .as_ref()
+            .map(|h| {
+                SampledLoop::from_design(
+                    &self.design,
+                    kind,
+                    self.plant,
+                    self.disturbance.clone(),
+                    self.observer_input,
+                    h,
+                    self.sim.dt,
+                )
+            })
+            .transpose()
+    }
+
+    /// Runs the scenario with one controller, handing each sample to `recorder` (the sensor
+    /// noise, if any, from stream 0).
     ///
     /// # Errors
     /// Only what the recorder returns.
@@ -113,6 +139,23 @@ impl Scenario {
         kind: ControllerKind,
         recorder: &mut R,
     ) -> Result<RunSummary> {
-        simulate(&self.closed_loop(kind)?, &self.sim, recorder)
+        self.run_stream(kind, recorder, 0)
+    }
+
+    /// [`Scenario::run`] with the sensor noise from stream `stream` (a Monte-Carlo sample's
+    /// own; the continuous loop has no noise and ignores it).
+    ///
+    /// # Errors
+    /// Only what the recorder returns.
+    pub fn run_stream<R: Recorder + ?Sized>(
+        &self,
+        kind: ControllerKind,
+        recorder: &mut R,
+        stream: u64,
+    ) -> Result<RunSummary> {
+        match self.sampled_loop(kind)? {
+            Some(sl) => simulate_sampled(&sl, &self.sim, recorder, stream),
+            None => simulate(&self.closed_loop(kind)?, &self.sim, recorder),
+        }
     }
 }

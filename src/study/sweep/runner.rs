@@ -218,7 +218,10 @@ pub fn run_sweep_each(
                         }
                         s.plant =
                             PlantSchedule::new(s.design.spec.params, s.design.spec.b4_sign, v)?;
-                        (s.run(kind, &mut ())?, Some((sample, f)))
+                        (
+                            s.run_stream(kind, &mut (), sample as u64)?,
+                            Some((sample, f)),
+                        )
                     }
                 };
                 let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;

@@ -1,0 +1,215 @@
+//! The controller as firmware runs it: sampled every Tc, its states (observer q̂ and ISMC
+//! integral z) advanced between samples by an exact (zero-order-hold) or forward-Euler
+//! discretisation of their continuous equations (docs/reproduction.md §11).
+//!
+//! At a tick t_k the controller reads y_k and computes, with its states (q̂_k, z_k),
+//!
+//! x̂_k = (F + F1·L1)·y_k + F1·q̂_k (Eq. 65),  s_k = G·x̂_k + z_k (Eq. 46),
+//! u_c = −K·x̂_k,  u_k = u_c + u_d(s_k) (Eq. 52; u_d = 0 for state feedback and the LQR),
+//!
+//! clips u_k to the torque limit, and sends it. Between ticks q̂ and z obey
+//! q̂' = Aq·q̂ + Bq·u_obs + Lq·y and ż = −G·(A·x̂ + B·u_c) with y, u_obs and u_c held at their
+//! tick values and x̂ moving with q̂. With c = [q̂; z] and w = [y_k; u_obs,k; u_c,k] that is
+//! c' = Ac·c + Bc·w, Ac = [[Aq, 0], [−G·A·F1, 0]], Bc = [[Lq, Bq, 0], [−G·A·(F + F1·L1), 0, −G·B]].
+//! [`Discretization::Zoh`] takes c_{k+1} = Φ·c_k + Γ·w_k from the matrix exponential of
+//! [[Ac, Bc], [0, 0]]·Tc (as `c2d(…, 'zoh')`); [`Discretization::Euler`] takes one
+//! forward-Euler step, Φ = I + Tc·Ac, Γ = Tc·Bc. u_obs is the sent (clipped) command, plus the
+//! disturbance at t_k when the observer is fed the applied torque. The integral keeps using
+//! the unclipped u_c: the paper's ISMC has no anti-windup.
+//!
+//! [`SampledController::tick`] does all of this for one sample and advances the states to the
+//! next tick (the update depends only on the tick's values, so making it at t_k or at t_{k+1}
+//! gives the same numbers). A user's own loop (firmware, hardware in the loop) calls
+//! [`SampledController::start`] with y_0 and then `tick` once per period.
+
+use nalgebra::{SMatrix, SVector, Vector2};
+use serde::{Deserialize, Serialize};
+
+use crate::control::ismc::Ismc;
+use crate::control::observer::TwipObserver;
+use crate::error::{Error, Result};
+use crate::plant::model::{Input, Output, State};
+
+/// How the controller's states advance between samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Discretization {
+    /// Exact for inputs held over the period: the matrix exponential (zero-order hold).
+    #[default]
+    Zoh,
+    /// One forward-Euler step of the period.
+    Euler,
+}
+
+/// The controller's states: q̂ (3) then z (2).
+pub type ControllerState = SVector<f64, 5>;
+
+/// What one tick computes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tick {
+    /// The command sent to the wheels, clipped to the torque limit [N·m].
+    pub u: Input,
+    /// The command before the clip [N·m].
+    pub u_unclipped: Input,
+    /// The continuous part u_c = −K·x̂ [N·m].
+    pub u_c: Input,
+    /// The sliding variable s = G·x̂ + z.
+    pub s: Vector2<f64>,
+    /// The estimate x̂.
+    pub xhat: State,
+}
+
+/// A sampled controller: the law, the observer, the discretised state update and its state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampledController {
+    law: Ismc,
+    observer: TwipObserver,
+    phi: SMatrix<f64, 5, 5>,
+    gamma: SMatrix<f64, 5, 7>,
+    torque_limit: Option<f64>,
+    state: ControllerState,
+    period: f64,
+}
+
+/// Ac and Bc of the module docs.
+fn continuous(law: &Ismc, o: &TwipObserver) -> (SMatrix<f64, 5, 5>, SMatrix<f64, 5, 7>) {
+    let mut ac = SMatrix::<f64, 5, 5>::zeros();
+    ac.fixed_view_mut::<3, 3>(0, 0).copy_from(&o.aq);
+    ac.fixed_view_mut::<2, 3>(3, 0)
+        .copy_from(&(-(law.ga() * o.f1)));
+    let mut bc = SMatrix::<f64, 5, 7>::zeros();
+    bc.fixed_view_mut::<3, 3>(0, 0).copy_from(&o.lq);
+    bc.fixed_view_mut::<3, 2>(0, 3).copy_from(&o.bq);
+    bc.fixed_view_mut::<2, 3>(3, 0)
+        .copy_from(&(-(law.ga() * o.fy)));
+    bc.fixed_view_mut::<2, 2>(3, 5).copy_from(&(-law.gb()));
+    (ac, bc)
+}
+
+/// Φ and Γ of the discretisation over `period`.
+///
+/// # Errors
+/// [`Error::Numerical`] when the matrix exponential is not finite.
+pub fn discretize(
+    law: &Ismc,
+    observer: &TwipObserver,
+    period: f64,
+    method: Discretization,
+) -> Result<(SMatrix<f64, 5, 5>, SMatrix<f64, 5, 7>)> {
+    let (ac, bc) = continuous(law, observer);
+    let (phi, gamma) = match method {
+        Discretization::Euler => (SMatrix::identity() + ac * period, bc * period),
+        Discretization::Zoh => {
+            let mut m = SMatrix::<f64, 12, 12>::zeros();
+            m.fixed_view_mut::<5, 5>(0, 0).copy_from(&(ac * period));
+            m.fixed_view_mut::<5, 7>(0, 5).copy_from(&(bc * period));
+            let e = m.exp();
+            (
+                e.fixed_view::<5, 5>(0, 0).into_owned(),
+                e.fixed_view::<5, 7>(0, 5).into_owned(),
+            )
+        }
+    };
+    if !phi.iter().chain(gamma.iter()).all(|v| v.is_finite()) {
+        return Err(Error::Numerical(format!(
+            "the discretisation over {period:?} s is not finite"
+        )));
+    }
+    Ok((phi, gamma))
+}
+
+impl SampledController {
+    /// The controller for `law` and `observer`, ticking every `period` seconds, its command
+    /// clipped to ±`torque_limit`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for a period or limit that is not positive and finite;
+    /// [`Error::Numerical`] as [`discretize`].
+    pub fn new(
+        law: Ismc,
+        observer: TwipObserver,
+        period: f64,
+        method: Discretization,
+        torque_limit: Option<f64>,
+    ) -> Result<Self> {
+        if !(period.is_finite() && period > 0.0) {
+            return Err(Error::input("period", format!("{period:?} must be > 0")));
+        }
+        if let Some(l) = torque_limit
+            && !(l.is_finite() && l > 0.0)
+        {
+            return Err(Error::input("torque_limit", format!("{l:?} must be > 0")));
+        }
+        let (phi, gamma) = discretize(&law, &observer, period, method)?;
+        Ok(SampledController {
+            law,
+            observer,
+            phi,
+            gamma,
+            torque_limit,
+            state: ControllerState::zeros(),
+            period,
+        })
+    }
+
+    /// Sets the states for the first reading y_0: q̂_0 = −L1·y_0 (unknown rates taken as zero)
+    /// and z_0 = −G·x̂_0, so that s_0 = 0 (docs/reproduction.md §5).
+    pub fn start(&mut self, y0: &Output) {
+        let q0 = self.observer.initial_state(y0);
+        let z0 = self.law.initial_integral(&self.observer.estimate(&q0, y0));
+        self.state.fixed_rows_mut::<3>(0).copy_from(&q0);
+        self.state.fixed_rows_mut::<2>(3).copy_from(&z0);
+    }
+
+    /// One tick: the command for reading `y`, and the states advanced to the next tick.
+    /// `seen_disturbance` is what the observer adds to the sent command as the torque it is
+    /// fed (the disturbance at the tick when it sees the applied torque; zero otherwise).
+    #[inline]
+    pub fn tick(&mut self, y: &Output, seen_disturbance: &Input) -> Tick {
+        let q = Output::from(self.state.fixed_rows::<3>(0));
+        let z = Vector2::from(self.state.fixed_rows::<2>(3));
+        let xhat = self.observer.estimate(&q, y);
+        let out = self.law.control(&xhat, &z);
+        let u_c = -(self.law.k_gain() * xhat);
+        let u = match self.torque_limit {
+            Some(l) => out.u.map(|v| v.clamp(-l, l)),
+            None => out.u,
+        };
+        let u_obs = u + seen_disturbance;
+        let w = SVector::<f64, 7>::from_column_slice(&[
+            y[0], y[1], y[2], u_obs[0], u_obs[1], u_c[0], u_c[1],
+        ]);
+        self.state = self.phi * self.state + self.gamma * w;
+        Tick {
+            u,
+            u_unclipped: out.u,
+            u_c,
+            s: out.s,
+            xhat,
+        }
+    }
+
+    /// The states (q̂, z) for the next tick.
+    #[must_use]
+    pub fn state(&self) -> &ControllerState {
+        &self.state
+    }
+
+    /// The sample period Tc \[s\].
+    #[must_use]
+    pub fn period(&self) -> f64 {
+        self.period
+    }
+
+    /// Φ and Γ of the state update.
+    #[must_use]
+    pub fn update_matrices(&self) -> (&SMatrix<f64, 5, 5>, &SMatrix<f64, 5, 7>) {
+        (&self.phi, &self.gamma)
+    }
+
+    /// The torque limit on the command, if any [N·m].
+    #[must_use]
+    pub fn torque_limit(&self) -> Option<f64> {
+        self.torque_limit
+    }
+}
