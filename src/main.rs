@@ -14,7 +14,7 @@ use twip::params::ParamMask;
 use twip::scenario::Scenario;
 use twip::study::compare::index_table;
 use twip::study::figures::plot_dir;
-use twip::sweep::{Axis, MonteCarlo, Shard, Spread, SweepJob, SweepSpec, run_job};
+use twip::sweep::{Axis, Criterion, MonteCarlo, Shard, Spread, SweepJob, SweepSpec, run_job};
 use twip::{Error, Result};
 
 /// Simulate the observer-based ISMC of a two-wheeled inverted pendulum and reproduce the
@@ -110,9 +110,14 @@ enum Command {
         /// End of the bisection range (expected to fail).
         #[arg(long, default_value_t = 2.0, requires = "find_limit")]
         to: f64,
-        /// Bisection tolerance on the key.
+        /// Bisection tolerance on the key (keys on the dt grid, such as sampling.period, are
+        /// bisected to one dt at the finest).
         #[arg(long, default_value_t = 1e-3, requires = "find_limit")]
         tolerance: f64,
+        /// What holds means: `settles` (completes with every output in the 2 % band) or
+        /// `upright` (completes, settled or not).
+        #[arg(long, default_value = "settles", requires = "find_limit")]
+        criterion: String,
         /// Controllers to run, comma-separated (default: the scenario's).
         #[arg(long, value_delimiter = ',')]
         controllers: Option<Vec<String>>,
@@ -319,6 +324,7 @@ struct SweepArgs<'a> {
     find_limit: Option<&'a str>,
     range: (f64, f64),
     tolerance: f64,
+    criterion: &'a str,
     controllers: Option<&'a [String]>,
     shard: Option<&'a str>,
 }
@@ -344,6 +350,7 @@ impl SweepArgs<'_> {
                 range: self.range,
                 tolerance: self.tolerance,
                 controllers,
+                criterion: Criterion::from_name(self.criterion)?,
             });
         }
         let parameters = match self.perturb {
@@ -451,6 +458,7 @@ fn main() -> ExitCode {
             from,
             to,
             tolerance,
+            criterion,
             controllers,
             shard,
             max_steps,
@@ -466,6 +474,7 @@ fn main() -> ExitCode {
                 find_limit: find_limit.as_deref(),
                 range: (*from, *to),
                 tolerance: *tolerance,
+                criterion,
                 controllers: controllers.as_deref(),
                 shard: shard.as_deref(),
             },

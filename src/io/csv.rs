@@ -139,8 +139,10 @@ pub struct IndexRow {
     pub peak_torque: Option<f64>,
     /// ∫ |u|² dt.
     pub effort: Option<f64>,
-    /// Total variation of u / T.
+    /// Total variation of u / T [N·m/s].
     pub chattering: Option<f64>,
+    /// The share of u's power above 10 Hz (`sim::indices::HF_CUTOFF_HZ`).
+    pub hf_share: Option<f64>,
 }
 
 /// The three rows (x1, x3, x5) of one run.
@@ -150,6 +152,7 @@ pub fn index_rows(scenario: &str, kind: ControllerKind, run: &RunSummary) -> Vec
         peak_torque,
         effort,
         chattering,
+        hf_share,
     } = run.control;
     let shown = |v: f64| (!matches!(run.outcome, Outcome::NonFinite { .. })).then_some(v);
     run.outputs
@@ -168,6 +171,7 @@ pub fn index_rows(scenario: &str, kind: ControllerKind, run: &RunSummary) -> Vec
             peak_torque: shown(peak_torque),
             effort: shown(effort),
             chattering: shown(chattering),
+            hf_share: hf_share.and_then(shown),
         })
         .collect()
 }

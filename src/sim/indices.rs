@@ -7,8 +7,15 @@
 //! - settling time: the last time |e| exceeds 2 % of its peak (the definition of MATLAB's
 //!   `lsiminfo` with a final value of 0), found by linear interpolation between the samples;
 //!   `None` when |e| still exceeds the band at the last sample;
-//! - peak torque: max |u_i| over both wheels; effort: ∫ |u|² dt; chattering: the total
-//!   variation Σ|u(t_{k+1}) − u(t_k)| (both wheels) divided by T.
+//! - peak torque: max |u_i| over both wheels; effort: ∫ |u|² dt;
+//! - chattering, two measures: the total variation of u per second,
+//!   Σ|u(t_{k+1}) − u(t_k)| (both wheels) divided by T; and the share of the torque's power
+//!   above [`HF_CUTOFF_HZ`], ∫ (H u)² dt / ∫ u² dt summed over the wheels, with H a
+//!   second-order Butterworth high-pass at that frequency (bilinear transform, prewarped, its
+//!   state started as if u had always been u(0), so the first sample is no step). The
+//!   pendulum's own dynamics lie below 4 Hz (open-loop pole 0.83 Hz, observer poles up to
+//!   3.2 Hz), so power above 10 Hz is switching, sampling or noise. It is `None` when the
+//!   sample rate cannot represent the cutoff (a step of 50 ms or more) or u is zero.
 //!
 //! The accumulator is fed one sample at a time, so indices of a long run need no trace in
 //! memory.
@@ -44,6 +51,47 @@ pub struct ControlIndices {
     pub effort: f64,
     /// Total variation of u divided by the duration [N·m/s].
     pub chattering: f64,
+    /// The share of the torque's power above [`HF_CUTOFF_HZ`], in [0, 1]; `None` when the
+    /// step is too long for that frequency or u is zero.
+    pub hf_share: Option<f64>,
+}
+
+/// The cutoff of the chattering measure [`ControlIndices::hf_share`] \[Hz\].
+pub const HF_CUTOFF_HZ: f64 = 10.0;
+
+/// A second-order Butterworth high-pass, one per wheel.
+#[derive(Debug, Clone, Copy)]
+struct HighPass {
+    b: [f64; 3],
+    a: [f64; 2],
+    /// Per wheel: x[n−1], x[n−2], y[n−1], y[n−2].
+    state: [[f64; 4]; 2],
+}
+
+impl HighPass {
+    /// The filter for step h, its state at rest on the constant input u0; `None` when the
+    /// cutoff is at or above a quarter of the sample rate.
+    fn new(h: f64, u0: &[f64; 2]) -> Option<Self> {
+        if !(h > 0.0 && HF_CUTOFF_HZ * h < 0.25) {
+            return None;
+        }
+        let k = (std::f64::consts::PI * HF_CUTOFF_HZ * h).tan();
+        let r2 = std::f64::consts::SQRT_2;
+        let norm = 1.0 / (1.0 + r2 * k + k * k);
+        Some(HighPass {
+            b: [norm, -2.0 * norm, norm],
+            a: [2.0 * (k * k - 1.0) * norm, (1.0 - r2 * k + k * k) * norm],
+            state: u0.map(|u| [u, u, 0.0, 0.0]),
+        })
+    }
+
+    /// The filtered value of one wheel's next input.
+    fn step(&mut self, wheel: usize, x: f64) -> f64 {
+        let [x1, x2, y1, y2] = self.state[wheel];
+        let y = self.b[0] * x + self.b[1] * x1 + self.b[2] * x2 - self.a[0] * y1 - self.a[1] * y2;
+        self.state[wheel] = [x, x1, y, y1];
+        y
+    }
 }
 
 /// Running state for one error signal.
@@ -104,6 +152,12 @@ pub struct IndexAccumulator<const P: usize> {
     prev: Option<(f64, [f64; P], [f64; 2])>,
     control: ControlIndices,
     t_first: Option<f64>,
+    /// The high-pass filter, built at the second sample (from the step), and the last
+    /// filtered values.
+    hp: Option<(HighPass, [f64; 2])>,
+    /// ∫ (H u)² dt and ∫ u² dt, summed over the wheels.
+    hf_power: f64,
+    power: f64,
 }
 
 impl<const P: usize> Default for IndexAccumulator<P> {
@@ -113,6 +167,9 @@ impl<const P: usize> Default for IndexAccumulator<P> {
             prev: None,
             control: ControlIndices::default(),
             t_first: None,
+            hp: None,
+            hf_power: 0.0,
+            power: 0.0,
         }
     }
 }
@@ -138,6 +195,17 @@ impl<const P: usize> IndexAccumulator<P> {
             c.effort += 0.5 * h * (sq(&u0) + sq(u));
             // Until `finish`, `chattering` holds the total variation.
             c.chattering += (u[0] - u0[0]).abs() + (u[1] - u0[1]).abs();
+            self.power += 0.5 * h * (sq(&u0) + sq(u));
+            if self.hp.is_none()
+                && let Some(f) = HighPass::new(h, &u0)
+            {
+                self.hp = Some((f, [0.0; 2]));
+            }
+            if let Some((f, last)) = &mut self.hp {
+                let y = [f.step(0, u[0]), f.step(1, u[1])];
+                self.hf_power += 0.5 * h * (sq(last) + sq(&y));
+                *last = y;
+            }
         }
         self.prev = Some((t, *e, *u));
     }
@@ -156,6 +224,8 @@ impl<const P: usize> IndexAccumulator<P> {
         } else {
             0.0
         };
+        control.hf_share = (self.hp.is_some() && self.power > 0.0)
+            .then(|| (self.hf_power / self.power).clamp(0.0, 1.0));
         (errors, control)
     }
 }

@@ -125,7 +125,7 @@ fn run_writes_traces_that_read_back_exactly() {
     let row = twip::io::trace::trace_row(&samples[7_777]);
     assert_eq!(rows[7_777], row.to_vec());
     let indices = std::fs::read_to_string(dir.join("o/constant/indices.csv")).expect("indices");
-    assert!(indices.starts_with("scenario,controller,output,outcome,itse,itae,ise,iae,settling_time,peak_torque,effort,chattering\n"));
+    assert!(indices.starts_with("scenario,controller,output,outcome,itse,itae,ise,iae,settling_time,peak_torque,effort,chattering,hf_share\n"));
     assert_eq!(indices.lines().count(), 7);
 
     // --every 10 keeps every tenth sample.

@@ -612,8 +612,8 @@ fn messages_point_at_the_place_and_show_the_value() {
         ),
         // An unknown table is blamed on itself, not on the table before it.
         (
-            "[simulation]\ndt = 0.001\n[sampling]\nperiod = 0.005\n",
-            &["(the table header [sampling])", "unknown field `sampling`"],
+            "[simulation]\ndt = 0.001\n[motors]\nlimit = 5.0\n",
+            &["(the table header [motors])", "unknown field `motors`"],
         ),
         // The value is shown, and shown short.
         (

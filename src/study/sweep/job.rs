@@ -9,8 +9,8 @@ use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
 use crate::io::csv::RecordWriter;
 use crate::study::scenario::Scenario;
-use crate::study::sweep::limit::{Limit, find_limit};
-use crate::study::sweep::runner::{SummaryAcc, SweepSummary, point_count, run_sweep_each};
+use crate::study::sweep::limit::{Limit, find_limit_by};
+use crate::study::sweep::runner::{Criterion, SummaryAcc, SweepSummary, point_count, run_sweep_each};
 use crate::study::sweep::spec::SweepSpec;
 use crate::study::sweep::table::{csv_header, csv_record, write_summary_csv};
 
@@ -27,6 +27,8 @@ pub enum SweepJob {
         tolerance: f64,
         /// The controllers; `None` for the scenario's own.
         controllers: Option<Vec<ControllerKind>>,
+        /// What "holds" means.
+        criterion: Criterion,
     },
     /// Run the points of a grid and/or Monte-Carlo sweep and write `sweep.csv` and
     /// `sweep_summary.csv`.
@@ -99,7 +101,7 @@ impl SweepReport {
 /// gets (done, total) as runs finish.
 ///
 /// # Errors
-/// As [`find_limit`] and [`run_sweep_each`]; [`Error::Create`] / [`Error::Io`] /
+/// As [`find_limit_by`] and [`run_sweep_each`]; [`Error::Create`] / [`Error::Io`] /
 /// [`Error::Csv`] for the outputs.
 pub fn run_job(
     base: &Scenario,
@@ -113,13 +115,14 @@ pub fn run_job(
             range: (from, to),
             tolerance,
             controllers,
+            criterion,
         } => {
             let kinds = controllers
                 .clone()
                 .unwrap_or_else(|| base.controllers.clone());
             let limits = kinds
                 .iter()
-                .map(|&k| find_limit(base, k, key, *from, *to, *tolerance))
+                .map(|&k| find_limit_by(base, k, key, (*from, *to), *tolerance, 0, *criterion))
                 .collect::<Result<Vec<_>>>()?;
             Ok(SweepReport {
                 controllers: kinds.len(),

@@ -5,7 +5,9 @@
 //! (probes + 1) a round. The probes are placed from the bracket alone, never from the number of
 //! threads, so the answer is a function of the inputs. The search stops when the bracket is
 //! within the tolerance, when it cannot shrink any more in floating point, or after
-//! [`MAX_ROUNDS`] rounds, and says which ([`LimitStop`]).
+//! [`MAX_ROUNDS`] rounds, and says which ([`LimitStop`]). Keys whose values must be whole
+//! numbers of dt (`sampling.period`, `sampling.delay`, `simulation.t_end`) are bisected on
+//! that grid: the probes are rounded to it and the search ends at adjacent grid points.
 
 use rayon::prelude::*;
 
@@ -13,7 +15,7 @@ use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
 use crate::study::scenario::Scenario;
 use crate::study::scenario::with_overrides;
-use crate::study::sweep::runner::holds;
+use crate::study::sweep::runner::Criterion;
 
 /// Interior points per round when the caller asks for the default (0).
 pub const DEFAULT_PROBES: usize = 3;
@@ -28,6 +30,8 @@ pub struct Limit {
     pub controller: ControllerKind,
     /// The key bisected.
     pub key: String,
+    /// What "holds" meant.
+    pub criterion: Criterion,
     /// What was found.
     pub finding: LimitFinding,
     /// Why the search stopped.
@@ -68,14 +72,18 @@ pub enum LimitStop {
 impl std::fmt::Display for Limit {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let name = self.controller.name();
+        let verb = match self.criterion {
+            Criterion::Settles => "holds",
+            Criterion::Upright => "stays upright",
+        };
         match self.finding {
             LimitFinding::Edge { holds, fails } => write!(
                 f,
-                "{name} holds to {} = {holds:.4} and fails from {fails:.4}",
+                "{name} {verb} to {} = {holds:.4} and fails from {fails:.4}",
                 self.key
             )?,
             LimitFinding::HoldsThroughout => {
-                write!(f, "{name} holds over the whole range of {}", self.key)?;
+                write!(f, "{name} {verb} over the whole range of {}", self.key)?;
             }
             LimitFinding::FailsAtStart => write!(
                 f,
@@ -91,6 +99,12 @@ impl std::fmt::Display for Limit {
             LimitStop::RoundCap => write!(f, " (stopped after {MAX_ROUNDS} rounds)"),
         }
     }
+}
+
+/// The grid a key's values must lie on: dt for the sampling period and delay (and the
+/// horizon), none for the rest.
+fn grid_of(base: &Scenario, key: &str) -> Option<f64> {
+    matches!(key, "sampling.period" | "sampling.delay" | "simulation.t_end").then_some(base.sim.dt)
 }
 
 /// The spacing of f64 values around `x`: the distance to the next value away from zero.
@@ -129,9 +143,25 @@ pub fn find_limit_with(
     base: &Scenario,
     kind: ControllerKind,
     key: &str,
+    range: (f64, f64),
+    tolerance: f64,
+    probes: usize,
+) -> Result<Limit> {
+    find_limit_by(base, kind, key, range, tolerance, probes, Criterion::Settles)
+}
+
+/// [`find_limit_with`] for a chosen meaning of "holds" ([`Criterion`]).
+///
+/// # Errors
+/// As [`find_limit_with`].
+pub fn find_limit_by(
+    base: &Scenario,
+    kind: ControllerKind,
+    key: &str,
     (from, to): (f64, f64),
     tolerance: f64,
     probes: usize,
+    criterion: Criterion,
 ) -> Result<Limit> {
     if !(from.is_finite() && to.is_finite()) {
         return Err(Error::input(
@@ -145,8 +175,13 @@ pub fn find_limit_with(
             format!("{tolerance:?} must be a positive number"),
         ));
     }
+    // Keys that live on the dt grid are bisected on it: the probes are whole numbers of dt.
+    let grid = grid_of(base, key);
+    let snap = |v: f64| grid.map_or(v, |g| (v / g).round() * g);
+    let (from, to) = (snap(from), snap(to));
+    let tolerance = grid.map_or(tolerance, |g| tolerance.max(g * (1.0 + 1e-9)));
     let resolution = spacing(from).max(spacing(to));
-    if tolerance < 2.0 * resolution {
+    if grid.is_none() && tolerance < 2.0 * resolution {
         return Err(Error::input(
             "--tolerance",
             format!(
@@ -158,7 +193,7 @@ pub fn find_limit_with(
     }
     let eval = |v: f64| -> Result<bool> {
         let s = with_overrides(base, &[(key.to_string(), v)])?;
-        Ok(holds(&s.run(kind, &mut ())?))
+        Ok(criterion.holds(&s.run(kind, &mut ())?))
     };
     let ends: Vec<bool> = [from, to]
         .par_iter()
@@ -180,8 +215,8 @@ pub fn find_limit_with(
                 }
                 // Interior points strictly between the ends; none left means adjacent floats.
                 let mut points: Vec<f64> = (1..=k)
-                    .map(|i| good + (bad - good) * i as f64 / (k + 1) as f64)
-                    .filter(|&v| v != good && v != bad)
+                    .map(|i| snap(good + (bad - good) * i as f64 / (k + 1) as f64))
+                    .filter(|&v| (v - good) * (bad - v) > 0.0)
                     .collect();
                 points.dedup();
                 if points.is_empty() {
@@ -215,6 +250,7 @@ pub fn find_limit_with(
     };
     Ok(Limit {
         controller: kind,
+        criterion,
         key: key.to_string(),
         finding,
         stop,

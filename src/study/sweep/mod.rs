@@ -25,10 +25,11 @@ pub mod table;
 pub use crate::study::scenario::overrides::with_overrides;
 pub use job::{SweepJob, SweepReport, run_job};
 pub use limit::{
-    DEFAULT_PROBES, Limit, LimitFinding, LimitStop, MAX_ROUNDS, find_limit, find_limit_with,
+    DEFAULT_PROBES, Limit, LimitFinding, LimitStop, MAX_ROUNDS, find_limit, find_limit_by,
+    find_limit_with,
 };
 pub use runner::{
-    MAX_RUNS, SummaryAcc, SweepRow, SweepSummary, checked_point_count, holds, point_count,
+    Criterion, MAX_RUNS, SummaryAcc, SweepRow, SweepSummary, checked_point_count, holds, point_count,
     run_sweep, run_sweep_each, summarize,
 };
 pub use spec::{Axis, MonteCarlo, Shard, Spread, SweepSpec};

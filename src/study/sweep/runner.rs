@@ -34,6 +34,53 @@ impl SweepRow {
     }
 }
 
+/// What "holds" means for a limit search.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Criterion {
+    /// The run completes and every output settles (2 % band) within the horizon
+    /// ([`holds`]). The default.
+    #[default]
+    Settles,
+    /// The run completes: the pendulum stays upright and the state finite, settled or not
+    /// (a loop that chatters at the edge of a long sample period still counts).
+    Upright,
+}
+
+impl Criterion {
+    /// Whether `run` holds by this criterion.
+    #[must_use]
+    pub fn holds(self, run: &RunSummary) -> bool {
+        match self {
+            Criterion::Settles => holds(run),
+            Criterion::Upright => run.outcome.completed(),
+        }
+    }
+
+    /// `settles` / `upright`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Criterion::Settles => "settles",
+            Criterion::Upright => "upright",
+        }
+    }
+
+    /// The criterion called `name`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] (`--criterion`) for another name.
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name.trim() {
+            "settles" => Ok(Criterion::Settles),
+            "upright" => Ok(Criterion::Upright),
+            other => Err(Error::input(
+                "--criterion",
+                format!("unknown criterion `{other}`; expected settles or upright"),
+            )),
+        }
+    }
+}
+
 /// Completed, and every output settled (2 % band) within the horizon.
 #[must_use]
 pub fn holds(run: &RunSummary) -> bool {

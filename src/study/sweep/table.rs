@@ -39,6 +39,7 @@ pub fn csv_header(spec: &SweepSpec) -> Vec<String> {
         "peak_torque",
         "effort",
         "chattering",
+        "hf_share",
     ] {
         h.push(c.to_string());
     }
@@ -75,6 +76,7 @@ pub fn csv_record(spec: &SweepSpec, row: &SweepRow) -> Vec<String> {
     r.push(s.control.peak_torque.to_string());
     r.push(s.control.effort.to_string());
     r.push(s.control.chattering.to_string());
+    r.push(s.control.hf_share.map_or(String::new(), |v| v.to_string()));
     r
 }
 
