@@ -5,6 +5,7 @@ mod alloc;
 mod cli;
 mod common;
 mod design;
+mod hardware;
 mod indices;
 mod layers;
 mod lqr;

@@ -10,7 +10,9 @@ use crate::error::{Error, Result};
 use crate::io::csv::RecordWriter;
 use crate::study::scenario::Scenario;
 use crate::study::sweep::limit::{Limit, find_limit_by};
-use crate::study::sweep::runner::{Criterion, SummaryAcc, SweepSummary, point_count, run_sweep_each};
+use crate::study::sweep::runner::{
+    Criterion, SummaryAcc, SweepSummary, point_count, run_sweep_each,
+};
 use crate::study::sweep::spec::SweepSpec;
 use crate::study::sweep::table::{csv_header, csv_record, write_summary_csv};
 

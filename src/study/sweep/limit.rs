@@ -104,7 +104,11 @@ impl std::fmt::Display for Limit {
 /// The grid a key's values must lie on: dt for the sampling period and delay (and the
 /// horizon), none for the rest.
 fn grid_of(base: &Scenario, key: &str) -> Option<f64> {
-    matches!(key, "sampling.period" | "sampling.delay" | "simulation.t_end").then_some(base.sim.dt)
+    matches!(
+        key,
+        "sampling.period" | "sampling.delay" | "simulation.t_end"
+    )
+    .then_some(base.sim.dt)
 }
 
 /// The spacing of f64 values around `x`: the distance to the next value away from zero.
@@ -147,7 +151,15 @@ pub fn find_limit_with(
     tolerance: f64,
     probes: usize,
 ) -> Result<Limit> {
-    find_limit_by(base, kind, key, range, tolerance, probes, Criterion::Settles)
+    find_limit_by(
+        base,
+        kind,
+        key,
+        range,
+        tolerance,
+        probes,
+        Criterion::Settles,
+    )
 }
 
 /// [`find_limit_with`] for a chosen meaning of "holds" ([`Criterion`]).

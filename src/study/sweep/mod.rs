@@ -29,8 +29,8 @@ pub use limit::{
     find_limit_with,
 };
 pub use runner::{
-    Criterion, MAX_RUNS, SummaryAcc, SweepRow, SweepSummary, checked_point_count, holds, point_count,
-    run_sweep, run_sweep_each, summarize,
+    Criterion, MAX_RUNS, SummaryAcc, SweepRow, SweepSummary, checked_point_count, holds,
+    point_count, run_sweep, run_sweep_each, summarize,
 };
 pub use spec::{Axis, MonteCarlo, Shard, Spread, SweepSpec};
 pub use table::{csv_header, csv_record, write_csv, write_summary_csv};
