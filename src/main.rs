@@ -35,6 +35,8 @@ enum PaperDesign {
 }
 
 #[derive(Subcommand)]
+// One value per process: the size of the sweep variant does not matter.
+#[allow(clippy::large_enum_variant)]
 enum Command {
     /// Run scenario files; write traces and indices, print the indices.
     Run {
