@@ -365,3 +365,51 @@ fn every_new_key_is_validated_with_its_name() {
         assert!(err.contains(key), "{table:?}: {err}");
     }
 }
+
+#[test]
+fn the_period_limit_is_found_on_the_dt_grid() {
+    let s = scenario(&regulation(20.0, "[sampling]\nperiod = 0.005"));
+    let l = twip::sweep::find_limit_by(
+        &s,
+        ControllerKind::Ismc,
+        "sampling.period",
+        (0.001, 0.3),
+        1e-6,
+        0,
+        twip::sweep::Criterion::Upright,
+    )
+    .expect("runs");
+    println!("{l} ({} runs, stop {:?})", l.evaluations, l.stop);
+    let twip::sweep::LimitFinding::Edge { holds, fails } = l.finding else {
+        panic!("an edge: {l}");
+    };
+    let dt = s.sim.dt;
+    for v in [holds, fails] {
+        assert!(
+            ((v / dt) - (v / dt).round()).abs() < 1e-9,
+            "{v} is not a multiple of dt"
+        );
+    }
+    assert!(
+        ((fails - holds) / dt - 1.0).abs() < 1e-9,
+        "adjacent grid points"
+    );
+    assert!((0.09..0.12).contains(&holds), "{holds}");
+}
+
+#[test]
+fn every_stream_has_its_own_noise_and_each_is_reproducible() {
+    let s = scenario(&regulation(
+        2.0,
+        "[sensor]\nnoise = [0.0, 0.002, 0.0]\nseed = 5",
+    ));
+    let run = |stream| {
+        let mut samples = Vec::new();
+        s.run_stream(ControllerKind::StateFeedback, &mut samples, stream)
+            .expect("runs");
+        samples.last().expect("samples").x
+    };
+    assert_eq!(run(0), run(0));
+    assert_ne!(run(0), run(1));
+    assert_ne!(run(1), run(2));
+}
