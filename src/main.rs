@@ -83,56 +83,13 @@ enum Command {
         dir: PathBuf,
     },
     /// Run one scenario over a grid of values and/or Monte-Carlo samples, in parallel; or
-    /// bisect for the value at which each controller stops holding.
-    Sweep {
-        /// The scenario file.
-        file: PathBuf,
-        /// A swept key: KEY=START:STOP:N or KEY=V1,V2,… (e.g. variation.scale=1.0:1.8:17,
-        /// design.delta=0.05,0.1,0.2). Repeat for a grid.
-        #[arg(long = "set", value_name = "KEY=VALUES")]
-        axes: Vec<String>,
-        /// Draw N Monte-Carlo samples of the plant parameters at each grid point.
-        #[arg(long, value_name = "N")]
-        monte_carlo: Option<usize>,
-        /// The factor distribution: uniform:W (1 + W·U(−1, 1)) or normal:SIGMA.
-        #[arg(long, default_value = "uniform:0.1")]
-        spread: String,
-        /// The base seed; sample i uses a generator seeded from (seed, i).
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// The parameters perturbed, comma-separated (default: all but g).
-        #[arg(long, value_delimiter = ',')]
-        perturb: Option<Vec<String>>,
-        /// Bisect this key for the value at which each controller stops holding.
-        #[arg(long, value_name = "KEY", conflicts_with_all = ["axes", "monte_carlo"])]
-        find_limit: Option<String>,
-        /// Start of the bisection range (expected to hold).
-        #[arg(long, default_value_t = 1.0, requires = "find_limit")]
-        from: f64,
-        /// End of the bisection range (expected to fail).
-        #[arg(long, default_value_t = 2.0, requires = "find_limit")]
-        to: f64,
-        /// Bisection tolerance on the key (keys on the dt grid, such as sampling.period, are
-        /// bisected to one dt at the finest).
-        #[arg(long, default_value_t = 1e-3, requires = "find_limit")]
-        tolerance: f64,
-        /// What holds means: `settles` (completes with every output in the 2 % band) or
-        /// `upright` (completes, settled or not).
-        #[arg(long, default_value = "settles", requires = "find_limit")]
-        criterion: String,
-        /// Controllers to run, comma-separated (default: the scenario's).
-        #[arg(long, value_delimiter = ',')]
-        controllers: Option<Vec<String>>,
-        /// Run only every N-th point from K (K/N), for batch systems.
-        #[arg(long, value_name = "K/N")]
-        shard: Option<String>,
-        /// Allow up to N steps per run (overrides simulation.max_steps; default 10^8).
-        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
-        max_steps: Option<u64>,
-        /// Output folder.
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
-    },
+    /// bisect for the value at which each controller stops holding; or merge shards.
+    #[command(
+        args_conflicts_with_subcommands = true,
+        subcommand_negates_reqs = true,
+        after_help = KEY_PATHS
+    )]
+    Sweep(SweepCmd),
     /// Print the linear model and the design (A, B, eigenvalues, ranks, K, L1, Aq, G).
     Design {
         /// A scenario file (default: the paper's design).
@@ -140,6 +97,101 @@ enum Command {
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
+    },
+}
+
+/// Key paths, for `twip sweep --help`.
+const KEY_PATHS: &str = "KEY PATHS (--set, --find-limit, --perturb):
+  dot-separated keys of the scenario file, each optionally followed by list indices:
+    variation.scale   design.delta   plant.m_b   simulation.dt   sampling.period
+    simulation.x0[2]               the third entry of x0
+    design.poles[1]                a real pole;  design.poles[2][0]: the real part of [re, im]
+    disturbance.left[0].amplitude  the first [[disturbance.left]] term
+    sensor.noise[1]                the pitch sensor's noise
+  A missing table is created; an indexed list must be written out in the file, and the index
+  must exist. Keys on the dt grid (sampling.period, sampling.delay, simulation.t_end) are
+  bisected on it.
+  --perturb takes Table 1 names (m_b, l, ...) or key paths: a Monte-Carlo sample multiplies
+  each by its own factor.";
+
+/// `twip sweep`: a sweep, or `twip sweep merge`.
+#[derive(clap::Args)]
+struct SweepCmd {
+    #[command(subcommand)]
+    merge: Option<SweepSub>,
+    /// The scenario file.
+    #[arg(required = true)]
+    file: Option<PathBuf>,
+    /// A swept key: KEY=START:STOP:N or KEY=V1,V2,… (e.g. variation.scale=1.0:1.8:17,
+    /// 'disturbance.left[0].amplitude=0.3,0.6,1.2'). Repeat for a grid.
+    #[arg(long = "set", value_name = "KEY=VALUES")]
+    axes: Vec<String>,
+    /// Draw N Monte-Carlo samples of the plant parameters at each grid point.
+    #[arg(long, value_name = "N", conflicts_with = "certify")]
+    monte_carlo: Option<usize>,
+    /// Draw as many samples as the Chernoff–Hoeffding bound needs for the probability of
+    /// holding to be within EPS of the observed fraction with confidence 1 − DELTA:
+    /// N ≥ ln(2/DELTA)/(2·EPS²).
+    #[arg(long, value_name = "EPS,DELTA")]
+    certify: Option<String>,
+    /// The factor distribution: uniform:W (1 + W·U(−1, 1)) or normal:SIGMA.
+    #[arg(long, default_value = "uniform:0.1")]
+    spread: String,
+    /// The base seed; sample i uses a generator seeded from (seed, i).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// What is perturbed, comma-separated: Table 1 names (default: all but g).
+    #[arg(long, value_delimiter = ',')]
+    perturb: Option<Vec<String>>,
+    /// The confidence of the summary's Clopper–Pearson intervals.
+    #[arg(long, default_value_t = 0.95)]
+    confidence: f64,
+    /// Bisect this key for the value at which each controller stops holding.
+    #[arg(long, value_name = "KEY", conflicts_with_all = ["axes", "monte_carlo", "certify"])]
+    find_limit: Option<String>,
+    /// Start of the bisection range (expected to hold).
+    #[arg(long, default_value_t = 1.0, requires = "find_limit")]
+    from: f64,
+    /// End of the bisection range (expected to fail).
+    #[arg(long, default_value_t = 2.0, requires = "find_limit")]
+    to: f64,
+    /// Bisection tolerance on the key (keys on the dt grid, such as sampling.period, are
+    /// bisected to one dt at the finest).
+    #[arg(long, default_value_t = 1e-3, requires = "find_limit")]
+    tolerance: f64,
+    /// What holds means: `settles` (completes with every output in the 2 % band) or
+    /// `upright` (completes, settled or not).
+    #[arg(long, default_value = "settles", requires = "find_limit")]
+    criterion: String,
+    /// Controllers to run, comma-separated (default: the scenario's).
+    #[arg(long, value_delimiter = ',')]
+    controllers: Option<Vec<String>>,
+    /// Run only every N-th point from K (K/N); `auto` reads the array-job index of Slurm,
+    /// Kubernetes or AWS Batch from the environment (docs/cluster.md).
+    #[arg(long, value_name = "K/N|auto")]
+    shard: Option<String>,
+    /// The number of shards, for `--shard auto` under Kubernetes (or TWIP_SHARD_COUNT).
+    #[arg(long, value_name = "N", requires = "shard")]
+    shard_count: Option<usize>,
+    /// Allow up to N steps per run (overrides simulation.max_steps; default 10^8).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    max_steps: Option<u64>,
+    /// Output folder.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+}
+
+#[derive(Subcommand)]
+enum SweepSub {
+    /// Merge the shards written by `twip sweep --shard` into one sweep.csv, recomputing the
+    /// summary from the rows; the result is byte for byte the unsharded run's.
+    Merge {
+        /// Folders holding shards' files (each an <out>/<scenario>/ of a shard).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
     },
 }
 
@@ -316,25 +368,18 @@ fn cmd_plot(dir: &Path) -> Result<Done> {
     Ok(Done::text(text))
 }
 
-/// The flags of `twip sweep`, turned into a library [`SweepJob`] by [`SweepArgs::job`].
-struct SweepArgs<'a> {
-    axes: &'a [String],
-    monte_carlo: Option<usize>,
-    spread: &'a str,
-    seed: u64,
-    perturb: Option<&'a [String]>,
-    find_limit: Option<&'a str>,
-    range: (f64, f64),
-    tolerance: f64,
-    criterion: &'a str,
-    controllers: Option<&'a [String]>,
-    shard: Option<&'a str>,
-}
-
-impl SweepArgs<'_> {
+impl SweepCmd {
+    /// The flags turned into a library [`SweepJob`].
     fn job(&self) -> Result<SweepJob> {
+        let flag = |name: &'static str| {
+            move |e: Error| match e {
+                Error::InvalidInput { why, .. } => Error::input_flag(name, why),
+                other => other,
+            }
+        };
         let controllers = self
             .controllers
+            .as_ref()
             .map(|names| {
                 names
                     .iter()
@@ -342,67 +387,99 @@ impl SweepArgs<'_> {
                     .collect::<Result<Vec<_>>>()
             })
             .transpose()
-            .map_err(|e| match e {
-                Error::InvalidInput { why, .. } => Error::input_flag("--controllers", why),
-                other => other,
-            })?;
-        if let Some(key) = self.find_limit {
+            .map_err(flag("--controllers"))?;
+        if let Some(key) = &self.find_limit {
             return Ok(SweepJob::Limit {
-                key: key.to_string(),
-                range: self.range,
+                key: key.clone(),
+                range: (self.from, self.to),
                 tolerance: self.tolerance,
                 controllers,
-                criterion: Criterion::from_name(self.criterion)?,
+                criterion: Criterion::from_name(&self.criterion)?,
             });
         }
-        let parameters = match self.perturb {
-            None => ParamMask::all_but_g(),
-            Some(names) => ParamMask::from_names(names).map_err(|e| match e {
-                Error::InvalidInput { why, .. } => Error::input_flag("--perturb", why),
-                other => other,
-            })?,
+        // Table 1 names select plant parameters; key paths are perturbed as scenario keys.
+        let (keys, names): (Vec<String>, Vec<String>) = self
+            .perturb
+            .clone()
+            .unwrap_or_default()
+            .into_iter()
+            .partition(|n| n.contains('.') || n.contains('['));
+        let parameters = match (&self.perturb, names.is_empty()) {
+            (None, _) => ParamMask::all_but_g(),
+            (Some(_), true) => ParamMask::NONE,
+            (Some(_), false) => ParamMask::from_names(&names).map_err(flag("--perturb"))?,
         };
-        Ok(SweepJob::Runs(SweepSpec {
+        let shard = match self.shard.as_deref() {
+            None => Shard::all(),
+            Some("auto") => {
+                let (shard, source) =
+                    Shard::from_env(&|name| std::env::var(name).ok(), self.shard_count)?;
+                eprintln!(
+                    "twip: shard {} of {} from {source}",
+                    shard.index, shard.count
+                );
+                shard
+            }
+            Some(spec) => Shard::parse(spec)?,
+        };
+        let samples = self.monte_carlo.or(self.certify.as_ref().map(|_| 1));
+        let spec = SweepSpec {
             axes: self
                 .axes
                 .iter()
                 .map(|a| Axis::parse(a))
                 .collect::<Result<_>>()?,
-            monte_carlo: self
-                .monte_carlo
+            monte_carlo: samples
                 .map(|samples| -> Result<MonteCarlo> {
                     Ok(MonteCarlo {
                         samples,
-                        spread: Spread::parse(self.spread)?,
+                        spread: Spread::parse(&self.spread)?,
                         seed: self.seed,
                         parameters,
                     })
                 })
                 .transpose()?,
-            shard: self
-                .shard
-                .map(Shard::parse)
-                .transpose()?
-                .unwrap_or(Shard::all()),
+            shard,
             controllers,
-        }))
+            perturb_keys: keys,
+        };
+        match &self.certify {
+            Some(text) => {
+                let parts: Vec<&str> = text.split(',').collect();
+                let nums: Vec<f64> = parts.iter().filter_map(|p| p.trim().parse().ok()).collect();
+                let [eps, delta] = nums[..] else {
+                    return Err(Error::input_flag(
+                        "--certify",
+                        format!("expected EPS,DELTA (e.g. 0.05,0.01), got {text:?}"),
+                    ));
+                };
+                SweepJob::certified(spec, eps, delta, self.confidence)
+            }
+            None => Ok(SweepJob::Runs {
+                spec,
+                confidence: self.confidence,
+                certify: None,
+            }),
+        }
     }
 }
 
-fn cmd_sweep(
-    file: &Path,
-    args: &SweepArgs<'_>,
-    max_steps: Option<u64>,
-    out: &Path,
-) -> Result<Done> {
-    let base = load_all(&[file.to_path_buf()], max_steps)?.remove(0);
-    let job = args.job()?;
+fn cmd_sweep(cmd: &SweepCmd) -> Result<Done> {
+    if let Some(SweepSub::Merge { dirs, out }) = &cmd.merge {
+        return Ok(Done::text(twip::sweep::merge(dirs, out)?.to_text()));
+    }
+    let file = cmd
+        .file
+        .as_deref()
+        .ok_or_else(|| Error::input_flag("FILE", "a scenario file is needed"))?;
+    let base = load_all(&[file.to_path_buf()], cmd.max_steps)?.remove(0);
+    let job = cmd.job()?;
     let bar = if std::io::stderr().is_terminal() {
         indicatif::ProgressBar::new(0)
     } else {
         indicatif::ProgressBar::hidden()
     };
-    let report = run_job(&base, &job, out, &|done, total| {
+    let report = run_job(&base, &job, &cmd.out, &|done, total| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
     })?;
@@ -449,40 +526,7 @@ fn main() -> ExitCode {
         } => cmd_paper(out, *design, configs.as_deref(), *every, *plots),
         Command::Plot { dir } => cmd_plot(dir),
         Command::Design { file, json } => cmd_design(file.as_deref(), *json),
-        Command::Sweep {
-            file,
-            axes,
-            monte_carlo,
-            spread,
-            seed,
-            perturb,
-            find_limit,
-            from,
-            to,
-            tolerance,
-            criterion,
-            controllers,
-            shard,
-            max_steps,
-            out,
-        } => cmd_sweep(
-            file,
-            &SweepArgs {
-                axes,
-                monte_carlo: *monte_carlo,
-                spread,
-                seed: *seed,
-                perturb: perturb.as_deref(),
-                find_limit: find_limit.as_deref(),
-                range: (*from, *to),
-                tolerance: *tolerance,
-                criterion,
-                controllers: controllers.as_deref(),
-                shard: shard.as_deref(),
-            },
-            *max_steps,
-            out,
-        ),
+        Command::Sweep(cmd) => cmd_sweep(cmd),
     };
     match result {
         Ok(done) => {

@@ -337,7 +337,7 @@ fn sweep_shards_add_up_to_the_whole_sweep() {
     let summary =
         std::fs::read_to_string(dir.join("all/parameter/sweep_summary.csv")).expect("summary");
     assert!(
-        summary.starts_with("controller,runs,held,share_held,fell,"),
+        summary.starts_with("controller,runs,held,share_held,ci_low,ci_high,confidence,fell,"),
         "{summary}"
     );
     assert_eq!(summary.lines().count(), 3);

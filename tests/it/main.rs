@@ -3,6 +3,7 @@
 
 mod alloc;
 mod cli;
+mod cluster;
 mod common;
 mod design;
 mod hardware;

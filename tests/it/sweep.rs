@@ -82,6 +82,7 @@ fn a_grid_runs_each_point_for_each_controller() {
         monte_carlo: None,
         shard: Shard::all(),
         controllers: None,
+        perturb_keys: vec![],
     };
     let rows = run_sweep(&base, &spec, &|_, _| {}).expect("runs");
     assert_eq!(rows.len(), 4);
@@ -111,6 +112,7 @@ fn monte_carlo_samples_rerun_alone_and_shards_add_up() {
         monte_carlo: Some(mc),
         shard,
         controllers: Some(vec![ControllerKind::StateFeedback]),
+        perturb_keys: vec![],
     };
     let all = run_sweep(&base, &spec(Shard::all()), &|_, _| {}).expect("runs");
     let mut parts = Vec::new();

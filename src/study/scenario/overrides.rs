@@ -65,42 +65,31 @@ fn toml_number(v: f64) -> toml::Value {
 fn set(table: &mut toml::Table, path: &str, value: f64) -> std::result::Result<(), String> {
     let steps = parse_path(path)?;
     let mut node = toml::Value::Table(std::mem::take(table));
-    let result = set_in(&mut node, &steps, path, value);
+    let result = set_in(&mut node, &steps, value);
     if let toml::Value::Table(t) = node {
         *table = t;
     }
     result
 }
 
-fn set_in(
-    node: &mut toml::Value,
-    steps: &[Step],
-    path: &str,
-    value: f64,
-) -> std::result::Result<(), String> {
+fn set_in(node: &mut toml::Value, steps: &[Step], value: f64) -> std::result::Result<(), String> {
     let Some((step, rest)) = steps.split_first() else {
         return match node {
             toml::Value::Float(_) | toml::Value::Integer(_) => {
                 *node = toml_number(value);
                 Ok(())
             }
-            other => Err(format!(
-                "{path} is {} in the scenario, not a number",
-                kind(other)
-            )),
+            other => Err(format!("is {} in the scenario, not a number", kind(other))),
         };
     };
     match step {
         Step::Key(key) => {
             let toml::Value::Table(t) = node else {
-                return Err(format!(
-                    "{path}: before `{key}` is {}, not a table",
-                    kind(node)
-                ));
+                return Err(format!("before `{key}` is {}, not a table", kind(node)));
             };
             if rest.is_empty() {
                 return match t.get_mut(key) {
-                    Some(v) => set_in(v, rest, path, value),
+                    Some(v) => set_in(v, rest, value),
                     None => {
                         t.insert(key.clone(), toml_number(value));
                         Ok(())
@@ -110,26 +99,24 @@ fn set_in(
             if !t.contains_key(key) {
                 if matches!(rest.first(), Some(Step::Index(_))) {
                     return Err(format!(
-                        "{path}: `{key}` is not written in the scenario file, so it has no \
-                         entries to override; write the whole list out first"
+                        "`{key}` is not written in the scenario file, so it has no entries to \
+                         override; write the whole list out first"
                     ));
                 }
                 t.insert(key.clone(), toml::Value::Table(toml::Table::new()));
             }
-            let next = t
-                .get_mut(key)
-                .ok_or_else(|| format!("{path}: `{key}` vanished"))?;
-            set_in(next, rest, path, value)
+            let next = t.get_mut(key).ok_or_else(|| format!("`{key}` vanished"))?;
+            set_in(next, rest, value)
         }
         Step::Index(i) => {
             let toml::Value::Array(list) = node else {
-                return Err(format!("{path}: [{i}] indexes {}, not a list", kind(node)));
+                return Err(format!("[{i}] indexes {}, not a list", kind(node)));
             };
             let n = list.len();
-            let entry = list.get_mut(*i).ok_or_else(|| {
-                format!("{path}: index {i} is out of range (the list has {n} entries)")
-            })?;
-            set_in(entry, rest, path, value)
+            let entry = list
+                .get_mut(*i)
+                .ok_or_else(|| format!("index {i} is out of range (the list has {n} entries)"))?;
+            set_in(entry, rest, value)
         }
     }
 }
@@ -142,6 +129,46 @@ fn kind(v: &toml::Value) -> &'static str {
         toml::Value::Datetime(_) => "a date",
         toml::Value::Array(_) => "a list",
         toml::Value::Table(_) => "a table",
+    }
+}
+
+/// The number at `path` in scenario text (the path grammar of the module docs).
+///
+/// # Errors
+/// [`Error::ScenarioKey`] when the path is malformed or holds no number in the text (a key
+/// left to its default has no value here: write it out).
+pub fn number_at(text: &str, origin: &Path, path: &str) -> Result<f64> {
+    let key_err = |why: String| Error::ScenarioKey {
+        path: origin.to_path_buf(),
+        key: path.to_string(),
+        why,
+    };
+    let steps = parse_path(path).map_err(key_err)?;
+    let table: toml::Table = text.parse().map_err(|e: toml::de::Error| Error::Scenario {
+        path: origin.to_path_buf(),
+        message: e.message().trim_end().to_string(),
+    })?;
+    let mut node = &toml::Value::Table(table);
+    for step in &steps {
+        node = match (step, node) {
+            (Step::Key(k), toml::Value::Table(t)) => t.get(k).ok_or_else(|| {
+                key_err(format!(
+                    "`{k}` is not written in the scenario file; write it out to perturb it"
+                ))
+            })?,
+            (Step::Index(i), toml::Value::Array(a)) => a.get(*i).ok_or_else(|| {
+                key_err(format!(
+                    "index {i} is out of range (the list has {} entries)",
+                    a.len()
+                ))
+            })?,
+            (_, other) => return Err(key_err(format!("runs into {}", kind(other)))),
+        };
+    }
+    match node {
+        toml::Value::Float(v) => Ok(*v),
+        toml::Value::Integer(v) => Ok(*v as f64),
+        other => Err(key_err(format!("is {}, not a number", kind(other)))),
     }
 }
 

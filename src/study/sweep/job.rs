@@ -1,19 +1,25 @@
-//! A whole `twip sweep` request: either a limit search or a set of runs, run and written. The
-//! CLI turns its flags into a [`SweepJob`] and calls [`run_job`]; a library user can do the
-//! same.
+//! A whole `twip sweep` request: a limit search, or a set of runs written with their summary
+//! and a manifest. The CLI turns its flags into a [`SweepJob`] and calls [`run_job`]; a
+//! library user can do the same. Shards written this way are put back together by
+//! [`crate::study::sweep::merge()`].
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
 use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
+use crate::io::atomic::write_text;
 use crate::io::csv::RecordWriter;
 use crate::study::scenario::Scenario;
+use crate::study::sweep::confidence::chernoff_samples;
 use crate::study::sweep::limit::{Limit, find_limit_by};
 use crate::study::sweep::runner::{
     Criterion, SummaryAcc, SweepSummary, point_count, run_sweep_each,
 };
-use crate::study::sweep::spec::SweepSpec;
+use crate::study::sweep::spec::{Spread, SweepSpec};
 use crate::study::sweep::table::{csv_header, csv_record, write_summary_csv};
 
 /// What `twip sweep` is asked to do.
@@ -21,7 +27,7 @@ use crate::study::sweep::table::{csv_header, csv_record, write_summary_csv};
 pub enum SweepJob {
     /// Bisect `key` over `range` for each controller's edge of holding.
     Limit {
-        /// The dotted key.
+        /// The key path.
         key: String,
         /// (from, to): from is expected to hold, to to fail.
         range: (f64, f64),
@@ -32,9 +38,51 @@ pub enum SweepJob {
         /// What "holds" means.
         criterion: Criterion,
     },
-    /// Run the points of a grid and/or Monte-Carlo sweep and write `sweep.csv` and
-    /// `sweep_summary.csv`.
-    Runs(SweepSpec),
+    /// Run the points of a grid and/or Monte-Carlo sweep and write `sweep.csv`,
+    /// `sweep_summary.csv` and the manifest `sweep.json` (or their `_shardKofN` versions).
+    Runs {
+        /// What to run.
+        spec: SweepSpec,
+        /// The confidence of the summary's intervals.
+        confidence: f64,
+        /// (ε, δ) when the sample count was chosen by the Chernoff–Hoeffding bound.
+        certify: Option<(f64, f64)>,
+    },
+}
+
+impl SweepJob {
+    /// A Monte-Carlo job whose sample count is the Chernoff–Hoeffding bound's for (ε, δ):
+    /// `spec`'s Monte-Carlo sample count is replaced by it.
+    ///
+    /// # Errors
+    /// As [`chernoff_samples`]; [`Error::InvalidInput`] (`--certify`) for a spec without
+    /// Monte-Carlo sampling or with grid axes (the statement is about one distribution).
+    pub fn certified(
+        mut spec: SweepSpec,
+        epsilon: f64,
+        delta: f64,
+        confidence: f64,
+    ) -> Result<Self> {
+        let n = chernoff_samples(epsilon, delta)?;
+        let Some(mc) = &mut spec.monte_carlo else {
+            return Err(Error::input(
+                "--certify",
+                "needs Monte-Carlo sampling (--spread, --seed)",
+            ));
+        };
+        if !spec.axes.is_empty() {
+            return Err(Error::input(
+                "--certify",
+                "speaks of one distribution of samples: use it without --set",
+            ));
+        }
+        mc.samples = n;
+        Ok(SweepJob::Runs {
+            spec,
+            confidence,
+            certify: Some((epsilon, delta)),
+        })
+    }
 }
 
 /// What a job found, and the files it wrote.
@@ -50,6 +98,10 @@ pub struct SweepReport {
     pub controllers: usize,
     /// The per-controller summaries (a runs job).
     pub summaries: Vec<SweepSummary>,
+    /// The Monte-Carlo sample count, if sampling.
+    pub samples: Option<usize>,
+    /// (ε, δ) of a certified job.
+    pub certify: Option<(f64, f64)>,
     /// The files written.
     pub written: Vec<PathBuf>,
 }
@@ -70,21 +122,37 @@ impl SweepReport {
             );
         }
         for s in &self.summaries {
+            let (lo, hi) = s.interval;
             let _ = writeln!(
                 text,
-                "{:<15} holds in {}/{} runs ({:.1} %), fell in {}{}{}",
+                "{:<15} holds in {}/{} runs ({:.1} %, {:.0} % interval {:.1}–{:.1} %), fell in {}{}{}",
                 s.controller.name(),
                 s.held,
                 s.runs,
-                100.0 * s.held as f64 / s.runs.max(1) as f64,
+                100.0 * s.share_held,
+                100.0 * s.confidence,
+                100.0 * lo,
+                100.0 * hi,
                 s.fell,
-                s.worst.map_or(String::new(), |(p, v)| format!(
-                    "; worst ITAE sum {v:.4} at point {p}"
-                )),
+                s.worst.map_or(String::new(), |(p, v)| match self.samples {
+                    Some(n) => format!("; worst ITAE sum {v:.4} at point {p} (sample {})", p % n),
+                    None => format!("; worst ITAE sum {v:.4} at point {p}"),
+                }),
                 s.earliest_fall.map_or(String::new(), |(p, t)| format!(
                     "; earliest fall t = {t:.3} s at point {p}"
                 )),
             );
+            if let Some((eps, delta)) = self.certify {
+                let _ = writeln!(
+                    text,
+                    "{:<15} with confidence {:.4} (1 − δ), its probability of holding is within \
+                     ε = {eps} of {:.4} (Chernoff–Hoeffding, N = {} ≥ ln(2/δ)/(2ε²))",
+                    "",
+                    1.0 - delta,
+                    s.share_held,
+                    s.runs
+                );
+            }
         }
         if !self.written.is_empty() {
             let names: Vec<String> = self
@@ -92,15 +160,146 @@ impl SweepReport {
                 .iter()
                 .map(|p| p.display().to_string())
                 .collect();
-            let _ = writeln!(text, "wrote {}", names.join(" and "));
+            let _ = writeln!(text, "wrote {}", names.join(", "));
         }
         text
     }
 }
 
-/// Runs `job` on `base`, writing a runs job's CSV files under `out/<scenario name>/`
-/// (`sweep.csv`, or `sweep_shardKofN.csv` for a shard, and the matching summary). `progress`
-/// gets (done, total) as runs finish.
+/// The sweep spec as a manifest records it: two shards belong together when theirs are
+/// equal.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SpecRecord {
+    /// (key, values) of each grid axis.
+    pub axes: Vec<(String, Vec<f64>)>,
+    /// The Monte-Carlo sampling, if any: samples, spread (`uniform:W` / `normal:S`), seed and
+    /// the perturbed parameters.
+    pub monte_carlo: Option<(usize, String, u64, Vec<String>)>,
+    /// The controllers, in order.
+    pub controllers: Vec<String>,
+    /// The scenario keys each sample perturbs.
+    pub perturb_keys: Vec<String>,
+    /// The confidence of the summary's intervals.
+    pub confidence: f64,
+}
+
+/// Which points a shard ran: `first`, `first + stride`, … (`count` of them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct PointSet {
+    /// The first point.
+    pub first: usize,
+    /// The step between points (the shard count).
+    pub stride: usize,
+    /// How many.
+    pub count: usize,
+}
+
+/// What a shard (or a whole sweep) wrote: `sweep.json` or `sweep_shardKofN.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// The manifest's format (1).
+    pub format: u32,
+    /// The scenario's name.
+    pub scenario: String,
+    /// SHA-256 of the scenario's TOML text, hex.
+    pub scenario_sha256: String,
+    /// The sweep.
+    pub spec: SpecRecord,
+    /// K of K/N.
+    pub shard_index: usize,
+    /// N of K/N.
+    pub shard_count: usize,
+    /// The points of the whole sweep.
+    pub total_points: usize,
+    /// The points this shard ran.
+    pub points: PointSet,
+    /// The rows' file, beside the manifest.
+    pub rows: String,
+}
+
+/// SHA-256 of `text`, hex.
+#[must_use]
+pub fn sha256_hex(text: &str) -> String {
+    Sha256::digest(text.as_bytes())
+        .iter()
+        .fold(String::new(), |mut s, b| {
+            let _ = write!(s, "{b:02x}");
+            s
+        })
+}
+
+fn spread_text(s: Spread) -> String {
+    match s {
+        Spread::Uniform(w) => format!("uniform:{w}"),
+        Spread::Normal(w) => format!("normal:{w}"),
+    }
+}
+
+/// The manifest of `spec`'s shard of a sweep of `base` whose rows are in `rows`.
+#[must_use]
+pub fn manifest(base: &Scenario, spec: &SweepSpec, confidence: f64, rows: &str) -> Manifest {
+    let controllers = spec
+        .controllers
+        .clone()
+        .unwrap_or_else(|| base.controllers.clone());
+    let total = point_count(spec);
+    let first = spec.shard.index;
+    let count = (first..total).step_by(spec.shard.count).count();
+    Manifest {
+        format: 1,
+        scenario: base.name.clone(),
+        scenario_sha256: sha256_hex(&base.source),
+        spec: SpecRecord {
+            axes: spec
+                .axes
+                .iter()
+                .map(|a| (a.key.clone(), a.values.clone()))
+                .collect(),
+            monte_carlo: spec.monte_carlo.map(|m| {
+                (
+                    m.samples,
+                    spread_text(m.spread),
+                    m.seed,
+                    m.parameters.names().into_iter().map(String::from).collect(),
+                )
+            }),
+            controllers: controllers.iter().map(|k| k.name().to_string()).collect(),
+            perturb_keys: spec.perturb_keys.clone(),
+            confidence,
+        },
+        shard_index: spec.shard.index,
+        shard_count: spec.shard.count,
+        total_points: total,
+        points: PointSet {
+            first,
+            stride: spec.shard.count,
+            count,
+        },
+        rows: rows.to_string(),
+    }
+}
+
+/// The file names of a shard: (rows, summary, manifest).
+#[must_use]
+pub fn shard_files(index: usize, count: usize) -> (String, String, String) {
+    if count > 1 {
+        (
+            format!("sweep_shard{index}of{count}.csv"),
+            format!("sweep_summary_shard{index}of{count}.csv"),
+            format!("sweep_shard{index}of{count}.json"),
+        )
+    } else {
+        (
+            "sweep.csv".into(),
+            "sweep_summary.csv".into(),
+            "sweep.json".into(),
+        )
+    }
+}
+
+/// Runs `job` on `base`, writing a runs job's files under `out/<scenario name>/`: the rows
+/// (streamed as blocks of points finish), the per-controller summary with its intervals, and
+/// the manifest. `progress` gets (done, total) as runs finish.
 ///
 /// # Errors
 /// As [`find_limit_by`] and [`run_sweep_each`]; [`Error::Create`] / [`Error::Io`] /
@@ -114,7 +313,7 @@ pub fn run_job(
     match job {
         SweepJob::Limit {
             key,
-            range: (from, to),
+            range,
             tolerance,
             controllers,
             criterion,
@@ -124,7 +323,7 @@ pub fn run_job(
                 .unwrap_or_else(|| base.controllers.clone());
             let limits = kinds
                 .iter()
-                .map(|&k| find_limit_by(base, k, key, (*from, *to), *tolerance, 0, *criterion))
+                .map(|&k| find_limit_by(base, k, key, *range, *tolerance, 0, *criterion))
                 .collect::<Result<Vec<_>>>()?;
             Ok(SweepReport {
                 controllers: kinds.len(),
@@ -132,19 +331,21 @@ pub fn run_job(
                 ..SweepReport::default()
             })
         }
-        SweepJob::Runs(spec) => {
+        SweepJob::Runs {
+            spec,
+            confidence,
+            certify,
+        } => {
+            // The summary's confidence is checked before anything runs.
+            crate::study::sweep::confidence::clopper_pearson(1, 2, *confidence)?;
             let dir = out.join(&base.name);
             std::fs::create_dir_all(&dir).map_err(|source| Error::Create {
                 path: dir.clone(),
                 source,
             })?;
-            let name = if spec.shard.count > 1 {
-                format!("sweep_shard{}of{}.csv", spec.shard.index, spec.shard.count)
-            } else {
-                "sweep.csv".to_string()
-            };
-            let path = dir.join(&name);
-            // Rows stream to the file as blocks of points finish; the summary accumulates.
+            let (rows_name, summary_name, manifest_name) =
+                shard_files(spec.shard.index, spec.shard.count);
+            let path = dir.join(&rows_name);
             let mut file = RecordWriter::create(&path, &csv_header(spec))?;
             let mut acc = SummaryAcc::default();
             let runs = run_sweep_each(base, spec, progress, &mut |row| {
@@ -152,16 +353,22 @@ pub fn run_job(
                 file.write(csv_record(spec, &row))
             })?;
             file.finish()?;
-            let summaries = acc.finish();
-            let summary_path = dir.join(name.replace("sweep", "sweep_summary"));
-            write_summary_csv(&summary_path, &summaries)?;
+            let summaries = acc.finish(*confidence)?;
+            let samples = spec.monte_carlo.map(|m| m.samples);
+            let summary_path = dir.join(summary_name);
+            write_summary_csv(&summary_path, &summaries, samples)?;
+            let manifest_path = dir.join(manifest_name);
+            let m = manifest(base, spec, *confidence, &rows_name);
+            write_text(&manifest_path, &(serde_json::to_string_pretty(&m)? + "\n"))?;
             Ok(SweepReport {
                 limits: Vec::new(),
                 points: point_count(spec),
                 runs,
                 controllers: summaries.len(),
                 summaries,
-                written: vec![path, summary_path],
+                samples,
+                certify: *certify,
+                written: vec![path, summary_path, manifest_path],
             })
         }
     }

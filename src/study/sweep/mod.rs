@@ -14,23 +14,29 @@
 //! - [`runner`]: the parallel runs and the per-controller summary;
 //! - [`limit`]: the bisection for the edge of holding;
 //! - [`table`]: the CSV files;
-//! - [`job`]: a whole `twip sweep` request, run and written.
+//! - [`confidence`]: Clopper–Pearson intervals and the Chernoff–Hoeffding sample count;
+//! - [`job`]: a whole `twip sweep` request, run and written with its manifest;
+//! - [`mod@merge`]: shards put back together.
 
+pub mod confidence;
 pub mod job;
 pub mod limit;
+pub mod merge;
 pub mod runner;
 pub mod spec;
 pub mod table;
 
 pub use crate::study::scenario::overrides::with_overrides;
-pub use job::{SweepJob, SweepReport, run_job};
+pub use confidence::{chernoff_samples, clopper_pearson};
+pub use job::{Manifest, SweepJob, SweepReport, run_job};
 pub use limit::{
     DEFAULT_PROBES, Limit, LimitFinding, LimitStop, MAX_ROUNDS, find_limit, find_limit_by,
     find_limit_with,
 };
+pub use merge::merge;
 pub use runner::{
-    Criterion, MAX_RUNS, SummaryAcc, SweepRow, SweepSummary, checked_point_count, holds,
-    point_count, run_sweep, run_sweep_each, summarize,
+    Criterion, DEFAULT_CONFIDENCE, MAX_RUNS, RowFacts, SummaryAcc, SweepRow, SweepSummary,
+    checked_point_count, holds, point_count, run_sweep, run_sweep_each, summarize,
 };
 pub use spec::{Axis, MonteCarlo, Shard, Spread, SweepSpec};
-pub use table::{csv_header, csv_record, write_csv, write_summary_csv};
+pub use table::{SUMMARY_COLUMNS, csv_header, csv_record, write_csv, write_summary_csv};

@@ -8,7 +8,9 @@ use crate::plant::variation::PlantSchedule;
 use crate::sim::outcome::Outcome;
 use crate::sim::run::RunSummary;
 use crate::study::scenario::Scenario;
+use crate::study::scenario::overrides::number_at;
 use crate::study::scenario::with_overrides;
+use crate::study::sweep::confidence::clopper_pearson;
 use crate::study::sweep::spec::SweepSpec;
 
 /// One run of a sweep.
@@ -20,6 +22,8 @@ pub struct SweepRow {
     pub values: Vec<f64>,
     /// The Monte-Carlo sample index and its factors, if sampling.
     pub sample: Option<(usize, [f64; 11])>,
+    /// The factors of the perturbed keys (`SweepSpec::perturb_keys`), in order.
+    pub key_factors: Vec<f64>,
     /// The controller.
     pub controller: ControllerKind,
     /// The run's result.
@@ -208,6 +212,18 @@ pub fn run_sweep_each(
     let points = usize::try_from(points.unwrap_or(0))
         .map_err(|_| Error::input("sweep", "has more points than this machine can index"))?;
     let grid_len = points / samples;
+    if !spec.perturb_keys.is_empty() && spec.monte_carlo.is_none() {
+        return Err(Error::input(
+            "--perturb",
+            "key paths are perturbed by Monte-Carlo samples: add --monte-carlo N",
+        ));
+    }
+    // The nominal value of each perturbed key (an axis value where the key is also swept).
+    let key_values: Vec<f64> = spec
+        .perturb_keys
+        .iter()
+        .map(|k| number_at(&base.source, &base.origin, k))
+        .collect::<Result<_>>()?;
     // Validate the ends of the grid (and every controller on them) before running anything.
     for g in [0, grid_len.saturating_sub(1)] {
         let s = grid_scenario(base, spec, &grid_values(spec, g))?;
@@ -254,11 +270,31 @@ pub fn run_sweep_each(
             .map(|&(point, gi, kind)| {
                 let (_, values, scenario) = &grid[gi];
                 let sample = point % samples;
-                let (summary, sample) = match &spec.monte_carlo {
-                    None => (scenario.run(kind, &mut ())?, None),
+                let (summary, sample, key_factors) = match &spec.monte_carlo {
+                    None => (scenario.run(kind, &mut ())?, None, Vec::new()),
                     Some(mc) => {
                         let f = mc.factors(sample)?;
-                        let mut s = scenario.clone();
+                        let kf = mc.key_factors(sample, spec.perturb_keys.len())?;
+                        let mut s = if kf.is_empty() {
+                            scenario.clone()
+                        } else {
+                            let mut overrides: Vec<(String, f64)> = spec
+                                .axes
+                                .iter()
+                                .zip(values)
+                                .map(|(a, v)| (a.key.clone(), *v))
+                                .collect();
+                            for ((k, nominal), fk) in
+                                spec.perturb_keys.iter().zip(&key_values).zip(&kf)
+                            {
+                                let at = overrides
+                                    .iter()
+                                    .find(|(a, _)| a == k)
+                                    .map_or(*nominal, |(_, v)| *v);
+                                overrides.push((k.clone(), at * fk));
+                            }
+                            with_overrides(base, &overrides)?
+                        };
                         let mut v = *s.plant.variation();
                         for (vi, fi) in v.factors.iter_mut().zip(f) {
                             *vi *= fi;
@@ -268,6 +304,7 @@ pub fn run_sweep_each(
                         (
                             s.run_stream(kind, &mut (), sample as u64)?,
                             Some((sample, f)),
+                            kf,
                         )
                     }
                 };
@@ -277,6 +314,7 @@ pub fn run_sweep_each(
                     point,
                     values: values.clone(),
                     sample,
+                    key_factors,
                     controller: kind,
                     summary,
                 })
@@ -290,6 +328,45 @@ pub fn run_sweep_each(
     Ok(written)
 }
 
+/// What the summary needs of one row: enough to recompute it from `sweep.csv` alone (which
+/// is how shards are merged).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RowFacts {
+    /// The point's index in the whole sweep.
+    pub point: usize,
+    /// The controller.
+    pub controller: ControllerKind,
+    /// Completed with every output settled.
+    pub holds: bool,
+    /// Completed (not fallen, not diverged).
+    pub completed: bool,
+    /// ITAE summed over the outputs, in the order x1, x3, x5.
+    pub itae_sum: f64,
+    /// When the run fell or diverged \[s\].
+    pub fall_t: Option<f64>,
+}
+
+impl RowFacts {
+    /// The facts of a row.
+    #[must_use]
+    pub fn of(r: &SweepRow) -> Self {
+        RowFacts {
+            point: r.point,
+            controller: r.controller,
+            holds: r.holds(),
+            completed: r.summary.outcome.completed(),
+            itae_sum: r.summary.outputs.iter().map(|e| e.itae).sum(),
+            fall_t: match r.summary.outcome {
+                Outcome::Completed => None,
+                Outcome::Fell { t, .. } | Outcome::NonFinite { t, .. } => Some(t),
+            },
+        }
+    }
+}
+
+/// The default confidence of the intervals in a summary.
+pub const DEFAULT_CONFIDENCE: f64 = 0.95;
+
 /// The summary of one controller over a sweep.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SweepSummary {
@@ -299,6 +376,12 @@ pub struct SweepSummary {
     pub runs: usize,
     /// Runs that hold.
     pub held: usize,
+    /// held / runs.
+    pub share_held: f64,
+    /// The two-sided Clopper–Pearson interval of the probability of holding.
+    pub interval: (f64, f64),
+    /// Its confidence (0.95 by default).
+    pub confidence: f64,
     /// Runs that fell or diverged.
     pub fell: usize,
     /// The point with the largest ITAE summed over the outputs among completed runs, and that
@@ -308,24 +391,40 @@ pub struct SweepSummary {
     pub earliest_fall: Option<(usize, f64)>,
 }
 
+/// Running counts of one controller.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Counts {
+    controller: ControllerKind,
+    runs: usize,
+    held: usize,
+    fell: usize,
+    worst: Option<(usize, f64)>,
+    earliest_fall: Option<(usize, f64)>,
+}
+
 /// The per-controller summaries of a sweep, accumulated row by row (so a streamed sweep needs
 /// no rows in memory). Gives the same result as [`summarize`] on the rows in the same order.
 #[derive(Debug, Clone, Default)]
 pub struct SummaryAcc {
-    summaries: Vec<SweepSummary>,
+    counts: Vec<Counts>,
 }
 
 impl SummaryAcc {
     /// Takes one row.
     pub fn push(&mut self, r: &SweepRow) {
+        self.push_facts(&RowFacts::of(r));
+    }
+
+    /// Takes one row's facts.
+    pub fn push_facts(&mut self, r: &RowFacts) {
         let i = match self
-            .summaries
+            .counts
             .iter()
             .position(|s| s.controller == r.controller)
         {
             Some(i) => i,
             None => {
-                self.summaries.push(SweepSummary {
+                self.counts.push(Counts {
                     controller: r.controller,
                     runs: 0,
                     held: 0,
@@ -333,45 +432,62 @@ impl SummaryAcc {
                     worst: None,
                     earliest_fall: None,
                 });
-                self.summaries.len() - 1
+                self.counts.len() - 1
             }
         };
-        let s = &mut self.summaries[i];
+        let s = &mut self.counts[i];
         s.runs += 1;
-        if r.holds() {
+        if r.holds {
             s.held += 1;
         }
-        match r.summary.outcome {
-            Outcome::Completed => {
-                let itae: f64 = r.summary.outputs.iter().map(|e| e.itae).sum();
-                // The last of equal maxima, as `Iterator::max_by` keeps.
-                if s.worst.is_none_or(|(_, w)| itae.total_cmp(&w).is_ge()) {
-                    s.worst = Some((r.point, itae));
-                }
+        if r.completed {
+            // The last of equal maxima, as `Iterator::max_by` keeps.
+            if s.worst
+                .is_none_or(|(_, w)| r.itae_sum.total_cmp(&w).is_ge())
+            {
+                s.worst = Some((r.point, r.itae_sum));
             }
-            Outcome::Fell { t, .. } | Outcome::NonFinite { t, .. } => {
-                s.fell += 1;
-                // The first of equal minima, as `Iterator::min_by` keeps.
-                if s.earliest_fall.is_none_or(|(_, e)| t.total_cmp(&e).is_lt()) {
-                    s.earliest_fall = Some((r.point, t));
-                }
+        } else {
+            s.fell += 1;
+            let t = r.fall_t.unwrap_or(f64::INFINITY);
+            // The first of equal minima, as `Iterator::min_by` keeps.
+            if s.earliest_fall.is_none_or(|(_, e)| t.total_cmp(&e).is_lt()) {
+                s.earliest_fall = Some((r.point, t));
             }
         }
     }
 
-    /// The summaries, in the order the controllers first appeared.
-    #[must_use]
-    pub fn finish(self) -> Vec<SweepSummary> {
-        self.summaries
+    /// The summaries at confidence `confidence`, in the order the controllers first appeared.
+    ///
+    /// # Errors
+    /// As [`clopper_pearson`] (a confidence outside (0, 1)).
+    pub fn finish(self, confidence: f64) -> Result<Vec<SweepSummary>> {
+        self.counts
+            .into_iter()
+            .map(|c| {
+                Ok(SweepSummary {
+                    controller: c.controller,
+                    runs: c.runs,
+                    held: c.held,
+                    share_held: c.held as f64 / c.runs.max(1) as f64,
+                    interval: clopper_pearson(c.held, c.runs, confidence)?,
+                    confidence,
+                    fell: c.fell,
+                    worst: c.worst,
+                    earliest_fall: c.earliest_fall,
+                })
+            })
+            .collect()
     }
 }
 
-/// Summaries per controller, in the order the controllers first appear.
+/// Summaries per controller at [`DEFAULT_CONFIDENCE`], in the order the controllers first
+/// appear.
 #[must_use]
 pub fn summarize(rows: &[SweepRow]) -> Vec<SweepSummary> {
     let mut acc = SummaryAcc::default();
     for r in rows {
         acc.push(r);
     }
-    acc.finish()
+    acc.finish(DEFAULT_CONFIDENCE).unwrap_or_default()
 }

@@ -122,6 +122,44 @@ fn sample_seed(seed: u64, index: usize) -> u64 {
 }
 
 impl MonteCarlo {
+    /// The factors of sample `index` for `n` scenario keys (`--perturb` with key paths),
+    /// from a stream of their own (so the parameters' factors do not depend on them).
+    ///
+    /// # Errors
+    /// As [`MonteCarlo::factors`].
+    pub fn key_factors(&self, index: usize, n: usize) -> Result<Vec<f64>> {
+        if n == 0 {
+            return Ok(Vec::new());
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(sample_seed(
+            self.seed ^ 0x6b65_7973_5f73_616c, // "keys_sal": another stream of the same seed
+            index,
+        ));
+        let mut f = vec![1.0; n];
+        match self.spread {
+            Spread::Uniform(w) => {
+                let d = Uniform::new_inclusive(-1.0, 1.0)
+                    .map_err(|e| Error::Numerical(format!("uniform distribution: {e}")))?;
+                for fi in &mut f {
+                    *fi = 1.0 + w * d.sample(&mut rng);
+                }
+            }
+            Spread::Normal(s) => {
+                let d = Normal::new(0.0, 1.0)
+                    .map_err(|e| Error::Numerical(format!("normal distribution: {e}")))?;
+                for fi in &mut f {
+                    *fi = loop {
+                        let v = 1.0 + s * d.sample(&mut rng);
+                        if v >= 0.05 {
+                            break v;
+                        }
+                    };
+                }
+            }
+        }
+        Ok(f)
+    }
+
     /// The factors of sample `index` (1 for parameters not perturbed).
     ///
     /// # Errors
@@ -174,6 +212,90 @@ impl Shard {
         Shard { index: 0, count: 1 }
     }
 
+    /// The shard of an array job, from the batch system's environment (`get` reads a
+    /// variable), normalised to 0-based K of N:
+    ///
+    /// - Slurm: `SLURM_ARRAY_TASK_ID`, less `SLURM_ARRAY_TASK_MIN` (default 0) and divided by
+    ///   `SLURM_ARRAY_TASK_STEP` (default 1); N from `SLURM_ARRAY_TASK_COUNT`, or else from
+    ///   `SLURM_ARRAY_TASK_MAX`.
+    /// - Kubernetes Indexed Jobs: `JOB_COMPLETION_INDEX` (already 0-based); N from `count`
+    ///   (`--shard-count`) or `TWIP_SHARD_COUNT` (the Job's `completions`).
+    /// - AWS Batch array jobs: `AWS_BATCH_JOB_ARRAY_INDEX` and `AWS_BATCH_JOB_ARRAY_SIZE`.
+    ///
+    /// Returns the shard and the scheduler it was read from.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] (`--shard auto`) when none of the three is set, a variable is
+    /// not a number, N is missing, or K is not below N.
+    pub fn from_env(
+        get: &dyn Fn(&str) -> Option<String>,
+        count: Option<usize>,
+    ) -> Result<(Self, &'static str)> {
+        let bad = |why: String| Error::input("--shard auto", why);
+        let num = |name: &str| -> Result<Option<usize>> {
+            match get(name) {
+                None => Ok(None),
+                Some(v) => v.trim().parse().map(Some).map_err(|_| {
+                    Error::input(
+                        "--shard auto",
+                        format!("{name} = {v:?} is not a whole number"),
+                    )
+                }),
+            }
+        };
+        let (index, count, source) = if let Some(id) = num("SLURM_ARRAY_TASK_ID")? {
+            let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
+            let step = num("SLURM_ARRAY_TASK_STEP")?.unwrap_or(1).max(1);
+            let n = match (num("SLURM_ARRAY_TASK_COUNT")?, num("SLURM_ARRAY_TASK_MAX")?) {
+                (Some(n), _) => n,
+                (None, Some(max)) if max >= min => (max - min) / step + 1,
+                _ => {
+                    return Err(bad(
+                        "SLURM_ARRAY_TASK_ID is set but neither SLURM_ARRAY_TASK_COUNT nor \
+                         SLURM_ARRAY_TASK_MAX is"
+                            .into(),
+                    ));
+                }
+            };
+            if id < min || (id - min) % step != 0 {
+                return Err(bad(format!(
+                    "SLURM_ARRAY_TASK_ID = {id} is not on the array MIN = {min}, STEP = {step}"
+                )));
+            }
+            ((id - min) / step, n, "Slurm")
+        } else if let Some(i) = num("JOB_COMPLETION_INDEX")? {
+            let n = match count {
+                Some(n) => n,
+                None => num("TWIP_SHARD_COUNT")?.ok_or_else(|| {
+                    bad(
+                        "JOB_COMPLETION_INDEX is set: give the number of completions with \
+                         --shard-count N or TWIP_SHARD_COUNT"
+                            .into(),
+                    )
+                })?,
+            };
+            (i, n, "Kubernetes")
+        } else if let Some(i) = num("AWS_BATCH_JOB_ARRAY_INDEX")? {
+            let n = num("AWS_BATCH_JOB_ARRAY_SIZE")?.ok_or_else(|| {
+                bad("AWS_BATCH_JOB_ARRAY_INDEX is set but AWS_BATCH_JOB_ARRAY_SIZE is not".into())
+            })?;
+            (i, n, "AWS Batch")
+        } else {
+            return Err(bad(
+                "no array-job index in the environment: set SLURM_ARRAY_TASK_ID (Slurm), \
+                 JOB_COMPLETION_INDEX (Kubernetes) or AWS_BATCH_JOB_ARRAY_INDEX (AWS Batch), \
+                 or give --shard K/N"
+                    .into(),
+            ));
+        };
+        if count == 0 || index >= count {
+            return Err(bad(format!(
+                "{source} gives shard {index} of {count}: it must be below the count"
+            )));
+        }
+        Ok((Shard { index, count }, source))
+    }
+
     /// Parses `K/N`.
     ///
     /// # Errors
@@ -201,4 +323,7 @@ pub struct SweepSpec {
     pub shard: Shard,
     /// The controllers to run; `None` for the scenario's own list.
     pub controllers: Option<Vec<ControllerKind>>,
+    /// Scenario keys (paths) that each Monte-Carlo sample multiplies by a factor of its own
+    /// (`--perturb` with key paths, e.g. `sensor.noise[1]`); empty for none.
+    pub perturb_keys: Vec<String>,
 }

@@ -6,7 +6,7 @@ use std::path::Path;
 use crate::error::Result;
 use crate::io::csv::write_records;
 use crate::plant::params::PARAM_NAMES;
-use crate::study::sweep::runner::{SweepRow, SweepSummary};
+use crate::study::sweep::runner::{RowFacts, SweepRow, SweepSummary};
 use crate::study::sweep::spec::SweepSpec;
 
 /// The header of the sweep CSV for a spec.
@@ -23,12 +23,14 @@ pub fn csv_header(spec: &SweepSpec) -> Vec<String> {
                 .filter(|(_, on)| *on)
                 .map(|(n, _)| format!("factor_{n}")),
         );
+        h.extend(spec.perturb_keys.iter().map(|k| format!("factor_{k}")));
     }
     for c in [
         "controller",
         "outcome",
         "holds",
         "t_end",
+        "fall_t",
         "itse_x1",
         "itse_x3",
         "itse_x5",
@@ -59,6 +61,7 @@ pub fn csv_record(spec: &SweepSpec, row: &SweepRow) -> Vec<String> {
                 .filter(|(_, on)| *on)
                 .map(|(v, _)| v.to_string()),
         );
+        r.extend(row.key_factors.iter().map(|v| v.to_string()));
     }
     let s = &row.summary;
     let settle = s
@@ -70,6 +73,11 @@ pub fn csv_record(spec: &SweepSpec, row: &SweepRow) -> Vec<String> {
     r.push(s.outcome.to_string());
     r.push(row.holds().to_string());
     r.push(s.t_last.to_string());
+    r.push(
+        RowFacts::of(row)
+            .fall_t
+            .map_or(String::new(), |t| t.to_string()),
+    );
     r.extend(s.outputs.iter().map(|e| e.itse.to_string()));
     r.extend(s.outputs.iter().map(|e| e.itae.to_string()));
     r.push(settle.map_or(String::new(), |t| t.to_string()));
@@ -92,35 +100,49 @@ pub fn write_csv(path: &Path, spec: &SweepSpec, rows: &[SweepRow]) -> Result<()>
     )
 }
 
-/// Writes the per-controller summaries to `path` as CSV: `controller, runs, held, share_held,
-/// fell, worst_point, worst_itae_sum, earliest_fall_point, earliest_fall_t`.
+/// The header of `sweep_summary.csv`.
+pub const SUMMARY_COLUMNS: [&str; 13] = [
+    "controller",
+    "runs",
+    "held",
+    "share_held",
+    "ci_low",
+    "ci_high",
+    "confidence",
+    "fell",
+    "worst_point",
+    "worst_sample",
+    "worst_itae_sum",
+    "earliest_fall_point",
+    "earliest_fall_t",
+];
+
+/// Writes the per-controller summaries to `path` as CSV ([`SUMMARY_COLUMNS`]); `samples` is
+/// the Monte-Carlo sample count, which turns a point into its sample index (`worst_sample`).
 ///
 /// # Errors
 /// [`crate::Error::Io`] / [`crate::Error::Csv`].
-pub fn write_summary_csv(path: &Path, summaries: &[SweepSummary]) -> Result<()> {
-    let header: Vec<String> = [
-        "controller",
-        "runs",
-        "held",
-        "share_held",
-        "fell",
-        "worst_point",
-        "worst_itae_sum",
-        "earliest_fall_point",
-        "earliest_fall_t",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
+pub fn write_summary_csv(
+    path: &Path,
+    summaries: &[SweepSummary],
+    samples: Option<usize>,
+) -> Result<()> {
+    let header: Vec<String> = SUMMARY_COLUMNS.iter().map(|s| s.to_string()).collect();
     let opt = |v: Option<String>| v.unwrap_or_default();
     let records = summaries.iter().map(|s| {
         vec![
             s.controller.name().to_string(),
             s.runs.to_string(),
             s.held.to_string(),
-            (s.held as f64 / s.runs.max(1) as f64).to_string(),
+            s.share_held.to_string(),
+            s.interval.0.to_string(),
+            s.interval.1.to_string(),
+            s.confidence.to_string(),
             s.fell.to_string(),
             opt(s.worst.map(|(p, _)| p.to_string())),
+            opt(s
+                .worst
+                .and_then(|(p, _)| samples.map(|n| (p % n).to_string()))),
             opt(s.worst.map(|(_, v)| v.to_string())),
             opt(s.earliest_fall.map(|(p, _)| p.to_string())),
             opt(s.earliest_fall.map(|(_, t)| t.to_string())),
