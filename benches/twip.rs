@@ -67,6 +67,20 @@ fn model(c: &mut Criterion) {
         );
     }
     g.finish();
+    // No slowdown at rest: the cost per step must not grow with the horizon once the state has
+    // decayed (subnormal numbers would make the second 400 s some 25 times dearer).
+    let mut g = c.benchmark_group("at rest");
+    g.sample_size(10);
+    let reg = Scenario::from_toml(twip::paper::EMBEDDED_DECOUPLED[0].1, Path::new("r.toml"))
+        .expect("config");
+    let cl = reg.closed_loop(ControllerKind::Ismc).expect("loop");
+    for t_end in [400.0, 800.0] {
+        let config = twip::sim::SimConfig::new(1e-3, t_end, reg.sim.x0).expect("valid");
+        g.bench_function(format!("regulation, {t_end} s, ismc"), |b| {
+            b.iter(|| simulate(&cl, &config, &mut ()).expect("runs"))
+        });
+    }
+    g.finish();
 }
 
 fn paper(c: &mut Criterion) {

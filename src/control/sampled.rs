@@ -180,6 +180,13 @@ impl SampledController {
             y[0], y[1], y[2], u_obs[0], u_obs[1], u_c[0], u_c[1],
         ]);
         self.state = self.phi * self.state + self.gamma * w;
+        // States too small to matter are flushed to zero, so a controller at rest stays fast
+        // (no subnormal arithmetic; see the simulator's FLUSH_BELOW).
+        self.state.apply(|v| {
+            if v.abs() < 1e-100 {
+                *v = 0.0;
+            }
+        });
         Tick {
             u,
             u_unclipped: out.u,

@@ -280,6 +280,13 @@ pub fn simulate_sampled<R: Recorder + ?Sized>(
         let mut f =
             |tau: f64, x: &State| sl.plant.deriv(tau, x, &(torque + sl.disturbance.at(tau)));
         x = rk4_step(&mut f, t, &x, dt);
+        // States too small to matter are flushed to zero, so a loop at rest stays fast (see
+        // `kernel::FLUSH_BELOW`).
+        x.apply(|v| {
+            if v.abs() < 1e-100 {
+                *v = 0.0;
+            }
+        });
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
             outcome = Outcome::NonFinite {
                 t: (j + 1) as f64 * dt,

@@ -99,3 +99,36 @@ fn run_reports_time_steps_and_state() {
     assert!(Run::new(&cl, 0.0, &s.sim.x0).is_err());
     assert!(Run::new(&cl, -1e-3, &s.sim.x0).is_err());
 }
+
+#[test]
+fn a_loop_at_rest_is_flushed_to_exact_zero_and_nothing_above_the_threshold_moves() {
+    // After 800 s of regulation every state has decayed below 1e-100 and is exactly zero (so
+    // no subnormal arithmetic slows the run); before that nothing is touched: the flushed and
+    // the plain equations agree to rounding while the states are above the threshold.
+    let text = twip::paper::EMBEDDED_DECOUPLED[0].1;
+    let s = Scenario::from_toml(text, Path::new("r.toml")).expect("valid");
+    let cl = s.closed_loop(ControllerKind::Ismc).expect("loop");
+    let mut run = twip::sim::Run::new(&cl, 1e-3, &s.sim.x0).expect("run");
+    let mut smallest_before = f64::INFINITY;
+    let mut first_zero = None;
+    for k in 0..800_000 {
+        let sample = run.step();
+        let m = sample.x.amax();
+        if m > 0.0 {
+            smallest_before = smallest_before.min(m);
+        } else if first_zero.is_none() {
+            first_zero = Some(k);
+        }
+    }
+    let end = run.state();
+    println!(
+        "smallest nonzero |x| {smallest_before:.2e}; x exactly zero from step {first_zero:?}; final loop state max {:.1e}",
+        end.amax()
+    );
+    assert!(end.iter().all(|v| *v == 0.0), "{end}");
+    assert!(
+        smallest_before >= 1e-100 / 10.0,
+        "a state below the threshold survived: {smallest_before}"
+    );
+    assert!(first_zero.is_some_and(|k| k > 100_000), "{first_zero:?}");
+}
