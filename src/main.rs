@@ -442,6 +442,7 @@ impl SweepCmd {
             shard,
             controllers,
             perturb_keys: keys,
+            custom: Vec::new(),
         };
         match &self.certify {
             Some(text) => {

@@ -50,9 +50,8 @@ impl Switching {
     }
 }
 
-/// Which control law runs in the loop.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+/// Which control law runs in the loop. In scenario files and CSV by [`ControllerKind::name`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum ControllerKind {
     /// The full ISMC law, Eq. (52).
     Ismc,
@@ -62,15 +61,58 @@ pub enum ControllerKind {
     /// u = −K_lqr·x̂ with K_lqr the optimal gain for the scenario's Q and R
     /// ([`crate::lti::lqr::lqr`]): a true LQR, with the same observer.
     Lqr,
+    /// The conventional sliding mode controller: u = u_c − (S·B)⁻¹·(μ·φ(σ) + k·σ) on the
+    /// linear surface σ = S·x̂, S = Bᵀ·P with P the Lyapunov matrix of A − B·K, without the
+    /// ISMC's integral term, so σ(0) = S·x̂(0) ≠ 0 and there is a reaching phase (Utkin,
+    /// *Sliding Modes in Control and Optimization*, 1992). A discrete-time law
+    /// ([`crate::control::sampled`]).
+    Smc,
+    /// The super-twisting (second-order) SMC on the ISMC's sliding variable s: continuous
+    /// control v = k1·|s|^½·sign(s) + w, ẇ = k2·sign(s) (Levant, Int. J. Control 58, 1993;
+    /// gains as Moreno and Osorio, CDC 2008). A discrete-time law.
+    SuperTwisting,
+    /// The ISMC with back-calculation anti-windup for the torque limit: the integral is fed
+    /// the nominal torque corrected by what the limit took off, u_c + (u_sent − u), so that it
+    /// tracks the torque the wheels get (Åström and Rundqwist, ACC 1989, for the PI case).
+    /// Without a limit it is the ISMC. A discrete-time law.
+    IsmcAntiwindup,
+    /// A user's [`crate::control::Controller`], by the name it was given (from Rust code only:
+    /// not in scenario files).
+    Custom(&'static str),
 }
 
 impl ControllerKind {
     /// Every built-in law.
-    pub const ALL: [ControllerKind; 3] = [
+    pub const ALL: [ControllerKind; 6] = [
         ControllerKind::Ismc,
+        ControllerKind::Smc,
+        ControllerKind::SuperTwisting,
+        ControllerKind::IsmcAntiwindup,
         ControllerKind::StateFeedback,
         ControllerKind::Lqr,
     ];
+
+    /// Whether the law exists only in discrete time (run by the sampled loop, at every step
+    /// when the scenario has no `[sampling]`).
+    #[must_use]
+    pub fn is_discrete_only(self) -> bool {
+        matches!(
+            self,
+            ControllerKind::Smc
+                | ControllerKind::SuperTwisting
+                | ControllerKind::IsmcAntiwindup
+                | ControllerKind::Custom(_)
+        )
+    }
+
+    /// Whether the law has a sliding variable (and so a reaching time).
+    #[must_use]
+    pub fn is_sliding(self) -> bool {
+        !matches!(
+            self,
+            ControllerKind::StateFeedback | ControllerKind::Lqr | ControllerKind::Custom(_)
+        )
+    }
 
     /// The law called `name` in scenario files.
     ///
@@ -99,6 +141,10 @@ impl ControllerKind {
             ControllerKind::Ismc => "ismc",
             ControllerKind::StateFeedback => "state_feedback",
             ControllerKind::Lqr => "lqr",
+            ControllerKind::Smc => "smc",
+            ControllerKind::SuperTwisting => "super_twisting",
+            ControllerKind::IsmcAntiwindup => "ismc_antiwindup",
+            ControllerKind::Custom(name) => name,
         }
     }
 
@@ -109,7 +155,31 @@ impl ControllerKind {
             ControllerKind::Ismc => "ISMC",
             ControllerKind::StateFeedback => "LQR",
             ControllerKind::Lqr => "optimal LQR",
+            ControllerKind::Smc => "SMC",
+            ControllerKind::SuperTwisting => "super-twisting",
+            ControllerKind::IsmcAntiwindup => "ISMC + anti-windup",
+            ControllerKind::Custom(name) => name,
         }
+    }
+}
+
+impl Serialize for ControllerKind {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+impl<'de> Deserialize<'de> for ControllerKind {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        ControllerKind::from_name(&name).map_err(|_| {
+            serde::de::Error::custom(format!(
+                "unknown controller `{name}`, expected one of {}",
+                ControllerKind::ALL
+                    .map(|k| format!("`{}`", k.name()))
+                    .join(", ")
+            ))
+        })
     }
 }
 
@@ -124,6 +194,10 @@ pub struct IsmcTuning {
     pub delta: f64,
     /// The switching function φ.
     pub switching: Switching,
+    /// k1 of the super-twisting law (the |s|^½ gain).
+    pub st_k1: f64,
+    /// k2 of the super-twisting law (the integral gain).
+    pub st_k2: f64,
 }
 
 impl Default for IsmcTuning {
@@ -133,6 +207,11 @@ impl Default for IsmcTuning {
             k: 3.0,
             delta: 0.1,
             switching: Switching::BoundaryLayer,
+            // k1 = 1.5·√L, k2 = 1.1·L for a perturbation of the s-dynamics whose rate is at
+            // most L = 4 (the paper's 0.3 N·m disturbances give 0.3; the rest is margin for
+            // the observer's error and the nonlinear plant).
+            st_k1: 3.0,
+            st_k2: 4.4,
         }
     }
 }
@@ -147,6 +226,8 @@ impl IsmcTuning {
             ("mu", self.mu, self.mu > 0.0, "> 0"),
             ("k", self.k, self.k >= 0.0, ">= 0"),
             ("delta", self.delta, self.delta > 0.0, "> 0"),
+            ("st_k1", self.st_k1, self.st_k1 > 0.0, "> 0"),
+            ("st_k2", self.st_k2, self.st_k2 > 0.0, "> 0"),
         ];
         for (name, v, ok, rule) in checks {
             if !v.is_finite() || !ok {
@@ -299,8 +380,10 @@ impl Ismc {
     #[must_use]
     pub fn control_from(&self, uc: &Vector2<f64>, s: &Vector2<f64>) -> Input {
         match self.kind {
-            ControllerKind::StateFeedback | ControllerKind::Lqr => *uc,
-            ControllerKind::Ismc => {
+            ControllerKind::StateFeedback | ControllerKind::Lqr | ControllerKind::Custom(_) => *uc,
+            // Super-twisting's switching part has a state; the sampled controller adds it.
+            ControllerKind::SuperTwisting => *uc,
+            ControllerKind::Ismc | ControllerKind::Smc | ControllerKind::IsmcAntiwindup => {
                 let t = &self.tuning;
                 let phi = s.map(|si| t.switching.apply(si, t.delta));
                 uc - self.gb_inv * (phi * t.mu + s * t.k)

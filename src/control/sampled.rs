@@ -25,7 +25,7 @@
 use nalgebra::{SMatrix, SVector, Vector2};
 use serde::{Deserialize, Serialize};
 
-use crate::control::ismc::Ismc;
+use crate::control::ismc::{ControllerKind, Ismc};
 use crate::control::observer::TwipObserver;
 use crate::error::{Error, Result};
 use crate::plant::model::{Input, Output, State};
@@ -69,6 +69,46 @@ pub struct SampledController {
     torque_limit: Option<f64>,
     state: ControllerState,
     period: f64,
+    /// The super-twisting law's integral state w.
+    twist: Vector2<f64>,
+    /// The conventional SMC's surface S = Bᵀ·P and (S·B)⁻¹ (zero for the other laws).
+    surface: (SMatrix<f64, 2, 6>, SMatrix<f64, 2, 2>),
+    /// The sliding variable of the latest tick.
+    last_s: Vector2<f64>,
+}
+
+/// The conventional SMC's sliding surface S = Bᵀ·P, with P the solution of
+/// (A − B·K)ᵀ·P + P·(A − B·K) = −I, and (S·B)⁻¹. With it V = xᵀ·P·x decreases along the
+/// nominal loop whatever the switching does, since σᵀ·(S·B)⁻¹·σ ≥ 0 (S·B = Bᵀ·P·B is
+/// positive definite): a standard Lyapunov-based surface (Utkin, Guldner and Shi, *Sliding
+/// Mode Control in Electro-Mechanical Systems*, 2009, ch. 3).
+fn smc_surface(
+    law: &Ismc,
+    a: &SMatrix<f64, 6, 6>,
+    b: &SMatrix<f64, 6, 2>,
+) -> Result<(SMatrix<f64, 2, 6>, SMatrix<f64, 2, 2>)> {
+    let acl = a - b * law.k_gain();
+    let ak = nalgebra::DMatrix::from_column_slice(6, 6, acl.as_slice());
+    let p = crate::lti::lyapunov(&ak, &nalgebra::DMatrix::identity(6, 6))
+        .ok_or_else(|| Error::Numerical("the SMC's Lyapunov equation is singular".into()))?;
+    let p = SMatrix::<f64, 6, 6>::from_column_slice(p.as_slice());
+    let s = b.transpose() * p;
+    let sb_inv = (s * b)
+        .try_inverse()
+        .ok_or_else(|| Error::Numerical("S·B of the SMC is singular".into()))?;
+    Ok((s, sb_inv))
+}
+
+/// sign(v) with sign(0) = 0.
+#[inline]
+fn sign(v: f64) -> f64 {
+    if v > 0.0 {
+        1.0
+    } else if v < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
 }
 
 /// Ac and Bc of the module docs.
@@ -128,6 +168,7 @@ impl SampledController {
     pub fn new(
         law: Ismc,
         observer: TwipObserver,
+        (a, b): (&SMatrix<f64, 6, 6>, &SMatrix<f64, 6, 2>),
         period: f64,
         method: Discretization,
         torque_limit: Option<f64>,
@@ -141,7 +182,13 @@ impl SampledController {
             return Err(Error::input("torque_limit", format!("{l:?} must be > 0")));
         }
         let (phi, gamma) = discretize(&law, &observer, period, method)?;
+        let surface = if law.kind() == ControllerKind::Smc {
+            smc_surface(&law, a, b)?
+        } else {
+            (SMatrix::zeros(), SMatrix::zeros())
+        };
         Ok(SampledController {
+            surface,
             law,
             observer,
             phi,
@@ -149,6 +196,8 @@ impl SampledController {
             torque_limit,
             state: ControllerState::zeros(),
             period,
+            twist: Vector2::zeros(),
+            last_s: Vector2::zeros(),
         })
     }
 
@@ -161,21 +210,25 @@ impl SampledController {
         self.state.fixed_rows_mut::<2>(3).copy_from(&z0);
     }
 
-    /// One tick: the command for reading `y`, and the states advanced to the next tick.
-    /// `seen_disturbance` is what the observer adds to the sent command as the torque it is
-    /// fed (the disturbance at the tick when it sees the applied torque; zero otherwise).
+    /// The estimate x̂ = (F + F1·L1)·y + F1·q̂ for reading `y` at this tick (Eq. 65).
     #[inline]
-    pub fn tick(&mut self, y: &Output, seen_disturbance: &Input) -> Tick {
+    #[must_use]
+    pub fn estimate(&self, y: &Output) -> State {
         let q = Output::from(self.state.fixed_rows::<3>(0));
-        let z = Vector2::from(self.state.fixed_rows::<2>(3));
-        let xhat = self.observer.estimate(&q, y);
-        let out = self.law.control(&xhat, &z);
-        let u_c = -(self.law.k_gain() * xhat);
-        let u = match self.torque_limit {
-            Some(l) => out.u.map(|v| v.clamp(-l, l)),
-            None => out.u,
-        };
-        let u_obs = u + seen_disturbance;
+        self.observer.estimate(&q, y)
+    }
+
+    /// The nominal torque u_c = −K·x̂ of the law for estimate `xhat` (Eq. 45).
+    #[inline]
+    #[must_use]
+    pub fn nominal(&self, xhat: &State) -> Input {
+        -(self.law.k_gain() * xhat)
+    }
+
+    /// Advances the states to the next tick for reading `y`, the torque the observer is fed
+    /// `u_obs` and the nominal torque the integral is fed `u_c`.
+    #[inline]
+    pub fn advance(&mut self, y: &Output, u_obs: &Input, u_c: &Input) {
         let w = SVector::<f64, 7>::from_column_slice(&[
             y[0], y[1], y[2], u_obs[0], u_obs[1], u_c[0], u_c[1],
         ]);
@@ -187,13 +240,68 @@ impl SampledController {
                 *v = 0.0;
             }
         });
+    }
+
+    /// One tick: the command for reading `y`, and the states advanced to the next tick.
+    /// `seen_disturbance` is what the observer adds to the sent command as the torque it is
+    /// fed (the disturbance at the tick when it sees the applied torque; zero otherwise).
+    #[inline]
+    pub fn tick(&mut self, y: &Output, seen_disturbance: &Input) -> Tick {
+        let z = Vector2::from(self.state.fixed_rows::<2>(3));
+        let xhat = self.estimate(y);
+        let kind = self.law.kind();
+        let (u_unclipped, s) = match kind {
+            ControllerKind::Smc => {
+                // No integral: σ = S·x̂ on the Lyapunov surface S = Bᵀ·P, reached from σ(0).
+                let (surf, sb_inv) = &self.surface;
+                let s = surf * xhat;
+                let u_c = -(self.law.k_gain() * xhat);
+                let t = self.law.tuning();
+                let phi = s.map(|si| t.switching.apply(si, t.delta));
+                (u_c - sb_inv * (phi * t.mu + s * t.k), s)
+            }
+            ControllerKind::SuperTwisting => {
+                let s = self.law.g() * xhat + z;
+                let u_c = -(self.law.k_gain() * xhat);
+                let t = self.law.tuning();
+                let v = s.map(|si| t.st_k1 * si.abs().sqrt() * sign(si)) + self.twist;
+                (u_c - self.law.gb_inv() * v, s)
+            }
+            _ => {
+                let out = self.law.control(&xhat, &z);
+                (out.u, out.s)
+            }
+        };
+        let u_c = -(self.law.k_gain() * xhat);
+        let u = match self.torque_limit {
+            Some(l) => u_unclipped.map(|v| v.clamp(-l, l)),
+            None => u_unclipped,
+        };
+        // Back-calculation: the integral is told what the limit took off.
+        let u_c_integral = if kind == ControllerKind::IsmcAntiwindup {
+            u_c + (u - u_unclipped)
+        } else {
+            u_c
+        };
+        self.advance(y, &(u + seen_disturbance), &u_c_integral);
+        if kind == ControllerKind::SuperTwisting {
+            let k2 = self.law.tuning().st_k2;
+            self.twist += s.map(|si| self.period * k2 * sign(si));
+        }
+        self.last_s = s;
         Tick {
             u,
-            u_unclipped: out.u,
+            u_unclipped,
             u_c,
-            s: out.s,
+            s,
             xhat,
         }
+    }
+
+    /// The sliding variable of the latest tick.
+    #[must_use]
+    pub fn last_sliding(&self) -> Vector2<f64> {
+        self.last_s
     }
 
     /// The states (q̂, z) for the next tick.

@@ -71,8 +71,11 @@ fn residual(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>, p: &DMatrix<f6
     res.norm() / (2.0 * atp.norm() + pgp.norm() + q.norm()).max(f64::MIN_POSITIVE)
 }
 
-/// Solves A_kᵀ·X + X·A_k = −C by the Kronecker form (I ⊗ A_kᵀ + A_kᵀ ⊗ I)·vec X = −vec C.
-fn lyapunov(ak: &DMatrix<f64>, c: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+/// Solves the Lyapunov equation A_kᵀ·X + X·A_k = −C by the Kronecker form
+/// (I ⊗ A_kᵀ + A_kᵀ ⊗ I)·vec X = −vec C (for the small systems of this crate); the result is
+/// symmetrised. `None` when the operator is singular (A_k has eigenvalues λ_i + λ_j = 0).
+#[must_use]
+pub fn lyapunov(ak: &DMatrix<f64>, c: &DMatrix<f64>) -> Option<DMatrix<f64>> {
     let n = ak.nrows();
     let eye = DMatrix::<f64>::identity(n, n);
     let akt = ak.transpose();

@@ -11,5 +11,5 @@ pub use analysis::{
     RANK_RTOL, controllability_matrix, controllability_rank, controllable_dimension, eigenvalues,
     observability_rank, rank, sort_poles,
 };
-pub use lqr::{Lqr, lqr};
+pub use lqr::{Lqr, lqr, lyapunov};
 pub use place::{PlaceMethod, PlaceOptions, Placement, place, place_with};

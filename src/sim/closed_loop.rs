@@ -108,7 +108,9 @@ impl ClosedLoop {
     /// on `plant`, with a disturbance and an observer input.
     ///
     /// # Errors
-    /// As [`Design::controller`]: an `lqr` controller needs LQR weights in the design.
+    /// As [`Design::controller`]: an `lqr` controller needs LQR weights in the design;
+    /// [`crate::Error::InvalidInput`] for a law that exists only in discrete time
+    /// ([`ControllerKind::is_discrete_only`]: it runs in the sampled loop).
     pub fn from_design(
         design: &Design,
         kind: ControllerKind,
@@ -116,6 +118,15 @@ impl ClosedLoop {
         disturbance: Disturbance,
         observer_input: ObserverInput,
     ) -> Result<Self> {
+        if kind.is_discrete_only() {
+            return Err(crate::error::Error::input(
+                "controller",
+                format!(
+                    "`{}` is a discrete-time law: it runs in the sampled loop (sim::sampled)",
+                    kind.name()
+                ),
+            ));
+        }
         Ok(ClosedLoop::new(
             plant,
             design.observer,

@@ -230,6 +230,36 @@ pub struct RunSummary {
     pub control: ControlIndices,
     /// The time of the last sample \[s\].
     pub t_last: f64,
+    /// The reaching time: the first time the sliding variable has fallen to
+    /// [`REACHING_FRACTION`] of its initial size, ‖s(t)‖∞ ≤ 0.1·‖s(0)‖∞ \[s\] (0 when
+    /// s(0) = 0, as the ISMC's integral makes it); `None` when it never does.
+    pub reaching_time: Option<f64>,
+}
+
+/// The fraction of ‖s(0)‖∞ that ends the reaching phase.
+pub const REACHING_FRACTION: f64 = 0.1;
+
+/// Finds the reaching time from the samples of s.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Reaching {
+    band: Option<f64>,
+    at: Option<f64>,
+}
+
+impl Reaching {
+    /// Takes s at time t.
+    #[inline]
+    pub(crate) fn push(&mut self, t: f64, s: &nalgebra::Vector2<f64>) {
+        let band = *self.band.get_or_insert(REACHING_FRACTION * s.amax());
+        if self.at.is_none() && s.amax() <= band {
+            self.at = Some(t);
+        }
+    }
+
+    /// The reaching time, if s reached the band.
+    pub(crate) fn finish(self) -> Option<f64> {
+        self.at
+    }
 }
 
 /// Runs the closed loop from `config.x0`, handing every sample to `recorder`.
@@ -248,10 +278,12 @@ pub fn simulate<R: Recorder + ?Sized>(
     let mut estimation = IndexAccumulator::<3>::new();
     let mut outcome = Outcome::Completed;
     let mut t_last = 0.0;
+    let mut reaching = Reaching::default();
     for k in 0..=config.steps {
         let sample = run.step();
         let t = sample.t;
         recorder.record(&sample)?;
+        reaching.push(t, &sample.s);
         let y = measure(&sample.x);
         outputs.push(t, &[-y[0], -y[1], -y[2]], &[sample.u[0], sample.u[1]]);
         let err = sample.x - sample.xhat;
@@ -283,5 +315,6 @@ pub fn simulate<R: Recorder + ?Sized>(
         estimation,
         control,
         t_last,
+        reaching_time: reaching.finish(),
     })
 }

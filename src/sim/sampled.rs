@@ -12,8 +12,10 @@
 
 use std::f64::consts::FRAC_PI_2;
 
+use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
+use crate::control::controller::{Controller, Reading};
 use crate::control::design::Design;
 use crate::control::ismc::ControllerKind;
 use crate::control::sampled::{Discretization, SampledController};
@@ -27,7 +29,7 @@ use crate::sim::closed_loop::{ObserverInput, Sample, measure};
 use crate::sim::indices::IndexAccumulator;
 use crate::sim::outcome::Outcome;
 use crate::sim::rk4::rk4_step;
-use crate::sim::run::{Recorder, RunSummary, SimConfig};
+use crate::sim::run::{Reaching, Recorder, RunSummary, SimConfig};
 
 /// When the controller runs and how its states advance.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -141,6 +143,7 @@ impl SampledLoop {
         let controller = SampledController::new(
             design.controller(kind)?,
             design.observer,
+            (&design.linear.a, &design.linear.b),
             period_steps as f64 * dt,
             hardware.sampling.discretization,
             hardware.actuator.torque_limit,
@@ -201,16 +204,34 @@ impl InFlight {
     }
 }
 
-/// Runs the sampled loop from `config.x0`, handing every step's sample to `recorder`; the
-/// sensor noise comes from stream `stream` of the sensor's seed.
+/// Runs the sampled loop of the built-in law from `config.x0`, handing every step's sample to
+/// `recorder`; the sensor noise comes from stream `stream` of the sensor's seed.
 ///
 /// Allocates nothing per step (the recorder aside).
 ///
 /// # Errors
-/// [`Error::InvalidInput`] when `config.dt` is not the dt the loop was built for; what the
-/// recorder returns. A fall or divergence is an [`Outcome`].
+/// As [`simulate_with`].
 pub fn simulate_sampled<R: Recorder + ?Sized>(
     sl: &SampledLoop,
+    config: &SimConfig,
+    recorder: &mut R,
+    stream: u64,
+) -> Result<RunSummary> {
+    let mut law = sl.controller;
+    simulate_with(sl, &mut law, config, recorder, stream)
+}
+
+/// Runs the loop with `controller` in place of the built-in law: the same plant, hardware,
+/// disturbance and observer (which hands the controller its estimate x̂ in each [`Reading`]).
+///
+/// Allocates nothing per step (the recorder and the controller aside).
+///
+/// # Errors
+/// [`Error::InvalidInput`] when `config.dt` is not the dt the loop was built for; what the
+/// recorder returns. A fall or divergence is an [`Outcome`].
+pub fn simulate_with<R: Recorder + ?Sized>(
+    sl: &SampledLoop,
+    controller: &mut dyn Controller,
     config: &SimConfig,
     recorder: &mut R,
     stream: u64,
@@ -225,37 +246,61 @@ pub fn simulate_sampled<R: Recorder + ?Sized>(
         ));
     }
     let dt = config.dt;
+    let period = sl.period_steps as f64 * dt;
     let mut x: State = config.x0;
-    let mut controller = sl.controller;
+    // The observer that estimates x̂ for the controller: the built-in law's own update, fed
+    // the command that was sent.
+    let mut observer = sl.controller;
+    let limit = sl.controller.torque_limit();
     let mut sensor = sl.sensor.sensor(stream);
     let geometry = *sl.plant.final_plant().params();
     let mut in_flight = InFlight::default();
     let mut command = Input::zeros();
-    let mut latest = None;
+    let mut xhat = State::zeros();
+    let mut s = Vector2::zeros();
     let mut outputs = IndexAccumulator::<3>::new();
     let mut estimation = IndexAccumulator::<3>::new();
+    let mut reaching = Reaching::default();
     let mut outcome = Outcome::Completed;
     let mut t_last = 0.0;
     for j in 0..=config.steps {
         let t = j as f64 * dt;
         if j % sl.period_steps == 0 {
             let y = sensor.read(&x);
-            if j == 0 {
-                controller.start(&y);
-            }
             let seen = match sl.observer_input {
                 ObserverInput::Applied => sl.disturbance.at(t),
                 ObserverInput::Commanded => Input::zeros(),
             };
-            let tick = controller.tick(&y, &seen);
-            in_flight.push(j + sl.delay_steps, tick.u);
-            latest = Some(tick);
+            if j == 0 {
+                observer.start(&y);
+            }
+            xhat = observer.estimate(&y);
+            let reading = Reading {
+                t,
+                period,
+                y,
+                xhat,
+                seen_disturbance: seen,
+            };
+            if j == 0 {
+                controller.start(&reading);
+            }
+            let asked = controller.update(&reading);
+            let u = match limit {
+                Some(l) => asked.map(|v| v.clamp(-l, l)),
+                None => asked,
+            };
+            // The integral's input is the built-in law's own, so that for a built-in law the
+            // observer's update is the law's, bit for bit.
+            observer.advance(&y, &(u + seen), &observer.nominal(&xhat));
+            s = controller.sliding().unwrap_or_default();
+            reaching.push(t, &s);
+            in_flight.push(j + sl.delay_steps, u);
         }
         if let Some(u) = in_flight.arrived(j) {
             command = u;
         }
         let torque = sl.actuator.deliver(&geometry, &command, &x);
-        let (xhat, s) = latest.map_or((State::zeros(), Default::default()), |k| (k.xhat, k.s));
         let sample = Sample {
             t,
             x,
@@ -303,5 +348,6 @@ pub fn simulate_sampled<R: Recorder + ?Sized>(
         estimation,
         control,
         t_last,
+        reaching_time: reaching.finish(),
     })
 }

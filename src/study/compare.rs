@@ -1,9 +1,11 @@
-//! The table `twip run` prints: every run's indices beside each other, one row per scenario,
-//! controller and output. A run that diverged shows `diverged` instead of numbers.
+//! The table `twip run` prints: the controllers side by side, one row per scenario and
+//! controller — ITSE and ITAE of x1, x3, x5, the reaching time of the sliding variable, the
+//! slowest settling time, peak torque, effort, and the two chattering measures. A run that
+//! diverged shows `-` instead of numbers.
 
 use std::fmt::Write as _;
 
-use crate::io::csv::index_rows;
+use crate::sim::outcome::Outcome;
 use crate::study::batch::RunResult;
 
 /// `v` to `width` with `prec` decimals, or `-` when there is no value.
@@ -14,32 +16,62 @@ fn cell(v: Option<f64>, width: usize, prec: usize) -> String {
     }
 }
 
-/// The index table of a batch's results, as aligned text.
+/// The comparison table of a batch's results, as aligned text.
 #[must_use]
 pub fn index_table(results: &[RunResult]) -> String {
     let mut text = String::new();
     let _ = writeln!(
         text,
-        "{:<14} {:<15} {:<6} {:>11} {:>11} {:>11} {:>11} {:>9} {:>9}  outcome",
-        "scenario", "controller", "output", "ITSE", "ITAE", "ISE", "IAE", "t_s [s]", "|u|max"
+        "{:<12} {:<16} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>10} {:>9} {:>6}  outcome",
+        "scenario",
+        "controller",
+        "ITSE x1",
+        "ITSE x3",
+        "ITSE x5",
+        "ITAE x1",
+        "ITAE x3",
+        "ITAE x5",
+        "reach[s]",
+        "settle[s]",
+        "|u|max",
+        "effort",
+        "TV[N·m/s]",
+        "HF>10",
     );
     for r in results {
-        for row in index_rows(&r.scenario, r.controller, &r.summary) {
-            let _ = writeln!(
-                text,
-                "{:<14} {:<15} {:<6} {} {} {} {} {} {}  {}",
-                row.scenario,
-                row.controller,
-                row.output,
-                cell(row.itse, 11, 5),
-                cell(row.itae, 11, 5),
-                cell(row.ise, 11, 5),
-                cell(row.iae, 11, 5),
-                cell(row.settling_time, 9, 3),
-                cell(row.peak_torque, 9, 3),
-                row.outcome
-            );
-        }
+        let s = &r.summary;
+        let shown = !matches!(s.outcome, Outcome::NonFinite { .. });
+        let v = |x: f64| shown.then_some(x);
+        let settle = s
+            .outputs
+            .iter()
+            .map(|e| e.settling_time)
+            .try_fold(0.0f64, |m, t| t.map(|t| m.max(t)))
+            .filter(|_| shown);
+        let reach = if r.controller.is_sliding() {
+            s.reaching_time.filter(|_| shown)
+        } else {
+            None
+        };
+        let _ = writeln!(
+            text,
+            "{:<12} {:<16} {} {} {} {} {} {} {} {} {} {} {} {}  {}",
+            r.scenario,
+            r.controller.name(),
+            cell(v(s.outputs[0].itse), 9, 5),
+            cell(v(s.outputs[1].itse), 9, 5),
+            cell(v(s.outputs[2].itse), 9, 5),
+            cell(v(s.outputs[0].itae), 9, 4),
+            cell(v(s.outputs[1].itae), 9, 4),
+            cell(v(s.outputs[2].itae), 9, 4),
+            cell(reach, 8, 3),
+            cell(settle, 9, 3),
+            cell(v(s.control.peak_torque), 8, 3),
+            cell(v(s.control.effort), 10, 2),
+            cell(v(s.control.chattering), 9, 1),
+            cell(s.control.hf_share.filter(|_| shown), 6, 3),
+            s.outcome
+        );
     }
     text
 }

@@ -83,6 +83,7 @@ fn a_grid_runs_each_point_for_each_controller() {
         shard: Shard::all(),
         controllers: None,
         perturb_keys: vec![],
+        custom: vec![],
     };
     let rows = run_sweep(&base, &spec, &|_, _| {}).expect("runs");
     assert_eq!(rows.len(), 4);
@@ -113,6 +114,7 @@ fn monte_carlo_samples_rerun_alone_and_shards_add_up() {
         shard,
         controllers: Some(vec![ControllerKind::StateFeedback]),
         perturb_keys: vec![],
+        custom: vec![],
     };
     let all = run_sweep(&base, &spec(Shard::all()), &|_, _| {}).expect("runs");
     let mut parts = Vec::new();

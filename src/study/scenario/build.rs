@@ -218,6 +218,8 @@ fn design(file: &ScenarioFile) -> Result<Design> {
         k: finite("design.k", d.k)?,
         delta: finite("design.delta", d.delta)?,
         switching: d.switching,
+        st_k1: finite("design.st_k1", d.st_k1)?,
+        st_k2: finite("design.st_k2", d.st_k2)?,
     };
     tuning.validate().map_err(|e| under("design", e))?;
     let lqr = match (&file.lqr, file.controllers.contains(&ControllerKind::Lqr)) {

@@ -84,6 +84,10 @@ pub struct DesignFile {
     pub delta: f64,
     /// The switching function: `boundary_layer`, `sign` or `tanh`.
     pub switching: Switching,
+    /// k1 of the super-twisting law.
+    pub st_k1: f64,
+    /// k2 of the super-twisting law.
+    pub st_k2: f64,
     /// The sign of b4 in Eq. (11): `physical` or `as_printed`.
     pub b4_sign: B4Sign,
 }
@@ -112,6 +116,8 @@ impl Default for DesignFile {
             k: t.k,
             delta: t.delta,
             switching: t.switching,
+            st_k1: t.st_k1,
+            st_k2: t.st_k2,
             b4_sign: B4Sign::Physical,
         }
     }

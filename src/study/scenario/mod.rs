@@ -16,14 +16,17 @@ pub use file::{
 };
 pub use overrides::{override_text, with_overrides};
 
+use crate::control::controller::Controller;
 use crate::control::design::Design;
 use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
+use crate::plant::actuator::ActuatorSpec;
 use crate::plant::disturbance::Disturbance;
+use crate::plant::sensor::SensorSpec;
 use crate::plant::variation::PlantSchedule;
 use crate::sim::closed_loop::{ClosedLoop, ObserverInput};
 use crate::sim::run::{Recorder, RunSummary, SimConfig, simulate};
-use crate::sim::sampled::{Hardware, SampledLoop, simulate_sampled};
+use crate::sim::sampled::{Hardware, SampledLoop, SamplingSpec, simulate_sampled, simulate_with};
 
 /// A validated scenario, ready to run.
 #[derive(Debug, Clone, PartialEq)]
@@ -108,25 +111,78 @@ impl Scenario {
         )
     }
 
-    /// The sampled loop for one controller, when the scenario has a hardware layer.
+    /// The hardware the sampled loop runs with: the scenario's, or, without a hardware layer,
+    /// a tick every step, no delay, ideal motors and sensors.
+    #[must_use]
+    pub fn hardware_or_ideal(&self) -> Hardware {
+        self.hardware.unwrap_or(Hardware {
+            sampling: SamplingSpec::every_step(self.sim.dt),
+            actuator: ActuatorSpec::default(),
+            sensor: SensorSpec::default(),
+        })
+    }
+
+    /// The sampled loop of `kind` with this scenario's hardware (ideal and every step without a
+    /// hardware layer).
+    ///
+    /// # Errors
+    /// As [`SampledLoop::from_design`].
+    pub fn sampled_loop_of(&self, kind: ControllerKind) -> Result<SampledLoop> {
+        let design_kind = match kind {
+            // A user's law needs the loop's observer and hardware, not a built-in law.
+            ControllerKind::Custom(_) => ControllerKind::StateFeedback,
+            k => k,
+        };
+        SampledLoop::from_design(
+            &self.design,
+            design_kind,
+            self.plant,
+            self.disturbance.clone(),
+            self.observer_input,
+            &self.hardware_or_ideal(),
+            self.sim.dt,
+        )
+    }
+
+    /// The sampled loop for one controller, when it runs in one: the scenario has a hardware
+    /// layer, or the law exists only in discrete time.
     ///
     /// # Errors
     /// As [`SampledLoop::from_design`].
     pub fn sampled_loop(&self, kind: ControllerKind) -> Result<Option<SampledLoop>> {
-        self.hardware
-            .as_ref()
-            .map(|h| {
-                SampledLoop::from_design(
-                    &self.design,
-                    kind,
-                    self.plant,
-                    self.disturbance.clone(),
-                    self.observer_input,
-                    h,
-                    self.sim.dt,
-                )
-            })
-            .transpose()
+        if self.hardware.is_some() || kind.is_discrete_only() {
+            self.sampled_loop_of(kind).map(Some)
+        } else {
+            Ok(None)
+        }
+    }
+
+    /// Checks that `kind` can run here (an `lqr` needs weights; a custom law needs its
+    /// controller, see [`Scenario::run_controller`]), building the loop it would run in.
+    ///
+    /// # Errors
+    /// As [`Scenario::closed_loop`] and [`Scenario::sampled_loop`].
+    pub fn check_controller(&self, kind: ControllerKind) -> Result<()> {
+        match self.sampled_loop(kind)? {
+            Some(_) => Ok(()),
+            None => self.closed_loop(kind).map(|_| ()),
+        }
+    }
+
+    /// Runs the scenario with a controller of your own ([`Controller`]), in the sampled loop
+    /// with this scenario's hardware (every step, ideal, without a hardware layer), handing
+    /// each sample to `recorder`; the sensor noise from stream `stream`.
+    ///
+    /// # Errors
+    /// As [`SampledLoop::from_design`]; what the recorder returns.
+    pub fn run_controller<R: Recorder + ?Sized>(
+        &self,
+        controller: &mut dyn Controller,
+        recorder: &mut R,
+        stream: u64,
+    ) -> Result<RunSummary> {
+        let sl = self.sampled_loop_of(ControllerKind::Custom("custom"))?;
+        simulate_with(&sl, controller, &self.sim, recorder, stream)
     }
 
     /// Runs the scenario with one controller, handing each sample to `recorder` (the sensor
@@ -153,6 +209,12 @@ impl Scenario {
         recorder: &mut R,
         stream: u64,
     ) -> Result<RunSummary> {
+        if let ControllerKind::Custom(name) = kind {
+            return Err(Error::input(
+                "controller",
+                format!("`{name}` is a user's law: run it with Scenario::run_controller"),
+            ));
+        }
         match self.sampled_loop(kind)? {
             Some(sl) => simulate_sampled(&sl, &self.sim, recorder, stream),
             None => simulate(&self.closed_loop(kind)?, &self.sim, recorder),

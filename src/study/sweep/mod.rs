@@ -38,5 +38,5 @@ pub use runner::{
     Criterion, DEFAULT_CONFIDENCE, MAX_RUNS, RowFacts, SummaryAcc, SweepRow, SweepSummary,
     checked_point_count, holds, point_count, run_sweep, run_sweep_each, summarize,
 };
-pub use spec::{Axis, MonteCarlo, Shard, Spread, SweepSpec};
+pub use spec::{Axis, CustomLaw, MonteCarlo, Shard, Spread, SweepSpec};
 pub use table::{SUMMARY_COLUMNS, csv_header, csv_record, write_csv, write_summary_csv};

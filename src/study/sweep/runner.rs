@@ -197,10 +197,11 @@ pub fn run_sweep_each(
     if samples == 0 || spec.axes.iter().any(|a| a.values.is_empty()) {
         return Err(Error::input("sweep", "has no points"));
     }
-    let controllers = spec
+    let mut controllers = spec
         .controllers
         .clone()
         .unwrap_or_else(|| base.controllers.clone());
+    controllers.extend(spec.custom.iter().map(|c| ControllerKind::Custom(c.name)));
     let points = checked_point_count(spec);
     let runs = points.and_then(|p| p.checked_mul(controllers.len() as u128));
     if runs.is_none_or(|r| r > MAX_RUNS) {
@@ -228,7 +229,7 @@ pub fn run_sweep_each(
     for g in [0, grid_len.saturating_sub(1)] {
         let s = grid_scenario(base, spec, &grid_values(spec, g))?;
         for &k in &controllers {
-            s.closed_loop(k)?;
+            s.check_controller(k)?;
         }
     }
     let mine = (spec.shard.index..points).step_by(spec.shard.count).count();
@@ -250,7 +251,7 @@ pub fn run_sweep_each(
                 let values = grid_values(spec, g);
                 let s = grid_scenario(base, spec, &values)?;
                 for &k in &controllers {
-                    s.closed_loop(k)?;
+                    s.check_controller(k)?;
                 }
                 grid.push((g, values, s));
             }
@@ -270,8 +271,20 @@ pub fn run_sweep_each(
             .map(|&(point, gi, kind)| {
                 let (_, values, scenario) = &grid[gi];
                 let sample = point % samples;
+                let run = |s: &Scenario, stream: u64| -> Result<RunSummary> {
+                    match kind {
+                        ControllerKind::Custom(name) => {
+                            let law =
+                                spec.custom.iter().find(|c| c.name == name).ok_or_else(|| {
+                                    Error::input("controller", format!("no custom law `{name}`"))
+                                })?;
+                            s.run_controller(&mut *(law.make)(), &mut (), stream)
+                        }
+                        k => s.run_stream(k, &mut (), stream),
+                    }
+                };
                 let (summary, sample, key_factors) = match &spec.monte_carlo {
-                    None => (scenario.run(kind, &mut ())?, None, Vec::new()),
+                    None => (run(scenario, 0)?, None, Vec::new()),
                     Some(mc) => {
                         let f = mc.factors(sample)?;
                         let kf = mc.key_factors(sample, spec.perturb_keys.len())?;
@@ -301,11 +314,7 @@ pub fn run_sweep_each(
                         }
                         s.plant =
                             PlantSchedule::new(s.design.spec.params, s.design.spec.b4_sign, v)?;
-                        (
-                            s.run_stream(kind, &mut (), sample as u64)?,
-                            Some((sample, f)),
-                            kf,
-                        )
+                        (run(&s, sample as u64)?, Some((sample, f)), kf)
                     }
                 };
                 let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;

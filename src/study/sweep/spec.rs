@@ -4,6 +4,7 @@
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal, Uniform};
 
+use crate::control::controller::ControllerFactory;
 use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
 use crate::plant::params::ParamMask;
@@ -326,4 +327,24 @@ pub struct SweepSpec {
     /// Scenario keys (paths) that each Monte-Carlo sample multiplies by a factor of its own
     /// (`--perturb` with key paths, e.g. `sensor.noise[1]`); empty for none.
     pub perturb_keys: Vec<String>,
+    /// Laws of your own, run beside the built-in ones at every point (from Rust code).
+    pub custom: Vec<CustomLaw>,
+}
+
+/// A user's controller in a sweep: its name (for the rows) and how to make a fresh one for
+/// each run.
+#[derive(Clone)]
+pub struct CustomLaw {
+    /// The name in the rows and summaries.
+    pub name: &'static str,
+    /// Makes the controller of one run.
+    pub make: std::sync::Arc<ControllerFactory>,
+}
+
+impl std::fmt::Debug for CustomLaw {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CustomLaw")
+            .field("name", &self.name)
+            .finish()
+    }
 }
