@@ -5,6 +5,7 @@ mod alloc;
 mod cli;
 mod cluster;
 mod common;
+mod controllers;
 mod design;
 mod hardware;
 mod indices;
