@@ -68,6 +68,9 @@ pub fn controller_color(name: &str) -> RGBColor {
         "ismc" => RGBColor(0x1f, 0x77, 0xb4),
         "state_feedback" => RGBColor(0xd6, 0x27, 0x28),
         "lqr" => RGBColor(0x2c, 0xa0, 0x2c),
+        "smc" => RGBColor(0xff, 0x7f, 0x0e),
+        "super_twisting" => RGBColor(0x8c, 0x56, 0x4b),
+        "ismc_antiwindup" => RGBColor(0x17, 0xbe, 0xcf),
         _ => RGBColor(0x94, 0x67, 0xbd),
     }
 }
@@ -79,6 +82,9 @@ pub fn controller_label(name: &str) -> &str {
         "ismc" => "ISMC",
         "state_feedback" => "state feedback (paper's \"LQR\")",
         "lqr" => "optimal LQR",
+        "smc" => "conventional SMC",
+        "super_twisting" => "super-twisting SMC",
+        "ismc_antiwindup" => "ISMC + anti-windup",
         other => other,
     }
 }
