@@ -26,13 +26,7 @@ impl Trace {
             path: path.to_path_buf(),
             source,
         };
-        let mut r = csv::Reader::from_path(path).map_err(csv_err)?;
-        let names: Vec<String> = r
-            .headers()
-            .map_err(csv_err)?
-            .iter()
-            .map(str::to_string)
-            .collect();
+        let (mut r, names) = open(path)?;
         let mut cols: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
         for (line, rec) in r.records().enumerate() {
             let rec = rec.map_err(csv_err)?;
@@ -118,6 +112,22 @@ pub fn read_scenario(dir: &Path) -> Result<BTreeMap<String, Trace>> {
     Ok(traces)
 }
 
+/// A CSV file opened for reading, and its column names.
+fn open(path: &Path) -> Result<(csv::Reader<std::fs::File>, Vec<String>)> {
+    let csv_err = |source| Error::Csv {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut r = csv::Reader::from_path(path).map_err(csv_err)?;
+    let names = r
+        .headers()
+        .map_err(csv_err)?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    Ok((r, names))
+}
+
 /// The rows of a CSV file, each a map from column name to cell.
 ///
 /// # Errors
@@ -127,13 +137,7 @@ pub fn read_rows(path: &Path) -> Result<Vec<BTreeMap<String, String>>> {
         path: path.to_path_buf(),
         source,
     };
-    let mut r = csv::Reader::from_path(path).map_err(csv_err)?;
-    let names: Vec<String> = r
-        .headers()
-        .map_err(csv_err)?
-        .iter()
-        .map(str::to_string)
-        .collect();
+    let (mut r, names) = open(path)?;
     r.records()
         .map(|rec| {
             let rec = rec.map_err(csv_err)?;

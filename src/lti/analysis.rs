@@ -51,13 +51,9 @@ pub fn rank(m: &DMatrix<f64>, rtol: f64) -> usize {
     sv.iter().filter(|&&s| s > rtol * smax).count()
 }
 
-/// The controllability matrix [B, AB, …, A^(n−1)B].
-///
-/// # Errors
-/// [`Error::Shape`] when A is not square or B has a different number of rows.
-pub fn controllability_matrix(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>> {
-    let n = a.nrows();
-    if !a.is_square() || b.nrows() != n {
+/// Refuses a pair (A, B) whose shapes do not fit: A square, B with A's rows.
+fn check_pair(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<()> {
+    if !a.is_square() || b.nrows() != a.nrows() {
         return Err(Error::Shape(format!(
             "A is {}×{}, B is {}×{}",
             a.nrows(),
@@ -66,6 +62,16 @@ pub fn controllability_matrix(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMat
             b.ncols()
         )));
     }
+    Ok(())
+}
+
+/// The controllability matrix [B, AB, …, A^(n−1)B].
+///
+/// # Errors
+/// [`Error::Shape`] when A is not square or B has a different number of rows.
+pub fn controllability_matrix(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+    let n = a.nrows();
+    check_pair(a, b)?;
     let m = b.ncols();
     let mut out = DMatrix::zeros(n, n * m);
     let mut block = b.clone();
@@ -96,15 +102,7 @@ pub const RANK_RTOL: f64 = 1e-10;
 /// [`Error::InvalidInput`] for non-finite entries.
 pub fn controllable_dimension(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<usize> {
     let n = a.nrows();
-    if !a.is_square() || b.nrows() != n {
-        return Err(Error::Shape(format!(
-            "A is {}×{}, B is {}×{}",
-            a.nrows(),
-            a.ncols(),
-            b.nrows(),
-            b.ncols()
-        )));
-    }
+    check_pair(a, b)?;
     if !a.iter().chain(b.iter()).all(|v| v.is_finite()) {
         return Err(Error::input("(A, B)", "has non-finite entries"));
     }

@@ -274,47 +274,66 @@ pub fn simulate<R: Recorder + ?Sized>(
     recorder: &mut R,
 ) -> Result<RunSummary> {
     let mut run = Run::new(cl, config.dt, &config.x0)?;
-    let mut outputs = IndexAccumulator::<3>::new();
-    let mut estimation = IndexAccumulator::<3>::new();
-    let mut outcome = Outcome::Completed;
-    let mut t_last = 0.0;
-    let mut reaching = Reaching::default();
+    let mut tally = Tally::default();
     for k in 0..=config.steps {
         let sample = run.step();
-        let t = sample.t;
         recorder.record(&sample)?;
-        reaching.push(t, &sample.s);
-        let y = measure(&sample.x);
-        outputs.push(t, &[-y[0], -y[1], -y[2]], &[sample.u[0], sample.u[1]]);
-        let err = sample.x - sample.xhat;
-        estimation.push(t, &[err[1], err[3], err[5]], &[0.0, 0.0]);
-        t_last = t;
-        if sample.x[X3].abs() >= FRAC_PI_2 {
-            outcome = Outcome::Fell {
-                t,
-                pitch: sample.x[X3],
-            };
-            break;
+        if let Some(fell) = tally.push(&sample) {
+            return Ok(tally.finish(fell));
         }
         if k == config.steps {
             break;
         }
         if !run.is_finite() {
-            outcome = Outcome::NonFinite {
+            return Ok(tally.finish(Outcome::NonFinite {
                 t: run.t(),
                 variable: run.first_non_finite().unwrap_or("state"),
-            };
-            break;
+            }));
         }
     }
-    let (outputs, control) = outputs.finish();
-    let (estimation, _) = estimation.finish();
-    Ok(RunSummary {
-        outcome,
-        outputs,
-        estimation,
-        control,
-        t_last,
-        reaching_time: reaching.finish(),
-    })
+    Ok(tally.finish(Outcome::Completed))
+}
+
+/// The indices of a run, sample by sample: output and estimation errors, the control, the
+/// reaching time; and the fall check. Both loops (continuous and sampled) keep one.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Tally {
+    outputs: IndexAccumulator<3>,
+    estimation: IndexAccumulator<3>,
+    reaching: Reaching,
+    t_last: f64,
+}
+
+impl Tally {
+    /// Takes one sample; `Some(Outcome::Fell)` when the pendulum has fallen there.
+    #[inline]
+    pub(crate) fn push(&mut self, sample: &Sample) -> Option<Outcome> {
+        let t = sample.t;
+        self.reaching.push(t, &sample.s);
+        let y = measure(&sample.x);
+        self.outputs
+            .push(t, &[-y[0], -y[1], -y[2]], &[sample.u[0], sample.u[1]]);
+        let err = sample.x - sample.xhat;
+        self.estimation
+            .push(t, &[err[1], err[3], err[5]], &[0.0, 0.0]);
+        self.t_last = t;
+        (sample.x[X3].abs() >= FRAC_PI_2).then_some(Outcome::Fell {
+            t,
+            pitch: sample.x[X3],
+        })
+    }
+
+    /// The run's summary with its outcome.
+    pub(crate) fn finish(self, outcome: Outcome) -> RunSummary {
+        let (outputs, control) = self.outputs.finish();
+        let (estimation, _) = self.estimation.finish();
+        RunSummary {
+            outcome,
+            outputs,
+            estimation,
+            control,
+            t_last: self.t_last,
+            reaching_time: self.reaching.finish(),
+        }
+    }
 }

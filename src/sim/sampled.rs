@@ -10,8 +10,6 @@
 //! held over the step; the disturbance is added at the RK4 stages. The trace's torque columns
 //! are that delivered torque; x̂ and s are the controller's values from its latest tick.
 
-use std::f64::consts::FRAC_PI_2;
-
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
@@ -22,14 +20,13 @@ use crate::control::sampled::{Discretization, SampledController};
 use crate::error::{Error, Result};
 use crate::plant::actuator::ActuatorSpec;
 use crate::plant::disturbance::Disturbance;
-use crate::plant::model::{Input, STATE_NAMES, State, X3};
+use crate::plant::model::{Input, STATE_NAMES, State};
 use crate::plant::sensor::SensorSpec;
 use crate::plant::variation::PlantSchedule;
-use crate::sim::closed_loop::{ObserverInput, Sample, measure};
-use crate::sim::indices::IndexAccumulator;
+use crate::sim::closed_loop::{ObserverInput, Sample};
 use crate::sim::outcome::Outcome;
 use crate::sim::rk4::rk4_step;
-use crate::sim::run::{Reaching, Recorder, RunSummary, SimConfig};
+use crate::sim::run::{Recorder, RunSummary, SimConfig, Tally};
 
 /// When the controller runs and how its states advance.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -258,11 +255,7 @@ pub fn simulate_with<R: Recorder + ?Sized>(
     let mut command = Input::zeros();
     let mut xhat = State::zeros();
     let mut s = Vector2::zeros();
-    let mut outputs = IndexAccumulator::<3>::new();
-    let mut estimation = IndexAccumulator::<3>::new();
-    let mut reaching = Reaching::default();
-    let mut outcome = Outcome::Completed;
-    let mut t_last = 0.0;
+    let mut tally = Tally::default();
     for j in 0..=config.steps {
         let t = j as f64 * dt;
         if j % sl.period_steps == 0 {
@@ -294,7 +287,6 @@ pub fn simulate_with<R: Recorder + ?Sized>(
             // observer's update is the law's, bit for bit.
             observer.advance(&y, &(u + seen), &observer.nominal(&xhat));
             s = controller.sliding().unwrap_or_default();
-            reaching.push(t, &s);
             in_flight.push(j + sl.delay_steps, u);
         }
         if let Some(u) = in_flight.arrived(j) {
@@ -310,14 +302,8 @@ pub fn simulate_with<R: Recorder + ?Sized>(
             s,
         };
         recorder.record(&sample)?;
-        let y = measure(&x);
-        outputs.push(t, &[-y[0], -y[1], -y[2]], &[torque[0], torque[1]]);
-        let err = x - xhat;
-        estimation.push(t, &[err[1], err[3], err[5]], &[0.0, 0.0]);
-        t_last = t;
-        if x[X3].abs() >= FRAC_PI_2 {
-            outcome = Outcome::Fell { t, pitch: x[X3] };
-            break;
+        if let Some(fell) = tally.push(&sample) {
+            return Ok(tally.finish(fell));
         }
         if j == config.steps {
             break;
@@ -333,21 +319,11 @@ pub fn simulate_with<R: Recorder + ?Sized>(
             }
         });
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
-            outcome = Outcome::NonFinite {
+            return Ok(tally.finish(Outcome::NonFinite {
                 t: (j + 1) as f64 * dt,
                 variable: STATE_NAMES[i],
-            };
-            break;
+            }));
         }
     }
-    let (outputs, control) = outputs.finish();
-    let (estimation, _) = estimation.finish();
-    Ok(RunSummary {
-        outcome,
-        outputs,
-        estimation,
-        control,
-        t_last,
-        reaching_time: reaching.finish(),
-    })
+    Ok(tally.finish(Outcome::Completed))
 }

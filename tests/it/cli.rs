@@ -1,39 +1,8 @@
 //! The `twip` binary, run as a user runs it.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-fn twip(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_twip"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("twip-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn config(name: &str) -> String {
-    std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("configs")
-            .join(name),
-    )
-    .expect("shipped config")
-}
+use crate::common::{stderr, stdout, twip};
 
 #[test]
 fn paper_prints_the_tables_and_writes_them() {
@@ -392,4 +361,14 @@ fn sweep_shards_add_up_to_the_whole_sweep() {
         "{}",
         stdout(&o)
     );
+}
+
+/// A fresh temporary folder for one test of this module.
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    crate::common::temp_dir("cli", name)
+}
+
+/// A shipped scenario file's text.
+fn config(name: &str) -> String {
+    crate::common::shipped(name)
 }

@@ -4,12 +4,13 @@
 //! commands).
 
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 use twip::sweep::{Shard, chernoff_samples, clopper_pearson};
 
 use crate::common::edited;
+use crate::common::{shipped, stderr, stdout};
 
 fn twip_env(args: &[&str], dir: &Path, env: &[(&str, &str)]) -> Output {
     let mut c = Command::new(env!("CARGO_BIN_EXE_twip"));
@@ -35,30 +36,6 @@ fn twip_env(args: &[&str], dir: &Path, env: &[(&str, &str)]) -> Output {
 
 fn twip(args: &[&str], dir: &Path) -> Output {
     twip_env(args, dir, &[])
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("twip-cluster-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn shipped(name: &str) -> String {
-    std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("configs")
-            .join(name),
-    )
-    .expect("shipped config")
 }
 
 // Confidence.
@@ -641,4 +618,9 @@ fn list_entries_are_swept_bisected_and_perturbed_by_path() {
     );
     assert_eq!(o.status.code(), Some(65), "{}", stderr(&o));
     assert!(stderr(&o).contains("not written"), "{}", stderr(&o));
+}
+
+/// A fresh temporary folder for one test of this module.
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    crate::common::temp_dir("cluster", name)
 }

@@ -12,15 +12,7 @@ use twip::scenario::Scenario;
 use twip::sim::Sample;
 
 use crate::common::edited;
-
-fn shipped(name: &str) -> String {
-    std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("configs")
-            .join(name),
-    )
-    .expect("shipped config")
-}
+use crate::common::shipped;
 
 fn scenario(text: &str) -> Scenario {
     Scenario::from_toml(text, Path::new("hw.toml")).expect("valid scenario")

@@ -11,41 +11,10 @@ use twip::scenario::Scenario;
 use twip::sweep::{LimitFinding, LimitStop, find_limit};
 
 use crate::common::edited;
-
-fn twip(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_twip"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("twip-trust-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
+use crate::common::{shipped, stderr, stdout, twip};
 
 fn code(o: &Output) -> i32 {
     o.status.code().unwrap_or(-1)
-}
-
-fn shipped(name: &str) -> String {
-    std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("configs")
-            .join(name),
-    )
-    .expect("shipped config")
 }
 
 /// `dir/name` holding `text`.
@@ -663,4 +632,9 @@ fn run_names_the_files_it_wrote_and_warns_of_a_borrowed_name() {
         "{}",
         stderr(&o)
     );
+}
+
+/// A fresh temporary folder for one test of this module.
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    crate::common::temp_dir("trust", name)
 }
