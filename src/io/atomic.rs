@@ -61,7 +61,7 @@ fn temp_owner(name: &str) -> Option<u32> {
     if let Some(rest) = name.strip_prefix(".twip-") {
         let mut parts = rest.rsplit('.');
         let ext = parts.next()?;
-        if ext != "tmp" && ext != "old" {
+        if ext != "tmp" && !ext.starts_with("old") {
             return None;
         }
         parts.next()?.parse::<usize>().ok()?;
@@ -153,34 +153,71 @@ impl StagedDir {
     }
 
     /// Puts the folder in place, replacing an earlier one as a whole: the old folder is moved
-    /// aside, the new one renamed into its place, and the old one removed.
+    /// aside, the new one renamed into its place, and the old one removed. Another process
+    /// committing into the same place at the same moment is retried around (the last commit
+    /// wins, each whole).
     ///
     /// # Errors
-    /// [`Error::Io`] when a rename fails (the old folder is put back where possible).
+    /// [`Error::Io`] when a rename fails for another reason than a concurrent commit.
     pub fn commit(mut self) -> Result<()> {
-        let aside = self.temp.with_extension("old");
-        let had_old = self.target.exists();
-        if had_old {
-            register(&aside);
-            std::fs::rename(&self.target, &aside).map_err(io_err(&self.target))?;
-        }
-        if let Err(source) = std::fs::rename(&self.temp, &self.target) {
-            if had_old {
-                let _ = std::fs::rename(&aside, &self.target);
-                unregister(&aside);
+        let mut asides = Vec::new();
+        let mut last_err = None;
+        for attempt in 0..16 {
+            if self.target.exists() {
+                let aside = self.temp.with_extension(format!("old{attempt}"));
+                register(&aside);
+                match std::fs::rename(&self.target, &aside) {
+                    Ok(()) => asides.push(aside),
+                    // Someone else moved it first: try again.
+                    Err(e) if e.kind() == std::io::ErrorKind::NotFound => unregister(&aside),
+                    Err(source) => {
+                        unregister(&aside);
+                        return Err(Error::Io {
+                            path: self.target.clone(),
+                            source,
+                        });
+                    }
+                }
             }
-            return Err(Error::Io {
+            match std::fs::rename(&self.temp, &self.target) {
+                Ok(()) => {
+                    self.committed = true;
+                    unregister(&self.temp);
+                    last_err = None;
+                    break;
+                }
+                // Another commit put its folder there in between: move it aside and retry.
+                Err(e) if self.target.exists() => last_err = Some(e),
+                Err(source) => {
+                    last_err = Some(source);
+                    break;
+                }
+            }
+        }
+        if !self.committed
+            && !self.target.exists()
+            && let Some(first) = asides.first()
+            && std::fs::rename(first, &self.target).is_ok()
+        {
+            // Failed: the old folder goes back where it was.
+            unregister(first);
+            asides.remove(0);
+        }
+        for aside in &asides {
+            let _ = std::fs::remove_dir_all(aside);
+            unregister(aside);
+        }
+        match last_err {
+            None if self.committed => Ok(()),
+            Some(source) => Err(Error::Io {
                 path: self.target.clone(),
                 source,
-            });
+            }),
+            None => Err(Error::Io {
+                path: self.target.clone(),
+                source: std::io::Error::other("the folder could not be put in place"),
+            }),
         }
-        self.committed = true;
-        unregister(&self.temp);
-        if had_old {
-            let _ = std::fs::remove_dir_all(&aside);
-            unregister(&aside);
-        }
-        Ok(())
     }
 }
 
@@ -359,6 +396,37 @@ mod staging_tests {
         staged.commit().expect("commit");
         assert_eq!(names(&root.join("s")), ["new_a.csv"]);
         assert_eq!(names(&root), ["s"]);
+        std::fs::remove_dir_all(&root).expect("cleanup");
+    }
+
+    #[test]
+    fn concurrent_commits_into_one_place_each_succeed_and_leave_one_whole_set() {
+        let root = std::env::temp_dir().join(format!("twip-race-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        std::fs::create_dir_all(&root).expect("dir");
+        let target = root.join("s");
+        for _ in 0..20 {
+            std::thread::scope(|scope| {
+                for w in 0..4 {
+                    let target = &target;
+                    scope.spawn(move || {
+                        let staged = StagedDir::create(target).expect("stage");
+                        for f in ["a", "b", "c"] {
+                            std::fs::write(staged.path().join(f), format!("{w}")).expect("write");
+                        }
+                        staged.commit().expect("every commit succeeds");
+                    });
+                }
+            });
+            // One writer's whole set, nothing beside it.
+            let contents: Vec<String> = ["a", "b", "c"]
+                .iter()
+                .map(|f| std::fs::read_to_string(target.join(f)).expect("read"))
+                .collect();
+            assert!(contents.iter().all(|c| *c == contents[0]), "{contents:?}");
+            assert_eq!(std::fs::read_dir(&root).expect("dir").count(), 1);
+            assert_eq!(std::fs::read_dir(&target).expect("dir").count(), 3);
+        }
         std::fs::remove_dir_all(&root).expect("cleanup");
     }
 
