@@ -28,6 +28,7 @@ use serde::{Deserialize, Serialize};
 use crate::control::ismc::{ControllerKind, Ismc};
 use crate::control::observer::TwipObserver;
 use crate::error::{Error, Result};
+use crate::lti::flush_tiny;
 use crate::plant::model::{Input, Output, State};
 
 /// How the controller's states advance between samples.
@@ -233,13 +234,8 @@ impl SampledController {
             y[0], y[1], y[2], u_obs[0], u_obs[1], u_c[0], u_c[1],
         ]);
         self.state = self.phi * self.state + self.gamma * w;
-        // States too small to matter are flushed to zero, so a controller at rest stays fast
-        // (no subnormal arithmetic; see the simulator's FLUSH_BELOW).
-        self.state.apply(|v| {
-            if v.abs() < 1e-100 {
-                *v = 0.0;
-            }
-        });
+        // States too small to matter are flushed to zero, so a controller at rest stays fast.
+        flush_tiny(self.state.as_mut_slice());
     }
 
     /// One tick: the command for reading `y`, and the states advanced to the next tick.

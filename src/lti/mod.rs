@@ -1,10 +1,11 @@
 //! General linear-system tools, for systems of any size in `DMatrix`: eigenvalues, numerical
 //! rank, controllability and observability ([`analysis`]), pole placement ([`mod@place`]) and the
-//! LQR ([`mod@lqr`]). Nothing here knows about the TWIP; the TWIP's own linear model is in the
+//! LQR ([`mod@lqr`]), and the flush of values too small to matter ([`numeric`]). Nothing here knows about the TWIP; the TWIP's own linear model is in the
 //! plant layer (`plant::linearize`).
 
 pub mod analysis;
 pub mod lqr;
+pub mod numeric;
 pub mod place;
 
 pub use analysis::{
@@ -12,4 +13,5 @@ pub use analysis::{
     observability_rank, rank, sort_poles,
 };
 pub use lqr::{Lqr, lqr, lyapunov};
+pub use numeric::{FLUSH_BELOW, flush_tiny};
 pub use place::{PlaceMethod, PlaceOptions, Placement, place, place_with};

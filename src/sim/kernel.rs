@@ -234,21 +234,3 @@ pub(crate) fn first_non_finite(w: &Lanes) -> Option<&'static str> {
         .position(|v| !v.is_finite())
         .map(|i| LANE_NAMES[i])
 }
-
-/// Below this magnitude a loop state is set to zero after each step.
-///
-/// A stable loop at rest decays towards zero; once a state falls below about 1e-308 the
-/// processor computes with subnormal numbers, and a step costs some 50 times more (a regulation
-/// run reaches them after about 450 s). Nothing at 1e-100 can matter to an output, a torque or
-/// an index (their products with any gain or with each other stay far above the subnormal range,
-/// down to 1e-300 for three such factors), so states below it are flushed to exact zero, which
-/// the loop keeps. Values above the threshold are untouched, bit for bit.
-pub(crate) const FLUSH_BELOW: f64 = 1e-100;
-
-/// Sets every lane of W below [`FLUSH_BELOW`] in magnitude to zero (branch-free).
-#[inline(always)]
-pub(crate) fn flush_tiny(w: &mut Lanes) {
-    for v in w.iter_mut() {
-        *v = if v.abs() < FLUSH_BELOW { 0.0 } else { *v };
-    }
-}

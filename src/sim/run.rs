@@ -89,7 +89,7 @@ impl<'a> Run<'a> {
         let (next, u, d_next) = self.cl.step(t, t_next, &self.w, self.dt, &self.d);
         let sample = self.cl.sample(t, &self.w, u, self.d);
         self.w = next;
-        kernel::flush_tiny(&mut self.w);
+        crate::lti::flush_tiny(&mut self.w);
         self.d = d_next;
         self.k += 1;
         sample

@@ -18,6 +18,7 @@ use crate::control::design::Design;
 use crate::control::ismc::ControllerKind;
 use crate::control::sampled::{Discretization, SampledController};
 use crate::error::{Error, Result};
+use crate::lti::flush_tiny;
 use crate::plant::actuator::ActuatorSpec;
 use crate::plant::disturbance::Disturbance;
 use crate::plant::model::{Input, STATE_NAMES, State};
@@ -311,13 +312,8 @@ pub fn simulate_with<R: Recorder + ?Sized>(
         let mut f =
             |tau: f64, x: &State| sl.plant.deriv(tau, x, &(torque + sl.disturbance.at(tau)));
         x = rk4_step(&mut f, t, &x, dt);
-        // States too small to matter are flushed to zero, so a loop at rest stays fast (see
-        // `kernel::FLUSH_BELOW`).
-        x.apply(|v| {
-            if v.abs() < 1e-100 {
-                *v = 0.0;
-            }
-        });
+        // States too small to matter are flushed to zero, so a loop at rest stays fast.
+        flush_tiny(x.as_mut_slice());
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
             return Ok(tally.finish(Outcome::NonFinite {
                 t: (j + 1) as f64 * dt,
