@@ -131,13 +131,16 @@ fn grid_scenario(base: &Scenario, spec: &SweepSpec, values: &[f64]) -> Result<Sc
     if spec.axes.is_empty() {
         return Ok(base.clone());
     }
-    let overrides: Vec<(String, f64)> = spec
-        .axes
+    with_overrides(base, &axis_overrides(spec, values))
+}
+
+/// (key, value) of each axis at the grid values `values`.
+fn axis_overrides(spec: &SweepSpec, values: &[f64]) -> Vec<(String, f64)> {
+    spec.axes
         .iter()
         .zip(values)
         .map(|(a, v)| (a.key.clone(), *v))
-        .collect();
-    with_overrides(base, &overrides)
+        .collect()
 }
 
 /// Runs the sweep's points of this shard for each controller, in parallel, calling
@@ -243,8 +246,10 @@ pub fn run_sweep_each(
             .take(BLOCK)
             .collect();
         next = block.last().map_or(points, |&p| p + spec.shard.count);
-        // The grid points of the block, each built once.
+        // The grid points of the block, each built once (a block's points come in order, so
+        // the samples of one grid point are consecutive), and each job's entry among them.
         let mut grid: Vec<(usize, Vec<f64>, Scenario)> = Vec::new();
+        let mut jobs: Vec<(usize, usize, ControllerKind)> = Vec::new();
         for &p in &block {
             let g = p / samples;
             if grid.last().is_none_or(|(last, _, _)| *last != g) {
@@ -255,17 +260,9 @@ pub fn run_sweep_each(
                 }
                 grid.push((g, values, s));
             }
+            let gi = grid.len() - 1;
+            jobs.extend(controllers.iter().map(|&k| (p, gi, k)));
         }
-        let jobs: Vec<(usize, usize, ControllerKind)> = block
-            .iter()
-            .flat_map(|&p| {
-                let gi = grid
-                    .iter()
-                    .position(|(g, _, _)| *g == p / samples)
-                    .unwrap_or(0);
-                controllers.iter().map(move |&k| (p, gi, k))
-            })
-            .collect();
         let rows: Vec<SweepRow> = jobs
             .par_iter()
             .map(|&(point, gi, kind)| {
@@ -291,12 +288,7 @@ pub fn run_sweep_each(
                         let mut s = if kf.is_empty() {
                             scenario.clone()
                         } else {
-                            let mut overrides: Vec<(String, f64)> = spec
-                                .axes
-                                .iter()
-                                .zip(values)
-                                .map(|(a, v)| (a.key.clone(), *v))
-                                .collect();
+                            let mut overrides = axis_overrides(spec, values);
                             for ((k, nominal), fk) in
                                 spec.perturb_keys.iter().zip(&key_values).zip(&kf)
                             {
