@@ -38,6 +38,21 @@ fn beta_quantile(q: f64, a: f64, b: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
+/// Refuses a confidence level outside (0, 1).
+///
+/// # Errors
+/// [`Error::InvalidInput`] (`--confidence`).
+pub fn check_confidence(confidence: f64) -> Result<()> {
+    if confidence > 0.0 && confidence < 1.0 {
+        Ok(())
+    } else {
+        Err(Error::input(
+            "--confidence",
+            format!("{confidence:?} must lie strictly between 0 and 1"),
+        ))
+    }
+}
+
 /// The two-sided Clopper–Pearson interval of a proportion: `held` of `runs` at confidence
 /// `confidence` (e.g. 0.95).
 ///
@@ -50,12 +65,7 @@ pub fn clopper_pearson(held: usize, runs: usize, confidence: f64) -> Result<(f64
             format!("{held} of {runs} runs has no interval"),
         ));
     }
-    if !(confidence > 0.0 && confidence < 1.0) {
-        return Err(Error::input(
-            "--confidence",
-            format!("{confidence:?} must lie strictly between 0 and 1"),
-        ));
-    }
+    check_confidence(confidence)?;
     let alpha = 1.0 - confidence;
     let (k, n) = (held as f64, runs as f64);
     let lo = if held == 0 {

@@ -14,7 +14,7 @@ use crate::error::{Error, Result};
 use crate::io::atomic::write_text;
 use crate::io::csv::RecordWriter;
 use crate::study::scenario::Scenario;
-use crate::study::sweep::confidence::chernoff_samples;
+use crate::study::sweep::confidence::{check_confidence, chernoff_samples};
 use crate::study::sweep::limit::{Limit, find_limit_by};
 use crate::study::sweep::runner::{
     Criterion, SummaryAcc, SweepSummary, point_count, run_sweep_each,
@@ -337,7 +337,7 @@ pub fn run_job(
             certify,
         } => {
             // The summary's confidence is checked before anything runs.
-            crate::study::sweep::confidence::clopper_pearson(1, 2, *confidence)?;
+            check_confidence(*confidence)?;
             let dir = out.join(&base.name);
             std::fs::create_dir_all(&dir).map_err(|source| Error::Create {
                 path: dir.clone(),
