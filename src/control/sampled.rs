@@ -29,6 +29,7 @@ use crate::control::ismc::{ControllerKind, Ismc};
 use crate::control::observer::TwipObserver;
 use crate::error::{Error, Result};
 use crate::lti::flush_tiny;
+use crate::plant::actuator::clip;
 use crate::plant::model::{Input, Output, State};
 
 /// How the controller's states advance between samples.
@@ -246,19 +247,18 @@ impl SampledController {
         let z = Vector2::from(self.state.fixed_rows::<2>(3));
         let xhat = self.estimate(y);
         let kind = self.law.kind();
+        let u_c = self.nominal(&xhat);
         let (u_unclipped, s) = match kind {
             ControllerKind::Smc => {
                 // No integral: σ = S·x̂ on the Lyapunov surface S = Bᵀ·P, reached from σ(0).
                 let (surf, sb_inv) = &self.surface;
                 let s = surf * xhat;
-                let u_c = -(self.law.k_gain() * xhat);
                 let t = self.law.tuning();
                 let phi = s.map(|si| t.switching.apply(si, t.delta));
                 (u_c - sb_inv * (phi * t.mu + s * t.k), s)
             }
             ControllerKind::SuperTwisting => {
                 let s = self.law.g() * xhat + z;
-                let u_c = -(self.law.k_gain() * xhat);
                 let t = self.law.tuning();
                 let v = s.map(|si| t.st_k1 * si.abs().sqrt() * sign(si)) + self.twist;
                 (u_c - self.law.gb_inv() * v, s)
@@ -268,11 +268,7 @@ impl SampledController {
                 (out.u, out.s)
             }
         };
-        let u_c = -(self.law.k_gain() * xhat);
-        let u = match self.torque_limit {
-            Some(l) => u_unclipped.map(|v| v.clamp(-l, l)),
-            None => u_unclipped,
-        };
+        let u = clip(&u_unclipped, self.torque_limit);
         // Back-calculation: the integral is told what the limit took off.
         let u_c_integral = if kind == ControllerKind::IsmcAntiwindup {
             u_c + (u - u_unclipped)

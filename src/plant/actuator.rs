@@ -31,6 +31,16 @@ pub struct ActuatorSpec {
     pub free_speed: Option<f64>,
 }
 
+/// `u` clipped to ±`limit` on each wheel (unchanged without a limit).
+#[inline]
+#[must_use]
+pub fn clip(u: &Input, limit: Option<f64>) -> Input {
+    match limit {
+        Some(l) => u.map(|v| v.clamp(-l, l)),
+        None => *u,
+    }
+}
+
 impl ActuatorSpec {
     /// Checks the limits: each positive and finite, and the envelope given whole (both
     /// `stall_torque` and `free_speed`, or neither).
@@ -72,10 +82,7 @@ impl ActuatorSpec {
     #[inline]
     #[must_use]
     pub fn clip_command(&self, u: &Input) -> Input {
-        match self.torque_limit {
-            Some(l) => u.map(|v| v.clamp(-l, l)),
-            None => *u,
-        }
+        clip(u, self.torque_limit)
     }
 
     /// The wheels' speeds relative to the body (ω_L, ω_R) [rad/s] at state x.

@@ -249,7 +249,6 @@ pub fn simulate_with<R: Recorder + ?Sized>(
     // The observer that estimates x̂ for the controller: the built-in law's own update, fed
     // the command that was sent.
     let mut observer = sl.controller;
-    let limit = sl.controller.torque_limit();
     let mut sensor = sl.sensor.sensor(stream);
     let geometry = *sl.plant.final_plant().params();
     let mut in_flight = InFlight::default();
@@ -280,10 +279,7 @@ pub fn simulate_with<R: Recorder + ?Sized>(
                 controller.start(&reading);
             }
             let asked = controller.update(&reading);
-            let u = match limit {
-                Some(l) => asked.map(|v| v.clamp(-l, l)),
-                None => asked,
-            };
+            let u = sl.actuator.clip_command(&asked);
             // The integral's input is the built-in law's own, so that for a built-in law the
             // observer's update is the law's, bit for bit.
             observer.advance(&y, &(u + seen), &observer.nominal(&xhat));
