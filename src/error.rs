@@ -125,14 +125,10 @@ impl Error {
         }
     }
 
-    /// An [`Error::InvalidInput`] blamed on a command-line flag.
+    /// Shorthand for [`Error::InvalidInput`] (a flag's, an argument's or a quantity's name,
+    /// and why its value was refused).
     #[must_use]
-    pub fn input_flag(flag: &str, why: impl Into<String>) -> Self {
-        Error::input(flag, why)
-    }
-
-    /// Shorthand for [`Error::InvalidInput`].
-    pub(crate) fn input(what: impl Into<String>, why: impl Into<String>) -> Self {
+    pub fn input(what: impl Into<String>, why: impl Into<String>) -> Self {
         Error::InvalidInput {
             what: what.into(),
             why: why.into(),

@@ -373,7 +373,7 @@ impl SweepCmd {
     fn job(&self) -> Result<SweepJob> {
         let flag = |name: &'static str| {
             move |e: Error| match e {
-                Error::InvalidInput { why, .. } => Error::input_flag(name, why),
+                Error::InvalidInput { why, .. } => Error::input(name, why),
                 other => other,
             }
         };
@@ -449,7 +449,7 @@ impl SweepCmd {
                 let parts: Vec<&str> = text.split(',').collect();
                 let nums: Vec<f64> = parts.iter().filter_map(|p| p.trim().parse().ok()).collect();
                 let [eps, delta] = nums[..] else {
-                    return Err(Error::input_flag(
+                    return Err(Error::input(
                         "--certify",
                         format!("expected EPS,DELTA (e.g. 0.05,0.01), got {text:?}"),
                     ));
@@ -472,7 +472,7 @@ fn cmd_sweep(cmd: &SweepCmd) -> Result<Done> {
     let file = cmd
         .file
         .as_deref()
-        .ok_or_else(|| Error::input_flag("FILE", "a scenario file is needed"))?;
+        .ok_or_else(|| Error::input("FILE", "a scenario file is needed"))?;
     let base = load_all(&[file.to_path_buf()], cmd.max_steps)?.remove(0);
     let job = cmd.job()?;
     let bar = if std::io::stderr().is_terminal() {
