@@ -47,6 +47,21 @@ fn model(c: &mut Criterion) {
             b.iter(|| black_box(run).step())
         });
     }
+    // The C anchor's `seg` mode: 10 s (10 000 steps) from x0, so the state never decays into
+    // subnormal numbers; the time per step is the median / 10 000.
+    let mut g = c.benchmark_group("Run::step, 10 s segment");
+    for (name, l) in [("regulation", &cl_reg), ("continuous disturbance", &cl)] {
+        g.bench_function(format!("{name}, 10 000 steps"), |b| {
+            b.iter(|| {
+                let mut run = Run::new(l, 1e-3, &s.sim.x0).expect("valid");
+                for _ in 0..10_000 {
+                    black_box(run.step());
+                }
+                run.plant_state()
+            })
+        });
+    }
+    g.finish();
     let x0: LoopState = cl.initial_state(&s.sim.x0);
     c.bench_function(
         "closed-loop RK4 step, ClosedLoop::advance (in and out of (x, q̂, z))",

@@ -126,6 +126,13 @@ impl Disturbance {
         Disturbance::default()
     }
 
+    /// Whether there is no term on either wheel (d(t) = 0 for all t).
+    #[inline]
+    #[must_use]
+    pub fn is_none(&self) -> bool {
+        self.left.is_empty() && self.right.is_empty()
+    }
+
     /// (d_L(t), d_R(t)) [N·m].
     #[inline]
     #[must_use]

@@ -1,6 +1,6 @@
 //! The plant: Table 1's parameters ([`params`]), the nonlinear TWIP of Eqs. (1)–(32)
 //! ([`model`]), its change over a run ([`variation`]), the disturbance torques
-//! ([`disturbance`]), its linearisation at the upright equilibrium ([`linearize`]), and the
+//! ([`disturbance`]), sin and cos of the pitch ([`trig`]), its linearisation at the upright equilibrium ([`linearize`]), and the
 //! hardware around it: the wheel motors ([`actuator`]) and the sensors ([`sensor`]).
 
 pub mod actuator;
@@ -9,6 +9,7 @@ pub mod linearize;
 pub mod model;
 pub mod params;
 pub mod sensor;
+pub mod trig;
 pub mod variation;
 
 pub use actuator::ActuatorSpec;

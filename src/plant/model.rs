@@ -117,7 +117,7 @@ impl Twip {
     #[inline(always)]
     fn accelerations(&self, x: &State, u: &Input) -> (f64, f64, f64) {
         let p = &self.derived.p;
-        let (s, c) = libm::sincos(x[X3]);
+        let (s, c) = crate::plant::trig::sincos(x[X3]);
         let (v, w, r) = (x[X2], x[X4], x[X6]);
         let s2 = s * s;
         let eta1 = p[1] + p[2] * s2; // Eq. (13)
@@ -149,7 +149,7 @@ impl Twip {
     pub fn energy(&self, x: &State) -> f64 {
         let q = &self.params;
         let p = &self.derived.p;
-        let (s, c) = libm::sincos(x[X3]);
+        let (s, c) = crate::plant::trig::sincos(x[X3]);
         let eta2 = p[3] + p[4] * s * s;
         0.5 * self.derived.mass * x[X2] * x[X2]
             + q.m_b * q.l * c * x[X2] * x[X4]

@@ -23,7 +23,7 @@ use crate::control::ismc::{ControllerKind, Ismc};
 use crate::control::observer::TwipObserver;
 use crate::error::Result;
 use crate::plant::disturbance::Disturbance;
-use crate::plant::model::{Input, OUTPUTS, Output, Plant, State};
+use crate::plant::model::{Input, OUTPUTS, Output, State};
 use crate::plant::variation::PlantSchedule;
 
 use super::kernel::{self, Kernel, Lanes};
@@ -245,12 +245,10 @@ impl ClosedLoop {
     /// The signals at (t, W) for the controller's u there and disturbance d.
     #[inline(always)]
     pub(super) fn sample(&self, t: f64, w: &Lanes, u: Input, d: Input) -> Sample {
-        let x = kernel::plant_state(w);
-        let q = Output::from(kernel::observer_state(w));
         Sample {
             t,
-            x,
-            xhat: self.observer.estimate(&q, &measure(&x)),
+            x: kernel::plant_state(w),
+            xhat: self.kernel.estimate(w),
             u,
             d,
             s: Vector2::from(kernel::sliding_variable(w)),
@@ -269,14 +267,17 @@ impl ClosedLoop {
         d_now: &Input,
     ) -> (Lanes, Input, Input) {
         let h = 0.5 * dt;
-        let d_mid = self.disturbance.at(t + h);
-        let d_end = self.disturbance.at(t_next);
+        let (d_mid, d_end) = if self.disturbance.is_none() {
+            (Input::zeros(), Input::zeros())
+        } else {
+            (self.disturbance.at(t + h), self.disturbance.at(t_next))
+        };
         let times = [t, t + h, t_next];
         let ds = [*d_now, d_mid, d_end];
         let (next, u) = match self.plant.settled_from(t) {
             // The usual case, decided once a step: the plant no longer changes.
-            Some(plant) => self.rk4(&|_, x, u| plant.deriv(x, u), w, dt, times, ds),
-            None => self.rk4(&|t, x, u| self.plant.deriv(t, x, u), w, dt, times, ds),
+            Some(plant) => self.rk4(plant, w, dt, times, ds),
+            None => self.rk4(&self.plant, w, dt, times, ds),
         };
         (next, u, d_end)
     }
@@ -284,7 +285,7 @@ impl ClosedLoop {
     /// The RK4 step of W with the plant `plant`, at the stage times (t, t + dt/2, t + dt) and
     /// their disturbances.
     #[inline(always)]
-    fn rk4<P: Fn(f64, &State, &Input) -> State>(
+    fn rk4<P: kernel::StagePlant>(
         &self,
         plant: &P,
         w: &Lanes,
@@ -310,7 +311,13 @@ impl ClosedLoop {
 /// w + a·k, lane by lane.
 #[inline(always)]
 fn axpy(w: &Lanes, a: f64, k: &Lanes) -> Lanes {
-    std::array::from_fn(|i| w[i] + k[i] * a)
+    // A plain loop over a copy: `array::from_fn` goes through `MaybeUninit` and copies the
+    // lanes once more (some 240 instructions a step).
+    let mut out = *w;
+    for (o, ki) in out.iter_mut().zip(k) {
+        *o += ki * a;
+    }
+    out
 }
 
 /// y = C·x = (x1, x3, x5).

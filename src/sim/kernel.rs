@@ -17,7 +17,8 @@ use nalgebra::SMatrix;
 
 use crate::control::ismc::{ControllerKind, Ismc, Switching};
 use crate::control::observer::TwipObserver;
-use crate::plant::model::{Input, State};
+use crate::plant::model::{Input, Plant, State, Twip};
+use crate::plant::variation::PlantSchedule;
 
 use super::closed_loop::{LoopState, ObserverInput};
 
@@ -52,6 +53,8 @@ pub(crate) struct Kernel {
     /// G·Fy and G·F1, row-major: s = G·x̂ + z.
     g_fy: [[f64; 3]; 2],
     g_f1: [[f64; 3]; 2],
+    /// [Fy F1], column-major: x̂ = Fy·y + F1·q̂ (Eq. 65).
+    estimator: [[f64; 6]; 6],
     delta: f64,
     switching: Switching,
     sliding: bool,
@@ -76,6 +79,9 @@ impl Kernel {
         let mut n_u = [[0.0; 6]; 2];
         put(&mut n_u, 0, 0, &(g_f1 * o.bq));
         put(&mut n_u, 2, 0, &o.bq);
+        let mut estimator = [[0.0; 6]; 6];
+        put(&mut estimator, 0, 0, &o.fy);
+        put(&mut estimator, 0, 3, &o.f1);
         let t = c.tuning();
         let m2 = |m: nalgebra::Matrix2<f64>| [[m[(0, 0)], m[(0, 1)]], [m[(1, 0)], m[(1, 1)]]];
         let m23 = |m: nalgebra::Matrix2x3<f64>| {
@@ -92,6 +98,7 @@ impl Kernel {
             gamma_k: m2(c.gb_inv() * t.k),
             g_fy: m23(g_fy),
             g_f1: m23(g_f1),
+            estimator,
             delta: t.delta,
             switching: t.switching,
             sliding: c.kind() == ControllerKind::Ismc,
@@ -121,6 +128,22 @@ impl Kernel {
         x
     }
 
+    /// The estimate x̂ = Fy·y + F1·q̂ (Eq. 65) at W, in the order of
+    /// [`TwipObserver::estimate`] (Fy·y and F1·q̂ each summed over their columns, then added),
+    /// so that both give the same bits.
+    #[inline(always)]
+    pub(crate) fn estimate(&self, w: &Lanes) -> State {
+        let (y, q) = (output(w), observer_state(w));
+        let e = &self.estimator;
+        let mut from_y = [0.0; 6];
+        let mut from_q = [0.0; 6];
+        for i in 0..6 {
+            from_y[i] = e[0][i] * y[0] + e[1][i] * y[1] + e[2][i] * y[2];
+            from_q[i] = e[3][i] * q[0] + e[4][i] * q[1] + e[5][i] * q[2];
+        }
+        State::from_fn(|i, _| from_y[i] + from_q[i])
+    }
+
     /// G·x̂ = G·(Fy·y + F1·q̂), the difference s − z.
     fn g_xhat(&self, w: &Lanes) -> [f64; 2] {
         let (y, q) = (output(w), observer_state(w));
@@ -135,7 +158,7 @@ impl Kernel {
 
     /// The derivative of W at time t under disturbance d, with the controller's u.
     #[inline(always)]
-    pub(crate) fn stage<P: Fn(f64, &State, &Input) -> State>(
+    pub(crate) fn stage<P: StagePlant>(
         &self,
         plant: &P,
         t: f64,
@@ -143,7 +166,10 @@ impl Kernel {
         d: &Input,
     ) -> (Lanes, Input) {
         let input = [w[0], w[2], w[4], w[Q_LANE], w[Q_LANE + 1], w[Q_LANE + 2]];
-        let mut v = self.n[0].map(|a| a * input[0]);
+        let mut v = [0.0; ROWS];
+        for (vi, ni) in v.iter_mut().zip(&self.n[0]) {
+            *vi = ni * input[0];
+        }
         for (col, x) in self.n[1..].iter().zip(&input[1..]) {
             for (vi, ni) in v.iter_mut().zip(col) {
                 *vi += ni * x;
@@ -168,13 +194,36 @@ impl Kernel {
         };
         let applied = [u[0] + d[0], u[1] + d[1]];
         let seen = if self.applied { applied } else { u };
-        let dx = plant(t, &plant_state(w), &Input::new(applied[0], applied[1]));
+        let dx = plant.at(t, &plant_state(w), &Input::new(applied[0], applied[1]));
         let mut k = [0.0; LANES];
         k[..6].copy_from_slice(dx.as_slice());
         for i in 0..6 {
             k[S_LANE + i] = v[i] + self.n_u[0][i] * seen[0] + self.n_u[1][i] * seen[1];
         }
         (k, Input::new(u[0], u[1]))
+    }
+}
+
+/// The plant as a stage sees it: ẋ at time t. A trait rather than a closure so that the
+/// settled plant's derivative is inlined into each of the four stages.
+pub(crate) trait StagePlant {
+    /// ẋ = f(t, x, T).
+    fn at(&self, t: f64, x: &State, u: &Input) -> State;
+}
+
+/// A plant that no longer changes.
+impl StagePlant for Twip {
+    #[inline(always)]
+    fn at(&self, _t: f64, x: &State, u: &Input) -> State {
+        self.deriv(x, u)
+    }
+}
+
+/// A plant whose parameters may still be moving at t.
+impl StagePlant for PlantSchedule {
+    #[inline]
+    fn at(&self, t: f64, x: &State, u: &Input) -> State {
+        self.deriv(t, x, u)
     }
 }
 

@@ -81,7 +81,7 @@ impl<'a> Run<'a> {
 
     /// The signals at t_k, after which the run moves on to t_(k+1) by one RK4 step.
     /// Allocates nothing.
-    #[inline]
+    #[inline(always)]
     pub fn step(&mut self) -> Sample {
         let t = self.t();
         // t_(k+1) from the index, not by accumulation; its d is the next step's first.

@@ -132,3 +132,19 @@ fn a_loop_at_rest_is_flushed_to_exact_zero_and_nothing_above_the_threshold_moves
     );
     assert!(first_zero.is_some_and(|k| k > 100_000), "{first_zero:?}");
 }
+
+#[test]
+fn the_samples_estimate_is_the_observers_estimate_bit_for_bit() {
+    // The hot path computes x̂ = Fy·y + F1·q̂ (Eq. 65) from its own copy of the observer's
+    // matrices; it must give the very bits of `TwipObserver::estimate` on the same (y, q̂).
+    let s = scenario(1, &[]);
+    let cl = s.closed_loop(ControllerKind::Ismc).expect("loop");
+    let mut run = Run::new(&cl, 1e-3, &s.sim.x0).expect("run");
+    for k in 0..2000 {
+        let state = run.state();
+        let q = state.fixed_rows::<3>(6).into_owned();
+        let sample = run.step();
+        let expected = cl.observer().estimate(&q, &twip::sim::measure(&sample.x));
+        assert_eq!(sample.xhat, expected, "step {k}");
+    }
+}

@@ -1,0 +1,220 @@
+//! sin and cos of the pitch angle, one value at a time ([`sincos`]) or several at once
+//! ([`sincos_lanes`]), both bit for bit equal to `libm::sincos` (the function the plant used
+//! before).
+//!
+//! `libm` (a port of FreeBSD's msun, itself Sun's fdlibm) computes sin and cos with two fixed
+//! polynomials on |r| ≤ π/4, after reducing x to r = x − n·π/2. For the pitch of a pendulum that
+//! has not fallen, |x| < π/2, only two reductions occur: n = 0 for |x| ≲ π/4 and n = ±1 (one
+//! Cody–Waite step with π/2 split in two parts) up to 3π/4. This module evaluates exactly those
+//! operations, in the same order, without a call and, for [`sincos_lanes`], without a branch per
+//! lane, so that several pitch angles vectorise. Every other argument (|x| ≳ 3π/4, x ≈ ±π/2
+//! where libm switches to a more careful reduction, non-finite x) goes to `libm::sincos`
+//! itself, so no result changes anywhere: a test compares all three bit for bit.
+
+/// The coefficients of the sine kernel on [−π/4, π/4]: sin r ≈ r + r³·(S1 + r²·(S2 + …)),
+/// as bit patterns (fdlibm's `__kernel_sin`).
+const S: [f64; 6] = [
+    f64::from_bits(0xBFC5_5555_5555_5549),
+    f64::from_bits(0x3F81_1111_1110_F8A6),
+    f64::from_bits(0xBF2A_01A0_19C1_61D5),
+    f64::from_bits(0x3EC7_1DE3_57B1_FE7D),
+    f64::from_bits(0xBE5A_E5E6_8A2B_9CEB),
+    f64::from_bits(0x3DE5_D93A_5ACF_D57C),
+];
+/// The coefficients of the cosine kernel on [−π/4, π/4]: cos r ≈ 1 − r²/2 + r⁴·(C1 + …)
+/// (fdlibm's `__kernel_cos`).
+const C: [f64; 6] = [
+    f64::from_bits(0x3FA5_5555_5555_554C),
+    f64::from_bits(0xBF56_C16C_16C1_5177),
+    f64::from_bits(0x3EFA_01A0_19CB_1590),
+    f64::from_bits(0xBE92_7E4F_809C_52AD),
+    f64::from_bits(0x3E21_EE9E_BDB4_B1C4),
+    f64::from_bits(0xBDA8_FAE9_BE88_38D4),
+];
+/// π/2 in two parts: the first 33 bits, and the rest.
+const PIO2_HI: f64 = f64::from_bits(0x3FF9_21FB_5440_0000);
+const PIO2_LO: f64 = f64::from_bits(0x3DD0_B461_1A62_6331);
+
+/// The upper 32 bits of |x| at or below which no reduction is needed (|x| ≲ π/4).
+const NO_REDUCTION: u32 = 0x3fe9_21fb;
+/// The upper 32 bits of |x| at or below which one step of π/2 suffices (|x| ≲ 3π/4).
+const ONE_STEP: u32 = 0x4002_d97c;
+/// The low 20 of the upper 32 bits of |x| ≈ π/2, where libm reduces more carefully.
+const NEAR_PIO2: u32 = 0x921fb;
+/// The upper 32 bits of |x| below which sin x = x and cos x = 1 (|x| < 2⁻²⁷·√2).
+const TINY: u32 = 0x3e46_a09e;
+
+/// The upper 32 bits of |x|.
+#[inline(always)]
+fn high_word(x: f64) -> u32 {
+    ((x.to_bits() >> 32) as u32) & 0x7fff_ffff
+}
+
+/// The sine kernel at r + tail, |r| ≤ π/4, for a reduced argument (tail ≠ 0 in general).
+#[inline(always)]
+fn sin_reduced(r: f64, tail: f64) -> f64 {
+    let z = r * r;
+    let w = z * z;
+    let p = S[1] + z * (S[2] + z * S[3]) + z * w * (S[4] + z * S[5]);
+    let v = z * r;
+    r - ((z * (0.5 * tail - v * p) - tail) - v * S[0])
+}
+
+/// The sine kernel at r, |r| ≤ π/4, with no reduction.
+#[inline(always)]
+fn sin_kernel(r: f64) -> f64 {
+    let z = r * r;
+    let w = z * z;
+    let p = S[1] + z * (S[2] + z * S[3]) + z * w * (S[4] + z * S[5]);
+    let v = z * r;
+    r + v * (S[0] + z * p)
+}
+
+/// The cosine kernel at r + tail, |r| ≤ π/4.
+#[inline(always)]
+fn cos_kernel(r: f64, tail: f64) -> f64 {
+    let z = r * r;
+    let w = z * z;
+    let p = z * (C[0] + z * (C[1] + z * C[2])) + w * w * (C[3] + z * (C[4] + z * C[5]));
+    let hz = 0.5 * z;
+    let one_minus = 1.0 - hz;
+    one_minus + (((1.0 - one_minus) - hz) + (z * p - r * tail))
+}
+
+/// (sin x, cos x), equal bit for bit to `libm::sincos(x)`; inline for |x| ≲ π/4.
+#[inline(always)]
+#[must_use]
+pub fn sincos(x: f64) -> (f64, f64) {
+    let ix = high_word(x);
+    if ix <= NO_REDUCTION {
+        if ix < TINY {
+            return (x, 1.0);
+        }
+        return (sin_kernel(x), cos_kernel(x, 0.0));
+    }
+    libm::sincos(x)
+}
+
+/// (sin x, cos x) of every lane, each equal bit for bit to `libm::sincos`.
+///
+/// The lanes are computed together for |x| ≲ 3π/4 (both reductions evaluated and the right
+/// one selected per lane, which the compiler turns into vector blends); a lane outside that
+/// range, or at x ≈ ±π/2, is recomputed by `libm::sincos` after the vector part.
+#[inline(always)]
+#[must_use]
+pub fn sincos_lanes<const N: usize>(x: &[f64; N]) -> ([f64; N], [f64; N]) {
+    let mut sin = [0.0; N];
+    let mut cos = [0.0; N];
+    let mut outside = false;
+    for i in 0..N {
+        let xi = x[i];
+        let ix = high_word(xi);
+        // n = 0: the kernels at x itself.
+        let (s0, c0) = (sin_kernel(xi), cos_kernel(xi, 0.0));
+        // n = ±1: r + tail = x ∓ π/2, sin x = ±cos r, cos x = ∓sin r.
+        let sign = if xi < 0.0 { -1.0 } else { 1.0 };
+        let z = xi - sign * PIO2_HI;
+        let r = z - sign * PIO2_LO;
+        let tail = (z - r) - sign * PIO2_LO;
+        let (s1, c1) = (sign * cos_kernel(r, tail), -sign * sin_reduced(r, tail));
+        let small = ix <= NO_REDUCTION;
+        let tiny = ix < TINY;
+        sin[i] = if tiny {
+            xi
+        } else if small {
+            s0
+        } else {
+            s1
+        };
+        cos[i] = if tiny {
+            1.0
+        } else if small {
+            c0
+        } else {
+            c1
+        };
+        outside |= ix > ONE_STEP || (!small && (ix & 0xfffff) == NEAR_PIO2);
+    }
+    if outside {
+        fix_outside(x, &mut sin, &mut cos);
+    }
+    (sin, cos)
+}
+
+/// Recomputes by `libm::sincos` the lanes [`sincos_lanes`] does not cover.
+#[cold]
+#[inline(never)]
+fn fix_outside<const N: usize>(x: &[f64; N], sin: &mut [f64; N], cos: &mut [f64; N]) {
+    for i in 0..N {
+        let ix = high_word(x[i]);
+        if ix > ONE_STEP || (ix > NO_REDUCTION && (ix & 0xfffff) == NEAR_PIO2) {
+            (sin[i], cos[i]) = libm::sincos(x[i]);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Arguments over the pitch range and beyond: a fine grid, the edges of each branch of
+    /// libm, and a pseudo-random spread over [−4, 4].
+    fn arguments() -> Vec<f64> {
+        let mut xs: Vec<f64> = (-40_000..=40_000).map(|k| k as f64 * 1e-4).collect();
+        for edge in [NO_REDUCTION, TINY, ONE_STEP, 0x3ff9_21fb] {
+            let at = f64::from_bits(u64::from(edge) << 32);
+            for ulps in -3i64..=3 {
+                for base in [at, f64::from_bits((u64::from(edge) << 32) | 0xffff_ffff)] {
+                    let v = f64::from_bits((base.to_bits() as i64 + ulps) as u64);
+                    xs.extend([v, -v]);
+                }
+            }
+        }
+        let mut z = 0x9E37_79B9_7F4A_7C15_u64;
+        for _ in 0..100_000 {
+            z = z.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+            xs.push(((z >> 11) as f64 / (1u64 << 53) as f64) * 8.0 - 4.0);
+        }
+        xs.extend([
+            0.0,
+            -0.0,
+            1e-300,
+            -5e-324,
+            std::f64::consts::FRAC_PI_2,
+            -std::f64::consts::FRAC_PI_2,
+            f64::NAN,
+            f64::INFINITY,
+            1e6,
+        ]);
+        xs
+    }
+
+    fn same(a: f64, b: f64) -> bool {
+        a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+    }
+
+    #[test]
+    fn scalar_equals_libm_bit_for_bit() {
+        for x in arguments() {
+            let (s, c) = sincos(x);
+            let (ls, lc) = libm::sincos(x);
+            assert!(
+                same(s, ls) && same(c, lc),
+                "x = {x:e}: {s:e} {c:e} vs {ls:e} {lc:e}"
+            );
+        }
+    }
+
+    #[test]
+    fn lanes_equal_libm_bit_for_bit() {
+        let xs = arguments();
+        for chunk in xs.chunks_exact(8) {
+            let lanes: [f64; 8] = chunk.try_into().expect("8 lanes");
+            let (s, c) = sincos_lanes(&lanes);
+            for (i, x) in lanes.iter().enumerate() {
+                let (ls, lc) = libm::sincos(*x);
+                assert!(same(s[i], ls) && same(c[i], lc), "x = {x:e}: lane {i}");
+            }
+        }
+    }
+}
