@@ -52,7 +52,8 @@ pub enum B4Sign {
 }
 
 impl B4Sign {
-    fn factor(self) -> f64 {
+    /// −1 for [`B4Sign::Physical`], +1 as printed.
+    pub(crate) fn factor(self) -> f64 {
         match self {
             B4Sign::Physical => -1.0,
             B4Sign::AsPrinted => 1.0,

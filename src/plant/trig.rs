@@ -1,15 +1,17 @@
 //! sin and cos of the pitch angle, one value at a time ([`sincos`]) or several at once
-//! ([`sincos_lanes`]), both bit for bit equal to `libm::sincos` (the function the plant used
+//! ([`sincos_pack`]), both bit for bit equal to `libm::sincos` (the function the plant used
 //! before).
 //!
 //! `libm` (a port of FreeBSD's msun, itself Sun's fdlibm) computes sin and cos with two fixed
 //! polynomials on |r| ≤ π/4, after reducing x to r = x − n·π/2. For the pitch of a pendulum that
 //! has not fallen, |x| < π/2, only two reductions occur: n = 0 for |x| ≲ π/4 and n = ±1 (one
 //! Cody–Waite step with π/2 split in two parts) up to 3π/4. This module evaluates exactly those
-//! operations, in the same order, without a call and, for [`sincos_lanes`], without a branch per
+//! operations, in the same order, without a call and, for [`sincos_pack`], without a branch per
 //! lane, so that several pitch angles vectorise. Every other argument (|x| ≳ 3π/4, x ≈ ±π/2
 //! where libm switches to a more careful reduction, non-finite x) goes to `libm::sincos`
 //! itself, so no result changes anywhere: a test compares all three bit for bit.
+
+use crate::lti::pack::{Mask, PACK, Pack};
 
 /// The coefficients of the sine kernel on [−π/4, π/4]: sin r ≈ r + r³·(S1 + r²·(S2 + …)),
 /// as bit patterns (fdlibm's `__kernel_sin`).
@@ -39,8 +41,6 @@ const PIO2_LO: f64 = f64::from_bits(0x3DD0_B461_1A62_6331);
 const NO_REDUCTION: u32 = 0x3fe9_21fb;
 /// The upper 32 bits of |x| at or below which one step of π/2 suffices (|x| ≲ 3π/4).
 const ONE_STEP: u32 = 0x4002_d97c;
-/// The low 20 of the upper 32 bits of |x| ≈ π/2, where libm reduces more carefully.
-const NEAR_PIO2: u32 = 0x921fb;
 /// The upper 32 bits of |x| below which sin x = x and cos x = 1 (|x| < 2⁻²⁷·√2).
 const TINY: u32 = 0x3e46_a09e;
 
@@ -48,16 +48,6 @@ const TINY: u32 = 0x3e46_a09e;
 #[inline(always)]
 fn high_word(x: f64) -> u32 {
     ((x.to_bits() >> 32) as u32) & 0x7fff_ffff
-}
-
-/// The sine kernel at r + tail, |r| ≤ π/4, for a reduced argument (tail ≠ 0 in general).
-#[inline(always)]
-fn sin_reduced(r: f64, tail: f64) -> f64 {
-    let z = r * r;
-    let w = z * z;
-    let p = S[1] + z * (S[2] + z * S[3]) + z * w * (S[4] + z * S[5]);
-    let v = z * r;
-    r - ((z * (0.5 * tail - v * p) - tail) - v * S[0])
 }
 
 /// The sine kernel at r, |r| ≤ π/4, with no reduction.
@@ -98,59 +88,94 @@ pub fn sincos(x: f64) -> (f64, f64) {
 /// (sin x, cos x) of every lane, each equal bit for bit to `libm::sincos`.
 ///
 /// The lanes are computed together for |x| ≲ 3π/4 (both reductions evaluated and the right
-/// one selected per lane, which the compiler turns into vector blends); a lane outside that
-/// range, or at x ≈ ±π/2, is recomputed by `libm::sincos` after the vector part.
+/// one selected per lane, as vector blends); a lane outside that range, or at x ≈ ±π/2, is
+/// recomputed by `libm::sincos` after the vector part. libm's branches on the upper 32 bits
+/// of |x| are comparisons of |x| with the doubles where those bits change, which is the same
+/// test for every non-NaN x (NaN fails every comparison and goes to libm).
 #[inline(always)]
 #[must_use]
-pub fn sincos_lanes<const N: usize>(x: &[f64; N]) -> ([f64; N], [f64; N]) {
-    let mut sin = [0.0; N];
-    let mut cos = [0.0; N];
-    let mut outside = false;
-    for i in 0..N {
-        let xi = x[i];
-        let ix = high_word(xi);
-        // n = 0: the kernels at x itself.
-        let (s0, c0) = (sin_kernel(xi), cos_kernel(xi, 0.0));
-        // n = ±1: r + tail = x ∓ π/2, sin x = ±cos r, cos x = ∓sin r.
-        let sign = if xi < 0.0 { -1.0 } else { 1.0 };
-        let z = xi - sign * PIO2_HI;
-        let r = z - sign * PIO2_LO;
-        let tail = (z - r) - sign * PIO2_LO;
-        let (s1, c1) = (sign * cos_kernel(r, tail), -sign * sin_reduced(r, tail));
-        let small = ix <= NO_REDUCTION;
-        let tiny = ix < TINY;
-        sin[i] = if tiny {
-            xi
-        } else if small {
-            s0
-        } else {
-            s1
-        };
-        cos[i] = if tiny {
-            1.0
-        } else if small {
-            c0
-        } else {
-            c1
-        };
-        outside |= ix > ONE_STEP || (!small && (ix & 0xfffff) == NEAR_PIO2);
+pub fn sincos_pack(x: Pack) -> (Pack, Pack) {
+    let a = x.abs();
+    let tiny = a.lt(Pack::splat(bound(TINY)));
+    let small = a.lt(Pack::splat(bound(NO_REDUCTION + 1)));
+    let one_step = a.lt(Pack::splat(bound(ONE_STEP + 1)));
+    let near_pio2 = a.ge(Pack::splat(bound(PIO2_WORD))) & a.lt(Pack::splat(bound(PIO2_WORD + 1)));
+    // n = 0: the kernels at x itself.
+    let (s0, c0) = (sin_kernel_pack(x), cos_kernel_pack(x, Pack::splat(0.0)));
+    if small.all() {
+        // The usual case for a pendulum near upright: no lane needs a reduction.
+        return (tiny.select(x, s0), tiny.select(Pack::splat(1.0), c0));
     }
-    if outside {
-        fix_outside(x, &mut sin, &mut cos);
+    // n = ±1: r + tail = x ∓ π/2, sin x = ±cos r, cos x = ∓sin r.
+    let sign = x
+        .lt(Pack::splat(0.0))
+        .select(Pack::splat(-1.0), Pack::splat(1.0));
+    let z = x - sign * PIO2_HI;
+    let r = z - sign * PIO2_LO;
+    let tail = (z - r) - sign * PIO2_LO;
+    let (s1, c1) = (
+        sign * cos_kernel_pack(r, tail),
+        -sign * sin_reduced_pack(r, tail),
+    );
+    let sin = tiny.select(x, small.select(s0, s1));
+    let cos = tiny.select(Pack::splat(1.0), small.select(c0, c1));
+    let outside = !one_step | near_pio2;
+    if outside.any() {
+        return fix_outside(x, outside, sin, cos);
     }
     (sin, cos)
 }
 
-/// Recomputes by `libm::sincos` the lanes [`sincos_lanes`] does not cover.
+/// The upper 32 bits of |x| that starts near ±π/2 (libm's "medium" reduction).
+const PIO2_WORD: u32 = 0x3ff9_21fb;
+
+/// The smallest double whose upper 32 bits are `word`.
+const fn bound(word: u32) -> f64 {
+    f64::from_bits((word as u64) << 32)
+}
+
+/// [`sin_kernel`] in every lane.
+#[inline(always)]
+fn sin_kernel_pack(r: Pack) -> Pack {
+    let z = r * r;
+    let w = z * z;
+    let p = S[1] + z * (S[2] + z * S[3]) + z * w * (S[4] + z * S[5]);
+    let v = z * r;
+    r + v * (S[0] + z * p)
+}
+
+/// The sine kernel at r + tail, |r| ≤ π/4, for a reduced argument (the tail carries the
+/// bits of x − n·π/2 below r), in every lane.
+#[inline(always)]
+fn sin_reduced_pack(r: Pack, tail: Pack) -> Pack {
+    let z = r * r;
+    let w = z * z;
+    let p = S[1] + z * (S[2] + z * S[3]) + z * w * (S[4] + z * S[5]);
+    let v = z * r;
+    r - ((z * (0.5 * tail - v * p) - tail) - v * S[0])
+}
+
+/// [`cos_kernel`] in every lane.
+#[inline(always)]
+fn cos_kernel_pack(r: Pack, tail: Pack) -> Pack {
+    let z = r * r;
+    let w = z * z;
+    let p = z * (C[0] + z * (C[1] + z * C[2])) + w * w * (C[3] + z * (C[4] + z * C[5]));
+    let hz = 0.5 * z;
+    let one_minus = 1.0 - hz;
+    one_minus + (((1.0 - one_minus) - hz) + (z * p - r * tail))
+}
+
+/// Recomputes by `libm::sincos` the lanes [`sincos_pack`] does not cover.
 #[cold]
 #[inline(never)]
-fn fix_outside<const N: usize>(x: &[f64; N], sin: &mut [f64; N], cos: &mut [f64; N]) {
-    for i in 0..N {
-        let ix = high_word(x[i]);
-        if ix > ONE_STEP || (ix > NO_REDUCTION && (ix & 0xfffff) == NEAR_PIO2) {
-            (sin[i], cos[i]) = libm::sincos(x[i]);
+fn fix_outside(x: Pack, outside: Mask, mut sin: Pack, mut cos: Pack) -> (Pack, Pack) {
+    for l in 0..PACK {
+        if outside.get(l) {
+            (sin[l], cos[l]) = libm::sincos(x[l]);
         }
     }
+    (sin, cos)
 }
 
 #[cfg(test)]
@@ -208,10 +233,10 @@ mod tests {
     #[test]
     fn lanes_equal_libm_bit_for_bit() {
         let xs = arguments();
-        for chunk in xs.chunks_exact(8) {
-            let lanes: [f64; 8] = chunk.try_into().expect("8 lanes");
-            let (s, c) = sincos_lanes(&lanes);
-            for (i, x) in lanes.iter().enumerate() {
+        for chunk in xs.chunks_exact(PACK) {
+            let lanes = Pack::from_fn(|l| chunk[l]);
+            let (s, c) = sincos_pack(lanes);
+            for (i, x) in lanes.0.iter().enumerate() {
                 let (ls, lc) = libm::sincos(*x);
                 assert!(same(s[i], ls) && same(c[i], lc), "x = {x:e}: lane {i}");
             }

@@ -29,36 +29,36 @@ pub(crate) const LANES: usize = 12;
 pub(crate) type Lanes = [f64; LANES];
 
 /// Lane of s in W.
-const S_LANE: usize = 6;
+pub(super) const S_LANE: usize = 6;
 /// Lane of q̂ in W.
-const Q_LANE: usize = 8;
+pub(super) const Q_LANE: usize = 8;
 /// Rows of N: ṡ (0..2), q̂' (2..5), a zero row (the unused lane), u_c (6..8). Rows 0..6 are
 /// the derivative's lanes 6..12.
-const ROWS: usize = 8;
+pub(super) const ROWS: usize = 8;
 /// The row of u_c.
-const UC_ROW: usize = 6;
+pub(super) const UC_ROW: usize = 6;
 
 /// The constant matrices of a stage, column by column.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Kernel {
     /// N, column-major: column j is the effect of (y, q̂)_j on the rows.
-    n: [[f64; ROWS]; 6],
+    pub(super) n: [[f64; ROWS]; 6],
     /// G·Fy, column-major: the effect of ẏ on ṡ.
-    n_dy: [[f64; 2]; 3],
+    pub(super) n_dy: [[f64; 2]; 3],
     /// N_u, column-major: the effect of the observer's torque on ṡ and q̂'.
-    n_u: [[f64; 6]; 2],
+    pub(super) n_u: [[f64; 6]; 2],
     /// (G·B)⁻¹·μ and (G·B)⁻¹·k, row-major.
-    gamma_mu: [[f64; 2]; 2],
-    gamma_k: [[f64; 2]; 2],
+    pub(super) gamma_mu: [[f64; 2]; 2],
+    pub(super) gamma_k: [[f64; 2]; 2],
     /// G·Fy and G·F1, row-major: s = G·x̂ + z.
-    g_fy: [[f64; 3]; 2],
-    g_f1: [[f64; 3]; 2],
+    pub(super) g_fy: [[f64; 3]; 2],
+    pub(super) g_f1: [[f64; 3]; 2],
     /// [Fy F1], column-major: x̂ = Fy·y + F1·q̂ (Eq. 65).
-    estimator: [[f64; 6]; 6],
-    delta: f64,
-    switching: Switching,
-    sliding: bool,
-    applied: bool,
+    pub(super) estimator: [[f64; 6]; 6],
+    pub(super) delta: f64,
+    pub(super) switching: Switching,
+    pub(super) sliding: bool,
+    pub(super) applied: bool,
 }
 
 impl Kernel {

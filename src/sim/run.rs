@@ -256,6 +256,11 @@ impl Reaching {
         }
     }
 
+    /// The state of a search that has taken samples: its band and, if reached, the time.
+    pub(crate) fn from_parts(band: Option<f64>, at: Option<f64>) -> Self {
+        Reaching { band, at }
+    }
+
     /// The reaching time, if s reached the band.
     pub(crate) fn finish(self) -> Option<f64> {
         self.at
@@ -321,6 +326,21 @@ impl Tally {
             t,
             pitch: sample.x[X3],
         })
+    }
+
+    /// A tally from its parts (the lane engine keeps them lane by lane).
+    pub(crate) fn from_parts(
+        outputs: IndexAccumulator<3>,
+        estimation: IndexAccumulator<3>,
+        reaching: Reaching,
+        t_last: f64,
+    ) -> Self {
+        Tally {
+            outputs,
+            estimation,
+            reaching,
+            t_last,
+        }
     }
 
     /// The run's summary with its outcome.

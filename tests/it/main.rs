@@ -9,6 +9,7 @@ mod controllers;
 mod design;
 mod hardware;
 mod indices;
+mod lanes;
 mod layers;
 mod lqr;
 mod memory;

@@ -1,0 +1,320 @@
+//! Packs of doubles, one per SIMD lane: the arithmetic of lane-parallel code (the lane engine
+//! `sim::lanes` and the pitch's sin and cos in `plant::trig`), kept here in the lowest layer
+//! because both use it.
+//!
+//! A [`Pack`] is `[f64; 8]` with elementwise operators, each a loop over the lanes small
+//! enough for the compiler to turn into one vector instruction (8 doubles are one AVX-512
+//! register, two AVX2 ones). Every operation is the IEEE operation of the scalar code, lane
+//! by lane, with nothing fused or reordered, so a lane computes exactly what the same scalar
+//! expression computes.
+
+use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Index, IndexMut, Mul, Neg, Not, Sub};
+
+/// Runs a block once for each of the listed indices, as straight-line code:
+/// `unrolled!(i in [0, 1, 2] { ... })`.
+///
+/// A `for` loop over packs tempts the compiler to vectorise across the loop's iterations
+/// (with gathers and scatters) rather than within each pack; unrolled, each pack operation
+/// becomes one vector instruction.
+#[macro_export]
+#[doc(hidden)]
+macro_rules! unrolled {
+    ($i:ident in [$($n:literal),* $(,)?] $body:block) => {
+        $( { let $i: usize = $n; $body } )*
+    };
+}
+pub use unrolled;
+
+/// The number of lanes of a [`Pack`].
+pub const PACK: usize = 8;
+
+/// Eight doubles, one per lane.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[repr(transparent)]
+pub struct Pack(pub [f64; PACK]);
+
+/// A yes or no per lane, the result of comparing packs: all 64 bits set for yes, none for
+/// no (a lane as wide as a double, so that masks and packs vectorise together).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[repr(transparent)]
+pub struct Mask([u64; PACK]);
+
+impl Pack {
+    /// The value `v` in every lane.
+    #[inline(always)]
+    #[must_use]
+    pub fn splat(v: f64) -> Self {
+        Pack([v; PACK])
+    }
+
+    /// Lane l is `f(l)`.
+    #[inline(always)]
+    #[must_use]
+    pub fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
+        // A plain loop: `array::from_fn` is not always inlined, and a call leaves the
+        // instruction set a caller was compiled for.
+        let mut out = [0.0; PACK];
+        for (l, v) in out.iter_mut().enumerate() {
+            *v = f(l);
+        }
+        Pack(out)
+    }
+
+    /// |v| in every lane.
+    #[inline(always)]
+    #[must_use]
+    pub fn abs(self) -> Self {
+        self.map(f64::abs)
+    }
+
+    /// `f64::max` lane by lane.
+    #[inline(always)]
+    #[must_use]
+    pub fn max(self, other: Self) -> Self {
+        self.zip(other, f64::max)
+    }
+
+    /// `f(v)` in every lane.
+    #[inline(always)]
+    #[must_use]
+    pub fn map(self, f: impl Fn(f64) -> f64) -> Self {
+        let mut out = self;
+        for v in &mut out.0 {
+            *v = f(*v);
+        }
+        out
+    }
+
+    /// `f(a, b)` lane by lane.
+    #[inline(always)]
+    #[must_use]
+    pub fn zip(self, other: Self, f: impl Fn(f64, f64) -> f64) -> Self {
+        let mut out = self;
+        for (a, b) in out.0.iter_mut().zip(other.0) {
+            *a = f(*a, b);
+        }
+        out
+    }
+
+    /// `f(a, b)` lane by lane, as a mask.
+    #[inline(always)]
+    fn compare(self, other: Self, f: impl Fn(f64, f64) -> bool) -> Mask {
+        let mut out = [0; PACK];
+        for ((m, a), b) in out.iter_mut().zip(self.0).zip(other.0) {
+            *m = if f(a, b) { u64::MAX } else { 0 };
+        }
+        Mask(out)
+    }
+
+    /// a < b lane by lane.
+    #[inline(always)]
+    #[must_use]
+    pub fn lt(self, other: Self) -> Mask {
+        self.compare(other, |a, b| a < b)
+    }
+
+    /// a > b lane by lane.
+    #[inline(always)]
+    #[must_use]
+    pub fn gt(self, other: Self) -> Mask {
+        self.compare(other, |a, b| a > b)
+    }
+
+    /// a ≤ b lane by lane.
+    #[inline(always)]
+    #[must_use]
+    pub fn le(self, other: Self) -> Mask {
+        self.compare(other, |a, b| a <= b)
+    }
+
+    /// a ≥ b lane by lane.
+    #[inline(always)]
+    #[must_use]
+    pub fn ge(self, other: Self) -> Mask {
+        self.compare(other, |a, b| a >= b)
+    }
+
+    /// Whether each lane is finite.
+    #[inline(always)]
+    #[must_use]
+    pub fn is_finite(self) -> Mask {
+        let mut out = [0; PACK];
+        for (m, v) in out.iter_mut().zip(self.0) {
+            *m = if v.is_finite() { u64::MAX } else { 0 };
+        }
+        Mask(out)
+    }
+}
+
+impl Mask {
+    /// `v` in every lane.
+    #[inline(always)]
+    #[must_use]
+    pub fn splat(v: bool) -> Self {
+        Mask([if v { u64::MAX } else { 0 }; PACK])
+    }
+
+    /// Lane l.
+    #[inline(always)]
+    #[must_use]
+    pub fn get(self, l: usize) -> bool {
+        self.0[l] != 0
+    }
+
+    /// Sets lane l.
+    #[inline(always)]
+    pub fn set(&mut self, l: usize, v: bool) {
+        self.0[l] = if v { u64::MAX } else { 0 };
+    }
+
+    /// Lane by lane: `yes` where the mask is set, `no` elsewhere.
+    #[inline(always)]
+    #[must_use]
+    pub fn select(self, yes: Pack, no: Pack) -> Pack {
+        let mut out = no;
+        for ((o, m), y) in out.0.iter_mut().zip(self.0).zip(yes.0) {
+            *o = if m != 0 { y } else { *o };
+        }
+        out
+    }
+
+    /// Whether every lane is set.
+    #[inline(always)]
+    #[must_use]
+    pub fn all(self) -> bool {
+        self.0.iter().fold(u64::MAX, |a, m| a & m) == u64::MAX
+    }
+
+    /// Whether any lane is set.
+    #[inline(always)]
+    #[must_use]
+    pub fn any(self) -> bool {
+        self.0.iter().fold(0, |a, m| a | m) != 0
+    }
+}
+
+macro_rules! elementwise {
+    ($trait:ident, $f:ident, $op:tt) => {
+        impl $trait for Pack {
+            type Output = Pack;
+            #[inline(always)]
+            fn $f(self, other: Pack) -> Pack {
+                self.zip(other, |a, b| a $op b)
+            }
+        }
+        /// With the scalar in every lane.
+        impl $trait<f64> for Pack {
+            type Output = Pack;
+            #[inline(always)]
+            fn $f(self, other: f64) -> Pack {
+                self.map(|a| a $op other)
+            }
+        }
+        /// With the scalar in every lane.
+        impl $trait<Pack> for f64 {
+            type Output = Pack;
+            #[inline(always)]
+            fn $f(self, other: Pack) -> Pack {
+                other.map(|b| self $op b)
+            }
+        }
+    };
+}
+
+elementwise!(Add, add, +);
+elementwise!(Sub, sub, -);
+elementwise!(Mul, mul, *);
+elementwise!(Div, div, /);
+
+impl AddAssign for Pack {
+    #[inline(always)]
+    fn add_assign(&mut self, other: Pack) {
+        *self = *self + other;
+    }
+}
+
+impl Neg for Pack {
+    type Output = Pack;
+    #[inline(always)]
+    fn neg(self) -> Pack {
+        self.map(|a| -a)
+    }
+}
+
+impl Index<usize> for Pack {
+    type Output = f64;
+    #[inline(always)]
+    fn index(&self, l: usize) -> &f64 {
+        &self.0[l]
+    }
+}
+
+impl IndexMut<usize> for Pack {
+    #[inline(always)]
+    fn index_mut(&mut self, l: usize) -> &mut f64 {
+        &mut self.0[l]
+    }
+}
+
+impl BitAnd for Mask {
+    type Output = Mask;
+    #[inline(always)]
+    fn bitand(self, other: Mask) -> Mask {
+        let mut out = self;
+        for (a, b) in out.0.iter_mut().zip(other.0) {
+            *a &= b;
+        }
+        out
+    }
+}
+
+impl BitOr for Mask {
+    type Output = Mask;
+    #[inline(always)]
+    fn bitor(self, other: Mask) -> Mask {
+        let mut out = self;
+        for (a, b) in out.0.iter_mut().zip(other.0) {
+            *a |= b;
+        }
+        out
+    }
+}
+
+impl Not for Mask {
+    type Output = Mask;
+    #[inline(always)]
+    fn not(self) -> Mask {
+        let mut out = self;
+        for a in &mut out.0 {
+            *a = !*a;
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_lane_is_the_scalar_operation() {
+        let a = Pack::from_fn(|l| l as f64 * 0.7 - 2.0);
+        let b = Pack::from_fn(|l| 1.0 / (l as f64 + 0.5));
+        let r = (a * b + a / b - 3.0 * a).abs().max(b);
+        for l in 0..PACK {
+            let (x, y) = (a[l], b[l]);
+            assert_eq!(r[l], (x * y + x / y - 3.0 * x).abs().max(y), "lane {l}");
+        }
+        let m = a.lt(b) & !a.ge(Pack::splat(1.0));
+        let s = m.select(a, -b);
+        for l in 0..PACK {
+            let expect = if a[l] < b[l] && a[l] < 1.0 {
+                a[l]
+            } else {
+                -b[l]
+            };
+            assert_eq!(s[l], expect, "lane {l}");
+        }
+        assert!(m.any() && !Mask::splat(false).any());
+    }
+}

@@ -1,0 +1,525 @@
+//! Many runs at once: [`simulate_lanes`] steps up to [`LANE_WIDTH`] independent closed loops
+//! together, one per SIMD lane (structure of arrays), for Monte-Carlo samples and sweep grids.
+//!
+//! Each lane holds its own loop: its own plant constants p1..p18, controller and observer
+//! matrices, disturbance, step dt, length and x(0). A stage does, in every lane, the very
+//! operations of the scalar hot path (`kernel.rs`, [`super::Run::step`]) in the same order,
+//! and the indices are accumulated the same way ([`super::indices`]), so each lane's
+//! [`RunSummary`] is the one [`super::simulate`] gives, bit for bit (a test checks it). sin and
+//! cos of the pitch are the vector form of the same kernels ([`crate::plant::trig`]).
+//! What does not vectorise is done lane by lane where it occurs: the disturbance torques, a
+//! plant whose parameters are still ramping, `tanh` switching, a pitch beyond 3π/4.
+//!
+//! A lane whose run ends (completed, fallen or no longer finite) takes the next run of the
+//! list, so falls early in a Monte-Carlo set do not leave lanes idle. The lanes never mix,
+//! so the results do not depend on which runs share a batch, the order, or the thread.
+//!
+//! The batch is compiled for AVX-512, AVX2 + FMA and the baseline instruction set, and the
+//! best the CPU has is chosen when it runs (the `multiversion` crate); the instruction set
+//! changes the speed, never the numbers (no operation is fused or reordered).
+
+use std::f64::consts::FRAC_PI_2;
+
+use multiversion::multiversion;
+
+use crate::control::ismc::Switching;
+use crate::lti::numeric::FLUSH_BELOW;
+use crate::lti::pack::{Mask, PACK, Pack, unrolled};
+use crate::plant::model::{Input, State};
+use crate::plant::trig::sincos_pack;
+use crate::sim::indices::LaneIndices;
+
+use super::closed_loop::ClosedLoop;
+use super::kernel::{self, Q_LANE, ROWS, S_LANE, UC_ROW};
+use super::outcome::Outcome;
+use super::run::{REACHING_FRACTION, Reaching, RunSummary, SimConfig, Tally};
+
+/// The number of runs stepped together: 8 doubles fill one AVX-512 register.
+pub const LANE_WIDTH: usize = PACK;
+/// The loop states per lane (the scalar kernel's 12 lanes without the unused one).
+const STATES: usize = 11;
+
+/// A loop state (x, s, q̂) per lane, or its derivative.
+type Packs = [Pack; STATES];
+
+/// Runs every `(loop, config)` as [`super::simulate`]`(loop, config, &mut ())` would, up to
+/// [`LANE_WIDTH`] at a time, and returns the summaries in the order of `runs`.
+///
+/// Each summary equals the scalar one bit for bit. Allocates only the result.
+#[must_use]
+pub fn simulate_lanes(runs: &[(&ClosedLoop, &SimConfig)]) -> Vec<RunSummary> {
+    let mut out: Vec<Option<RunSummary>> = vec![None; runs.len()];
+    if let Some(first) = runs.first() {
+        let mut batch = Batch::new(first.0);
+        drive(&mut batch, runs, &mut out);
+    }
+    out.into_iter()
+        .map(|s| s.expect("every run is driven to its end"))
+        .collect()
+}
+
+/// Steps the batch until every run has ended, loading runs into lanes as lanes free up.
+#[multiversion(targets("x86_64+avx512f+avx512dq+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+fn drive<'a>(
+    batch: &mut Batch<'a>,
+    runs: &[(&'a ClosedLoop, &SimConfig)],
+    out: &mut [Option<RunSummary>],
+) {
+    let mut next = 0;
+    for l in 0..PACK {
+        if next < runs.len() {
+            batch.load(l, next, runs[next].0, runs[next].1);
+            next += 1;
+        }
+    }
+    // One stage, compiled once for the instruction set of this version of `drive` and called
+    // four times a step: inlining it four times would make the loop too large for the
+    // instruction cache.
+    #[multiversion::inherit_target]
+    #[inline(never)]
+    fn stage(b: &Batch, t: Pack, w: &Packs, d: &[Pack; 2], k: &mut Packs) -> [Pack; 2] {
+        b.stage(t, w, d, k)
+    }
+    while batch.slot.iter().any(Option::is_some) {
+        // (A closure: a function with target features does not implement `Fn`.)
+        #[allow(clippy::redundant_closure)]
+        let ended = batch.step(|b, t, w, d, k| stage(b, t, w, d, k));
+        if !ended {
+            continue;
+        }
+        for l in 0..PACK {
+            let (Some(outcome), Some(run)) = (batch.ended[l], batch.slot[l]) else {
+                continue;
+            };
+            out[run] = Some(batch.summary(l, batch.t_ended[l], outcome));
+            if next < runs.len() {
+                batch.load(l, next, runs[next].0, runs[next].1);
+                next += 1;
+            } else {
+                batch.park(l);
+            }
+        }
+    }
+}
+
+/// The constants of each lane's loop and the state of each lane's run.
+struct Batch<'a> {
+    /// The run each lane holds (an index into the list), `None` for an idle lane.
+    slot: [Option<usize>; PACK],
+    /// The loops, for what is done lane by lane.
+    loops: [Option<&'a ClosedLoop>; PACK],
+    // The kernel's matrices (`kernel::Kernel`), a pack per entry.
+    n: [[Pack; ROWS]; 6],
+    n_dy: [[Pack; 2]; 3],
+    n_u: [[Pack; 6]; 2],
+    gamma_mu: [[Pack; 2]; 2],
+    gamma_k: [[Pack; 2]; 2],
+    estimator: [[Pack; 6]; 6],
+    delta: Pack,
+    sign: Mask,
+    tanh: Mask,
+    sliding: Mask,
+    applied: Mask,
+    /// The settled plant's p1..p18 and the sign of b4.
+    p: [Pack; 19],
+    b4: Pack,
+    /// The time until which the plant's parameters are still moving (−∞ when settled).
+    ramp: Pack,
+    disturbed: Mask,
+    dt: Pack,
+    /// The number of steps of each lane's run, and the index k of its current step, as
+    /// doubles (exact below 2⁵³, so t_k = k·dt is the scalar engine's `k as f64 * dt`).
+    steps: Pack,
+    k: Pack,
+    /// The lanes that hold a run.
+    active: Mask,
+    /// The loop state W of each lane at its t_k, and d(t_k).
+    w: Packs,
+    d: [Pack; 2],
+    outputs: LaneIndices,
+    estimation: LaneIndices,
+    /// The reaching search (`Reaching`): its band and the time s entered it.
+    band: Pack,
+    reached: Mask,
+    reached_at: Pack,
+    /// How each lane's run ended at the last step, if it did, and its t_k then.
+    ended: [Option<Outcome>; PACK],
+    t_ended: [f64; PACK],
+}
+
+impl<'a> Batch<'a> {
+    /// A batch with every lane idle, its constants those of `template` (so that an idle lane,
+    /// at rest at the origin, stays exactly there).
+    fn new(template: &'a ClosedLoop) -> Self {
+        let zero = Pack::default();
+        let mut b = Batch {
+            slot: [None; PACK],
+            loops: [None; PACK],
+            n: [[zero; ROWS]; 6],
+            n_dy: [[zero; 2]; 3],
+            n_u: [[zero; 6]; 2],
+            gamma_mu: [[zero; 2]; 2],
+            gamma_k: [[zero; 2]; 2],
+            estimator: [[zero; 6]; 6],
+            delta: Pack::splat(1.0),
+            sign: Mask::default(),
+            tanh: Mask::default(),
+            sliding: Mask::default(),
+            applied: Mask::default(),
+            p: [zero; 19],
+            b4: zero,
+            ramp: Pack::splat(f64::NEG_INFINITY),
+            disturbed: Mask::default(),
+            dt: Pack::splat(1e-3),
+            steps: Pack::splat(f64::INFINITY),
+            k: Pack::default(),
+            active: Mask::default(),
+            w: [zero; STATES],
+            d: [zero; 2],
+            outputs: LaneIndices::default(),
+            estimation: LaneIndices::default(),
+            band: zero,
+            reached: Mask::default(),
+            reached_at: zero,
+            ended: [None; PACK],
+            t_ended: [0.0; PACK],
+        };
+        for l in 0..PACK {
+            b.set_constants(l, template);
+            b.park(l);
+        }
+        b
+    }
+
+    /// Copies the constants of `cl` into lane `l`.
+    fn set_constants(&mut self, l: usize, cl: &ClosedLoop) {
+        let kn = &cl.kernel;
+        fn columns<const R: usize, const C: usize>(
+            dst: &mut [[Pack; R]; C],
+            src: &[[f64; R]; C],
+            l: usize,
+        ) {
+            for (d, s) in dst.iter_mut().flatten().zip(src.iter().flatten()) {
+                d[l] = *s;
+            }
+        }
+        columns(&mut self.n, &kn.n, l);
+        columns(&mut self.n_dy, &kn.n_dy, l);
+        columns(&mut self.n_u, &kn.n_u, l);
+        columns(&mut self.gamma_mu, &kn.gamma_mu, l);
+        columns(&mut self.gamma_k, &kn.gamma_k, l);
+        columns(&mut self.estimator, &kn.estimator, l);
+        self.delta[l] = kn.delta;
+        self.sign.set(l, kn.switching == Switching::Sign);
+        self.tanh.set(l, kn.switching == Switching::Tanh);
+        self.sliding.set(l, kn.sliding);
+        self.applied.set(l, kn.applied);
+        let plant = cl.plant().final_plant();
+        for (d, v) in self.p.iter_mut().zip(plant.derived().p) {
+            d[l] = v;
+        }
+        self.b4[l] = plant.b4_sign().factor();
+        self.ramp[l] = cl.plant().variation().ramp.unwrap_or(f64::NEG_INFINITY);
+        self.disturbed.set(l, !cl.disturbance.is_none());
+    }
+
+    /// Starts run `run` of loop `cl` in lane `l`.
+    fn load(&mut self, l: usize, run: usize, cl: &'a ClosedLoop, config: &SimConfig) {
+        self.set_constants(l, cl);
+        self.slot[l] = Some(run);
+        self.loops[l] = Some(cl);
+        self.dt[l] = config.dt;
+        self.steps[l] = config.steps as f64;
+        self.k[l] = 0.0;
+        self.active.set(l, true);
+        let w = cl.kernel.kernel_state(&cl.initial_state(&config.x0));
+        for (s, v) in self.w.iter_mut().zip(w) {
+            s[l] = v;
+        }
+        let d = cl.disturbance.at(0.0);
+        self.d[0][l] = d[0];
+        self.d[1][l] = d[1];
+        self.outputs.reset(l);
+        self.estimation.reset(l);
+        self.band[l] = 0.0;
+        self.reached.set(l, false);
+        self.reached_at[l] = 0.0;
+    }
+
+    /// Idles lane `l`: at rest at the origin, undisturbed, settled, never ending.
+    fn park(&mut self, l: usize) {
+        self.slot[l] = None;
+        self.loops[l] = None;
+        for s in &mut self.w {
+            s[l] = 0.0;
+        }
+        self.d[0][l] = 0.0;
+        self.d[1][l] = 0.0;
+        self.disturbed.set(l, false);
+        self.ramp[l] = f64::NEG_INFINITY;
+        self.tanh.set(l, false);
+        self.steps[l] = f64::INFINITY;
+        self.active.set(l, false);
+    }
+
+    /// One RK4 step of every lane, with the sample at t_k taken into the indices. Returns
+    /// whether a run ended at this step (`ended` says which and how).
+    #[inline(always)]
+    fn step(
+        &mut self,
+        stage: impl Fn(&Batch, Pack, &Packs, &[Pack; 2], &mut Packs) -> [Pack; 2],
+    ) -> bool {
+        let t = self.k * self.dt;
+        let t_next = (self.k + 1.0) * self.dt;
+        let h = 0.5 * self.dt;
+        let t_mid = t + h;
+        let mut d_mid = [Pack::default(); 2];
+        let mut d_end = [Pack::default(); 2];
+        if self.disturbed.any() {
+            self.disturbances(t_mid, t_next, &mut d_mid, &mut d_end);
+        }
+        // RK4 in the order of `ClosedLoop::rk4`: k1 + 2·k2 + 2·k3 + k4, accumulated.
+        let w = self.w;
+        let mut k = [Pack::default(); STATES];
+        let mut y = [Pack::default(); STATES];
+        let mut sum = [Pack::default(); STATES];
+        let u = stage(self, t, &w, &self.d, &mut k);
+        unrolled!(i in [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10] {
+            sum[i] = k[i];
+            y[i] = w[i] + k[i] * h;
+        });
+        stage(self, t_mid, &y, &d_mid, &mut k);
+        unrolled!(i in [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10] {
+            sum[i] += k[i] * 2.0;
+            y[i] = w[i] + k[i] * h;
+        });
+        stage(self, t_mid, &y, &d_mid, &mut k);
+        unrolled!(i in [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10] {
+            sum[i] += k[i] * 2.0;
+            y[i] = w[i] + k[i] * self.dt;
+        });
+        stage(self, t_next, &y, &d_end, &mut k);
+        let sixth = self.dt / 6.0;
+        let tiny = Pack::splat(FLUSH_BELOW);
+        let mut finite = Mask::splat(true);
+        unrolled!(i in [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10] {
+            sum[i] += k[i] * 1.0;
+            let next = w[i] + sum[i] * sixth;
+            self.w[i] = next.abs().lt(tiny).select(Pack::default(), next);
+            finite = finite & self.w[i].is_finite();
+        });
+        // The sample at t_k, into the indices (`Tally::push`).
+        self.tally(t, &w, &u);
+        self.d = d_end;
+        // How a run ends, in the order of `simulate`: fallen at t_k, completed at its last
+        // step, or its next state not finite.
+        let fell = w[2].abs().ge(Pack::splat(FRAC_PI_2));
+        let done = self.k.ge(self.steps);
+        let ending = (fell | done | !finite) & self.active;
+        self.k = self.k + 1.0;
+        if !ending.any() {
+            return false;
+        }
+        for l in 0..PACK {
+            self.ended[l] = if !ending.get(l) {
+                None
+            } else if fell.get(l) {
+                Some(Outcome::Fell {
+                    t: t[l],
+                    pitch: w[2][l],
+                })
+            } else if done.get(l) {
+                Some(Outcome::Completed)
+            } else {
+                Some(Outcome::NonFinite {
+                    t: t_next[l],
+                    variable: first_non_finite(&self.w, l),
+                })
+            };
+            self.t_ended[l] = t[l];
+        }
+        true
+    }
+
+    /// d(t_mid) and d(t_next) of the disturbed lanes.
+    #[cold]
+    #[inline(never)]
+    fn disturbances(&self, t_mid: Pack, t_next: Pack, mid: &mut [Pack; 2], end: &mut [Pack; 2]) {
+        for l in 0..PACK {
+            if let (true, Some(cl)) = (self.disturbed.get(l), self.loops[l]) {
+                let (m, e) = (cl.disturbance.at(t_mid[l]), cl.disturbance.at(t_next[l]));
+                (mid[0][l], mid[1][l]) = (m[0], m[1]);
+                (end[0][l], end[1][l]) = (e[0], e[1]);
+            }
+        }
+    }
+
+    /// The derivative `k` of every lane's W at its stage time t under disturbance d, and
+    /// the controller's u (`Kernel::stage`, operation for operation).
+    #[inline(always)]
+    fn stage(&self, t: Pack, w: &Packs, d: &[Pack; 2], k: &mut Packs) -> [Pack; 2] {
+        let input = [w[0], w[2], w[4], w[Q_LANE], w[Q_LANE + 1], w[Q_LANE + 2]];
+        // Rows 0..5 of N·(y, q̂) are ṡ and q̂', rows 6 and 7 are u_c; row 5 (the scalar
+        // kernel's unused lane) is zero and skipped.
+        let mut v = [Pack::default(); ROWS];
+        unrolled!(r in [0, 1, 2, 3, 4, 6, 7] {
+            v[r] = self.n[0][r] * input[0];
+            unrolled!(j in [1, 2, 3, 4, 5] {
+                v[r] += self.n[j][r] * input[j];
+            });
+        });
+        for (col, dy) in self.n_dy.iter().zip([w[1], w[3], w[5]]) {
+            v[0] += col[0] * dy;
+            v[1] += col[1] * dy;
+        }
+        let s = [w[S_LANE], w[S_LANE + 1]];
+        // (Loops, not `array::map` or `array::from_fn`, here and below: those are not always
+        // inlined, and a call would leave the instruction set `drive` was compiled for.)
+        let mut phi = [Pack::default(); 2];
+        let any_sign = self.sign.any();
+        for (p, x) in phi.iter_mut().zip(s) {
+            *p = x / (x.abs() + self.delta);
+            if any_sign {
+                let zero = Pack::default();
+                let sign = x
+                    .gt(zero)
+                    .select(Pack::splat(1.0), x.lt(zero).select(Pack::splat(-1.0), zero));
+                *p = self.sign.select(sign, *p);
+            }
+        }
+        if self.tanh.any() {
+            self.tanh_switching(&s, &mut phi);
+        }
+        let (g, kk) = (&self.gamma_mu, &self.gamma_k);
+        let mut u = [Pack::default(); 2];
+        for (i, ui) in u.iter_mut().enumerate() {
+            let uc = v[UC_ROW + i];
+            let sliding =
+                uc - (g[i][0] * phi[0] + g[i][1] * phi[1]) - (kk[i][0] * s[0] + kk[i][1] * s[1]);
+            *ui = self.sliding.select(sliding, uc);
+        }
+        let applied = [u[0] + d[0], u[1] + d[1]];
+        let seen = [
+            self.applied.select(applied[0], u[0]),
+            self.applied.select(applied[1], u[1]),
+        ];
+        let dx = self.plant(t, w, &applied);
+        k[..6].copy_from_slice(&dx);
+        // Rows 0..5 of N are ṡ and q̂' (row 5 is the scalar kernel's unused lane).
+        for (i, ki) in k[S_LANE..].iter_mut().enumerate() {
+            *ki = v[i] + self.n_u[0][i] * seen[0] + self.n_u[1][i] * seen[1];
+        }
+        u
+    }
+
+    /// φ = tanh(s/δ) in the lanes that switch by tanh.
+    #[cold]
+    #[inline(never)]
+    fn tanh_switching(&self, s: &[Pack; 2], phi: &mut [Pack; 2]) {
+        for l in 0..PACK {
+            if self.tanh.get(l) {
+                for (p, si) in phi.iter_mut().zip(s) {
+                    p[l] = Switching::Tanh.apply(si[l], self.delta[l]);
+                }
+            }
+        }
+    }
+
+    /// ẋ in every lane (`Twip::deriv`, operation for operation), lanes still ramping their
+    /// parameters redone by their own plant.
+    #[inline(always)]
+    fn plant(&self, t: Pack, w: &Packs, u: &[Pack; 2]) -> [Pack; 6] {
+        let p = &self.p;
+        let (s, c) = sincos_pack(w[2]);
+        let (v, wr, r) = (w[1], w[3], w[5]);
+        let s2 = s * s;
+        let eta1 = p[1] + p[2] * s2;
+        let eta2 = p[3] + p[4] * s2;
+        let sum = u[0] + u[1];
+        let diff = u[0] - u[1];
+        let r2 = r * r;
+        let a2x3 = s * (p[5] * c + p[6] * wr * wr + p[7] * r2 + p[8] * c * c * r2);
+        let b2 = p[14] * c + p[15];
+        let a4x3 = s * (p[9] + p[10] * wr * wr * c + p[11] * c * r2);
+        let b4 = self.b4 * (p[16] * c + p[17]);
+        let a6x3 = s * (p[12] * wr * r * c + p[13] * v * r);
+        let b6 = p[18];
+        let mut dx = [
+            w[1],
+            (a2x3 + b2 * sum) / eta1,
+            w[3],
+            (a4x3 + b4 * sum) / eta1,
+            w[5],
+            (a6x3 + b6 * diff) / eta2,
+        ];
+        if t.lt(self.ramp).any() {
+            self.plant_ramping(t, w, u, &mut dx);
+        }
+        dx
+    }
+
+    /// ẋ of the lanes whose plant is still changing at their t, by the plant's schedule.
+    #[cold]
+    #[inline(never)]
+    fn plant_ramping(&self, t: Pack, w: &Packs, u: &[Pack; 2], dx: &mut [Pack; 6]) {
+        for l in 0..PACK {
+            if let (true, Some(cl)) = (t[l] < self.ramp[l], self.loops[l]) {
+                let x = State::from_fn(|i, _| w[i][l]);
+                let f = cl.plant().deriv(t[l], &x, &Input::new(u[0][l], u[1][l]));
+                for (i, d) in dx.iter_mut().enumerate() {
+                    d[l] = f[i];
+                }
+            }
+        }
+    }
+
+    /// `Tally::push` of the sample at (t, W) with the controller's u, in every lane.
+    #[inline(always)]
+    fn tally(&mut self, t: Pack, w: &Packs, u: &[Pack; 2]) {
+        let amax = w[S_LANE].abs().max(w[S_LANE + 1].abs());
+        let first = !self.outputs.pushed();
+        self.band = first.select(REACHING_FRACTION * amax, self.band);
+        let now = !self.reached & amax.le(self.band);
+        self.reached_at = now.select(t, self.reached_at);
+        self.reached = self.reached | now;
+        self.outputs.push(t, &[-w[0], -w[2], -w[4]], Some(u));
+        let err = [
+            w[1] - self.estimate(w, 1),
+            w[3] - self.estimate(w, 3),
+            w[5] - self.estimate(w, 5),
+        ];
+        self.estimation.push(t, &err, None);
+    }
+
+    /// Row i of x̂ = Fy·y + F1·q̂ in every lane, in the order of `Kernel::estimate`.
+    #[inline(always)]
+    fn estimate(&self, w: &Packs, i: usize) -> Pack {
+        let e = &self.estimator;
+        let (y, q) = (
+            [w[0], w[2], w[4]],
+            [w[Q_LANE], w[Q_LANE + 1], w[Q_LANE + 2]],
+        );
+        let from_y = e[0][i] * y[0] + e[1][i] * y[1] + e[2][i] * y[2];
+        let from_q = e[3][i] * q[0] + e[4][i] * q[1] + e[5][i] * q[2];
+        from_y + from_q
+    }
+
+    /// The summary of lane `l`'s run, ending at t with `outcome`.
+    fn summary(&self, l: usize, t: f64, outcome: Outcome) -> RunSummary {
+        let reaching = Reaching::from_parts(
+            Some(self.band[l]),
+            self.reached.get(l).then_some(self.reached_at[l]),
+        );
+        Tally::from_parts(self.outputs.lane(l), self.estimation.lane(l), reaching, t)
+            .finish(outcome)
+    }
+}
+
+/// The name of lane `l`'s first state that is not finite, as `kernel::first_non_finite`.
+fn first_non_finite(w: &Packs, l: usize) -> &'static str {
+    let mut lanes = [0.0; kernel::LANES];
+    for (dst, s) in lanes.iter_mut().zip(w) {
+        *dst = s[l];
+    }
+    kernel::first_non_finite(&lanes).unwrap_or("state")
+}

@@ -1,0 +1,185 @@
+//! The lane engine (`simulate_lanes`, several runs stepped together in SIMD lanes) against
+//! the scalar engine (`simulate`): every summary must be the same, bit for bit, whatever the
+//! mix of runs in a batch, their order, and how many lanes refill as runs end.
+
+use std::path::Path;
+
+use twip::ismc::ControllerKind;
+use twip::scenario::Scenario;
+use twip::sim::{ClosedLoop, RunSummary, SimConfig, simulate, simulate_lanes};
+use twip::variation::{PlantSchedule, Variation};
+
+use crate::common::edited;
+
+fn scenario(index: usize, edits: &[(&str, &str)]) -> Scenario {
+    let mut text = twip::paper::EMBEDDED_DECOUPLED[index].1.to_string();
+    for (from, to) in edits {
+        text = edited(&text, from, to);
+    }
+    Scenario::from_toml(&text, Path::new("lanes.toml")).expect("valid scenario")
+}
+
+/// `cl` with its plant's parameters scaled by `factors` (as a Monte-Carlo sample does), from
+/// t = 0 or over a ramp.
+fn perturbed(s: &Scenario, cl: &ClosedLoop, factors: [f64; 11], ramp: Option<f64>) -> ClosedLoop {
+    let plant = PlantSchedule::new(
+        s.design.spec.params,
+        s.design.spec.b4_sign,
+        Variation { factors, ramp },
+    )
+    .expect("valid variation");
+    ClosedLoop::new(
+        plant,
+        *cl.observer(),
+        *cl.controller(),
+        cl.disturbance().clone(),
+        cl.observer_input(),
+    )
+}
+
+/// A spread of factors in [1 − spread, 1 + spread] (a fixed sequence, not the sweep's).
+fn factors(seed: u64, spread: f64) -> [f64; 11] {
+    let mut z = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(1);
+    std::array::from_fn(|_| {
+        z ^= z >> 31;
+        z = z.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z ^= z >> 29;
+        1.0 + spread * (2.0 * ((z >> 11) as f64 / (1u64 << 53) as f64) - 1.0)
+    })
+}
+
+/// The runs of the comparison: loops and configs, with a name each.
+fn cases() -> Vec<(String, ClosedLoop, SimConfig)> {
+    let mut cases = Vec::new();
+    let short = |s: &Scenario, t_end: f64, dt: f64| {
+        SimConfig::new(dt, t_end, s.sim.x0).expect("valid config")
+    };
+    let reg = scenario(0, &[]);
+    let reg_ismc = reg.closed_loop(ControllerKind::Ismc).expect("loop");
+    // Monte-Carlo samples of the plant, ±30 %: most hold, some may not.
+    for seed in 0..11 {
+        let cl = perturbed(&reg, &reg_ismc, factors(seed, 0.3), None);
+        cases.push((
+            format!("regulation, sample {seed}"),
+            cl,
+            short(&reg, 6.0, 1e-3),
+        ));
+    }
+    // Samples far enough out that the pendulum falls, at different times.
+    for seed in 0..3 {
+        let f = factors(100 + seed, 0.2).map(|v| v * 3.0);
+        let cl = perturbed(&reg, &reg_ismc, f, None);
+        cases.push((
+            format!("regulation, plant ×3, {seed}"),
+            cl,
+            short(&reg, 6.0, 1e-3),
+        ));
+    }
+    let fall = SimConfig::new(
+        1e-3,
+        4.0,
+        twip::model::State::new(0.0, 0.0, 1.3, 2.0, 0.0, 0.0),
+    )
+    .expect("valid");
+    cases.push((
+        "pitch 1.3 rad, recovers (sin and cos reduced by π/2)".into(),
+        reg_ismc.clone(),
+        fall,
+    ));
+    cases.push((
+        "regulation, ramped variation".into(),
+        perturbed(&reg, &reg_ismc, factors(7, 0.4), Some(1.5)),
+        short(&reg, 4.0, 1e-3),
+    ));
+    cases.push((
+        "regulation, state feedback, dt = 2 ms".into(),
+        reg.closed_loop(ControllerKind::StateFeedback)
+            .expect("loop"),
+        short(&reg, 5.0, 2e-3),
+    ));
+    let cont = scenario(1, &[]);
+    cases.push((
+        "continuous disturbance".into(),
+        cont.closed_loop(ControllerKind::Ismc).expect("loop"),
+        short(&cont, 7.0, 1e-3),
+    ));
+    for (name, switching) in [("tanh", "tanh"), ("sign", "sign")] {
+        let s = scenario(
+            1,
+            &[(
+                "switching = \"boundary_layer\"",
+                &format!("switching = \"{switching}\""),
+            )],
+        );
+        cases.push((
+            format!("continuous disturbance, {name} switching"),
+            s.closed_loop(ControllerKind::Ismc).expect("loop"),
+            short(&s, 3.0, 1e-3),
+        ));
+    }
+    let commanded = scenario(
+        2,
+        &[(
+            "observer_input = \"applied\"",
+            "observer_input = \"commanded\"",
+        )],
+    );
+    cases.push((
+        "constant disturbance, observer fed u".into(),
+        commanded.closed_loop(ControllerKind::Ismc).expect("loop"),
+        short(&commanded, 8.0, 1e-3),
+    ));
+    let param = scenario(3, &[]);
+    cases.push((
+        "parameter variation, lqr-like state feedback".into(),
+        param
+            .closed_loop(ControllerKind::StateFeedback)
+            .expect("loop"),
+        short(&param, 5.0, 1e-3),
+    ));
+    cases
+}
+
+fn outcome_name(s: &RunSummary) -> String {
+    format!("{:?}", s.outcome)
+}
+
+#[test]
+fn every_lane_gives_the_scalar_summary_bit_for_bit() {
+    let cases = cases();
+    let runs: Vec<(&ClosedLoop, &SimConfig)> = cases.iter().map(|(_, cl, c)| (cl, c)).collect();
+    let lanes = simulate_lanes(&runs);
+    assert_eq!(lanes.len(), cases.len());
+    let mut fell = 0;
+    for ((name, cl, config), lane) in cases.iter().zip(&lanes) {
+        let scalar = simulate(cl, config, &mut ()).expect("runs");
+        println!(
+            "{name}: {} at {:.3} s, ITAE x3 {:.6e} (scalar {:.6e})",
+            outcome_name(lane),
+            lane.t_last,
+            lane.outputs[1].itae,
+            scalar.outputs[1].itae
+        );
+        assert_eq!(*lane, scalar, "{name}");
+        fell += usize::from(!lane.outcome.completed());
+    }
+    // The mix must exercise lanes that end early and are refilled.
+    assert!(fell >= 2, "only {fell} runs ended early");
+}
+
+#[test]
+fn results_do_not_depend_on_order_or_batch() {
+    let cases = cases();
+    let runs: Vec<(&ClosedLoop, &SimConfig)> = cases.iter().map(|(_, cl, c)| (cl, c)).collect();
+    let forward = simulate_lanes(&runs);
+    let mut reversed: Vec<_> = runs.clone();
+    reversed.reverse();
+    let mut backward = simulate_lanes(&reversed);
+    backward.reverse();
+    assert_eq!(forward, backward);
+    // One at a time: a batch with seven idle lanes.
+    for (i, run) in runs.iter().enumerate() {
+        assert_eq!(simulate_lanes(&[*run])[0], forward[i], "{}", cases[i].0);
+    }
+    assert!(simulate_lanes(&[]).is_empty());
+}
