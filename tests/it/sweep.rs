@@ -144,6 +144,52 @@ fn monte_carlo_samples_rerun_alone_and_shards_add_up() {
 }
 
 #[test]
+fn monte_carlo_rows_from_the_lane_engine_are_the_scalar_runs() {
+    // The sweep steps continuous loops in SIMD lanes; each row must be what the scalar engine
+    // gives for the same sample, bit for bit, for every controller (falls are covered in
+    // `lanes`).
+    let base = short(&parameter(), 6.0);
+    let base = with_overrides(&base, &[("variation.scale".into(), 1.0)]).expect("valid");
+    let mc = MonteCarlo {
+        samples: 19,
+        spread: Spread::Uniform(0.45),
+        seed: 5,
+        parameters: twip::params::ParamMask::all_but_g(),
+    };
+    let spec = SweepSpec {
+        axes: vec![],
+        monte_carlo: Some(mc),
+        shard: Shard::all(),
+        controllers: Some(vec![ControllerKind::Ismc, ControllerKind::StateFeedback]),
+        perturb_keys: vec![],
+        custom: vec![],
+    };
+    let rows = run_sweep(&base, &spec, &|_, _| {}).expect("runs");
+    assert_eq!(rows.len(), 2 * 19);
+    let mut fell = 0;
+    for r in &rows {
+        let (i, f) = r.sample.expect("sampled");
+        let mut v = *base.plant.variation();
+        for (vi, fi) in v.factors.iter_mut().zip(f) {
+            *vi *= fi;
+        }
+        let mut s = base.clone();
+        s.plant =
+            twip::variation::PlantSchedule::new(s.design.spec.params, s.design.spec.b4_sign, v)
+                .expect("valid");
+        let scalar =
+            twip::sim::simulate(&s.closed_loop(r.controller).expect("loop"), &s.sim, &mut ())
+                .expect("runs");
+        assert_eq!(r.summary, scalar, "sample {i}, {}", r.controller.name());
+        fell += usize::from(!r.summary.outcome.completed());
+    }
+    println!(
+        "{} rows equal to the scalar runs, {fell} of them fell",
+        rows.len()
+    );
+}
+
+#[test]
 fn the_state_feedback_edge_is_found_and_bracketed() {
     let base = parameter();
     let limit = find_limit(

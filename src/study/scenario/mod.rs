@@ -157,6 +157,15 @@ impl Scenario {
         }
     }
 
+    /// Whether `kind` runs in the continuous loop ([`ClosedLoop`], stepped by
+    /// [`crate::sim::simulate`]) here: a built-in continuous-time law and no hardware.
+    #[must_use]
+    pub fn runs_continuous(&self, kind: ControllerKind) -> bool {
+        !matches!(kind, ControllerKind::Custom(_))
+            && self.hardware.is_none()
+            && !kind.is_discrete_only()
+    }
+
     /// Checks that `kind` can run here (an `lqr` needs weights; a custom law needs its
     /// controller, see [`Scenario::run_controller`]), building the loop it would run in.
     ///

@@ -5,8 +5,10 @@ use rayon::prelude::*;
 use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
 use crate::plant::variation::PlantSchedule;
+use crate::sim::closed_loop::ClosedLoop;
+use crate::sim::lanes::{LANE_WIDTH, simulate_lanes};
 use crate::sim::outcome::Outcome;
-use crate::sim::run::RunSummary;
+use crate::sim::run::{RunSummary, SimConfig};
 use crate::study::scenario::Scenario;
 use crate::study::scenario::overrides::number_at;
 use crate::study::scenario::with_overrides;
@@ -98,6 +100,10 @@ pub const MAX_RUNS: u128 = 100_000_000;
 
 /// Points run together and written out before the next block (rows stream to the file).
 const BLOCK: usize = 4096;
+
+/// Continuous runs handed to one thread's lane engine at a time: a few batches of
+/// [`LANE_WIDTH`], so lanes freed by early falls refill, and threads share the work evenly.
+const LANE_CHUNK: usize = 4 * LANE_WIDTH;
 
 /// The number of points of a sweep (all shards), or `None` when it overflows.
 #[must_use]
@@ -263,25 +269,16 @@ pub fn run_sweep_each(
             let gi = grid.len() - 1;
             jobs.extend(controllers.iter().map(|&k| (p, gi, k)));
         }
-        let rows: Vec<SweepRow> = jobs
+        // Each job's scenario is built (and a hardware, discrete-time or user's law run at
+        // once); the continuous loops are then run LANE_WIDTH at a time in SIMD lanes
+        // (`sim::lanes`), which gives each the summary the scalar engine would, bit for bit.
+        let prepared: Vec<Prepared> = jobs
             .par_iter()
             .map(|&(point, gi, kind)| {
                 let (_, values, scenario) = &grid[gi];
                 let sample = point % samples;
-                let run = |s: &Scenario, stream: u64| -> Result<RunSummary> {
-                    match kind {
-                        ControllerKind::Custom(name) => {
-                            let law =
-                                spec.custom.iter().find(|c| c.name == name).ok_or_else(|| {
-                                    Error::input("controller", format!("no custom law `{name}`"))
-                                })?;
-                            s.run_controller(&mut *(law.make)(), &mut (), stream)
-                        }
-                        k => s.run_stream(k, &mut (), stream),
-                    }
-                };
-                let (summary, sample, key_factors) = match &spec.monte_carlo {
-                    None => (run(scenario, 0)?, None, Vec::new()),
+                let (s, sample, key_factors) = match &spec.monte_carlo {
+                    None => (None, None, Vec::new()),
                     Some(mc) => {
                         let f = mc.factors(sample)?;
                         let kf = mc.key_factors(sample, spec.perturb_keys.len())?;
@@ -306,27 +303,99 @@ pub fn run_sweep_each(
                         }
                         s.plant =
                             PlantSchedule::new(s.design.spec.params, s.design.spec.b4_sign, v)?;
-                        (run(&s, sample as u64)?, Some((sample, f)), kf)
+                        (Some(s), Some((sample, f)), kf)
                     }
                 };
-                let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-                progress(n, total);
-                Ok(SweepRow {
+                let s = s.as_ref().unwrap_or(scenario);
+                let stream = sample.map_or(0, |(i, _)| i as u64);
+                let row = RowOf {
                     point,
                     values: values.clone(),
                     sample,
                     key_factors,
                     controller: kind,
-                    summary,
-                })
+                };
+                if s.runs_continuous(kind) {
+                    let cl = s.closed_loop(kind)?;
+                    return Ok(Prepared::Lanes(Box::new((row, cl, s.sim))));
+                }
+                let summary = match kind {
+                    ControllerKind::Custom(name) => {
+                        let law = spec.custom.iter().find(|c| c.name == name).ok_or_else(|| {
+                            Error::input("controller", format!("no custom law `{name}`"))
+                        })?;
+                        s.run_controller(&mut *(law.make)(), &mut (), stream)?
+                    }
+                    k => s.run_stream(k, &mut (), stream)?,
+                };
+                let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                progress(n, total);
+                Ok(Prepared::Done(row.with(summary)))
             })
             .collect::<Result<_>>()?;
+        let continuous: Vec<(usize, &ClosedLoop, &SimConfig)> = prepared
+            .iter()
+            .enumerate()
+            .filter_map(|(i, p)| match p {
+                Prepared::Lanes(b) => Some((i, &b.1, &b.2)),
+                Prepared::Done(_) => None,
+            })
+            .collect();
+        let summaries: Vec<RunSummary> = continuous
+            .par_chunks(LANE_CHUNK)
+            .flat_map_iter(|chunk| {
+                let runs: Vec<(&ClosedLoop, &SimConfig)> =
+                    chunk.iter().map(|&(_, cl, config)| (cl, config)).collect();
+                let out = simulate_lanes(&runs);
+                let n = done.fetch_add(out.len(), std::sync::atomic::Ordering::Relaxed);
+                progress(n + out.len(), total);
+                out
+            })
+            .collect();
+        let mut summaries = summaries.into_iter();
+        let rows: Vec<SweepRow> = prepared
+            .into_iter()
+            .map(|p| match p {
+                Prepared::Done(row) => row,
+                Prepared::Lanes(b) => b.0.with(summaries.next().expect("one summary a run")),
+            })
+            .collect();
         for r in rows {
             sink(r)?;
             written += 1;
         }
     }
     Ok(written)
+}
+
+/// A sweep job once its scenario is built: its row, or its continuous loop and run, to be
+/// stepped in lanes, with the row they make.
+enum Prepared {
+    Done(SweepRow),
+    Lanes(Box<(RowOf, ClosedLoop, SimConfig)>),
+}
+
+/// A row but for its run's summary.
+struct RowOf {
+    point: usize,
+    values: Vec<f64>,
+    sample: Option<(usize, [f64; 11])>,
+    key_factors: Vec<f64>,
+    controller: ControllerKind,
+}
+
+impl RowOf {
+    /// The row with its summary.
+    fn with(self, summary: RunSummary) -> SweepRow {
+        SweepRow {
+            point: self.point,
+            values: self.values,
+            sample: self.sample,
+            key_factors: self.key_factors,
+            controller: self.controller,
+            summary,
+        }
+    }
 }
 
 /// What the summary needs of one row: enough to recompute it from `sweep.csv` alone (which
