@@ -121,7 +121,8 @@ impl Twip {
         let (s, c) = crate::plant::trig::sincos(x[X3]);
         let (v, w, r) = (x[X2], x[X4], x[X6]);
         let s2 = s * s;
-        let eta1 = p[1] + p[2] * s2; // Eq. (13)
+        // 1/η1 once, for both ẋ2 and ẋ4: one division instead of two.
+        let inv_eta1 = 1.0 / (p[1] + p[2] * s2); // Eq. (13)
         let eta2 = p[3] + p[4] * s2; // Eq. (14)
         let sum = u[0] + u[1];
         let diff = u[0] - u[1];
@@ -136,8 +137,8 @@ impl Twip {
         let a6x3 = s * (p[12] * w * r * c + p[13] * v * r);
         let b6 = p[18];
         (
-            (a2x3 + b2 * sum) / eta1,
-            (a4x3 + b4 * sum) / eta1,
+            (a2x3 + b2 * sum) * inv_eta1,
+            (a4x3 + b4 * sum) * inv_eta1,
             (a6x3 + b6 * diff) / eta2,
         )
     }

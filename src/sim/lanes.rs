@@ -433,7 +433,7 @@ impl<'a> Batch<'a> {
         let (s, c) = sincos_pack(w[2]);
         let (v, wr, r) = (w[1], w[3], w[5]);
         let s2 = s * s;
-        let eta1 = p[1] + p[2] * s2;
+        let inv_eta1 = 1.0 / (p[1] + p[2] * s2);
         let eta2 = p[3] + p[4] * s2;
         let sum = u[0] + u[1];
         let diff = u[0] - u[1];
@@ -446,9 +446,9 @@ impl<'a> Batch<'a> {
         let b6 = p[18];
         let mut dx = [
             w[1],
-            (a2x3 + b2 * sum) / eta1,
+            (a2x3 + b2 * sum) * inv_eta1,
             w[3],
-            (a4x3 + b4 * sum) / eta1,
+            (a4x3 + b4 * sum) * inv_eta1,
             w[5],
             (a6x3 + b6 * diff) / eta2,
         ];
