@@ -330,7 +330,7 @@ pub fn run_sweep_each(
                 };
                 let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                 progress(n, total);
-                Ok(Prepared::Done(row.with(summary)))
+                Ok(Prepared::Done(Box::new(row.with(summary))))
             })
             .collect::<Result<_>>()?;
         let continuous: Vec<(usize, &ClosedLoop, &SimConfig)> = prepared
@@ -356,7 +356,7 @@ pub fn run_sweep_each(
         let rows: Vec<SweepRow> = prepared
             .into_iter()
             .map(|p| match p {
-                Prepared::Done(row) => row,
+                Prepared::Done(row) => *row,
                 Prepared::Lanes(b) => b.0.with(summaries.next().expect("one summary a run")),
             })
             .collect();
@@ -371,7 +371,7 @@ pub fn run_sweep_each(
 /// A sweep job once its scenario is built: its row, or its continuous loop and run, to be
 /// stepped in lanes, with the row they make.
 enum Prepared {
-    Done(SweepRow),
+    Done(Box<SweepRow>),
     Lanes(Box<(RowOf, ClosedLoop, SimConfig)>),
 }
 
