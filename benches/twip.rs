@@ -1,4 +1,5 @@
-//! Criterion benchmarks on fixed inputs: the plant, the closed-loop step, a whole scenario,
+//! Criterion benchmarks on fixed inputs: the plant, the closed-loop step, the lane engine and a
+//! 1,000-sample Monte-Carlo sweep, a whole scenario,
 //! `twip paper` end to end, robust pole placement and the Riccati solve.
 //!
 //! `cargo bench` (release build); medians are in README.md with the machine.
@@ -13,7 +14,9 @@ use twip::ismc::ControllerKind;
 use twip::model::{Input, Plant, State};
 use twip::rk4::rk4_step;
 use twip::scenario::Scenario;
-use twip::sim::{LoopState, Run, simulate};
+use twip::sim::{ClosedLoop, LoopState, Run, SimConfig, simulate, simulate_lanes};
+use twip::sweep::{MonteCarlo, Shard, Spread, SweepSpec, run_sweep};
+use twip::variation::{PlantSchedule, Variation};
 
 fn continuous() -> Scenario {
     Scenario::from_toml(
@@ -61,6 +64,69 @@ fn model(c: &mut Criterion) {
             })
         });
     }
+    g.finish();
+    // The lane engine: 64 runs of that segment, 8 at a time in SIMD lanes, each with its own
+    // plant (Monte-Carlo-like factors); the time per sample-step is the median / 640 000.
+    let mut g = c.benchmark_group("lanes");
+    g.sample_size(20);
+    let seg = SimConfig::new(1e-3, 10.0, s.sim.x0).expect("valid");
+    let loops: Vec<ClosedLoop> = (0..64)
+        .map(|i| {
+            let mut v = Variation::none();
+            for (j, f) in v.factors.iter_mut().enumerate().take(10) {
+                *f = 1.0 + 0.1 * (((i * 7 + j * 3) % 11) as f64 / 5.0 - 1.0);
+            }
+            let plant = PlantSchedule::new(reg.design.spec.params, reg.design.spec.b4_sign, v)
+                .expect("valid");
+            ClosedLoop::new(
+                plant,
+                *cl_reg.observer(),
+                *cl_reg.controller(),
+                cl_reg.disturbance().clone(),
+                cl_reg.observer_input(),
+            )
+        })
+        .collect();
+    let runs: Vec<(&ClosedLoop, &SimConfig)> = loops.iter().map(|l| (l, &seg)).collect();
+    g.bench_function(
+        "simulate_lanes, 64 runs × 10 000 steps (regulation)",
+        |b| b.iter(|| simulate_lanes(black_box(&runs))),
+    );
+    g.bench_function("simulate, the same 64 runs one by one", |b| {
+        b.iter(|| {
+            runs.iter()
+                .map(|(l, c)| simulate(l, c, &mut ()).expect("runs"))
+                .collect::<Vec<_>>()
+        })
+    });
+    g.finish();
+    // A 1,000-sample Monte-Carlo sweep of the regulation scenario (10 s) through the public
+    // sweep API, on one thread: the time per sample-step is the median / 10 000 000.
+    let mut g = c.benchmark_group("sweep");
+    g.sample_size(10);
+    let reg10 =
+        twip::sweep::with_overrides(&reg, &[("simulation.t_end".into(), 10.0)]).expect("valid");
+    let spec = SweepSpec {
+        axes: vec![],
+        monte_carlo: Some(MonteCarlo {
+            samples: 1000,
+            spread: Spread::Uniform(0.1),
+            seed: 1,
+            parameters: twip::params::ParamMask::all_but_g(),
+        }),
+        shard: Shard::all(),
+        controllers: Some(vec![ControllerKind::Ismc]),
+        perturb_keys: vec![],
+        custom: vec![],
+    };
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("pool");
+    g.bench_function(
+        "run_sweep, 1,000 Monte-Carlo samples × 10 s, one thread",
+        |b| b.iter(|| one.install(|| run_sweep(&reg10, &spec, &|_, _| {}).expect("runs"))),
+    );
     g.finish();
     let x0: LoopState = cl.initial_state(&s.sim.x0);
     c.bench_function(

@@ -183,6 +183,18 @@ impl<const P: usize> IndexAccumulator<P> {
         Self::default()
     }
 
+    /// [`IndexAccumulator::push`] of the errors alone, for an accumulator whose control
+    /// indices are not read (they stay as if every u were zero, but for the high-pass filter,
+    /// which is not built). The error indices are the same bits either way.
+    #[inline]
+    pub(crate) fn push_errors(&mut self, t: f64, e: &[f64; P]) {
+        self.t_first.get_or_insert(t);
+        for (i, acc) in self.errors.iter_mut().enumerate() {
+            acc.push(t, e[i], self.prev.map(|(t0, e0, _)| (t0, e0[i])));
+        }
+        self.prev = Some((t, *e, [0.0; 2]));
+    }
+
     /// Adds the sample at time t (strictly after the previous one) with errors e and control u.
     pub fn push(&mut self, t: f64, e: &[f64; P], u: &[f64; 2]) {
         self.t_first.get_or_insert(t);

@@ -319,8 +319,8 @@ impl Tally {
         self.outputs
             .push(t, &[-y[0], -y[1], -y[2]], &[sample.u[0], sample.u[1]]);
         let err = sample.x - sample.xhat;
-        self.estimation
-            .push(t, &[err[1], err[3], err[5]], &[0.0, 0.0]);
+        // Only the error indices of the estimate are reported.
+        self.estimation.push_errors(t, &[err[1], err[3], err[5]]);
         self.t_last = t;
         (sample.x[X3].abs() >= FRAC_PI_2).then_some(Outcome::Fell {
             t,
