@@ -289,6 +289,12 @@ pub(crate) struct LaneIndices {
     t_first: Pack,
     prev_t: Pack,
     prev_e: [Pack; P],
+    /// t·e², t·|e|, e² and |e| of the previous sample, the left ends of the trapezoids (the
+    /// scalar accumulator computes them again from (t0, e0): the same products, the same bits).
+    prev_te2: [Pack; P],
+    prev_ta: [Pack; P],
+    prev_e2: [Pack; P],
+    prev_a: [Pack; P],
     prev_u: [Pack; 2],
     peak_torque: Pack,
     effort: Pack,
@@ -323,6 +329,10 @@ impl LaneIndices {
             &mut self.after_t,
             &mut self.after_a,
             &mut self.prev_e,
+            &mut self.prev_te2,
+            &mut self.prev_ta,
+            &mut self.prev_e2,
+            &mut self.prev_a,
         ];
         for field in packs {
             for v in field.iter_mut() {
@@ -393,18 +403,25 @@ impl LaneIndices {
     /// `ErrorAcc::push` of channel i in every lane.
     #[inline(always)]
     fn push_channel<const ALL: bool>(&mut self, i: usize, t: Pack, ei: Pack, on: Mask) {
-        let (t0, h) = (self.prev_t, t - self.prev_t);
-        let e0 = self.prev_e[i];
-        let (a, a0) = (ei.abs(), e0.abs());
-        let itse = self.itse[i] + 0.5 * h * (t0 * e0 * e0 + t * ei * ei);
-        let itae = self.itae[i] + 0.5 * h * (t0 * a0 + t * a);
-        let ise = self.ise[i] + 0.5 * h * (e0 * e0 + ei * ei);
-        let iae = self.iae[i] + 0.5 * h * (a0 + a);
+        let h = t - self.prev_t;
+        let a = ei.abs();
+        let (te2, ta, e2) = (t * ei * ei, t * a, ei * ei);
+        let itse = self.itse[i] + 0.5 * h * (self.prev_te2[i] + te2);
+        let itae = self.itae[i] + 0.5 * h * (self.prev_ta[i] + ta);
+        let ise = self.ise[i] + 0.5 * h * (self.prev_e2[i] + e2);
+        let iae = self.iae[i] + 0.5 * h * (self.prev_a[i] + a);
+        (
+            self.prev_te2[i],
+            self.prev_ta[i],
+            self.prev_e2[i],
+            self.prev_a[i],
+        ) = (te2, ta, e2, a);
         self.itse[i] = keep::<ALL>(on, itse, self.itse[i]);
         self.itae[i] = keep::<ALL>(on, itae, self.itae[i]);
         self.ise[i] = keep::<ALL>(on, ise, self.ise[i]);
         self.iae[i] = keep::<ALL>(on, iae, self.iae[i]);
-        let peak = self.peak[i].max(a);
+        // `f64::max` for the finite, non-negative values a run's samples have.
+        let peak = a.gt(self.peak[i]).select(a, self.peak[i]);
         self.peak[i] = peak;
         let over = a.gt(SETTLING_FRACTION * peak);
         let back = !over & self.last[i] & !self.after[i];
