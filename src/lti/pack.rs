@@ -25,6 +25,27 @@ macro_rules! unrolled {
 }
 pub use unrolled;
 
+/// The arithmetic one double and a pack of doubles share, so that a formula written once
+/// over `T: Real` is the same operations, in the same order, on either (the plant's
+/// accelerations, the sin and cos kernels). Constants may stand on either side of an operator:
+/// generic code also needs `where f64: Add<T, Output = T> + Sub<T, Output = T> + Mul<T, Output = T>`,
+/// which both implement.
+pub trait Real:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + Add<f64, Output = Self>
+    + Sub<f64, Output = Self>
+    + Mul<f64, Output = Self>
+{
+}
+
+impl Real for f64 {}
+impl Real for Pack {}
+
 /// The number of lanes of a [`Pack`].
 pub const PACK: usize = 8;
 

@@ -3,7 +3,10 @@
 use nalgebra::{SVector, Vector2, Vector6};
 use serde::{Deserialize, Serialize};
 
+use std::ops::Div;
+
 use crate::error::Result;
+use crate::lti::pack::Real;
 use crate::plant::params::{Derived, Params};
 
 /// The plant state x = (x1..x6) = (position \[m\], velocity [m/s], pitch θ \[rad\], pitch rate
@@ -113,33 +116,14 @@ impl Twip {
     }
 
     /// Eqs. (2), (4), (6): the accelerations (ẋ2, ẋ4, ẋ6) for torques T_L, T_R.
-    ///
-    /// a_i(x)·x3 carries sin(x3)/x3·x3, computed as sin(x3) (no division, no special case).
     #[inline(always)]
-    fn accelerations(&self, x: &State, u: &Input) -> (f64, f64, f64) {
-        let p = &self.derived.p;
-        let (s, c) = crate::plant::trig::sincos(x[X3]);
-        let (v, w, r) = (x[X2], x[X4], x[X6]);
-        let s2 = s * s;
-        // 1/η1 once, for both ẋ2 and ẋ4: one division instead of two.
-        let inv_eta1 = 1.0 / (p[1] + p[2] * s2); // Eq. (13)
-        let eta2 = p[3] + p[4] * s2; // Eq. (14)
-        let sum = u[0] + u[1];
-        let diff = u[0] - u[1];
-        let r2 = r * r;
-        // Eq. (7) × x3 and Eq. (10) with η1(x3).
-        let a2x3 = s * (p[5] * c + p[6] * w * w + p[7] * r2 + p[8] * c * c * r2);
-        let b2 = p[14] * c + p[15];
-        // Eq. (8) × x3 and Eq. (11) with the sign of `b4_sign`.
-        let a4x3 = s * (p[9] + p[10] * w * w * c + p[11] * c * r2);
-        let b4 = self.b4_sign.factor() * (p[16] * c + p[17]);
-        // Eq. (9) × x3 and Eq. (12) with η2(x3).
-        let a6x3 = s * (p[12] * w * r * c + p[13] * v * r);
-        let b6 = p[18];
-        (
-            (a2x3 + b2 * sum) * inv_eta1,
-            (a4x3 + b4 * sum) * inv_eta1,
-            (a6x3 + b6 * diff) / eta2,
+    fn accelerations(&self, x: &State, u: &Input) -> [f64; 3] {
+        accelerations(
+            &self.derived.p,
+            self.b4_sign.factor(),
+            crate::plant::trig::sincos(x[X3]),
+            [x[X2], x[X4], x[X6]],
+            [u[0], u[1]],
         )
     }
 
@@ -161,11 +145,50 @@ impl Twip {
     }
 }
 
+/// Eqs. (2), (4), (6) for one state or a pack of states (the lane engine): the accelerations
+/// (ẋ2, ẋ4, ẋ6) from p1..p18, the sign factor of b4, (sin x3, cos x3), the rates (x2, x4, x6)
+/// and the torques (T_L, T_R).
+///
+/// a_i(x)·x3 carries sin(x3)/x3·x3, computed as sin(x3) (no division, no special case).
+/// ẋ2 and ẋ4 share 1/η1, computed once.
+#[inline(always)]
+pub(crate) fn accelerations<T: Real>(
+    p: &[T; 19],
+    b4_factor: T,
+    (s, c): (T, T),
+    [v, w, r]: [T; 3],
+    [u_l, u_r]: [T; 2],
+) -> [T; 3]
+where
+    f64: Div<T, Output = T>,
+{
+    let s2 = s * s;
+    let inv_eta1 = 1.0 / (p[1] + p[2] * s2); // Eq. (13)
+    let eta2 = p[3] + p[4] * s2; // Eq. (14)
+    let sum = u_l + u_r;
+    let diff = u_l - u_r;
+    let r2 = r * r;
+    // Eq. (7) × x3 and Eq. (10) with η1(x3).
+    let a2x3 = s * (p[5] * c + p[6] * w * w + p[7] * r2 + p[8] * c * c * r2);
+    let b2 = p[14] * c + p[15];
+    // Eq. (8) × x3 and Eq. (11) with the sign of `b4_sign`.
+    let a4x3 = s * (p[9] + p[10] * w * w * c + p[11] * c * r2);
+    let b4 = b4_factor * (p[16] * c + p[17]);
+    // Eq. (9) × x3 and Eq. (12) with η2(x3).
+    let a6x3 = s * (p[12] * w * r * c + p[13] * v * r);
+    let b6 = p[18];
+    [
+        (a2x3 + b2 * sum) * inv_eta1,
+        (a4x3 + b4 * sum) * inv_eta1,
+        (a6x3 + b6 * diff) / eta2,
+    ]
+}
+
 impl Plant<6, 2> for Twip {
     /// Eqs. (1)–(6).
     #[inline(always)]
     fn deriv(&self, x: &State, u: &Input) -> State {
-        let (dv, dw, dr) = self.accelerations(x, u);
+        let [dv, dw, dr] = self.accelerations(x, u);
         State::new(x[X2], dv, x[X4], dw, x[X6], dr)
     }
 }

@@ -11,7 +11,9 @@
 //! where libm switches to a more careful reduction, non-finite x) goes to `libm::sincos`
 //! itself, so no result changes anywhere: a test compares all three bit for bit.
 
-use crate::lti::pack::{Mask, PACK, Pack};
+use std::ops::{Add, Mul, Sub};
+
+use crate::lti::pack::{Mask, PACK, Pack, Real};
 
 /// The coefficients of the sine kernel on [−π/4, π/4]: sin r ≈ r + r³·(S1 + r²·(S2 + …)),
 /// as bit patterns (fdlibm's `__kernel_sin`).
@@ -50,9 +52,12 @@ fn high_word(x: f64) -> u32 {
     ((x.to_bits() >> 32) as u32) & 0x7fff_ffff
 }
 
-/// The sine kernel at r, |r| ≤ π/4, with no reduction.
+/// The sine kernel at r, |r| ≤ π/4, with no reduction, for one value or a pack.
 #[inline(always)]
-fn sin_kernel(r: f64) -> f64 {
+fn sin_kernel<T: Real>(r: T) -> T
+where
+    f64: Add<T, Output = T>,
+{
     let z = r * r;
     let w = z * z;
     let p = S[1] + z * (S[2] + z * S[3]) + z * w * (S[4] + z * S[5]);
@@ -60,9 +65,26 @@ fn sin_kernel(r: f64) -> f64 {
     r + v * (S[0] + z * p)
 }
 
-/// The cosine kernel at r + tail, |r| ≤ π/4.
+/// The sine kernel at r + tail, |r| ≤ π/4, for a reduced argument (the tail carries the
+/// bits of x − n·π/2 below r).
 #[inline(always)]
-fn cos_kernel(r: f64, tail: f64) -> f64 {
+fn sin_reduced<T: Real>(r: T, tail: T) -> T
+where
+    f64: Add<T, Output = T> + Mul<T, Output = T>,
+{
+    let z = r * r;
+    let w = z * z;
+    let p = S[1] + z * (S[2] + z * S[3]) + z * w * (S[4] + z * S[5]);
+    let v = z * r;
+    r - ((z * (0.5 * tail - v * p) - tail) - v * S[0])
+}
+
+/// The cosine kernel at r + tail, |r| ≤ π/4, for one value or a pack.
+#[inline(always)]
+fn cos_kernel<T: Real>(r: T, tail: T) -> T
+where
+    f64: Add<T, Output = T> + Sub<T, Output = T> + Mul<T, Output = T>,
+{
     let z = r * r;
     let w = z * z;
     let p = z * (C[0] + z * (C[1] + z * C[2])) + w * w * (C[3] + z * (C[4] + z * C[5]));
@@ -101,7 +123,7 @@ pub fn sincos_pack(x: Pack) -> (Pack, Pack) {
     let one_step = a.lt(Pack::splat(bound(ONE_STEP + 1)));
     let near_pio2 = a.ge(Pack::splat(bound(PIO2_WORD))) & a.lt(Pack::splat(bound(PIO2_WORD + 1)));
     // n = 0: the kernels at x itself.
-    let (s0, c0) = (sin_kernel_pack(x), cos_kernel_pack(x, Pack::splat(0.0)));
+    let (s0, c0) = (sin_kernel(x), cos_kernel(x, Pack::splat(0.0)));
     if small.all() {
         // The usual case for a pendulum near upright: no lane needs a reduction.
         return (tiny.select(x, s0), tiny.select(Pack::splat(1.0), c0));
@@ -113,10 +135,7 @@ pub fn sincos_pack(x: Pack) -> (Pack, Pack) {
     let z = x - sign * PIO2_HI;
     let r = z - sign * PIO2_LO;
     let tail = (z - r) - sign * PIO2_LO;
-    let (s1, c1) = (
-        sign * cos_kernel_pack(r, tail),
-        -sign * sin_reduced_pack(r, tail),
-    );
+    let (s1, c1) = (sign * cos_kernel(r, tail), -sign * sin_reduced(r, tail));
     let sin = tiny.select(x, small.select(s0, s1));
     let cos = tiny.select(Pack::splat(1.0), small.select(c0, c1));
     let outside = !one_step | near_pio2;
@@ -132,38 +151,6 @@ const PIO2_WORD: u32 = 0x3ff9_21fb;
 /// The smallest double whose upper 32 bits are `word`.
 const fn bound(word: u32) -> f64 {
     f64::from_bits((word as u64) << 32)
-}
-
-/// [`sin_kernel`] in every lane.
-#[inline(always)]
-fn sin_kernel_pack(r: Pack) -> Pack {
-    let z = r * r;
-    let w = z * z;
-    let p = S[1] + z * (S[2] + z * S[3]) + z * w * (S[4] + z * S[5]);
-    let v = z * r;
-    r + v * (S[0] + z * p)
-}
-
-/// The sine kernel at r + tail, |r| ≤ π/4, for a reduced argument (the tail carries the
-/// bits of x − n·π/2 below r), in every lane.
-#[inline(always)]
-fn sin_reduced_pack(r: Pack, tail: Pack) -> Pack {
-    let z = r * r;
-    let w = z * z;
-    let p = S[1] + z * (S[2] + z * S[3]) + z * w * (S[4] + z * S[5]);
-    let v = z * r;
-    r - ((z * (0.5 * tail - v * p) - tail) - v * S[0])
-}
-
-/// [`cos_kernel`] in every lane.
-#[inline(always)]
-fn cos_kernel_pack(r: Pack, tail: Pack) -> Pack {
-    let z = r * r;
-    let w = z * z;
-    let p = z * (C[0] + z * (C[1] + z * C[2])) + w * w * (C[3] + z * (C[4] + z * C[5]));
-    let hz = 0.5 * z;
-    let one_minus = 1.0 - hz;
-    one_minus + (((1.0 - one_minus) - hz) + (z * p - r * tail))
 }
 
 /// Recomputes by `libm::sincos` the lanes [`sincos_pack`] does not cover.

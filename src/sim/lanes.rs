@@ -25,7 +25,7 @@ use multiversion::multiversion;
 use crate::control::ismc::Switching;
 use crate::lti::numeric::FLUSH_BELOW;
 use crate::lti::pack::{Mask, PACK, Pack, unrolled};
-use crate::plant::model::{Input, State};
+use crate::plant::model::{Input, State, accelerations};
 use crate::plant::trig::sincos_pack;
 use crate::sim::indices::LaneIndices;
 
@@ -425,33 +425,13 @@ impl<'a> Batch<'a> {
         }
     }
 
-    /// ẋ in every lane (`Twip::deriv`, operation for operation), lanes still ramping their
-    /// parameters redone by their own plant.
+    /// ẋ in every lane (the accelerations of `Twip::deriv`, the same generic code), lanes still
+    /// ramping their parameters redone by their own plant.
     #[inline(always)]
     fn plant(&self, t: Pack, w: &Packs, u: &[Pack; 2]) -> [Pack; 6] {
-        let p = &self.p;
-        let (s, c) = sincos_pack(w[2]);
-        let (v, wr, r) = (w[1], w[3], w[5]);
-        let s2 = s * s;
-        let inv_eta1 = 1.0 / (p[1] + p[2] * s2);
-        let eta2 = p[3] + p[4] * s2;
-        let sum = u[0] + u[1];
-        let diff = u[0] - u[1];
-        let r2 = r * r;
-        let a2x3 = s * (p[5] * c + p[6] * wr * wr + p[7] * r2 + p[8] * c * c * r2);
-        let b2 = p[14] * c + p[15];
-        let a4x3 = s * (p[9] + p[10] * wr * wr * c + p[11] * c * r2);
-        let b4 = self.b4 * (p[16] * c + p[17]);
-        let a6x3 = s * (p[12] * wr * r * c + p[13] * v * r);
-        let b6 = p[18];
-        let mut dx = [
-            w[1],
-            (a2x3 + b2 * sum) * inv_eta1,
-            w[3],
-            (a4x3 + b4 * sum) * inv_eta1,
-            w[5],
-            (a6x3 + b6 * diff) / eta2,
-        ];
+        let [dv, dw, dr] =
+            accelerations(&self.p, self.b4, sincos_pack(w[2]), [w[1], w[3], w[5]], *u);
+        let mut dx = [w[1], dv, w[3], dw, w[5], dr];
         if t.lt(self.ramp).any() {
             self.plant_ramping(t, w, u, &mut dx);
         }
