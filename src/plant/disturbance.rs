@@ -75,13 +75,23 @@ impl Term {
     #[inline]
     #[must_use]
     pub fn value(&self, t: f64) -> f64 {
+        self.value_sharing(t, &mut SinCos::default())
+    }
+
+    /// [`Term::value`], taking sin and cos of ω·t + φ from `last` when a term before it had
+    /// the same argument (and leaving them there for the next).
+    #[inline]
+    fn value_sharing(&self, t: f64, last: &mut SinCos) -> f64 {
         if t < self.start || t >= self.stop {
             return 0.0;
         }
+        if self.waveform == Waveform::Constant {
+            return self.amplitude;
+        }
+        let (sin, cos) = last.of(self.frequency * t + self.phase);
         match self.waveform {
-            Waveform::Constant => self.amplitude,
-            Waveform::Sine => self.amplitude * libm::sin(self.frequency * t + self.phase),
-            Waveform::Cosine => self.amplitude * libm::cos(self.frequency * t + self.phase),
+            Waveform::Sine => self.amplitude * sin,
+            _ => self.amplitude * cos,
         }
     }
 
@@ -107,6 +117,30 @@ impl Term {
             ));
         }
         Ok(())
+    }
+}
+
+/// sin and cos of the last argument a term evaluated: terms with the same ω·t + φ (the paper's
+/// 0.3·sin t on one wheel and 0.3·cos t on the other) share one argument reduction.
+/// `libm::sincos` gives the bits of `libm::sin` and `libm::cos` (a test checks it), so
+/// sharing changes no value.
+#[derive(Debug, Default)]
+struct SinCos {
+    last: Option<(f64, (f64, f64))>,
+}
+
+impl SinCos {
+    /// (sin x, cos x), computed unless x is the last argument.
+    #[inline]
+    fn of(&mut self, x: f64) -> (f64, f64) {
+        match self.last {
+            Some((at, sc)) if at.to_bits() == x.to_bits() => sc,
+            _ => {
+                let sc = libm::sincos(x);
+                self.last = Some((x, sc));
+                sc
+            }
+        }
     }
 }
 
@@ -137,8 +171,14 @@ impl Disturbance {
     #[inline]
     #[must_use]
     pub fn at(&self, t: f64) -> Input {
-        let sum = |terms: &[Term]| terms.iter().fold(0.0, |acc, term| acc + term.value(t));
-        Input::new(sum(&self.left), sum(&self.right))
+        let mut last = SinCos::default();
+        let mut sum = |terms: &[Term]| {
+            terms
+                .iter()
+                .fold(0.0, |acc, term| acc + term.value_sharing(t, &mut last))
+        };
+        let left = sum(&self.left);
+        Input::new(left, sum(&self.right))
     }
 
     /// Validates every term.
@@ -186,6 +226,67 @@ mod tests {
         };
         let d = dist.at(1.0);
         assert!((d[0] - 0.3 * 1f64.sin()).abs() < 1e-15 && (d[1] - 0.3 * 1f64.cos()).abs() < 1e-15);
+    }
+
+    /// `SinCos` rests on libm's sincos giving the bits of its sin and cos: checked over the
+    /// thresholds where their small-argument shortcuts differ (2^-27·√2 and 2^-26), the
+    /// reduction boundaries, and a sweep of t·ω up to 10^6.
+    #[test]
+    fn libm_sincos_is_libm_sin_and_cos_bit_for_bit() {
+        let mut xs: Vec<f64> = [
+            0.0,
+            -0.0,
+            1e-300,
+            1.0e-8,
+            f64::from_bits(0x3e46_a09e_0000_0000),
+            f64::from_bits(0x3e46_a09d_ffff_ffff),
+            f64::from_bits(0x3e50_0000_0000_0000),
+            f64::from_bits(0x3e4f_ffff_ffff_ffff),
+            std::f64::consts::FRAC_PI_4,
+            std::f64::consts::FRAC_PI_2,
+            std::f64::consts::PI,
+            1e9,
+            f64::INFINITY,
+            f64::NAN,
+        ]
+        .to_vec();
+        xs.extend((0..200_000).map(|k| (k as f64 * 5.000_37).powf(1.1) * 1e-3));
+        xs.extend((0..2_000).map(|k| 1.5e-8 * (k as f64 / 1000.0)));
+        let bits = |v: f64| if v.is_nan() { u64::MAX } else { v.to_bits() };
+        for x in xs.iter().flat_map(|&x| [x, -x]) {
+            let (s, c) = libm::sincos(x);
+            assert_eq!(
+                (bits(s), bits(c)),
+                (bits(libm::sin(x)), bits(libm::cos(x))),
+                "x = {x:e}"
+            );
+        }
+    }
+
+    #[test]
+    fn shared_arguments_give_each_terms_own_value() {
+        let dist = Disturbance {
+            left: vec![
+                Term::sine(0.3, 1.0, 0.0),
+                Term::cosine(-0.1, 1.0, 0.0),
+                Term::constant(0.05, 2.0, 4.0),
+            ],
+            right: vec![Term::cosine(0.3, 1.0, 0.0), Term::sine(0.2, 3.0, 0.5)],
+        };
+        for k in 0..5_000 {
+            let t = k as f64 * 1.7e-3;
+            let own = |terms: &[Term]| terms.iter().fold(0.0, |acc, term| acc + term.value(t));
+            let sin = |a: f64, w: f64, p: f64| a * libm::sin(w * t + p);
+            let d = dist.at(t);
+            assert_eq!(d[0].to_bits(), own(&dist.left).to_bits(), "t = {t}");
+            assert_eq!(d[1].to_bits(), own(&dist.right).to_bits(), "t = {t}");
+            let cos = 0.3 * libm::cos(t);
+            assert_eq!(
+                d[1].to_bits(),
+                (cos + sin(0.2, 3.0, 0.5)).to_bits(),
+                "t = {t}"
+            );
+        }
     }
 
     #[test]
