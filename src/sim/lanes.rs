@@ -360,18 +360,16 @@ impl<'a> Batch<'a> {
     fn stage(&self, t: Pack, w: &Packs, d: &[Pack; 2], k: &mut Packs) -> [Pack; 2] {
         let input = [w[0], w[2], w[4], w[Q_LANE], w[Q_LANE + 1], w[Q_LANE + 2]];
         // Rows 0..5 of N·(y, q̂) are ṡ and q̂', rows 6 and 7 are u_c; row 5 (the scalar
-        // kernel's unused lane) is zero and skipped.
+        // kernel's unused lane) is zero and skipped. The rows of u_c come first: the torque
+        // and the plant wait for them, the rest waits for the plant (fewer values held across
+        // it, fewer spills).
         let mut v = [Pack::default(); ROWS];
-        unrolled!(r in [0, 1, 2, 3, 4, 6, 7] {
+        unrolled!(r in [6, 7] {
             v[r] = self.n[0][r] * input[0];
             unrolled!(j in [1, 2, 3, 4, 5] {
                 v[r] += self.n[j][r] * input[j];
             });
         });
-        for (col, dy) in self.n_dy.iter().zip([w[1], w[3], w[5]]) {
-            v[0] += col[0] * dy;
-            v[1] += col[1] * dy;
-        }
         let s = [w[S_LANE], w[S_LANE + 1]];
         // (Loops, not `array::map` or `array::from_fn`, here and below: those are not always
         // inlined, and a call would leave the instruction set `drive` was compiled for.)
@@ -405,6 +403,16 @@ impl<'a> Batch<'a> {
         ];
         let dx = self.plant(t, w, &applied);
         k[..6].copy_from_slice(&dx);
+        unrolled!(r in [0, 1, 2, 3, 4] {
+            v[r] = self.n[0][r] * input[0];
+            unrolled!(j in [1, 2, 3, 4, 5] {
+                v[r] += self.n[j][r] * input[j];
+            });
+        });
+        for (col, dy) in self.n_dy.iter().zip([w[1], w[3], w[5]]) {
+            v[0] += col[0] * dy;
+            v[1] += col[1] * dy;
+        }
         // Rows 0..5 of N are ṡ and q̂' (row 5 is the scalar kernel's unused lane).
         for (i, ki) in k[S_LANE..].iter_mut().enumerate() {
             *ki = v[i] + self.n_u[0][i] * seen[0] + self.n_u[1][i] * seen[1];
