@@ -157,9 +157,8 @@ pub struct IndexAccumulator<const P: usize> {
     /// The high-pass filter, built at the second sample (from the step), and the last
     /// filtered values.
     hp: Option<(HighPass, [f64; 2])>,
-    /// ∫ (H u)² dt and ∫ u² dt, summed over the wheels.
+    /// ∫ (H u)² dt, summed over the wheels (∫ u² dt is the effort).
     hf_power: f64,
-    power: f64,
 }
 
 impl<const P: usize> Default for IndexAccumulator<P> {
@@ -171,7 +170,6 @@ impl<const P: usize> Default for IndexAccumulator<P> {
             t_first: None,
             hp: None,
             hf_power: 0.0,
-            power: 0.0,
         }
     }
 }
@@ -188,19 +186,22 @@ impl<const P: usize> IndexAccumulator<P> {
     /// which is not built). The error indices are the same bits either way.
     #[inline]
     pub(crate) fn push_errors(&mut self, t: f64, e: &[f64; P]) {
+        self.push_error_channels(t, e);
+        self.prev = Some((t, *e, [0.0; 2]));
+    }
+
+    /// The error part of a sample, before `prev` moves on to it.
+    #[inline]
+    fn push_error_channels(&mut self, t: f64, e: &[f64; P]) {
         self.t_first.get_or_insert(t);
         for (i, acc) in self.errors.iter_mut().enumerate() {
             acc.push(t, e[i], self.prev.map(|(t0, e0, _)| (t0, e0[i])));
         }
-        self.prev = Some((t, *e, [0.0; 2]));
     }
 
     /// Adds the sample at time t (strictly after the previous one) with errors e and control u.
     pub fn push(&mut self, t: f64, e: &[f64; P], u: &[f64; 2]) {
-        self.t_first.get_or_insert(t);
-        for (i, acc) in self.errors.iter_mut().enumerate() {
-            acc.push(t, e[i], self.prev.map(|(t0, e0, _)| (t0, e0[i])));
-        }
+        self.push_error_channels(t, e);
         let c = &mut self.control;
         c.peak_torque = c.peak_torque.max(u[0].abs()).max(u[1].abs());
         if let Some((t0, _, u0)) = self.prev {
@@ -209,7 +210,6 @@ impl<const P: usize> IndexAccumulator<P> {
             c.effort += 0.5 * h * (sq(&u0) + sq(u));
             // Until `finish`, `chattering` holds the total variation.
             c.chattering += (u[0] - u0[0]).abs() + (u[1] - u0[1]).abs();
-            self.power += 0.5 * h * (sq(&u0) + sq(u));
             if self.hp.is_none()
                 && let Some(f) = HighPass::new(h, &u0)
             {
@@ -238,8 +238,8 @@ impl<const P: usize> IndexAccumulator<P> {
         } else {
             0.0
         };
-        control.hf_share = (self.hp.is_some() && self.power > 0.0)
-            .then(|| (self.hf_power / self.power).clamp(0.0, 1.0));
+        control.hf_share = (self.hp.is_some() && control.effort > 0.0)
+            .then(|| (self.hf_power / control.effort).clamp(0.0, 1.0));
         (errors, control)
     }
 }
@@ -299,7 +299,6 @@ pub(crate) struct LaneIndices {
     peak_torque: Pack,
     effort: Pack,
     variation: Pack,
-    power: Pack,
     hf_power: Pack,
     /// The high-pass filter of each lane, once built: coefficients, states, last outputs.
     hp_ready: Mask,
@@ -348,7 +347,6 @@ impl LaneIndices {
             &mut self.peak_torque,
             &mut self.effort,
             &mut self.variation,
-            &mut self.power,
             &mut self.hf_power,
         ];
         for v in singles {
@@ -443,10 +441,8 @@ impl LaneIndices {
         self.peak_torque = self.peak_torque.max(u0.abs()).max(u1.abs());
         let effort = self.effort + 0.5 * h * (sq(p0, p1) + sq(u0, u1));
         let variation = self.variation + ((u0 - p0).abs() + (u1 - p1).abs());
-        let power = self.power + 0.5 * h * (sq(p0, p1) + sq(u0, u1));
         self.effort = keep::<ALL>(on, effort, self.effort);
         self.variation = keep::<ALL>(on, variation, self.variation);
-        self.power = keep::<ALL>(on, power, self.power);
         // The filter is built at the first pair of samples whose step it can represent.
         if !ALL && (on & !self.hp_ready).any() {
             self.build_filters(t);
@@ -548,7 +544,6 @@ impl LaneIndices {
             t_first: pushed.then_some(self.t_first[l]),
             hp,
             hf_power: self.hf_power[l],
-            power: self.power[l],
         }
     }
 }
