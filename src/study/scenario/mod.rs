@@ -150,20 +150,19 @@ impl Scenario {
     /// # Errors
     /// As [`SampledLoop::from_design`].
     pub fn sampled_loop(&self, kind: ControllerKind) -> Result<Option<SampledLoop>> {
-        if self.hardware.is_some() || kind.is_discrete_only() {
-            self.sampled_loop_of(kind).map(Some)
-        } else {
+        if self.runs_continuous(kind) {
             Ok(None)
+        } else {
+            self.sampled_loop_of(kind).map(Some)
         }
     }
 
     /// Whether `kind` runs in the continuous loop ([`ClosedLoop`], stepped by
-    /// [`crate::sim::simulate`]) here: a built-in continuous-time law and no hardware.
+    /// [`crate::sim::simulate`]) here: a built-in continuous-time law (a user's law counts as
+    /// discrete-time) and no hardware. Otherwise it runs in [`Scenario::sampled_loop`].
     #[must_use]
     pub fn runs_continuous(&self, kind: ControllerKind) -> bool {
-        !matches!(kind, ControllerKind::Custom(_))
-            && self.hardware.is_none()
-            && !kind.is_discrete_only()
+        self.hardware.is_none() && !kind.is_discrete_only()
     }
 
     /// Checks that `kind` can run here (an `lqr` needs weights; a custom law needs its
