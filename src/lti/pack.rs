@@ -159,11 +159,7 @@ impl Pack {
     #[inline(always)]
     #[must_use]
     pub fn is_finite(self) -> Mask {
-        let mut out = [0; PACK];
-        for (m, v) in out.iter_mut().zip(self.0) {
-            *m = if v.is_finite() { u64::MAX } else { 0 };
-        }
-        Mask(out)
+        self.compare(self, |a, _| a.is_finite())
     }
 }
 
@@ -195,6 +191,16 @@ impl Mask {
         let mut out = no;
         for ((o, m), y) in out.0.iter_mut().zip(self.0).zip(yes.0) {
             *o = if m != 0 { y } else { *o };
+        }
+        out
+    }
+
+    /// `f(a, b)` on the bits of each lane.
+    #[inline(always)]
+    fn zip(self, other: Mask, f: impl Fn(u64, u64) -> u64) -> Mask {
+        let mut out = self;
+        for (a, b) in out.0.iter_mut().zip(other.0) {
+            *a = f(*a, b);
         }
         out
     }
@@ -281,11 +287,7 @@ impl BitAnd for Mask {
     type Output = Mask;
     #[inline(always)]
     fn bitand(self, other: Mask) -> Mask {
-        let mut out = self;
-        for (a, b) in out.0.iter_mut().zip(other.0) {
-            *a &= b;
-        }
-        out
+        self.zip(other, |a, b| a & b)
     }
 }
 
@@ -293,11 +295,7 @@ impl BitOr for Mask {
     type Output = Mask;
     #[inline(always)]
     fn bitor(self, other: Mask) -> Mask {
-        let mut out = self;
-        for (a, b) in out.0.iter_mut().zip(other.0) {
-            *a |= b;
-        }
-        out
+        self.zip(other, |a, b| a | b)
     }
 }
 
@@ -305,11 +303,7 @@ impl Not for Mask {
     type Output = Mask;
     #[inline(always)]
     fn not(self) -> Mask {
-        let mut out = self;
-        for a in &mut out.0 {
-            *a = !*a;
-        }
-        out
+        self.zip(self, |a, _| !a)
     }
 }
 

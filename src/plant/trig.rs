@@ -52,16 +52,25 @@ fn high_word(x: f64) -> u32 {
     ((x.to_bits() >> 32) as u32) & 0x7fff_ffff
 }
 
-/// The sine kernel at r, |r| ≤ π/4, with no reduction, for one value or a pack.
+/// The sine kernel's terms at r: z = r², v = r³ and the polynomial p(z) after S1.
 #[inline(always)]
-fn sin_kernel<T: Real>(r: T) -> T
+fn sin_terms<T: Real>(r: T) -> (T, T, T)
 where
     f64: Add<T, Output = T>,
 {
     let z = r * r;
     let w = z * z;
     let p = S[1] + z * (S[2] + z * S[3]) + z * w * (S[4] + z * S[5]);
-    let v = z * r;
+    (z, z * r, p)
+}
+
+/// The sine kernel at r, |r| ≤ π/4, with no reduction, for one value or a pack.
+#[inline(always)]
+fn sin_kernel<T: Real>(r: T) -> T
+where
+    f64: Add<T, Output = T>,
+{
+    let (z, v, p) = sin_terms(r);
     r + v * (S[0] + z * p)
 }
 
@@ -72,10 +81,7 @@ fn sin_reduced<T: Real>(r: T, tail: T) -> T
 where
     f64: Add<T, Output = T> + Mul<T, Output = T>,
 {
-    let z = r * r;
-    let w = z * z;
-    let p = S[1] + z * (S[2] + z * S[3]) + z * w * (S[4] + z * S[5]);
-    let v = z * r;
+    let (z, v, p) = sin_terms(r);
     r - ((z * (0.5 * tail - v * p) - tail) - v * S[0])
 }
 
