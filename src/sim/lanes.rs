@@ -138,6 +138,8 @@ struct Batch<'a> {
     d: [Pack; 2],
     outputs: LaneIndices,
     estimation: LaneIndices,
+    /// The lanes whose runs tally their estimation errors ([`SimConfig::estimation_indices`]).
+    estimating: Mask,
     /// The reaching search (`Reaching`): its band and the time s entered it.
     band: Pack,
     reached: Mask,
@@ -178,6 +180,7 @@ impl<'a> Batch<'a> {
             d: [zero; 2],
             outputs: LaneIndices::default(),
             estimation: LaneIndices::default(),
+            estimating: Mask::default(),
             band: zero,
             reached: Mask::default(),
             reached_at: zero,
@@ -241,6 +244,7 @@ impl<'a> Batch<'a> {
         self.d[1][l] = d[1];
         self.outputs.reset(l);
         self.estimation.reset(l);
+        self.estimating.set(l, config.estimation_indices);
         self.band[l] = 0.0;
         self.reached.set(l, false);
         self.reached_at[l] = 0.0;
@@ -260,6 +264,7 @@ impl<'a> Batch<'a> {
         self.tanh.set(l, false);
         self.steps[l] = f64::INFINITY;
         self.active.set(l, false);
+        self.estimating.set(l, false);
     }
 
     /// One RK4 step of every lane, with the sample at t_k taken into the indices. Returns
@@ -471,12 +476,16 @@ impl<'a> Batch<'a> {
         self.reached_at = now.select(t, self.reached_at);
         self.reached = self.reached | now;
         self.outputs.push(t, &[-w[0], -w[2], -w[4]], Some(u));
-        let err = [
-            w[1] - self.estimate(w, 1),
-            w[3] - self.estimate(w, 3),
-            w[5] - self.estimate(w, 5),
-        ];
-        self.estimation.push(t, &err, None);
+        // Every lane's estimation errors, or none: a lane whose run does not report them
+        // ignores its sums (a sweep's batches have none that do).
+        if self.estimating.any() {
+            let err = [
+                w[1] - self.estimate(w, 1),
+                w[3] - self.estimate(w, 3),
+                w[5] - self.estimate(w, 5),
+            ];
+            self.estimation.push(t, &err, None);
+        }
     }
 
     /// Row i of x̂ = Fy·y + F1·q̂ in every lane, in the order of `Kernel::estimate`.
@@ -498,8 +507,8 @@ impl<'a> Batch<'a> {
             Some(self.band[l]),
             self.reached.get(l).then_some(self.reached_at[l]),
         );
-        Tally::from_parts(self.outputs.lane(l), self.estimation.lane(l), reaching, t)
-            .finish(outcome)
+        let estimation = self.estimating.get(l).then(|| self.estimation.lane(l));
+        Tally::from_parts(self.outputs.lane(l), estimation, reaching, t).finish(outcome)
     }
 }
 

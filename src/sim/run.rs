@@ -105,6 +105,11 @@ pub struct SimConfig {
     pub steps: usize,
     /// The plant's initial state x(0).
     pub x0: State,
+    /// Whether the run tallies the indices of its estimation errors
+    /// ([`RunSummary::estimation`]). On from the constructors; a sweep, whose rows do not
+    /// report them, turns it off ([`SimConfig::without_estimation_indices`]). Nothing else in
+    /// the summary depends on it.
+    pub estimation_indices: bool,
 }
 
 /// The default cap on the number of steps of one run: 10⁸, about 28 hours simulated at
@@ -183,7 +188,19 @@ impl SimConfig {
             dt,
             steps: n.round() as usize,
             x0,
+            estimation_indices: true,
         })
+    }
+
+    /// The same run without the indices of the estimation errors: its summary's
+    /// `estimation` is `None`, every other field the same bits. About a tenth of a step in
+    /// the lane engine (`sim::lanes`).
+    #[must_use]
+    pub fn without_estimation_indices(self) -> Self {
+        SimConfig {
+            estimation_indices: false,
+            ..self
+        }
     }
 
     /// The end time steps·dt \[s\].
@@ -224,8 +241,9 @@ pub struct RunSummary {
     pub outcome: Outcome,
     /// Indices of the output errors e = 0 − y for x1, x3, x5.
     pub outputs: [ErrorIndices; 3],
-    /// Indices of the estimation errors x − x̂ for x2, x4, x6.
-    pub estimation: [ErrorIndices; 3],
+    /// Indices of the estimation errors x − x̂ for x2, x4, x6; `None` when the run was made
+    /// without them ([`SimConfig::estimation_indices`]).
+    pub estimation: Option<[ErrorIndices; 3]>,
     /// Indices of the commanded torque u.
     pub control: ControlIndices,
     /// The time of the last sample \[s\].
@@ -279,7 +297,7 @@ pub fn simulate<R: Recorder + ?Sized>(
     recorder: &mut R,
 ) -> Result<RunSummary> {
     let mut run = Run::new(cl, config.dt, &config.x0)?;
-    let mut tally = Tally::default();
+    let mut tally = Tally::new(config);
     for k in 0..=config.steps {
         let sample = run.step();
         recorder.record(&sample)?;
@@ -301,15 +319,26 @@ pub fn simulate<R: Recorder + ?Sized>(
 
 /// The indices of a run, sample by sample: output and estimation errors, the control, the
 /// reaching time; and the fall check. Both loops (continuous and sampled) keep one.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub(crate) struct Tally {
     outputs: IndexAccumulator<3>,
-    estimation: IndexAccumulator<3>,
+    /// `None` for a run without estimation indices.
+    estimation: Option<IndexAccumulator<3>>,
     reaching: Reaching,
     t_last: f64,
 }
 
 impl Tally {
+    /// An empty tally for a run of `config`.
+    pub(crate) fn new(config: &SimConfig) -> Self {
+        Tally {
+            outputs: IndexAccumulator::new(),
+            estimation: config.estimation_indices.then(IndexAccumulator::new),
+            reaching: Reaching::default(),
+            t_last: 0.0,
+        }
+    }
+
     /// Takes one sample; `Some(Outcome::Fell)` when the pendulum has fallen there.
     #[inline]
     pub(crate) fn push(&mut self, sample: &Sample) -> Option<Outcome> {
@@ -318,9 +347,11 @@ impl Tally {
         let y = measure(&sample.x);
         self.outputs
             .push(t, &[-y[0], -y[1], -y[2]], &[sample.u[0], sample.u[1]]);
-        let err = sample.x - sample.xhat;
-        // Only the error indices of the estimate are reported.
-        self.estimation.push_errors(t, &[err[1], err[3], err[5]]);
+        if let Some(estimation) = &mut self.estimation {
+            let err = sample.x - sample.xhat;
+            // Only the error indices of the estimate are reported.
+            estimation.push_errors(t, &[err[1], err[3], err[5]]);
+        }
         self.t_last = t;
         (sample.x[X3].abs() >= FRAC_PI_2).then_some(Outcome::Fell {
             t,
@@ -331,7 +362,7 @@ impl Tally {
     /// A tally from its parts (the lane engine keeps them lane by lane).
     pub(crate) fn from_parts(
         outputs: IndexAccumulator<3>,
-        estimation: IndexAccumulator<3>,
+        estimation: Option<IndexAccumulator<3>>,
         reaching: Reaching,
         t_last: f64,
     ) -> Self {
@@ -346,7 +377,7 @@ impl Tally {
     /// The run's summary with its outcome.
     pub(crate) fn finish(self, outcome: Outcome) -> RunSummary {
         let (outputs, control) = self.outputs.finish();
-        let (estimation, _) = self.estimation.finish();
+        let estimation = self.estimation.map(|e| e.finish().0);
         RunSummary {
             outcome,
             outputs,

@@ -255,7 +255,7 @@ pub fn simulate_with<R: Recorder + ?Sized>(
     let mut command = Input::zeros();
     let mut xhat = State::zeros();
     let mut s = Vector2::zeros();
-    let mut tally = Tally::default();
+    let mut tally = Tally::new(config);
     for j in 0..=config.steps {
         let t = j as f64 * dt;
         if j % sl.period_steps == 0 {

@@ -405,3 +405,27 @@ fn every_stream_has_its_own_noise_and_each_is_reproducible() {
     assert_ne!(run(0), run(1));
     assert_ne!(run(1), run(2));
 }
+
+#[test]
+fn a_sampled_run_without_estimation_indices_loses_those_alone() {
+    // Sweeps run hardware scenarios without the estimation tally; nothing else may move.
+    let full = scenario(&shipped("hardware.toml"));
+    let quiet = Scenario {
+        sim: full.sim.without_estimation_indices(),
+        ..full.clone()
+    };
+    for kind in [ControllerKind::Ismc, ControllerKind::SuperTwisting] {
+        let with = full.run_stream(kind, &mut (), 3).expect("runs");
+        let without = quiet.run_stream(kind, &mut (), 3).expect("runs");
+        assert!(with.estimation.is_some() && without.estimation.is_none());
+        assert_eq!(
+            twip::sim::RunSummary {
+                estimation: with.estimation,
+                ..without
+            },
+            with,
+            "{}",
+            kind.name()
+        );
+    }
+}

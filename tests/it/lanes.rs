@@ -183,3 +183,54 @@ fn results_do_not_depend_on_order_or_batch() {
     }
     assert!(simulate_lanes(&[]).is_empty());
 }
+
+#[test]
+fn runs_without_estimation_indices_lose_those_alone() {
+    // A sweep turns the estimation tally off (its rows do not report it). Every other field
+    // must keep its bits, in the scalar engine and in lanes, also when a batch mixes lanes
+    // that tally the estimation errors with lanes that do not.
+    let cases = cases();
+    let quiet: Vec<SimConfig> = cases
+        .iter()
+        .map(|(_, _, c)| c.without_estimation_indices())
+        .collect();
+    let mixed: Vec<SimConfig> = cases
+        .iter()
+        .zip(&quiet)
+        .enumerate()
+        .map(|(i, ((_, _, full), quiet))| if i % 2 == 0 { *quiet } else { *full })
+        .collect();
+    let lanes = |configs: &[SimConfig]| {
+        let runs: Vec<(&ClosedLoop, &SimConfig)> = cases
+            .iter()
+            .zip(configs)
+            .map(|((_, cl, _), c)| (cl, c))
+            .collect();
+        simulate_lanes(&runs)
+    };
+    let (mixed_lanes, quiet_lanes) = (lanes(&mixed), lanes(&quiet));
+    for (i, (name, cl, config)) in cases.iter().enumerate() {
+        let full = simulate(cl, config, &mut ()).expect("runs");
+        let without = simulate(cl, &quiet[i], &mut ()).expect("runs");
+        assert!(full.estimation.is_some(), "{name}");
+        assert_eq!(without.estimation, None, "{name}");
+        assert_eq!(
+            RunSummary {
+                estimation: full.estimation,
+                ..without
+            },
+            full,
+            "{name}"
+        );
+        assert_eq!(quiet_lanes[i], without, "{name}");
+        assert_eq!(
+            mixed_lanes[i],
+            if i % 2 == 0 { without } else { full },
+            "{name}"
+        );
+    }
+    println!(
+        "{} runs without estimation indices: the other fields equal, scalar and lanes, mixed or not",
+        cases.len()
+    );
+}

@@ -90,10 +90,16 @@ fn a_grid_runs_each_point_for_each_controller() {
     // At nominal parameters both hold; at +60 % both fall.
     assert!(rows[0].holds() && rows[1].holds());
     assert!(!rows[2].summary.outcome.completed() && !rows[3].summary.outcome.completed());
-    // A point's run equals a plain run of the overridden scenario.
+    // A point's run equals a plain run of the overridden scenario, but for the estimation
+    // indices, which a sweep does not tally.
     let direct = with_overrides(&base, &[("variation.scale".into(), 1.6)]).expect("valid");
+    let run = direct.run(ControllerKind::Ismc, &mut ()).expect("runs");
+    assert!(run.estimation.is_some());
     assert_eq!(
-        direct.run(ControllerKind::Ismc, &mut ()).expect("runs"),
+        twip::sim::RunSummary {
+            estimation: None,
+            ..run
+        },
         rows[2].summary
     );
 }
@@ -177,10 +183,13 @@ fn monte_carlo_rows_from_the_lane_engine_are_the_scalar_runs() {
         s.plant =
             twip::variation::PlantSchedule::new(s.design.spec.params, s.design.spec.b4_sign, v)
                 .expect("valid");
+        // A sweep's runs leave out the estimation indices (its rows do not report them).
+        let sim = s.sim.without_estimation_indices();
         let scalar =
-            twip::sim::simulate(&s.closed_loop(r.controller).expect("loop"), &s.sim, &mut ())
+            twip::sim::simulate(&s.closed_loop(r.controller).expect("loop"), &sim, &mut ())
                 .expect("runs");
         assert_eq!(r.summary, scalar, "sample {i}, {}", r.controller.name());
+        assert_eq!(r.summary.estimation, None);
         fell += usize::from(!r.summary.outcome.completed());
     }
     println!(

@@ -85,7 +85,13 @@ pub fn judge(runs: &[RunResult], edge: Option<&EdgeTable>) -> Result<Vec<Claim>>
     use ControllerKind::{Ismc, StateFeedback};
     let mut claims = Vec::new();
     let reg = get(runs, PaperScenario::Regulation, Ismc)?;
-    let est = max_settling(&reg.summary.estimation);
+    let estimation = reg.summary.estimation.ok_or_else(|| {
+        Error::input(
+            "scenarios",
+            "the regulation run was made without estimation indices",
+        )
+    })?;
+    let est = max_settling(&estimation);
     claims.push(Claim {
         id: ClaimId::ObserverConverges,
         text: "regulation: the observer's estimation errors of x2, x4, x6 reach zero in < 2 s (Fig. 5)".into(),

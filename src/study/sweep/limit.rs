@@ -204,7 +204,9 @@ pub fn find_limit_by(
         ));
     }
     let eval = |v: f64| -> Result<bool> {
-        let s = with_overrides(base, &[(key.to_string(), v)])?;
+        let mut s = with_overrides(base, &[(key.to_string(), v)])?;
+        // A probe asks only whether the run holds.
+        s.sim = s.sim.without_estimation_indices();
         Ok(criterion.holds(&s.run(kind, &mut ())?))
     };
     let ends: Vec<bool> = [from, to]

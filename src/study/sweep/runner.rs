@@ -28,7 +28,8 @@ pub struct SweepRow {
     pub key_factors: Vec<f64>,
     /// The controller.
     pub controller: ControllerKind,
-    /// The run's result.
+    /// The run's result, made without estimation indices (`estimation` is `None`: a row does
+    /// not report them; [`crate::sim::SimConfig::without_estimation_indices`]).
     pub summary: RunSummary,
 }
 
@@ -315,10 +316,13 @@ pub fn run_sweep_each(
                     key_factors,
                     controller: kind,
                 };
+                // A row reports no estimation indices, so no run tallies them.
+                let sim = s.sim.without_estimation_indices();
                 if s.runs_continuous(kind) {
                     let cl = s.closed_loop(kind)?;
-                    return Ok(Prepared::Lanes(Box::new((row, cl, s.sim))));
+                    return Ok(Prepared::Lanes(Box::new((row, cl, sim))));
                 }
+                let s = Scenario { sim, ..s.clone() };
                 let summary = match kind {
                     ControllerKind::Custom(name) => {
                         let law = spec.custom.iter().find(|c| c.name == name).ok_or_else(|| {
