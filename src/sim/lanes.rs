@@ -6,7 +6,10 @@
 //! operations of the scalar hot path (`kernel.rs`, [`super::Run::step`]) in the same order,
 //! and the indices are accumulated the same way ([`super::indices`]), so each lane's
 //! [`RunSummary`] is the one [`super::simulate`] gives, bit for bit (a test checks it). sin and
-//! cos of the pitch are the vector form of the same kernels ([`crate::plant::trig`]).
+//! cos of the pitch are the vector form of the same kernels ([`crate::plant::trig`]). One
+//! difference that changes no result: where every lane's observer has the TWIP's zeros
+//! (`OBSERVER_TERMS`: 11 of the 18 terms of q̂' are zero), those terms are not added (adding
+//! 0·v = ±0 leaves a non-zero sum as it is; a non-finite v takes the full rows).
 //! What does not vectorise is done lane by lane where it occurs: the disturbance torques, a
 //! plant whose parameters are still ramping, `tanh` switching, a pitch beyond 3π/4.
 //!
@@ -115,6 +118,8 @@ struct Batch<'a> {
     gamma_mu: [[Pack; 2]; 2],
     gamma_k: [[Pack; 2]; 2],
     estimator: [[Pack; 6]; 6],
+    /// The lanes whose observer rows of N (q̂') have the TWIP's zeros ([`OBSERVER_TERMS`]).
+    observer_sparse: Mask,
     delta: Pack,
     sign: Mask,
     tanh: Mask,
@@ -163,6 +168,7 @@ impl<'a> Batch<'a> {
             gamma_mu: [[zero; 2]; 2],
             gamma_k: [[zero; 2]; 2],
             estimator: [[zero; 6]; 6],
+            observer_sparse: Mask::default(),
             delta: Pack::splat(1.0),
             sign: Mask::default(),
             tanh: Mask::default(),
@@ -212,6 +218,7 @@ impl<'a> Batch<'a> {
         columns(&mut self.gamma_mu, &kn.gamma_mu, l);
         columns(&mut self.gamma_k, &kn.gamma_k, l);
         columns(&mut self.estimator, &kn.estimator, l);
+        self.observer_sparse.set(l, has_twip_observer_zeros(&kn.n));
         self.delta[l] = kn.delta;
         self.sign.set(l, kn.switching == Switching::Sign);
         self.tanh.set(l, kn.switching == Switching::Tanh);
@@ -408,12 +415,30 @@ impl<'a> Batch<'a> {
         ];
         let dx = self.plant(t, w, &applied);
         k[..6].copy_from_slice(&dx);
-        unrolled!(r in [0, 1, 2, 3, 4] {
+        unrolled!(r in [0, 1] {
             v[r] = self.n[0][r] * input[0];
             unrolled!(j in [1, 2, 3, 4, 5] {
                 v[r] += self.n[j][r] * input[j];
             });
         });
+        // The observer's rows q̂' = Lq·y + Aq·q̂ (+ Bq·u below). Where every lane has the
+        // TWIP's zeros there, only the other terms are added, in the same order: a term 0·v is
+        // ±0 and adding it changes no non-zero sum (at most the sign of an exact zero, which
+        // no index sees). A non-finite input would make 0·v NaN, so it takes the full rows.
+        let input_sum = input[0] + input[1] + input[2] + input[3] + input[4] + input[5];
+        if self.observer_sparse.all() && input_sum.is_finite().all() {
+            let n = &self.n;
+            v[2] = n[0][2] * input[0] + n[1][2] * input[1] + n[3][2] * input[3];
+            v[3] = n[1][3] * input[1] + n[4][3] * input[4];
+            v[4] = n[2][4] * input[2] + n[5][4] * input[5];
+        } else {
+            unrolled!(r in [2, 3, 4] {
+                v[r] = self.n[0][r] * input[0];
+                unrolled!(j in [1, 2, 3, 4, 5] {
+                    v[r] += self.n[j][r] * input[j];
+                });
+            });
+        }
         for (col, dy) in self.n_dy.iter().zip([w[1], w[3], w[5]]) {
             v[0] += col[0] * dy;
             v[1] += col[1] * dy;
@@ -512,6 +537,21 @@ impl<'a> Batch<'a> {
     }
 }
 
+/// The terms of the observer's rows of N (rows 2..5: q̂' = Lq·y + Aq·q̂) that can be non-zero
+/// for the TWIP with real observer poles, as (column j of (y, q̂), row). The derivatives of
+/// y = (x1, x3, x5) are the unmeasured states and the linearised accelerations do not depend
+/// on the rates, so the observer's direct design (`TwipObserver`, Eqs. 53–65) has L1 = −Λ,
+/// Λ the poles on the diagonal: Aq = Λ, and Lq = C1·A·F − Λ² adds to its diagonal only the
+/// pitch's gravity terms, in the rows of x2 and x4. Complex poles (a 2×2 block of Λ) or
+/// another plant take the full rows.
+const OBSERVER_TERMS: [(usize, usize); 7] =
+    [(0, 2), (1, 2), (3, 2), (1, 3), (4, 3), (2, 4), (5, 4)];
+
+/// Whether the observer's rows of `n` are zero outside [`OBSERVER_TERMS`].
+fn has_twip_observer_zeros(n: &[[f64; kernel::ROWS]; 6]) -> bool {
+    (0..6).all(|j| (2..5).all(|r| OBSERVER_TERMS.contains(&(j, r)) || n[j][r] == 0.0))
+}
+
 /// The name of lane `l`'s first state that is not finite, as `kernel::first_non_finite`.
 fn first_non_finite(w: &Packs, l: usize) -> &'static str {
     let mut lanes = [0.0; kernel::LANES];
@@ -519,4 +559,45 @@ fn first_non_finite(w: &Packs, l: usize) -> &'static str {
         *dst = s[l];
     }
     kernel::first_non_finite(&lanes).unwrap_or("state")
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::Complex;
+
+    use super::*;
+    use crate::control::design::{Design, DesignSpec};
+    use crate::plant::params::Params;
+    use crate::sim::closed_loop::ObserverInput;
+    use crate::sim::kernel::Kernel;
+
+    fn observer_rows_sparse(spec: DesignSpec) -> bool {
+        let d = Design::new(spec).expect("design");
+        has_twip_observer_zeros(&Kernel::new(&d.observer, &d.ismc, ObserverInput::Applied).n)
+    }
+
+    #[test]
+    fn real_observer_poles_give_the_zero_terms_a_complex_pair_does_not() {
+        // The lanes skip the observer's zero terms only where every lane has them; the
+        // paper's design must, or the lanes lose a tenth of their speed unseen.
+        let real = |p: [f64; 3]| p.map(|v| Complex::new(v, 0.0)).to_vec();
+        assert!(observer_rows_sparse(DesignSpec::default()));
+        assert!(observer_rows_sparse(DesignSpec {
+            observer_poles: real([-5.0, -9.0, -30.0]),
+            params: Params {
+                m_b: 30.0,
+                l: 0.3,
+                ..Params::default()
+            },
+            ..DesignSpec::default()
+        }));
+        assert!(!observer_rows_sparse(DesignSpec {
+            observer_poles: vec![
+                Complex::new(-18.0, 3.0),
+                Complex::new(-18.0, -3.0),
+                Complex::new(-16.0, 0.0)
+            ],
+            ..DesignSpec::default()
+        }));
+    }
 }

@@ -65,6 +65,24 @@ fn cases() -> Vec<(String, ClosedLoop, SimConfig)> {
             short(&reg, 6.0, 1e-3),
         ));
     }
+    // An observer with a complex pair of poles: its Aq is not diagonal, so while it holds a
+    // lane its batch computes the observer's rows in full, the other batches without the
+    // TWIP's zero terms (`sim::lanes`).
+    let complex = scenario(
+        0,
+        &[(
+            "observer_poles = [-20.0, -18.0, -16.0]",
+            "observer_poles = [[-18.0, 3.0], [-18.0, -3.0], -16.0]",
+        )],
+    );
+    cases.insert(
+        5,
+        (
+            "regulation, complex observer poles".into(),
+            complex.closed_loop(ControllerKind::Ismc).expect("loop"),
+            short(&complex, 6.0, 1e-3),
+        ),
+    );
     // Samples far enough out that the pendulum falls, at different times.
     for seed in 0..3 {
         let f = factors(100 + seed, 0.2).map(|v| v * 3.0);
