@@ -313,13 +313,20 @@ impl<'a> Batch<'a> {
         stage(self, t_next, &y, &d_end, &mut k);
         let sixth = self.dt / 6.0;
         let tiny = Pack::splat(FLUSH_BELOW);
-        let mut finite = Mask::splat(true);
+        // The sum of the next states is finite when they all are, but for an overflow of the
+        // sum, which the state by state check then clears.
+        let mut total = Pack::default();
         unrolled!(i in [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10] {
             sum[i] += k[i] * 1.0;
             let next = w[i] + sum[i] * sixth;
             self.w[i] = next.abs().lt(tiny).select(Pack::default(), next);
-            finite = finite & self.w[i].is_finite();
+            total += self.w[i];
         });
+        let finite = if total.is_finite().all() {
+            Mask::splat(true)
+        } else {
+            all_finite(&self.w)
+        };
         // The sample at t_k, into the indices (`Tally::push`).
         self.tally(t, &w, &u);
         self.d = d_end;
@@ -550,6 +557,13 @@ const OBSERVER_TERMS: [(usize, usize); 7] =
 /// Whether the observer's rows of `n` are zero outside [`OBSERVER_TERMS`].
 fn has_twip_observer_zeros(n: &[[f64; kernel::ROWS]; 6]) -> bool {
     (0..6).all(|j| (2..5).all(|r| OBSERVER_TERMS.contains(&(j, r)) || n[j][r] == 0.0))
+}
+
+/// The lanes whose states are all finite.
+#[cold]
+#[inline(never)]
+fn all_finite(w: &Packs) -> Mask {
+    w.iter().fold(Mask::splat(true), |m, s| m & s.is_finite())
 }
 
 /// The name of lane `l`'s first state that is not finite, as `kernel::first_non_finite`.

@@ -104,6 +104,19 @@ fn cases() -> Vec<(String, ClosedLoop, SimConfig)> {
         reg_ismc.clone(),
         fall,
     ));
+    // A start so far out that the torque overflows: the run ends with its state no longer
+    // finite (not a fall), at the first step.
+    let overflow = SimConfig::new(
+        1e-3,
+        1.0,
+        twip::model::State::new(1e306, 0.0, 0.0, 0.0, 0.0, 0.0),
+    )
+    .expect("valid");
+    cases.push((
+        "x1(0) = 1e306: the state overflows".into(),
+        reg_ismc.clone(),
+        overflow,
+    ));
     cases.push((
         "regulation, ramped variation".into(),
         perturbed(&reg, &reg_ismc, factors(7, 0.4), Some(1.5)),
