@@ -92,6 +92,12 @@ fn model(c: &mut Criterion) {
         "simulate_lanes, 64 runs × 10 000 steps (regulation)",
         |b| b.iter(|| simulate_lanes(black_box(&runs))),
     );
+    let quiet = seg.without_estimation_indices();
+    let quiet_runs: Vec<(&ClosedLoop, &SimConfig)> = loops.iter().map(|l| (l, &quiet)).collect();
+    g.bench_function(
+        "simulate_lanes, the same without estimation indices (as a sweep runs them)",
+        |b| b.iter(|| simulate_lanes(black_box(&quiet_runs))),
+    );
     g.bench_function("simulate, the same 64 runs one by one", |b| {
         b.iter(|| {
             runs.iter()
