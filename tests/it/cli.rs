@@ -364,7 +364,7 @@ fn sweep_shards_add_up_to_the_whole_sweep() {
 }
 
 /// A fresh temporary folder for one test of this module.
-fn temp_dir(name: &str) -> std::path::PathBuf {
+fn temp_dir(name: &str) -> crate::common::Scratch {
     crate::common::temp_dir("cli", name)
 }
 

@@ -621,6 +621,6 @@ fn list_entries_are_swept_bisected_and_perturbed_by_path() {
 }
 
 /// A fresh temporary folder for one test of this module.
-fn temp_dir(name: &str) -> std::path::PathBuf {
+fn temp_dir(name: &str) -> crate::common::Scratch {
     crate::common::temp_dir("cluster", name)
 }

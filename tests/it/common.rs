@@ -44,12 +44,37 @@ pub fn twip(args: &[&str], dir: &std::path::Path) -> std::process::Output {
         .expect("the binary runs")
 }
 
-/// A fresh temporary folder for test `name` of module `module`.
-pub fn temp_dir(module: &str, name: &str) -> std::path::PathBuf {
+/// A fresh temporary folder for test `name` of module `module`, removed when the test is done
+/// with it; kept, for a look at what the tool wrote, when the test fails.
+pub fn temp_dir(module: &str, name: &str) -> Scratch {
     let dir = std::env::temp_dir().join(format!("twip-{module}-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
+    Scratch(dir)
+}
+
+/// A test's temporary folder (see [`temp_dir`]).
+pub struct Scratch(std::path::PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = std::path::Path;
+    fn deref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::path::Path> for Scratch {
+    fn as_ref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
 }
 
 /// A process's standard output as text.

@@ -156,9 +156,7 @@ fn cli_trace(dir: &Path, file: &str, threads: &str) -> Vec<u8> {
 
 #[test]
 fn seeded_noise_is_byte_identical_across_reruns_and_threads_and_differs_across_seeds() {
-    let dir = std::env::temp_dir().join(format!("twip-hw-noise-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("dir");
+    let dir = crate::common::temp_dir("hw", "noise");
     let text = edited(
         &edited(
             &shipped("hardware.toml"),

@@ -84,8 +84,7 @@ fn each_layer_imports_only_the_layers_before_it() {
 fn the_check_sees_a_backward_import() {
     // A planted file in a throwaway tree: plant/ importing sim/ must be caught, and a short
     // path (`crate::model`) that hides its layer too.
-    let dir = std::env::temp_dir().join(format!("twip-layers-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let dir = crate::common::temp_dir("layers", "planted");
     std::fs::create_dir_all(dir.join("plant")).expect("dir");
     std::fs::create_dir_all(dir.join("sim")).expect("dir");
     std::fs::write(

@@ -36,9 +36,7 @@ fn run_measured(args: &[&str], dir: &std::path::Path) -> (bool, i64) {
 
 #[test]
 fn a_one_hour_run_stays_under_50_mb() {
-    let dir = std::env::temp_dir().join(format!("twip-memory-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("dir");
+    let dir = crate::common::temp_dir("memory", "hour");
     let text = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/configs/continuous.toml"

@@ -1,17 +1,14 @@
 //! Figures checked as a reader would see them: each SVG rendered to pixels (resvg), not
 //! blank, every series drawn and every series pixel inside its panel's plotting area.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use twip::batch::OutputOptions;
 use twip::io::figure::Layout;
 use twip::study::figures::plot_dir;
 
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("twip-plot-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
+fn temp_dir(name: &str) -> crate::common::Scratch {
+    crate::common::temp_dir("plot", name)
 }
 
 /// Renders an SVG file to an RGBA pixmap at its own size.
@@ -121,7 +118,7 @@ fn paper_figures_render_with_every_series_inside_its_panel() {
         .scenarios()
         .expect("configs");
     let out = OutputOptions {
-        dir: Some(dir.clone()),
+        dir: Some(dir.to_path_buf()),
         every: 1,
     };
     let report = twip::paper::run_paper(&scenarios, &out, "test").expect("runs");

@@ -635,6 +635,6 @@ fn run_names_the_files_it_wrote_and_warns_of_a_borrowed_name() {
 }
 
 /// A fresh temporary folder for one test of this module.
-fn temp_dir(name: &str) -> std::path::PathBuf {
+fn temp_dir(name: &str) -> crate::common::Scratch {
     crate::common::temp_dir("trust", name)
 }
