@@ -93,29 +93,21 @@ fn cases() -> Vec<(String, ClosedLoop, SimConfig)> {
             short(&reg, 6.0, 1e-3),
         ));
     }
-    let fall = SimConfig::new(
-        1e-3,
-        4.0,
-        twip::model::State::new(0.0, 0.0, 1.3, 2.0, 0.0, 0.0),
-    )
-    .expect("valid");
+    // A run of t_end seconds at dt = 1 ms from the plant state x0.
+    let from = |t_end: f64, x0: [f64; 6]| {
+        SimConfig::new(1e-3, t_end, twip::model::State::from(x0)).expect("valid")
+    };
     cases.push((
         "pitch 1.3 rad, recovers (sin and cos reduced by π/2)".into(),
         reg_ismc.clone(),
-        fall,
+        from(4.0, [0.0, 0.0, 1.3, 2.0, 0.0, 0.0]),
     ));
     // A start so far out that the torque overflows: the run ends with its state no longer
     // finite (not a fall), at the first step.
-    let overflow = SimConfig::new(
-        1e-3,
-        1.0,
-        twip::model::State::new(1e306, 0.0, 0.0, 0.0, 0.0, 0.0),
-    )
-    .expect("valid");
     cases.push((
         "x1(0) = 1e306: the state overflows".into(),
         reg_ismc.clone(),
-        overflow,
+        from(1.0, [1e306, 0.0, 0.0, 0.0, 0.0, 0.0]),
     ));
     cases.push((
         "regulation, ramped variation".into(),
