@@ -8,8 +8,9 @@
 //! [`RunSummary`] is the one [`super::simulate`] gives, bit for bit (a test checks it). sin and
 //! cos of the pitch are the vector form of the same kernels ([`crate::plant::trig`]). One
 //! difference that changes no result: where every lane's observer has the TWIP's zeros
-//! (`OBSERVER_TERMS`: 11 of the 18 terms of q̂' are zero), those terms are not added (adding
-//! 0·v = ±0 leaves a non-zero sum as it is; a non-finite v takes the full rows).
+//! (`OBSERVER_TERMS`: 11 of the 18 terms of q̂' are zero, and 4 of the 6 of each rate's x̂),
+//! those terms are not added (adding 0·v = ±0 leaves a non-zero sum as it is; a non-finite v
+//! takes the full rows).
 //! What does not vectorise is done lane by lane where it occurs: the disturbance torques, a
 //! plant whose parameters are still ramping, `tanh` switching, a pitch beyond 3π/4.
 //!
@@ -118,8 +119,10 @@ struct Batch<'a> {
     gamma_mu: [[Pack; 2]; 2],
     gamma_k: [[Pack; 2]; 2],
     estimator: [[Pack; 6]; 6],
-    /// The lanes whose observer rows of N (q̂') have the TWIP's zeros ([`OBSERVER_TERMS`]).
+    /// The lanes whose observer rows of N (q̂') have the TWIP's zeros ([`OBSERVER_TERMS`]),
+    /// and whose estimates of the rates have them too ([`has_twip_estimator_zeros`]).
     observer_sparse: Mask,
+    estimator_sparse: Mask,
     delta: Pack,
     sign: Mask,
     tanh: Mask,
@@ -169,6 +172,7 @@ impl<'a> Batch<'a> {
             gamma_k: [[zero; 2]; 2],
             estimator: [[zero; 6]; 6],
             observer_sparse: Mask::default(),
+            estimator_sparse: Mask::default(),
             delta: Pack::splat(1.0),
             sign: Mask::default(),
             tanh: Mask::default(),
@@ -219,6 +223,8 @@ impl<'a> Batch<'a> {
         columns(&mut self.gamma_k, &kn.gamma_k, l);
         columns(&mut self.estimator, &kn.estimator, l);
         self.observer_sparse.set(l, has_twip_observer_zeros(&kn.n));
+        self.estimator_sparse
+            .set(l, has_twip_estimator_zeros(&kn.estimator));
         self.delta[l] = kn.delta;
         self.sign.set(l, kn.switching == Switching::Sign);
         self.tanh.set(l, kn.switching == Switching::Tanh);
@@ -511,11 +517,24 @@ impl<'a> Batch<'a> {
         // Every lane's estimation errors, or none: a lane whose run does not report them
         // ignores its sums (a sweep's batches have none that do).
         if self.estimating.any() {
-            let err = [
-                w[1] - self.estimate(w, 1),
-                w[3] - self.estimate(w, 3),
-                w[5] - self.estimate(w, 5),
-            ];
+            let inputs = w[0] + w[2] + w[4] + w[Q_LANE] + w[Q_LANE + 1] + w[Q_LANE + 2];
+            let err = if self.estimator_sparse.all() && inputs.is_finite().all() {
+                // x̂ of a rate is its q̂ plus a multiple of its output: the other four terms
+                // of the row are 0·v, and adding them changes nothing (as in the stage).
+                let e = &self.estimator;
+                let q = Q_LANE;
+                [
+                    w[1] - (e[0][1] * w[0] + e[3][1] * w[q]),
+                    w[3] - (e[1][3] * w[2] + e[4][3] * w[q + 1]),
+                    w[5] - (e[2][5] * w[4] + e[5][5] * w[q + 2]),
+                ]
+            } else {
+                [
+                    w[1] - self.estimate(w, 1),
+                    w[3] - self.estimate(w, 3),
+                    w[5] - self.estimate(w, 5),
+                ]
+            };
             self.estimation.push(t, &err, None);
         }
     }
@@ -566,6 +585,13 @@ fn all_finite(w: &Packs) -> Mask {
     w.iter().fold(Mask::splat(true), |m, s| m & s.is_finite())
 }
 
+/// Whether the rows of the rates (x2, x4, x6) of x̂ = [Fy F1]·(y, q̂) are zero but for their
+/// own output and q̂ (column j and 3 + j of row 2j + 1): x̂ = q̂ + L1·y with L1 diagonal, as the
+/// real observer poles that give [`OBSERVER_TERMS`] make it.
+fn has_twip_estimator_zeros(e: &[[f64; 6]; 6]) -> bool {
+    (0..3).all(|j| (0..6).all(|col| col == j || col == 3 + j || e[col][2 * j + 1] == 0.0))
+}
+
 /// The name of lane `l`'s first state that is not finite, as `kernel::first_non_finite`.
 fn first_non_finite(w: &Packs, l: usize) -> &'static str {
     let mut lanes = [0.0; kernel::LANES];
@@ -585,9 +611,17 @@ mod tests {
     use crate::sim::closed_loop::ObserverInput;
     use crate::sim::kernel::Kernel;
 
+    /// Whether the loop of `spec` has the TWIP's zeros in its observer rows and in its
+    /// estimate, and which.
     fn observer_rows_sparse(spec: DesignSpec) -> bool {
         let d = Design::new(spec).expect("design");
-        has_twip_observer_zeros(&Kernel::new(&d.observer, &d.ismc, ObserverInput::Applied).n)
+        let k = Kernel::new(&d.observer, &d.ismc, ObserverInput::Applied);
+        let (rows, estimate) = (
+            has_twip_observer_zeros(&k.n),
+            has_twip_estimator_zeros(&k.estimator),
+        );
+        assert_eq!(rows, estimate, "the two patterns come from the same L1");
+        rows
     }
 
     #[test]
