@@ -119,10 +119,9 @@ struct Batch<'a> {
     gamma_mu: [[Pack; 2]; 2],
     gamma_k: [[Pack; 2]; 2],
     estimator: [[Pack; 6]; 6],
-    /// The lanes whose observer rows of N (q̂') have the TWIP's zeros ([`OBSERVER_TERMS`]),
-    /// and whose estimates of the rates have them too ([`has_twip_estimator_zeros`]).
-    observer_sparse: Mask,
-    estimator_sparse: Mask,
+    /// The lanes whose observer has the TWIP's zeros, in its rows of N (q̂',
+    /// [`OBSERVER_TERMS`]) and in its estimate of the rates ([`has_twip_estimator_zeros`]).
+    twip_zeros: Mask,
     delta: Pack,
     sign: Mask,
     tanh: Mask,
@@ -171,8 +170,7 @@ impl<'a> Batch<'a> {
             gamma_mu: [[zero; 2]; 2],
             gamma_k: [[zero; 2]; 2],
             estimator: [[zero; 6]; 6],
-            observer_sparse: Mask::default(),
-            estimator_sparse: Mask::default(),
+            twip_zeros: Mask::default(),
             delta: Pack::splat(1.0),
             sign: Mask::default(),
             tanh: Mask::default(),
@@ -222,9 +220,10 @@ impl<'a> Batch<'a> {
         columns(&mut self.gamma_mu, &kn.gamma_mu, l);
         columns(&mut self.gamma_k, &kn.gamma_k, l);
         columns(&mut self.estimator, &kn.estimator, l);
-        self.observer_sparse.set(l, has_twip_observer_zeros(&kn.n));
-        self.estimator_sparse
-            .set(l, has_twip_estimator_zeros(&kn.estimator));
+        self.twip_zeros.set(
+            l,
+            has_twip_observer_zeros(&kn.n) && has_twip_estimator_zeros(&kn.estimator),
+        );
         self.delta[l] = kn.delta;
         self.sign.set(l, kn.switching == Switching::Sign);
         self.tanh.set(l, kn.switching == Switching::Tanh);
@@ -383,7 +382,7 @@ impl<'a> Batch<'a> {
     /// the controller's u (`Kernel::stage`, operation for operation).
     #[inline(always)]
     fn stage(&self, t: Pack, w: &Packs, d: &[Pack; 2], k: &mut Packs) -> [Pack; 2] {
-        let input = [w[0], w[2], w[4], w[Q_LANE], w[Q_LANE + 1], w[Q_LANE + 2]];
+        let input = y_and_qhat(w);
         // Rows 0..5 of N·(y, q̂) are ṡ and q̂', rows 6 and 7 are u_c; row 5 (the scalar
         // kernel's unused lane) is zero and skipped. The rows of u_c come first: the torque
         // and the plant wait for them, the rest waits for the plant (fewer values held across
@@ -438,8 +437,7 @@ impl<'a> Batch<'a> {
         // TWIP's zeros there, only the other terms are added, in the same order: a term 0·v is
         // ±0 and adding it changes no non-zero sum (at most the sign of an exact zero, which
         // no index sees). A non-finite input would make 0·v NaN, so it takes the full rows.
-        let input_sum = input[0] + input[1] + input[2] + input[3] + input[4] + input[5];
-        if self.observer_sparse.all() && input_sum.is_finite().all() {
+        if self.twip_zeros.all() && sum_is_finite(&input) {
             let n = &self.n;
             v[2] = n[0][2] * input[0] + n[1][2] * input[1] + n[3][2] * input[3];
             v[3] = n[1][3] * input[1] + n[4][3] * input[4];
@@ -517,39 +515,34 @@ impl<'a> Batch<'a> {
         // Every lane's estimation errors, or none: a lane whose run does not report them
         // ignores its sums (a sweep's batches have none that do).
         if self.estimating.any() {
-            let inputs = w[0] + w[2] + w[4] + w[Q_LANE] + w[Q_LANE + 1] + w[Q_LANE + 2];
-            let err = if self.estimator_sparse.all() && inputs.is_finite().all() {
-                // x̂ of a rate is its q̂ plus a multiple of its output: the other four terms
-                // of the row are 0·v, and adding them changes nothing (as in the stage).
-                let e = &self.estimator;
-                let q = Q_LANE;
-                [
-                    w[1] - (e[0][1] * w[0] + e[3][1] * w[q]),
-                    w[3] - (e[1][3] * w[2] + e[4][3] * w[q + 1]),
-                    w[5] - (e[2][5] * w[4] + e[5][5] * w[q + 2]),
-                ]
-            } else {
-                [
-                    w[1] - self.estimate(w, 1),
-                    w[3] - self.estimate(w, 3),
-                    w[5] - self.estimate(w, 5),
-                ]
-            };
+            let xhat = self.rate_estimates(w);
+            let err = [w[1] - xhat[0], w[3] - xhat[1], w[5] - xhat[2]];
             self.estimation.push(t, &err, None);
         }
     }
 
-    /// Row i of x̂ = Fy·y + F1·q̂ in every lane, in the order of `Kernel::estimate`.
+    /// Rows 1, 3, 5 of x̂ = Fy·y + F1·q̂ (the rates) in every lane, in the order of
+    /// `Kernel::estimate`. Where every lane has the TWIP's zeros, a rate's row is its output's
+    /// term plus its q̂'s: the other four are 0·v and add nothing (as in the stage).
     #[inline(always)]
-    fn estimate(&self, w: &Packs, i: usize) -> Pack {
+    fn rate_estimates(&self, w: &Packs) -> [Pack; 3] {
         let e = &self.estimator;
-        let (y, q) = (
-            [w[0], w[2], w[4]],
-            [w[Q_LANE], w[Q_LANE + 1], w[Q_LANE + 2]],
-        );
-        let from_y = e[0][i] * y[0] + e[1][i] * y[1] + e[2][i] * y[2];
-        let from_q = e[3][i] * q[0] + e[4][i] * q[1] + e[5][i] * q[2];
-        from_y + from_q
+        let input = y_and_qhat(w);
+        let (y, q) = (&input[..3], &input[3..]);
+        let mut xhat = [Pack::default(); 3];
+        if self.twip_zeros.all() && sum_is_finite(&input) {
+            unrolled!(j in [0, 1, 2] {
+                xhat[j] = e[j][2 * j + 1] * y[j] + e[3 + j][2 * j + 1] * q[j];
+            });
+        } else {
+            unrolled!(j in [0, 1, 2] {
+                let i = 2 * j + 1;
+                let from_y = e[0][i] * y[0] + e[1][i] * y[1] + e[2][i] * y[2];
+                let from_q = e[3][i] * q[0] + e[4][i] * q[1] + e[5][i] * q[2];
+                xhat[j] = from_y + from_q;
+            });
+        }
+        xhat
     }
 
     /// The summary of lane `l`'s run, ending at t with `outcome`.
@@ -576,6 +569,19 @@ const OBSERVER_TERMS: [(usize, usize); 7] =
 /// Whether the observer's rows of `n` are zero outside [`OBSERVER_TERMS`].
 fn has_twip_observer_zeros(n: &[[f64; kernel::ROWS]; 6]) -> bool {
     (0..6).all(|j| (2..5).all(|r| OBSERVER_TERMS.contains(&(j, r)) || n[j][r] == 0.0))
+}
+
+/// (y, q̂) of W in every lane: what the stage's product and the estimate read.
+#[inline(always)]
+fn y_and_qhat(w: &Packs) -> [Pack; 6] {
+    [w[0], w[2], w[4], w[Q_LANE], w[Q_LANE + 1], w[Q_LANE + 2]]
+}
+
+/// Whether every value is finite in every lane, by their sum: finite when they all are but for
+/// an overflow, which only sends the caller down its full path.
+#[inline(always)]
+fn sum_is_finite(v: &[Pack; 6]) -> bool {
+    (v[0] + v[1] + v[2] + v[3] + v[4] + v[5]).is_finite().all()
 }
 
 /// The lanes whose states are all finite.
@@ -612,7 +618,7 @@ mod tests {
     use crate::sim::kernel::Kernel;
 
     /// Whether the loop of `spec` has the TWIP's zeros in its observer rows and in its
-    /// estimate, and which.
+    /// estimate (the two must agree: they come from the same L1).
     fn observer_rows_sparse(spec: DesignSpec) -> bool {
         let d = Design::new(spec).expect("design");
         let k = Kernel::new(&d.observer, &d.ismc, ObserverInput::Applied);
