@@ -181,7 +181,6 @@ fn seeded_noise_is_byte_identical_across_reruns_and_threads_and_differs_across_s
     assert_eq!(a1, a2);
     assert_eq!(a2, a2again);
     assert_ne!(a1, b);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

@@ -94,7 +94,6 @@ fn the_check_sees_a_backward_import() {
     .expect("write");
     std::fs::write(dir.join("sim/short.rs"), "use crate::model::State;\n").expect("write");
     let bad = violations(&dir);
-    let _ = std::fs::remove_dir_all(&dir);
     let found: Vec<(String, String)> = bad.into_iter().map(|(_, g, u)| (g, u)).collect();
     assert_eq!(found.len(), 2, "{found:?}");
     assert!(found.contains(&("plant".into(), "sim".into())), "{found:?}");

@@ -62,5 +62,4 @@ fn a_one_hour_run_stays_under_50_mb() {
     assert!(rss_kib > 0, "the child's VmHWM was never read");
     assert_eq!(rows, 1 + 36_001, "3.6 million steps, every 100th written");
     assert!(rss_kib < 50 * 1024, "{rss_kib} KiB");
-    let _ = std::fs::remove_dir_all(&dir);
 }

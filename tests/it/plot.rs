@@ -167,7 +167,6 @@ fn paper_figures_render_with_every_series_inside_its_panel() {
     let f7 = text.find("fig7_continuous.svg").expect("fig 7");
     let t3 = text.find("### Table 3").expect("table 3");
     assert!(t2 < f7 && f7 < t3, "Fig. 7 sits under Table 2");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
