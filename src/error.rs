@@ -50,6 +50,23 @@ pub enum Error {
         /// Why the value was refused, with the value.
         why: String,
     },
+    /// A number given on the command line for a scenario key (`--set`, `--perturb`,
+    /// `--find-limit`, `--max-steps`) that the scenario refuses. It names the flag and the key,
+    /// not a line of the file: the user never wrote the overridden text.
+    #[error("{flag} {key} = {value:?}: {why} (in scenario {})", .path.display())]
+    Override {
+        /// The flag the value came from (`--set`, `--perturb`, …; `override` when the
+        /// library was called directly).
+        flag: String,
+        /// The key path.
+        key: String,
+        /// The value that was refused.
+        value: f64,
+        /// Why.
+        why: String,
+        /// The scenario file.
+        path: PathBuf,
+    },
     /// A figure that could not be drawn.
     #[error("figure \"{title}\": drawing failed: {message}")]
     Figure {
@@ -68,6 +85,12 @@ pub enum Error {
         path: PathBuf,
         /// The underlying error.
         source: std::io::Error,
+    },
+    /// An input that is not there at all (a shard of a sweep that no folder holds).
+    #[error("{what}")]
+    MissingInput {
+        /// What is missing, and where it was looked for.
+        what: String,
     },
     /// An output file or folder that cannot be created, naming it.
     #[error("{}: cannot create: {source}", .path.display())]
@@ -120,6 +143,28 @@ impl Error {
             Error::Scenario { message, .. } => Error::Scenario {
                 path: file.to_path_buf(),
                 message,
+            },
+            other => other,
+        }
+    }
+
+    /// An [`Error::Override`] whose key `flag_of` knows, with that flag filled in; any other
+    /// error as it is.
+    #[must_use]
+    pub fn with_flag(self, flag_of: impl Fn(&str) -> Option<String>) -> Self {
+        match self {
+            Error::Override {
+                flag,
+                key,
+                value,
+                why,
+                path,
+            } => Error::Override {
+                flag: flag_of(&key).unwrap_or(flag),
+                key,
+                value,
+                why,
+                path,
             },
             other => other,
         }

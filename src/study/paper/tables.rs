@@ -106,8 +106,11 @@ impl PaperReport {
             );
             let mut sec = comparison_section(title, &e.comparisons.iter().collect::<Vec<_>>());
             sec.notes.push(format!(
-                "Found by bisection on `variation.scale` ({} runs): {}.",
-                e.limit.evaluations, e.limit
+                "Found by bisection on `variation.scale` ({} runs, then {} more inside the range \
+                 to check that holding switches once): {}.",
+                e.limit.evaluations - e.limit.checks.len(),
+                e.limit.checks.len(),
+                e.limit
             ));
             sections.push(sec);
         }

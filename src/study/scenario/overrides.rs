@@ -172,6 +172,80 @@ pub fn number_at(text: &str, origin: &Path, path: &str) -> Result<f64> {
     }
 }
 
+/// The error of a scenario rebuilt with `overrides` as an [`Error::Override`] naming the one
+/// that caused it: the override whose key the error names (or, for a parse error of the
+/// rewritten `edited` text, whose last key is on the offending line), else the first. The
+/// parser's line, column and caret are dropped: they point into text the user never wrote.
+fn blame_override(
+    e: Error,
+    edited: Option<&str>,
+    origin: &Path,
+    overrides: &[(String, f64)],
+) -> Error {
+    let (named, why) = match e {
+        Error::ScenarioKey { key, why, .. } => (Some(key), why),
+        Error::Scenario { message, .. } => {
+            let first = message.lines().next().unwrap_or("").to_string();
+            // "line L, column C (in [table]): message": the line's key names the override.
+            let key = edited.and_then(|text| {
+                let line: usize = first
+                    .strip_prefix("line ")?
+                    .split(',')
+                    .next()?
+                    .parse()
+                    .ok()?;
+                let key = text
+                    .lines()
+                    .nth(line.checked_sub(1)?)?
+                    .split('=')
+                    .next()?
+                    .trim();
+                overrides
+                    .iter()
+                    .find(|(k, _)| last_key(k) == key)
+                    .map(|(k, _)| k.clone())
+            });
+            let why = match first.split_once("): ") {
+                Some((_, m)) if first.starts_with("line ") => m.to_string(),
+                _ => first,
+            };
+            (key, why)
+        }
+        other => return other,
+    };
+    // The override whose key the error names, or contains, or is contained in.
+    let culprit = named
+        .as_deref()
+        .and_then(|n| {
+            overrides.iter().find(|(k, _)| k == n).or_else(|| {
+                overrides
+                    .iter()
+                    .find(|(k, _)| k.starts_with(n) || why.contains(k.as_str()))
+            })
+        })
+        .or(overrides.first());
+    let (key, value) = culprit.cloned().unwrap_or_default();
+    let why = if overrides.len() > 1 {
+        format!("{why} (with {})", describe(overrides))
+    } else {
+        why
+    };
+    Error::Override {
+        flag: "override".into(),
+        key,
+        value,
+        why,
+        path: origin.to_path_buf(),
+    }
+}
+
+/// The last key of a path: `max_steps` of `simulation.max_steps`, `amplitude` of
+/// `disturbance.left[0].amplitude`.
+fn last_key(path: &str) -> &str {
+    let last = path.rsplit('.').next().unwrap_or(path);
+    last.split('[').next().unwrap_or(last).trim()
+}
+
 /// "k1 = v1, k2 = v2".
 fn describe(overrides: &[(String, f64)]) -> String {
     overrides
@@ -209,26 +283,17 @@ impl Scenario {
     /// docs for the path grammar). The scenario's `source` is the overridden text.
     ///
     /// # Errors
-    /// As [`override_text`] and [`Scenario::from_toml`]; an error of the rebuilt scenario
-    /// says which overrides it was built with.
+    /// [`Error::Override`] (flag `override`; callers name their flag with
+    /// [`Error::with_flag`]) naming the override that was refused and why, without quoting the
+    /// rewritten text, which the user never wrote; [`Error::Scenario`] when `text` is not TOML.
     pub fn from_toml_with(text: &str, origin: &Path, overrides: &[(String, f64)]) -> Result<Self> {
         if overrides.is_empty() {
             return Scenario::from_toml(text, origin);
         }
-        let edited = override_text(text, origin, overrides)?;
-        let file = ScenarioFile::parse(&edited).map_err(|e| e.in_file(origin))?;
-        let mut s = Scenario::from_file(&file, origin).map_err(|e| match e {
-            Error::ScenarioKey { path, key, why } => Error::ScenarioKey {
-                path,
-                key,
-                why: format!("{why} (with {})", describe(overrides)),
-            },
-            Error::Scenario { path, message } => Error::Scenario {
-                path,
-                message: format!("with {}: {message}", describe(overrides)),
-            },
-            other => other,
-        })?;
+        let blame = |e: Error, edited: Option<&str>| blame_override(e, edited, origin, overrides);
+        let edited = override_text(text, origin, overrides).map_err(|e| blame(e, None))?;
+        let file = ScenarioFile::parse(&edited).map_err(|e| blame(e, Some(&edited)))?;
+        let mut s = Scenario::from_file(&file, origin).map_err(|e| blame(e, None))?;
         s.source = edited;
         Ok(s)
     }

@@ -104,6 +104,10 @@ pub struct SweepReport {
     pub certify: Option<(f64, f64)>,
     /// The files written.
     pub written: Vec<PathBuf>,
+    /// (K, N) of the shard this process ran; (0, 1) for a whole (or merged) sweep.
+    pub shard: (usize, usize),
+    /// What `twip sweep merge --verify` reran: the seed and the points.
+    pub verified: Option<(u64, Vec<usize>)>,
 }
 
 impl SweepReport {
@@ -114,7 +118,24 @@ impl SweepReport {
         for l in &self.limits {
             let _ = writeln!(text, "{l} ({} runs)", l.evaluations);
         }
-        if self.limits.is_empty() {
+        let (k, n) = self.shard;
+        if self.limits.is_empty() && n > 1 && self.runs == 0 {
+            let _ = writeln!(
+                text,
+                "shard {k} of {n} is empty: the sweep has {} points, so shards {} and up run \
+                 none (its files are written, empty, for the merge)",
+                self.points, self.points
+            );
+        } else if self.limits.is_empty() && n > 1 {
+            let _ = writeln!(
+                text,
+                "shard {k} of {n}: {} of the sweep's {} points × {} controller(s): {} runs",
+                self.runs / self.controllers.max(1),
+                self.points,
+                self.controllers,
+                self.runs
+            );
+        } else if self.limits.is_empty() {
             let _ = writeln!(
                 text,
                 "{} points × {} controller(s): {} runs",
@@ -125,7 +146,7 @@ impl SweepReport {
             let (lo, hi) = s.interval;
             let _ = writeln!(
                 text,
-                "{:<15} holds in {}/{} runs ({:.1} %, {:.0} % interval {:.1}–{:.1} %), fell in {}{}{}",
+                "{:<15} holds in {}/{} runs ({:.1} %, {:.0} % interval {:.1}–{:.1} %), fell in {}{}{}{}",
                 s.controller.name(),
                 s.held,
                 s.runs,
@@ -134,6 +155,11 @@ impl SweepReport {
                 100.0 * lo,
                 100.0 * hi,
                 s.fell,
+                if s.diverged > 0 {
+                    format!(", diverged in {}", s.diverged)
+                } else {
+                    String::new()
+                },
                 s.worst.map_or(String::new(), |(p, v)| match self.samples {
                     Some(n) => format!("; worst ITAE sum {v:.4} at point {p} (sample {})", p % n),
                     None => format!("; worst ITAE sum {v:.4} at point {p}"),
@@ -143,6 +169,18 @@ impl SweepReport {
                 )),
             );
             if let Some((eps, delta)) = self.certify {
+                let needed = chernoff_samples(eps, delta).unwrap_or(usize::MAX);
+                if n > 1 || s.runs < needed {
+                    // The bound speaks of the whole set: a shard's own N is too small.
+                    let _ = writeln!(
+                        text,
+                        "{:<15} the Chernoff–Hoeffding statement (ε = {eps}, δ = {delta}) needs \
+                         all N = {needed} samples; this shard ran {} of them: merge the \
+                         shards (twip sweep merge) for it",
+                        "", s.runs
+                    );
+                    continue;
+                }
                 let _ = writeln!(
                     text,
                     "{:<15} with confidence {:.4} (1 − δ), its probability of holding is within \
@@ -153,6 +191,16 @@ impl SweepReport {
                     s.runs
                 );
             }
+        }
+        if let Some((seed, points)) = &self.verified {
+            let list: Vec<String> = points.iter().map(usize::to_string).collect();
+            let _ = writeln!(
+                text,
+                "verified: reran {} point(s) chosen with --verify-seed {seed} ({}): every row \
+                 equal to the merged one, bit for bit",
+                points.len(),
+                list.join(", ")
+            );
         }
         if !self.written.is_empty() {
             let names: Vec<String> = self
@@ -181,6 +229,8 @@ pub struct SpecRecord {
     pub perturb_keys: Vec<String>,
     /// The confidence of the summary's intervals.
     pub confidence: f64,
+    /// (ε, δ) of a certified sweep (`--certify`), whose sample count the bound chose.
+    pub certify: Option<(f64, f64)>,
 }
 
 /// Which points a shard ran: `first`, `first + stride`, … (`count` of them).
@@ -197,12 +247,16 @@ pub struct PointSet {
 /// What a shard (or a whole sweep) wrote: `sweep.json` or `sweep_shardKofN.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
-    /// The manifest's format (1).
+    /// The manifest's format ([`MANIFEST_FORMAT`]).
     pub format: u32,
     /// The scenario's name.
     pub scenario: String,
     /// SHA-256 of the scenario's TOML text, hex.
     pub scenario_sha256: String,
+    /// The scenario's file, as given (for messages).
+    pub scenario_origin: String,
+    /// The scenario's TOML text, so that a merge can rerun any point (`--verify`).
+    pub scenario_source: String,
     /// The sweep.
     pub spec: SpecRecord,
     /// K of K/N.
@@ -215,7 +269,15 @@ pub struct Manifest {
     pub points: PointSet,
     /// The rows' file, beside the manifest.
     pub rows: String,
+    /// The number of rows in it (the header aside).
+    pub rows_count: usize,
+    /// SHA-256 of its bytes, hex.
+    pub rows_sha256: String,
 }
+
+/// The manifest format this version writes and reads: 2 added the rows' count and digest,
+/// the scenario's text and the certified (ε, δ).
+pub const MANIFEST_FORMAT: u32 = 2;
 
 /// SHA-256 of `text`, hex.
 #[must_use]
@@ -228,16 +290,60 @@ pub fn sha256_hex(text: &str) -> String {
         })
 }
 
-fn spread_text(s: Spread) -> String {
+/// SHA-256 of the bytes of the file at `path`, hex, read in blocks.
+///
+/// # Errors
+/// [`Error::Read`] when it cannot be read.
+pub fn sha256_file(path: &Path) -> Result<String> {
+    use std::io::Read as _;
+    let err = |source| Error::Read {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut f = std::fs::File::open(path).map_err(err)?;
+    let mut h = Sha256::new();
+    let mut buf = vec![0u8; 1 << 16];
+    loop {
+        let n = f.read(&mut buf).map_err(err)?;
+        if n == 0 {
+            break;
+        }
+        h.update(&buf[..n]);
+    }
+    Ok(h.finalize().iter().fold(String::new(), |mut s, b| {
+        let _ = write!(s, "{b:02x}");
+        s
+    }))
+}
+
+pub(crate) fn spread_text(s: Spread) -> String {
     match s {
         Spread::Uniform(w) => format!("uniform:{w}"),
         Spread::Normal(w) => format!("normal:{w}"),
     }
 }
 
-/// The manifest of `spec`'s shard of a sweep of `base` whose rows are in `rows`.
+/// What a manifest says of its rows' file: its name, its number of rows and its SHA-256.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RowsFile {
+    /// The file's name, beside the manifest.
+    pub name: String,
+    /// Its rows (the header aside).
+    pub count: usize,
+    /// SHA-256 of its bytes, hex.
+    pub sha256: String,
+}
+
+/// The manifest of `spec`'s shard of a sweep of `base` whose rows are `rows`; `certify` is
+/// the (ε, δ) of a certified sweep.
 #[must_use]
-pub fn manifest(base: &Scenario, spec: &SweepSpec, confidence: f64, rows: &str) -> Manifest {
+pub fn manifest(
+    base: &Scenario,
+    spec: &SweepSpec,
+    confidence: f64,
+    certify: Option<(f64, f64)>,
+    rows: RowsFile,
+) -> Manifest {
     let controllers = spec
         .controllers
         .clone()
@@ -246,9 +352,11 @@ pub fn manifest(base: &Scenario, spec: &SweepSpec, confidence: f64, rows: &str) 
     let first = spec.shard.index;
     let count = (first..total).step_by(spec.shard.count).count();
     Manifest {
-        format: 1,
+        format: MANIFEST_FORMAT,
         scenario: base.name.clone(),
         scenario_sha256: sha256_hex(&base.source),
+        scenario_origin: base.origin.display().to_string(),
+        scenario_source: base.source.clone(),
         spec: SpecRecord {
             axes: spec
                 .axes
@@ -266,6 +374,7 @@ pub fn manifest(base: &Scenario, spec: &SweepSpec, confidence: f64, rows: &str) 
             controllers: controllers.iter().map(|k| k.name().to_string()).collect(),
             perturb_keys: spec.perturb_keys.clone(),
             confidence,
+            certify,
         },
         shard_index: spec.shard.index,
         shard_count: spec.shard.count,
@@ -275,7 +384,9 @@ pub fn manifest(base: &Scenario, spec: &SweepSpec, confidence: f64, rows: &str) 
             stride: spec.shard.count,
             count,
         },
-        rows: rows.to_string(),
+        rows: rows.name,
+        rows_count: rows.count,
+        rows_sha256: rows.sha256,
     }
 }
 
@@ -358,7 +469,12 @@ pub fn run_job(
             let summary_path = dir.join(summary_name);
             write_summary_csv(&summary_path, &summaries, samples)?;
             let manifest_path = dir.join(manifest_name);
-            let m = manifest(base, spec, *confidence, &rows_name);
+            let rows = RowsFile {
+                sha256: sha256_file(&path)?,
+                name: rows_name,
+                count: runs,
+            };
+            let m = manifest(base, spec, *confidence, *certify, rows);
             write_text(&manifest_path, &(serde_json::to_string_pretty(&m)? + "\n"))?;
             Ok(SweepReport {
                 limits: Vec::new(),
@@ -369,6 +485,8 @@ pub fn run_job(
                 samples,
                 certify: *certify,
                 written: vec![path, summary_path, manifest_path],
+                shard: (spec.shard.index, spec.shard.count),
+                verified: None,
             })
         }
     }

@@ -38,8 +38,99 @@ pub struct Limit {
     pub stop: LimitStop,
     /// Rounds made after the two ends.
     pub rounds: usize,
-    /// Runs spent.
+    /// Runs spent (the bisection's and the checks').
     pub evaluations: usize,
+    /// The points probed after the bisection to check that holding is monotone in the key
+    /// ([`monotonicity_probes`]), with whether each held.
+    pub checks: Vec<(f64, bool)>,
+    /// Those of `checks` that contradict the finding: a point below the limit that fails, one
+    /// above it that holds (or any failing point for [`LimitFinding::HoldsThroughout`], any
+    /// holding one for [`LimitFinding::FailsAtStart`]). Empty when the pattern is one switch
+    /// as far as the checks see.
+    pub contradictions: Vec<(f64, bool)>,
+}
+
+impl Limit {
+    /// Whether the checks found holding monotone in the key (one switch from holding to
+    /// failing).
+    #[must_use]
+    pub fn is_monotone(&self) -> bool {
+        self.contradictions.is_empty()
+    }
+}
+
+/// Checks after each bisection, each side of the edge: points at 1, 2, 3, 5, 8, … steps of
+/// the bracket from it (up to this many), and as many again drawn at random.
+pub const CHECKS_PER_SIDE: usize = 6;
+
+/// The points that check a finding over `[from, to]` for monotonicity: each side of the edge,
+/// up to [`CHECKS_PER_SIDE`] at Fibonacci multiples of `step` from it (where a window of the
+/// other outcome near the edge is most likely) and [`CHECKS_PER_SIDE`] drawn uniformly from a
+/// generator seeded by the key and the range (so the same at every thread count); snapped by
+/// `snap`, inside the range, not the bracket's own ends, each once, in increasing order.
+#[must_use]
+pub fn monotonicity_probes(
+    key: &str,
+    (from, to): (f64, f64),
+    finding: LimitFinding,
+    step: f64,
+    snap: &dyn Fn(f64) -> f64,
+) -> Vec<f64> {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Uniform};
+    let (lo, hi) = (from.min(to), from.max(to));
+    let dir = if to >= from { 1.0 } else { -1.0 };
+    let seed = key
+        .bytes()
+        .chain(from.to_le_bytes())
+        .chain(to.to_le_bytes())
+        .fold(0xcbf2_9ce4_8422_2325_u64, |h, b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+        });
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut points = Vec::new();
+    // Each side: (its edge, its far end).
+    let sides: Vec<(f64, f64)> = match finding {
+        LimitFinding::Edge { holds, fails } => vec![(holds, from), (fails, to)],
+        LimitFinding::HoldsThroughout | LimitFinding::FailsAtStart => vec![(from, to)],
+    };
+    for (edge, end) in sides {
+        let away = if end >= edge { 1.0 } else { -1.0 };
+        let (mut a, mut b) = (1.0, 2.0);
+        for _ in 0..CHECKS_PER_SIDE {
+            points.push(edge + away * a * step);
+            (a, b) = (b, a + b);
+        }
+        if let Ok(u) = Uniform::new_inclusive(edge.min(end), edge.max(end)) {
+            for _ in 0..CHECKS_PER_SIDE {
+                points.push(u.sample(&mut rng));
+            }
+        }
+    }
+    let ends: Vec<f64> = match finding {
+        LimitFinding::Edge { holds, fails } => vec![from, to, holds, fails],
+        _ => vec![from, to],
+    };
+    let mut points: Vec<f64> = points
+        .into_iter()
+        .map(snap)
+        .filter(|v| (lo..=hi).contains(v) && !ends.contains(v))
+        .collect();
+    points.sort_by(|a, b| (dir * a).total_cmp(&(dir * b)));
+    points.dedup();
+    points
+}
+
+/// Whether holding at `v` contradicts `finding` (found going from `from` towards `to`).
+fn contradicts(finding: LimitFinding, from: f64, to: f64, v: f64, held: bool) -> bool {
+    let dir = if to >= from { 1.0 } else { -1.0 };
+    match finding {
+        LimitFinding::Edge { holds, fails } => {
+            (dir * v <= dir * holds && !held) || (dir * v >= dir * fails && held)
+        }
+        LimitFinding::HoldsThroughout => !held,
+        LimitFinding::FailsAtStart => held,
+    }
 }
 
 /// Where a controller stops holding.
@@ -92,12 +183,41 @@ impl std::fmt::Display for Limit {
             )?,
         }
         match self.stop {
-            LimitStop::Converged => Ok(()),
+            LimitStop::Converged => {}
             LimitStop::FloatResolution => {
-                write!(f, " (stopped: the bracket reached adjacent floats)")
+                write!(f, " (stopped: the bracket reached adjacent floats)")?;
             }
-            LimitStop::RoundCap => write!(f, " (stopped after {MAX_ROUNDS} rounds)"),
+            LimitStop::RoundCap => write!(f, " (stopped after {MAX_ROUNDS} rounds)")?,
         }
+        if !self.is_monotone() {
+            let list = |held: bool| {
+                self.contradictions
+                    .iter()
+                    .filter(|c| c.1 == held)
+                    .map(|c| format!("{:.4}", c.0))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            let (holds, fails) = (list(true), list(false));
+            write!(
+                f,
+                "; NOT MONOTONE: the holds/fails pattern of {} is not a single switch (",
+                self.key
+            )?;
+            if !fails.is_empty() {
+                write!(f, "fails at {fails}")?;
+            }
+            if !holds.is_empty() {
+                let sep = if fails.is_empty() { "" } else { "; " };
+                write!(f, "{sep}holds at {holds}")?;
+            }
+            write!(
+                f,
+                " of {} checks), so this limit is not the edge",
+                self.checks.len()
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -204,7 +324,8 @@ pub fn find_limit_by(
         ));
     }
     let eval = |v: f64| -> Result<bool> {
-        let mut s = with_overrides(base, &[(key.to_string(), v)])?;
+        let mut s = with_overrides(base, &[(key.to_string(), v)])
+            .map_err(|e| e.with_flag(|_| Some("--find-limit".into())))?;
         // A probe asks only whether the run holds.
         s.sim = s.sim.without_estimation_indices();
         Ok(criterion.holds(&s.run(kind, &mut ())?))
@@ -262,6 +383,19 @@ pub fn find_limit_by(
             }
         }
     };
+    // Holding was taken to be monotone in the key: check it inside the range.
+    let step = match finding {
+        LimitFinding::Edge { holds, fails } => (fails - holds).abs().max(grid.unwrap_or(0.0)),
+        _ => (to - from).abs() / (4 * CHECKS_PER_SIDE) as f64,
+    };
+    let probes = monotonicity_probes(key, (from, to), finding, step, &snap);
+    let held: Vec<bool> = probes.par_iter().map(|&v| eval(v)).collect::<Result<_>>()?;
+    let checks: Vec<(f64, bool)> = probes.into_iter().zip(held).collect();
+    let contradictions = checks
+        .iter()
+        .copied()
+        .filter(|&(v, h)| contradicts(finding, from, to, v, h))
+        .collect();
     Ok(Limit {
         controller: kind,
         criterion,
@@ -269,6 +403,8 @@ pub fn find_limit_by(
         finding,
         stop,
         rounds,
-        evaluations,
+        evaluations: evaluations + checks.len(),
+        checks,
+        contradictions,
     })
 }

@@ -1,17 +1,67 @@
-//! `twip sweep merge`: the shards of a sweep put back together. Their manifests must agree
-//! (the same scenario text, by SHA-256, and the same sweep) and cover every point exactly once;
-//! the rows are merged in point order and the summary recomputed from them, never averaged
-//! from the shards' summaries. The result is byte for byte what the unsharded run writes.
+//! `twip sweep merge`: the shards of a sweep put back together, and checked on the way.
+//!
+//! The manifests must agree (the same scenario text, by SHA-256, and the same sweep) and
+//! cover every point exactly once. Each shard's rows must be the bytes its manifest recorded
+//! (count and SHA-256), and each row must be one the sweep can have made: its point and
+//! controller in the shard's order, its grid values and Monte-Carlo factors those of its point
+//! under the recorded seed, and its outcome, fall time and `holds` consistent with each
+//! other. The rows are merged in point order and the summary recomputed from them, never
+//! averaged from the shards' summaries; the result is byte for byte what the unsharded run
+//! writes. With `verify`, points drawn at random are rerun from the recorded scenario and
+//! must give the merged rows bit for bit: that catches a set whose files were all edited
+//! consistently, since every point is reproducible alone.
 
 use std::path::{Path, PathBuf};
+
+use rand::SeedableRng;
 
 use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
 use crate::io::atomic::write_text;
 use crate::io::csv::RecordWriter;
-use crate::study::sweep::job::{Manifest, PointSet, SweepReport, shard_files};
-use crate::study::sweep::runner::{RowFacts, SummaryAcc};
-use crate::study::sweep::table::write_summary_csv;
+use crate::plant::params::ParamMask;
+use crate::study::scenario::Scenario;
+use crate::study::sweep::job::{
+    MANIFEST_FORMAT, Manifest, PointSet, SpecRecord, SweepReport, sha256_file, sha256_hex,
+    shard_files,
+};
+use crate::study::sweep::runner::{RowFacts, SummaryAcc, run_points};
+use crate::study::sweep::spec::{Axis, MonteCarlo, Shard, Spread, SweepSpec};
+use crate::study::sweep::table::{csv_header, csv_record, write_summary_csv};
+
+/// Points drawn at random from a merged sweep and rerun: how many, and the seed of the draw
+/// (printed, so the same check can be repeated).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Verify {
+    /// How many points (all of them when the sweep has fewer).
+    pub points: usize,
+    /// The seed of the draw.
+    pub seed: u64,
+}
+
+impl Verify {
+    /// `points` points drawn with a seed taken from the clock and the process id (an
+    /// adversary cannot know which points will be rerun).
+    #[must_use]
+    pub fn fresh(points: usize) -> Self {
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos() as u64);
+        Verify {
+            points,
+            seed: nanos ^ u64::from(std::process::id()).rotate_left(32),
+        }
+    }
+
+    /// The points drawn from a sweep of `total` points, in increasing order.
+    #[must_use]
+    pub fn choose(self, total: usize) -> Vec<usize> {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed);
+        let mut v = rand::seq::index::sample(&mut rng, total, self.points.min(total)).into_vec();
+        v.sort_unstable();
+        v
+    }
+}
 
 /// The manifests in `dir` (`sweep*.json`), with their paths.
 fn manifests_in(dir: &Path) -> Result<Vec<(PathBuf, Manifest)>> {
@@ -28,7 +78,23 @@ fn manifests_in(dir: &Path) -> Result<Vec<(PathBuf, Manifest)>> {
                 path: path.clone(),
                 source,
             })?;
-            let m: Manifest = serde_json::from_str(&text).map_err(|e| Error::Scenario {
+            let value: serde_json::Value =
+                serde_json::from_str(&text).map_err(|e| Error::Scenario {
+                    path: path.clone(),
+                    message: format!("not a sweep manifest: {e}"),
+                })?;
+            let format = value.get("format").and_then(serde_json::Value::as_u64);
+            if format != Some(u64::from(MANIFEST_FORMAT)) {
+                return Err(Error::Scenario {
+                    path: path.clone(),
+                    message: format!(
+                        "a sweep manifest of format {}, not {MANIFEST_FORMAT}: rerun its shard \
+                         with this twip (format 2 records the rows' digest that a merge checks)",
+                        format.map_or("unknown".into(), |f| f.to_string())
+                    ),
+                });
+            }
+            let m: Manifest = serde_json::from_value(value).map_err(|e| Error::Scenario {
                 path: path.clone(),
                 message: format!("not a sweep manifest: {e}"),
             })?;
@@ -39,44 +105,211 @@ fn manifests_in(dir: &Path) -> Result<Vec<(PathBuf, Manifest)>> {
     Ok(found)
 }
 
-/// A shard's rows, read one point at a time.
-struct ShardRows {
-    reader: csv::StringRecordsIntoIter<std::fs::File>,
-    path: PathBuf,
-    next: Option<csv::StringRecord>,
+/// The sweep a manifest records, rebuilt (without a shard: the whole sweep).
+///
+/// # Errors
+/// [`Error::Scenario`] naming `path` when a controller, spread or parameter name is not one
+/// this twip knows.
+pub fn spec_of(record: &SpecRecord, path: &Path) -> Result<SweepSpec> {
+    let bad = |e: Error| Error::Scenario {
+        path: path.to_path_buf(),
+        message: format!("its sweep cannot be rebuilt: {e}"),
+    };
+    let controllers = record
+        .controllers
+        .iter()
+        .map(|n| ControllerKind::from_name(n))
+        .collect::<Result<Vec<_>>>()
+        .map_err(bad)?;
+    let monte_carlo = match &record.monte_carlo {
+        None => None,
+        Some((samples, spread, seed, names)) => Some(MonteCarlo {
+            samples: *samples,
+            spread: Spread::parse(spread).map_err(bad)?,
+            seed: *seed,
+            parameters: if names.is_empty() {
+                ParamMask::NONE
+            } else {
+                ParamMask::from_names(names).map_err(bad)?
+            },
+        }),
+    };
+    Ok(SweepSpec {
+        axes: record
+            .axes
+            .iter()
+            .map(|(key, values)| Axis {
+                key: key.clone(),
+                values: values.clone(),
+            })
+            .collect(),
+        monte_carlo,
+        shard: Shard::all(),
+        controllers: Some(controllers),
+        perturb_keys: record.perturb_keys.clone(),
+        custom: Vec::new(),
+    })
 }
 
-impl ShardRows {
-    fn advance(&mut self) -> Result<()> {
-        self.next = match self.reader.next() {
-            None => None,
-            Some(r) => Some(r.map_err(|source| Error::Csv {
-                path: self.path.clone(),
-                source,
-            })?),
-        };
-        Ok(())
+/// The columns of a row that the summary and the checks read.
+struct Columns {
+    /// Cells before `controller`: point, grid values, sample and factors.
+    prefix: usize,
+    controller: usize,
+    outcome: usize,
+    holds: usize,
+    t_end: usize,
+    fall_t: usize,
+    settling: usize,
+    itae: [usize; 3],
+}
+
+impl Columns {
+    fn of(header: &[String]) -> Self {
+        let at = |name: &str| header.iter().position(|h| h == name).unwrap_or(0);
+        Columns {
+            prefix: at("controller"),
+            controller: at("controller"),
+            outcome: at("outcome"),
+            holds: at("holds"),
+            t_end: at("t_end"),
+            fall_t: at("fall_t"),
+            settling: at("settling_time"),
+            itae: [at("itae_x1"), at("itae_x3"), at("itae_x5")],
+        }
     }
 }
 
-/// The column `name` of `header`.
-fn column(header: &csv::StringRecord, name: &str, path: &Path) -> Result<usize> {
-    header
-        .iter()
-        .position(|h| h == name)
-        .ok_or_else(|| Error::Scenario {
-            path: path.to_path_buf(),
-            message: format!("has no `{name}` column"),
-        })
+/// The cells a row of `point` must begin with: the point, its grid values, its sample and
+/// the factors that sample draws (so rows made with another seed do not pass).
+fn expected_prefix(spec: &SweepSpec, point: usize) -> Result<Vec<String>> {
+    let samples = spec.monte_carlo.map_or(1, |m| m.samples);
+    let mut cells = vec![point.to_string()];
+    let mut g = point / samples;
+    let mut values = vec![String::new(); spec.axes.len()];
+    for (i, a) in spec.axes.iter().enumerate().rev() {
+        values[i] = a.values[g % a.values.len()].to_string();
+        g /= a.values.len();
+    }
+    cells.extend(values);
+    if let Some(mc) = &spec.monte_carlo {
+        let sample = point % samples;
+        cells.push(sample.to_string());
+        let f = mc.factors(sample)?;
+        cells.extend(
+            f.iter()
+                .zip(mc.parameters.as_array())
+                .filter(|(_, on)| *on)
+                .map(|(v, _)| v.to_string()),
+        );
+        cells.extend(
+            mc.key_factors(sample, spec.perturb_keys.len())?
+                .iter()
+                .map(f64::to_string),
+        );
+    }
+    Ok(cells)
+}
+
+/// Why a row of `point` for `controller` cannot be one the sweep made, if it cannot.
+fn row_fault(
+    rec: &csv::StringRecord,
+    cols: &Columns,
+    prefix: &[String],
+    point: usize,
+    controller: &str,
+) -> Option<String> {
+    let cell = |c: usize| rec.get(c).unwrap_or("");
+    if cell(0) != point.to_string() {
+        return Some(format!(
+            "is of point `{}` where its shard's next row is of point {point}",
+            cell(0)
+        ));
+    }
+    if cell(cols.controller) != controller {
+        return Some(format!(
+            "names controller `{}` where the sweep's next is `{controller}` (its controllers \
+             are those of the manifest, each once a point, in order)",
+            cell(cols.controller)
+        ));
+    }
+    if let Some(i) = (1..cols.prefix).find(|&i| rec.get(i) != prefix.get(i).map(String::as_str)) {
+        return Some(format!(
+            "has `{}` in column {} where point {point} of this sweep has `{}` (its grid value, \
+             sample or factor under the manifest's seed)",
+            cell(i),
+            i + 1,
+            prefix.get(i).map_or("", String::as_str)
+        ));
+    }
+    let outcome = cell(cols.outcome);
+    let completed = outcome == "completed";
+    let ended = outcome.starts_with("fell at t = ") || outcome.starts_with("diverged (");
+    if !completed && !ended {
+        return Some(format!("has the outcome `{outcome}`, which no run has"));
+    }
+    let holds = match cell(cols.holds) {
+        "true" => true,
+        "false" => false,
+        other => return Some(format!("has holds = `{other}`, not true or false")),
+    };
+    let number = |c: usize| cell(c).parse::<f64>().ok();
+    if number(cols.t_end).is_none() {
+        return Some(format!("has t_end = `{}`, not a number", cell(cols.t_end)));
+    }
+    let fall = cell(cols.fall_t);
+    if completed && !fall.is_empty() {
+        return Some(format!("is `completed` but has a fall time ({fall})"));
+    }
+    if ended {
+        let Some(t) = fall.parse::<f64>().ok() else {
+            return Some(format!("is `{outcome}` without a fall time"));
+        };
+        if fall != cell(cols.t_end) || !outcome.contains(&format!("at t = {t:.3} s")) {
+            return Some(format!(
+                "has fall_t = {fall}, but t_end = {} and its outcome says `{outcome}`",
+                cell(cols.t_end)
+            ));
+        }
+    }
+    let settled = !cell(cols.settling).is_empty();
+    if holds != (completed && settled) {
+        return Some(format!(
+            "has holds = {holds} with outcome `{outcome}` and settling_time `{}` (a run \
+             holds when it completes with every output settled)",
+            cell(cols.settling)
+        ));
+    }
+    if let Some(&c) = cols.itae.iter().find(|&&c| number(c).is_none()) {
+        return Some(format!(
+            "has `{}` in column {}, not a number",
+            cell(c),
+            c + 1
+        ));
+    }
+    None
 }
 
 /// Merges the shards found in `dirs` (each a `<out>/<scenario>/` folder of `twip sweep
 /// --shard`) into `out/<scenario>/sweep.csv`, `sweep_summary.csv` and `sweep.json`.
 ///
 /// # Errors
-/// [`Error::InvalidInput`] (`sweep merge`) when the manifests disagree, a point is missing or
-/// run twice, or a shard's rows do not match its manifest; read and write errors.
+/// As [`merge_verified`] without a verification.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<SweepReport> {
+    merge_verified(dirs, out, None)
+}
+
+/// [`merge`], and with `verify`, `verify.points` points drawn with `verify.seed` rerun from
+/// the manifests' scenario text, each of whose rows must equal the merged one bit for bit.
+/// Nothing is written unless every check passes.
+///
+/// # Errors
+/// [`Error::InvalidInput`] (`sweep merge`, naming the file at fault) when the manifests
+/// disagree, when a shard's rows are not the bytes its manifest recorded or not rows the sweep
+/// can have made, or when the output folder is one of the inputs; [`Error::MissingInput`] for
+/// a shard that is not there; [`Error::Read`] for a file that cannot be read (a rows file that
+/// is gone); [`Error::InvalidInput`] (`--verify`) when a rerun point differs.
+pub fn merge_verified(dirs: &[PathBuf], out: &Path, verify: Option<Verify>) -> Result<SweepReport> {
     let bad = |why: String| Error::input("sweep merge", why);
     let mut shards = Vec::new();
     for d in dirs {
@@ -93,6 +326,12 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<SweepReport> {
     };
     // One sweep: the same scenario, spec and partition.
     for (p, m) in &shards {
+        if sha256_hex(&m.scenario_source) != m.scenario_sha256 {
+            return Err(bad(format!(
+                "{}: its scenario text does not have the SHA-256 it records",
+                p.display()
+            )));
+        }
         if m.scenario_sha256 != first.scenario_sha256 {
             return Err(bad(format!(
                 "{} is of another scenario text than {} (SHA-256 {} vs {})",
@@ -109,7 +348,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<SweepReport> {
                 first_path.display()
             )));
         }
-        if m.shard_count != first.shard_count {
+        if m.shard_count != first.shard_count || m.shard_index >= m.shard_count {
             return Err(bad(format!(
                 "{} is shard {} of {}, {} of {}: shards of two partitions",
                 p.display(),
@@ -133,19 +372,29 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<SweepReport> {
             )));
         }
     }
+    let spec = spec_of(&first.spec, &first_path)?;
+    let controllers = first.spec.controllers.clone();
+    if crate::study::sweep::runner::checked_point_count(&spec) != Some(first.total_points as u128) {
+        return Err(bad(format!(
+            "{}: its sweep has {} points, not the {} it records",
+            first_path.display(),
+            crate::study::sweep::runner::point_count(&spec),
+            first.total_points
+        )));
+    }
     // Every shard exactly once.
     let n = first.shard_count;
-    let mut seen = vec![None::<PathBuf>; n];
-    for (p, m) in &shards {
-        if let Some(other) = &seen[m.shard_index] {
+    let mut seen: Vec<Option<usize>> = vec![None; n];
+    for (i, (p, m)) in shards.iter().enumerate() {
+        if let Some(other) = seen[m.shard_index] {
             return Err(bad(format!(
                 "shard {} of {n} is given twice ({} and {})",
                 m.shard_index,
-                other.display(),
+                shards[other].0.display(),
                 p.display()
             )));
         }
-        seen[m.shard_index] = Some(p.clone());
+        seen[m.shard_index] = Some(i);
     }
     let missing: Vec<String> = seen
         .iter()
@@ -154,135 +403,132 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<SweepReport> {
         .map(|(i, _)| i.to_string())
         .collect();
     if !missing.is_empty() {
+        return Err(Error::MissingInput {
+            what: format!(
+                "sweep merge: shard(s) {} of {n} are missing from {}: their points would be left out",
+                missing.join(", "),
+                dirs.iter()
+                    .map(|d| d.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        });
+    }
+    // The output folder must not be an input: the merged manifest would join the shards.
+    let dir = out.join(&first.scenario);
+    if let Some(d) = dir.canonicalize().ok().and_then(|target| {
+        dirs.iter()
+            .find(|d| d.canonicalize().is_ok_and(|c| c == target))
+    }) {
         return Err(bad(format!(
-            "shards {} of {n} are missing: points would be left out",
-            missing.join(", ")
+            "the output folder {} is the input folder {}: merge into another --out",
+            dir.display(),
+            d.display()
         )));
     }
-    // Open every shard's rows.
+    // Each shard's rows are the bytes its manifest recorded.
+    let by_index: Vec<&(PathBuf, Manifest)> = seen
+        .iter()
+        .map(|s| &shards[s.unwrap_or_default()])
+        .collect();
+    let header = csv_header(&spec);
     let mut readers = Vec::new();
-    let mut header: Option<csv::StringRecord> = None;
-    for (p, m) in &shards {
+    for (p, m) in &by_index {
         let path = p.with_file_name(&m.rows);
-        let mut r = csv::Reader::from_path(&path).map_err(|source| Error::Csv {
+        let digest = sha256_file(&path)?;
+        if digest != m.rows_sha256 {
+            return Err(bad(format!(
+                "{}: its bytes are not those its manifest {} records (SHA-256 {digest}, \
+                 recorded {}): the rows were changed after the shard wrote them",
+                path.display(),
+                p.display(),
+                m.rows_sha256
+            )));
+        }
+        let file = std::fs::File::open(&path).map_err(|source| Error::Read {
             path: path.clone(),
             source,
         })?;
-        let h = r
-            .headers()
-            .map_err(|source| Error::Csv {
-                path: path.clone(),
-                source,
-            })?
-            .clone();
-        if header.as_ref().is_some_and(|first| *first != h) {
-            return Err(bad(format!("{} has other columns", path.display())));
+        let mut r = csv::Reader::from_reader(file);
+        let h = r.headers().map_err(|source| Error::Csv {
+            path: path.clone(),
+            source,
+        })?;
+        if h.iter().ne(header.iter().map(String::as_str)) {
+            return Err(bad(format!(
+                "{}: its columns are not those of the sweep its manifest records",
+                path.display()
+            )));
         }
-        header = Some(h);
-        let mut rows = ShardRows {
-            reader: r.into_records(),
-            path,
-            next: None,
-        };
-        rows.advance()?;
-        readers.push(rows);
+        readers.push((path, m.rows_count, r.into_records(), 0usize));
     }
-    let header = header.unwrap_or_default();
-    let hp = &readers[0].path.clone();
-    let [
-        c_point,
-        c_ctrl,
-        c_holds,
-        c_outcome,
-        c_fall,
-        c_i1,
-        c_i3,
-        c_i5,
-    ] = [
-        "point",
-        "controller",
-        "holds",
-        "outcome",
-        "fall_t",
-        "itae_x1",
-        "itae_x3",
-        "itae_x5",
-    ]
-    .map(|name| column(&header, name, hp));
-    let (c_point, c_ctrl, c_holds, c_outcome, c_fall) =
-        (c_point?, c_ctrl?, c_holds?, c_outcome?, c_fall?);
-    let itae = [c_i1?, c_i3?, c_i5?];
-    let dir = out.join(&first.scenario);
+    let cols = Columns::of(&header);
+    let chosen = verify.map(|v| v.choose(first.total_points));
     std::fs::create_dir_all(&dir).map_err(|source| Error::Create {
         path: dir.clone(),
         source,
     })?;
     let (rows_name, summary_name, manifest_name) = shard_files(0, 1);
     let rows_path = dir.join(&rows_name);
-    let header_cells: Vec<String> = header.iter().map(String::from).collect();
-    let mut writer = RecordWriter::create(&rows_path, &header_cells)?;
+    let mut writer = RecordWriter::create(&rows_path, &header)?;
     let mut acc = SummaryAcc::default();
-    let point_of = |r: &csv::StringRecord, path: &Path| -> Result<usize> {
-        r.get(c_point)
-            .and_then(|v| v.parse().ok())
-            .ok_or_else(|| Error::Scenario {
-                path: path.to_path_buf(),
-                message: "a row without a point index".into(),
-            })
-    };
-    let mut expect = 0usize;
+    let mut kept: Vec<(usize, csv::StringRecord)> = Vec::new();
+    let mut next_chosen = chosen.as_deref().unwrap_or(&[]).iter().peekable();
     let mut rows = 0usize;
-    loop {
-        // The shard holding the smallest next point.
-        let mut best: Option<(usize, usize)> = None;
-        for (i, r) in readers.iter().enumerate() {
-            if let Some(rec) = &r.next {
-                let p = point_of(rec, &r.path)?;
-                if best.is_none_or(|(_, bp)| p < bp) {
-                    best = Some((i, p));
+    for point in 0..first.total_points {
+        let (path, promised, reader, read) = &mut readers[point % n];
+        let prefix = expected_prefix(&spec, point)?;
+        let keep = next_chosen.next_if_eq(&&point).is_some();
+        for name in &controllers {
+            let at = |why: String| bad(format!("{}, row {}: {why}", path.display(), *read + 1));
+            let rec = match reader.next() {
+                None => {
+                    return Err(at(format!(
+                        "the rows end, but point {point} ({name}) belongs to this shard (its \
+                         manifest promises {promised} rows)"
+                    )));
                 }
+                Some(r) => r.map_err(|source| Error::Csv {
+                    path: path.clone(),
+                    source,
+                })?,
+            };
+            if let Some(why) = row_fault(&rec, &cols, &prefix, point, name) {
+                return Err(at(why));
             }
-        }
-        let Some((i, p)) = best else {
-            break;
-        };
-        if p != expect {
-            return Err(bad(format!(
-                "point {expect} is missing from the rows (the next is {p}, in {})",
-                readers[i].path.display()
-            )));
-        }
-        // All rows of this point (its controllers), from that shard.
-        while let Some(rec) = readers[i].next.take() {
-            if point_of(&rec, &readers[i].path)? != p {
-                readers[i].next = Some(rec);
-                break;
-            }
+            *read += 1;
             let cell = |c: usize| rec.get(c).unwrap_or("");
-            let controller = ControllerKind::from_name(cell(c_ctrl))?;
-            let itae_sum: f64 = itae
-                .iter()
-                .map(|&c| cell(c).parse::<f64>().unwrap_or(f64::NAN))
-                .sum();
             acc.push_facts(&RowFacts {
-                point: p,
-                controller,
-                holds: cell(c_holds) == "true",
-                completed: cell(c_outcome) == "completed",
-                itae_sum,
-                fall_t: cell(c_fall).parse().ok(),
+                point,
+                controller: ControllerKind::from_name(name)?,
+                holds: cell(cols.holds) == "true",
+                completed: cell(cols.outcome) == "completed",
+                diverged: cell(cols.outcome).starts_with("diverged"),
+                itae_sum: cols
+                    .itae
+                    .iter()
+                    .map(|&c| cell(c).parse::<f64>().unwrap_or(f64::NAN))
+                    .sum(),
+                fall_t: cell(cols.fall_t).parse().ok(),
             });
             writer.write(rec.iter())?;
+            if keep {
+                kept.push((point, rec));
+            }
             rows += 1;
-            readers[i].advance()?;
         }
-        expect = p + 1;
     }
-    if expect != first.total_points {
-        return Err(bad(format!(
-            "the rows end at point {expect} of {}",
-            first.total_points
-        )));
+    for (path, promised, reader, read) in &mut readers {
+        if reader.next().is_some() || *read != *promised {
+            return Err(bad(format!(
+                "{}: has rows past its shard's points (its manifest promises {promised} rows)",
+                path.display()
+            )));
+        }
+    }
+    // Rerun the chosen points before anything is put in place.
+    if let (Some(v), Some(points)) = (verify, &chosen) {
+        check_reruns(&first, &spec, points, &kept, &header, n, &by_index, v)?;
     }
     writer.finish()?;
     let summaries = acc.finish(first.spec.confidence)?;
@@ -298,6 +544,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<SweepReport> {
             count: first.total_points,
         },
         rows: rows_name,
+        rows_count: rows,
+        rows_sha256: sha256_file(&rows_path)?,
         ..first.clone()
     };
     let manifest_path = dir.join(manifest_name);
@@ -311,7 +559,48 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<SweepReport> {
         controllers: summaries.len(),
         summaries,
         samples,
+        certify: first.spec.certify,
         written: vec![rows_path, summary_path, manifest_path],
+        shard: (0, 1),
+        verified: verify.zip(chosen).map(|(v, p)| (v.seed, p)),
         ..SweepReport::default()
     })
+}
+
+/// Reruns `points` from the manifest's scenario and compares each row with the merged one.
+#[allow(clippy::too_many_arguments)]
+fn check_reruns(
+    first: &Manifest,
+    spec: &SweepSpec,
+    points: &[usize],
+    kept: &[(usize, csv::StringRecord)],
+    header: &[String],
+    n: usize,
+    shards: &[&(PathBuf, Manifest)],
+    v: Verify,
+) -> Result<()> {
+    let scenario = Scenario::from_toml(&first.scenario_source, Path::new(&first.scenario_origin))?;
+    let rerun = run_points(&scenario, spec, points)?;
+    for ((point, merged), row) in kept.iter().zip(&rerun) {
+        let fresh = csv_record(spec, row);
+        if let Some(i) =
+            (0..header.len()).find(|&i| merged.get(i) != fresh.get(i).map(String::as_str))
+        {
+            let (p, m) = shards[point % n];
+            return Err(Error::input(
+                "--verify",
+                format!(
+                    "point {point} ({}) rerun gives {} = `{}`, but the merged row, from {}, \
+                     has `{}`: the set is not what its manifests say was run (draw seed {})",
+                    row.controller.name(),
+                    header[i],
+                    fresh.get(i).map_or("", String::as_str),
+                    p.with_file_name(&m.rows).display(),
+                    merged.get(i).unwrap_or(""),
+                    v.seed
+                ),
+            ));
+        }
+    }
+    Ok(())
 }

@@ -33,10 +33,12 @@ pub use limit::{
     DEFAULT_PROBES, Limit, LimitFinding, LimitStop, MAX_ROUNDS, find_limit, find_limit_by,
     find_limit_with,
 };
-pub use merge::merge;
+pub use merge::{Verify, merge, merge_verified, spec_of};
 pub use runner::{
     Criterion, DEFAULT_CONFIDENCE, MAX_RUNS, RowFacts, SummaryAcc, SweepRow, SweepSummary,
-    checked_point_count, holds, point_count, run_sweep, run_sweep_each, summarize,
+    checked_point_count, holds, point_count, run_points, run_sweep, run_sweep_each, summarize,
 };
-pub use spec::{Axis, CustomLaw, MonteCarlo, Shard, Spread, SweepSpec};
+pub use spec::{
+    Axis, CustomLaw, MAX_AXIS_VALUES, MonteCarlo, Shard, Spread, SweepSpec, UNPERTURBABLE_KEYS,
+};
 pub use table::{SUMMARY_COLUMNS, csv_header, csv_record, write_csv, write_summary_csv};

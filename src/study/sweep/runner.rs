@@ -139,6 +139,7 @@ fn grid_scenario(base: &Scenario, spec: &SweepSpec, values: &[f64]) -> Result<Sc
         return Ok(base.clone());
     }
     with_overrides(base, &axis_overrides(spec, values))
+        .map_err(|e| e.with_flag(|_| Some("--set".into())))
 }
 
 /// (key, value) of each axis at the grid values `values`.
@@ -203,6 +204,7 @@ pub fn run_sweep_each(
     progress: &(dyn Fn(usize, usize) + Sync),
     sink: &mut dyn FnMut(SweepRow) -> Result<()>,
 ) -> Result<usize> {
+    spec.check()?;
     let samples = spec.monte_carlo.map_or(1, |m| m.samples);
     if samples == 0 || spec.axes.iter().any(|a| a.values.is_empty()) {
         return Err(Error::input("sweep", "has no points"));
@@ -223,12 +225,6 @@ pub fn run_sweep_each(
     let points = usize::try_from(points.unwrap_or(0))
         .map_err(|_| Error::input("sweep", "has more points than this machine can index"))?;
     let grid_len = points / samples;
-    if !spec.perturb_keys.is_empty() && spec.monte_carlo.is_none() {
-        return Err(Error::input(
-            "--perturb",
-            "key paths are perturbed by Monte-Carlo samples: add --monte-carlo N",
-        ));
-    }
     // The nominal value of each perturbed key (an axis value where the key is also swept).
     let key_values: Vec<f64> = spec
         .perturb_keys
@@ -243,133 +239,250 @@ pub fn run_sweep_each(
         }
     }
     let mine = (spec.shard.index..points).step_by(spec.shard.count).count();
-    let total = mine * controllers.len();
-    let done = std::sync::atomic::AtomicUsize::new(0);
-    let mut written = 0;
-    let mut next = spec.shard.index;
-    while next < points {
-        let block: Vec<usize> = (next..points)
-            .step_by(spec.shard.count)
-            .take(BLOCK)
-            .collect();
-        next = block.last().map_or(points, |&p| p + spec.shard.count);
-        // The grid points of the block, each built once (a block's points come in order, so
-        // the samples of one grid point are consecutive), and each job's entry among them.
-        let mut grid: Vec<(usize, Vec<f64>, Scenario)> = Vec::new();
-        let mut jobs: Vec<(usize, usize, ControllerKind)> = Vec::new();
-        for &p in &block {
-            let g = p / samples;
-            if grid.last().is_none_or(|(last, _, _)| *last != g) {
-                let values = grid_values(spec, g);
-                let s = grid_scenario(base, spec, &values)?;
-                for &k in &controllers {
-                    s.check_controller(k)?;
-                }
-                grid.push((g, values, s));
-            }
-            let gi = grid.len() - 1;
-            jobs.extend(controllers.iter().map(|&k| (p, gi, k)));
-        }
-        // Each job's scenario is built (and a hardware, discrete-time or user's law run at
-        // once); the continuous loops are then run LANE_WIDTH at a time in SIMD lanes
-        // (`sim::lanes`), which gives each the summary the scalar engine would, bit for bit.
-        let prepared: Vec<Prepared> = jobs
-            .par_iter()
-            .map(|&(point, gi, kind)| {
-                let (_, values, scenario) = &grid[gi];
-                let sample = point % samples;
-                let (s, sample, key_factors) = match &spec.monte_carlo {
-                    None => (None, None, Vec::new()),
-                    Some(mc) => {
-                        let f = mc.factors(sample)?;
-                        let kf = mc.key_factors(sample, spec.perturb_keys.len())?;
-                        let mut s = if kf.is_empty() {
-                            scenario.clone()
-                        } else {
-                            let mut overrides = axis_overrides(spec, values);
-                            for ((k, nominal), fk) in
-                                spec.perturb_keys.iter().zip(&key_values).zip(&kf)
-                            {
-                                let at = overrides
-                                    .iter()
-                                    .find(|(a, _)| a == k)
-                                    .map_or(*nominal, |(_, v)| *v);
-                                overrides.push((k.clone(), at * fk));
-                            }
-                            with_overrides(base, &overrides)?
-                        };
-                        let mut v = *s.plant.variation();
-                        for (vi, fi) in v.factors.iter_mut().zip(f) {
-                            *vi *= fi;
-                        }
-                        s.plant =
-                            PlantSchedule::new(s.design.spec.params, s.design.spec.b4_sign, v)?;
-                        (Some(s), Some((sample, f)), kf)
-                    }
-                };
-                let s = s.as_ref().unwrap_or(scenario);
-                let stream = sample.map_or(0, |(i, _)| i as u64);
-                let row = RowOf {
-                    point,
-                    values: values.clone(),
-                    sample,
-                    key_factors,
-                    controller: kind,
-                };
-                // A row reports no estimation indices, so no run tallies them.
-                let sim = s.sim.without_estimation_indices();
-                if s.runs_continuous(kind) {
-                    let cl = s.closed_loop(kind)?;
-                    return Ok(Prepared::Lanes(Box::new((row, cl, sim))));
-                }
-                let s = Scenario { sim, ..s.clone() };
-                let summary = match kind {
-                    ControllerKind::Custom(name) => {
-                        let law = spec.custom.iter().find(|c| c.name == name).ok_or_else(|| {
-                            Error::input("controller", format!("no custom law `{name}`"))
-                        })?;
-                        s.run_controller(&mut *(law.make)(), &mut (), stream)?
-                    }
-                    k => s.run_stream(k, &mut (), stream)?,
-                };
-                let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-                progress(n, total);
-                Ok(Prepared::Done(Box::new(row.with(summary))))
-            })
-            .collect::<Result<_>>()?;
-        let continuous: Vec<(usize, &ClosedLoop, &SimConfig)> = prepared
-            .iter()
-            .enumerate()
-            .filter_map(|(i, p)| match p {
-                Prepared::Lanes(b) => Some((i, &b.1, &b.2)),
-                Prepared::Done(_) => None,
-            })
-            .collect();
-        let summaries: Vec<RunSummary> = continuous
-            .par_chunks(LANE_CHUNK)
-            .flat_map_iter(|chunk| {
-                let runs: Vec<(&ClosedLoop, &SimConfig)> =
-                    chunk.iter().map(|&(_, cl, config)| (cl, config)).collect();
-                let out = simulate_lanes(&runs);
-                let n = done.fetch_add(out.len(), std::sync::atomic::Ordering::Relaxed);
-                progress(n + out.len(), total);
-                out
-            })
-            .collect();
-        let mut summaries = summaries.into_iter();
-        let rows: Vec<SweepRow> = prepared
-            .into_iter()
-            .map(|p| match p {
-                Prepared::Done(row) => *row,
-                Prepared::Lanes(b) => b.0.with(summaries.next().expect("one summary a run")),
-            })
-            .collect();
-        for r in rows {
-            sink(r)?;
-            written += 1;
-        }
+    let mut list = (spec.shard.index..points).step_by(spec.shard.count);
+    let setup = Setup {
+        base,
+        spec,
+        controllers: &controllers,
+        samples,
+        key_values: &key_values,
+        total: mine * controllers.len(),
+    };
+    setup.run(&mut list, progress, sink)
+}
+
+/// Runs the given points of `spec` (indices into the whole sweep, each below its point count)
+/// for each controller, as [`run_sweep`] runs a shard's: the rows of one point are those the
+/// whole sweep has for it, bit for bit (`twip sweep merge --verify` reruns points this way).
+///
+/// # Errors
+/// As [`run_sweep_each`]; [`Error::InvalidInput`] for a point past the sweep's end.
+pub fn run_points(base: &Scenario, spec: &SweepSpec, points: &[usize]) -> Result<Vec<SweepRow>> {
+    spec.check()?;
+    let samples = spec.monte_carlo.map_or(1, |m| m.samples);
+    let total_points = point_count(spec);
+    if let Some(p) = points.iter().find(|&&p| p >= total_points) {
+        return Err(Error::input(
+            "point",
+            format!("{p} is past the sweep's {total_points} points"),
+        ));
     }
-    Ok(written)
+    let mut controllers = spec
+        .controllers
+        .clone()
+        .unwrap_or_else(|| base.controllers.clone());
+    controllers.extend(spec.custom.iter().map(|c| ControllerKind::Custom(c.name)));
+    let key_values: Vec<f64> = spec
+        .perturb_keys
+        .iter()
+        .map(|k| number_at(&base.source, &base.origin, k))
+        .collect::<Result<_>>()?;
+    let setup = Setup {
+        base,
+        spec,
+        controllers: &controllers,
+        samples,
+        key_values: &key_values,
+        total: points.len() * controllers.len(),
+    };
+    let mut rows = Vec::new();
+    setup.run(&mut points.iter().copied(), &|_, _| {}, &mut |r| {
+        rows.push(r);
+        Ok(())
+    })?;
+    Ok(rows)
+}
+
+/// What every block of a sweep's points shares.
+struct Setup<'a> {
+    base: &'a Scenario,
+    spec: &'a SweepSpec,
+    controllers: &'a [ControllerKind],
+    samples: usize,
+    /// The nominal value of each perturbed key.
+    key_values: &'a [f64],
+    /// The runs to make, for the progress.
+    total: usize,
+}
+
+impl Setup<'_> {
+    /// Runs `points` block by block, handing the rows to `sink` in order.
+    fn run(
+        &self,
+        points: &mut dyn Iterator<Item = usize>,
+        progress: &(dyn Fn(usize, usize) + Sync),
+        sink: &mut dyn FnMut(SweepRow) -> Result<()>,
+    ) -> Result<usize> {
+        let Setup {
+            base,
+            spec,
+            controllers,
+            samples,
+            key_values,
+            total,
+        } = *self;
+        let done = std::sync::atomic::AtomicUsize::new(0);
+        let mut written = 0;
+        loop {
+            let block: Vec<usize> = (&mut *points).take(BLOCK).collect();
+            if block.is_empty() {
+                break;
+            }
+            // The grid points of the block, each built once (a block's points come in order, so
+            // the samples of one grid point are consecutive), and each job's entry among them.
+            let mut grid: Vec<(usize, Vec<f64>, Scenario)> = Vec::new();
+            let mut jobs: Vec<(usize, usize, ControllerKind)> = Vec::new();
+            for &p in &block {
+                let g = p / samples;
+                if grid.last().is_none_or(|(last, _, _)| *last != g) {
+                    let values = grid_values(spec, g);
+                    let s = grid_scenario(base, spec, &values)?;
+                    for &k in controllers {
+                        s.check_controller(k)?;
+                    }
+                    grid.push((g, values, s));
+                }
+                let gi = grid.len() - 1;
+                jobs.extend(controllers.iter().map(|&k| (p, gi, k)));
+            }
+            // Each job's scenario is built (and a hardware, discrete-time or user's law run at
+            // once); the continuous loops are then run LANE_WIDTH at a time in SIMD lanes
+            // (`sim::lanes`), which gives each the summary the scalar engine would, bit for bit.
+            let prepared: Vec<Prepared> = jobs
+                .par_iter()
+                .map(|&(point, gi, kind)| {
+                    let (_, values, scenario) = &grid[gi];
+                    let sample = point % samples;
+                    let (s, sample, key_factors) = match &spec.monte_carlo {
+                        None => (None, None, Vec::new()),
+                        Some(mc) => {
+                            let f = mc.factors(sample)?;
+                            let kf = mc.key_factors(sample, spec.perturb_keys.len())?;
+                            let mut s = if kf.is_empty() {
+                                scenario.clone()
+                            } else {
+                                let mut overrides = axis_overrides(spec, values);
+                                for ((k, nominal), fk) in
+                                    spec.perturb_keys.iter().zip(key_values).zip(&kf)
+                                {
+                                    let at = overrides
+                                        .iter()
+                                        .find(|(a, _)| a == k)
+                                        .map_or(*nominal, |(_, v)| *v);
+                                    overrides.push((k.clone(), at * fk));
+                                }
+                                with_overrides(base, &overrides)
+                                    .map_err(|e| blame_perturbation(e, spec, sample, &kf))?
+                            };
+                            let mut v = *s.plant.variation();
+                            for (vi, fi) in v.factors.iter_mut().zip(f) {
+                                *vi *= fi;
+                            }
+                            s.plant =
+                                PlantSchedule::new(s.design.spec.params, s.design.spec.b4_sign, v)?;
+                            (Some(s), Some((sample, f)), kf)
+                        }
+                    };
+                    let s = s.as_ref().unwrap_or(scenario);
+                    let stream = sample.map_or(0, |(i, _)| i as u64);
+                    let row = RowOf {
+                        point,
+                        values: values.clone(),
+                        sample,
+                        key_factors,
+                        controller: kind,
+                    };
+                    // A row reports no estimation indices, so no run tallies them.
+                    let sim = s.sim.without_estimation_indices();
+                    if s.runs_continuous(kind) {
+                        let cl = s.closed_loop(kind)?;
+                        return Ok(Prepared::Lanes(Box::new((row, cl, sim))));
+                    }
+                    let s = Scenario { sim, ..s.clone() };
+                    let summary = match kind {
+                        ControllerKind::Custom(name) => {
+                            let law =
+                                spec.custom.iter().find(|c| c.name == name).ok_or_else(|| {
+                                    Error::input("controller", format!("no custom law `{name}`"))
+                                })?;
+                            s.run_controller(&mut *(law.make)(), &mut (), stream)?
+                        }
+                        k => s.run_stream(k, &mut (), stream)?,
+                    };
+                    let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                    progress(n, total);
+                    Ok(Prepared::Done(Box::new(row.with(summary))))
+                })
+                .collect::<Result<_>>()?;
+            let continuous: Vec<(usize, &ClosedLoop, &SimConfig)> = prepared
+                .iter()
+                .enumerate()
+                .filter_map(|(i, p)| match p {
+                    Prepared::Lanes(b) => Some((i, &b.1, &b.2)),
+                    Prepared::Done(_) => None,
+                })
+                .collect();
+            let summaries: Vec<RunSummary> = continuous
+                .par_chunks(LANE_CHUNK)
+                .flat_map_iter(|chunk| {
+                    let runs: Vec<(&ClosedLoop, &SimConfig)> =
+                        chunk.iter().map(|&(_, cl, config)| (cl, config)).collect();
+                    let out = simulate_lanes(&runs);
+                    let n = done.fetch_add(out.len(), std::sync::atomic::Ordering::Relaxed);
+                    progress(n + out.len(), total);
+                    out
+                })
+                .collect();
+            let mut summaries = summaries.into_iter();
+            let rows: Vec<SweepRow> = prepared
+                .into_iter()
+                .map(|p| match p {
+                    Prepared::Done(row) => *row,
+                    Prepared::Lanes(b) => b.0.with(summaries.next().expect("one summary a run")),
+                })
+                .collect();
+            for r in rows {
+                sink(r)?;
+                written += 1;
+            }
+        }
+        Ok(written)
+    }
+}
+
+/// The error of a perturbed scenario, blamed on `--perturb` (with the sample and the factor
+/// that produced the refused value) or on `--set`.
+fn blame_perturbation(e: Error, spec: &SweepSpec, sample: usize, factors: &[f64]) -> Error {
+    match e {
+        Error::Override {
+            key,
+            value,
+            why,
+            path,
+            ..
+        } => match spec.perturb_keys.iter().position(|k| *k == key) {
+            Some(i) => Error::Override {
+                flag: "--perturb".into(),
+                why: format!(
+                    "the perturbation produced this value (sample {sample}, factor {}), and \
+                     the scenario refuses it: {why}; `{key}` can be perturbed only by a \
+                     spread whose every value is valid",
+                    factors[i]
+                ),
+                key,
+                value,
+                path,
+            },
+            None => Error::Override {
+                flag: "--set".into(),
+                key,
+                value,
+                why,
+                path,
+            },
+        },
+        other => other,
+    }
 }
 
 /// A sweep job once its scenario is built: its row, or its continuous loop and run, to be
@@ -414,6 +527,8 @@ pub struct RowFacts {
     pub holds: bool,
     /// Completed (not fallen, not diverged).
     pub completed: bool,
+    /// Diverged: the state became non-finite (neither completed nor fallen).
+    pub diverged: bool,
     /// ITAE summed over the outputs, in the order x1, x3, x5.
     pub itae_sum: f64,
     /// When the run fell or diverged \[s\].
@@ -429,6 +544,7 @@ impl RowFacts {
             controller: r.controller,
             holds: r.holds(),
             completed: r.summary.outcome.completed(),
+            diverged: matches!(r.summary.outcome, Outcome::NonFinite { .. }),
             itae_sum: r.summary.outputs.iter().map(|e| e.itae).sum(),
             fall_t: match r.summary.outcome {
                 Outcome::Completed => None,
@@ -456,12 +572,14 @@ pub struct SweepSummary {
     pub interval: (f64, f64),
     /// Its confidence (0.95 by default).
     pub confidence: f64,
-    /// Runs that fell or diverged.
+    /// Runs that fell.
     pub fell: usize,
+    /// Runs that diverged (a non-finite state): neither held nor fell.
+    pub diverged: usize,
     /// The point with the largest ITAE summed over the outputs among completed runs, and that
     /// sum.
     pub worst: Option<(usize, f64)>,
-    /// The point that fell earliest, and when.
+    /// The point that fell (or diverged) earliest, and when.
     pub earliest_fall: Option<(usize, f64)>,
 }
 
@@ -472,6 +590,7 @@ struct Counts {
     runs: usize,
     held: usize,
     fell: usize,
+    diverged: usize,
     worst: Option<(usize, f64)>,
     earliest_fall: Option<(usize, f64)>,
 }
@@ -503,6 +622,7 @@ impl SummaryAcc {
                     runs: 0,
                     held: 0,
                     fell: 0,
+                    diverged: 0,
                     worst: None,
                     earliest_fall: None,
                 });
@@ -522,7 +642,11 @@ impl SummaryAcc {
                 s.worst = Some((r.point, r.itae_sum));
             }
         } else {
-            s.fell += 1;
+            if r.diverged {
+                s.diverged += 1;
+            } else {
+                s.fell += 1;
+            }
             let t = r.fall_t.unwrap_or(f64::INFINITY);
             // The first of equal minima, as `Iterator::min_by` keeps.
             if s.earliest_fall.is_none_or(|(_, e)| t.total_cmp(&e).is_lt()) {
@@ -547,6 +671,7 @@ impl SummaryAcc {
                     interval: clopper_pearson(c.held, c.runs, confidence)?,
                     confidence,
                     fell: c.fell,
+                    diverged: c.diverged,
                     worst: c.worst,
                     earliest_fall: c.earliest_fall,
                 })

@@ -18,53 +18,141 @@ pub struct Axis {
     pub values: Vec<f64>,
 }
 
+/// The most values one axis may have (and the most points of a whole grid): the cap on a
+/// sweep's runs, [`crate::study::sweep::MAX_RUNS`].
+pub const MAX_AXIS_VALUES: u64 = 100_000_000;
+
+/// An axis as written, before its values are built: a range knows its count without them.
+#[derive(Debug, Clone, PartialEq)]
+enum AxisWords {
+    /// START:STOP:N.
+    Range(f64, f64, u64),
+    /// V1,V2,….
+    List(Vec<f64>),
+}
+
+impl AxisWords {
+    fn count(&self) -> u64 {
+        match self {
+            AxisWords::Range(_, _, n) => *n,
+            AxisWords::List(v) => v.len() as u64,
+        }
+    }
+}
+
+/// `KEY=START:STOP:N` or `KEY=V1,V2,…` split into the key and its words; N is checked to be a
+/// positive integer within [`MAX_AXIS_VALUES`], and nothing is built yet.
+fn axis_words(spec: &str) -> Result<(String, AxisWords)> {
+    let bad = |why: &str| Error::input(format!("--set {spec}"), why.to_string());
+    let (key, rest) = spec
+        .split_once('=')
+        .ok_or_else(|| bad("expected KEY=START:STOP:N or KEY=V1,V2,…"))?;
+    let key = key.trim().to_string();
+    if key.is_empty() {
+        return Err(bad("the key is empty"));
+    }
+    let num = |s: &str| -> Result<f64> {
+        let v: f64 = s
+            .trim()
+            .parse()
+            .map_err(|_| bad(&format!("`{s}` is not a number")))?;
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(bad(&format!("`{s}` is not finite")))
+        }
+    };
+    let words = if rest.contains(':') {
+        let parts: Vec<&str> = rest.split(':').collect();
+        let [a, b, n] = parts[..] else {
+            return Err(bad("a range is START:STOP:N"));
+        };
+        let (a, b) = (num(a)?, num(b)?);
+        let n = n
+            .trim()
+            .parse::<u64>()
+            .ok()
+            .filter(|&n| (1..=MAX_AXIS_VALUES).contains(&n))
+            .ok_or_else(|| {
+                bad(&format!(
+                    "N = `{}`: N must be a positive integer at most {MAX_AXIS_VALUES}",
+                    n.trim()
+                ))
+            })?;
+        AxisWords::Range(a, b, n)
+    } else {
+        AxisWords::List(rest.split(',').map(num).collect::<Result<Vec<_>>>()?)
+    };
+    Ok((key, words))
+}
+
 impl Axis {
     /// Parses `KEY=START:STOP:N` (N values from START to STOP, both included) or
     /// `KEY=V1,V2,…`.
     ///
     /// # Errors
-    /// [`Error::InvalidInput`] naming the malformed part.
+    /// [`Error::InvalidInput`] naming the malformed part; N must be a positive integer at most
+    /// [`MAX_AXIS_VALUES`], checked before any value is built.
     pub fn parse(spec: &str) -> Result<Self> {
-        let bad = |why: &str| Error::input(format!("--set {spec}"), why.to_string());
-        let (key, rest) = spec
-            .split_once('=')
-            .ok_or_else(|| bad("expected KEY=START:STOP:N or KEY=V1,V2,…"))?;
-        let key = key.trim().to_string();
-        if key.is_empty() {
-            return Err(bad("the key is empty"));
+        let (key, words) = axis_words(spec)?;
+        Ok(Axis::build(key, words))
+    }
+
+    fn build(key: String, words: AxisWords) -> Self {
+        let values = match words {
+            AxisWords::Range(a, _, 1) => vec![a],
+            AxisWords::Range(a, b, n) => (0..n)
+                .map(|i| a + (b - a) * i as f64 / (n - 1) as f64)
+                .collect(),
+            AxisWords::List(v) => v,
+        };
+        Axis { key, values }
+    }
+
+    /// Parses every `--set` of a grid. Each axis's count, the count of the whole grid (times
+    /// `samples` Monte-Carlo samples) and the runs (times `controllers`) are checked before
+    /// any list of values is built, and a key given twice is refused.
+    ///
+    /// # Errors
+    /// As [`Axis::parse`]; [`Error::InvalidInput`] (`--set`) for a key given twice or a grid
+    /// over [`MAX_AXIS_VALUES`] points or runs, with its count and the cap.
+    pub fn parse_all(specs: &[String], samples: usize, controllers: usize) -> Result<Vec<Axis>> {
+        let words: Vec<(String, AxisWords)> =
+            specs.iter().map(|s| axis_words(s)).collect::<Result<_>>()?;
+        for (i, (key, _)) in words.iter().enumerate() {
+            if words[..i].iter().any(|(k, _)| k == key) {
+                return Err(Error::input(
+                    format!("--set {key}"),
+                    format!(
+                        "the key `{key}` is given twice; a key is one axis (give its values \
+                         in one --set {key}=V1,V2,…)"
+                    ),
+                ));
+            }
         }
-        let num = |s: &str| -> Result<f64> {
-            let v: f64 = s
-                .trim()
-                .parse()
-                .map_err(|_| bad(&format!("`{s}` is not a number")))?;
-            if v.is_finite() {
-                Ok(v)
-            } else {
-                Err(bad(&format!("`{s}` is not finite")))
-            }
-        };
-        let values = if rest.contains(':') {
-            let parts: Vec<&str> = rest.split(':').collect();
-            let [a, b, n] = parts[..] else {
-                return Err(bad("a range is START:STOP:N"));
-            };
-            let (a, b) = (num(a)?, num(b)?);
-            let n: usize = n
-                .trim()
-                .parse()
-                .map_err(|_| bad("N must be a whole number"))?;
-            match n {
-                0 => return Err(bad("N must be at least 1")),
-                1 => vec![a],
-                _ => (0..n)
-                    .map(|i| a + (b - a) * i as f64 / (n - 1) as f64)
-                    .collect(),
-            }
-        } else {
-            rest.split(',').map(num).collect::<Result<Vec<_>>>()?
-        };
-        Ok(Axis { key, values })
+        let counts: Vec<u64> = words.iter().map(|(_, w)| w.count()).collect();
+        let runs = counts
+            .iter()
+            .chain([&(samples.max(1) as u64), &(controllers.max(1) as u64)])
+            .try_fold(1u128, |n, &c| n.checked_mul(u128::from(c)));
+        if runs.is_none_or(|r| r > u128::from(MAX_AXIS_VALUES)) {
+            let product: Vec<String> = counts.iter().map(u64::to_string).collect();
+            return Err(Error::input(
+                "--set",
+                format!(
+                    "the grid is {} values × {} sample(s) × {} controller(s) = {} runs, more \
+                     than the cap of {MAX_AXIS_VALUES} runs one sweep may make",
+                    product.join(" × "),
+                    samples.max(1),
+                    controllers.max(1),
+                    runs.map_or("more than 2^128".into(), |r| r.to_string()),
+                ),
+            ));
+        }
+        Ok(words
+            .into_iter()
+            .map(|(key, w)| Axis::build(key, w))
+            .collect())
     }
 }
 
@@ -246,10 +334,35 @@ impl Shard {
         };
         let (index, count, source) = if let Some(id) = num("SLURM_ARRAY_TASK_ID")? {
             let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
-            let step = num("SLURM_ARRAY_TASK_STEP")?.unwrap_or(1).max(1);
-            let n = match (num("SLURM_ARRAY_TASK_COUNT")?, num("SLURM_ARRAY_TASK_MAX")?) {
+            let step = num("SLURM_ARRAY_TASK_STEP")?.unwrap_or(1);
+            if step == 0 {
+                return Err(bad(
+                    "SLURM_ARRAY_TASK_STEP = 0: an array's step is at least 1".into(),
+                ));
+            }
+            let max = num("SLURM_ARRAY_TASK_MAX")?;
+            if let Some(max) = max.filter(|&max| max < min) {
+                return Err(bad(format!(
+                    "SLURM_ARRAY_TASK_MAX = {max} is below SLURM_ARRAY_TASK_MIN = {min}"
+                )));
+            }
+            if let Some(max) = max.filter(|&max| id > max) {
+                return Err(bad(format!(
+                    "SLURM_ARRAY_TASK_ID = {id} is above SLURM_ARRAY_TASK_MAX = {max}"
+                )));
+            }
+            let n = match (num("SLURM_ARRAY_TASK_COUNT")?, max) {
+                (Some(n), Some(max)) if n != (max - min) / step + 1 => {
+                    return Err(bad(format!(
+                        "SLURM_ARRAY_TASK_COUNT = {n} disagrees with SLURM_ARRAY_TASK_MIN = \
+                         {min}, SLURM_ARRAY_TASK_MAX = {max}, SLURM_ARRAY_TASK_STEP = {step} \
+                         ({} tasks); --shard auto needs an array MIN-MAX:STEP (not a list \
+                         of indices)",
+                        (max - min) / step + 1
+                    )));
+                }
                 (Some(n), _) => n,
-                (None, Some(max)) if max >= min => (max - min) / step + 1,
+                (None, Some(max)) => (max - min) / step + 1,
                 _ => {
                     return Err(bad(
                         "SLURM_ARRAY_TASK_ID is set but neither SLURM_ARRAY_TASK_COUNT nor \
@@ -329,6 +442,85 @@ pub struct SweepSpec {
     pub perturb_keys: Vec<String>,
     /// Laws of your own, run beside the built-in ones at every point (from Rust code).
     pub custom: Vec<CustomLaw>,
+}
+
+/// Keys whose values must be whole numbers of dt or integers: a Monte-Carlo factor would move
+/// them off that grid, so they cannot be perturbed (sweep them with `--set`).
+pub const UNPERTURBABLE_KEYS: [&str; 5] = [
+    "sampling.period",
+    "sampling.delay",
+    "simulation.t_end",
+    "simulation.max_steps",
+    "sensor.seed",
+];
+
+/// The first entry of `items` that comes twice, if any.
+fn first_duplicate<T: PartialEq>(items: &[T]) -> Option<&T> {
+    items
+        .iter()
+        .enumerate()
+        .find(|(i, x)| items[..*i].contains(x))
+        .map(|(_, x)| x)
+}
+
+impl SweepSpec {
+    /// Checks what would be counted twice or ignored: a controller listed twice (every point
+    /// would run it twice and the intervals count twice the runs), an axis key given twice
+    /// (the later values would silently win), a perturbed key given twice or one that cannot
+    /// be perturbed ([`UNPERTURBABLE_KEYS`]), and perturbed keys without Monte-Carlo sampling.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] naming the flag and the duplicate.
+    pub fn check(&self) -> Result<()> {
+        if let Some(k) = self.controllers.as_deref().and_then(first_duplicate) {
+            return Err(Error::input(
+                "--controllers",
+                format!(
+                    "`{}` is listed twice: every point would run it twice and count twice \
+                     the runs",
+                    k.name()
+                ),
+            ));
+        }
+        let custom: Vec<&str> = self.custom.iter().map(|c| c.name).collect();
+        if let Some(n) = first_duplicate(&custom) {
+            return Err(Error::input("custom law", format!("`{n}` is given twice")));
+        }
+        let keys: Vec<&str> = self.axes.iter().map(|a| a.key.as_str()).collect();
+        if let Some(k) = first_duplicate(&keys) {
+            return Err(Error::input(
+                format!("--set {k}"),
+                format!("the key `{k}` is given twice; a key is one axis"),
+            ));
+        }
+        if let Some(k) = first_duplicate(&self.perturb_keys) {
+            return Err(Error::input(
+                format!("--perturb {k}"),
+                format!("the key `{k}` is given twice"),
+            ));
+        }
+        if let Some(k) = self
+            .perturb_keys
+            .iter()
+            .find(|k| UNPERTURBABLE_KEYS.contains(&k.as_str()))
+        {
+            return Err(Error::input(
+                format!("--perturb {k}"),
+                format!(
+                    "`{k}` cannot be perturbed: its values must be whole numbers (of dt, or \
+                     integers), and a factor would move them off that grid; sweep it with \
+                     --set {k}=V1,V2,… instead"
+                ),
+            ));
+        }
+        if !self.perturb_keys.is_empty() && self.monte_carlo.is_none() {
+            return Err(Error::input(
+                "--perturb",
+                "key paths are perturbed by Monte-Carlo samples: add --monte-carlo N",
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// A user's controller in a sweep: its name (for the rows) and how to make a fresh one for

@@ -6,6 +6,7 @@ use std::path::Path;
 use crate::error::Result;
 use crate::io::csv::write_records;
 use crate::plant::params::PARAM_NAMES;
+use crate::sim::outcome::Outcome;
 use crate::study::sweep::runner::{RowFacts, SweepRow, SweepSummary};
 use crate::study::sweep::spec::SweepSpec;
 
@@ -72,7 +73,12 @@ pub fn csv_record(spec: &SweepSpec, row: &SweepRow) -> Vec<String> {
     r.push(row.controller.name().into());
     r.push(s.outcome.to_string());
     r.push(row.holds().to_string());
-    r.push(s.t_last.to_string());
+    // A diverged run ends at its divergence, one step after its last finite sample.
+    let t_end = match s.outcome {
+        Outcome::NonFinite { t, .. } => t,
+        _ => s.t_last,
+    };
+    r.push(t_end.to_string());
     r.push(
         RowFacts::of(row)
             .fall_t
@@ -101,7 +107,7 @@ pub fn write_csv(path: &Path, spec: &SweepSpec, rows: &[SweepRow]) -> Result<()>
 }
 
 /// The header of `sweep_summary.csv`.
-pub const SUMMARY_COLUMNS: [&str; 13] = [
+pub const SUMMARY_COLUMNS: [&str; 14] = [
     "controller",
     "runs",
     "held",
@@ -110,6 +116,7 @@ pub const SUMMARY_COLUMNS: [&str; 13] = [
     "ci_high",
     "confidence",
     "fell",
+    "diverged",
     "worst_point",
     "worst_sample",
     "worst_itae_sum",
@@ -139,6 +146,7 @@ pub fn write_summary_csv(
             s.interval.1.to_string(),
             s.confidence.to_string(),
             s.fell.to_string(),
+            s.diverged.to_string(),
             opt(s.worst.map(|(p, _)| p.to_string())),
             opt(s
                 .worst

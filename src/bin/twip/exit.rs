@@ -1,0 +1,36 @@
+//! The exit statuses, in the sysexits tradition (README, "Exit status").
+
+use twip::Error;
+
+/// Every run completed or fell; everything was written.
+pub const OK: u8 = 0;
+/// A bad command line (clap's own status).
+#[allow(dead_code)] // clap exits with it itself; listed here to document it
+pub const USAGE: u8 = 2;
+/// Everything was written, but at least one run diverged (a non-finite state).
+pub const DIVERGED: u8 = 3;
+/// A limit search found holding not monotone in the key (`--allow-non-monotone` accepts it).
+pub const NON_MONOTONE: u8 = 4;
+/// EX_DATAERR: a scenario file or a flag's value that cannot be right.
+pub const DATA: u8 = 65;
+/// EX_NOINPUT: an input file that is missing or unreadable.
+pub const NO_INPUT: u8 = 66;
+/// EX_SOFTWARE: a failure inside twip (a figure that cannot be drawn, JSON output).
+pub const SOFTWARE: u8 = 70;
+/// EX_CANTCREAT: an output file or folder that cannot be created.
+pub const CANT_CREATE: u8 = 73;
+/// EX_IOERR: a failure while writing (a full disk, a broken rename).
+pub const IO: u8 = 74;
+/// Interrupted by SIGINT or SIGTERM (128 + SIGINT); temporary outputs removed.
+pub const INTERRUPTED: u8 = 130;
+
+/// The exit status of an error.
+pub fn status(e: &Error) -> u8 {
+    match e {
+        Error::Read { .. } | Error::MissingInput { .. } => NO_INPUT,
+        Error::Create { .. } => CANT_CREATE,
+        Error::Io { .. } | Error::Csv { .. } => IO,
+        Error::Figure { .. } | Error::Json(_) => SOFTWARE,
+        _ => DATA,
+    }
+}
