@@ -38,7 +38,7 @@ cleanup() {
   done
   if [ "$rc" -ne 0 ]; then
     say "logs kept in $tmp"
-    for f in "$tmp"/log/*.log "$tmp"/work/logs/*; do
+    for f in "$tmp"/log/* "$tmp"/work/logs/*; do
       [ -f "$f" ] && { echo "== $f"; tail -n 20 "$f"; }
     done
   else
@@ -55,7 +55,7 @@ chmod 400 "$tmp/munge/munge.key"
 chmod 700 "$tmp/munge"
 munged --force --foreground --key-file="$tmp/munge/munge.key" \
   --socket="$tmp/munge/munge.socket" --pid-file="$tmp/munge/munged.pid" \
-  --seed-file="$tmp/munge/munged.seed" --log-file="$tmp/log/munged.log" &
+  --seed-file="$tmp/munge/munged.seed" --log-file="$tmp/log/munged.log" >>"$tmp/log/munged.out" 2>&1 &
 pids+=($!)
 
 host=$(hostname -s)
@@ -97,9 +97,9 @@ EOF
 
 for _ in $(seq 50); do [ -S "$tmp/munge/munge.socket" ] && break; sleep 0.1; done
 [ -S "$tmp/munge/munge.socket" ] || fail "munged did not start"
-slurmctld -D -i -f "$SLURM_CONF" &
+slurmctld -D -i -f "$SLURM_CONF" >>"$tmp/log/slurmctld.out" 2>&1 &
 pids+=($!)
-slurmd -D -f "$SLURM_CONF" &
+slurmd -D -f "$SLURM_CONF" >>"$tmp/log/slurmd.out" 2>&1 &
 pids+=($!)
 for _ in $(seq 100); do
   state=$(sinfo -h -N -o %t 2>/dev/null | head -n1 || true)
