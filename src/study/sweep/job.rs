@@ -16,10 +16,9 @@ use crate::io::csv::RecordWriter;
 use crate::study::scenario::Scenario;
 use crate::study::sweep::confidence::{check_confidence, chernoff_samples};
 use crate::study::sweep::limit::{Limit, find_limit_by};
-use crate::study::sweep::runner::{
-    Criterion, SummaryAcc, SweepSummary, point_count, run_sweep_each,
-};
+use crate::study::sweep::runner::{Criterion, point_count, run_sweep_each};
 use crate::study::sweep::spec::{Spread, SweepSpec};
+use crate::study::sweep::summary::{SummaryAcc, SweepSummary};
 use crate::study::sweep::table::{csv_header, csv_record, write_summary_csv};
 
 /// What `twip sweep` is asked to do.

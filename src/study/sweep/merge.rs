@@ -25,8 +25,10 @@ use crate::study::sweep::job::{
     MANIFEST_FORMAT, Manifest, PointSet, SpecRecord, SweepReport, sha256_file, sha256_hex,
     shard_files,
 };
-use crate::study::sweep::runner::{RowFacts, SummaryAcc, run_points};
+use crate::study::sweep::rows::{Columns, expected_prefix, row_fault};
+use crate::study::sweep::runner::run_points;
 use crate::study::sweep::spec::{Axis, MonteCarlo, Shard, Spread, SweepSpec};
+use crate::study::sweep::summary::{RowFacts, SummaryAcc};
 use crate::study::sweep::table::{csv_header, csv_record, write_summary_csv};
 
 /// Points drawn at random from a merged sweep and rerun: how many, and the seed of the draw
@@ -149,145 +151,6 @@ pub fn spec_of(record: &SpecRecord, path: &Path) -> Result<SweepSpec> {
         perturb_keys: record.perturb_keys.clone(),
         custom: Vec::new(),
     })
-}
-
-/// The columns of a row that the summary and the checks read.
-struct Columns {
-    /// Cells before `controller`: point, grid values, sample and factors.
-    prefix: usize,
-    controller: usize,
-    outcome: usize,
-    holds: usize,
-    t_end: usize,
-    fall_t: usize,
-    settling: usize,
-    itae: [usize; 3],
-}
-
-impl Columns {
-    fn of(header: &[String]) -> Self {
-        let at = |name: &str| header.iter().position(|h| h == name).unwrap_or(0);
-        Columns {
-            prefix: at("controller"),
-            controller: at("controller"),
-            outcome: at("outcome"),
-            holds: at("holds"),
-            t_end: at("t_end"),
-            fall_t: at("fall_t"),
-            settling: at("settling_time"),
-            itae: [at("itae_x1"), at("itae_x3"), at("itae_x5")],
-        }
-    }
-}
-
-/// The cells a row of `point` must begin with: the point, its grid values, its sample and
-/// the factors that sample draws (so rows made with another seed do not pass).
-fn expected_prefix(spec: &SweepSpec, point: usize) -> Result<Vec<String>> {
-    let samples = spec.monte_carlo.map_or(1, |m| m.samples);
-    let mut cells = vec![point.to_string()];
-    let mut g = point / samples;
-    let mut values = vec![String::new(); spec.axes.len()];
-    for (i, a) in spec.axes.iter().enumerate().rev() {
-        values[i] = a.values[g % a.values.len()].to_string();
-        g /= a.values.len();
-    }
-    cells.extend(values);
-    if let Some(mc) = &spec.monte_carlo {
-        let sample = point % samples;
-        cells.push(sample.to_string());
-        let f = mc.factors(sample)?;
-        cells.extend(
-            f.iter()
-                .zip(mc.parameters.as_array())
-                .filter(|(_, on)| *on)
-                .map(|(v, _)| v.to_string()),
-        );
-        cells.extend(
-            mc.key_factors(sample, spec.perturb_keys.len())?
-                .iter()
-                .map(f64::to_string),
-        );
-    }
-    Ok(cells)
-}
-
-/// Why a row of `point` for `controller` cannot be one the sweep made, if it cannot.
-fn row_fault(
-    rec: &csv::StringRecord,
-    cols: &Columns,
-    prefix: &[String],
-    point: usize,
-    controller: &str,
-) -> Option<String> {
-    let cell = |c: usize| rec.get(c).unwrap_or("");
-    if cell(0) != point.to_string() {
-        return Some(format!(
-            "is of point `{}` where its shard's next row is of point {point}",
-            cell(0)
-        ));
-    }
-    if cell(cols.controller) != controller {
-        return Some(format!(
-            "names controller `{}` where the sweep's next is `{controller}` (its controllers \
-             are those of the manifest, each once a point, in order)",
-            cell(cols.controller)
-        ));
-    }
-    if let Some(i) = (1..cols.prefix).find(|&i| rec.get(i) != prefix.get(i).map(String::as_str)) {
-        return Some(format!(
-            "has `{}` in column {} where point {point} of this sweep has `{}` (its grid value, \
-             sample or factor under the manifest's seed)",
-            cell(i),
-            i + 1,
-            prefix.get(i).map_or("", String::as_str)
-        ));
-    }
-    let outcome = cell(cols.outcome);
-    let completed = outcome == "completed";
-    let ended = outcome.starts_with("fell at t = ") || outcome.starts_with("diverged (");
-    if !completed && !ended {
-        return Some(format!("has the outcome `{outcome}`, which no run has"));
-    }
-    let holds = match cell(cols.holds) {
-        "true" => true,
-        "false" => false,
-        other => return Some(format!("has holds = `{other}`, not true or false")),
-    };
-    let number = |c: usize| cell(c).parse::<f64>().ok();
-    if number(cols.t_end).is_none() {
-        return Some(format!("has t_end = `{}`, not a number", cell(cols.t_end)));
-    }
-    let fall = cell(cols.fall_t);
-    if completed && !fall.is_empty() {
-        return Some(format!("is `completed` but has a fall time ({fall})"));
-    }
-    if ended {
-        let Some(t) = fall.parse::<f64>().ok() else {
-            return Some(format!("is `{outcome}` without a fall time"));
-        };
-        if fall != cell(cols.t_end) || !outcome.contains(&format!("at t = {t:.3} s")) {
-            return Some(format!(
-                "has fall_t = {fall}, but t_end = {} and its outcome says `{outcome}`",
-                cell(cols.t_end)
-            ));
-        }
-    }
-    let settled = !cell(cols.settling).is_empty();
-    if holds != (completed && settled) {
-        return Some(format!(
-            "has holds = {holds} with outcome `{outcome}` and settling_time `{}` (a run \
-             holds when it completes with every output settled)",
-            cell(cols.settling)
-        ));
-    }
-    if let Some(&c) = cols.itae.iter().find(|&&c| number(c).is_none()) {
-        return Some(format!(
-            "has `{}` in column {}, not a number",
-            cell(c),
-            c + 1
-        ));
-    }
-    None
 }
 
 /// Merges the shards found in `dirs` (each a `<out>/<scenario>/` folder of `twip sweep

@@ -11,7 +11,9 @@
 //!
 //! - [`spec`]: what to sweep, parsed from the command line's words;
 //! - keys overridden by path: [`with_overrides`] (from the scenario layer);
-//! - [`runner`]: the parallel runs and the per-controller summary;
+//! - [`runner`]: the parallel runs;
+//! - [`summary`]: the per-controller summary;
+//! - [`rows`]: what a shard's row must be for a merge to take it;
 //! - [`limit`]: the bisection for the edge of holding;
 //! - [`table`]: the CSV files;
 //! - [`confidence`]: Clopper–Pearson intervals and the Chernoff–Hoeffding sample count;
@@ -22,8 +24,10 @@ pub mod confidence;
 pub mod job;
 pub mod limit;
 pub mod merge;
+pub mod rows;
 pub mod runner;
 pub mod spec;
+pub mod summary;
 pub mod table;
 
 pub use crate::study::scenario::overrides::with_overrides;
@@ -35,10 +39,11 @@ pub use limit::{
 };
 pub use merge::{Verify, merge, merge_verified, spec_of};
 pub use runner::{
-    Criterion, DEFAULT_CONFIDENCE, MAX_RUNS, RowFacts, SummaryAcc, SweepRow, SweepSummary,
-    checked_point_count, holds, point_count, run_points, run_sweep, run_sweep_each, summarize,
+    Criterion, MAX_RUNS, SweepRow, checked_point_count, holds, point_count, run_points, run_sweep,
+    run_sweep_each,
 };
 pub use spec::{
     Axis, CustomLaw, MAX_AXIS_VALUES, MonteCarlo, Shard, Spread, SweepSpec, UNPERTURBABLE_KEYS,
 };
+pub use summary::{DEFAULT_CONFIDENCE, RowFacts, SummaryAcc, SweepSummary, summarize};
 pub use table::{SUMMARY_COLUMNS, csv_header, csv_record, write_csv, write_summary_csv};

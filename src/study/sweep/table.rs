@@ -7,8 +7,9 @@ use crate::error::Result;
 use crate::io::csv::write_records;
 use crate::plant::params::PARAM_NAMES;
 use crate::sim::outcome::Outcome;
-use crate::study::sweep::runner::{RowFacts, SweepRow, SweepSummary};
+use crate::study::sweep::runner::SweepRow;
 use crate::study::sweep::spec::SweepSpec;
+use crate::study::sweep::summary::{RowFacts, SweepSummary};
 
 /// The header of the sweep CSV for a spec.
 #[must_use]
