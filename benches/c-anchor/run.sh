@@ -29,10 +29,13 @@ if [ -n "$other" ]; then
         gcc -O3 -march=native -mprefer-vector-width=512 "$other/batch.c" -lm -o "$work/batch"
     fi
 fi
-# The median of 9 runs of the number before `unit` in the program's last line.
+# The median of 9 runs of the number next to `unit` in the program's last line (loop.c
+# prints `123.4 ns/iter`, other anchors may print `ns/iter 123.4`).
 median() {
     local unit=$1; shift
-    for _ in 1 2 3 4 5 6 7 8 9; do "$@" | tail -1 | sed -E "s|.* ([0-9.]+) $unit.*|\1|"; done | sort -g | sed -n 5p
+    for _ in 1 2 3 4 5 6 7 8 9; do
+        "$@" | tail -1 | sed -E -e "s|.*$unit ([0-9]+\.?[0-9]*).*|\1|" -e "s|.*[^0-9.]([0-9]+\.?[0-9]*) $unit.*|\1|"
+    done | sort -g | sed -n 5p
 }
 c_plain=$(median ns/iter "$work/loop" seg 2000000)
 c_native=$(median ns/iter "$work/loop_native" seg 2000000)

@@ -26,8 +26,8 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     /// Mark the last point as a fall.
     pub fell: bool,
-    /// Draw dashed (to tell overlapping lines apart).
-    pub dashed: bool,
+    /// Dashes (drawn, gap) in pixels; `None` for a solid line. The legend draws the same.
+    pub dash: Option<(u32, u32)>,
 }
 
 /// One panel: a quantity with its unit, and its lines.
@@ -39,7 +39,8 @@ pub struct Panel {
     pub series: Vec<Series>,
 }
 
-/// A figure: stacked panels sharing a time axis.
+/// A figure: stacked panels sharing a time axis, one legend for all of them above the
+/// panels, and optionally a zoomed copy of each panel beside it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Figure {
     /// The title.
@@ -48,6 +49,17 @@ pub struct Figure {
     pub t_range: (f64, f64),
     /// The panels, top to bottom.
     pub panels: Vec<Panel>,
+    /// A window \[s\] drawn beside each panel, where the action is (the first seconds).
+    pub zoom: Option<(f64, f64)>,
+}
+
+impl Figure {
+    /// The figure with a zoomed window beside each panel.
+    #[must_use]
+    pub fn zoomed(mut self, window: (f64, f64)) -> Self {
+        self.zoom = Some(window);
+        self
+    }
 }
 
 /// Where a figure's panels lie in the picture (pixels), for checks.
@@ -55,24 +67,34 @@ pub struct Figure {
 pub struct Layout {
     /// The picture's size.
     pub size: (u32, u32),
-    /// Each panel's plotting area (x0, y0, x1, y1).
+    /// Each panel's plotting area (x0, y0, x1, y1), the zoomed copy after its panel.
     pub areas: Vec<(i32, i32, i32, i32)>,
-    /// The colours of the series drawn, per panel.
+    /// The colours of the series drawn, per area.
     pub colors: Vec<Vec<RGBColor>>,
+    /// The legend's box (x0, y0, x1, y1), outside every plotting area.
+    pub legend: (i32, i32, i32, i32),
 }
 
-/// Colour of a controller's line.
+/// Colour and dashes of a controller's line: the Okabe–Ito palette, which stays distinct for
+/// colour-blind readers and in greyscale print, and a dash pattern of its own for each law
+/// (solid for the paper's ISMC), so that overlapping curves can be told apart.
+#[must_use]
+pub fn controller_style(name: &str) -> (RGBColor, Option<(u32, u32)>) {
+    match name {
+        "ismc" => (RGBColor(0x00, 0x72, 0xb2), None),
+        "state_feedback" => (RGBColor(0xd5, 0x5e, 0x00), Some((10, 5))),
+        "lqr" => (RGBColor(0x00, 0x9e, 0x73), Some((3, 3))),
+        "smc" => (RGBColor(0xcc, 0x79, 0xa7), Some((16, 4))),
+        "super_twisting" => (RGBColor(0x56, 0xb4, 0xe9), Some((2, 5))),
+        "ismc_antiwindup" => (RGBColor(0xe6, 0x9f, 0x00), Some((6, 3))),
+        _ => (RGBColor(0x88, 0x44, 0xaa), Some((12, 3))),
+    }
+}
+
+/// Colour of a controller's line ([`controller_style`]).
 #[must_use]
 pub fn controller_color(name: &str) -> RGBColor {
-    match name {
-        "ismc" => RGBColor(0x1f, 0x77, 0xb4),
-        "state_feedback" => RGBColor(0xd6, 0x27, 0x28),
-        "lqr" => RGBColor(0x2c, 0xa0, 0x2c),
-        "smc" => RGBColor(0xff, 0x7f, 0x0e),
-        "super_twisting" => RGBColor(0x8c, 0x56, 0x4b),
-        "ismc_antiwindup" => RGBColor(0x17, 0xbe, 0xcf),
-        _ => RGBColor(0x94, 0x67, 0xbd),
-    }
+    controller_style(name).0
 }
 
 /// Legend name of a controller (the paper's "LQR" for the state-feedback baseline).
@@ -140,121 +162,229 @@ fn plot_err(title: &str) -> impl Fn(String) -> Error + '_ {
     }
 }
 
-/// Draws a figure to SVG text, and reports where its panels are.
+/// A box in pixels: (x0, y0, x1, y1).
+pub type Rect = (i32, i32, i32, i32);
+
+/// One legend entry: the label, the colour and the dashes of its line.
+type LegendEntry = (String, RGBColor, Option<(u32, u32)>);
+
+/// The legend's entries: each (label, colour, dash) once, in the order of the panels.
+fn legend_entries(fig: &Figure) -> Vec<LegendEntry> {
+    let mut out: Vec<LegendEntry> = Vec::new();
+    for s in fig.panels.iter().flat_map(|p| &p.series) {
+        if !out
+            .iter()
+            .any(|(l, c, d)| *l == s.label && *c == s.color && *d == s.dash)
+        {
+            out.push((s.label.clone(), s.color, s.dash));
+        }
+    }
+    out
+}
+
+/// The width of a legend entry [px]: its swatch and its text at 16 px (an estimate without
+/// fonts, 8.6 px a character, generous for DejaVu Sans and Helvetica).
+fn entry_width(label: &str) -> i32 {
+    44 + (label.chars().count() as f64 * 8.6) as i32 + 24
+}
+
+/// The legend's rows: entries packed left to right within `width`.
+fn legend_rows(entries: &[LegendEntry], width: i32) -> Vec<Vec<usize>> {
+    let mut rows: Vec<Vec<usize>> = Vec::new();
+    let mut used = width;
+    for (i, (label, _, _)) in entries.iter().enumerate() {
+        let w = entry_width(label);
+        if used + w > width && rows.last().is_none_or(|r| !r.is_empty()) {
+            rows.push(Vec::new());
+            used = 0;
+        }
+        if let Some(r) = rows.last_mut() {
+            r.push(i);
+        }
+        used += w;
+    }
+    rows
+}
+
+/// A line of `points` drawn solid or with `dash` (drawn, gap) px, as the series are.
+fn dashed_segments(a: (i32, i32), b: (i32, i32), dash: Option<(u32, u32)>) -> Vec<[(i32, i32); 2]> {
+    let Some((on, off)) = dash else {
+        return vec![[a, b]];
+    };
+    let mut out = Vec::new();
+    let mut x = a.0;
+    while x < b.0 {
+        out.push([(x, a.1), ((x + on as i32).min(b.0), a.1)]);
+        x += (on + off) as i32;
+    }
+    out
+}
+
+/// Draws one panel over `t_range` into `area`: its plotting area and the colours drawn.
+fn draw_panel<DB: DrawingBackend>(
+    fig: &Figure,
+    panel: &Panel,
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    (t0, t1): (f64, f64),
+    last: bool,
+    width: u32,
+) -> Result<(Rect, Vec<RGBColor>)> {
+    let err = plot_err(&fig.title);
+    let series: Vec<(&Series, Vec<(f64, f64)>)> = panel
+        .series
+        .iter()
+        .map(|s| (s, min_max_decimate(&s.points, t0, t1, width as usize)))
+        .collect();
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (_, pts) in &series {
+        for &(_, v) in pts {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    if !lo.is_finite() {
+        (lo, hi) = (-1.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.08).max(1e-9 * hi.abs().max(1.0)).max(1e-12);
+    let (lo, hi) = (lo - pad, hi + pad);
+    let mut chart = ChartBuilder::on(area)
+        .margin_left(10)
+        .margin_right(20)
+        .margin_top(6)
+        .x_label_area_size(if last { 40 } else { 18 })
+        .y_label_area_size(80)
+        .build_cartesian_2d(t0..t1, lo..hi)
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc(if last { "t [s]" } else { "" })
+        .y_desc(panel.ylabel.as_str())
+        .label_style(("sans-serif", 16))
+        .axis_desc_style(("sans-serif", 17))
+        .max_light_lines(1)
+        .light_line_style(RGBColor(0xf0, 0xf0, 0xf0))
+        .bold_line_style(RGBColor(0xd8, 0xd8, 0xd8))
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    let mut colors = Vec::new();
+    for (s, pts) in &series {
+        let color = s.color;
+        colors.push(color);
+        match s.dash {
+            Some((on, off)) => chart.draw_series(DashedLineSeries::new(
+                pts.iter().copied(),
+                on,
+                off,
+                color.stroke_width(2),
+            )),
+            None => chart.draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2))),
+        }
+        .map_err(|e| err(e.to_string()))?;
+        // A fall inside this window is marked where it happened.
+        if s.fell
+            && let (Some(&(t, v)), Some(&(tl, _))) = (pts.last(), s.points.last())
+            && t == tl
+        {
+            chart
+                .draw_series(std::iter::once(Cross::new(
+                    (t, v),
+                    6,
+                    color.stroke_width(2),
+                )))
+                .map_err(|e| err(e.to_string()))?;
+        }
+    }
+    let (xr, yr) = chart.plotting_area().get_pixel_range();
+    Ok(((xr.start, yr.start, xr.end, yr.end), colors))
+}
+
+/// Draws a figure to SVG text, and reports where its panels and its legend are.
+///
+/// The legend sits in a band of its own between the title and the panels, one entry per
+/// line style, each drawn with its line's colour and dashes. With [`Figure::zoom`], each
+/// panel's zoomed window is drawn to its right (38 % of the width).
 ///
 /// # Errors
 /// [`Error::InvalidInput`] for a figure without panels or an empty time window.
 pub fn render_svg(fig: &Figure, width: u32, panel_height: u32) -> Result<(String, Layout)> {
     let window = fig.t_range.1 - fig.t_range.0;
-    if fig.panels.is_empty() || window.is_nan() || window <= 0.0 {
+    let zoom_ok = fig
+        .zoom
+        .is_none_or(|(a, b)| a < b && a.is_finite() && b.is_finite());
+    if fig.panels.is_empty() || window.is_nan() || window <= 0.0 || !zoom_ok {
         return Err(Error::input("figure", "needs panels and a time window"));
     }
-    let height = 40 + panel_height * fig.panels.len() as u32 + 30;
+    let err = plot_err(&fig.title);
+    let entries = legend_entries(fig);
+    let rows = legend_rows(&entries, width as i32 - 40);
+    let legend_height = 12 + 26 * rows.len() as u32;
+    let title_height = 40;
+    let height = title_height + legend_height + panel_height * fig.panels.len() as u32 + 30;
     let mut svg = String::new();
     let mut layout = Layout {
         size: (width, height),
         areas: Vec::new(),
         colors: Vec::new(),
+        legend: (0, 0, 0, 0),
     };
     {
         let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
-        root.fill(&WHITE)
-            .map_err(|e| plot_err(&fig.title)(e.to_string()))?;
+        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
         let root = root
             .titled(&fig.title, ("sans-serif", 24))
-            .map_err(|e| plot_err(&fig.title)(e.to_string()))?;
-        let (body, _) = root.split_vertically(root.dim_in_pixel().1 - 10);
-        let rows = body.split_evenly((fig.panels.len(), 1));
-        let (t0, t1) = fig.t_range;
-        for (k, (panel, area)) in fig.panels.iter().zip(rows.iter()).enumerate() {
-            let last = k + 1 == fig.panels.len();
-            let series: Vec<(Series, Vec<(f64, f64)>)> = panel
-                .series
-                .iter()
-                .map(|s| {
-                    (
-                        s.clone(),
-                        min_max_decimate(&s.points, t0, t1, width as usize),
-                    )
-                })
-                .collect();
-            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-            for (_, pts) in &series {
-                for &(_, v) in pts {
-                    lo = lo.min(v);
-                    hi = hi.max(v);
+            .map_err(|e| err(e.to_string()))?;
+        // The legend: a box of its own between the title and the panels.
+        let (ox, oy) = root.get_base_pixel();
+        let (x0, x1) = (10 - ox, width as i32 - 10 - ox);
+        let (top, bottom) = (2, legend_height as i32 - 4);
+        layout.legend = (x0 + ox, top + oy, x1 + ox, bottom + oy);
+        root.draw(&Rectangle::new(
+            [(x0, top), (x1, bottom)],
+            RGBColor(0xcc, 0xcc, 0xcc).stroke_width(1),
+        ))
+        .map_err(|e| err(e.to_string()))?;
+        for (r, row) in rows.iter().enumerate() {
+            let y = top + 6 + 13 + 26 * r as i32;
+            let mut x = x0 + 12;
+            for &i in row {
+                let (label, color, dash) = &entries[i];
+                for seg in dashed_segments((x, y), (x + 36, y), *dash) {
+                    root.draw(&PathElement::new(seg.to_vec(), color.stroke_width(2)))
+                        .map_err(|e| err(e.to_string()))?;
                 }
+                root.draw(&Text::new(
+                    label.clone(),
+                    (x + 44, y - 8),
+                    ("sans-serif", 16).into_font(),
+                ))
+                .map_err(|e| err(e.to_string()))?;
+                x += entry_width(label);
             }
-            if !lo.is_finite() {
-                (lo, hi) = (-1.0, 1.0);
-            }
-            let pad = ((hi - lo) * 0.08).max(1e-9 * hi.abs().max(1.0)).max(1e-12);
-            let (lo, hi) = (lo - pad, hi + pad);
-            let mut chart = ChartBuilder::on(area)
-                .margin_left(10)
-                .margin_right(20)
-                .margin_top(6)
-                .x_label_area_size(if last { 40 } else { 18 })
-                .y_label_area_size(80)
-                .build_cartesian_2d(t0..t1, lo..hi)
-                .map_err(|e| plot_err(&fig.title)(e.to_string()))?;
-            chart
-                .configure_mesh()
-                .x_desc(if last { "t [s]" } else { "" })
-                .y_desc(panel.ylabel.as_str())
-                .label_style(("sans-serif", 16))
-                .axis_desc_style(("sans-serif", 17))
-                .max_light_lines(1)
-                .light_line_style(RGBColor(0xf0, 0xf0, 0xf0))
-                .bold_line_style(RGBColor(0xd8, 0xd8, 0xd8))
-                .draw()
-                .map_err(|e| plot_err(&fig.title)(e.to_string()))?;
-            let mut colors = Vec::new();
-            for (s, pts) in &series {
-                let color = s.color;
-                colors.push(color);
-                let drawn = if s.dashed {
-                    chart.draw_series(DashedLineSeries::new(
-                        pts.iter().copied(),
-                        7,
-                        5,
-                        color.stroke_width(2),
-                    ))
-                } else {
-                    chart.draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
-                };
-                drawn
-                    .map_err(|e| plot_err(&fig.title)(e.to_string()))?
-                    .label(s.label.as_str())
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-                    });
-                if s.fell
-                    && let Some(&(t, v)) = pts.last()
-                {
-                    chart
-                        .draw_series(std::iter::once(Cross::new(
-                            (t, v),
-                            6,
-                            color.stroke_width(2),
-                        )))
-                        .map_err(|e| plot_err(&fig.title)(e.to_string()))?;
-                }
-            }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(RGBColor(0xcc, 0xcc, 0xcc))
-                .label_font(("sans-serif", 16))
-                .draw()
-                .map_err(|e| plot_err(&fig.title)(e.to_string()))?;
-            let (xr, yr) = chart.plotting_area().get_pixel_range();
-            layout.areas.push((xr.start, yr.start, xr.end, yr.end));
-            layout.colors.push(colors);
         }
-        root.present()
-            .map_err(|e| plot_err(&fig.title)(e.to_string()))?;
+        let (_, body) = root.split_vertically(legend_height);
+        let (body, _) = body.split_vertically(body.dim_in_pixel().1 - 10);
+        let panel_rows = body.split_evenly((fig.panels.len(), 1));
+        for (k, (panel, area)) in fig.panels.iter().zip(panel_rows.iter()).enumerate() {
+            let last = k + 1 == fig.panels.len();
+            match fig.zoom {
+                None => {
+                    let (a, c) = draw_panel(fig, panel, area, fig.t_range, last, width)?;
+                    layout.areas.push(a);
+                    layout.colors.push(c);
+                }
+                Some(z) => {
+                    let split = (f64::from(width) * 0.62) as u32;
+                    let (left, right) = area.split_horizontally(split);
+                    let (a, c) = draw_panel(fig, panel, &left, fig.t_range, last, split)?;
+                    layout.areas.push(a);
+                    layout.colors.push(c);
+                    let (a, c) = draw_panel(fig, panel, &right, z, last, width - split)?;
+                    layout.areas.push(a);
+                    layout.colors.push(c);
+                }
+            }
+        }
+        root.present().map_err(|e| err(e.to_string()))?;
     }
     Ok((svg, layout))
 }
@@ -282,19 +412,19 @@ fn series_of(
         color,
         points: (0..t.len()).map(|i| (t[i], value(trace, i))).collect(),
         fell: trace.fell_at().is_some(),
-        dashed: false,
+        dash: None,
     })
 }
 
-/// The series of one controller: solid for the ISMC, dashed for the others, so overlapping
-/// responses stay visible.
+/// The series of one controller, in its colour and dashes ([`controller_style`]).
 fn controller_series(
     name: &str,
     tr: &Trace,
     value: impl Fn(&Trace, usize) -> f64,
 ) -> Result<Series> {
-    let mut s = series_of(tr, &legend(name, tr), controller_color(name), value)?;
-    s.dashed = name != "ismc";
+    let (color, dash) = controller_style(name);
+    let mut s = series_of(tr, &legend(name, tr), color, value)?;
+    s.dash = dash;
     Ok(s)
 }
 
@@ -354,6 +484,7 @@ pub fn panels_figure(
         title: title.to_string(),
         t_range,
         panels: out,
+        zoom: None,
     })
 }
 

@@ -13,6 +13,10 @@ use crate::io::figure::{
 use crate::io::read::{Trace, read_scenario};
 use crate::study::paper::PaperFigure;
 
+/// The window drawn beside a long horizon's panels \[s\]: the first seconds, where the
+/// regulation, the reaching phase and a fall happen.
+pub const ZOOM: (f64, f64) = (0.0, 5.0);
+
 /// A figure written, with its layout.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Drawn {
@@ -56,22 +60,43 @@ pub fn plot_dir(dir: &Path) -> Result<Vec<Drawn>> {
     };
     for (name, traces) in &scenarios {
         let d = dir.join(name);
-        let full = (0.0, t_end(traces).max(1e-9));
+        let end = t_end(traces).max(1e-9);
+        let full = (0.0, end);
+        // Where the horizon is long, the first seconds are drawn again beside it.
+        let zoom = |f: Figure| {
+            if end > 2.0 * ZOOM.1 {
+                f.zoomed(ZOOM)
+            } else {
+                f
+            }
+        };
         draw(
             d.join("outputs.svg"),
-            outputs_figure(&format!("{name}: outputs"), traces, full)?,
+            zoom(outputs_figure(&format!("{name}: outputs"), traces, full)?),
         )?;
         draw(
             d.join("torques.svg"),
-            torques_figure(&format!("{name}: wheel torques"), traces, full)?,
+            zoom(torques_figure(
+                &format!("{name}: wheel torques"),
+                traces,
+                full,
+            )?),
         )?;
         draw(
             d.join("sliding.svg"),
-            sliding_figure(&format!("{name}: sliding variables"), traces, full)?,
+            zoom(sliding_figure(
+                &format!("{name}: sliding variables"),
+                traces,
+                full,
+            )?),
         )?;
         draw(
             d.join("estimation.svg"),
-            estimation_figure(&format!("{name}: estimation errors"), traces, full)?,
+            zoom(estimation_figure(
+                &format!("{name}: estimation errors"),
+                traces,
+                full,
+            )?),
         )?;
     }
     for fig in PaperFigure::ALL {

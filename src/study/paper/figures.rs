@@ -123,6 +123,7 @@ impl PaperFigure {
             )?,
             PaperFigure::Fig9 => {
                 outputs_figure("Fig. 9: parameter variation", &shown, (0.0, t_end))?
+                    .zoomed((0.0, 5.0))
             }
         };
         Ok(Some(fig))
