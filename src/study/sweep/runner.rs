@@ -207,11 +207,7 @@ pub fn run_sweep_each(
     if samples == 0 || spec.axes.iter().any(|a| a.values.is_empty()) {
         return Err(Error::input("sweep", "has no points"));
     }
-    let mut controllers = spec
-        .controllers
-        .clone()
-        .unwrap_or_else(|| base.controllers.clone());
-    controllers.extend(spec.custom.iter().map(|c| ControllerKind::Custom(c.name)));
+    let controllers = controllers_of(base, spec);
     let points = checked_point_count(spec);
     let runs = points.and_then(|p| p.checked_mul(controllers.len() as u128));
     if runs.is_none_or(|r| r > MAX_RUNS) {
@@ -224,11 +220,7 @@ pub fn run_sweep_each(
         .map_err(|_| Error::input("sweep", "has more points than this machine can index"))?;
     let grid_len = points / samples;
     // The nominal value of each perturbed key (an axis value where the key is also swept).
-    let key_values: Vec<f64> = spec
-        .perturb_keys
-        .iter()
-        .map(|k| number_at(&base.source, &base.origin, k))
-        .collect::<Result<_>>()?;
+    let key_values = key_values_of(base, spec)?;
     // Validate the ends of the grid (and every controller on them) before running anything.
     for g in [0, grid_len.saturating_sub(1)] {
         let s = grid_scenario(base, spec, &grid_values(spec, g))?;
@@ -238,15 +230,12 @@ pub fn run_sweep_each(
     }
     let mine = (spec.shard.index..points).step_by(spec.shard.count).count();
     let mut list = (spec.shard.index..points).step_by(spec.shard.count);
-    let setup = Setup {
-        base,
-        spec,
-        controllers: &controllers,
-        samples,
-        key_values: &key_values,
-        total: mine * controllers.len(),
-    };
-    setup.run(&mut list, progress, sink)
+    Setup::new(base, spec, &controllers, &key_values).run(
+        &mut list,
+        mine * controllers.len(),
+        progress,
+        sink,
+    )
 }
 
 /// Runs the given points of `spec` (indices into the whole sweep, each below its point count)
@@ -257,7 +246,6 @@ pub fn run_sweep_each(
 /// As [`run_sweep_each`]; [`Error::InvalidInput`] for a point past the sweep's end.
 pub fn run_points(base: &Scenario, spec: &SweepSpec, points: &[usize]) -> Result<Vec<SweepRow>> {
     spec.check()?;
-    let samples = spec.monte_carlo.map_or(1, |m| m.samples);
     let total_points = point_count(spec);
     if let Some(p) = points.iter().find(|&&p| p >= total_points) {
         return Err(Error::input(
@@ -265,30 +253,38 @@ pub fn run_points(base: &Scenario, spec: &SweepSpec, points: &[usize]) -> Result
             format!("{p} is past the sweep's {total_points} points"),
         ));
     }
+    let controllers = controllers_of(base, spec);
+    let key_values = key_values_of(base, spec)?;
+    let mut rows = Vec::new();
+    Setup::new(base, spec, &controllers, &key_values).run(
+        &mut points.iter().copied(),
+        points.len() * controllers.len(),
+        &|_, _| {},
+        &mut |r| {
+            rows.push(r);
+            Ok(())
+        },
+    )?;
+    Ok(rows)
+}
+
+/// The controllers a sweep runs at every point: its own list (or the scenario's), then the
+/// user's laws.
+fn controllers_of(base: &Scenario, spec: &SweepSpec) -> Vec<ControllerKind> {
     let mut controllers = spec
         .controllers
         .clone()
         .unwrap_or_else(|| base.controllers.clone());
     controllers.extend(spec.custom.iter().map(|c| ControllerKind::Custom(c.name)));
-    let key_values: Vec<f64> = spec
-        .perturb_keys
+    controllers
+}
+
+/// The nominal value of each perturbed key, from the scenario's text.
+fn key_values_of(base: &Scenario, spec: &SweepSpec) -> Result<Vec<f64>> {
+    spec.perturb_keys
         .iter()
         .map(|k| number_at(&base.source, &base.origin, k))
-        .collect::<Result<_>>()?;
-    let setup = Setup {
-        base,
-        spec,
-        controllers: &controllers,
-        samples,
-        key_values: &key_values,
-        total: points.len() * controllers.len(),
-    };
-    let mut rows = Vec::new();
-    setup.run(&mut points.iter().copied(), &|_, _| {}, &mut |r| {
-        rows.push(r);
-        Ok(())
-    })?;
-    Ok(rows)
+        .collect()
 }
 
 /// What every block of a sweep's points shares.
@@ -299,15 +295,30 @@ struct Setup<'a> {
     samples: usize,
     /// The nominal value of each perturbed key.
     key_values: &'a [f64],
-    /// The runs to make, for the progress.
-    total: usize,
 }
 
-impl Setup<'_> {
-    /// Runs `points` block by block, handing the rows to `sink` in order.
+impl<'a> Setup<'a> {
+    fn new(
+        base: &'a Scenario,
+        spec: &'a SweepSpec,
+        controllers: &'a [ControllerKind],
+        key_values: &'a [f64],
+    ) -> Self {
+        Setup {
+            base,
+            spec,
+            controllers,
+            samples: spec.monte_carlo.map_or(1, |m| m.samples),
+            key_values,
+        }
+    }
+
+    /// Runs `points` block by block, handing the rows to `sink` in order; `total` is the
+    /// number of runs, for the progress.
     fn run(
         &self,
         points: &mut dyn Iterator<Item = usize>,
+        total: usize,
         progress: &(dyn Fn(usize, usize) + Sync),
         sink: &mut dyn FnMut(SweepRow) -> Result<()>,
     ) -> Result<usize> {
@@ -317,7 +328,6 @@ impl Setup<'_> {
             controllers,
             samples,
             key_values,
-            total,
         } = *self;
         let done = std::sync::atomic::AtomicUsize::new(0);
         let mut written = 0;
