@@ -25,11 +25,12 @@
 use nalgebra::{SMatrix, SVector, Vector2};
 use serde::{Deserialize, Serialize};
 
-use crate::control::ismc::{ControllerKind, Ismc};
+use twip_firmware::Law;
+
+use crate::control::ismc::{ControllerKind, Ismc, Switching};
 use crate::control::observer::TwipObserver;
 use crate::error::{Error, Result};
-use crate::lti::flush_tiny;
-use crate::plant::actuator::clip;
+use crate::lti::numeric::FLUSH_BELOW;
 use crate::plant::model::{Input, Output, State};
 
 /// How the controller's states advance between samples.
@@ -62,6 +63,10 @@ pub struct Tick {
 }
 
 /// A sampled controller: the law, the observer, the discretised state update and its state.
+///
+/// The design is done here, with nalgebra; the law itself runs in the `twip-firmware` crate
+/// (`firmware/`), the very code a microcontroller runs ([`SampledController::constants`]
+/// gives its constants, as `twip export` writes them).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SampledController {
     law: Ismc,
@@ -69,12 +74,9 @@ pub struct SampledController {
     phi: SMatrix<f64, 5, 5>,
     gamma: SMatrix<f64, 5, 7>,
     torque_limit: Option<f64>,
-    state: ControllerState,
     period: f64,
-    /// The super-twisting law's integral state w.
-    twist: Vector2<f64>,
-    /// The conventional SMC's surface S = Bᵀ·P and (S·B)⁻¹ (zero for the other laws).
-    surface: (SMatrix<f64, 2, 6>, SMatrix<f64, 2, 2>),
+    /// The law, its constants and its states (q̂, z and super-twisting's w).
+    firmware: twip_firmware::Controller<f64>,
     /// The sliding variable of the latest tick.
     last_s: Vector2<f64>,
 }
@@ -101,16 +103,9 @@ fn smc_surface(
     Ok((s, sb_inv))
 }
 
-/// sign(v) with sign(0) = 0.
-#[inline]
-fn sign(v: f64) -> f64 {
-    if v > 0.0 {
-        1.0
-    } else if v < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
+/// A matrix as the firmware's row-major array.
+fn rows<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> [[f64; C]; R] {
+    std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))
 }
 
 /// Ac and Bc of the module docs.
@@ -184,21 +179,52 @@ impl SampledController {
             return Err(Error::input("torque_limit", format!("{l:?} must be > 0")));
         }
         let (phi, gamma) = discretize(&law, &observer, period, method)?;
-        let surface = if law.kind() == ControllerKind::Smc {
+        let t = law.tuning();
+        let (g, gb_inv) = if law.kind() == ControllerKind::Smc {
             smc_surface(&law, a, b)?
         } else {
-            (SMatrix::zeros(), SMatrix::zeros())
+            (*law.g(), *law.gb_inv())
+        };
+        let constants = twip_firmware::Constants {
+            law: match law.kind() {
+                ControllerKind::Ismc => Law::Ismc,
+                ControllerKind::IsmcAntiwindup => Law::IsmcAntiwindup,
+                ControllerKind::Smc => Law::Smc,
+                ControllerKind::SuperTwisting => Law::SuperTwisting,
+                ControllerKind::StateFeedback | ControllerKind::Lqr | ControllerKind::Custom(_) => {
+                    Law::StateFeedback
+                }
+            },
+            switching: match t.switching {
+                Switching::BoundaryLayer => twip_firmware::Switching::BoundaryLayer,
+                Switching::Sign => twip_firmware::Switching::Sign,
+                Switching::Tanh => twip_firmware::Switching::Tanh,
+            },
+            k: rows(law.k_gain()),
+            g: rows(&g),
+            gb_inv: rows(&gb_inv),
+            fy: rows(&observer.fy),
+            f1: rows(&observer.f1),
+            l1: rows(&observer.l1),
+            phi: rows(&phi),
+            gamma: rows(&gamma),
+            mu: t.mu,
+            k_s: t.k,
+            delta: t.delta,
+            st_k1: t.st_k1,
+            st_k2: t.st_k2,
+            period,
+            torque_limit: torque_limit.unwrap_or(f64::INFINITY),
+            flush_below: FLUSH_BELOW,
         };
         Ok(SampledController {
-            surface,
             law,
             observer,
             phi,
             gamma,
             torque_limit,
-            state: ControllerState::zeros(),
             period,
-            twist: Vector2::zeros(),
+            firmware: twip_firmware::Controller::new(constants),
             last_s: Vector2::zeros(),
         })
     }
@@ -206,37 +232,30 @@ impl SampledController {
     /// Sets the states for the first reading y_0: q̂_0 = −L1·y_0 (unknown rates taken as zero)
     /// and z_0 = −G·x̂_0, so that s_0 = 0 (docs/reproduction.md §5).
     pub fn start(&mut self, y0: &Output) {
-        let q0 = self.observer.initial_state(y0);
-        let z0 = self.law.initial_integral(&self.observer.estimate(&q0, y0));
-        self.state.fixed_rows_mut::<3>(0).copy_from(&q0);
-        self.state.fixed_rows_mut::<2>(3).copy_from(&z0);
+        self.firmware.start([y0[0], y0[1], y0[2]]);
     }
 
     /// The estimate x̂ = (F + F1·L1)·y + F1·q̂ for reading `y` at this tick (Eq. 65).
     #[inline]
     #[must_use]
     pub fn estimate(&self, y: &Output) -> State {
-        let q = Output::from(self.state.fixed_rows::<3>(0));
-        self.observer.estimate(&q, y)
+        State::from(self.firmware.estimate([y[0], y[1], y[2]]))
     }
 
     /// The nominal torque u_c = −K·x̂ of the law for estimate `xhat` (Eq. 45).
     #[inline]
     #[must_use]
     pub fn nominal(&self, xhat: &State) -> Input {
-        -(self.law.k_gain() * xhat)
+        Input::from(self.firmware.nominal(&(*xhat).into()))
     }
 
     /// Advances the states to the next tick for reading `y`, the torque the observer is fed
-    /// `u_obs` and the nominal torque the integral is fed `u_c`.
+    /// `u_obs` and the nominal torque the integral is fed `u_c`. States too small to matter
+    /// are flushed to zero, so a controller at rest stays fast.
     #[inline]
     pub fn advance(&mut self, y: &Output, u_obs: &Input, u_c: &Input) {
-        let w = SVector::<f64, 7>::from_column_slice(&[
-            y[0], y[1], y[2], u_obs[0], u_obs[1], u_c[0], u_c[1],
-        ]);
-        self.state = self.phi * self.state + self.gamma * w;
-        // States too small to matter are flushed to zero, so a controller at rest stays fast.
-        flush_tiny(self.state.as_mut_slice());
+        self.firmware
+            .advance([y[0], y[1], y[2]], [u_obs[0], u_obs[1]], [u_c[0], u_c[1]]);
     }
 
     /// One tick: the command for reading `y`, and the states advanced to the next tick.
@@ -244,50 +263,25 @@ impl SampledController {
     /// fed (the disturbance at the tick when it sees the applied torque; zero otherwise).
     #[inline]
     pub fn tick(&mut self, y: &Output, seen_disturbance: &Input) -> Tick {
-        let z = Vector2::from(self.state.fixed_rows::<2>(3));
-        let xhat = self.estimate(y);
-        let kind = self.law.kind();
-        let u_c = self.nominal(&xhat);
-        let (u_unclipped, s) = match kind {
-            ControllerKind::Smc => {
-                // No integral: σ = S·x̂ on the Lyapunov surface S = Bᵀ·P, reached from σ(0).
-                let (surf, sb_inv) = &self.surface;
-                let s = surf * xhat;
-                let t = self.law.tuning();
-                let phi = s.map(|si| t.switching.apply(si, t.delta));
-                (u_c - sb_inv * (phi * t.mu + s * t.k), s)
-            }
-            ControllerKind::SuperTwisting => {
-                let s = self.law.g() * xhat + z;
-                let t = self.law.tuning();
-                let v = s.map(|si| t.st_k1 * si.abs().sqrt() * sign(si)) + self.twist;
-                (u_c - self.law.gb_inv() * v, s)
-            }
-            _ => {
-                let out = self.law.control(&xhat, &z);
-                (out.u, out.s)
-            }
-        };
-        let u = clip(&u_unclipped, self.torque_limit);
-        // Back-calculation: the integral is told what the limit took off.
-        let u_c_integral = if kind == ControllerKind::IsmcAntiwindup {
-            u_c + (u - u_unclipped)
-        } else {
-            u_c
-        };
-        self.advance(y, &(u + seen_disturbance), &u_c_integral);
-        if kind == ControllerKind::SuperTwisting {
-            let k2 = self.law.tuning().st_k2;
-            self.twist += s.map(|si| self.period * k2 * sign(si));
-        }
+        let t = self.firmware.tick(
+            [y[0], y[1], y[2]],
+            [seen_disturbance[0], seen_disturbance[1]],
+        );
+        let s = Vector2::from(t.s);
         self.last_s = s;
         Tick {
-            u,
-            u_unclipped,
-            u_c,
+            u: Input::from(t.u),
+            u_unclipped: Input::from(t.u_unclipped),
+            u_c: Input::from(t.u_c),
             s,
-            xhat,
+            xhat: State::from(t.xhat),
         }
+    }
+
+    /// The law's constants, as the firmware crate takes them (and `twip export` writes them).
+    #[must_use]
+    pub fn constants(&self) -> &twip_firmware::Constants<f64> {
+        self.firmware.constants()
     }
 
     /// The sliding variable of the latest tick.
@@ -298,8 +292,8 @@ impl SampledController {
 
     /// The states (q̂, z) for the next tick.
     #[must_use]
-    pub fn state(&self) -> &ControllerState {
-        &self.state
+    pub fn state(&self) -> ControllerState {
+        ControllerState::from(*self.firmware.state())
     }
 
     /// The sample period Tc \[s\].

@@ -1,0 +1,464 @@
+//! The sampled controllers of `twip`, as a microcontroller runs them: the integral sliding
+//! mode controller of the paper (its integral and boundary layer, or sign or tanh switching),
+//! the ISMC with back-calculation anti-windup, the conventional SMC, the super-twisting SMC
+//! and state feedback (the paper's "LQR" baseline, or a true LQR gain), each with the
+//! reduced-order observer advanced between ticks by the discretisation `twip` computed.
+//!
+//! `#![no_std]`, no allocation, no panics on finite input; generic over [`f32`] and [`f64`];
+//! matrices are plain arrays, row-major. The simulator `twip` runs this very code in its
+//! sampled loop, so the law that is simulated is the law that is flashed.
+//!
+//! At a tick the law reads y = (x1, x3, x5) and, with its states (q̂, z):
+//!
+//! - x̂ = Fy·y + F1·q̂ (Eq. 65, Fy = F + F1·L1), u_c = −K·x̂ (Eq. 45);
+//! - s = G·x̂ + z (Eq. 46; S·x̂ for the SMC), u = u_c − (G·B)⁻¹·(μ·φ(s) + k·s) (Eq. 52),
+//!   φ the switching function; state feedback sends u_c alone; super-twisting sends
+//!   u_c − (G·B)⁻¹·(k1·|s|^½·sign(s) + w) and integrates ẇ = k2·sign(s);
+//! - the command is clipped to ±`torque_limit` inside the law, so the observer and the
+//!   integral see the command that was actually sent;
+//! - (q̂, z) ← Φ·(q̂, z) + Γ·(y, u_obs, u_c'), u_obs the sent command plus what the observer
+//!   is told of the disturbance, u_c' the nominal torque (corrected by what the limit took
+//!   off, for the anti-windup law).
+//!
+//! The operations are those of `twip::control::SampledController` in the same order, with no
+//! fused multiply–add, so in f64 the commands are the simulator's bit for bit.
+
+#![no_std]
+#![deny(missing_docs)]
+
+mod float;
+
+pub use float::Float;
+
+/// Which law the controller runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(C)]
+pub enum Law {
+    /// The paper's ISMC (Eq. 52): u_c − (G·B)⁻¹·(μ·φ(s) + k·s), its integral fed u_c.
+    Ismc = 0,
+    /// The ISMC whose integral is fed u_c + (u_sent − u) (back-calculation anti-windup).
+    IsmcAntiwindup = 1,
+    /// The conventional SMC on σ = S·x̂ (no integral), `g` holding S and `gb_inv` (S·B)⁻¹.
+    Smc = 2,
+    /// The super-twisting SMC on the ISMC's s.
+    SuperTwisting = 3,
+    /// u = −K·x̂ alone (state feedback, or an LQR gain in `k`).
+    StateFeedback = 4,
+}
+
+/// The switching function φ of the sliding-mode laws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(C)]
+pub enum Switching {
+    /// s / (|s| + δ): the boundary layer of the paper.
+    BoundaryLayer = 0,
+    /// sign(s), with sign(0) = 0.
+    Sign = 1,
+    /// tanh(s/δ).
+    Tanh = 2,
+}
+
+/// Everything a law needs, for one design and one sample period. `twip export` writes it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
+pub struct Constants<T> {
+    /// The law.
+    pub law: Law,
+    /// Its switching function.
+    pub switching: Switching,
+    /// K (2×6): u_c = −K·x̂.
+    pub k: [[T; 6]; 2],
+    /// G (2×6), the sliding variable's map (S = Bᵀ·P for the SMC).
+    pub g: [[T; 6]; 2],
+    /// (G·B)⁻¹ (2×2) ((S·B)⁻¹ for the SMC).
+    pub gb_inv: [[T; 2]; 2],
+    /// Fy = F + F1·L1 (6×3): x̂ from y.
+    pub fy: [[T; 3]; 6],
+    /// F1 (6×3): x̂ from q̂.
+    pub f1: [[T; 3]; 6],
+    /// L1 (3×3): q̂(0) = −L1·y(0).
+    pub l1: [[T; 3]; 3],
+    /// Φ (5×5): the update of (q̂, z) over one period.
+    pub phi: [[T; 5]; 5],
+    /// Γ (5×7): the update's input map, from (y, u_obs, u_c).
+    pub gamma: [[T; 7]; 5],
+    /// μ, the switching gain.
+    pub mu: T,
+    /// k, the proportional reaching gain.
+    pub k_s: T,
+    /// δ, the boundary layer's width.
+    pub delta: T,
+    /// k1 of super-twisting.
+    pub st_k1: T,
+    /// k2 of super-twisting.
+    pub st_k2: T,
+    /// The sample period Tc \[s\].
+    pub period: T,
+    /// Each wheel's command is clipped to ±this [N·m]; infinity for no limit.
+    pub torque_limit: T,
+    /// States smaller than this in magnitude are set to zero after each update (so that a
+    /// controller at rest does not run into subnormal numbers); 0 for none.
+    pub flush_below: T,
+}
+
+/// What one tick computed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
+pub struct Tick<T> {
+    /// The command sent, clipped to the limit [N·m].
+    pub u: [T; 2],
+    /// The command before the clip [N·m].
+    pub u_unclipped: [T; 2],
+    /// The nominal torque u_c = −K·x̂ [N·m].
+    pub u_c: [T; 2],
+    /// The sliding variable.
+    pub s: [T; 2],
+    /// The estimate x̂.
+    pub xhat: [T; 6],
+}
+
+/// A law with its constants and its states.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
+pub struct Controller<T> {
+    c: Constants<T>,
+    /// (q̂, z).
+    state: [T; 5],
+    /// Super-twisting's integral w.
+    twist: [T; 2],
+}
+
+/// Σ_j m_j·v_j, summed left to right from the first term (as nalgebra's products do).
+#[inline(always)]
+fn dot<T: Float, const N: usize>(m: &[T; N], v: &[T; N]) -> T {
+    let mut acc = m[0] * v[0];
+    for j in 1..N {
+        acc = acc + m[j] * v[j];
+    }
+    acc
+}
+
+/// M·v for an R×N matrix.
+#[inline(always)]
+fn mul<T: Float, const R: usize, const N: usize>(m: &[[T; N]; R], v: &[T; N]) -> [T; R] {
+    let mut out = [T::ZERO; R];
+    for (o, row) in out.iter_mut().zip(m) {
+        *o = dot(row, v);
+    }
+    out
+}
+
+/// sign(v), sign(0) = 0 (and NaN).
+#[inline(always)]
+fn sign<T: Float>(v: T) -> T {
+    if v > T::ZERO {
+        T::ONE
+    } else if v < T::ZERO {
+        -T::ONE
+    } else {
+        T::ZERO
+    }
+}
+
+/// v clamped to [lo, hi] (NaN passes through, as `f64::clamp`).
+#[inline(always)]
+fn clamp<T: Float>(v: T, lo: T, hi: T) -> T {
+    if v < lo {
+        lo
+    } else if v > hi {
+        hi
+    } else {
+        v
+    }
+}
+
+impl<T: Float> Controller<T> {
+    /// A controller with `constants`, its states zero until [`Controller::start`].
+    #[must_use]
+    pub const fn new(constants: Constants<T>) -> Self {
+        Controller {
+            c: constants,
+            state: [T::ZERO; 5],
+            twist: [T::ZERO; 2],
+        }
+    }
+
+    /// The constants.
+    #[must_use]
+    pub fn constants(&self) -> &Constants<T> {
+        &self.c
+    }
+
+    /// Sets the states for the first reading y0: q̂ = −L1·y0 (the rates unknown, taken as
+    /// zero) and z = −G·x̂(0), so that s(0) = 0.
+    pub fn start(&mut self, y0: [T; 3]) {
+        let l1y = mul(&self.c.l1, &y0);
+        let q0 = [-l1y[0], -l1y[1], -l1y[2]];
+        let xhat = self.estimate_with(&q0, &y0);
+        let gx = mul(&self.c.g, &xhat);
+        self.state = [q0[0], q0[1], q0[2], -gx[0], -gx[1]];
+        self.twist = [T::ZERO; 2];
+    }
+
+    /// x̂ = Fy·y + F1·q̂.
+    #[inline(always)]
+    fn estimate_with(&self, q: &[T; 3], y: &[T; 3]) -> [T; 6] {
+        let a = mul(&self.c.fy, y);
+        let b = mul(&self.c.f1, q);
+        core::array::from_fn(|i| a[i] + b[i])
+    }
+
+    /// The estimate x̂ for reading `y` with the current q̂ (Eq. 65).
+    #[must_use]
+    pub fn estimate(&self, y: [T; 3]) -> [T; 6] {
+        let q = [self.state[0], self.state[1], self.state[2]];
+        self.estimate_with(&q, &y)
+    }
+
+    /// The sliding-mode correction (G·B)⁻¹·(μ·φ(s) + k·s).
+    #[inline(always)]
+    fn correction(&self, s: &[T; 2]) -> [T; 2] {
+        let c = &self.c;
+        let phi = s.map(|si| match c.switching {
+            Switching::BoundaryLayer => si / (si.abs() + c.delta),
+            Switching::Sign => sign(si),
+            Switching::Tanh => (si / c.delta).tanh(),
+        });
+        let v = [phi[0] * c.mu + s[0] * c.k_s, phi[1] * c.mu + s[1] * c.k_s];
+        mul(&c.gb_inv, &v)
+    }
+
+    /// One tick: the command for reading `y`, and the states advanced to the next tick.
+    /// `seen_disturbance` is what the observer adds to the sent command (the disturbance at
+    /// the tick when it is fed the applied torque; zero on a robot).
+    pub fn tick(&mut self, y: [T; 3], seen_disturbance: [T; 2]) -> Tick<T> {
+        let c = self.c;
+        let z = [self.state[3], self.state[4]];
+        let xhat = self.estimate(y);
+        let u_c = self.nominal(&xhat);
+        let (u_unclipped, s) = match c.law {
+            Law::StateFeedback => {
+                let gx = mul(&c.g, &xhat);
+                (u_c, [gx[0] + z[0], gx[1] + z[1]])
+            }
+            Law::Ismc | Law::IsmcAntiwindup => {
+                let gx = mul(&c.g, &xhat);
+                let s = [gx[0] + z[0], gx[1] + z[1]];
+                let v = self.correction(&s);
+                ([u_c[0] - v[0], u_c[1] - v[1]], s)
+            }
+            Law::Smc => {
+                let s = mul(&c.g, &xhat);
+                let v = self.correction(&s);
+                ([u_c[0] - v[0], u_c[1] - v[1]], s)
+            }
+            Law::SuperTwisting => {
+                let gx = mul(&c.g, &xhat);
+                let s = [gx[0] + z[0], gx[1] + z[1]];
+                let v = [
+                    c.st_k1 * s[0].abs().sqrt() * sign(s[0]) + self.twist[0],
+                    c.st_k1 * s[1].abs().sqrt() * sign(s[1]) + self.twist[1],
+                ];
+                let w = mul(&c.gb_inv, &v);
+                ([u_c[0] - w[0], u_c[1] - w[1]], s)
+            }
+        };
+        let l = c.torque_limit;
+        let u = u_unclipped.map(|v| clamp(v, -l, l));
+        let u_int = if c.law == Law::IsmcAntiwindup {
+            [
+                u_c[0] + (u[0] - u_unclipped[0]),
+                u_c[1] + (u[1] - u_unclipped[1]),
+            ]
+        } else {
+            u_c
+        };
+        let u_obs = [u[0] + seen_disturbance[0], u[1] + seen_disturbance[1]];
+        self.advance(y, u_obs, u_int);
+        if c.law == Law::SuperTwisting {
+            let step = c.period * c.st_k2;
+            self.twist = [
+                self.twist[0] + step * sign(s[0]),
+                self.twist[1] + step * sign(s[1]),
+            ];
+        }
+        Tick {
+            u,
+            u_unclipped,
+            u_c,
+            s,
+            xhat,
+        }
+    }
+
+    /// Advances (q̂, z) to the next tick: Φ·(q̂, z) + Γ·(y, u_obs, u_int), for reading `y`, the
+    /// torque the observer is fed `u_obs` and the nominal torque the integral is fed `u_int`.
+    pub fn advance(&mut self, y: [T; 3], u_obs: [T; 2], u_int: [T; 2]) {
+        let c = &self.c;
+        let w = [y[0], y[1], y[2], u_obs[0], u_obs[1], u_int[0], u_int[1]];
+        let a = mul(&c.phi, &self.state);
+        let b = mul(&c.gamma, &w);
+        for i in 0..5 {
+            let v = a[i] + b[i];
+            self.state[i] = if v.abs() < c.flush_below { T::ZERO } else { v };
+        }
+    }
+
+    /// The nominal torque u_c = −K·x̂ for estimate `xhat` (Eq. 45).
+    #[must_use]
+    pub fn nominal(&self, xhat: &[T; 6]) -> [T; 2] {
+        let kx = mul(&self.c.k, xhat);
+        [-kx[0], -kx[1]]
+    }
+
+    /// [`Controller::tick`]'s command alone: the torques [T_L, T_R] to send [N·m].
+    pub fn update(&mut self, y: [T; 3], seen_disturbance: [T; 2]) -> [T; 2] {
+        self.tick(y, seen_disturbance).u
+    }
+
+    /// The states (q̂, z) for the next tick.
+    #[must_use]
+    pub fn state(&self) -> &[T; 5] {
+        &self.state
+    }
+
+    /// Super-twisting's integral w.
+    #[must_use]
+    pub fn twist(&self) -> &[T; 2] {
+        &self.twist
+    }
+}
+
+impl Constants<f64> {
+    /// The constants rounded to another precision (f32 for a Cortex-M4F's FPU).
+    #[must_use]
+    pub fn to<T: Float>(&self) -> Constants<T> {
+        fn m<T: Float, const R: usize, const C: usize>(a: &[[f64; C]; R]) -> [[T; C]; R] {
+            a.map(|row| row.map(T::from_f64))
+        }
+        Constants {
+            law: self.law,
+            switching: self.switching,
+            k: m(&self.k),
+            g: m(&self.g),
+            gb_inv: m(&self.gb_inv),
+            fy: m(&self.fy),
+            f1: m(&self.f1),
+            l1: m(&self.l1),
+            phi: m(&self.phi),
+            gamma: m(&self.gamma),
+            mu: T::from_f64(self.mu),
+            k_s: T::from_f64(self.k_s),
+            delta: T::from_f64(self.delta),
+            st_k1: T::from_f64(self.st_k1),
+            st_k2: T::from_f64(self.st_k2),
+            period: T::from_f64(self.period),
+            torque_limit: T::from_f64(self.torque_limit),
+            flush_below: T::from_f64(self.flush_below),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small made-up design: K, G and the observer maps chosen by hand, Φ = I, Γ = 0 (so the
+    /// states stay as `start` set them unless a test advances them).
+    fn constants(law: Law, limit: f64) -> Constants<f64> {
+        let mut phi = [[0.0; 5]; 5];
+        for (i, row) in phi.iter_mut().enumerate() {
+            row[i] = 1.0;
+        }
+        let mut fy = [[0.0; 3]; 6];
+        let mut f1 = [[0.0; 3]; 6];
+        for j in 0..3 {
+            fy[2 * j][j] = 1.0;
+            fy[2 * j + 1][j] = 2.0;
+            f1[2 * j + 1][j] = 1.0;
+        }
+        Constants {
+            law,
+            switching: Switching::BoundaryLayer,
+            k: [
+                [1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+                [6.0, 5.0, 4.0, 3.0, 2.0, 1.0],
+            ],
+            g: [
+                [0.0, 1.0, 0.0, -1.0, 0.0, 0.5],
+                [0.0, 1.0, 0.0, -1.0, 0.0, -0.5],
+            ],
+            gb_inv: [[1.0, 0.0], [0.0, 1.0]],
+            fy,
+            f1,
+            l1: [[2.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 2.0]],
+            phi,
+            gamma: [[0.0; 7]; 5],
+            mu: 2.0,
+            k_s: 3.0,
+            delta: 0.1,
+            st_k1: 3.0,
+            st_k2: 4.4,
+            period: 0.004,
+            torque_limit: limit,
+            flush_below: 1e-100,
+        }
+    }
+
+    #[test]
+    fn start_zeroes_the_sliding_variable_and_state_feedback_is_minus_k_xhat() {
+        let mut c = Controller::new(constants(Law::StateFeedback, f64::INFINITY));
+        let y = [0.1, 0.2, 0.3];
+        c.start(y);
+        let t = c.tick(y, [0.0; 2]);
+        assert_eq!(t.s, [0.0, 0.0], "z(0) = −G·x̂(0)");
+        // x̂ = (0.1, 0, 0.2, 0, 0.3, 0) since q̂ = −2y cancels Fy's 2y in the rates.
+        assert_eq!(t.xhat, [0.1, 0.0, 0.2, 0.0, 0.3, 0.0]);
+        let want = [-(0.1 + 0.6 + 1.5), -(0.6 + 0.8 + 0.6)];
+        for (u, w) in t.u.iter().zip(want) {
+            assert!((u - w).abs() < 1e-15, "{u} vs {w}");
+        }
+    }
+
+    #[test]
+    fn the_limit_is_applied_inside_the_law_and_the_anti_windup_integral_sees_it() {
+        let y = [0.1, 0.2, 0.3];
+        let mut free = Controller::new(constants(Law::Ismc, f64::INFINITY));
+        free.start(y);
+        let unlimited = free.tick(y, [0.0; 2]);
+        assert!(unlimited.u.iter().any(|u| u.abs() > 1.0));
+        let mut c = constants(Law::IsmcAntiwindup, 1.0);
+        c.gamma[3][5] = 1.0; // z1 integrates the integral's torque input
+        let mut law = Controller::new(c);
+        law.start(y);
+        let t = law.tick(y, [0.0; 2]);
+        assert!(t.u.iter().all(|u| u.abs() <= 1.0), "{:?}", t.u);
+        assert_eq!(t.u_unclipped, unlimited.u);
+        // z1 gained u_c + (u − u_unclipped): the nominal torque less what the limit took off.
+        let fed = t.u_c[0] + (t.u[0] - t.u_unclipped[0]);
+        assert_eq!(law.state()[3], fed);
+        assert!((fed - t.u_c[0]).abs() > 0.1, "the limit took something off");
+    }
+
+    #[test]
+    fn f32_follows_f64_to_single_precision() {
+        let c = constants(Law::SuperTwisting, 5.0);
+        let mut a = Controller::new(c);
+        let mut b = Controller::<f32>::new(c.to());
+        let y = [0.05, -0.1, 0.2];
+        a.start(y);
+        b.start(y.map(|v| v as f32));
+        for k in 0..50 {
+            let yk = y.map(|v| v * (1.0 - 0.01 * k as f64));
+            let ua = a.update(yk, [0.0; 2]);
+            let ub = b.update(yk.map(|v| v as f32), [0.0; 2]);
+            for (p, q) in ua.iter().zip(ub) {
+                assert!(
+                    (p - f64::from(q)).abs() < 1e-5 * (1.0 + p.abs()),
+                    "tick {k}: {p} vs {q}"
+                );
+            }
+        }
+        assert!(a.twist()[0] != 0.0, "super-twisting integrated");
+    }
+}
