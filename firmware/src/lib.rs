@@ -23,10 +23,20 @@
 //! The operations are those of `twip::control::SampledController` in the same order, with no
 //! fused multiply–add, so in f64 the commands are the simulator's bit for bit.
 
-#![no_std]
+// A hosted build of the C API links std (its panic handler); everything else is `no_std`.
+#![cfg_attr(not(all(feature = "capi", not(target_os = "none"))), no_std)]
 #![deny(missing_docs)]
 
+#[cfg(feature = "capi")]
+pub mod capi;
 mod float;
+
+/// A bare-metal static library needs a panic handler; the laws never panic on finite input.
+#[cfg(all(feature = "capi", target_os = "none"))]
+#[panic_handler]
+fn panic(_: &core::panic::PanicInfo) -> ! {
+    loop {}
+}
 
 pub use float::Float;
 

@@ -1,9 +1,11 @@
 //! Writing and reading results: atomic files ([`atomic`]), CSV tables ([`csv`]), streamed
 //! traces ([`trace`]), traces and index tables read back by their headers ([`read`]), SVG
-//! figures ([`figure`]) and Markdown reports built from structured tables ([`report`]).
+//! figures ([`figure`]), Markdown reports built from structured tables ([`report`]), and a
+//! sampled law's constants for firmware ([`export`]).
 
 pub mod atomic;
 pub mod csv;
+pub mod export;
 pub mod figure;
 pub mod read;
 pub mod report;

@@ -837,3 +837,44 @@ fn any_point_rerun_alone_gives_the_sweeps_row() {
     }
     assert!(run_points(&base, &spec, &[10]).is_err(), "past the end");
 }
+
+#[test]
+fn axis_values_read_back_from_the_manifests_bit_for_bit() {
+    // 0.9305308958112057 is one the JSON parser misread by one ulp without exact float
+    // parsing: the merge then refused the set's own rows, and --verify reran another value.
+    let dir = temp_dir("roundtrip");
+    short_parameter(&dir);
+    let set = "variation.scale=0.9305308958112057,1.1500000000000001";
+    for k in 0..2 {
+        let (shard, out) = (format!("{k}/2"), format!("s/t{k}"));
+        let o = twip(
+            &[
+                "sweep", "p.toml", "--set", set, "--shard", &shard, "--out", &out,
+            ],
+            &dir,
+        );
+        assert_eq!(code(&o), 0, "{}", stderr(&o));
+    }
+    let o = twip(&["sweep", "p.toml", "--set", set, "--out", "u"], &dir);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let o = twip(
+        &[
+            "sweep",
+            "merge",
+            "s/t0/parameter",
+            "s/t1/parameter",
+            "--out",
+            "m",
+            "--verify",
+            "2",
+        ],
+        &dir,
+    );
+    println!("{}{}", stdout(&o), stderr(&o));
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    for f in ["sweep.csv", "sweep_summary.csv", "sweep.json"] {
+        let merged = std::fs::read(dir.join("m/parameter").join(f)).expect("merged");
+        let whole = std::fs::read(dir.join("u/parameter").join(f)).expect("whole");
+        assert!(merged == whole, "{f} differs from the unsharded run");
+    }
+}

@@ -9,6 +9,7 @@ mod cluster;
 mod common;
 mod controllers;
 mod design;
+mod export;
 mod hardware;
 mod indices;
 mod lanes;

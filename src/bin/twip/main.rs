@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand, ValueEnum};
 
 use twip::batch::{OutputOptions, RunResult, run_all_with_progress, scenario_files};
+use twip::ismc::ControllerKind;
 use twip::paper::load_dir;
 use twip::scenario::Scenario;
 use twip::study::compare::index_table;
@@ -93,6 +94,21 @@ enum Command {
         after_help = KEY_PATHS
     )]
     Sweep(SweepCmd),
+    /// Write a sampled law's constants for firmware (the `twip-firmware` crate): a Rust
+    /// `const`, a C header with the C API, or JSON, for the scenario's design and period.
+    Export {
+        /// The scenario file (its `[sampling]` period; without one, the law at dt).
+        file: PathBuf,
+        /// The controller: ismc, ismc_antiwindup, smc, super_twisting, state_feedback, lqr.
+        #[arg(long)]
+        controller: String,
+        /// rust, c or json.
+        #[arg(long, default_value = "rust")]
+        format: String,
+        /// The file to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Print the linear model and the design (A, B, eigenvalues, ranks, K, L1, Aq, G).
     Design {
         /// A scenario file (default: the paper's design).
@@ -265,6 +281,30 @@ fn cmd_plot(dir: &Path) -> Result<Done> {
     Ok(Done::text(text))
 }
 
+fn cmd_export(file: &Path, controller: &str, format: &str, out: &Path) -> Result<Done> {
+    let format = twip::io::export::ExportFormat::from_name(format)?;
+    let kind = ControllerKind::from_name(controller).map_err(|e| match e {
+        Error::InvalidInput { why, .. } => Error::input("--controller", why),
+        other => other,
+    })?;
+    let scenario = load_all(&[file.to_path_buf()], None)?.remove(0);
+    let lp = scenario.sampled_loop_of(kind)?;
+    let c = lp.controller().constants();
+    let about = format!(
+        "{} from {}, Tc = {} s{}",
+        kind.name(),
+        file.display(),
+        c.period,
+        if scenario.hardware.is_none() {
+            " (the scenario has no [sampling]: the law at simulation.dt)"
+        } else {
+            ""
+        }
+    );
+    twip::io::atomic::write_text(out, &twip::io::export::export_text(c, format, &about))?;
+    Ok(Done::text(format!("wrote {}\n", out.display())))
+}
+
 fn cmd_design(file: Option<&Path>, json: bool) -> Result<Done> {
     let design = match file {
         Some(f) => Scenario::load(f)?.design,
@@ -304,6 +344,12 @@ fn main() -> ExitCode {
         } => cmd_paper(out, *design, configs.as_deref(), *every, *plots),
         Command::Plot { dir } => cmd_plot(dir),
         Command::Design { file, json } => cmd_design(file.as_deref(), *json),
+        Command::Export {
+            file,
+            controller,
+            format,
+            out,
+        } => cmd_export(file, controller, format, out),
         Command::Sweep(cmd) => sweep::cmd_sweep(cmd),
     };
     match result {

@@ -1,0 +1,207 @@
+//! `twip export`: the constants a firmware needs, written as Rust, C and JSON, with every
+//! number the simulator's bit for bit; and the C header checked with gcc: a C program that
+//! links the firmware crate's static library (feature `capi`) runs 1000 ticks and sends the
+//! commands the simulator's law sends, bit for bit.
+
+use std::path::Path;
+use std::process::Command;
+
+use twip::ismc::ControllerKind;
+use twip::scenario::Scenario;
+
+use crate::common::{shipped, stderr, twip};
+
+fn temp_dir(name: &str) -> crate::common::Scratch {
+    crate::common::temp_dir("export", name)
+}
+
+/// The readings of tick k: made of + − × only, so C and Rust compute the same bits.
+fn reading(k: usize) -> [f64; 3] {
+    let a = 1.0 - k as f64 / 1000.0;
+    [0.1 * a, 0.2 * a * a - 0.05, 0.3 * a * a * a]
+}
+
+#[test]
+fn json_export_holds_the_simulators_constants_bit_for_bit() {
+    let dir = temp_dir("json");
+    std::fs::write(dir.join("h.toml"), shipped("hardware.toml")).expect("write");
+    for kind in [
+        "ismc",
+        "ismc_antiwindup",
+        "super_twisting",
+        "state_feedback",
+    ] {
+        let o = twip(
+            &[
+                "export",
+                "h.toml",
+                "--controller",
+                kind,
+                "--format",
+                "json",
+                "--out",
+                "c.json",
+            ],
+            &dir,
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("c.json")).expect("json"))
+                .expect("valid JSON");
+        let s = Scenario::load(&dir.join("h.toml")).expect("scenario");
+        let k = ControllerKind::from_name(kind).expect("kind");
+        let lp = s.sampled_loop_of(k).expect("loop");
+        let c = lp.controller().constants();
+        let bits = |x: &serde_json::Value| x.as_f64().expect("number").to_bits();
+        for (i, row) in c.phi.iter().enumerate() {
+            for (j, &x) in row.iter().enumerate() {
+                assert_eq!(bits(&v["phi"][i][j]), x.to_bits(), "{kind} phi[{i}][{j}]");
+            }
+        }
+        for (i, row) in c.gamma.iter().enumerate() {
+            for (j, &x) in row.iter().enumerate() {
+                assert_eq!(
+                    bits(&v["gamma"][i][j]),
+                    x.to_bits(),
+                    "{kind} gamma[{i}][{j}]"
+                );
+            }
+        }
+        for (i, row) in c.k.iter().enumerate() {
+            for (j, &x) in row.iter().enumerate() {
+                assert_eq!(bits(&v["k"][i][j]), x.to_bits(), "{kind} k[{i}][{j}]");
+            }
+        }
+        assert_eq!(v["torque_limit"].as_f64(), Some(10.0));
+        assert_eq!(v["period"].as_f64(), Some(0.004));
+        println!("{kind}: law {} — Φ, Γ, K equal bit for bit", v["law"]);
+    }
+    let o = twip(
+        &[
+            "export",
+            "h.toml",
+            "--controller",
+            "ismc",
+            "--format",
+            "yaml",
+            "--out",
+            "c.y",
+        ],
+        &dir,
+    );
+    assert_eq!(o.status.code(), Some(65));
+    assert!(stderr(&o).contains("--format"), "{}", stderr(&o));
+}
+
+/// Builds the firmware crate's host static library with the C API, in a target folder of
+/// its own (the test's cargo holds the main one).
+fn static_library() -> std::path::PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let target = root.join("target").join("capi-test");
+    let o = Command::new(env!("CARGO"))
+        .args([
+            "rustc",
+            "--quiet",
+            "-p",
+            "twip-firmware",
+            "--release",
+            "--features",
+            "capi",
+            "--crate-type",
+            "staticlib",
+        ])
+        .env("CARGO_TARGET_DIR", &target)
+        .current_dir(root)
+        .output()
+        .expect("cargo runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    target.join("release").join("libtwip_firmware.a")
+}
+
+#[test]
+fn the_c_header_and_the_static_library_give_the_simulators_commands() {
+    let dir = temp_dir("c");
+    let mut text = shipped("hardware.toml");
+    text = crate::common::edited(&text, "torque_limit = 10.0", "torque_limit = 5.0");
+    std::fs::write(dir.join("h.toml"), &text).expect("write");
+    let lib = static_library();
+    for kind in ["ismc", "ismc_antiwindup", "super_twisting"] {
+        let o = twip(
+            &[
+                "export",
+                "h.toml",
+                "--controller",
+                kind,
+                "--format",
+                "c",
+                "--out",
+                "twip_constants.h",
+            ],
+            &dir,
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        let program = r#"#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+#include "twip_constants.h"
+static uint64_t bits(double v) { uint64_t b; memcpy(&b, &v, 8); return b; }
+int main(void) {
+    twip_controller ctl;
+    twip_controller_init(&ctl, &TWIP_CONSTANTS);
+    for (int k = 0; k < 1000; k++) {
+        double a = 1.0 - (double)k / 1000.0;
+        double y[3] = {0.1 * a, 0.2 * a * a - 0.05, 0.3 * a * a * a};
+        double seen[2] = {0.0, 0.0}, u[2];
+        if (k == 0) twip_controller_start(&ctl, y);
+        twip_controller_update(&ctl, y, seen, u);
+        printf("%016llx %016llx\n", (unsigned long long)bits(u[0]), (unsigned long long)bits(u[1]));
+    }
+    return 0;
+}
+"#;
+        std::fs::write(dir.join("main.c"), program).expect("write");
+        let exe = dir.join("ticks");
+        let gcc = Command::new("gcc")
+            .args(["-O2", "-Wall", "-Werror", "-std=c11", "-I"])
+            .arg(&*dir)
+            .arg(dir.join("main.c"))
+            .arg(&lib)
+            .args(["-lpthread", "-ldl", "-lm", "-o"])
+            .arg(&exe)
+            .output()
+            .expect("gcc runs");
+        assert!(
+            gcc.status.success(),
+            "{}",
+            String::from_utf8_lossy(&gcc.stderr)
+        );
+        let run = Command::new(&exe).output().expect("runs");
+        let c_lines: Vec<String> = String::from_utf8_lossy(&run.stdout)
+            .lines()
+            .map(String::from)
+            .collect();
+        // The simulator's law on the same readings.
+        let s = Scenario::load(&dir.join("h.toml")).expect("scenario");
+        let lp = s
+            .sampled_loop_of(ControllerKind::from_name(kind).expect("kind"))
+            .expect("loop");
+        let mut law = *lp.controller();
+        let mut clipped = 0;
+        for (k, line) in c_lines.iter().enumerate() {
+            let y = twip::model::Output::from(reading(k));
+            if k == 0 {
+                law.start(&y);
+            }
+            let t = law.tick(&y, &twip::model::Input::zeros());
+            if t.u != t.u_unclipped {
+                clipped += 1;
+            }
+            let want = format!("{:016x} {:016x}", t.u[0].to_bits(), t.u[1].to_bits());
+            assert_eq!(line, &want, "{kind}, tick {k}");
+        }
+        assert_eq!(c_lines.len(), 1000);
+        println!(
+            "{kind}: 1000 ticks from C equal the simulator's bit for bit ({clipped} clipped at 5 N·m)"
+        );
+    }
+}
