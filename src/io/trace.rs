@@ -5,7 +5,8 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 use crate::io::atomic::{AtomicFile, io_err};
-use crate::sim::{Recorder, Sample};
+use crate::plant::model::{Input, Output};
+use crate::sim::{Recorder, Sample, TickInfo};
 
 /// The number of columns of a trace row.
 pub const TRACE_WIDTH: usize = 19;
@@ -15,6 +16,10 @@ pub const TRACE_COLUMNS: [&str; TRACE_WIDTH] = [
     "t", "x1", "x2", "x3", "x4", "x5", "x6", "xhat1", "xhat2", "xhat3", "xhat4", "xhat5", "xhat6",
     "u_l", "u_r", "d_l", "d_r", "s1", "s2",
 ];
+
+/// The columns a sampled run's trace adds: the reading at the latest tick and the command the
+/// law sent there.
+pub const TICK_COLUMNS: [&str; 5] = ["y1", "y2", "y3", "cmd_l", "cmd_r"];
 
 /// One trace row: t, x1..x6, x̂1..x̂6, u_l, u_r, d_l, d_r, s1, s2.
 #[must_use]
@@ -41,6 +46,8 @@ pub struct TraceWriter {
     count: usize,
     line: Vec<u8>,
     floats: zmij::Buffer,
+    /// Whether rows carry [`TICK_COLUMNS`].
+    sampled: bool,
 }
 
 impl TraceWriter {
@@ -49,11 +56,28 @@ impl TraceWriter {
     /// # Errors
     /// [`Error::Io`] when the file cannot be created; [`Error::InvalidInput`] for `every` = 0.
     pub fn create(path: &Path, every: usize) -> Result<Self> {
+        Self::with_columns(path, every, false)
+    }
+
+    /// A writer for a sampled run: the columns of [`TraceWriter::create`], then
+    /// [`TICK_COLUMNS`] (`y1, y2, y3, cmd_l, cmd_r`), filled by [`Recorder::record_tick`].
+    ///
+    /// # Errors
+    /// As [`TraceWriter::create`].
+    pub fn create_sampled(path: &Path, every: usize) -> Result<Self> {
+        Self::with_columns(path, every, true)
+    }
+
+    fn with_columns(path: &Path, every: usize, sampled: bool) -> Result<Self> {
         if every == 0 {
             return Err(Error::input("every", "must be at least 1"));
         }
         let mut file = AtomicFile::create(path)?;
         let mut header = TRACE_COLUMNS.join(",");
+        if sampled {
+            header.push(',');
+            header.push_str(&TICK_COLUMNS.join(","));
+        }
         header.push('\n');
         file.write_all(header.as_bytes()).map_err(io_err(path))?;
         Ok(TraceWriter {
@@ -63,6 +87,7 @@ impl TraceWriter {
             count: 0,
             line: Vec::with_capacity(TRACE_CHUNK + TRACE_WIDTH * 32),
             floats: zmij::Buffer::new(),
+            sampled,
         })
     }
 
@@ -81,27 +106,50 @@ impl TraceWriter {
 /// The trace buffer is written out once it holds this many bytes.
 const TRACE_CHUNK: usize = 1 << 20;
 
-impl Recorder for TraceWriter {
-    fn record(&mut self, sample: &Sample) -> Result<()> {
+impl TraceWriter {
+    /// Appends one row: the sample's columns and, when given, the tick's.
+    fn push_row(&mut self, sample: &Sample, tick: Option<&TickInfo>) -> Result<()> {
         let keep = self.count.is_multiple_of(self.every);
         self.count += 1;
-        if keep {
-            for (i, v) in trace_row(sample).iter().enumerate() {
-                if i > 0 {
-                    self.line.push(b',');
-                }
-                // Samples are finite (the simulator stops before a non-finite state).
-                self.line
-                    .extend_from_slice(self.floats.format(*v).as_bytes());
+        if !keep {
+            return Ok(());
+        }
+        let extra = tick.map(|k| [k.y[0], k.y[1], k.y[2], k.cmd[0], k.cmd[1]]);
+        let row = trace_row(sample);
+        let cells = row.iter().chain(extra.iter().flatten());
+        for (i, v) in cells.enumerate() {
+            if i > 0 {
+                self.line.push(b',');
             }
-            self.line.push(b'\n');
-            if self.line.len() >= TRACE_CHUNK {
-                self.file
-                    .write_all(&self.line)
-                    .map_err(io_err(&self.path))?;
-                self.line.clear();
-            }
+            // Samples are finite (the simulator stops before a non-finite state).
+            self.line
+                .extend_from_slice(self.floats.format(*v).as_bytes());
+        }
+        self.line.push(b'\n');
+        if self.line.len() >= TRACE_CHUNK {
+            self.file
+                .write_all(&self.line)
+                .map_err(io_err(&self.path))?;
+            self.line.clear();
         }
         Ok(())
+    }
+}
+
+impl Recorder for TraceWriter {
+    fn record(&mut self, sample: &Sample) -> Result<()> {
+        // A sampled trace's rows always have the tick columns: a sample without a tick (none
+        // is recorded so) gets NaN there rather than a short row.
+        let none = TickInfo {
+            y: Output::repeat(f64::NAN),
+            cmd: Input::repeat(f64::NAN),
+        };
+        let tick = self.sampled.then_some(&none);
+        self.push_row(sample, tick)
+    }
+
+    fn record_tick(&mut self, sample: &Sample, tick: &TickInfo) -> Result<()> {
+        let tick = self.sampled.then_some(tick);
+        self.push_row(sample, tick)
     }
 }

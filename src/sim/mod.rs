@@ -16,5 +16,5 @@ pub mod sampled;
 pub use closed_loop::{ClosedLoop, LOOP_STATES, LoopState, ObserverInput, Sample, measure};
 pub use lanes::{LANE_WIDTH, simulate_lanes};
 pub use outcome::Outcome;
-pub use run::{DEFAULT_MAX_STEPS, Recorder, Run, RunSummary, SimConfig, simulate};
+pub use run::{DEFAULT_MAX_STEPS, Recorder, Run, RunSummary, SimConfig, TickInfo, simulate};
 pub use sampled::{Hardware, SampledLoop, SamplingSpec, simulate_sampled};

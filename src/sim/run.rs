@@ -217,6 +217,26 @@ pub trait Recorder {
     /// # Errors
     /// Whatever the recorder's sink reports (e.g. an I/O error); the run stops with it.
     fn record(&mut self, sample: &Sample) -> Result<()>;
+
+    /// Takes one sample of a sampled run, with what the controller read and sent at its latest
+    /// tick. By default the tick is dropped and the sample recorded as [`Recorder::record`].
+    ///
+    /// # Errors
+    /// As [`Recorder::record`].
+    fn record_tick(&mut self, sample: &Sample, tick: &TickInfo) -> Result<()> {
+        let _ = tick;
+        self.record(sample)
+    }
+}
+
+/// What a sampled controller read and sent at its latest tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickInfo {
+    /// The sensors' reading y = (x1, x3, x5) at the tick.
+    pub y: crate::plant::model::Output,
+    /// The command the law sent (after its torque limit, before the delay and the motors'
+    /// torque–speed envelope) [N·m].
+    pub cmd: Input,
 }
 
 /// Keeps nothing.

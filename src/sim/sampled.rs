@@ -21,12 +21,13 @@ use crate::error::{Error, Result};
 use crate::lti::flush_tiny;
 use crate::plant::actuator::ActuatorSpec;
 use crate::plant::disturbance::Disturbance;
-use crate::plant::model::{Input, STATE_NAMES, State};
+use crate::plant::model::{Input, Output, STATE_NAMES, State};
 use crate::plant::sensor::SensorSpec;
 use crate::plant::variation::PlantSchedule;
 use crate::sim::closed_loop::{ObserverInput, Sample};
 use crate::sim::outcome::Outcome;
 use crate::sim::rk4::rk4_step;
+use crate::sim::run::TickInfo;
 use crate::sim::run::{Recorder, RunSummary, SimConfig, Tally};
 
 /// When the controller runs and how its states advance.
@@ -255,6 +256,10 @@ pub fn simulate_with<R: Recorder + ?Sized>(
     let mut command = Input::zeros();
     let mut xhat = State::zeros();
     let mut s = Vector2::zeros();
+    let mut tick = TickInfo {
+        y: Output::zeros(),
+        cmd: Input::zeros(),
+    };
     let mut tally = Tally::new(config);
     for j in 0..=config.steps {
         let t = j as f64 * dt;
@@ -285,6 +290,7 @@ pub fn simulate_with<R: Recorder + ?Sized>(
             observer.advance(&y, &(u + seen), &observer.nominal(&xhat));
             s = controller.sliding().unwrap_or_default();
             in_flight.push(j + sl.delay_steps, u);
+            tick = TickInfo { y, cmd: u };
         }
         if let Some(u) = in_flight.arrived(j) {
             command = u;
@@ -298,7 +304,7 @@ pub fn simulate_with<R: Recorder + ?Sized>(
             d: sl.disturbance.at(t),
             s,
         };
-        recorder.record(&sample)?;
+        recorder.record_tick(&sample, &tick)?;
         if let Some(fell) = tally.push(&sample) {
             return Ok(tally.finish(fell));
         }

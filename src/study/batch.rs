@@ -10,7 +10,7 @@ use crate::error::{Error, Result};
 use crate::io::atomic::StagedDir;
 use crate::io::csv::{IndexRow, index_rows, write_csv};
 use crate::io::trace::TraceWriter;
-use crate::sim::{Recorder, RunSummary, Sample};
+use crate::sim::{Recorder, RunSummary, Sample, TickInfo};
 use crate::study::scenario::Scenario;
 
 /// One finished run.
@@ -52,6 +52,11 @@ impl<A: Recorder + ?Sized, B: Recorder + ?Sized> Recorder for Tee<'_, A, B> {
     fn record(&mut self, sample: &Sample) -> Result<()> {
         self.0.record(sample)?;
         self.1.record(sample)
+    }
+
+    fn record_tick(&mut self, sample: &Sample, tick: &TickInfo) -> Result<()> {
+        self.0.record_tick(sample, tick)?;
+        self.1.record_tick(sample, tick)
     }
 }
 
@@ -97,7 +102,12 @@ fn run_one(
     let summary = match folder {
         Some(folder) => {
             let path = folder.join(trace_file(kind));
-            let mut trace = TraceWriter::create(&path, every)?;
+            // A sampled run's trace adds the readings and commands of its ticks.
+            let mut trace = if scenario.runs_continuous(kind) {
+                TraceWriter::create(&path, every)?
+            } else {
+                TraceWriter::create_sampled(&path, every)?
+            };
             let summary = scenario.run(kind, &mut Tee(&mut trace, &mut probe))?;
             trace.finish()?;
             summary

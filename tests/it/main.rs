@@ -10,6 +10,7 @@ mod common;
 mod controllers;
 mod design;
 mod export;
+mod firmware;
 mod hardware;
 mod indices;
 mod lanes;
