@@ -44,6 +44,38 @@ pub enum Discretization {
     Euler,
 }
 
+/// The precision the law computes in: the simulator's f64, or the f32 of a microcontroller's
+/// single-precision FPU (a Cortex-M4F emulates f64 in software).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Precision {
+    /// Double precision. The default.
+    #[default]
+    F64,
+    /// Single precision: the constants rounded to f32, the reading rounded to f32 at each
+    /// tick, the command widened back to f64.
+    F32,
+}
+
+/// The firmware law in one precision or the other.
+// Kept inline, not boxed: the controller is `Copy` and the loop allocates nothing.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Firmware {
+    F64(twip_firmware::Controller<f64>),
+    F32(twip_firmware::Controller<f32>),
+}
+
+/// Narrows an f64 array to f32.
+fn narrow<const N: usize>(v: [f64; N]) -> [f32; N] {
+    v.map(|x| x as f32)
+}
+
+/// Widens an f32 array to f64.
+fn widen<const N: usize>(v: [f32; N]) -> [f64; N] {
+    v.map(f64::from)
+}
+
 /// The controller's states: q̂ (3) then z (2).
 pub type ControllerState = SVector<f64, 5>;
 
@@ -75,8 +107,10 @@ pub struct SampledController {
     gamma: SMatrix<f64, 5, 7>,
     torque_limit: Option<f64>,
     period: f64,
-    /// The law, its constants and its states (q̂, z and super-twisting's w).
-    firmware: twip_firmware::Controller<f64>,
+    /// The law's constants in f64 (what `twip export` writes).
+    constants: twip_firmware::Constants<f64>,
+    /// The law, its constants and its states (q̂, z and super-twisting's w), in its precision.
+    firmware: Firmware,
     /// The sliding variable of the latest tick.
     last_s: Vector2<f64>,
 }
@@ -224,7 +258,8 @@ impl SampledController {
             gamma,
             torque_limit,
             period,
-            firmware: twip_firmware::Controller::new(constants),
+            constants,
+            firmware: Firmware::F64(twip_firmware::Controller::new(constants)),
             last_s: Vector2::zeros(),
         })
     }
@@ -232,21 +267,53 @@ impl SampledController {
     /// Sets the states for the first reading y_0: q̂_0 = −L1·y_0 (unknown rates taken as zero)
     /// and z_0 = −G·x̂_0, so that s_0 = 0 (docs/reproduction.md §5).
     pub fn start(&mut self, y0: &Output) {
-        self.firmware.start([y0[0], y0[1], y0[2]]);
+        let y = [y0[0], y0[1], y0[2]];
+        match &mut self.firmware {
+            Firmware::F64(f) => f.start(y),
+            Firmware::F32(f) => f.start(narrow(y)),
+        }
+    }
+
+    /// The controller computing in `precision` (its states reset; call
+    /// [`SampledController::start`] after).
+    #[must_use]
+    pub fn with_precision(mut self, precision: Precision) -> Self {
+        self.firmware = match precision {
+            Precision::F64 => Firmware::F64(twip_firmware::Controller::new(self.constants)),
+            Precision::F32 => Firmware::F32(twip_firmware::Controller::new(self.constants.to())),
+        };
+        self
+    }
+
+    /// The precision the law computes in.
+    #[must_use]
+    pub fn precision(&self) -> Precision {
+        match self.firmware {
+            Firmware::F64(_) => Precision::F64,
+            Firmware::F32(_) => Precision::F32,
+        }
     }
 
     /// The estimate x̂ = (F + F1·L1)·y + F1·q̂ for reading `y` at this tick (Eq. 65).
     #[inline]
     #[must_use]
     pub fn estimate(&self, y: &Output) -> State {
-        State::from(self.firmware.estimate([y[0], y[1], y[2]]))
+        let y = [y[0], y[1], y[2]];
+        State::from(match &self.firmware {
+            Firmware::F64(f) => f.estimate(y),
+            Firmware::F32(f) => widen(f.estimate(narrow(y))),
+        })
     }
 
     /// The nominal torque u_c = −K·x̂ of the law for estimate `xhat` (Eq. 45).
     #[inline]
     #[must_use]
     pub fn nominal(&self, xhat: &State) -> Input {
-        Input::from(self.firmware.nominal(&(*xhat).into()))
+        let x: [f64; 6] = (*xhat).into();
+        Input::from(match &self.firmware {
+            Firmware::F64(f) => f.nominal(&x),
+            Firmware::F32(f) => widen(f.nominal(&narrow(x))),
+        })
     }
 
     /// Advances the states to the next tick for reading `y`, the torque the observer is fed
@@ -254,8 +321,11 @@ impl SampledController {
     /// are flushed to zero, so a controller at rest stays fast.
     #[inline]
     pub fn advance(&mut self, y: &Output, u_obs: &Input, u_c: &Input) {
-        self.firmware
-            .advance([y[0], y[1], y[2]], [u_obs[0], u_obs[1]], [u_c[0], u_c[1]]);
+        let (y, o, c) = ([y[0], y[1], y[2]], [u_obs[0], u_obs[1]], [u_c[0], u_c[1]]);
+        match &mut self.firmware {
+            Firmware::F64(f) => f.advance(y, o, c),
+            Firmware::F32(f) => f.advance(narrow(y), narrow(o), narrow(c)),
+        }
     }
 
     /// One tick: the command for reading `y`, and the states advanced to the next tick.
@@ -263,10 +333,23 @@ impl SampledController {
     /// fed (the disturbance at the tick when it sees the applied torque; zero otherwise).
     #[inline]
     pub fn tick(&mut self, y: &Output, seen_disturbance: &Input) -> Tick {
-        let t = self.firmware.tick(
+        let (y, seen) = (
             [y[0], y[1], y[2]],
             [seen_disturbance[0], seen_disturbance[1]],
         );
+        let t = match &mut self.firmware {
+            Firmware::F64(f) => f.tick(y, seen),
+            Firmware::F32(f) => {
+                let t = f.tick(narrow(y), narrow(seen));
+                twip_firmware::Tick {
+                    u: widen(t.u),
+                    u_unclipped: widen(t.u_unclipped),
+                    u_c: widen(t.u_c),
+                    s: widen(t.s),
+                    xhat: widen(t.xhat),
+                }
+            }
+        };
         let s = Vector2::from(t.s);
         self.last_s = s;
         Tick {
@@ -281,7 +364,7 @@ impl SampledController {
     /// The law's constants, as the firmware crate takes them (and `twip export` writes them).
     #[must_use]
     pub fn constants(&self) -> &twip_firmware::Constants<f64> {
-        self.firmware.constants()
+        &self.constants
     }
 
     /// The sliding variable of the latest tick.
@@ -293,7 +376,10 @@ impl SampledController {
     /// The states (q̂, z) for the next tick.
     #[must_use]
     pub fn state(&self) -> ControllerState {
-        ControllerState::from(*self.firmware.state())
+        ControllerState::from(match &self.firmware {
+            Firmware::F64(f) => *f.state(),
+            Firmware::F32(f) => widen(*f.state()),
+        })
     }
 
     /// The sample period Tc \[s\].

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use crate::control::controller::{Controller, Reading};
 use crate::control::design::Design;
 use crate::control::ismc::ControllerKind;
-use crate::control::sampled::{Discretization, SampledController};
+use crate::control::sampled::{Discretization, Precision, SampledController};
 use crate::error::{Error, Result};
 use crate::lti::flush_tiny;
 use crate::plant::actuator::ActuatorSpec;
@@ -40,6 +40,9 @@ pub struct SamplingSpec {
     pub delay: f64,
     /// How the controller's states advance between ticks.
     pub discretization: Discretization,
+    /// The precision the law computes in.
+    #[serde(default)]
+    pub precision: Precision,
 }
 
 /// `v / dt` as a whole number of steps, or why not.
@@ -65,6 +68,7 @@ impl SamplingSpec {
             period: dt,
             delay: 0.0,
             discretization: Discretization::Zoh,
+            precision: Precision::F64,
         }
     }
 
@@ -146,7 +150,8 @@ impl SampledLoop {
             period_steps as f64 * dt,
             hardware.sampling.discretization,
             hardware.actuator.torque_limit,
-        )?;
+        )?
+        .with_precision(hardware.sampling.precision);
         Ok(SampledLoop {
             plant,
             disturbance,

@@ -82,3 +82,41 @@ fn replaying_a_traces_readings_reproduces_its_commands() {
         assert!(limited > 0, "the limit acted");
     }
 }
+
+#[test]
+fn the_sampled_loop_runs_the_law_in_f32_when_asked() {
+    let f64_text = shipped("hardware.toml");
+    let f32_text = crate::common::edited(
+        &f64_text,
+        "discretization = \"zoh\"",
+        "discretization = \"zoh\"\nprecision = \"f32\"",
+    );
+    let origin = std::path::Path::new("hardware.toml");
+    let a = Scenario::from_toml(&f64_text, origin).expect("f64");
+    let b = Scenario::from_toml(&f32_text, origin).expect("f32");
+    for kind in [ControllerKind::Ismc, ControllerKind::StateFeedback] {
+        let (ra, rb) = (
+            a.run(kind, &mut ()).expect("run"),
+            b.run(kind, &mut ()).expect("run"),
+        );
+        assert!(rb.outcome.completed(), "{kind:?} in f32: {}", rb.outcome);
+        assert_ne!(ra, rb, "the f32 run computed in f32");
+        for (x, y) in ra.outputs.iter().zip(&rb.outputs) {
+            let rel = (x.itse - y.itse).abs() / x.itse;
+            println!(
+                "{}: ITSE f64 {:.6} f32 {:.6} ({rel:.1e})",
+                kind.name(),
+                x.itse,
+                y.itse
+            );
+            assert!(rel < 1e-2, "{kind:?}: {} vs {}", x.itse, y.itse);
+        }
+    }
+    let bad = crate::common::edited(
+        &f64_text,
+        "discretization = \"zoh\"",
+        "discretization = \"zoh\"\nprecision = \"f16\"",
+    );
+    let e = Scenario::from_toml(&bad, origin).expect_err("refused");
+    assert!(e.to_string().contains("precision"), "{e}");
+}

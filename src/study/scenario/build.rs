@@ -351,6 +351,7 @@ fn hardware(file: &ScenarioFile, dt: f64) -> Result<Option<Hardware>> {
             period: finite("sampling.period", s.period)?,
             delay: finite("sampling.delay", s.delay)?,
             discretization: s.discretization,
+            precision: s.precision,
         },
     };
     sampling.steps(dt).map_err(|e| under("sampling", e))?;

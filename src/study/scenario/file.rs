@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use crate::control::design::{paper_observer_poles, paper_poles, paper_yaw_poles};
 use crate::control::ismc::{ControllerKind, IsmcTuning, Switching};
 use crate::control::observer::ObserverGain;
-use crate::control::sampled::Discretization;
+use crate::control::sampled::{Discretization, Precision};
 use crate::error::{Error, Result};
 use crate::plant::disturbance::Waveform;
 use crate::plant::model::B4Sign;
@@ -249,6 +249,9 @@ pub struct SamplingFile {
     /// `zoh` or `euler`; default `zoh`.
     #[serde(default)]
     pub discretization: Discretization,
+    /// `f64` or `f32`: the precision the law computes in; default `f64`.
+    #[serde(default)]
+    pub precision: Precision,
 }
 
 /// The `[actuator]` table: the wheel motors' limits.
