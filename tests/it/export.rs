@@ -205,3 +205,35 @@ int main(void) {
         );
     }
 }
+
+#[test]
+fn the_firmware_examples_constants_are_a_fresh_export() {
+    // firmware/examples/balance/main.rs flies the constants of hardware_constants.rs: they must be
+    // what `twip export` writes for configs/hardware.toml today, or the example would fly an
+    // old design.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = temp_dir("example");
+    let out = dir.join("c.rs");
+    let o = twip(
+        &[
+            "export",
+            "configs/hardware.toml",
+            "--controller",
+            "ismc_antiwindup",
+            "--format",
+            "rust",
+            "--out",
+            out.to_str().expect("utf-8"),
+        ],
+        root,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let fresh = std::fs::read_to_string(&out).expect("export");
+    let kept = std::fs::read_to_string(root.join("firmware/examples/balance/hardware_constants.rs"))
+        .expect("example constants");
+    assert!(
+        fresh == kept,
+        "firmware/examples/balance/hardware_constants.rs is stale: rerun `twip export configs/hardware.toml \
+         --controller ismc_antiwindup --format rust --out firmware/examples/balance/hardware_constants.rs`"
+    );
+}
