@@ -229,8 +229,9 @@ fn the_firmware_examples_constants_are_a_fresh_export() {
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let fresh = std::fs::read_to_string(&out).expect("export");
-    let kept = std::fs::read_to_string(root.join("firmware/examples/balance/hardware_constants.rs"))
-        .expect("example constants");
+    let kept =
+        std::fs::read_to_string(root.join("firmware/examples/balance/hardware_constants.rs"))
+            .expect("example constants");
     assert!(
         fresh == kept,
         "firmware/examples/balance/hardware_constants.rs is stale: rerun `twip export configs/hardware.toml \
