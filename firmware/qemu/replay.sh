@@ -78,10 +78,15 @@ elf=$(build "$work/replay_data.rs" "$root/target/replay")
 size_elf=$(build "$work/size_data.rs" "$root/target/replay-size")
 cp "$size_elf" "$root/target/replay-size/twip-replay-law-only.elf"
 
+# -icount shift=0: one instruction a nanosecond of virtual time, so the 25 MHz core clock's
+# SysTick counts 40 instructions a count.
 timeout 900 qemu-system-arm -machine mps2-an386 -cpu cortex-m4 -nographic -monitor none \
-  -semihosting-config enable=on,target=native -kernel "$elf" >"$work/qemu.out"
-cat "$work/qemu.out"
+  -icount shift=0 -semihosting-config enable=on,target=native -kernel "$elf" >"$work/qemu.out"
+grep -v '^#' "$work/qemu.out"
 echo "elf $elf"
+awk '/^# systick/ { printf "replay.sh: instructions per update (QEMU -icount, SysTick x 40): f64 %.0f, f32 %.0f\n", $4 * 40 / $8, $6 * 40 / $8 }' "$work/qemu.out" >&2
+size=$(command -v llvm-size || command -v size)
+"$size" "$root/target/replay-size/twip-replay-law-only.elf" | awk 'NR == 2 { printf "replay.sh: the program with the law alone (one reading): text %d B, data %d B, bss %d B\n", $1, $2, $3 }' >&2
 
 python3 - "$work/qemu.out" "$work/cmds.txt" "$controller" <<'PY' >&2
 import sys

@@ -6,20 +6,42 @@
 #![no_std]
 #![no_main]
 
+use cortex_m::peripheral::{syst::SystClkSource, SYST};
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
 use twip_firmware::Controller;
+
+/// SysTick counts down from this, 24 bits.
+const RELOAD: u32 = 0x00ff_ffff;
+
+/// SysTick counts elapsed since `before` (it counts down and wraps at 24 bits).
+fn since(before: u32) -> u32 {
+    before.wrapping_sub(SYST::get_current()) & RELOAD
+}
 
 include!(concat!(env!("OUT_DIR"), "/replay_data.rs"));
 
 #[entry]
 fn main() -> ! {
+    // SysTick on the core clock times each update (under QEMU's -icount, a count is a fixed
+    // number of instructions); the printing is left out.
+    let Some(mut cp) = cortex_m::Peripherals::take() else {
+        debug::exit(debug::EXIT_FAILURE);
+        loop {}
+    };
+    cp.SYST.set_clock_source(SystClkSource::Core);
+    cp.SYST.set_reload(RELOAD);
+    cp.SYST.clear_current();
+    cp.SYST.enable_counter();
+    let (mut counts64, mut counts32) = (0u64, 0u64);
     let mut law = Controller::new(CONSTANTS);
     for (k, y) in READINGS.iter().enumerate() {
         if k == 0 {
             law.start(*y);
         }
+        let t0 = SYST::get_current();
         let u = law.update(*y, SEEN[k]);
+        counts64 += u64::from(since(t0));
         hprintln!("f64 {} {:?} {:?}", k, u[0], u[1]);
     }
     let mut law = Controller::<f32>::new(CONSTANTS.to());
@@ -28,9 +50,12 @@ fn main() -> ! {
         if k == 0 {
             law.start(y);
         }
+        let t0 = SYST::get_current();
         let u = law.update(y, [SEEN[k][0] as f32, SEEN[k][1] as f32]);
+        counts32 += u64::from(since(t0));
         hprintln!("f32 {} {:?} {:?}", k, u[0], u[1]);
     }
+    hprintln!("# systick f64 {} f32 {} ticks {}", counts64, counts32, READINGS.len());
     debug::exit(debug::EXIT_SUCCESS);
     loop {}
 }
