@@ -15,6 +15,23 @@ fn temp_dir(name: &str) -> crate::common::Scratch {
     crate::common::temp_dir("export", name)
 }
 
+/// `twip export h.toml --controller KIND --format FORMAT --out OUT` in `dir`.
+fn export(dir: &Path, kind: &str, format: &str, out: &str) -> std::process::Output {
+    twip(
+        &[
+            "export",
+            "h.toml",
+            "--controller",
+            kind,
+            "--format",
+            format,
+            "--out",
+            out,
+        ],
+        dir,
+    )
+}
+
 /// The readings of tick k: made of + − × only, so C and Rust compute the same bits.
 fn reading(k: usize) -> [f64; 3] {
     let a = 1.0 - k as f64 / 1000.0;
@@ -31,19 +48,7 @@ fn json_export_holds_the_simulators_constants_bit_for_bit() {
         "super_twisting",
         "state_feedback",
     ] {
-        let o = twip(
-            &[
-                "export",
-                "h.toml",
-                "--controller",
-                kind,
-                "--format",
-                "json",
-                "--out",
-                "c.json",
-            ],
-            &dir,
-        );
+        let o = export(&dir, kind, "json", "c.json");
         assert!(o.status.success(), "{}", stderr(&o));
         let v: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(dir.join("c.json")).expect("json"))
@@ -76,19 +81,7 @@ fn json_export_holds_the_simulators_constants_bit_for_bit() {
         assert_eq!(v["period"].as_f64(), Some(0.004));
         println!("{kind}: law {} — Φ, Γ, K equal bit for bit", v["law"]);
     }
-    let o = twip(
-        &[
-            "export",
-            "h.toml",
-            "--controller",
-            "ismc",
-            "--format",
-            "yaml",
-            "--out",
-            "c.y",
-        ],
-        &dir,
-    );
+    let o = export(&dir, "ismc", "yaml", "c.y");
     assert_eq!(o.status.code(), Some(65));
     assert!(stderr(&o).contains("--format"), "{}", stderr(&o));
 }
@@ -126,19 +119,7 @@ fn the_c_header_and_the_static_library_give_the_simulators_commands() {
     std::fs::write(dir.join("h.toml"), &text).expect("write");
     let lib = static_library();
     for kind in ["ismc", "ismc_antiwindup", "super_twisting"] {
-        let o = twip(
-            &[
-                "export",
-                "h.toml",
-                "--controller",
-                kind,
-                "--format",
-                "c",
-                "--out",
-                "twip_constants.h",
-            ],
-            &dir,
-        );
+        let o = export(&dir, kind, "c", "twip_constants.h");
         assert!(o.status.success(), "{}", stderr(&o));
         let program = r#"#include <stdint.h>
 #include <stdio.h>
