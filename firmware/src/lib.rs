@@ -246,31 +246,26 @@ impl<T: Float> Controller<T> {
         let z = [self.state[3], self.state[4]];
         let xhat = self.estimate(y);
         let u_c = self.nominal(&xhat);
-        let (u_unclipped, s) = match c.law {
-            Law::StateFeedback => {
-                let gx = mul(&c.g, &xhat);
-                (u_c, [gx[0] + z[0], gx[1] + z[1]])
-            }
-            Law::Ismc | Law::IsmcAntiwindup => {
-                let gx = mul(&c.g, &xhat);
-                let s = [gx[0] + z[0], gx[1] + z[1]];
+        // s = G·x̂ + z (Eq. 46); for the SMC, whose `g` holds S, σ = S·x̂ with no integral.
+        let gx = mul(&c.g, &xhat);
+        let s = if c.law == Law::Smc {
+            gx
+        } else {
+            [gx[0] + z[0], gx[1] + z[1]]
+        };
+        let u_unclipped = match c.law {
+            Law::StateFeedback => u_c,
+            Law::Ismc | Law::IsmcAntiwindup | Law::Smc => {
                 let v = self.correction(&s);
-                ([u_c[0] - v[0], u_c[1] - v[1]], s)
-            }
-            Law::Smc => {
-                let s = mul(&c.g, &xhat);
-                let v = self.correction(&s);
-                ([u_c[0] - v[0], u_c[1] - v[1]], s)
+                [u_c[0] - v[0], u_c[1] - v[1]]
             }
             Law::SuperTwisting => {
-                let gx = mul(&c.g, &xhat);
-                let s = [gx[0] + z[0], gx[1] + z[1]];
                 let v = [
                     c.st_k1 * s[0].abs().sqrt() * sign(s[0]) + self.twist[0],
                     c.st_k1 * s[1].abs().sqrt() * sign(s[1]) + self.twist[1],
                 ];
                 let w = mul(&c.gb_inv, &v);
-                ([u_c[0] - w[0], u_c[1] - w[1]], s)
+                [u_c[0] - w[0], u_c[1] - w[1]]
             }
         };
         let l = c.torque_limit;
