@@ -8,6 +8,7 @@ use serde::Serialize;
 use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
 use crate::io::atomic::AtomicFile;
+use crate::io::digest::Sha256Writer;
 use crate::plant::model::OUTPUT_NAMES;
 use crate::sim::indices::{ControlIndices, ErrorIndices};
 use crate::sim::{Outcome, RunSummary};
@@ -60,7 +61,7 @@ where
 /// [`RecordWriter::finish`]; dropped unfinished, it leaves nothing.
 pub struct RecordWriter {
     path: std::path::PathBuf,
-    writer: csv::Writer<AtomicFile>,
+    writer: csv::Writer<Sha256Writer<AtomicFile>>,
 }
 
 impl RecordWriter {
@@ -69,7 +70,7 @@ impl RecordWriter {
     /// # Errors
     /// [`Error::Create`] / [`Error::Csv`].
     pub fn create(path: &Path, header: &[String]) -> Result<Self> {
-        let mut writer = csv::Writer::from_writer(AtomicFile::create(path)?);
+        let mut writer = csv::Writer::from_writer(Sha256Writer::new(AtomicFile::create(path)?));
         writer.write_record(header).map_err(|source| Error::Csv {
             path: path.to_path_buf(),
             source,
@@ -97,19 +98,23 @@ impl RecordWriter {
             })
     }
 
-    /// Flushes the file and renames it into place.
+    /// Flushes the file, renames it into place, and returns the hex SHA-256 of its bytes
+    /// (digested as they were written, so the file is not read back).
     ///
     /// # Errors
     /// [`Error::Io`].
-    pub fn finish(self) -> Result<()> {
+    pub fn finish(self) -> Result<String> {
         let path = self.path;
-        self.writer
+        let (file, sha256) = self
+            .writer
             .into_inner()
             .map_err(|e| Error::Io {
                 path: path.clone(),
                 source: std::io::Error::other(e.to_string()),
             })?
-            .commit()
+            .finish();
+        file.commit()?;
+        Ok(sha256)
     }
 }
 

@@ -211,7 +211,6 @@ impl SweepCmd {
             perturb_keys: keys,
             custom: Vec::new(),
         };
-        spec.check()?;
         match certify {
             Some((eps, delta)) => SweepJob::certified(spec, eps, delta, self.confidence),
             None => Ok(SweepJob::Runs {

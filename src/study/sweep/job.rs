@@ -7,12 +7,12 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 
 use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
 use crate::io::atomic::write_text;
 use crate::io::csv::RecordWriter;
+pub use crate::io::digest::{sha256_file, sha256_hex};
 use crate::study::scenario::Scenario;
 use crate::study::sweep::confidence::{check_confidence, chernoff_samples};
 use crate::study::sweep::limit::{Limit, find_limit_by};
@@ -278,43 +278,6 @@ pub struct Manifest {
 /// the scenario's text and the certified (ε, δ).
 pub const MANIFEST_FORMAT: u32 = 2;
 
-/// SHA-256 of `text`, hex.
-#[must_use]
-pub fn sha256_hex(text: &str) -> String {
-    Sha256::digest(text.as_bytes())
-        .iter()
-        .fold(String::new(), |mut s, b| {
-            let _ = write!(s, "{b:02x}");
-            s
-        })
-}
-
-/// SHA-256 of the bytes of the file at `path`, hex, read in blocks.
-///
-/// # Errors
-/// [`Error::Read`] when it cannot be read.
-pub fn sha256_file(path: &Path) -> Result<String> {
-    use std::io::Read as _;
-    let err = |source| Error::Read {
-        path: path.to_path_buf(),
-        source,
-    };
-    let mut f = std::fs::File::open(path).map_err(err)?;
-    let mut h = Sha256::new();
-    let mut buf = vec![0u8; 1 << 16];
-    loop {
-        let n = f.read(&mut buf).map_err(err)?;
-        if n == 0 {
-            break;
-        }
-        h.update(&buf[..n]);
-    }
-    Ok(h.finalize().iter().fold(String::new(), |mut s, b| {
-        let _ = write!(s, "{b:02x}");
-        s
-    }))
-}
-
 pub(crate) fn spread_text(s: Spread) -> String {
     match s {
         Spread::Uniform(w) => format!("uniform:{w}"),
@@ -446,8 +409,9 @@ pub fn run_job(
             confidence,
             certify,
         } => {
-            // The summary's confidence is checked before anything runs.
+            // The summary's confidence and the spec are checked before anything is written.
             check_confidence(*confidence)?;
+            spec.check()?;
             let dir = out.join(&base.name);
             std::fs::create_dir_all(&dir).map_err(|source| Error::Create {
                 path: dir.clone(),
@@ -462,14 +426,14 @@ pub fn run_job(
                 acc.push(&row);
                 file.write(csv_record(spec, &row))
             })?;
-            file.finish()?;
+            let sha256 = file.finish()?;
             let summaries = acc.finish(*confidence)?;
             let samples = spec.monte_carlo.map(|m| m.samples);
             let summary_path = dir.join(summary_name);
             write_summary_csv(&summary_path, &summaries, samples)?;
             let manifest_path = dir.join(manifest_name);
             let rows = RowsFile {
-                sha256: sha256_file(&path)?,
+                sha256,
                 name: rows_name,
                 count: runs,
             };

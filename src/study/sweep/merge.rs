@@ -19,11 +19,11 @@ use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
 use crate::io::atomic::write_text;
 use crate::io::csv::RecordWriter;
+use crate::io::digest::{sha256_file, sha256_hex};
 use crate::plant::params::ParamMask;
 use crate::study::scenario::Scenario;
 use crate::study::sweep::job::{
-    MANIFEST_FORMAT, Manifest, PointSet, SpecRecord, SweepReport, sha256_file, sha256_hex,
-    shard_files,
+    MANIFEST_FORMAT, Manifest, PointSet, SpecRecord, SweepReport, shard_files,
 };
 use crate::study::sweep::rows::{Columns, expected_prefix, row_fault};
 use crate::study::sweep::runner::run_points;
@@ -236,7 +236,14 @@ pub fn merge_verified(dirs: &[PathBuf], out: &Path, verify: Option<Verify>) -> R
         }
     }
     let spec = spec_of(&first.spec, &first_path)?;
-    let controllers = first.spec.controllers.clone();
+    // Each controller's name (as the rows write it) and kind, in the sweep's order.
+    let controllers: Vec<(&str, ControllerKind)> = first
+        .spec
+        .controllers
+        .iter()
+        .map(String::as_str)
+        .zip(spec.controllers.iter().flatten().copied())
+        .collect();
     if crate::study::sweep::runner::checked_point_count(&spec) != Some(first.total_points as u128) {
         return Err(bad(format!(
             "{}: its sweep has {} points, not the {} it records",
@@ -342,7 +349,7 @@ pub fn merge_verified(dirs: &[PathBuf], out: &Path, verify: Option<Verify>) -> R
         let (path, promised, reader, read) = &mut readers[point % n];
         let prefix = expected_prefix(&spec, point)?;
         let keep = next_chosen.next_if_eq(&&point).is_some();
-        for name in &controllers {
+        for &(name, controller) in &controllers {
             let at = |why: String| bad(format!("{}, row {}: {why}", path.display(), *read + 1));
             let rec = match reader.next() {
                 None => {
@@ -363,7 +370,7 @@ pub fn merge_verified(dirs: &[PathBuf], out: &Path, verify: Option<Verify>) -> R
             let cell = |c: usize| rec.get(c).unwrap_or("");
             acc.push_facts(&RowFacts {
                 point,
-                controller: ControllerKind::from_name(name)?,
+                controller,
                 holds: cell(cols.holds) == "true",
                 completed: cell(cols.outcome) == "completed",
                 diverged: cell(cols.outcome).starts_with("diverged"),
@@ -393,7 +400,7 @@ pub fn merge_verified(dirs: &[PathBuf], out: &Path, verify: Option<Verify>) -> R
     if let (Some(v), Some(points)) = (verify, &chosen) {
         check_reruns(&first, &spec, points, &kept, &header, n, &by_index, v)?;
     }
-    writer.finish()?;
+    let rows_sha256 = writer.finish()?;
     let summaries = acc.finish(first.spec.confidence)?;
     let samples = first.spec.monte_carlo.as_ref().map(|m| m.0);
     let summary_path = dir.join(summary_name);
@@ -408,7 +415,7 @@ pub fn merge_verified(dirs: &[PathBuf], out: &Path, verify: Option<Verify>) -> R
         },
         rows: rows_name,
         rows_count: rows,
-        rows_sha256: sha256_file(&rows_path)?,
+        rows_sha256,
         ..first.clone()
     };
     let manifest_path = dir.join(manifest_name);

@@ -3,12 +3,13 @@
 //! recorded seed, and an outcome, fall time, `t_end` and `holds` that agree with each other.
 
 use crate::error::Result;
+use crate::study::sweep::runner::grid_values;
 use crate::study::sweep::spec::SweepSpec;
+use crate::study::sweep::table::prefix_cells;
 
 /// The columns of a row that the summary and the checks read.
 pub(crate) struct Columns {
-    /// Cells before `controller`: point, grid values, sample and factors.
-    pub(crate) prefix: usize,
+    /// Also the number of cells before it: point, grid values, sample and factors.
     pub(crate) controller: usize,
     pub(crate) outcome: usize,
     pub(crate) holds: usize,
@@ -22,7 +23,6 @@ impl Columns {
     pub(crate) fn of(header: &[String]) -> Self {
         let at = |name: &str| header.iter().position(|h| h == name).unwrap_or(0);
         Columns {
-            prefix: at("controller"),
             controller: at("controller"),
             outcome: at("outcome"),
             holds: at("holds"),
@@ -35,34 +35,24 @@ impl Columns {
 }
 
 /// The cells a row of `point` must begin with: the point, its grid values, its sample and
-/// the factors that sample draws (so rows made with another seed do not pass).
+/// the factors that sample draws (so rows made with another seed do not pass), written as a
+/// sweep writes them ([`prefix_cells`]).
 pub(crate) fn expected_prefix(spec: &SweepSpec, point: usize) -> Result<Vec<String>> {
     let samples = spec.monte_carlo.map_or(1, |m| m.samples);
-    let mut cells = vec![point.to_string()];
-    let mut g = point / samples;
-    let mut values = vec![String::new(); spec.axes.len()];
-    for (i, a) in spec.axes.iter().enumerate().rev() {
-        values[i] = a.values[g % a.values.len()].to_string();
-        g /= a.values.len();
-    }
-    cells.extend(values);
-    if let Some(mc) = &spec.monte_carlo {
-        let sample = point % samples;
-        cells.push(sample.to_string());
-        let f = mc.factors(sample)?;
-        cells.extend(
-            f.iter()
-                .zip(mc.parameters.as_array())
-                .filter(|(_, on)| *on)
-                .map(|(v, _)| v.to_string()),
-        );
-        cells.extend(
-            mc.key_factors(sample, spec.perturb_keys.len())?
-                .iter()
-                .map(f64::to_string),
-        );
-    }
-    Ok(cells)
+    let values = grid_values(spec, point / samples);
+    let drawn = match &spec.monte_carlo {
+        None => None,
+        Some(mc) => {
+            let sample = point % samples;
+            let kf = mc.key_factors(sample, spec.perturb_keys.len())?;
+            Some((sample, mc.factors(sample)?, kf))
+        }
+    };
+    let (sample, key_factors) = match &drawn {
+        Some((i, f, kf)) => (Some((*i, f)), &kf[..]),
+        None => (None, &[][..]),
+    };
+    Ok(prefix_cells(spec, point, &values, sample, key_factors))
 }
 
 /// Why a row of `point` for `controller` cannot be one the sweep made, if it cannot.
@@ -87,7 +77,8 @@ pub(crate) fn row_fault(
             cell(cols.controller)
         ));
     }
-    if let Some(i) = (1..cols.prefix).find(|&i| rec.get(i) != prefix.get(i).map(String::as_str)) {
+    if let Some(i) = (1..cols.controller).find(|&i| rec.get(i) != prefix.get(i).map(String::as_str))
+    {
         return Some(format!(
             "has `{}` in column {} where point {point} of this sweep has `{}` (its grid value, \
              sample or factor under the manifest's seed)",

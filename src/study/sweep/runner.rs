@@ -120,7 +120,7 @@ pub fn point_count(spec: &SweepSpec) -> usize {
 }
 
 /// The grid values of grid point `g` (the last axis varies fastest).
-fn grid_values(spec: &SweepSpec, g: usize) -> Vec<f64> {
+pub(crate) fn grid_values(spec: &SweepSpec, g: usize) -> Vec<f64> {
     let mut rem = g;
     let mut values = vec![0.0; spec.axes.len()];
     for (i, axis) in spec.axes.iter().enumerate().rev() {

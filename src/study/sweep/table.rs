@@ -50,12 +50,19 @@ pub fn csv_header(spec: &SweepSpec) -> Vec<String> {
     h
 }
 
-/// One CSV record for a row (numbers in shortest round-trip form).
-#[must_use]
-pub fn csv_record(spec: &SweepSpec, row: &SweepRow) -> Vec<String> {
-    let mut r = vec![row.point.to_string()];
-    r.extend(row.values.iter().map(|v| v.to_string()));
-    if let (Some(mc), Some((sample, f))) = (&spec.monte_carlo, &row.sample) {
+/// The cells a row begins with, before its controller: the point, the grid values and, for a
+/// Monte-Carlo sample, its index, the factors of the perturbed parameters and those of the
+/// perturbed keys.
+pub(crate) fn prefix_cells(
+    spec: &SweepSpec,
+    point: usize,
+    values: &[f64],
+    sample: Option<(usize, &[f64; 11])>,
+    key_factors: &[f64],
+) -> Vec<String> {
+    let mut r = vec![point.to_string()];
+    r.extend(values.iter().map(|v| v.to_string()));
+    if let (Some(mc), Some((sample, f))) = (&spec.monte_carlo, sample) {
         r.push(sample.to_string());
         r.extend(
             f.iter()
@@ -63,8 +70,16 @@ pub fn csv_record(spec: &SweepSpec, row: &SweepRow) -> Vec<String> {
                 .filter(|(_, on)| *on)
                 .map(|(v, _)| v.to_string()),
         );
-        r.extend(row.key_factors.iter().map(|v| v.to_string()));
+        r.extend(key_factors.iter().map(|v| v.to_string()));
     }
+    r
+}
+
+/// One CSV record for a row (numbers in shortest round-trip form).
+#[must_use]
+pub fn csv_record(spec: &SweepSpec, row: &SweepRow) -> Vec<String> {
+    let sample = row.sample.as_ref().map(|(i, f)| (*i, f));
+    let mut r = prefix_cells(spec, row.point, &row.values, sample, &row.key_factors);
     let s = &row.summary;
     let settle = s
         .outputs
