@@ -8,6 +8,7 @@ use crate::control::controller::ControllerFactory;
 use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
 use crate::plant::params::ParamMask;
+use crate::study::sweep::runner::MAX_RUNS;
 
 /// One swept key and its values.
 #[derive(Debug, Clone, PartialEq)]
@@ -18,9 +19,10 @@ pub struct Axis {
     pub values: Vec<f64>,
 }
 
-/// The most values one axis may have (and the most points of a whole grid): the cap on a
-/// sweep's runs, [`crate::study::sweep::MAX_RUNS`].
-pub const MAX_AXIS_VALUES: u64 = 100_000_000;
+/// The most values one axis may have (and the most runs of a whole grid): the cap on a
+/// sweep's runs, [`MAX_RUNS`].
+#[allow(clippy::cast_possible_truncation)] // 10⁸ fits
+pub const MAX_AXIS_VALUES: u64 = MAX_RUNS as u64;
 
 /// An axis as written, before its values are built: a range knows its count without them.
 #[derive(Debug, Clone, PartialEq)]
@@ -119,16 +121,15 @@ impl Axis {
     pub fn parse_all(specs: &[String], samples: usize, controllers: usize) -> Result<Vec<Axis>> {
         let words: Vec<(String, AxisWords)> =
             specs.iter().map(|s| axis_words(s)).collect::<Result<_>>()?;
-        for (i, (key, _)) in words.iter().enumerate() {
-            if words[..i].iter().any(|(k, _)| k == key) {
-                return Err(Error::input(
-                    format!("--set {key}"),
-                    format!(
-                        "the key `{key}` is given twice; a key is one axis (give its values \
-                         in one --set {key}=V1,V2,…)"
-                    ),
-                ));
-            }
+        let keys: Vec<&str> = words.iter().map(|(k, _)| k.as_str()).collect();
+        if let Some(key) = first_duplicate(&keys) {
+            return Err(Error::input(
+                format!("--set {key}"),
+                format!(
+                    "the key `{key}` is given twice; a key is one axis (give its values in one \
+                     --set {key}=V1,V2,…)"
+                ),
+            ));
         }
         let counts: Vec<u64> = words.iter().map(|(_, w)| w.count()).collect();
         let runs = counts
