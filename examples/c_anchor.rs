@@ -25,12 +25,11 @@ pub fn x0() -> State {
     State::new(0.1, 0.0, 0.2, 0.0, 0.3, 0.0)
 }
 
-/// The regulation loop of the paper's design with the ISMC.
-pub fn regulation_loop() -> twip::Result<ClosedLoop> {
-    let design = Design::new(DesignSpec::default())?;
+/// The regulation loop of `design` with the ISMC.
+pub fn regulation_loop(design: &Design) -> twip::Result<ClosedLoop> {
     let plant = PlantSchedule::fixed(design.spec.params, design.spec.b4_sign)?;
     ClosedLoop::from_design(
-        &design,
+        design,
         ControllerKind::Ismc,
         plant,
         Disturbance::none(),
@@ -51,7 +50,7 @@ fn array(out: &mut String, name: &str, values: impl IntoIterator<Item = f64>) {
 /// The header's text. Matrices are row-major.
 pub fn header() -> twip::Result<String> {
     let design = Design::new(DesignSpec::default())?;
-    let cl = regulation_loop()?;
+    let cl = regulation_loop(&design)?;
     let c = cl.controller();
     let o = cl.observer();
     let t = c.tuning();
