@@ -22,7 +22,7 @@ use crate::lti::flush_tiny;
 use crate::plant::actuator::ActuatorSpec;
 use crate::plant::disturbance::Disturbance;
 use crate::plant::model::{Input, Output, STATE_NAMES, State};
-use crate::plant::sensor::SensorSpec;
+use crate::plant::sensor::{Sensor, SensorSpec};
 use crate::plant::variation::PlantSchedule;
 use crate::sim::closed_loop::{ObserverInput, Sample};
 use crate::sim::outcome::Outcome;
@@ -176,6 +176,44 @@ impl SampledLoop {
     pub fn steps(&self) -> (usize, usize) {
         (self.period_steps, self.delay_steps)
     }
+
+    /// The plant over time.
+    #[must_use]
+    pub fn plant(&self) -> &PlantSchedule {
+        &self.plant
+    }
+
+    /// The disturbance.
+    #[must_use]
+    pub fn disturbance(&self) -> &Disturbance {
+        &self.disturbance
+    }
+
+    /// The motors' limits.
+    #[must_use]
+    pub fn actuator(&self) -> &ActuatorSpec {
+        &self.actuator
+    }
+
+    /// The step dt \[s\] the loop was built for.
+    #[must_use]
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// Refuses a run whose step is not the loop's.
+    pub(crate) fn check_dt(&self, dt: f64) -> Result<()> {
+        if dt == self.dt {
+            return Ok(());
+        }
+        Err(Error::input(
+            "dt",
+            format!(
+                "{dt:?} is not the {:?} the sampled loop was discretised for",
+                self.dt
+            ),
+        ))
+    }
 }
 
 /// Commands on their way to the wheels: at most two (the delay is at most one period).
@@ -211,7 +249,11 @@ impl InFlight {
 /// Runs the sampled loop of the built-in law from `config.x0`, handing every step's sample to
 /// `recorder`; the sensor noise comes from stream `stream` of the sensor's seed.
 ///
-/// Allocates nothing per step (the recorder aside).
+/// The numbers are those of [`simulate_with`] with the built-in law as the controller, bit for
+/// bit (a test checks it), reached with less work: the law is called directly and ticks once
+/// ([`Station`]), its own estimate is the loop's x̂ where that is exact, and the plant's RK4
+/// evaluates each distinct disturbance time once. Allocates nothing per step (the recorder
+/// aside). [`crate::sim::simulate_sampled_lanes`] runs many at once.
 ///
 /// # Errors
 /// As [`simulate_with`].
@@ -221,8 +263,171 @@ pub fn simulate_sampled<R: Recorder + ?Sized>(
     recorder: &mut R,
     stream: u64,
 ) -> Result<RunSummary> {
-    let mut law = sl.controller;
-    simulate_with(sl, &mut law, config, recorder, stream)
+    sl.check_dt(config.dt)?;
+    let dt = config.dt;
+    let mut x: State = config.x0;
+    let mut station = Station::new(sl, stream);
+    let geometry = *sl.plant.final_plant().params();
+    let mut tally = Tally::new(config);
+    for j in 0..=config.steps {
+        let t = j as f64 * dt;
+        station.step(sl, j, t, &x);
+        let torque = sl.actuator.deliver(&geometry, &station.command, &x);
+        let d = sl.disturbance.at(t);
+        let sample = Sample {
+            t,
+            x,
+            xhat: station.xhat,
+            u: torque,
+            d,
+            s: station.s,
+        };
+        recorder.record_tick(&sample, &station.tick)?;
+        if let Some(fell) = tally.push(&sample) {
+            return Ok(tally.finish(fell));
+        }
+        if j == config.steps {
+            break;
+        }
+        x = held_rk4(&sl.plant, &sl.disturbance, t, &x, &torque, &d, dt);
+        // States too small to matter are flushed to zero, so a loop at rest stays fast.
+        flush_tiny(x.as_mut_slice());
+        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+            return Ok(tally.finish(Outcome::NonFinite {
+                t: (j + 1) as f64 * dt,
+                variable: STATE_NAMES[i],
+            }));
+        }
+    }
+    Ok(tally.finish(Outcome::Completed))
+}
+
+/// One RK4 step of the plant from (t, x) over dt with `torque` held and the disturbance added
+/// at the stages (`d0` = d(t)): the operations of [`rk4_step`] over `PlantSchedule::deriv`,
+/// with d(t + dt/2) evaluated once for the two middle stages.
+#[inline(always)]
+pub(crate) fn held_rk4(
+    plant: &PlantSchedule,
+    disturbance: &Disturbance,
+    t: f64,
+    x: &State,
+    torque: &Input,
+    d0: &Input,
+    dt: f64,
+) -> State {
+    let h = 0.5 * dt;
+    let (d_mid, d_end) = (disturbance.at(t + h), disturbance.at(t + dt));
+    let f = |tau: f64, x: &State, d: &Input| plant.deriv(tau, x, &(torque + d));
+    let k1 = f(t, x, d0);
+    let k2 = f(t + h, &(x + k1 * h), &d_mid);
+    let k3 = f(t + h, &(x + k2 * h), &d_mid);
+    let k4 = f(t + dt, &(x + k3 * dt), &d_end);
+    x + (k1 + (k2 + k3) * 2.0 + k4) * (dt / 6.0)
+}
+
+/// What a run of the built-in law keeps between steps: the law, the sensors, the commands on
+/// their way, and what the latest tick left (the scalar loop and the lane engine share it).
+#[derive(Debug, Clone)]
+pub(crate) struct Station {
+    law: SampledController,
+    /// A copy of the law that only estimates x̂, as [`simulate_with`] runs it beside a user's
+    /// law; `None` where the law's own estimate is the same number ([`own_estimate_is_exact`]).
+    observer: Option<SampledController>,
+    sensor: Sensor,
+    in_flight: InFlight,
+    /// The command at the wheels' motors (zero until the first arrives).
+    pub(crate) command: Input,
+    /// The estimate x̂ and the sliding variable s of the latest tick.
+    pub(crate) xhat: State,
+    pub(crate) s: Vector2<f64>,
+    /// The reading and the command of the latest tick.
+    pub(crate) tick: TickInfo,
+}
+
+/// Whether the law's own estimate x̂ is, at every tick, the one a separate copy fed as
+/// [`simulate_with`] feeds it would make. That copy is fed the sent command and u_c = −K·x̂:
+/// in f64 the law feeds its observer the same numbers, except the anti-windup law's integral
+/// input, which does not reach q̂ when Φ and Γ keep q̂ apart from z exactly (they do for the
+/// TWIP's designs; zeros in the update add ±0, and the update's flush makes every zero +0). In
+/// f32 the copy's inputs are rounded from f64 sums, so it is kept.
+fn own_estimate_is_exact(c: &SampledController) -> bool {
+    let k = c.constants();
+    let decoupled = (0..3).all(|i| {
+        k.phi[i][3] == 0.0 && k.phi[i][4] == 0.0 && k.gamma[i][5] == 0.0 && k.gamma[i][6] == 0.0
+    });
+    c.precision() == Precision::F64
+        && k.flush_below > 0.0
+        && (k.law != twip_firmware::Law::IsmcAntiwindup || decoupled)
+}
+
+impl Station {
+    /// The station of a run of `sl`'s law, its noise from stream `stream`.
+    pub(crate) fn new(sl: &SampledLoop, stream: u64) -> Self {
+        Station {
+            law: sl.controller,
+            observer: (!own_estimate_is_exact(&sl.controller)).then_some(sl.controller),
+            sensor: sl.sensor.sensor(stream),
+            in_flight: InFlight::default(),
+            command: Input::zeros(),
+            xhat: State::zeros(),
+            s: Vector2::zeros(),
+            tick: TickInfo {
+                y: Output::zeros(),
+                cmd: Input::zeros(),
+            },
+        }
+    }
+
+    /// Step j, at t = j·dt with the plant at x: the tick, if one is due, then the command
+    /// that has arrived, if one has.
+    #[inline]
+    pub(crate) fn step(&mut self, sl: &SampledLoop, j: usize, t: f64, x: &State) {
+        if j % sl.period_steps == 0 {
+            self.tick(sl, j, t, x);
+        }
+        if let Some(u) = self.in_flight.arrived(j) {
+            self.command = u;
+        }
+    }
+
+    /// The first step after j at which [`Station::step`] has something to do.
+    pub(crate) fn next_event(&self, sl: &SampledLoop, j: usize) -> usize {
+        let n = sl.period_steps;
+        let tick = (j / n + 1) * n;
+        match self.in_flight.len {
+            0 => tick,
+            _ => tick.min(self.in_flight.slots[0].0),
+        }
+    }
+
+    /// The tick at step j: read the sensors, run the law, send its command.
+    #[inline(never)]
+    fn tick(&mut self, sl: &SampledLoop, j: usize, t: f64, x: &State) {
+        let y = self.sensor.read(x);
+        let seen = match sl.observer_input {
+            ObserverInput::Applied => sl.disturbance.at(t),
+            ObserverInput::Commanded => Input::zeros(),
+        };
+        if j == 0 {
+            self.law.start(&y);
+            if let Some(o) = &mut self.observer {
+                o.start(&y);
+            }
+        }
+        let tick = self.law.tick(&y, &seen);
+        let u = sl.actuator.clip_command(&tick.u);
+        self.xhat = match &mut self.observer {
+            None => tick.xhat,
+            Some(o) => {
+                let xhat = o.estimate(&y);
+                o.advance(&y, &(u + seen), &o.nominal(&xhat));
+                xhat
+            }
+        };
+        self.s = tick.s;
+        self.in_flight.push(j + sl.delay_steps, u);
+        self.tick = TickInfo { y, cmd: u };
+    }
 }
 
 /// Runs the loop with `controller` in place of the built-in law: the same plant, hardware,
@@ -233,22 +438,14 @@ pub fn simulate_sampled<R: Recorder + ?Sized>(
 /// # Errors
 /// [`Error::InvalidInput`] when `config.dt` is not the dt the loop was built for; what the
 /// recorder returns. A fall or divergence is an [`Outcome`].
-pub fn simulate_with<R: Recorder + ?Sized>(
+pub fn simulate_with<R: Recorder + ?Sized, C: Controller + ?Sized>(
     sl: &SampledLoop,
-    controller: &mut dyn Controller,
+    controller: &mut C,
     config: &SimConfig,
     recorder: &mut R,
     stream: u64,
 ) -> Result<RunSummary> {
-    if config.dt != sl.dt {
-        return Err(Error::input(
-            "dt",
-            format!(
-                "{:?} is not the {:?} the sampled loop was discretised for",
-                config.dt, sl.dt
-            ),
-        ));
-    }
+    sl.check_dt(config.dt)?;
     let dt = config.dt;
     let period = sl.period_steps as f64 * dt;
     let mut x: State = config.x0;
