@@ -113,15 +113,15 @@ pub struct Hardware {
 /// The sampled loop of one controller: what [`simulate_sampled`] runs.
 #[derive(Debug, Clone)]
 pub struct SampledLoop {
-    plant: PlantSchedule,
-    disturbance: Disturbance,
-    observer_input: ObserverInput,
-    controller: SampledController,
-    actuator: ActuatorSpec,
-    sensor: SensorSpec,
-    dt: f64,
-    period_steps: usize,
-    delay_steps: usize,
+    pub(in crate::sim) plant: PlantSchedule,
+    pub(in crate::sim) disturbance: Disturbance,
+    pub(in crate::sim) observer_input: ObserverInput,
+    pub(in crate::sim) controller: SampledController,
+    pub(in crate::sim) actuator: ActuatorSpec,
+    pub(in crate::sim) sensor: SensorSpec,
+    pub(in crate::sim) dt: f64,
+    pub(in crate::sim) period_steps: usize,
+    pub(in crate::sim) delay_steps: usize,
 }
 
 impl SampledLoop {

@@ -24,6 +24,7 @@ mod plot;
 mod readme;
 mod recovered;
 mod robustness;
+mod sampled_lanes;
 mod step;
 mod sweep;
 mod trust;

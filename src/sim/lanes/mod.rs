@@ -38,7 +38,12 @@ use super::kernel::{ROWS, S_LANE, UC_ROW};
 use super::outcome::Outcome;
 use super::run::{REACHING_FRACTION, Reaching, RunSummary, SimConfig, Tally};
 
+mod plant;
+mod sampled;
 mod zeros;
+
+pub use plant::HeldPlant;
+pub use sampled::{SampledRun, simulate_sampled_lanes};
 
 use zeros::{
     all_finite, first_non_finite, has_twip_estimator_zeros, has_twip_observer_zeros, sum_is_finite,

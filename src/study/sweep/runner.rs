@@ -6,7 +6,8 @@ use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
 use crate::plant::variation::PlantSchedule;
 use crate::sim::closed_loop::ClosedLoop;
-use crate::sim::lanes::{LANE_WIDTH, simulate_lanes};
+use crate::sim::lanes::{LANE_WIDTH, SampledRun, simulate_lanes, simulate_sampled_lanes};
+use crate::sim::sampled::SampledLoop;
 use crate::sim::run::{RunSummary, SimConfig};
 use crate::study::scenario::Scenario;
 use crate::study::scenario::overrides::number_at;
@@ -100,7 +101,7 @@ pub const MAX_RUNS: u128 = 100_000_000;
 /// Points run together and written out before the next block (rows stream to the file).
 const BLOCK: usize = 4096;
 
-/// Continuous runs handed to one thread's lane engine at a time: a few batches of
+/// Runs handed to one thread's lane engine at a time: a few batches of
 /// [`LANE_WIDTH`], so lanes freed by early falls refill, and threads share the work evenly.
 const LANE_CHUNK: usize = 4 * LANE_WIDTH;
 
@@ -353,9 +354,9 @@ impl<'a> Setup<'a> {
                 let gi = grid.len() - 1;
                 jobs.extend(controllers.iter().map(|&k| (p, gi, k)));
             }
-            // Each job's scenario is built (and a hardware, discrete-time or user's law run at
-            // once); the continuous loops are then run LANE_WIDTH at a time in SIMD lanes
-            // (`sim::lanes`), which gives each the summary the scalar engine would, bit for bit.
+            // Each job's scenario is built (and a user's law run at once); the continuous and
+            // the sampled loops are then run LANE_WIDTH at a time in SIMD lanes (`sim::lanes`),
+            // which gives each the summary the scalar engine would, bit for bit.
             let prepared: Vec<Prepared> = jobs
                 .par_iter()
                 .map(|&(point, gi, kind)| {
@@ -406,47 +407,67 @@ impl<'a> Setup<'a> {
                         let cl = s.closed_loop(kind)?;
                         return Ok(Prepared::Lanes(Box::new((row, cl, sim))));
                     }
-                    let s = Scenario { sim, ..s.clone() };
-                    let summary = match kind {
-                        ControllerKind::Custom(name) => {
-                            let law =
-                                spec.custom.iter().find(|c| c.name == name).ok_or_else(|| {
-                                    Error::input("controller", format!("no custom law `{name}`"))
-                                })?;
-                            s.run_controller(&mut *(law.make)(), &mut (), stream)?
-                        }
-                        k => s.run_stream(k, &mut (), stream)?,
+                    let ControllerKind::Custom(name) = kind else {
+                        let sl = s.sampled_loop_of(kind)?;
+                        return Ok(Prepared::SampledLanes(Box::new((row, sl, sim, stream))));
                     };
+                    let s = Scenario { sim, ..s.clone() };
+                    let law = spec.custom.iter().find(|c| c.name == name).ok_or_else(|| {
+                        Error::input("controller", format!("no custom law `{name}`"))
+                    })?;
+                    let summary = s.run_controller(&mut *(law.make)(), &mut (), stream)?;
                     let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                     progress(n, total);
                     Ok(Prepared::Done(Box::new(row.with(summary))))
                 })
                 .collect::<Result<_>>()?;
-            let continuous: Vec<(usize, &ClosedLoop, &SimConfig)> = prepared
+            let continuous: Vec<(&ClosedLoop, &SimConfig)> = prepared
                 .iter()
-                .enumerate()
-                .filter_map(|(i, p)| match p {
-                    Prepared::Lanes(b) => Some((i, &b.1, &b.2)),
-                    Prepared::Done(_) => None,
+                .filter_map(|p| match p {
+                    Prepared::Lanes(b) => Some((&b.1, &b.2)),
+                    _ => None,
                 })
                 .collect();
+            let sampled: Vec<SampledRun<'_>> = prepared
+                .iter()
+                .filter_map(|p| match p {
+                    Prepared::SampledLanes(b) => Some((&b.1, &b.2, b.3)),
+                    _ => None,
+                })
+                .collect();
+            let report = |n: usize| {
+                let before = done.fetch_add(n, std::sync::atomic::Ordering::Relaxed);
+                progress(before + n, total);
+            };
             let summaries: Vec<RunSummary> = continuous
                 .par_chunks(LANE_CHUNK)
                 .flat_map_iter(|chunk| {
-                    let runs: Vec<(&ClosedLoop, &SimConfig)> =
-                        chunk.iter().map(|&(_, cl, config)| (cl, config)).collect();
-                    let out = simulate_lanes(&runs);
-                    let n = done.fetch_add(out.len(), std::sync::atomic::Ordering::Relaxed);
-                    progress(n + out.len(), total);
+                    let out = simulate_lanes(chunk);
+                    report(out.len());
                     out
                 })
                 .collect();
-            let mut summaries = summaries.into_iter();
+            let sampled_summaries: Vec<RunSummary> = sampled
+                .par_chunks(LANE_CHUNK)
+                .map(|chunk| {
+                    let out = simulate_sampled_lanes(chunk)?;
+                    report(out.len());
+                    Ok(out)
+                })
+                .collect::<Result<Vec<_>>>()?
+                .into_iter()
+                .flatten()
+                .collect();
+            let (mut summaries, mut sampled_summaries) =
+                (summaries.into_iter(), sampled_summaries.into_iter());
             let rows: Vec<SweepRow> = prepared
                 .into_iter()
                 .map(|p| match p {
                     Prepared::Done(row) => *row,
                     Prepared::Lanes(b) => b.0.with(summaries.next().expect("one summary a run")),
+                    Prepared::SampledLanes(b) => b
+                        .0
+                        .with(sampled_summaries.next().expect("one summary a run")),
                 })
                 .collect();
             for r in rows {
@@ -493,11 +514,12 @@ fn blame_perturbation(e: Error, spec: &SweepSpec, sample: usize, factors: &[f64]
     }
 }
 
-/// A sweep job once its scenario is built: its row, or its continuous loop and run, to be
-/// stepped in lanes, with the row they make.
+/// A sweep job once its scenario is built: its row (a user's law, run at once), or its
+/// continuous or sampled loop and run, to be stepped in lanes, with the row they make.
 enum Prepared {
     Done(Box<SweepRow>),
     Lanes(Box<(RowOf, ClosedLoop, SimConfig)>),
+    SampledLanes(Box<(RowOf, SampledLoop, SimConfig, u64)>),
 }
 
 /// A row but for its run's summary.

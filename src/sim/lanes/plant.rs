@@ -1,0 +1,183 @@
+//! The plant alone in lanes: [`HeldPlant`] steps up to [`PACK`] TWIPs by one RK4 step each,
+//! every lane with its own parameters, disturbance, state and torque, the torque held over the
+//! step. This is what runs between a sampled controller's ticks (and between an agent's
+//! actions, in a vectorised environment).
+
+use crate::lti::numeric::FLUSH_BELOW;
+use crate::lti::pack::{Mask, PACK, Pack, unrolled};
+use crate::plant::disturbance::Disturbance;
+use crate::plant::model::{Input, State, accelerations};
+use crate::plant::trig::sincos_pack;
+use crate::plant::variation::PlantSchedule;
+
+/// Up to [`PACK`] plants in SIMD lanes, each stepped as the scalar sampled loop steps its
+/// plant (`sim::sampled`: RK4 over `PlantSchedule::deriv` with T = u + d(t) at each stage, u
+/// held), with the same operations in the same order, so each lane's state is the scalar
+/// one bit for bit.
+///
+/// Idle lanes rest at the origin with no torque and stay there. A lane whose parameters are
+/// still ramping, or that is disturbed, is worked out lane by lane where that occurs.
+#[derive(Debug, Clone)]
+pub struct HeldPlant {
+    /// Each lane's settled p1..p18 and the sign factor of b4.
+    p: [Pack; 19],
+    b4: Pack,
+    /// The time until which each lane's parameters still move (−∞ when settled), and the
+    /// schedule that says how.
+    ramp: Pack,
+    schedules: [Option<PlantSchedule>; PACK],
+    /// The lanes with a disturbance, and each lane's disturbance.
+    disturbed: Mask,
+    disturbances: [Disturbance; PACK],
+    /// The states x1..x6, a pack each.
+    x: [Pack; 6],
+}
+
+impl Default for HeldPlant {
+    fn default() -> Self {
+        HeldPlant::new()
+    }
+}
+
+impl HeldPlant {
+    /// Every lane idle at the origin.
+    #[must_use]
+    pub fn new() -> Self {
+        let zero = Pack::default();
+        HeldPlant {
+            p: [Pack::splat(1.0); 19],
+            b4: Pack::splat(-1.0),
+            ramp: Pack::splat(f64::NEG_INFINITY),
+            schedules: [None; PACK],
+            disturbed: Mask::default(),
+            disturbances: Default::default(),
+            x: [zero; 6],
+        }
+    }
+
+    /// Puts `plant`, disturbed by `disturbance`, at state `x0` in lane `l` (`l < PACK`). The
+    /// disturbance is copied (into the lane's previous allocation where it fits).
+    pub fn load(&mut self, l: usize, plant: &PlantSchedule, disturbance: &Disturbance, x0: &State) {
+        let settled = plant.final_plant();
+        for (d, v) in self.p.iter_mut().zip(settled.derived().p) {
+            d[l] = v;
+        }
+        self.b4[l] = settled.b4_sign().factor();
+        self.ramp[l] = plant.variation().ramp.unwrap_or(f64::NEG_INFINITY);
+        self.schedules[l] = Some(*plant);
+        self.disturbed.set(l, !disturbance.is_none());
+        self.disturbances[l].clone_from(disturbance);
+        self.set_state(l, x0);
+    }
+
+    /// Idles lane `l`: at the origin, settled, undisturbed.
+    pub fn park(&mut self, l: usize) {
+        self.ramp[l] = f64::NEG_INFINITY;
+        self.schedules[l] = None;
+        self.disturbed.set(l, false);
+        self.set_state(l, &State::zeros());
+    }
+
+    /// Sets lane `l`'s state.
+    pub fn set_state(&mut self, l: usize, x: &State) {
+        for (p, v) in self.x.iter_mut().zip(x.iter()) {
+            p[l] = *v;
+        }
+    }
+
+    /// The states, a pack per state x1..x6.
+    #[must_use]
+    pub fn x(&self) -> &[Pack; 6] {
+        &self.x
+    }
+
+    /// Lane `l`'s state.
+    #[must_use]
+    pub fn state(&self, l: usize) -> State {
+        State::from_fn(|i, _| self.x[i][l])
+    }
+
+    /// One RK4 step of every lane from its time t over its dt, the torque `torque` held and
+    /// the disturbance added at the stages; states below [`FLUSH_BELOW`] are set to zero, as
+    /// the scalar loop does. Returns the lanes whose new state is finite.
+    #[inline(always)]
+    pub fn step(&mut self, t: Pack, dt: Pack, torque: &[Pack; 2]) -> Mask {
+        let h = 0.5 * dt;
+        let (t_mid, t_end) = (t + h, t + dt);
+        let mut d = [[Pack::default(); 2]; 3];
+        if self.disturbed.any() {
+            self.disturbances_at([t, t_mid, t_end], &mut d);
+        }
+        let applied = d.map(|di| [torque[0] + di[0], torque[1] + di[1]]);
+        let x = self.x;
+        let mut y = [Pack::default(); 6];
+        let k1 = self.deriv(t, &x, &applied[0]);
+        unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = x[i] + k1[i] * h; });
+        let k2 = self.deriv(t_mid, &y, &applied[1]);
+        unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = x[i] + k2[i] * h; });
+        let k3 = self.deriv(t_mid, &y, &applied[1]);
+        unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = x[i] + k3[i] * dt; });
+        let k4 = self.deriv(t_end, &y, &applied[2]);
+        let sixth = dt / 6.0;
+        let tiny = Pack::splat(FLUSH_BELOW);
+        // The sum of the new states is finite when they all are, but for an overflow of the
+        // sum, which the state by state check then clears.
+        let mut total = Pack::default();
+        unrolled!(i in [0, 1, 2, 3, 4, 5] {
+            // `x + (k1 + (k2 + k3)·2 + k4)·(dt/6)`, as `rk4_step` adds them.
+            let next = x[i] + (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * sixth;
+            self.x[i] = next.abs().lt(tiny).select(Pack::default(), next);
+            total += self.x[i];
+        });
+        if total.is_finite().all() {
+            return Mask::splat(true);
+        }
+        let mut finite = Mask::splat(true);
+        for v in &self.x {
+            finite = finite & v.is_finite();
+        }
+        finite
+    }
+
+    /// d at the three stage times, in the disturbed lanes.
+    #[cold]
+    #[inline(never)]
+    fn disturbances_at(&self, times: [Pack; 3], d: &mut [[Pack; 2]; 3]) {
+        for l in 0..PACK {
+            if self.disturbed.get(l) {
+                for (di, ti) in d.iter_mut().zip(times) {
+                    let v = self.disturbances[l].at(ti[l]);
+                    (di[0][l], di[1][l]) = (v[0], v[1]);
+                }
+            }
+        }
+    }
+
+    /// ẋ of every lane at its stage time t, state x and torque u (the accelerations of
+    /// `Twip::deriv`, the same generic code), lanes still ramping redone by their schedule.
+    #[inline(always)]
+    fn deriv(&self, t: Pack, x: &[Pack; 6], u: &[Pack; 2]) -> [Pack; 6] {
+        let [dv, dw, dr] =
+            accelerations(&self.p, self.b4, sincos_pack(x[2]), [x[1], x[3], x[5]], *u);
+        let mut dx = [x[1], dv, x[3], dw, x[5], dr];
+        if t.lt(self.ramp).any() {
+            self.deriv_ramping(t, x, u, &mut dx);
+        }
+        dx
+    }
+
+    /// ẋ of the lanes whose plant is still changing at their t, by the plant's schedule.
+    #[cold]
+    #[inline(never)]
+    fn deriv_ramping(&self, t: Pack, x: &[Pack; 6], u: &[Pack; 2], dx: &mut [Pack; 6]) {
+        for l in 0..PACK {
+            if let (true, Some(plant)) = (t[l] < self.ramp[l], &self.schedules[l]) {
+                let xl = State::from_fn(|i, _| x[i][l]);
+                let f = plant.deriv(t[l], &xl, &Input::new(u[0][l], u[1][l]));
+                for (i, d) in dx.iter_mut().enumerate() {
+                    d[l] = f[i];
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,338 @@
+//! The sampled loop (`sim::sampled`) for many runs at once: [`simulate_sampled_lanes`] steps
+//! up to [`LANE_WIDTH`] robots with their hardware together, one per SIMD lane.
+//!
+//! What runs at every step of dt is done in lanes: the plant's RK4 with the torque held over
+//! the step ([`HeldPlant`], the plant stage of the continuous lanes), the motors' torque–speed
+//! envelope, the indices and the fall check. What runs at a tick, every period, is done lane
+//! by lane, each lane's own: the sensors' reading from its noise stream, the firmware law,
+//! the command queued for its delay (`Station`). Each operation is the scalar loop's
+//! ([`crate::sim::simulate_sampled`]) in the same order, so every lane's [`RunSummary`] is the
+//! scalar one bit for bit (a test checks it); the instruction set changes the speed only.
+//!
+//! Lanes refill from the list as runs end, as in the continuous engine; a run's ticks follow
+//! its own step count, so lanes loaded at different times tick at different steps.
+
+use std::f64::consts::FRAC_PI_2;
+
+use multiversion::multiversion;
+
+use crate::error::Result;
+use crate::lti::pack::{Mask, PACK, Pack};
+use crate::plant::model::{Input, STATE_NAMES, State};
+use crate::sim::indices::LaneIndices;
+use crate::sim::outcome::Outcome;
+use crate::sim::run::{REACHING_FRACTION, Reaching, RunSummary, SimConfig, Tally};
+use crate::sim::sampled::{SampledLoop, Station};
+
+use super::plant::HeldPlant;
+#[cfg(doc)]
+use super::LANE_WIDTH;
+
+/// One run of [`simulate_sampled_lanes`]: the loop, the run's step, length and x(0), and the
+/// sensors' noise stream.
+pub type SampledRun<'a> = (&'a SampledLoop, &'a SimConfig, u64);
+
+/// Runs every `(loop, config, stream)` as [`crate::sim::simulate_sampled`]`(loop, config,
+/// &mut (), stream)` would, up to [`LANE_WIDTH`] at a time, and returns the summaries in the
+/// order of `runs`.
+///
+/// Each summary equals the scalar one bit for bit. Allocates the result and, per run, its
+/// law's state (no allocation per step).
+///
+/// # Errors
+/// [`crate::Error::InvalidInput`] (`dt`) when a run's step is not the one its loop was built
+/// for; nothing is run then.
+pub fn simulate_sampled_lanes(runs: &[SampledRun<'_>]) -> Result<Vec<RunSummary>> {
+    for (sl, config, _) in runs {
+        sl.check_dt(config.dt)?;
+    }
+    let mut out: Vec<Option<RunSummary>> = vec![None; runs.len()];
+    if !runs.is_empty() {
+        let mut batch = Batch::new();
+        drive(&mut batch, runs, &mut out);
+    }
+    Ok(out
+        .into_iter()
+        .map(|s| s.expect("every run is driven to its end"))
+        .collect())
+}
+
+/// Steps the batch until every run has ended, loading runs into lanes as lanes free up.
+#[multiversion(targets("x86_64+avx512f+avx512dq+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+fn drive<'a>(batch: &mut Batch<'a>, runs: &[SampledRun<'a>], out: &mut [Option<RunSummary>]) {
+    let mut next = 0;
+    for l in 0..PACK {
+        if next < runs.len() {
+            batch.load(l, next, &runs[next]);
+            next += 1;
+        }
+    }
+    while batch.slot.iter().any(Option::is_some) {
+        if !batch.step() {
+            continue;
+        }
+        for l in 0..PACK {
+            let (Some(outcome), Some(run)) = (batch.ended[l], batch.slot[l]) else {
+                continue;
+            };
+            out[run] = Some(batch.summary(l, outcome));
+            if next < runs.len() {
+                batch.load(l, next, &runs[next]);
+                next += 1;
+            } else {
+                batch.park(l);
+            }
+        }
+    }
+}
+
+/// The lanes' plants, hardware and runs.
+struct Batch<'a> {
+    /// The run each lane holds (an index into the list), `None` for an idle lane.
+    slot: [Option<usize>; PACK],
+    /// Each lane's loop and its law, sensors and commands in flight.
+    loops: [Option<&'a SampledLoop>; PACK],
+    stations: [Option<Station>; PACK],
+    /// The plants, their states x and the disturbances.
+    plant: HeldPlant,
+    /// The lanes whose motors have a torque–speed envelope, its stall torque and free speed,
+    /// and the wheels' geometry (half the track d, the radius r) it needs.
+    envelope: Mask,
+    stall: Pack,
+    free: Pack,
+    track: Pack,
+    radius: Pack,
+    dt: Pack,
+    /// The number of steps of each lane's run and the index of its current step, as doubles
+    /// (t_k = k·dt is the scalar loop's `j as f64 * dt`), and the step of its next event (a
+    /// tick or a command's arrival).
+    steps: Pack,
+    k: Pack,
+    next_event: Pack,
+    /// The lanes that hold a run.
+    active: Mask,
+    /// The command at the motors, and x̂ and s of the latest tick, lane by lane.
+    command: [Pack; 2],
+    xhat: [Pack; 6],
+    s: [Pack; 2],
+    outputs: LaneIndices,
+    estimation: LaneIndices,
+    estimating: Mask,
+    /// The reaching search (`Reaching`): its band and the time s entered it.
+    band: Pack,
+    reached: Mask,
+    reached_at: Pack,
+    /// How each lane's run ended at the last step, if it did, and its t then.
+    ended: [Option<Outcome>; PACK],
+    t_ended: [f64; PACK],
+}
+
+impl<'a> Batch<'a> {
+    /// A batch with every lane idle.
+    fn new() -> Self {
+        let zero = Pack::default();
+        let mut b = Batch {
+            slot: [None; PACK],
+            loops: [None; PACK],
+            stations: Default::default(),
+            plant: HeldPlant::new(),
+            envelope: Mask::default(),
+            stall: zero,
+            free: Pack::splat(1.0),
+            track: zero,
+            radius: Pack::splat(1.0),
+            dt: Pack::splat(1e-3),
+            steps: Pack::splat(f64::INFINITY),
+            k: zero,
+            next_event: Pack::splat(f64::INFINITY),
+            active: Mask::default(),
+            command: [zero; 2],
+            xhat: [zero; 6],
+            s: [zero; 2],
+            outputs: LaneIndices::default(),
+            estimation: LaneIndices::default(),
+            estimating: Mask::default(),
+            band: zero,
+            reached: Mask::default(),
+            reached_at: zero,
+            ended: [None; PACK],
+            t_ended: [0.0; PACK],
+        };
+        for l in 0..PACK {
+            b.park(l);
+        }
+        b
+    }
+
+    /// Starts run `run`, `(sl, config, stream)`, in lane `l`.
+    fn load(&mut self, l: usize, run: usize, &(sl, config, stream): &SampledRun<'a>) {
+        self.slot[l] = Some(run);
+        self.loops[l] = Some(sl);
+        self.stations[l] = Some(Station::new(sl, stream));
+        self.plant.load(l, &sl.plant, &sl.disturbance, &config.x0);
+        let geometry = sl.plant.final_plant().params();
+        self.track[l] = geometry.d;
+        self.radius[l] = geometry.r;
+        let a = sl.actuator;
+        match (a.stall_torque, a.free_speed) {
+            (Some(stall), Some(free)) => {
+                self.envelope.set(l, true);
+                self.stall[l] = stall;
+                self.free[l] = free;
+            }
+            _ => self.envelope.set(l, false),
+        }
+        self.dt[l] = config.dt;
+        self.steps[l] = config.steps as f64;
+        self.k[l] = 0.0;
+        self.next_event[l] = 0.0;
+        self.active.set(l, true);
+        self.set_lane(l, Input::zeros(), &State::zeros(), [0.0; 2]);
+        self.outputs.reset(l);
+        self.estimation.reset(l);
+        self.estimating.set(l, config.estimation_indices);
+        self.band[l] = 0.0;
+        self.reached.set(l, false);
+        self.reached_at[l] = 0.0;
+    }
+
+    /// Idles lane `l`: at rest at the origin, undisturbed, settled, never ending.
+    fn park(&mut self, l: usize) {
+        self.slot[l] = None;
+        self.loops[l] = None;
+        self.stations[l] = None;
+        self.plant.park(l);
+        self.envelope.set(l, false);
+        self.steps[l] = f64::INFINITY;
+        self.next_event[l] = f64::INFINITY;
+        self.active.set(l, false);
+        self.estimating.set(l, false);
+        self.set_lane(l, Input::zeros(), &State::zeros(), [0.0; 2]);
+    }
+
+    /// Lane l's command, x̂ and s.
+    fn set_lane(&mut self, l: usize, command: Input, xhat: &State, s: [f64; 2]) {
+        self.command[0][l] = command[0];
+        self.command[1][l] = command[1];
+        for (p, v) in self.xhat.iter_mut().zip(xhat.iter()) {
+            p[l] = *v;
+        }
+        self.s[0][l] = s[0];
+        self.s[1][l] = s[1];
+    }
+
+    /// The ticks and arrivals due at this step, lane by lane.
+    #[cold]
+    #[inline(never)]
+    fn events(&mut self, due: Mask, t: Pack) {
+        for l in 0..PACK {
+            let (true, Some(sl), Some(station)) = (due.get(l), self.loops[l], &mut self.stations[l])
+            else {
+                continue;
+            };
+            let j = self.k[l] as usize;
+            station.step(sl, j, t[l], &self.plant.state(l));
+            self.next_event[l] = station.next_event(sl, j) as f64;
+            let (command, xhat, s) = (station.command, station.xhat, [station.s[0], station.s[1]]);
+            self.set_lane(l, command, &xhat, s);
+        }
+    }
+
+    /// One step of every lane: events, the delivered torque, the sample at t_k into the
+    /// indices, the plant's RK4. Returns whether a run ended at this step (`ended` says which
+    /// and how).
+    #[inline(always)]
+    fn step(&mut self) -> bool {
+        let t = self.k * self.dt;
+        let due = self.k.ge(self.next_event) & self.active;
+        if due.any() {
+            self.events(due, t);
+        }
+        let torque = self.deliver();
+        let x = *self.plant.x();
+        self.tally(t, &x, &torque);
+        let finite = self.plant.step(t, self.dt, &torque);
+        let fell = x[2].abs().ge(Pack::splat(FRAC_PI_2));
+        let done = self.k.ge(self.steps);
+        let ending = (fell | done | !finite) & self.active;
+        self.k = self.k + 1.0;
+        if !ending.any() {
+            return false;
+        }
+        let t_next = self.k * self.dt;
+        for l in 0..PACK {
+            self.ended[l] = if !ending.get(l) {
+                None
+            } else if fell.get(l) {
+                Some(Outcome::Fell {
+                    t: t[l],
+                    pitch: x[2][l],
+                })
+            } else if done.get(l) {
+                Some(Outcome::Completed)
+            } else {
+                let next = self.plant.state(l);
+                let i = next.iter().position(|v| !v.is_finite()).unwrap_or(0);
+                Some(Outcome::NonFinite {
+                    t: t_next[l],
+                    variable: STATE_NAMES[i],
+                })
+            };
+            self.t_ended[l] = t[l];
+        }
+        true
+    }
+
+    /// The torque the motors deliver for the command at the step's starting state:
+    /// `ActuatorSpec::deliver` in the lanes with an envelope, the command in the others.
+    #[inline(always)]
+    fn deliver(&self) -> [Pack; 2] {
+        if !self.envelope.any() {
+            return self.command;
+        }
+        let x = self.plant.x();
+        let turn = self.track * x[5];
+        let speeds = [
+            (x[1] - turn) / self.radius - x[3],
+            (x[1] + turn) / self.radius - x[3],
+        ];
+        let mut torque = self.command;
+        for (u, w) in torque.iter_mut().zip(speeds) {
+            let cap = self.stall * (1.0 - w.abs() / self.free).max(Pack::default());
+            let low = -cap;
+            let clamped = u.lt(low).select(low, *u);
+            let clamped = clamped.gt(cap).select(cap, clamped);
+            *u = self.envelope.select(clamped, *u);
+        }
+        torque
+    }
+
+    /// `Tally::push` of the sample at (t, x) with the delivered torque u, in every lane.
+    #[inline(always)]
+    fn tally(&mut self, t: Pack, x: &[Pack; 6], u: &[Pack; 2]) {
+        let amax = self.s[0].abs().max(self.s[1].abs());
+        let first = !self.outputs.pushed();
+        self.band = first.select(REACHING_FRACTION * amax, self.band);
+        let now = !self.reached & amax.le(self.band);
+        self.reached_at = now.select(t, self.reached_at);
+        self.reached = self.reached | now;
+        self.outputs.push(t, &[-x[0], -x[2], -x[4]], Some(u));
+        if self.estimating.any() {
+            let h = &self.xhat;
+            let err = [x[1] - h[1], x[3] - h[3], x[5] - h[5]];
+            self.estimation.push(t, &err, None);
+        }
+    }
+
+    /// The summary of lane `l`'s run, ended with `outcome`.
+    fn summary(&self, l: usize, outcome: Outcome) -> RunSummary {
+        let reaching = Reaching::from_parts(
+            Some(self.band[l]),
+            self.reached.get(l).then_some(self.reached_at[l]),
+        );
+        let estimation = self.estimating.get(l).then(|| self.estimation.lane(l));
+        Tally::from_parts(self.outputs.lane(l), estimation, reaching, self.t_ended[l])
+            .finish(outcome)
+    }
+}
+
