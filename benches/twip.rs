@@ -11,10 +11,15 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{Complex, DMatrix};
 use twip::batch::OutputOptions;
 use twip::ismc::ControllerKind;
+use twip::lti::pack::Pack;
 use twip::model::{Input, Plant, State};
 use twip::rk4::rk4_step;
 use twip::scenario::Scenario;
-use twip::sim::{ClosedLoop, LoopState, Run, SimConfig, simulate, simulate_lanes};
+use twip::sim::sampled::plant_step;
+use twip::sim::{
+    ClosedLoop, HeldPlant, LoopState, Run, SampledLoop, SimConfig, simulate, simulate_lanes,
+    simulate_sampled, simulate_sampled_lanes,
+};
 use twip::sweep::{MonteCarlo, Shard, Spread, SweepSpec, run_sweep};
 use twip::variation::{PlantSchedule, Variation};
 
@@ -170,6 +175,195 @@ fn model(c: &mut Criterion) {
     g.finish();
 }
 
+/// Factors of ±10 % for run i (a fixed pattern, Monte-Carlo-like).
+fn spread(i: usize) -> Variation {
+    let mut v = Variation::none();
+    for (j, f) in v.factors.iter_mut().enumerate().take(10) {
+        *f = 1.0 + 0.1 * (((i * 7 + j * 3) % 11) as f64 / 5.0 - 1.0);
+    }
+    v
+}
+
+/// The hardware loop (configs/hardware.toml: 250 Hz, one period of delay, motors, sensors),
+/// scalar and in lanes, beside the continuous lanes in the same sitting; the Monte-Carlo
+/// sweeps of both through `run_sweep` and the CLI; and the plant alone with the torque held,
+/// as an environment steps it (one robot, and 1,024 in lanes).
+fn hardware(c: &mut Criterion) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let read = |name: &str| {
+        let path = root.join("configs").join(name);
+        Scenario::load(&path).expect("shipped config")
+    };
+    let (hw, reg) = (read("hardware.toml"), read("regulation.toml"));
+    let seg = SimConfig::new(1e-3, 10.0, hw.sim.x0)
+        .expect("valid")
+        .without_estimation_indices();
+    let sampled: Vec<SampledLoop> = (0..64)
+        .map(|i| {
+            let plant =
+                PlantSchedule::new(hw.design.spec.params, hw.design.spec.b4_sign, spread(i))
+                    .expect("valid");
+            SampledLoop::from_design(
+                &hw.design,
+                ControllerKind::Ismc,
+                plant,
+                hw.disturbance.clone(),
+                hw.observer_input,
+                &hw.hardware_or_ideal(),
+                hw.sim.dt,
+            )
+            .expect("loop")
+        })
+        .collect();
+    let cl_reg = reg.closed_loop(ControllerKind::Ismc).expect("loop");
+    let continuous: Vec<ClosedLoop> = (0..64)
+        .map(|i| {
+            let plant =
+                PlantSchedule::new(reg.design.spec.params, reg.design.spec.b4_sign, spread(i))
+                    .expect("valid");
+            ClosedLoop::new(
+                plant,
+                *cl_reg.observer(),
+                *cl_reg.controller(),
+                cl_reg.disturbance().clone(),
+                cl_reg.observer_input(),
+            )
+        })
+        .collect();
+    // 64 runs × 10 001 samples each: the time per sample-step is the median / 640 064.
+    let mut g = c.benchmark_group("hardware");
+    g.sample_size(20);
+    let runs: Vec<_> = sampled
+        .iter()
+        .enumerate()
+        .map(|(i, l)| (l, &seg, i as u64))
+        .collect();
+    g.bench_function(
+        "simulate_sampled_lanes, 64 runs × 10 s (hardware, ismc)",
+        |b| b.iter(|| simulate_sampled_lanes(black_box(&runs)).expect("runs")),
+    );
+    let cruns: Vec<(&ClosedLoop, &SimConfig)> = continuous.iter().map(|l| (l, &seg)).collect();
+    g.bench_function("simulate_lanes, 64 runs × 10 s (regulation, ismc)", |b| {
+        b.iter(|| simulate_lanes(black_box(&cruns)))
+    });
+    g.bench_function(
+        "simulate_sampled, the same 64 hardware runs one by one",
+        |b| {
+            b.iter(|| {
+                runs.iter()
+                    .map(|&(l, c, s)| simulate_sampled(l, c, &mut (), s).expect("runs"))
+                    .collect::<Vec<_>>()
+            })
+        },
+    );
+    g.finish();
+    // 200 Monte-Carlo samples × 50 s on one thread, through the library and the CLI: the
+    // time per sample-step is the median / 10 000 200.
+    let mut g = c.benchmark_group("hardware Monte-Carlo");
+    g.sample_size(10);
+    let spec = SweepSpec {
+        axes: vec![],
+        monte_carlo: Some(MonteCarlo {
+            samples: 200,
+            spread: Spread::Uniform(0.1),
+            seed: 1,
+            parameters: twip::params::ParamMask::all_but_g(),
+        }),
+        shard: Shard::all(),
+        controllers: Some(vec![ControllerKind::Ismc]),
+        perturb_keys: vec![],
+        custom: vec![],
+    };
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("pool");
+    for (name, s) in [("hardware", &hw), ("regulation", &reg)] {
+        g.bench_function(
+            format!("run_sweep, {name}, 200 samples × 50 s, one thread"),
+            |b| b.iter(|| one.install(|| run_sweep(s, &spec, &|_, _| {}).expect("runs"))),
+        );
+    }
+    let out = std::env::temp_dir().join(format!("twip-bench-mc-{}", std::process::id()));
+    for name in ["hardware", "regulation"] {
+        let file = root.join("configs").join(format!("{name}.toml"));
+        g.bench_function(
+            format!("twip sweep {name}.toml --monte-carlo 200, one thread"),
+            |b| {
+                b.iter(|| {
+                    let status = std::process::Command::new(env!("CARGO_BIN_EXE_twip"))
+                        .args([
+                            "sweep",
+                            "--monte-carlo",
+                            "200",
+                            "--controllers",
+                            "ismc",
+                            "--out",
+                        ])
+                        .arg(&out)
+                        .arg(&file)
+                        .env("RAYON_NUM_THREADS", "1")
+                        .stdout(std::process::Stdio::null())
+                        .stderr(std::process::Stdio::null())
+                        .status()
+                        .expect("twip runs");
+                    // No run settles under the sensors' noise, so the sweep exits 1 (not all held).
+                    assert!(status.code().is_some_and(|c| c <= 1), "{status}");
+                })
+            },
+        );
+    }
+    let _ = std::fs::remove_dir_all(&out);
+    g.finish();
+    // The plant alone, the torque held over a 5 ms action (5 RK4 steps of 1 ms): the floor of
+    // an environment's step. Per env-step: the median (one env), the median / 1 024.
+    let mut g = c.benchmark_group("env step (plant only)");
+    g.sample_size(20);
+    let plant = hw.plant;
+    let none = twip::disturbance::Disturbance::default();
+    let x0 = hw.sim.x0;
+    let torque = Input::new(1.5, -0.7);
+    g.bench_function("one env: 5 × plant_step", |b| {
+        b.iter(|| {
+            let mut x = black_box(x0);
+            for k in 0..5 {
+                x = plant_step(&plant, &none, k as f64 * 1e-3, &x, &torque, 1e-3);
+            }
+            x
+        })
+    });
+    let mut envs: Vec<HeldPlant> = (0..1024 / 8)
+        .map(|chunk| {
+            let mut p = HeldPlant::new();
+            for l in 0..8 {
+                let schedule = PlantSchedule::new(
+                    hw.design.spec.params,
+                    hw.design.spec.b4_sign,
+                    spread(chunk * 8 + l),
+                )
+                .expect("valid");
+                p.load(l, &schedule, &none, &x0);
+            }
+            p
+        })
+        .collect();
+    let torques = [Pack::splat(1.5), Pack::splat(-0.7)];
+    g.bench_function(
+        "1,024 envs in lanes: HeldPlant::steps × 128, 5 steps each",
+        |b| {
+            b.iter(|| {
+                for p in &mut envs {
+                    for l in 0..8 {
+                        p.set_state(l, &x0);
+                    }
+                    black_box(p.steps(Pack::splat(0.0), Pack::splat(1e-3), &torques, 5));
+                }
+            })
+        },
+    );
+    g.finish();
+}
+
 fn paper(c: &mut Criterion) {
     let dir = std::env::temp_dir().join(format!("twip-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
@@ -234,5 +428,5 @@ fn design(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, model, paper, design);
+criterion_group!(benches, model, hardware, paper, design);
 criterion_main!(benches);

@@ -302,6 +302,21 @@ pub fn simulate_sampled<R: Recorder + ?Sized>(
     Ok(tally.finish(Outcome::Completed))
 }
 
+/// One RK4 step of the plant from (t, x) over dt with `torque` held over the step and the
+/// disturbance added at the stages: what the sampled loop does between ticks, for one robot
+/// ([`crate::sim::HeldPlant`] steps up to eight at once, with the same bits).
+#[must_use]
+pub fn plant_step(
+    plant: &PlantSchedule,
+    disturbance: &Disturbance,
+    t: f64,
+    x: &State,
+    torque: &Input,
+    dt: f64,
+) -> State {
+    held_rk4(plant, disturbance, t, x, torque, &disturbance.at(t), dt)
+}
+
 /// One RK4 step of the plant from (t, x) over dt with `torque` held and the disturbance added
 /// at the stages (`d0` = d(t)): the operations of [`rk4_step`] over `PlantSchedule::deriv`,
 /// with d(t + dt/2) evaluated once for the two middle stages.
@@ -382,7 +397,7 @@ impl Station {
     /// that has arrived, if one has.
     #[inline]
     pub(crate) fn step(&mut self, sl: &SampledLoop, j: usize, t: f64, x: &State) {
-        if j % sl.period_steps == 0 {
+        if j.is_multiple_of(sl.period_steps) {
             self.tick(sl, j, t, x);
         }
         if let Some(u) = self.in_flight.arrived(j) {

@@ -268,7 +268,10 @@ fn the_fast_scalar_loop_and_every_lane_give_the_reference_summary_bit_for_bit() 
         non_finite += usize::from(matches!(want.outcome, twip::sim::Outcome::NonFinite { .. }));
     }
     // The mix must hold lanes that end early, by a fall and by overflow, and are refilled.
-    assert!(fell >= 2 && non_finite == 1, "{fell} fell, {non_finite} overflowed");
+    assert!(
+        fell >= 2 && non_finite == 1,
+        "{fell} fell, {non_finite} overflowed"
+    );
     assert!(cases.len() > 3 * twip::sim::LANE_WIDTH);
 }
 

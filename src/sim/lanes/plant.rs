@@ -3,12 +3,26 @@
 //! step. This is what runs between a sampled controller's ticks (and between an agent's
 //! actions, in a vectorised environment).
 
+use multiversion::multiversion;
+
 use crate::lti::numeric::FLUSH_BELOW;
 use crate::lti::pack::{Mask, PACK, Pack, unrolled};
 use crate::plant::disturbance::Disturbance;
 use crate::plant::model::{Input, State, accelerations};
 use crate::plant::trig::sincos_pack;
 use crate::plant::variation::PlantSchedule;
+
+/// [`HeldPlant::steps`], for each instruction set.
+#[multiversion(targets("x86_64+avx512f+avx512dq+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+fn held_steps(plant: &mut HeldPlant, k: Pack, dt: Pack, torque: &[Pack; 2], n: usize) -> Mask {
+    let mut finite = Mask::splat(true);
+    let mut k = k;
+    for _ in 0..n {
+        finite = finite & plant.step(k * dt, dt, torque);
+        k = k + 1.0;
+    }
+    finite
+}
 
 /// Up to [`PACK`] plants in SIMD lanes, each stepped as the scalar sampled loop steps its
 /// plant (`sim::sampled`: RK4 over `PlantSchedule::deriv` with T = u + d(t) at each stage, u
@@ -95,6 +109,14 @@ impl HeldPlant {
     #[must_use]
     pub fn state(&self, l: usize) -> State {
         State::from_fn(|i, _| self.x[i][l])
+    }
+
+    /// `n` RK4 steps of every lane with `torque` held, from step index `k` (t = k·dt, then
+    /// (k + 1)·dt, …, each lane its own k and dt): an action held over a control period.
+    /// Compiled for AVX-512, AVX2 + FMA and the baseline, the best the CPU has chosen when it
+    /// runs (the numbers are the same). Returns the lanes whose state stayed finite.
+    pub fn steps(&mut self, k: Pack, dt: Pack, torque: &[Pack; 2], n: usize) -> Mask {
+        held_steps(self, k, dt, torque, n)
     }
 
     /// One RK4 step of every lane from its time t over its dt, the torque `torque` held and

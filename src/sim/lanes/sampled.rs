@@ -24,9 +24,9 @@ use crate::sim::outcome::Outcome;
 use crate::sim::run::{REACHING_FRACTION, Reaching, RunSummary, SimConfig, Tally};
 use crate::sim::sampled::{SampledLoop, Station};
 
-use super::plant::HeldPlant;
 #[cfg(doc)]
 use super::LANE_WIDTH;
+use super::plant::HeldPlant;
 
 /// One run of [`simulate_sampled_lanes`]: the loop, the run's step, length and x(0), and the
 /// sensors' noise stream.
@@ -226,7 +226,8 @@ impl<'a> Batch<'a> {
     #[inline(never)]
     fn events(&mut self, due: Mask, t: Pack) {
         for l in 0..PACK {
-            let (true, Some(sl), Some(station)) = (due.get(l), self.loops[l], &mut self.stations[l])
+            let (true, Some(sl), Some(station)) =
+                (due.get(l), self.loops[l], &mut self.stations[l])
             else {
                 continue;
             };
@@ -335,4 +336,3 @@ impl<'a> Batch<'a> {
             .finish(outcome)
     }
 }
-

@@ -7,8 +7,8 @@ use crate::error::{Error, Result};
 use crate::plant::variation::PlantSchedule;
 use crate::sim::closed_loop::ClosedLoop;
 use crate::sim::lanes::{LANE_WIDTH, SampledRun, simulate_lanes, simulate_sampled_lanes};
-use crate::sim::sampled::SampledLoop;
 use crate::sim::run::{RunSummary, SimConfig};
+use crate::sim::sampled::SampledLoop;
 use crate::study::scenario::Scenario;
 use crate::study::scenario::overrides::number_at;
 use crate::study::scenario::with_overrides;
@@ -465,9 +465,9 @@ impl<'a> Setup<'a> {
                 .map(|p| match p {
                     Prepared::Done(row) => *row,
                     Prepared::Lanes(b) => b.0.with(summaries.next().expect("one summary a run")),
-                    Prepared::SampledLanes(b) => b
-                        .0
-                        .with(sampled_summaries.next().expect("one summary a run")),
+                    Prepared::SampledLanes(b) => {
+                        b.0.with(sampled_summaries.next().expect("one summary a run"))
+                    }
                 })
                 .collect();
             for r in rows {
