@@ -242,7 +242,8 @@ impl<T: Float> Controller<T> {
     /// `seen_disturbance` is what the observer adds to the sent command (the disturbance at
     /// the tick when it is fed the applied torque; zero on a robot).
     pub fn tick(&mut self, y: [T; 3], seen_disturbance: [T; 2]) -> Tick<T> {
-        let c = self.c;
+        // (By reference: a copy of the constants would be a kilobyte moved every tick.)
+        let c = &self.c;
         let z = [self.state[3], self.state[4]];
         let xhat = self.estimate(y);
         let u_c = self.nominal(&xhat);
@@ -279,9 +280,10 @@ impl<T: Float> Controller<T> {
             u_c
         };
         let u_obs = [u[0] + seen_disturbance[0], u[1] + seen_disturbance[1]];
+        let (law, period, st_k2) = (c.law, c.period, c.st_k2);
         self.advance(y, u_obs, u_int);
-        if c.law == Law::SuperTwisting {
-            let step = c.period * c.st_k2;
+        if law == Law::SuperTwisting {
+            let step = period * st_k2;
             self.twist = [
                 self.twist[0] + step * sign(s[0]),
                 self.twist[1] + step * sign(s[1]),

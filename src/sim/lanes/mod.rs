@@ -75,7 +75,13 @@ pub fn simulate_lanes(runs: &[(&ClosedLoop, &SimConfig)]) -> Vec<RunSummary> {
 }
 
 /// Steps the batch until every run has ended, loading runs into lanes as lanes free up.
-#[multiversion(targets("x86_64+avx512f+avx512dq+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+// (`--cfg twip_no_avx512` leaves the AVX-512 version out, to time the AVX2 one on a machine
+// that has both.)
+#[cfg_attr(
+    not(twip_no_avx512),
+    multiversion(targets("x86_64+avx512f+avx512dq+avx512vl+avx2+fma", "x86_64+avx2+fma"))
+)]
+#[cfg_attr(twip_no_avx512, multiversion(targets("x86_64+avx2+fma")))]
 fn drive<'a>(
     batch: &mut Batch<'a>,
     runs: &[(&'a ClosedLoop, &SimConfig)],

@@ -13,7 +13,13 @@ use crate::plant::trig::sincos_pack;
 use crate::plant::variation::PlantSchedule;
 
 /// [`HeldPlant::steps`], for each instruction set.
-#[multiversion(targets("x86_64+avx512f+avx512dq+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+// (`--cfg twip_no_avx512` leaves the AVX-512 version out, to time the AVX2 one on a machine
+// that has both.)
+#[cfg_attr(
+    not(twip_no_avx512),
+    multiversion(targets("x86_64+avx512f+avx512dq+avx512vl+avx2+fma", "x86_64+avx2+fma"))
+)]
+#[cfg_attr(twip_no_avx512, multiversion(targets("x86_64+avx2+fma")))]
 fn held_steps(plant: &mut HeldPlant, k: Pack, dt: Pack, torque: &[Pack; 2], n: usize) -> Mask {
     let mut finite = Mask::splat(true);
     let mut k = k;

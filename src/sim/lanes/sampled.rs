@@ -58,7 +58,13 @@ pub fn simulate_sampled_lanes(runs: &[SampledRun<'_>]) -> Result<Vec<RunSummary>
 }
 
 /// Steps the batch until every run has ended, loading runs into lanes as lanes free up.
-#[multiversion(targets("x86_64+avx512f+avx512dq+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+// (`--cfg twip_no_avx512` leaves the AVX-512 version out, to time the AVX2 one on a machine
+// that has both.)
+#[cfg_attr(
+    not(twip_no_avx512),
+    multiversion(targets("x86_64+avx512f+avx512dq+avx512vl+avx2+fma", "x86_64+avx2+fma"))
+)]
+#[cfg_attr(twip_no_avx512, multiversion(targets("x86_64+avx2+fma")))]
 fn drive<'a>(batch: &mut Batch<'a>, runs: &[SampledRun<'a>], out: &mut [Option<RunSummary>]) {
     let mut next = 0;
     for l in 0..PACK {
