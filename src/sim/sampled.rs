@@ -400,9 +400,25 @@ impl Station {
         if j.is_multiple_of(sl.period_steps) {
             self.tick(sl, j, t, x);
         }
+        self.arrive(j);
+    }
+
+    /// Takes the command that has arrived by step j, if one has.
+    #[inline]
+    pub(crate) fn arrive(&mut self, j: usize) {
         if let Some(u) = self.in_flight.arrived(j) {
             self.command = u;
         }
+    }
+
+    /// Whether x̂ is the law's own (no separate copy estimates it).
+    pub(crate) fn exact_estimate(&self) -> bool {
+        self.observer.is_none()
+    }
+
+    /// The law's states (q̂, z) for its next tick.
+    pub(crate) fn law_state(&self) -> [f64; 5] {
+        self.law.state().into()
     }
 
     /// The first step after j at which [`Station::step`] has something to do.
@@ -418,6 +434,30 @@ impl Station {
     /// The tick at step j: read the sensors, run the law, send its command.
     #[inline(never)]
     fn tick(&mut self, sl: &SampledLoop, j: usize, t: f64, x: &State) {
+        let (y, seen) = self.read(sl, j, t, x);
+        let tick = self.law.tick(&y, &seen);
+        let u = sl.actuator.clip_command(&tick.u);
+        let xhat = match &mut self.observer {
+            None => tick.xhat,
+            Some(o) => {
+                let xhat = o.estimate(&y);
+                o.advance(&y, &(u + seen), &o.nominal(&xhat));
+                xhat
+            }
+        };
+        self.send(sl, j, y, u, xhat, tick.s);
+    }
+
+    /// The sensors' reading at the tick of step j, and what the observer is told of the
+    /// disturbance; at j = 0 the law (and its copy) start from that reading.
+    #[inline]
+    pub(crate) fn read(
+        &mut self,
+        sl: &SampledLoop,
+        j: usize,
+        t: f64,
+        x: &State,
+    ) -> (Output, Input) {
         let y = self.sensor.read(x);
         let seen = match sl.observer_input {
             ObserverInput::Applied => sl.disturbance.at(t),
@@ -429,17 +469,24 @@ impl Station {
                 o.start(&y);
             }
         }
-        let tick = self.law.tick(&y, &seen);
-        let u = sl.actuator.clip_command(&tick.u);
-        self.xhat = match &mut self.observer {
-            None => tick.xhat,
-            Some(o) => {
-                let xhat = o.estimate(&y);
-                o.advance(&y, &(u + seen), &o.nominal(&xhat));
-                xhat
-            }
-        };
-        self.s = tick.s;
+        (y, seen)
+    }
+
+    /// Sends the law's command of the tick at step j: clipped to the motors' limit, queued
+    /// for the delay; x̂ and s kept.
+    #[inline]
+    pub(crate) fn send(
+        &mut self,
+        sl: &SampledLoop,
+        j: usize,
+        y: Output,
+        u: Input,
+        xhat: State,
+        s: Vector2<f64>,
+    ) {
+        let u = sl.actuator.clip_command(&u);
+        self.xhat = xhat;
+        self.s = s;
         self.in_flight.push(j + sl.delay_steps, u);
         self.tick = TickInfo { y, cmd: u };
     }

@@ -38,6 +38,7 @@ use super::kernel::{ROWS, S_LANE, UC_ROW};
 use super::outcome::Outcome;
 use super::run::{REACHING_FRACTION, Reaching, RunSummary, SimConfig, Tally};
 
+mod law;
 mod plant;
 mod sampled;
 mod zeros;

@@ -18,7 +18,9 @@ use multiversion::multiversion;
 
 use crate::error::Result;
 use crate::lti::pack::{Mask, PACK, Pack};
-use crate::plant::model::{Input, STATE_NAMES, State};
+use nalgebra::Vector2;
+
+use crate::plant::model::{Input, Output, STATE_NAMES, State};
 use crate::sim::indices::LaneIndices;
 use crate::sim::outcome::Outcome;
 use crate::sim::run::{REACHING_FRACTION, Reaching, RunSummary, SimConfig, Tally};
@@ -26,6 +28,7 @@ use crate::sim::sampled::{SampledLoop, Station};
 
 #[cfg(doc)]
 use super::LANE_WIDTH;
+use super::law::LawLanes;
 use super::plant::HeldPlant;
 
 /// One run of [`simulate_sampled_lanes`]: the loop, the run's step, length and x(0), and the
@@ -73,8 +76,17 @@ fn drive<'a>(batch: &mut Batch<'a>, runs: &[SampledRun<'a>], out: &mut [Option<R
             next += 1;
         }
     }
+    // The ticks, with the laws that tick in lanes, compiled for this version's instruction set
+    // and kept out of line: they run every period, the plant every step.
+    #[multiversion::inherit_target]
+    #[inline(never)]
+    fn events(b: &mut Batch, due: Mask, t: Pack) {
+        b.events(due, t);
+    }
     while batch.slot.iter().any(Option::is_some) {
-        if !batch.step() {
+        // (A closure: a function with target features does not implement `Fn`.)
+        #[allow(clippy::redundant_closure)]
+        if !batch.step(|b, due, t| events(b, due, t)) {
             continue;
         }
         for l in 0..PACK {
@@ -101,6 +113,8 @@ struct Batch<'a> {
     stations: [Option<Station>; PACK],
     /// The plants, their states x and the disturbances.
     plant: HeldPlant,
+    /// The laws that tick in lanes (the others tick in their station).
+    law: LawLanes,
     /// The lanes whose motors have a torque–speed envelope, its stall torque and free speed,
     /// and the wheels' geometry (half the track d, the radius r) it needs.
     envelope: Mask,
@@ -142,6 +156,7 @@ impl<'a> Batch<'a> {
             loops: [None; PACK],
             stations: Default::default(),
             plant: HeldPlant::new(),
+            law: LawLanes::default(),
             envelope: Mask::default(),
             stall: zero,
             free: Pack::splat(1.0),
@@ -174,7 +189,9 @@ impl<'a> Batch<'a> {
     fn load(&mut self, l: usize, run: usize, &(sl, config, stream): &SampledRun<'a>) {
         self.slot[l] = Some(run);
         self.loops[l] = Some(sl);
-        self.stations[l] = Some(Station::new(sl, stream));
+        let station = Station::new(sl, stream);
+        self.law.load(l, &sl.controller, station.exact_estimate());
+        self.stations[l] = Some(station);
         self.plant.load(l, &sl.plant, &sl.disturbance, &config.x0);
         let geometry = sl.plant.final_plant().params();
         self.track[l] = geometry.d;
@@ -207,6 +224,7 @@ impl<'a> Batch<'a> {
         self.slot[l] = None;
         self.loops[l] = None;
         self.stations[l] = None;
+        self.law.park(l);
         self.plant.park(l);
         self.envelope.set(l, false);
         self.steps[l] = f64::INFINITY;
@@ -227,10 +245,12 @@ impl<'a> Batch<'a> {
         self.s[1][l] = s[1];
     }
 
-    /// The ticks and arrivals due at this step, lane by lane.
-    #[cold]
-    #[inline(never)]
+    /// The ticks and arrivals due at this step (in the lanes of `due`). The sensors are read
+    /// and the commands queued lane by lane; the laws that tick in lanes do so together.
+    #[inline(always)]
     fn events(&mut self, due: Mask, t: Pack) {
+        let mut ticking = Mask::default();
+        let (mut y, mut seen) = ([Pack::default(); 3], [Pack::default(); 2]);
         for l in 0..PACK {
             let (true, Some(sl), Some(station)) =
                 (due.get(l), self.loops[l], &mut self.stations[l])
@@ -238,7 +258,50 @@ impl<'a> Batch<'a> {
                 continue;
             };
             let j = self.k[l] as usize;
-            station.step(sl, j, t[l], &self.plant.state(l));
+            if !j.is_multiple_of(sl.period_steps) {
+                continue;
+            }
+            if self.law.here.get(l) {
+                let (yl, seen_l) = station.read(sl, j, t[l], &self.plant.state(l));
+                if j == 0 {
+                    self.law.set_state(l, &station.law_state());
+                }
+                for (p, v) in y.iter_mut().zip(yl.iter()) {
+                    p[l] = *v;
+                }
+                (seen[0][l], seen[1][l]) = (seen_l[0], seen_l[1]);
+                ticking.set(l, true);
+            } else {
+                station.step(sl, j, t[l], &self.plant.state(l));
+            }
+        }
+        if ticking.any() {
+            let out = self.law.tick(ticking, &y, &seen);
+            for l in 0..PACK {
+                if let (true, Some(sl), Some(station)) =
+                    (ticking.get(l), self.loops[l], &mut self.stations[l])
+                {
+                    station.send(
+                        sl,
+                        self.k[l] as usize,
+                        Output::new(y[0][l], y[1][l], y[2][l]),
+                        Input::new(out.u[0][l], out.u[1][l]),
+                        State::from_fn(|i, _| out.xhat[i][l]),
+                        Vector2::new(out.s[0][l], out.s[1][l]),
+                    );
+                }
+            }
+        }
+        for l in 0..PACK {
+            let (true, Some(sl), Some(station)) =
+                (due.get(l), self.loops[l], &mut self.stations[l])
+            else {
+                continue;
+            };
+            let j = self.k[l] as usize;
+            // (A station stepped above has taken its arrival already; taking it again finds
+            // nothing.)
+            station.arrive(j);
             self.next_event[l] = station.next_event(sl, j) as f64;
             let (command, xhat, s) = (station.command, station.xhat, [station.s[0], station.s[1]]);
             self.set_lane(l, command, &xhat, s);
@@ -249,11 +312,11 @@ impl<'a> Batch<'a> {
     /// indices, the plant's RK4. Returns whether a run ended at this step (`ended` says which
     /// and how).
     #[inline(always)]
-    fn step(&mut self) -> bool {
+    fn step(&mut self, events: impl Fn(&mut Batch, Mask, Pack)) -> bool {
         let t = self.k * self.dt;
         let due = self.k.ge(self.next_event) & self.active;
         if due.any() {
-            self.events(due, t);
+            events(self, due, t);
         }
         let torque = self.deliver();
         let x = *self.plant.x();
