@@ -247,6 +247,8 @@ impl<'a> Batch<'a> {
 
     /// The ticks and arrivals due at this step (in the lanes of `due`). The sensors are read
     /// and the commands queued lane by lane; the laws that tick in lanes do so together.
+    // (Lane indices run over packs of different kinds: a range loop reads best.)
+    #[allow(clippy::needless_range_loop)]
     #[inline(always)]
     fn events(&mut self, due: Mask, t: Pack) {
         let mut ticking = Mask::default();
