@@ -251,7 +251,7 @@ impl InFlight {
 ///
 /// The numbers are those of [`simulate_with`] with the built-in law as the controller, bit for
 /// bit (a test checks it), reached with less work: the law is called directly and ticks once
-/// ([`Station`]), its own estimate is the loop's x̂ where that is exact, and the plant's RK4
+/// (a `Station` of law, sensors and queue), its own estimate is the loop's x̂ where that is exact, and the plant's RK4
 /// evaluates each distinct disturbance time once. Allocates nothing per step (the recorder
 /// aside). [`crate::sim::simulate_sampled_lanes`] runs many at once.
 ///
