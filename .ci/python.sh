@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# The Python package (python/, distribution `twip-sim`): a fresh virtual environment,
+# `pip install ./python` with gymnasium, numpy and pytest from PyPI, then its tests, which
+# compare it with the CLI (`TWIP_BIN`, the release binary the CI has built).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+venv=target/py-venv
+rm -rf "$venv"
+if ! python3 -m venv "$venv"; then
+    apt-get update -qq && apt-get install -y -qq python3-venv
+    python3 -m venv "$venv"
+fi
+"$venv/bin/pip" install -q --upgrade pip
+"$venv/bin/pip" install -q ./python gymnasium numpy pytest
+cargo build --locked --release --bin twip
+# From outside python/, so that the installed package is the one imported.
+(cd target && TWIP_BIN="$PWD/release/twip" "$OLDPWD/$venv/bin/pytest" -q "$OLDPWD/python/tests")
+echo "python.sh: passed"

@@ -1,0 +1,212 @@
+"""The Python package against the CLI, the library and Gymnasium's rules."""
+
+import csv
+import os
+import subprocess
+import warnings
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from gymnasium.vector import AutoresetMode
+
+import twip
+
+ROOT = Path(__file__).resolve().parents[2]
+CONFIGS = ROOT / "configs"
+
+
+def twip_cli(*args: str) -> None:
+    """Runs the CLI (`TWIP_BIN`, or `cargo run --release` from the repository)."""
+    binary = os.environ.get("TWIP_BIN")
+    cmd = [binary] if binary else ["cargo", "run", "--quiet", "--release", "--"]
+    subprocess.run(cmd + list(args), cwd=ROOT, check=True, capture_output=True)
+
+
+@pytest.mark.parametrize("name", ["regulation", "hardware"])
+def test_run_scenario_equals_the_cli_bit_for_bit(tmp_path, name):
+    twip_cli("run", str(CONFIGS / f"{name}.toml"), "--out", str(tmp_path))
+    scenario_dir = next(tmp_path.iterdir())
+    rows = list(csv.DictReader(open(scenario_dir / "indices.csv")))
+    runs = twip.run_scenario(str(CONFIGS / f"{name}.toml"))
+    assert sorted(runs) == sorted({r["controller"] for r in rows})
+    compared = 0
+    for r in rows:
+        run = runs[r["controller"]]
+        i = ["x1", "x3", "x5"].index(r["output"])
+        assert run.outcome == r["outcome"]
+        for key in ("itse", "itae", "ise", "iae"):
+            assert getattr(run, key)[i] == float(r[key]), (name, r["controller"], key)
+            compared += 1
+        for key in ("peak_torque", "effort", "chattering"):
+            assert getattr(run, key) == float(r[key])
+        settle = run.settling_time[i]
+        assert (settle is None and r["settling_time"] == "") or settle == float(r["settling_time"])
+    print(f"{name}: {compared} indices equal to indices.csv bit for bit")
+    # The trace: the CLI's file, column by column.
+    kind = rows[0]["controller"]
+    with open(scenario_dir / f"trace_{kind}.csv") as f:
+        header = f.readline().strip().split(",")
+        data = np.loadtxt(f, delimiter=",")
+    trace = runs[kind].trace
+    assert list(trace) == header
+    for j, column in enumerate(header):
+        assert np.array_equal(trace[column], data[:, j]), column
+
+
+def test_design_matches_the_library_json():
+    import json
+
+    binary = os.environ.get("TWIP_BIN")
+    cmd = [binary] if binary else ["cargo", "run", "--quiet", "--release", "--"]
+    out = subprocess.run(cmd + ["design", str(CONFIGS / "regulation.toml"), "--json"], cwd=ROOT,
+                         check=True, capture_output=True, text=True).stdout
+    lib = json.loads(out)
+    d = twip.design(str(CONFIGS / "regulation.toml"))
+    for ours, theirs in (("A", "a"), ("B", "b"), ("K", "k"), ("L1", "l1"), ("Aq", "aq"), ("G", "g")):
+        assert np.array_equal(d[ours], np.array(lib[theirs])), ours
+    placed = [complex(re, im) for re, im in lib["placed_poles"]]
+    assert sorted(d["poles"].tolist(), key=lambda z: (z.real, z.imag)) == sorted(placed, key=lambda z: (z.real, z.imag))
+    # The loop the design promises: eig(A − B·K) are the placed poles.
+    eig = np.linalg.eigvals(d["A"] - d["B"] @ d["K"])
+    assert np.allclose(sorted(eig, key=lambda z: (z.real, z.imag)), sorted(placed, key=lambda z: (z.real, z.imag)), atol=1e-8)
+
+
+def test_bad_input_raises_twip_error_with_the_message():
+    with pytest.raises(twip.Error, match="no such scenario"):
+        twip.run_scenario("missing.toml")
+    with pytest.raises(ValueError, match="dt"):
+        twip.run_scenario("name = 'x'\n[simulation]\ndt = -1.0\n")
+    with pytest.raises(twip.Error, match="controller"):
+        twip.run_scenario(str(CONFIGS / "regulation.toml"), controllers=["nope"])
+
+
+def test_the_single_env_passes_check_env_without_warnings():
+    env = gym.make("twip/Balance-v0")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped)
+    assert [str(w.message) for w in caught] == []
+
+
+def run_episode(env, policy, seed):
+    obs, _ = env.reset(seed=seed)
+    observations, rewards = [obs], []
+    while True:
+        obs, r, term, trunc, _ = env.step(policy(obs))
+        observations.append(obs)
+        rewards.append(r)
+        if term or trunc:
+            return np.array(observations), np.array(rewards), term, trunc
+
+
+def test_state_feedback_balances_a_whole_episode_and_random_torques_fall():
+    K = twip.design()["K"]
+    env = gym.make("twip/Balance-v0")
+    obs, rewards, term, trunc = run_episode(env, lambda x: np.clip(-K @ x / 10.0, -1, 1), 1)
+    assert trunc and not term and len(rewards) == 2000
+    assert np.all((0 <= rewards) & (rewards <= 1)) and rewards.mean() > 0.95
+    assert abs(obs[-1][2]) < 0.01, obs[-1]
+    rng = np.random.default_rng(0)
+    obs, rewards, term, trunc = run_episode(env, lambda x: rng.uniform(-1, 1, 2), 2)
+    assert term and not trunc and len(rewards) < 2000
+    assert abs(obs[-1][2]) >= np.pi / 2 and rewards[-1] == 0.0
+
+
+def test_the_same_seed_and_actions_give_the_same_observations():
+    def trace(seed):
+        env = gym.make("twip/Balance-v0", observe="sensors",
+                       scenario=str(CONFIGS / "hardware.toml"), randomize={"m_b": 0.2})
+        rng = np.random.default_rng(7)
+        obs, _ = env.reset(seed=seed)
+        out = [obs]
+        for _ in range(50):
+            out.append(env.step(rng.uniform(-0.2, 0.2, 2))[0])
+        return np.array(out)
+    assert np.array_equal(trace(11), trace(11))
+    assert not np.array_equal(trace(11), trace(12))
+
+
+def test_randomised_and_exact_parameters_are_used():
+    env = gym.make("twip/Balance-v0", randomize={"m_b": 0.3})
+    _, info = env.reset(seed=4)
+    assert info["factors"][1] != 1.0 and abs(info["factors"][1] - 1.0) <= 0.3
+    assert np.all(np.delete(info["factors"], 1) == 1.0)
+    # An exact, much heavier body falls faster under the same torques.
+    def fall_step(params):
+        e = gym.make("twip/Balance-v0")
+        e.reset(seed=9, options={"params": params})
+        for k in range(2000):
+            if e.step(np.array([0.0, 0.0]))[2]:
+                return k
+        return None
+    light, heavy = fall_step({"l": 0.135}), fall_step({"l": 0.5})
+    assert light is not None and heavy is not None and heavy != light
+
+
+def test_sub_env_i_is_the_single_env_seeded_with_seed_plus_i():
+    n, seed = 11, 100
+    venv = gym.make_vec("twip/Balance-v0", num_envs=n, vectorization_mode="vector_entry_point",
+                        randomize={"m_b": 0.1})
+    assert isinstance(venv.unwrapped, gym.vector.VectorEnv)
+    assert not isinstance(venv.unwrapped, gym.vector.SyncVectorEnv)
+    rng = np.random.default_rng(3)
+    actions = rng.uniform(-0.3, 0.3, size=(40, n, 2))
+    obs, _ = venv.reset(seed=seed)
+    vec = [obs]
+    for a in actions:
+        vec.append(venv.step(a)[0])
+    vec = np.array(vec)
+    for i in (0, 7, 8, 10):
+        env = gym.make("twip/Balance-v0", randomize={"m_b": 0.1})
+        o, _ = env.reset(seed=seed + i)
+        single = [o] + [env.step(a[i])[0] for a in actions]
+        assert np.array_equal(np.array(single), vec[:, i]), i
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_autoreset_modes(mode):
+    venv = gym.make_vec("twip/Balance-v0", num_envs=3, vectorization_mode="vector_entry_point",
+                        autoreset_mode=mode, max_episode_steps=5)
+    assert venv.metadata["autoreset_mode"] == mode
+    venv.reset(seed=0)
+    zero = np.zeros((3, 2))
+    for _ in range(4):
+        _, _, term, trunc, _ = venv.step(zero)
+        assert not trunc.any()
+    obs, reward, term, trunc, info = venv.step(zero)
+    assert trunc.all() and not term.any()
+    if mode == AutoresetMode.SAME_STEP:
+        assert info["_final_obs"].all()
+        assert all(abs(o[2]) <= 0.2 for o in obs)  # reset states
+    obs, reward, term, trunc, info = venv.step(zero)
+    if mode == AutoresetMode.NEXT_STEP:
+        assert np.all(reward == 0.0) and not term.any() and not trunc.any()
+        assert all(abs(o[2]) <= 0.2 and o[1] == 0.0 for o in obs)  # the reset states
+
+
+def test_terminated_is_a_fall_truncated_is_the_time_limit():
+    venv = gym.make_vec("twip/Balance-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                        max_episode_steps=300)
+    venv.reset(seed=1)
+    K = twip.design()["K"]
+    seen_term = seen_trunc = False
+    obs = venv.reset(seed=1)[0]
+    for _ in range(300):
+        a = np.stack([np.clip(-K @ obs[0] / 10, -1, 1), np.ones(2)])
+        obs, _, term, trunc, _ = venv.step(a)
+        seen_term |= bool(term[1]) and not bool(term[0])
+        if trunc[0]:
+            seen_trunc = True
+            break
+    assert seen_term and seen_trunc
+
+
+def test_render_draws_an_image():
+    env = gym.make("twip/Balance-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    img = env.render()
+    assert img.shape == (240, 320, 3) and img.dtype == np.uint8
+    assert (img != 255).any() and (img == 255).any()

@@ -1,0 +1,28 @@
+"""twip from Python: the two-wheeled inverted pendulum of the paper "Observer-Based Integral
+Sliding Mode Controller for a Two-Wheeled Inverted Pendulum", simulated in Rust.
+
+- ``run_scenario(path_or_toml, controllers=None)`` runs a scenario as ``twip run`` does and
+  returns ``{controller: Run}`` with the indices and the trace as numpy arrays;
+- ``design(path_or_toml=None)`` gives the design's matrices for python-control;
+- ``Robots`` steps N robots with their hardware in Rust (the core of the Gymnasium
+  environment ``twip/Balance-v0``, registered when gymnasium is installed).
+
+Errors raise ``twip.Error`` (a ``ValueError``) carrying the library's message.
+"""
+
+from twip._twip import Error, Robots, Run, design, run_scenario
+
+__all__ = ["Error", "Robots", "Run", "design", "run_scenario"]
+
+try:  # The Gymnasium environment, when gymnasium is installed.
+    import gymnasium as _gym
+except ImportError:  # pragma: no cover - gymnasium is optional
+    _gym = None
+
+if _gym is not None and "twip/Balance-v0" not in _gym.registry:
+    _gym.register(
+        id="twip/Balance-v0",
+        entry_point="twip.envs:BalanceEnv",
+        vector_entry_point="twip.envs:BalanceVectorEnv",
+        max_episode_steps=2000,
+    )
