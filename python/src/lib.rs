@@ -454,13 +454,15 @@ impl Robots {
 
     /// One control period of every robot, robot i commanding `torques[i]` = (T_L, T_R) [N·m]
     /// (clipped to the limit). Returns `(x, y, fallen, finite)`: the states after the period
-    /// (shape (N, 6)), the sensors' readings of them (N, 3), whether |pitch| ≥ π/2 and whether
-    /// the state is finite.
+    /// (shape (N, 6)), the sensors' readings of them (N, 3; zeros with `read=False`, which
+    /// draws no noise), whether |pitch| ≥ π/2 and whether the state is finite.
     #[allow(clippy::type_complexity)]
+    #[pyo3(signature = (torques, read=true))]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
         torques: PyReadonlyArray2<'py, f64>,
+        read: bool,
     ) -> PyResult<(
         Bound<'py, PyArray2<f64>>,
         Bound<'py, PyArray2<f64>>,
@@ -475,7 +477,7 @@ impl Robots {
             )));
         }
         let torques: Vec<f64> = torques.as_array().iter().copied().collect();
-        let (x, y, fallen, finite) = py.detach(|| self.advance(&torques));
+        let (x, y, fallen, finite) = py.detach(|| self.advance(&torques, read));
         Ok((
             PyArray1::from_vec(py, x).reshape([n, 6])?,
             PyArray1::from_vec(py, y).reshape([n, 3])?,
@@ -487,7 +489,11 @@ impl Robots {
 
 impl Robots {
     /// [`Robots::step`] without Python: states, readings, fallen, finite.
-    fn advance(&mut self, torques: &[f64]) -> (Vec<f64>, Vec<f64>, Vec<bool>, Vec<bool>) {
+    fn advance(
+        &mut self,
+        torques: &[f64],
+        read: bool,
+    ) -> (Vec<f64>, Vec<f64>, Vec<bool>, Vec<bool>) {
         use twip::lti::pack::Pack;
         let hw = self.base.hardware.expect("checked at construction");
         let lanes = twip::sim::LANE_WIDTH;
@@ -506,7 +512,40 @@ impl Robots {
             st.in_flight.push((st.k + delay, u));
         }
         let mut finite = vec![true; n];
+        if !envelope {
+            // Every robot ticks at a multiple of the period and its command arrives `delay`
+            // steps later, the same offset for all: the period is at most two spans of a held
+            // torque, each stepped in lanes at once (`HeldPlant::steps`).
+            let spans = [(0, delay.min(nsteps)), (delay.min(nsteps), nsteps)];
+            for (c, plant) in self.plants.iter_mut().enumerate() {
+                let members = (c * lanes)..(n.min((c + 1) * lanes));
+                for (from, to) in spans {
+                    if to == from {
+                        continue;
+                    }
+                    let mut torque = [Pack::default(); 2];
+                    let mut k = Pack::default();
+                    for i in members.clone() {
+                        let l = i - c * lanes;
+                        let st = &mut self.stations[i];
+                        while st.in_flight.first().is_some_and(|(at, _)| *at <= st.k) {
+                            st.command = st.in_flight.remove(0).1;
+                        }
+                        (torque[0][l], torque[1][l]) = (st.command[0], st.command[1]);
+                        k[l] = st.k as f64;
+                        st.k += to - from;
+                    }
+                    let ok = plant.steps(k, Pack::splat(dt), &torque, to - from);
+                    for i in members.clone() {
+                        finite[i] &= ok.get(i - c * lanes);
+                    }
+                }
+            }
+        }
         for (c, plant) in self.plants.iter_mut().enumerate() {
+            if !envelope {
+                break;
+            }
             let members = (c * lanes)..(n.min((c + 1) * lanes));
             for _ in 0..nsteps {
                 let mut torque = [Pack::default(); 2];
@@ -538,7 +577,11 @@ impl Robots {
         for (i, st) in self.stations.iter_mut().enumerate() {
             let xi = self.plants[i / lanes].state(i % lanes);
             x.extend(xi.iter());
-            let yi: Output = st.sensor.read(&xi);
+            let yi: Output = if read {
+                st.sensor.read(&xi)
+            } else {
+                Output::zeros()
+            };
             y.extend(yi.iter());
             fallen.push(xi[2].abs() >= FRAC_PI_2);
         }

@@ -210,3 +210,29 @@ def test_render_draws_an_image():
     img = env.render()
     assert img.shape == (240, 320, 3) and img.dtype == np.uint8
     assert (img != 255).any() and (img == 255).any()
+
+
+def test_the_numpy_baseline_is_the_same_physics():
+    # bench/numpy_env.py, the baseline of the speed comparison, must integrate the same model:
+    # the same robots from the same states under the same torques stay within 1e-9 of twip's.
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+    from numpy_env import NumpyRobots
+
+    from twip.envs import DEFAULT_SCENARIO
+
+    n = 9
+    rng = np.random.default_rng(5)
+    x0 = rng.uniform(-1, 1, size=(n, 6)) * [0.1, 0.2, 0.2, 0.3, 0.3, 0.1]
+    robots = twip.Robots(DEFAULT_SCENARIO, n)
+    for i in range(n):
+        robots.reset(i, x0[i])
+    ref = NumpyRobots(n)
+    ref.x = x0.copy()
+    for _ in range(100):
+        a = rng.uniform(-0.5, 0.5, size=(n, 2))
+        x, _, _, _ = robots.step(a * 10.0)
+        ref.step(a)
+    assert np.abs(x).max() > 0.1
+    assert np.abs(x - ref.x).max() < 1e-9, np.abs(x - ref.x).max()

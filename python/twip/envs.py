@@ -71,13 +71,10 @@ def _episode(rng: np.random.Generator, nominal: dict[str, float], randomize: dic
              options: dict | None) -> tuple[np.ndarray, np.ndarray, int]:
     """x0, the parameter factors and the sensor stream of one episode, drawn from ``rng``
     (always in this order, so that the same seed gives the same episode)."""
-    x0 = RESET_BOUND * rng.uniform(-1.0, 1.0, size=6)
-    factors = np.ones(11)
-    for i, name in enumerate(PARAMETERS):
-        w = randomize.get(name, 0.0)
-        draw = rng.uniform(-1.0, 1.0)
-        if w:
-            factors[i] = 1.0 + w * draw
+    draws = rng.uniform(-1.0, 1.0, size=17)
+    x0 = RESET_BOUND * draws[:6]
+    spreads = np.array([randomize.get(name, 0.0) for name in PARAMETERS])
+    factors = 1.0 + spreads * draws[6:]
     stream = int(rng.integers(0, 2**63 - 1))
     exact = (options or {}).get("params", {})
     for name, value in exact.items():
@@ -87,13 +84,17 @@ def _episode(rng: np.random.Generator, nominal: dict[str, float], randomize: dic
     return x0, factors, stream
 
 
+#: The reward's weights on x1² .. x6².
+_WEIGHTS = np.array([0.1, 0.01, 1.0 / (math.pi / 2) ** 2, 0.01, 0.1, 0.01])
+
+
 def _reward(x: np.ndarray, action: np.ndarray, ended: np.ndarray) -> np.ndarray:
     """The bounded reward of the module docs, for states x (N, 6) and actions (N, 2)."""
-    cost = ((x[:, 2] / (math.pi / 2)) ** 2 + 0.1 * x[:, 0] ** 2 + 0.1 * x[:, 4] ** 2
-            + 0.01 * (x[:, 1] ** 2 + x[:, 3] ** 2 + x[:, 5] ** 2)
-            + 0.001 * np.sum(action**2, axis=1))
-    cost = np.where(np.isfinite(cost), cost, 1.0)
-    return np.where(ended, 0.0, 1.0 - np.minimum(cost, 1.0))
+    with np.errstate(over="ignore", invalid="ignore"):
+        cost = (x * x) @ _WEIGHTS + 0.001 * (action * action).sum(axis=1)
+    cost[~(cost <= 1.0)] = 1.0  # beyond 1 and NaN alike
+    cost[ended] = 1.0
+    return 1.0 - cost
 
 
 def _check(scenario: str | None, observe: str, randomize: dict | None) -> tuple[str, dict]:
@@ -161,7 +162,9 @@ class BalanceEnv(gym.Env):
 
     def _obs(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         v = np.asarray(x if self._observe == "state" else y, dtype=np.float64)
-        return np.clip(np.nan_to_num(v, nan=BOUND, posinf=BOUND, neginf=-BOUND), -BOUND, BOUND).astype(self._dtype)
+        if not (np.abs(v) <= BOUND).all():
+            v = np.clip(np.nan_to_num(v, nan=BOUND, posinf=BOUND, neginf=-BOUND), -BOUND, BOUND)
+        return v.astype(self._dtype)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -173,7 +176,7 @@ class BalanceEnv(gym.Env):
 
     def step(self, action):
         a = np.clip(np.asarray(action, dtype=np.float64).reshape(1, 2), -1.0, 1.0)
-        x, y, fallen, finite = self._robots.step(a * self.torque_limit)
+        x, y, fallen, finite = self._robots.step(a * self.torque_limit, self._observe == "sensors")
         ended = fallen | ~finite
         self._x = x[0]
         self._t += self._robots.period
@@ -224,7 +227,9 @@ class BalanceVectorEnv(VectorEnv):
 
     def _obs(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         v = np.asarray(x if self._observe == "state" else y, dtype=np.float64)
-        return np.clip(np.nan_to_num(v, nan=BOUND, posinf=BOUND, neginf=-BOUND), -BOUND, BOUND).astype(self._dtype)
+        if not (np.abs(v) <= BOUND).all():
+            v = np.clip(np.nan_to_num(v, nan=BOUND, posinf=BOUND, neginf=-BOUND), -BOUND, BOUND)
+        return v.astype(self._dtype)
 
     def _reset_one(self, i: int, options: dict | None) -> np.ndarray:
         x0, factors, stream = _episode(self._rngs[i], self._nominal, self._randomize, options)
@@ -242,7 +247,7 @@ class BalanceVectorEnv(VectorEnv):
 
     def step(self, actions):
         a = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 2), -1.0, 1.0)
-        x, y, fallen, finite = self._robots.step(a * self.torque_limit)
+        x, y, fallen, finite = self._robots.step(a * self.torque_limit, self._observe == "sensors")
         self._steps += 1
         terminated = fallen | ~finite
         truncated = ~terminated & (self._steps >= self.max_episode_steps)
@@ -253,7 +258,7 @@ class BalanceVectorEnv(VectorEnv):
             # The envs that ended at the previous step start again now.
             for i in np.flatnonzero(self._done):
                 x0, y0 = self._reset_one(int(i), None)
-                obs[i] = self._obs(x0, y0)
+                obs[i] = x0 if self._observe == "state" else y0
                 reward[i] = 0.0
                 terminated[i] = truncated[i] = False
             self._done = terminated | truncated
@@ -265,5 +270,5 @@ class BalanceVectorEnv(VectorEnv):
                 info["final_info"] = {}
                 for i in np.flatnonzero(ended):
                     x0, y0 = self._reset_one(int(i), None)
-                    obs[i] = self._obs(x0, y0)
+                    obs[i] = x0 if self._observe == "state" else y0
         return obs, reward, terminated, truncated, info

@@ -1,0 +1,52 @@
+"""ns per env-step of twip's vector env (stepped in Rust) against the same physics in numpy
+(`numpy_env.py`), N = 1, 64 and 1024 robots, random actions, one thread:
+
+    RAYON_NUM_THREADS=1 OMP_NUM_THREADS=1 python python/bench/bench_env.py
+
+Falls are reset in both (twip by its autoreset, numpy by putting the fallen robots back)."""
+
+import os
+import sys
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import twip  # noqa: F401  (registers twip/Balance-v0)
+
+sys.path.insert(0, os.path.dirname(__file__))
+from numpy_env import NumpyRobots  # noqa: E402
+
+
+def per_step(step, n, reps=5, steps=200):
+    times = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        for k in range(steps):
+            step(k)
+        times.append((time.perf_counter() - t0) / (steps * n))
+    return float(np.median(times)) * 1e9
+
+
+def main():
+    rng = np.random.default_rng(0)
+    print(f"{'envs':>6} {'twip ns/env-step':>18} {'numpy ns/env-step':>18} {'ratio':>7}")
+    for n in (1, 64, 1024):
+        acts = rng.uniform(-1, 1, size=(64, n, 2))
+        venv = gym.make_vec("twip/Balance-v0", num_envs=n, vectorization_mode="vector_entry_point")
+        venv.reset(seed=0)
+        ours = per_step(lambda k: venv.step(acts[k % 64]), n)
+        ref = NumpyRobots(n)
+        x0 = np.tile([0.05, 0.0, 0.1, 0.0, 0.1, 0.0], (n, 1))
+        ref.x = x0.copy()
+
+        def numpy_step(k):
+            _, fallen = ref.step(acts[k % 64])
+            ref.x[fallen] = x0[fallen]
+
+        theirs = per_step(numpy_step, n)
+        print(f"{n:>6} {ours:>18.0f} {theirs:>18.0f} {theirs / ours:>6.1f}x")
+
+
+if __name__ == "__main__":
+    main()
