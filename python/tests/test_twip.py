@@ -236,3 +236,24 @@ def test_the_numpy_baseline_is_the_same_physics():
         ref.step(a)
     assert np.abs(x).max() > 0.1
     assert np.abs(x - ref.x).max() < 1e-9, np.abs(x - ref.x).max()
+
+
+def test_the_sb3_style_adapter_reports_terminal_observations(capsys):
+    import runpy
+
+    ns = runpy.run_path(str(Path(__file__).resolve().parents[1] / "examples" / "sb3_style.py"))
+    env = ns["SB3VecEnv"](num_envs=4, max_episode_steps=400)
+    env.reset()
+    for k in range(400):
+        obs, rewards, dones, infos = env.step(np.ones((4, 2)))  # full torque: they fall
+        if dones.any():
+            i = int(np.flatnonzero(dones)[0])
+            assert "terminal_observation" in infos[i]
+            assert abs(infos[i]["terminal_observation"][2]) >= np.pi / 2
+            assert not infos[i]["TimeLimit.truncated"]
+            assert abs(obs[i][2]) <= 0.2  # already reset
+            break
+    else:
+        raise AssertionError("full torque did not make a robot fall in 2 s")
+    ns["main"]()
+    assert "16 episodes of 400 steps" in capsys.readouterr().out

@@ -265,7 +265,10 @@ class BalanceVectorEnv(VectorEnv):
         else:
             ended = terminated | truncated
             if ended.any():
-                info["final_obs"] = np.array([obs[i] if ended[i] else None for i in range(self.num_envs)], dtype=object)
+                final = np.empty(self.num_envs, dtype=object)
+                for i in np.flatnonzero(ended):
+                    final[i] = obs[i].copy()  # a copy: the row is overwritten by the reset
+                info["final_obs"] = final
                 info["_final_obs"] = ended.copy()
                 info["final_info"] = {}
                 for i in np.flatnonzero(ended):
