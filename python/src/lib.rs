@@ -305,6 +305,8 @@ struct Station {
     in_flight: Vec<(usize, Input)>,
     command: Input,
     k: usize,
+    /// This robot's delay, in steps of dt.
+    delay: usize,
 }
 
 /// N robots with their hardware, stepped together: each `step` holds each robot's action (the
@@ -345,6 +347,7 @@ impl Robots {
             in_flight: Vec::with_capacity(2),
             command: Input::zeros(),
             k: 0,
+            delay: delay_steps,
         };
         Ok(Robots {
             plants: vec![twip::sim::HeldPlant::new(); chunks],
@@ -373,6 +376,12 @@ impl Robots {
         self.dt
     }
 
+    /// The scenario's sensor noise σ [m, rad, rad].
+    #[getter]
+    fn noise(&self) -> [f64; 3] {
+        self.base.hardware.map_or([0.0; 3], |h| h.sensor.noise)
+    }
+
     /// The motors' torque limit [N·m], `None` for none.
     #[getter]
     fn torque_limit(&self) -> Option<f64> {
@@ -382,8 +391,11 @@ impl Robots {
     /// Puts robot `i` at state `x0` (6 values) with its Table 1 parameters scaled by `factors`
     /// (11 values in the order d, m_b, m_w, l, r, i1, i2, i3, j, j_v, g; all ones by default)
     /// and its sensor noise drawn from stream `stream` of the scenario's sensor seed.
-    /// Returns the sensors' first reading y (3 values).
-    #[pyo3(signature = (i, x0, factors=None, stream=0))]
+    /// `delay` [s] replaces the scenario's delay for this robot (a whole number of dt, at most
+    /// the period) and `noise` [m, rad, rad] its sensors' standard deviations. Returns the
+    /// sensors' first reading y (3 values).
+    #[pyo3(signature = (i, x0, factors=None, stream=0, delay=None, noise=None))]
+    #[allow(clippy::too_many_arguments)]
     fn reset<'py>(
         &mut self,
         py: Python<'py>,
@@ -391,6 +403,8 @@ impl Robots {
         x0: PyReadonlyArray1<'py, f64>,
         factors: Option<PyReadonlyArray1<'py, f64>>,
         stream: u64,
+        delay: Option<f64>,
+        noise: Option<[f64; 3]>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         if i >= self.stations.len() {
             return Err(Error::new_err(format!(
@@ -419,15 +433,31 @@ impl Robots {
         let plant = twip::variation::PlantSchedule::new(spec.params, spec.b4_sign, variation)
             .map_err(err)?;
         let hw = self.base.hardware.expect("checked at construction");
+        let delay = match delay {
+            None => self.delay_steps,
+            Some(d) => {
+                let sampling = twip::sim::SamplingSpec {
+                    delay: d,
+                    ..hw.sampling
+                };
+                sampling.steps(self.dt).map_err(err)?.1
+            }
+        };
+        let mut spec = hw.sensor;
+        if let Some(sigma) = noise {
+            spec.noise = sigma;
+            spec.validate().map_err(err)?;
+        }
         let lanes = twip::sim::LANE_WIDTH;
         self.plants[i / lanes].load(i % lanes, &plant, &self.base.disturbance, &State::from(x0));
-        let mut sensor = hw.sensor.sensor(stream);
+        let mut sensor = spec.sensor(stream);
         let y = sensor.read(&State::from(x0));
         self.stations[i] = Station {
             sensor,
             in_flight: Vec::with_capacity(2),
             command: Input::zeros(),
             k: 0,
+            delay,
         };
         Ok(PyArray1::from_vec(py, y.iter().copied().collect()))
     }
@@ -498,7 +528,7 @@ impl Robots {
         let hw = self.base.hardware.expect("checked at construction");
         let lanes = twip::sim::LANE_WIDTH;
         let n = self.stations.len();
-        let (nsteps, delay, dt) = (self.period_steps, self.delay_steps, self.dt);
+        let (nsteps, dt) = (self.period_steps, self.dt);
         let geometry = *self.base.plant.final_plant().params();
         let envelope = hw.actuator.stall_torque.is_some();
         // Each robot's tick: the command sent now, to arrive `delay` steps later.
@@ -509,20 +539,33 @@ impl Robots {
             if st.in_flight.len() == 2 {
                 st.in_flight.remove(0);
             }
-            st.in_flight.push((st.k + delay, u));
+            st.in_flight.push((st.k + st.delay, u));
         }
         let mut finite = vec![true; n];
         if !envelope {
-            // Every robot ticks at a multiple of the period and its command arrives `delay`
-            // steps later, the same offset for all: the period is at most two spans of a held
-            // torque, each stepped in lanes at once (`HeldPlant::steps`).
-            let spans = [(0, delay.min(nsteps)), (delay.min(nsteps), nsteps)];
+            // Every robot ticks at a multiple of the period and its command arrives its delay
+            // later: within a period, the torque of a batch of lanes changes only at the lanes'
+            // delays, and each span between those is stepped in lanes at once
+            // (`HeldPlant::steps`).
             for (c, plant) in self.plants.iter_mut().enumerate() {
                 let members = (c * lanes)..(n.min((c + 1) * lanes));
-                for (from, to) in spans {
-                    if to == from {
-                        continue;
+                // (A fixed array: nothing is allocated per step.)
+                let mut cuts = [nsteps; twip::sim::LANE_WIDTH + 2];
+                cuts[0] = 0;
+                for (slot, i) in cuts[2..].iter_mut().zip(members.clone()) {
+                    *slot = self.stations[i].delay.min(nsteps);
+                }
+                cuts.sort_unstable();
+                let mut distinct = [0usize; twip::sim::LANE_WIDTH + 2];
+                let mut m = 0;
+                for &c in &cuts {
+                    if m == 0 || distinct[m - 1] != c {
+                        distinct[m] = c;
+                        m += 1;
                     }
+                }
+                for span in distinct[..m].windows(2) {
+                    let (from, to) = (span[0], span[1]);
                     let mut torque = [Pack::default(); 2];
                     let mut k = Pack::default();
                     for i in members.clone() {

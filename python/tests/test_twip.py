@@ -257,3 +257,63 @@ def test_the_sb3_style_adapter_reports_terminal_observations(capsys):
         raise AssertionError("full torque did not make a robot fall in 2 s")
     ns["main"]()
     assert "16 episodes of 400 steps" in capsys.readouterr().out
+
+
+NOISY = """\
+name = "noisy"
+controllers = ["state_feedback"]
+
+[simulation]
+dt = 0.001
+t_end = 10.0
+x0 = [0.1, 0.0, 0.2, 0.0, 0.3, 0.0]
+
+[sampling]
+period = 0.005
+delay = 0.0
+
+[actuator]
+torque_limit = 10.0
+
+[sensor]
+noise = [0.0, 0.001, 0.0005]
+seed = 3
+"""
+
+
+@pytest.mark.parametrize("scenario", [NOISY, str(CONFIGS / "hardware.toml")])
+def test_randomised_delay_and_noise_per_sub_env_equal_the_single_env(scenario):
+    # Lanes of one batch with different delays (the spans path) and, for hardware.toml, the
+    # motor envelope (step by step): every sub-env is still the single env seeded seed + i.
+    n, seed = 9, 40
+    kw = dict(scenario=scenario, observe="sensors", randomize={"delay": 0.004, "noise": 0.5, "l": 0.1})
+    venv = gym.make_vec("twip/Balance-v0", num_envs=n, vectorization_mode="vector_entry_point", **kw)
+    rng = np.random.default_rng(1)
+    actions = rng.uniform(-0.3, 0.3, size=(30, n, 2))
+    obs, _ = venv.reset(seed=seed)
+    vec = np.array([obs] + [venv.step(a)[0] for a in actions])
+    delays = set()
+    for i in range(n):
+        env = gym.make("twip/Balance-v0", **kw)
+        o, info = env.reset(seed=seed + i)
+        delays.add(info["delay"])
+        assert 0.5 <= info["noise"][1] / 0.001 <= 1.5
+        single = np.array([o] + [env.step(a[i])[0] for a in actions])
+        assert np.array_equal(single, vec[:, i]), i
+    assert len(delays) >= 3, delays
+
+
+def test_the_delay_is_applied():
+    def trace(delay):
+        env = gym.make("twip/Balance-v0")
+        env.reset(seed=2, options={"params": {"delay": delay}})
+        return np.array([env.step(np.array([0.5, 0.5]))[0] for _ in range(20)])
+    none, late = trace(0.0), trace(0.005)
+    assert not np.array_equal(none, late)
+    # With one period of delay the first action reaches the wheels a period later: the first
+    # step is the unforced fall.
+    unforced = gym.make("twip/Balance-v0")
+    unforced.reset(seed=2)
+    assert np.array_equal(late[0], unforced.step(np.zeros(2))[0])
+    with pytest.raises(twip.Error, match="delay"):
+        gym.make("twip/Balance-v0").reset(seed=0, options={"params": {"delay": 0.01}})

@@ -46,15 +46,19 @@ class Robots:
     def torque_limit(self) -> Optional[float]: ...
     @property
     def params(self) -> list[tuple[str, float]]: ...
+    @property
+    def noise(self) -> tuple[float, float, float]: ...
     def reset(
         self,
         i: int,
         x0: npt.NDArray[np.float64],
         factors: Optional[npt.NDArray[np.float64]] = None,
         stream: int = 0,
+        delay: Optional[float] = None,
+        noise: Optional[list[float]] = None,
     ) -> npt.NDArray[np.float64]: ...
     def step(
-        self, torques: npt.NDArray[np.float64]
+        self, torques: npt.NDArray[np.float64], read: bool = True
     ) -> tuple[
         npt.NDArray[np.float64],
         npt.NDArray[np.float64],

@@ -20,8 +20,12 @@ its period.
 - Termination: |pitch| ≥ π/2 or a state that is no longer finite. Truncation at
   ``max_episode_steps`` (2000 = 10 s at 200 Hz).
 - ``randomize={"m_b": 0.1, ...}`` scales each named Table 1 parameter by a factor drawn
-  uniformly in [1 − w, 1 + w] per episode, from the episode's seed;
-  ``reset(options={"params": {"m_b": 50.0}})`` sets exact values for one episode. The sensor
+  uniformly in [1 − w, 1 + w] per episode, from the episode's seed; ``"delay": D`` draws the
+  delay uniformly over the whole steps of dt in [0, D] seconds (at most the period);
+  ``"noise": w`` scales the scenario's sensor noise σ by 1 + w·U(−1, 1).
+  ``reset(options={"params": {"m_b": 50.0, "delay": 0.004, "noise": [0, 1e-3, 5e-4]}})``
+  sets exact values for one episode. ``info`` of ``reset`` reports the factors (and the delay
+  and noise when they were set). The sensor
   noise of an episode comes from its own stream, drawn from the same seed.
 """
 
@@ -67,21 +71,32 @@ RESET_BOUND = np.array([0.1, 0.0, 0.2, 0.0, 0.3, 0.0])
 PARAMETERS = ("d", "m_b", "m_w", "l", "r", "i1", "i2", "i3", "j", "j_v", "g")
 
 
-def _episode(rng: np.random.Generator, nominal: dict[str, float], randomize: dict[str, float],
-             options: dict | None) -> tuple[np.ndarray, np.ndarray, int]:
-    """x0, the parameter factors and the sensor stream of one episode, drawn from ``rng``
-    (always in this order, so that the same seed gives the same episode)."""
-    draws = rng.uniform(-1.0, 1.0, size=17)
+def _episode(rng: np.random.Generator, robots: Robots, nominal: dict[str, float],
+             randomize: dict[str, Any], options: dict | None) -> dict[str, Any]:
+    """The draws of one episode from ``rng``, always the same ones in the same order (so that
+    the same seed gives the same episode): x0, the parameter factors, the delay, the noise
+    factor, the sensor stream. Returns the keyword arguments of ``Robots.reset``."""
+    draws = rng.uniform(-1.0, 1.0, size=19)
     x0 = RESET_BOUND * draws[:6]
     spreads = np.array([randomize.get(name, 0.0) for name in PARAMETERS])
-    factors = 1.0 + spreads * draws[6:]
+    factors = 1.0 + spreads * draws[6:17]
     stream = int(rng.integers(0, 2**63 - 1))
-    exact = (options or {}).get("params", {})
+    kwargs: dict[str, Any] = {"x0": x0, "factors": factors, "stream": stream}
+    if "delay" in randomize:  # uniform over the whole steps of dt in [0, max]
+        steps = int(round(float(randomize["delay"]) / robots.dt))
+        kwargs["delay"] = min(int((draws[17] + 1.0) / 2.0 * (steps + 1)), steps) * robots.dt
+    if "noise" in randomize:
+        kwargs["noise"] = list(np.asarray(robots.noise) * (1.0 + float(randomize["noise"]) * draws[18]))
+    exact = dict((options or {}).get("params", {}))
+    if "delay" in exact:
+        kwargs["delay"] = float(exact.pop("delay"))
+    if "noise" in exact:
+        kwargs["noise"] = [float(v) for v in exact.pop("noise")]
     for name, value in exact.items():
         if name not in nominal:
-            raise Error(f"params: unknown parameter {name!r}; expected one of {PARAMETERS}")
+            raise Error(f"params: unknown parameter {name!r}; expected one of {PARAMETERS}, delay or noise")
         factors[PARAMETERS.index(name)] = float(value) / nominal[name]
-    return x0, factors, stream
+    return kwargs
 
 
 #: The reward's weights on x1² .. x6².
@@ -102,7 +117,11 @@ def _check(scenario: str | None, observe: str, randomize: dict | None) -> tuple[
         raise Error(f"observe: {observe!r}; expected 'state' or 'sensors'")
     randomize = dict(randomize or {})
     for name, w in randomize.items():
-        if name not in PARAMETERS:
+        if name == "delay":
+            if not (float(w) >= 0.0):
+                raise Error(f"randomize: delay = {w!r}; the largest delay [s] must be >= 0")
+            continue
+        if name not in PARAMETERS + ("noise",):
             raise Error(f"randomize: unknown parameter {name!r}; expected one of {PARAMETERS}")
         if not (0.0 <= float(w) < 1.0):
             raise Error(f"randomize: {name} = {w!r}; the spread must be in [0, 1)")
@@ -168,11 +187,13 @@ class BalanceEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        x0, factors, stream = _episode(self.np_random, self._nominal, self._randomize, options)
-        y = self._robots.reset(0, x0, factors, stream)
-        self._x = x0
+        kw = _episode(self.np_random, self._robots, self._nominal, self._randomize, options)
+        y = self._robots.reset(0, **kw)
+        self._x = kw["x0"]
         self._t = 0.0
-        return self._obs(x0, y), {"factors": factors, "t": 0.0}
+        info = {"factors": kw["factors"], "t": 0.0}
+        info.update({k: kw[k] for k in ("delay", "noise") if k in kw})
+        return self._obs(kw["x0"], y), info
 
     def step(self, action):
         a = np.clip(np.asarray(action, dtype=np.float64).reshape(1, 2), -1.0, 1.0)
@@ -232,10 +253,10 @@ class BalanceVectorEnv(VectorEnv):
         return v.astype(self._dtype)
 
     def _reset_one(self, i: int, options: dict | None) -> np.ndarray:
-        x0, factors, stream = _episode(self._rngs[i], self._nominal, self._randomize, options)
-        y = self._robots.reset(i, x0, factors, stream)
+        kw = _episode(self._rngs[i], self._robots, self._nominal, self._randomize, options)
+        y = self._robots.reset(i, **kw)
         self._steps[i] = 0
-        return x0, y
+        return kw["x0"], y
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
         if seed is not None:
