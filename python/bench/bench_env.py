@@ -1,7 +1,7 @@
 """ns per env-step of twip's vector env (stepped in Rust) against the same physics in numpy
 (`numpy_env.py`), N = 1, 64 and 1024 robots, random actions, one thread:
 
-    RAYON_NUM_THREADS=1 OMP_NUM_THREADS=1 python python/bench/bench_env.py
+    RAYON_NUM_THREADS=1 OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python python/bench/bench_env.py
 
 Falls are reset in both (twip by its autoreset, numpy by putting the fallen robots back)."""
 

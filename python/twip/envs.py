@@ -78,9 +78,12 @@ def _episode(rng: np.random.Generator, robots: Robots, nominal: dict[str, float]
     factor, the sensor stream. Returns the keyword arguments of ``Robots.reset``."""
     draws = rng.uniform(-1.0, 1.0, size=19)
     x0 = RESET_BOUND * draws[:6]
-    spreads = np.array([randomize.get(name, 0.0) for name in PARAMETERS])
+    spreads = randomize.get("_spreads")
+    if spreads is None:
+        spreads = np.array([randomize.get(name, 0.0) for name in PARAMETERS])
     factors = 1.0 + spreads * draws[6:17]
-    stream = int(rng.integers(0, 2**63 - 1))
+    # The sensor stream: 63 random bits of the same generator.
+    stream = int(rng.bit_generator.random_raw()) >> 1
     kwargs: dict[str, Any] = {"x0": x0, "factors": factors, "stream": stream}
     if "delay" in randomize:  # uniform over the whole steps of dt in [0, max]
         steps = int(round(float(randomize["delay"]) / robots.dt))
@@ -115,7 +118,7 @@ def _reward(x: np.ndarray, action: np.ndarray, ended: np.ndarray) -> np.ndarray:
 def _check(scenario: str | None, observe: str, randomize: dict | None) -> tuple[str, dict]:
     if observe not in ("state", "sensors"):
         raise Error(f"observe: {observe!r}; expected 'state' or 'sensors'")
-    randomize = dict(randomize or {})
+    randomize = {k: v for k, v in (randomize or {}).items() if k != "_spreads"}
     for name, w in randomize.items():
         if name == "delay":
             if not (float(w) >= 0.0):
@@ -125,6 +128,8 @@ def _check(scenario: str | None, observe: str, randomize: dict | None) -> tuple[
             raise Error(f"randomize: unknown parameter {name!r}; expected one of {PARAMETERS}")
         if not (0.0 <= float(w) < 1.0):
             raise Error(f"randomize: {name} = {w!r}; the spread must be in [0, 1)")
+    # The spreads in PARAMETERS order, computed once (`_episode` reads them).
+    randomize["_spreads"] = np.array([float(randomize.get(name, 0.0)) for name in PARAMETERS])
     return scenario or DEFAULT_SCENARIO, randomize
 
 
