@@ -59,16 +59,17 @@ fn controllers(s: &Scenario, names: Option<Vec<String>>) -> PyResult<Vec<Control
     }
 }
 
-/// Keeps every `every`-th trace row, in the columns of the CLI's trace files.
+/// Keeps every `every`-th trace row (none when `every` is `None`), in the columns of the CLI's
+/// trace files.
 struct Rows {
-    every: usize,
+    every: Option<usize>,
     count: usize,
     data: Vec<f64>,
 }
 
 impl Rows {
     fn keep(&mut self) -> bool {
-        let keep = self.count.is_multiple_of(self.every);
+        let keep = self.every.is_some_and(|e| self.count.is_multiple_of(e));
         self.count += 1;
         keep
     }
@@ -182,8 +183,8 @@ fn run_scenario<'py>(
             .iter()
             .map(|&kind| {
                 let mut rows = Rows {
-                    every: if trace { every } else { usize::MAX },
-                    count: if trace { 0 } else { 1 },
+                    every: trace.then_some(every),
+                    count: 0,
                     data: Vec::new(),
                 };
                 let summary = s.run(kind, &mut rows)?;
@@ -301,8 +302,8 @@ fn design<'py>(py: Python<'py>, source: Option<&str>) -> PyResult<Bound<'py, PyD
 #[derive(Clone)]
 struct Station {
     sensor: twip::plant::sensor::Sensor,
-    /// Commands in flight: (arrival step, command), oldest first (at most two).
-    in_flight: Vec<(usize, Input)>,
+    /// Commands on their way to the motors.
+    in_flight: twip::sim::InFlight,
     command: Input,
     k: usize,
     /// This robot's delay, in steps of dt.
@@ -344,7 +345,7 @@ impl Robots {
         let chunks = num_envs.div_ceil(twip::sim::LANE_WIDTH);
         let station = Station {
             sensor: hw.sensor.sensor(0),
-            in_flight: Vec::with_capacity(2),
+            in_flight: twip::sim::InFlight::default(),
             command: Input::zeros(),
             k: 0,
             delay: delay_steps,
@@ -454,7 +455,7 @@ impl Robots {
         let y = sensor.read(&State::from(x0));
         self.stations[i] = Station {
             sensor,
-            in_flight: Vec::with_capacity(2),
+            in_flight: twip::sim::InFlight::default(),
             command: Input::zeros(),
             k: 0,
             delay,
@@ -536,10 +537,7 @@ impl Robots {
             let u = hw
                 .actuator
                 .clip_command(&Input::new(torques[2 * i], torques[2 * i + 1]));
-            if st.in_flight.len() == 2 {
-                st.in_flight.remove(0);
-            }
-            st.in_flight.push((st.k + st.delay, u));
+            st.in_flight.push(st.k + st.delay, u);
         }
         let mut finite = vec![true; n];
         if !envelope {
@@ -571,8 +569,8 @@ impl Robots {
                     for i in members.clone() {
                         let l = i - c * lanes;
                         let st = &mut self.stations[i];
-                        while st.in_flight.first().is_some_and(|(at, _)| *at <= st.k) {
-                            st.command = st.in_flight.remove(0).1;
+                        if let Some(u) = st.in_flight.arrived(st.k) {
+                            st.command = u;
                         }
                         (torque[0][l], torque[1][l]) = (st.command[0], st.command[1]);
                         k[l] = st.k as f64;
@@ -584,33 +582,27 @@ impl Robots {
                     }
                 }
             }
-        }
-        for (c, plant) in self.plants.iter_mut().enumerate() {
-            if !envelope {
-                break;
-            }
-            let members = (c * lanes)..(n.min((c + 1) * lanes));
-            for _ in 0..nsteps {
-                let mut torque = [Pack::default(); 2];
-                let mut t = Pack::default();
-                for i in members.clone() {
-                    let l = i - c * lanes;
-                    let st = &mut self.stations[i];
-                    while st.in_flight.first().is_some_and(|(at, _)| *at <= st.k) {
-                        st.command = st.in_flight.remove(0).1;
+        } else {
+            for (c, plant) in self.plants.iter_mut().enumerate() {
+                let members = (c * lanes)..(n.min((c + 1) * lanes));
+                for _ in 0..nsteps {
+                    let mut torque = [Pack::default(); 2];
+                    let mut t = Pack::default();
+                    for i in members.clone() {
+                        let l = i - c * lanes;
+                        let st = &mut self.stations[i];
+                        if let Some(u) = st.in_flight.arrived(st.k) {
+                            st.command = u;
+                        }
+                        let u = hw.actuator.deliver(&geometry, &st.command, &plant.state(l));
+                        (torque[0][l], torque[1][l]) = (u[0], u[1]);
+                        t[l] = st.k as f64 * dt;
+                        st.k += 1;
                     }
-                    let u = if envelope {
-                        hw.actuator.deliver(&geometry, &st.command, &plant.state(l))
-                    } else {
-                        st.command
-                    };
-                    (torque[0][l], torque[1][l]) = (u[0], u[1]);
-                    t[l] = st.k as f64 * dt;
-                    st.k += 1;
-                }
-                let ok = plant.step(t, Pack::splat(dt), &torque);
-                for i in members.clone() {
-                    finite[i] &= ok.get(i - c * lanes);
+                    let ok = plant.step(t, Pack::splat(dt), &torque);
+                    for i in members.clone() {
+                        finite[i] &= ok.get(i - c * lanes);
+                    }
                 }
             }
         }

@@ -17,4 +17,4 @@ pub use closed_loop::{ClosedLoop, LOOP_STATES, LoopState, ObserverInput, Sample,
 pub use lanes::{HeldPlant, LANE_WIDTH, SampledRun, simulate_lanes, simulate_sampled_lanes};
 pub use outcome::Outcome;
 pub use run::{DEFAULT_MAX_STEPS, Recorder, Run, RunSummary, SimConfig, TickInfo, simulate};
-pub use sampled::{Hardware, SampledLoop, SamplingSpec, simulate_sampled};
+pub use sampled::{Hardware, InFlight, SampledLoop, SamplingSpec, simulate_sampled};

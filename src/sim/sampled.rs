@@ -216,15 +216,17 @@ impl SampledLoop {
     }
 }
 
-/// Commands on their way to the wheels: at most two (the delay is at most one period).
+/// Commands on their way to the wheels: at most two (the delay is at most one period), in a
+/// fixed array (nothing allocated per step).
 #[derive(Debug, Clone, Copy, Default)]
-struct InFlight {
+pub struct InFlight {
     slots: [(usize, Input); 2],
     len: usize,
 }
 
 impl InFlight {
-    fn push(&mut self, arrival: usize, u: Input) {
+    /// Queues command `u` to arrive at step `arrival`.
+    pub fn push(&mut self, arrival: usize, u: Input) {
         if self.len == 2 {
             // Cannot happen with delay ≤ period; keep the newer commands if it ever does.
             self.slots[0] = self.slots[1];
@@ -235,7 +237,7 @@ impl InFlight {
     }
 
     /// The latest command that has arrived by step j, if one arrived now.
-    fn arrived(&mut self, j: usize) -> Option<Input> {
+    pub fn arrived(&mut self, j: usize) -> Option<Input> {
         let mut got = None;
         while self.len > 0 && self.slots[0].0 <= j {
             got = Some(self.slots[0].1);
@@ -472,8 +474,8 @@ impl Station {
         (y, seen)
     }
 
-    /// Sends the law's command of the tick at step j: clipped to the motors' limit, queued
-    /// for the delay; x̂ and s kept.
+    /// Sends the command `u` of the tick at step j (already clipped to the motors' limit):
+    /// queued for the delay; x̂ and s kept.
     #[inline]
     pub(crate) fn send(
         &mut self,
@@ -484,7 +486,6 @@ impl Station {
         xhat: State,
         s: Vector2<f64>,
     ) {
-        let u = sl.actuator.clip_command(&u);
         self.xhat = xhat;
         self.s = s;
         self.in_flight.push(j + sl.delay_steps, u);

@@ -287,7 +287,8 @@ impl<'a> Batch<'a> {
                         sl,
                         self.k[l] as usize,
                         Output::new(y[0][l], y[1][l], y[2][l]),
-                        Input::new(out.u[0][l], out.u[1][l]),
+                        sl.actuator
+                            .clip_command(&Input::new(out.u[0][l], out.u[1][l])),
                         State::from_fn(|i, _| out.xhat[i][l]),
                         Vector2::new(out.s[0][l], out.s[1][l]),
                     );
