@@ -23,6 +23,23 @@ use twip::sim::{
 use twip::sweep::{MonteCarlo, Shard, Spread, SweepSpec, run_sweep};
 use twip::variation::{PlantSchedule, Variation};
 
+/// A Monte-Carlo sweep of `samples` samples (±10 %, seed 1) of the ISMC alone.
+fn monte_carlo(samples: usize) -> SweepSpec {
+    SweepSpec {
+        axes: vec![],
+        monte_carlo: Some(MonteCarlo {
+            samples,
+            spread: Spread::Uniform(0.1),
+            seed: 1,
+            parameters: twip::params::ParamMask::all_but_g(),
+        }),
+        shard: Shard::all(),
+        controllers: Some(vec![ControllerKind::Ismc]),
+        perturb_keys: vec![],
+        custom: vec![],
+    }
+}
+
 fn continuous() -> Scenario {
     Scenario::from_toml(
         twip::paper::EMBEDDED_DECOUPLED[1].1,
@@ -117,19 +134,7 @@ fn model(c: &mut Criterion) {
     g.sample_size(10);
     let reg10 =
         twip::sweep::with_overrides(&reg, &[("simulation.t_end".into(), 10.0)]).expect("valid");
-    let spec = SweepSpec {
-        axes: vec![],
-        monte_carlo: Some(MonteCarlo {
-            samples: 1000,
-            spread: Spread::Uniform(0.1),
-            seed: 1,
-            parameters: twip::params::ParamMask::all_but_g(),
-        }),
-        shard: Shard::all(),
-        controllers: Some(vec![ControllerKind::Ismc]),
-        perturb_keys: vec![],
-        custom: vec![],
-    };
+    let spec = monte_carlo(1000);
     let one = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
@@ -261,19 +266,7 @@ fn hardware(c: &mut Criterion) {
     // time per sample-step is the median / 10 000 200.
     let mut g = c.benchmark_group("hardware Monte-Carlo");
     g.sample_size(10);
-    let spec = SweepSpec {
-        axes: vec![],
-        monte_carlo: Some(MonteCarlo {
-            samples: 200,
-            spread: Spread::Uniform(0.1),
-            seed: 1,
-            parameters: twip::params::ParamMask::all_but_g(),
-        }),
-        shard: Shard::all(),
-        controllers: Some(vec![ControllerKind::Ismc]),
-        perturb_keys: vec![],
-        custom: vec![],
-    };
+    let spec = monte_carlo(200);
     let one = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()

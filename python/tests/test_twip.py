@@ -13,6 +13,7 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode
 
 import twip
+from twip.envs import DEFAULT_SCENARIO
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = ROOT / "configs"
@@ -220,8 +221,6 @@ def test_the_numpy_baseline_is_the_same_physics():
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
     from numpy_env import NumpyRobots
 
-    from twip.envs import DEFAULT_SCENARIO
-
     n = 9
     rng = np.random.default_rng(5)
     x0 = rng.uniform(-1, 1, size=(n, 6)) * [0.1, 0.2, 0.2, 0.3, 0.3, 0.1]
@@ -259,22 +258,8 @@ def test_the_sb3_style_adapter_reports_terminal_observations(capsys):
     assert "16 episodes of 400 steps" in capsys.readouterr().out
 
 
-NOISY = """\
-name = "noisy"
-controllers = ["state_feedback"]
-
-[simulation]
-dt = 0.001
-t_end = 10.0
-x0 = [0.1, 0.0, 0.2, 0.0, 0.3, 0.0]
-
-[sampling]
-period = 0.005
-delay = 0.0
-
-[actuator]
-torque_limit = 10.0
-
+# The default robot with noisy sensors.
+NOISY = DEFAULT_SCENARIO + """
 [sensor]
 noise = [0.0, 0.001, 0.0005]
 seed = 3

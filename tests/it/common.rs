@@ -96,3 +96,14 @@ pub fn shipped(name: &str) -> String {
     )
     .expect("shipped config")
 }
+
+/// A spread of factors in [1 − spread, 1 + spread] (a fixed sequence, not the sweep's).
+pub fn factors(seed: u64, spread: f64) -> [f64; 11] {
+    let mut z = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(1);
+    std::array::from_fn(|_| {
+        z ^= z >> 31;
+        z = z.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z ^= z >> 29;
+        1.0 + spread * (2.0 * ((z >> 11) as f64 / (1u64 << 53) as f64) - 1.0)
+    })
+}

@@ -9,7 +9,7 @@ use twip::scenario::Scenario;
 use twip::sim::{ClosedLoop, RunSummary, SimConfig, simulate, simulate_lanes};
 use twip::variation::{PlantSchedule, Variation};
 
-use crate::common::edited;
+use crate::common::{edited, factors};
 
 fn scenario(index: usize, edits: &[(&str, &str)]) -> Scenario {
     let mut text = twip::paper::EMBEDDED_DECOUPLED[index].1.to_string();
@@ -35,17 +35,6 @@ fn perturbed(s: &Scenario, cl: &ClosedLoop, factors: [f64; 11], ramp: Option<f64
         cl.disturbance().clone(),
         cl.observer_input(),
     )
-}
-
-/// A spread of factors in [1 − spread, 1 + spread] (a fixed sequence, not the sweep's).
-fn factors(seed: u64, spread: f64) -> [f64; 11] {
-    let mut z = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(1);
-    std::array::from_fn(|_| {
-        z ^= z >> 31;
-        z = z.wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z ^= z >> 29;
-        1.0 + spread * (2.0 * ((z >> 11) as f64 / (1u64 << 53) as f64) - 1.0)
-    })
 }
 
 /// The runs of the comparison: loops and configs, with a name each.

@@ -13,7 +13,7 @@ use twip::sim::sampled::simulate_with;
 use twip::sim::{RunSummary, SampledLoop, SimConfig, simulate_sampled, simulate_sampled_lanes};
 use twip::variation::{PlantSchedule, Variation};
 
-use crate::common::{edited, shipped};
+use crate::common::{edited, factors, shipped};
 
 const LAWS: [ControllerKind; 6] = [
     ControllerKind::Ismc,
@@ -32,17 +32,6 @@ fn hardware(edits: &[(&str, &str)], tables: &str) -> Scenario {
     }
     text.push_str(tables);
     Scenario::from_toml(&text, Path::new("lanes.toml")).expect("valid scenario")
-}
-
-/// A spread of factors in [1 − spread, 1 + spread] (a fixed sequence, not the sweep's).
-fn factors(seed: u64, spread: f64) -> [f64; 11] {
-    let mut z = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(1);
-    std::array::from_fn(|_| {
-        z ^= z >> 31;
-        z = z.wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z ^= z >> 29;
-        1.0 + spread * (2.0 * ((z >> 11) as f64 / (1u64 << 53) as f64) - 1.0)
-    })
 }
 
 /// The sampled loop of `kind` in `s`, its plant's parameters scaled by `factors` (as a
