@@ -4,6 +4,9 @@
 # compare it with the CLI (`TWIP_BIN`, the release binary the CI has built).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# The binding crate is its own workspace: its own fmt and clippy.
+cargo fmt --manifest-path python/Cargo.toml -- --check
+cargo clippy --locked --manifest-path python/Cargo.toml --all-targets -- -D warnings
 venv=target/py-venv
 rm -rf "$venv"
 if ! python3 -m venv "$venv"; then

@@ -3,7 +3,9 @@
 
     RAYON_NUM_THREADS=1 OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python python/bench/bench_env.py
 
-Falls are reset in both (twip by its autoreset, numpy by putting the fallen robots back)."""
+Falls are reset in both (twip by its autoreset, numpy by putting the fallen robots back).
+"python share" is the part of twip's step spent outside Rust (Python's per-call overhead:
+the env's wrapper, argument conversion), from the core's own clock (`Balance.busy`)."""
 
 import os
 import sys
@@ -30,12 +32,17 @@ def per_step(step, n, reps=5, steps=200):
 
 def main():
     rng = np.random.default_rng(0)
-    print(f"{'envs':>6} {'twip ns/env-step':>18} {'numpy ns/env-step':>18} {'ratio':>7}")
+    print(f"{'envs':>6} {'twip ns/env-step':>18} {'python share':>13} {'numpy ns/env-step':>18} "
+          f"{'ratio':>7}")
     for n in (1, 64, 1024):
         acts = rng.uniform(-1, 1, size=(64, n, 2))
         venv = gym.make_vec("twip/Balance-v0", num_envs=n, vectorization_mode="vector_entry_point")
         venv.reset(seed=0)
+        core = venv.unwrapped._core if hasattr(venv, "unwrapped") else venv._core
+        busy = core.busy
+        t0 = time.perf_counter()
         ours = per_step(lambda k: venv.step(acts[k % 64]), n)
+        share = 1.0 - (core.busy - busy) / (time.perf_counter() - t0)
         ref = NumpyRobots(n)
         x0 = np.tile([0.05, 0.0, 0.1, 0.0, 0.1, 0.0], (n, 1))
         ref.x = x0.copy()
@@ -45,7 +52,7 @@ def main():
             ref.x[fallen] = x0[fallen]
 
         theirs = per_step(numpy_step, n)
-        print(f"{n:>6} {ours:>18.0f} {theirs:>18.0f} {theirs / ours:>6.1f}x")
+        print(f"{n:>6} {ours:>18.0f} {share:>12.1%} {theirs:>18.0f} {theirs / ours:>6.1f}x")
 
 
 if __name__ == "__main__":

@@ -302,3 +302,83 @@ def test_the_delay_is_applied():
     assert np.array_equal(late[0], unforced.step(np.zeros(2))[0])
     with pytest.raises(twip.Error, match="delay"):
         gym.make("twip/Balance-v0").reset(seed=0, options={"params": {"delay": 0.01}})
+
+
+def test_sweep_equals_the_cli_sweep_csv_bit_for_bit(tmp_path):
+    args = ["--set", "variation.scale=1.0:1.6:3", "--monte-carlo", "4", "--seed", "7",
+            "--controllers", "ismc,state_feedback"]
+    twip_cli("sweep", str(CONFIGS / "regulation.toml"), *args, "--out", str(tmp_path))
+    (csv_path,) = tmp_path.glob("*/sweep.csv")
+    rows = list(csv.DictReader(open(csv_path)))
+    cols = twip.sweep(str(CONFIGS / "regulation.toml"), set=["variation.scale=1.0:1.6:3"],
+                      monte_carlo=4, seed=7, controllers=["ismc", "state_feedback"])
+    assert list(cols) == list(rows[0]) and len(cols["point"]) == len(rows) == 24
+    for name, column in cols.items():
+        for value, r in zip(column, rows):
+            cell = r[name]
+            if name in ("controller", "outcome"):
+                assert value == cell
+            elif name == "holds":
+                assert bool(value) == (cell == "true")
+            elif name in ("point", "sample"):
+                assert value == int(cell)
+            elif cell == "":
+                assert np.isnan(value), name
+            else:
+                assert value == float(cell), name  # shortest round-trip text: the same bits
+    assert cols["point"].dtype == np.int64 and cols["itse_x3"].dtype == np.float64
+    print(f"sweep: {len(rows)} rows x {len(cols)} columns equal to sweep.csv")
+    with pytest.raises(twip.Error, match="--perturb"):
+        twip.sweep(str(CONFIGS / "regulation.toml"), perturb=["m_b"])
+
+
+def test_the_randomised_factors_are_the_ones_simulated():
+    # The env's trajectory is the low-level Robots' with the factors its reset reported.
+    env = gym.make("twip/Balance-v0", randomize={"m_b": 0.3, "l": 0.2})
+    obs, info = env.reset(seed=4)
+    assert abs(info["factors"][1] - 1.0) > 1e-3 and abs(info["factors"][3] - 1.0) > 1e-3
+    robots = twip.Robots(DEFAULT_SCENARIO, 1)
+    robots.reset(0, np.asarray(obs, dtype=np.float64), factors=info["factors"])
+    nominal = twip.Robots(DEFAULT_SCENARIO, 1)
+    nominal.reset(0, np.asarray(obs, dtype=np.float64))
+    rng = np.random.default_rng(2)
+    for _ in range(30):
+        a = rng.uniform(-0.3, 0.3, 2)
+        o = env.step(a)[0]
+        x = robots.step(a.reshape(1, 2) * 10.0, read=False)[0][0]
+        xn = nominal.step(a.reshape(1, 2) * 10.0, read=False)[0][0]
+        assert np.array_equal(o, x)
+    assert not np.array_equal(x, xn)
+
+
+def test_the_reward_is_the_documented_formula():
+    env = gym.make("twip/Balance-v0")
+    env.reset(seed=3)
+    w = np.array([0.1, 0.01, 1.0 / (np.pi / 2) ** 2, 0.01, 0.1, 0.01])
+    for a in ([0.3, -0.2], [1.0, 1.0], [0.0, 0.0]):
+        a = np.array(a, dtype=np.float32)  # the action space's dtype, taken as is
+        obs, r, term, _, _ = env.step(a)
+        cost = float(obs**2 @ w) + 0.001 * float(np.sum(np.square(a.astype(np.float64))))
+        expected = 0.0 if term else 1.0 - min(1.0, cost)
+        assert abs(r - expected) < 1e-12, (r, expected)
+
+
+def test_actions_of_any_float_dtype_and_bad_actions():
+    venv = gym.make_vec("twip/Balance-v0", num_envs=3, vectorization_mode="vector_entry_point",
+                        dtype=np.float32)
+    venv.reset(seed=0)
+    a = np.full((3, 2), 0.25)
+    o64 = venv.step(a)[0]
+    venv.reset(seed=0)
+    o32 = venv.step(a.astype(np.float32))[0]
+    venv.reset(seed=0)
+    olist = venv.step(a.tolist())[0]
+    assert o64.dtype == np.float32 and np.array_equal(o64, o32) and np.array_equal(o64, olist)
+    with pytest.raises(twip.Error, match=r"actions\[1\]"):
+        venv.step(np.array([[0.0, 0.0], [np.nan, 0.0], [0.0, 0.0]]))
+    with pytest.raises(twip.Error, match="shape"):
+        venv.step(np.zeros((2, 2)))
+    with pytest.raises(twip.Error, match="unknown parameter"):
+        gym.make("twip/Balance-v0", randomize={"mass": 0.1})
+    with pytest.raises(twip.Error, match="params: m_b"):
+        gym.make("twip/Balance-v0").reset(seed=0, options={"params": {"m_b": -1.0}})

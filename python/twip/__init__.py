@@ -4,15 +4,18 @@ Sliding Mode Controller for a Two-Wheeled Inverted Pendulum", simulated in Rust.
 - ``run_scenario(path_or_toml, controllers=None)`` runs a scenario as ``twip run`` does and
   returns ``{controller: Run}`` with the indices and the trace as numpy arrays;
 - ``design(path_or_toml=None)`` gives the design's matrices for python-control;
-- ``Robots`` steps N robots with their hardware in Rust (the core of the Gymnasium
-  environment ``twip/Balance-v0``, registered when gymnasium is installed).
+- ``sweep(path_or_toml, set=[...], monte_carlo=N, ...)`` runs a sweep as ``twip sweep`` does
+  and returns the rows of ``sweep.csv`` as numpy columns;
+- ``Robots`` steps N robots with their hardware in Rust with the torques you give them;
+  ``Balance`` is the Gymnasium environment's core (``twip/Balance-v0``, registered when
+  gymnasium is installed: ``twip.envs``), a whole env step of N robots in one call.
 
 Errors raise ``twip.Error`` (a ``ValueError``) carrying the library's message.
 """
 
-from twip._twip import Error, Robots, Run, design, run_scenario
+from twip._twip import Balance, Error, Robots, Run, design, run_scenario, sweep
 
-__all__ = ["Error", "Robots", "Run", "design", "run_scenario"]
+__all__ = ["Balance", "Error", "Robots", "Run", "design", "run_scenario", "sweep"]
 
 try:  # The Gymnasium environment, when gymnasium is installed.
     import gymnasium as _gym

@@ -1,6 +1,6 @@
 """Type stubs of the Rust extension `twip._twip`."""
 
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 import numpy.typing as npt
@@ -65,3 +65,52 @@ class Robots:
         npt.NDArray[np.bool_],
         npt.NDArray[np.bool_],
     ]: ...
+
+def sweep(
+    source: str,
+    set: Optional[list[str]] = None,
+    monte_carlo: Optional[int] = None,
+    spread: str = "uniform:0.1",
+    seed: int = 1,
+    perturb: Optional[list[str]] = None,
+    controllers: Optional[list[str]] = None,
+) -> dict[str, npt.NDArray[Any]]: ...
+
+class Balance:
+    """The Gymnasium environments' core: a whole env step of N robots in one call."""
+
+    def __init__(
+        self,
+        source: str,
+        num_envs: int,
+        randomize: Optional[dict[str, float]] = None,
+        observe: str = "state",
+        float32: bool = False,
+        max_episode_steps: Optional[int] = None,
+        autoreset: str = "none",
+    ) -> None: ...
+    def seed(self, seeds: list[int]) -> None: ...
+    def reset(
+        self, i: int, params: Optional[dict[str, Any]] = None
+    ) -> tuple[npt.NDArray[np.floating[Any]], dict[str, Any]]: ...
+    def reset_all(self, params: Optional[dict[str, Any]] = None) -> npt.NDArray[np.floating[Any]]: ...
+    def step(
+        self, actions: npt.NDArray[np.floating[Any]]
+    ) -> tuple[
+        npt.NDArray[np.floating[Any]],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
+        Optional[tuple[npt.NDArray[np.floating[Any]], npt.NDArray[np.bool_]]],
+    ]: ...
+    def state(self, i: int) -> tuple[float, float, float, float, float, float]: ...
+    @property
+    def num_envs(self) -> int: ...
+    @property
+    def period(self) -> float: ...
+    @property
+    def torque_limit(self) -> float: ...
+    @property
+    def params(self) -> list[tuple[str, float]]: ...
+    @property
+    def busy(self) -> float: ...

@@ -24,9 +24,13 @@ its period.
   delay uniformly over the whole steps of dt in [0, D] seconds (at most the period);
   ``"noise": w`` scales the scenario's sensor noise σ by 1 + w·U(−1, 1).
   ``reset(options={"params": {"m_b": 50.0, "delay": 0.004, "noise": [0, 1e-3, 5e-4]}})``
-  sets exact values for one episode. ``info`` of ``reset`` reports the factors (and the delay
-  and noise when they were set). The sensor
-  noise of an episode comes from its own stream, drawn from the same seed.
+  sets exact values for one episode. ``info`` of ``reset`` reports the episode's factors, delay
+  [s] and noise σ. The sensor noise of an episode comes from its own stream, drawn from the
+  same seed.
+- Seeding: ``reset(seed=s)`` seeds the episodes' generator (ChaCha8, in Rust) with s; each
+  episode draws, in this order, 19 uniforms in [−1, 1) (x0, the eleven factors, the delay,
+  the noise) and 64 bits for its sensor stream, whatever is randomised. Sub-env i of the
+  vector env seeded s is the single env seeded s + i, step for step.
 """
 
 from __future__ import annotations
@@ -41,7 +45,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from twip._twip import Error, Robots
+from twip._twip import Balance, Error
 
 #: The default robot: the paper's plant (Table 1, the defaults), 200 Hz, no delay, 10 N·m.
 DEFAULT_SCENARIO = """\
@@ -71,66 +75,23 @@ RESET_BOUND = np.array([0.1, 0.0, 0.2, 0.0, 0.3, 0.0])
 PARAMETERS = ("d", "m_b", "m_w", "l", "r", "i1", "i2", "i3", "j", "j_v", "g")
 
 
-def _episode(rng: np.random.Generator, robots: Robots, nominal: dict[str, float],
-             randomize: dict[str, Any], options: dict | None) -> dict[str, Any]:
-    """The draws of one episode from ``rng``, always the same ones in the same order (so that
-    the same seed gives the same episode): x0, the parameter factors, the delay, the noise
-    factor, the sensor stream. Returns the keyword arguments of ``Robots.reset``."""
-    draws = rng.uniform(-1.0, 1.0, size=19)
-    x0 = RESET_BOUND * draws[:6]
-    spreads = randomize.get("_spreads")
-    if spreads is None:
-        spreads = np.array([randomize.get(name, 0.0) for name in PARAMETERS])
-    factors = 1.0 + spreads * draws[6:17]
-    # The sensor stream: 63 random bits of the same generator.
-    stream = int(rng.bit_generator.random_raw()) >> 1
-    kwargs: dict[str, Any] = {"x0": x0, "factors": factors, "stream": stream}
-    if "delay" in randomize:  # uniform over the whole steps of dt in [0, max]
-        steps = int(round(float(randomize["delay"]) / robots.dt))
-        kwargs["delay"] = min(int((draws[17] + 1.0) / 2.0 * (steps + 1)), steps) * robots.dt
-    if "noise" in randomize:
-        kwargs["noise"] = list(np.asarray(robots.noise) * (1.0 + float(randomize["noise"]) * draws[18]))
-    exact = dict((options or {}).get("params", {}))
-    if "delay" in exact:
-        kwargs["delay"] = float(exact.pop("delay"))
-    if "noise" in exact:
-        kwargs["noise"] = [float(v) for v in exact.pop("noise")]
-    for name, value in exact.items():
-        if name not in nominal:
-            raise Error(f"params: unknown parameter {name!r}; expected one of {PARAMETERS}, delay or noise")
-        factors[PARAMETERS.index(name)] = float(value) / nominal[name]
-    return kwargs
+def _core(scenario: str | None, num_envs: int, randomize: dict | None, observe: str,
+          dtype: Any, max_episode_steps: int | None, autoreset: str) -> Balance:
+    dtype = np.dtype(dtype)
+    if dtype not in (np.float32, np.float64):
+        raise Error(f"dtype: {dtype}; expected float32 or float64")
+    return Balance(scenario or DEFAULT_SCENARIO, num_envs, randomize=dict(randomize or {}),
+                   observe=observe, float32=dtype == np.float32,
+                   max_episode_steps=max_episode_steps, autoreset=autoreset)
 
 
-#: The reward's weights on x1² .. x6².
-_WEIGHTS = np.array([0.1, 0.01, 1.0 / (math.pi / 2) ** 2, 0.01, 0.1, 0.01])
-
-
-def _reward(x: np.ndarray, action: np.ndarray, ended: np.ndarray) -> np.ndarray:
-    """The bounded reward of the module docs, for states x (N, 6) and actions (N, 2)."""
-    with np.errstate(over="ignore", invalid="ignore"):
-        cost = (x * x) @ _WEIGHTS + 0.001 * (action * action).sum(axis=1)
-    cost[~(cost <= 1.0)] = 1.0  # beyond 1 and NaN alike
-    cost[ended] = 1.0
-    return 1.0 - cost
-
-
-def _check(scenario: str | None, observe: str, randomize: dict | None) -> tuple[str, dict]:
-    if observe not in ("state", "sensors"):
-        raise Error(f"observe: {observe!r}; expected 'state' or 'sensors'")
-    randomize = {k: v for k, v in (randomize or {}).items() if k != "_spreads"}
-    for name, w in randomize.items():
-        if name == "delay":
-            if not (float(w) >= 0.0):
-                raise Error(f"randomize: delay = {w!r}; the largest delay [s] must be >= 0")
-            continue
-        if name not in PARAMETERS + ("noise",):
-            raise Error(f"randomize: unknown parameter {name!r}; expected one of {PARAMETERS}")
-        if not (0.0 <= float(w) < 1.0):
-            raise Error(f"randomize: {name} = {w!r}; the spread must be in [0, 1)")
-    # The spreads in PARAMETERS order, computed once (`_episode` reads them).
-    randomize["_spreads"] = np.array([float(randomize.get(name, 0.0)) for name in PARAMETERS])
-    return scenario or DEFAULT_SCENARIO, randomize
+def _actions(actions: Any, n: int) -> np.ndarray:
+    """The actions as an (n, 2) float array (float32 and float64 pass through untouched)."""
+    a = actions if isinstance(actions, np.ndarray) else np.asarray(actions, dtype=np.float64)
+    if a.dtype != np.float32 and a.dtype != np.float64:
+        a = a.astype(np.float64)
+    # (2,) for one env; a wrong size goes on to be refused, with its shape, by the core.
+    return a.reshape(n, 2) if a.shape != (n, 2) and a.size == 2 * n else a
 
 
 def _render(x: np.ndarray, width: int = 320, height: int = 240) -> np.ndarray:
@@ -169,55 +130,43 @@ class BalanceEnv(gym.Env):
     def __init__(self, scenario: str | None = None, randomize: dict[str, float] | None = None,
                  observe: str = "state", dtype: Any = np.float64,
                  render_mode: str | None = None) -> None:
-        text, self._randomize = _check(scenario, observe, randomize)
         if render_mode not in (None, "rgb_array"):
             raise Error(f"render_mode: {render_mode!r}; expected None or 'rgb_array'")
-        self._robots = Robots(text, 1)
-        self._observe = observe
-        self._dtype = np.dtype(dtype)
+        self._core = _core(scenario, 1, randomize, observe, dtype, None, "none")
         self.render_mode = render_mode
-        self.torque_limit = self._robots.torque_limit or 10.0
-        self._nominal = dict(self._robots.params)
-        self.metadata = {**self.metadata, "render_fps": round(1.0 / self._robots.period)}
+        self.torque_limit = self._core.torque_limit
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self._core.period)}
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         size = 6 if observe == "state" else 3
-        self.observation_space = spaces.Box(-BOUND, BOUND, shape=(size,), dtype=self._dtype)
-        self._x = np.zeros(6)
-
-    def _obs(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        v = np.asarray(x if self._observe == "state" else y, dtype=np.float64)
-        if not (np.abs(v) <= BOUND).all():
-            v = np.clip(np.nan_to_num(v, nan=BOUND, posinf=BOUND, neginf=-BOUND), -BOUND, BOUND)
-        return v.astype(self._dtype)
+        self.observation_space = spaces.Box(-BOUND, BOUND, shape=(size,), dtype=np.dtype(dtype))
+        self._seeded = False
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        kw = _episode(self.np_random, self._robots, self._nominal, self._randomize, options)
-        y = self._robots.reset(0, **kw)
-        self._x = kw["x0"]
+        if seed is not None or not self._seeded:
+            # The episodes' generator (in Rust) is seeded by the seed itself, so that the
+            # vector env's sub-env i seeded seed + i is this env seeded so.
+            self._core.seed([seed if seed is not None else int(self.np_random.integers(2**63))])
+            self._seeded = True
+        obs, info = self._core.reset(0, (options or {}).get("params"))
         self._t = 0.0
-        info = {"factors": kw["factors"], "t": 0.0}
-        info.update({k: kw[k] for k in ("delay", "noise") if k in kw})
-        return self._obs(kw["x0"], y), info
+        info["t"] = 0.0
+        return obs, info
 
     def step(self, action):
-        a = np.clip(np.asarray(action, dtype=np.float64).reshape(1, 2), -1.0, 1.0)
-        x, y, fallen, finite = self._robots.step(a * self.torque_limit, self._observe == "sensors")
-        ended = fallen | ~finite
-        self._x = x[0]
-        self._t += self._robots.period
-        reward = float(_reward(x, a, ended)[0])
-        obs = self._obs(x[0], y[0])
-        return obs, reward, bool(ended[0]), False, {"t": self._t}
+        obs, reward, terminated, _, _ = self._core.step(_actions(action, 1))
+        self._t += self._core.period
+        return obs[0], float(reward[0]), bool(terminated[0]), False, {"t": self._t}
 
     def render(self):
         if self.render_mode == "rgb_array":
-            return _render(self._x)
+            return _render(np.array(self._core.state(0)))
         return None
 
 
 class BalanceVectorEnv(VectorEnv):
-    """N TWIPs stepped in one call into Rust, eight at a time in SIMD lanes. Sub-environment i
+    """N TWIPs stepped in one call into Rust, eight at a time in SIMD lanes: the actions, the
+    physics, the observations, rewards, ends and autoresets of a step are one call. Sub-env i
     is seeded with seed + i and is then the single ``BalanceEnv`` seeded so, step for step.
     ``autoreset_mode``: ``AutoresetMode.NEXT_STEP`` (default: the step after an episode ends
     returns the reset observation, with reward 0 and neither flag) or ``SAME_STEP`` (the ending
@@ -229,75 +178,45 @@ class BalanceVectorEnv(VectorEnv):
                  dtype: Any = np.float64, max_episode_steps: int = 2000,
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
                  render_mode: str | None = None) -> None:
-        text, self._randomize = _check(scenario, observe, randomize)
         self.autoreset_mode = AutoresetMode(autoreset_mode)
         if self.autoreset_mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
             raise Error(f"autoreset_mode: {autoreset_mode!r}; expected next_step or same_step")
         self.metadata = {"autoreset_mode": self.autoreset_mode, "render_modes": []}
         self.num_envs = int(num_envs)
-        self._robots = Robots(text, self.num_envs)
-        self._observe = observe
-        self._dtype = np.dtype(dtype)
-        self.render_mode = render_mode
-        self.torque_limit = self._robots.torque_limit or 10.0
-        self._nominal = dict(self._robots.params)
         self.max_episode_steps = int(max_episode_steps)
+        self._core = _core(scenario, self.num_envs, randomize, observe, dtype,
+                           self.max_episode_steps,
+                           "next_step" if self.autoreset_mode == AutoresetMode.NEXT_STEP else "same_step")
+        self.render_mode = render_mode
+        self.torque_limit = self._core.torque_limit
         size = 6 if observe == "state" else 3
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        self.single_observation_space = spaces.Box(-BOUND, BOUND, shape=(size,), dtype=self._dtype)
+        self.single_observation_space = spaces.Box(-BOUND, BOUND, shape=(size,),
+                                                   dtype=np.dtype(dtype))
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
-        self._steps = np.zeros(self.num_envs, dtype=np.int64)
-        self._done = np.zeros(self.num_envs, dtype=bool)
-
-    def _obs(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        v = np.asarray(x if self._observe == "state" else y, dtype=np.float64)
-        if not (np.abs(v) <= BOUND).all():
-            v = np.clip(np.nan_to_num(v, nan=BOUND, posinf=BOUND, neginf=-BOUND), -BOUND, BOUND)
-        return v.astype(self._dtype)
-
-    def _reset_one(self, i: int, options: dict | None) -> np.ndarray:
-        kw = _episode(self._rngs[i], self._robots, self._nominal, self._randomize, options)
-        y = self._robots.reset(i, **kw)
-        self._steps[i] = 0
-        return kw["x0"], y
+        self._seeded = False
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
         if seed is not None:
             seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed)
-            self._rngs = [seeding.np_random(s)[0] for s in seeds]
-        xs, ys = zip(*(self._reset_one(i, options) for i in range(self.num_envs)))
-        self._done[:] = False
-        return self._obs(np.array(xs), np.array(ys)), {}
+            self._core.seed(seeds)
+            self._seeded = True
+        elif not self._seeded:
+            entropy = seeding.np_random(None)[0].integers(2**63, size=self.num_envs)
+            self._core.seed([int(s) for s in entropy])
+            self._seeded = True
+        return self._core.reset_all((options or {}).get("params")), {}
 
     def step(self, actions):
-        a = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 2), -1.0, 1.0)
-        x, y, fallen, finite = self._robots.step(a * self.torque_limit, self._observe == "sensors")
-        self._steps += 1
-        terminated = fallen | ~finite
-        truncated = ~terminated & (self._steps >= self.max_episode_steps)
-        reward = _reward(x, a, terminated)
-        obs = self._obs(x, y)
+        obs, reward, terminated, truncated, final = self._core.step(_actions(actions, self.num_envs))
         info: dict[str, Any] = {}
-        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
-            # The envs that ended at the previous step start again now.
-            for i in np.flatnonzero(self._done):
-                x0, y0 = self._reset_one(int(i), None)
-                obs[i] = x0 if self._observe == "state" else y0
-                reward[i] = 0.0
-                terminated[i] = truncated[i] = False
-            self._done = terminated | truncated
-        else:
-            ended = terminated | truncated
-            if ended.any():
-                final = np.empty(self.num_envs, dtype=object)
-                for i in np.flatnonzero(ended):
-                    final[i] = obs[i].copy()  # a copy: the row is overwritten by the reset
-                info["final_obs"] = final
-                info["_final_obs"] = ended.copy()
-                info["final_info"] = {}
-                for i in np.flatnonzero(ended):
-                    x0, y0 = self._reset_one(int(i), None)
-                    obs[i] = x0 if self._observe == "state" else y0
+        if final is not None:
+            final_obs, ended = final
+            boxed = np.empty(self.num_envs, dtype=object)
+            for i in np.flatnonzero(ended):
+                boxed[i] = final_obs[i]
+            info["final_obs"] = boxed
+            info["_final_obs"] = ended
+            info["final_info"] = {}
         return obs, reward, terminated, truncated, info

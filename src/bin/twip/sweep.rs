@@ -6,11 +6,9 @@ use clap::Subcommand;
 use std::path::PathBuf;
 
 use twip::ismc::ControllerKind;
-use twip::params::ParamMask;
 use twip::scenario::Scenario;
 use twip::sweep::{
-    Axis, Criterion, MonteCarlo, Shard, Spread, SweepJob, SweepSpec, Verify, chernoff_samples,
-    run_job,
+    Criterion, Shard, SweepFlags, SweepJob, SweepSpec, Verify, chernoff_samples, run_job,
 };
 use twip::{Error, Result};
 
@@ -154,18 +152,6 @@ impl SweepCmd {
                 criterion: Criterion::from_name(&self.criterion)?,
             });
         }
-        // Table 1 names select plant parameters; key paths are perturbed as scenario keys.
-        let (keys, names): (Vec<String>, Vec<String>) = self
-            .perturb
-            .clone()
-            .unwrap_or_default()
-            .into_iter()
-            .partition(|n| n.contains('.') || n.contains('['));
-        let parameters = match (&self.perturb, names.is_empty()) {
-            (None, _) => ParamMask::all_but_g(),
-            (Some(_), true) => ParamMask::NONE,
-            (Some(_), false) => ParamMask::from_names(&names).map_err(flag("--perturb"))?,
-        };
         let shard = match self.shard.as_deref() {
             None => Shard::all(),
             Some("auto") => {
@@ -179,38 +165,21 @@ impl SweepCmd {
             }
             Some(spec) => Shard::parse(spec)?,
         };
-        if self.perturb.is_some() && self.monte_carlo.is_none() && self.certify.is_none() {
-            return Err(Error::input(
-                "--perturb",
-                "perturbs Monte-Carlo samples, and there are none: add --monte-carlo N or \
-                 --certify EPS,DELTA",
-            ));
-        }
         let certify = self.certify.as_deref().map(parse_certify).transpose()?;
         let samples = match certify {
             Some((eps, delta)) => Some(chernoff_samples(eps, delta)?),
             None => self.monte_carlo,
         };
-        let n_controllers = controllers
-            .as_ref()
-            .map_or(base.controllers.len(), Vec::len);
-        let spec = SweepSpec {
-            axes: Axis::parse_all(&self.axes, samples.unwrap_or(1), n_controllers)?,
-            monte_carlo: samples
-                .map(|samples| -> Result<MonteCarlo> {
-                    Ok(MonteCarlo {
-                        samples,
-                        spread: Spread::parse(&self.spread)?,
-                        seed: self.seed,
-                        parameters,
-                    })
-                })
-                .transpose()?,
-            shard,
+        let flags = SweepFlags {
+            axes: self.axes.clone(),
+            samples,
+            spread: Some(self.spread.clone()),
+            seed: self.seed,
+            perturb: self.perturb.clone(),
             controllers,
-            perturb_keys: keys,
-            custom: Vec::new(),
+            shard,
         };
+        let spec = SweepSpec::from_flags(&flags, base.controllers.len())?;
         match certify {
             Some((eps, delta)) => SweepJob::certified(spec, eps, delta, self.confidence),
             None => Ok(SweepJob::Runs {

@@ -43,7 +43,8 @@ pub use runner::{
     run_sweep_each,
 };
 pub use spec::{
-    Axis, CustomLaw, MAX_AXIS_VALUES, MonteCarlo, Shard, Spread, SweepSpec, UNPERTURBABLE_KEYS,
+    Axis, CustomLaw, MAX_AXIS_VALUES, MonteCarlo, Shard, Spread, SweepFlags, SweepSpec,
+    UNPERTURBABLE_KEYS,
 };
 pub use summary::{DEFAULT_CONFIDENCE, RowFacts, SummaryAcc, SweepSummary, summarize};
 pub use table::{SUMMARY_COLUMNS, csv_header, csv_record, write_csv, write_summary_csv};

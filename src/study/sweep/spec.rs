@@ -445,6 +445,83 @@ pub struct SweepSpec {
     pub custom: Vec<CustomLaw>,
 }
 
+/// A sweep in the words of `twip sweep`'s flags (and of Python's `twip.sweep`): what
+/// [`SweepSpec::from_flags`] turns into a spec.
+#[derive(Debug, Clone, Default)]
+pub struct SweepFlags {
+    /// `--set KEY=VALUES`, each an axis.
+    pub axes: Vec<String>,
+    /// `--monte-carlo N`: samples at each grid point.
+    pub samples: Option<usize>,
+    /// `--spread`: `uniform:W` or `normal:SIGMA` (`uniform:0.1` when `None`).
+    pub spread: Option<String>,
+    /// `--seed`: the base seed of the samples.
+    pub seed: u64,
+    /// `--perturb`: Table 1 names and key paths (`None`: every parameter but g).
+    pub perturb: Option<Vec<String>>,
+    /// `--controllers` (`None`: the scenario's).
+    pub controllers: Option<Vec<ControllerKind>>,
+    /// The part of the sweep to run.
+    pub shard: Shard,
+}
+
+impl Default for Shard {
+    fn default() -> Self {
+        Shard::all()
+    }
+}
+
+impl SweepSpec {
+    /// The spec the flags describe, for a scenario running `scenario_controllers` by default.
+    /// Names in `perturb` select Table 1 parameters; entries with a `.` or `[` are scenario
+    /// key paths, perturbed as keys.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] naming the flag: a bad axis, spread or parameter name, or
+    /// `perturb` without Monte-Carlo samples.
+    pub fn from_flags(flags: &SweepFlags, scenario_controllers: usize) -> Result<SweepSpec> {
+        let (keys, names): (Vec<String>, Vec<String>) = flags
+            .perturb
+            .clone()
+            .unwrap_or_default()
+            .into_iter()
+            .partition(|n| n.contains('.') || n.contains('['));
+        let parameters = match (&flags.perturb, names.is_empty()) {
+            (None, _) => ParamMask::all_but_g(),
+            (Some(_), true) => ParamMask::NONE,
+            (Some(_), false) => ParamMask::from_names(&names).map_err(|e| match e {
+                Error::InvalidInput { why, .. } => Error::input("--perturb", why),
+                other => other,
+            })?,
+        };
+        if flags.perturb.is_some() && flags.samples.is_none() {
+            return Err(Error::input(
+                "--perturb",
+                "perturbs Monte-Carlo samples, and there are none: add --monte-carlo N or \
+                 --certify EPS,DELTA",
+            ));
+        }
+        let n_controllers = flags
+            .controllers
+            .as_ref()
+            .map_or(scenario_controllers, Vec::len);
+        let spread = Spread::parse(flags.spread.as_deref().unwrap_or("uniform:0.1"))?;
+        Ok(SweepSpec {
+            axes: Axis::parse_all(&flags.axes, flags.samples.unwrap_or(1), n_controllers)?,
+            monte_carlo: flags.samples.map(|samples| MonteCarlo {
+                samples,
+                spread,
+                seed: flags.seed,
+                parameters,
+            }),
+            shard: flags.shard,
+            controllers: flags.controllers.clone(),
+            perturb_keys: keys,
+            custom: Vec::new(),
+        })
+    }
+}
+
 /// Keys whose values must be whole numbers of dt or integers: a Monte-Carlo factor would move
 /// them off that grid, so they cannot be perturbed (sweep them with `--set`).
 pub const UNPERTURBABLE_KEYS: [&str; 5] = [
