@@ -142,8 +142,13 @@ fn rows<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> [[f64; C]; R]
     std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))
 }
 
-/// Ac and Bc of the module docs.
-fn continuous(law: &Ismc, o: &TwipObserver) -> (SMatrix<f64, 5, 5>, SMatrix<f64, 5, 7>) {
+/// Ac and Bc of the module docs: the controller's states c = [q̂; z] obey
+/// c' = Ac·c + Bc·[y; u_obs; u_c] between ticks (and always, in the continuous loop).
+#[must_use]
+pub fn continuous_dynamics(
+    law: &Ismc,
+    o: &TwipObserver,
+) -> (SMatrix<f64, 5, 5>, SMatrix<f64, 5, 7>) {
     let mut ac = SMatrix::<f64, 5, 5>::zeros();
     ac.fixed_view_mut::<3, 3>(0, 0).copy_from(&o.aq);
     ac.fixed_view_mut::<2, 3>(3, 0)
@@ -167,7 +172,7 @@ pub fn discretize(
     period: f64,
     method: Discretization,
 ) -> Result<(SMatrix<f64, 5, 5>, SMatrix<f64, 5, 7>)> {
-    let (ac, bc) = continuous(law, observer);
+    let (ac, bc) = continuous_dynamics(law, observer);
     let (phi, gamma) = match method {
         Discretization::Euler => (SMatrix::identity() + ac * period, bc * period),
         Discretization::Zoh => {

@@ -1,9 +1,10 @@
 //! Writing and reading results: atomic files ([`atomic`]), CSV tables ([`csv`]), streamed
 //! traces ([`trace`]), traces and index tables read back by their headers ([`read`]), SVG
-//! figures ([`figure`]), SHA-256 digests ([`digest`]), Markdown reports built from structured tables ([`report`]), and a
+//! figures ([`figure`]) and Bode diagrams ([`bode`]), SHA-256 digests ([`digest`]), Markdown reports built from structured tables ([`report`]), and a
 //! sampled law's constants for firmware ([`export`]).
 
 pub mod atomic;
+pub mod bode;
 pub mod csv;
 pub mod digest;
 pub mod export;

@@ -5,6 +5,7 @@
 
 pub mod analysis;
 pub mod lqr;
+pub mod margins;
 pub mod numeric;
 pub mod pack;
 pub mod place;

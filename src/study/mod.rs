@@ -1,10 +1,12 @@
 //! Studies built on the simulator: scenario files ([`scenario`]), batches of runs
-//! ([`batch`]), sweeps, Monte-Carlo and limit searches ([`sweep`]), and the paper's tables and
+//! ([`batch`]), sweeps, Monte-Carlo and limit searches ([`sweep`]), stability
+//! margins ([`margins`]), and the paper's tables and
 //! claims ([`paper`]).
 
 pub mod batch;
 pub mod compare;
 pub mod figures;
+pub mod margins;
 pub mod paper;
 pub mod scenario;
 pub mod sweep;

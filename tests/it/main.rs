@@ -16,6 +16,7 @@ mod indices;
 mod lanes;
 mod layers;
 mod lqr;
+mod margins;
 mod memory;
 mod model;
 mod paper;

@@ -109,6 +109,20 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Stability margins of each linear loop at the plant input (one wheel broken, the other
+    /// closed): gain (low and high), phase, crossover, delay and disk margins; continuous, or
+    /// sampled as the scenario's [sampling] runs it (ZOH plant, the delay as whole periods).
+    /// The ISMC family is linearised inside its boundary layer.
+    Margins {
+        /// The scenario file.
+        file: PathBuf,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+        /// Also draw the Bode diagram, the margins marked, to FILE (SVG).
+        #[arg(long, value_name = "FILE")]
+        plot: Option<PathBuf>,
+    },
     /// Print the linear model and the design (A, B, eigenvalues, ranks, K, L1, Aq, G).
     Design {
         /// A scenario file (default: the paper's design).
@@ -305,6 +319,20 @@ fn cmd_export(file: &Path, controller: &str, format: &str, out: &Path) -> Result
     Ok(Done::text(format!("wrote {}\n", out.display())))
 }
 
+fn cmd_margins(file: &Path, json: bool, plot: Option<&Path>) -> Result<Done> {
+    let report = twip::study::margins::margins(&Scenario::load(file)?)?;
+    if let Some(path) = plot {
+        report.plot(path)?;
+    }
+    if json {
+        Ok(Done::text(
+            serde_json::to_string_pretty(&report.to_json())? + "\n",
+        ))
+    } else {
+        Ok(Done::text(report.to_text()))
+    }
+}
+
 fn cmd_design(file: Option<&Path>, json: bool) -> Result<Done> {
     let design = match file {
         Some(f) => Scenario::load(f)?.design,
@@ -344,6 +372,7 @@ fn main() -> ExitCode {
         } => cmd_paper(out, *design, configs.as_deref(), *every, *plots),
         Command::Plot { dir } => cmd_plot(dir),
         Command::Design { file, json } => cmd_design(file.as_deref(), *json),
+        Command::Margins { file, json, plot } => cmd_margins(file, *json, plot.as_deref()),
         Command::Export {
             file,
             controller,
