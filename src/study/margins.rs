@@ -85,6 +85,11 @@ pub enum ControllerMargins {
         /// (wheel, the loop, its margins), left then right.
         wheels: Vec<(Wheel, Loop, Margins)>,
     },
+    /// The loop (linear, or linearised) is not stable closed as it is: it has no margins.
+    Unstable {
+        /// Linearised inside the boundary layer (an ISMC law).
+        linearised: bool,
+    },
     /// Margins do not describe this law; why.
     NotApplicable(String),
 }
@@ -339,9 +344,11 @@ pub fn broken_loop(s: &Scenario, kind: ControllerKind, wheel: Wheel) -> Result<L
 
 /// The margins of every controller of the scenario.
 ///
+/// A loop that is unstable closed is reported as [`ControllerMargins::Unstable`].
+///
 /// # Errors
 /// As [`broken_loop`] (a delay that is not a whole number of periods) and
-/// [`Loop::margins`] (a loop that is not stable closed).
+/// [`Loop::margins`] (an eigenvalue problem that fails).
 pub fn margins(s: &Scenario) -> Result<MarginsReport> {
     let sampled = sampling(s)?;
     let mut controllers = Vec::new();
@@ -352,15 +359,17 @@ pub fn margins(s: &Scenario) -> Result<MarginsReport> {
                 let mut wheels = Vec::new();
                 for wheel in Wheel::BOTH {
                     let l = broken_loop(s, kind, wheel)?;
-                    let m = l.margins().map_err(|e| {
-                        Error::input(
-                            format!("{} ({} wheel)", kind.name(), wheel.name()),
-                            e.to_string(),
-                        )
-                    })?;
+                    if !l.closed_stable(1.0)? {
+                        break;
+                    }
+                    let m = l.margins()?;
                     wheels.push((wheel, l, m));
                 }
-                ControllerMargins::Loops { linearised, wheels }
+                if wheels.len() == Wheel::BOTH.len() {
+                    ControllerMargins::Loops { linearised, wheels }
+                } else {
+                    ControllerMargins::Unstable { linearised }
+                }
             }
         };
         controllers.push((kind, entry));
@@ -417,6 +426,19 @@ impl MarginsReport {
                 ControllerMargins::NotApplicable(why) => {
                     let _ = writeln!(out, "{:<16} {:<6} not applicable: {why}", kind.name(), "—");
                 }
+                ControllerMargins::Unstable { linearised } => {
+                    let what = if *linearised {
+                        "linearised inside the boundary layer, "
+                    } else {
+                        ""
+                    };
+                    let _ = writeln!(
+                        out,
+                        "{:<16} {:<6} the loop ({what}closed as it is) is unstable: no margins",
+                        kind.name(),
+                        "both"
+                    );
+                }
                 ControllerMargins::Loops { linearised, wheels } => {
                     for (wheel, _, m) in wheels {
                         let gm = format!(
@@ -456,7 +478,8 @@ impl MarginsReport {
     /// The JSON of `twip margins --json`: `{"controllers": {name: {"left": {…}, "right":
     /// {…}}}}` with `gain_margin_low`, `gain_margin_high` (`null`: infinite),
     /// `phase_margin_deg`, `crossover_rad_s`, `delay_margin_s` and `disk_margin`; a law
-    /// margins do not apply to has `{"not_applicable": why}`.
+    /// margins do not apply to has `{"not_applicable": why}`, an unstable loop
+    /// `{"unstable": true}`.
     #[must_use]
     pub fn to_json(&self) -> serde_json::Value {
         use serde_json::{Map, Value, json};
@@ -464,6 +487,9 @@ impl MarginsReport {
         for (kind, entry) in &self.controllers {
             let v = match entry {
                 ControllerMargins::NotApplicable(why) => json!({ "not_applicable": why }),
+                ControllerMargins::Unstable { linearised } => {
+                    json!({ "unstable": true, "linearised": linearised })
+                }
                 ControllerMargins::Loops { linearised, wheels } => {
                     let mut o = Map::new();
                     for (wheel, _, m) in wheels {
@@ -502,10 +528,20 @@ impl MarginsReport {
             if let ControllerMargins::Loops { wheels, .. } = entry {
                 // The right wheel's loop mirrors the left's (the robot is symmetric): one line.
                 if let Some((wheel, l, m)) = wheels.first() {
+                    // Three decades below the crossover to three above (or to the Nyquist
+                    // frequency), at most 600 points.
+                    let wc = m.crossover.unwrap_or(m.disk_frequency);
+                    let (lo, hi) = (wc * 1e-3, wc * 1e3);
+                    let all: Vec<_> = l
+                        .frequency_response()?
+                        .into_iter()
+                        .filter(|(w, _)| *w >= lo && *w <= hi)
+                        .collect();
+                    let every = all.len().div_ceil(600).max(1);
                     loops.push(BodeLoop {
                         label: format!("{} ({} wheel)", kind.name(), wheel.name()),
                         color: controller_color(kind.name()),
-                        response: l.frequency_response()?,
+                        response: all.into_iter().step_by(every).collect(),
                         margins: *m,
                     });
                 }

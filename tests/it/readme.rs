@@ -1,4 +1,4 @@
-//! README.md shows the tables that `twip paper` prints today, not typed ones.
+//! README.md shows the tables that `twip paper` and `twip margins` print today, not typed ones.
 //!
 //! Regenerate the blocks with `TWIP_UPDATE_README=1 cargo test --test it readme::`.
 
@@ -46,6 +46,33 @@ fn regression_readme_tables_are_the_tools_output() {
                 "README's {name} tables are stale: TWIP_UPDATE_README=1 cargo test --test it readme::"
             );
         }
+    }
+    // The margins of configs/hardware.toml, as `twip margins` prints them.
+    let (start_tag, end_tag) = (
+        "<!-- twip margins configs/hardware.toml: start -->\n",
+        "<!-- twip margins configs/hardware.toml: end -->",
+    );
+    let start = readme
+        .find(start_tag)
+        .expect("README has the margins block")
+        + start_tag.len();
+    let end = start + readme[start..].find(end_tag).expect("the block's end");
+    let scenario = twip::scenario::Scenario::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/hardware.toml"),
+    )
+    .expect("hardware.toml");
+    let text = twip::study::margins::margins(&scenario)
+        .expect("margins")
+        .to_text();
+    let expected = format!("```text\n$ twip margins configs/hardware.toml\n{text}```\n");
+    if update {
+        readme.replace_range(start..end, &expected);
+    } else {
+        assert_eq!(
+            &readme[start..end],
+            expected,
+            "README's margins block is stale: TWIP_UPDATE_README=1 cargo test --test it readme::"
+        );
     }
     if update {
         std::fs::write(&path, readme).expect("write README.md");
