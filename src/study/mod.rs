@@ -1,6 +1,6 @@
 //! Studies built on the simulator: scenario files ([`scenario`]), batches of runs
 //! ([`batch`]), sweeps, Monte-Carlo and limit searches ([`sweep`]), stability
-//! margins ([`margins`]), and the paper's tables and
+//! margins ([`margins`]), designs tuned for the hardware ([`tune`]), and the paper's tables and
 //! claims ([`paper`]).
 
 pub mod batch;
@@ -10,3 +10,4 @@ pub mod margins;
 pub mod paper;
 pub mod scenario;
 pub mod sweep;
+pub mod tune;

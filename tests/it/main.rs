@@ -29,3 +29,4 @@ mod sampled_lanes;
 mod step;
 mod sweep;
 mod trust;
+mod tune;

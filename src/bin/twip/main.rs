@@ -123,6 +123,41 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         plot: Option<PathBuf>,
     },
+    /// Search the design (poles, observer poles; μ, k, δ for the ISMC family; Q and R for the
+    /// LQR) for the scenario's own hardware with a particle swarm, and write the scenario with
+    /// the tuned [design]. Default objective (itse): stay upright in every one of M
+    /// Monte-Carlo samples (±10 % parameters but g, a fixed seed), then the least mean ITSE of
+    /// the pitch + 0.005 × that of position and yaw. Reproducible for a --seed at any thread
+    /// count.
+    Tune {
+        /// The scenario file.
+        file: PathBuf,
+        /// The controller: ismc_antiwindup, ismc, state_feedback or lqr.
+        #[arg(long)]
+        controller: String,
+        /// The file to write: the scenario with the tuned [design].
+        #[arg(long)]
+        out: PathBuf,
+        /// itse (default), torque (the least torque limit), period (the longest sample
+        /// period), disk (the largest disk margin); each upright in every sample.
+        #[arg(long, default_value = "itse")]
+        objective: String,
+        /// Monte-Carlo samples per candidate (M).
+        #[arg(long, default_value_t = 20)]
+        samples: usize,
+        /// The factors' spread: uniform 1 ± W on every Table 1 parameter but g.
+        #[arg(long, default_value_t = 0.1)]
+        spread: f64,
+        /// The seed of the samples and of the search.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Candidates evaluated at most.
+        #[arg(long, default_value_t = 3000)]
+        budget: usize,
+        /// The swarm's size.
+        #[arg(long, default_value_t = 25)]
+        particles: usize,
+    },
     /// Print the linear model and the design (A, B, eigenvalues, ranks, K, L1, Aq, G).
     Design {
         /// A scenario file (default: the paper's design).
@@ -333,6 +368,45 @@ fn cmd_margins(file: &Path, json: bool, plot: Option<&Path>) -> Result<Done> {
     }
 }
 
+fn cmd_tune(file: &Path, out: &Path, spec: &twip::study::tune::TuneSpec) -> Result<Done> {
+    use std::io::IsTerminal;
+    let base = Scenario::load(file)?;
+    let bar = if std::io::stderr().is_terminal() {
+        indicatif::ProgressBar::new(spec.budget as u64)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("tune {bar:40} {pos}/{len} candidates {elapsed}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let tuned = twip::study::tune::tune(&base, spec, &|n| bar.set_position(n as u64))?;
+    bar.finish_and_clear();
+    twip::io::atomic::write_text(out, &tuned.text)?;
+    let line = |name: &str, e: &twip::study::tune::Evaluation| {
+        format!(
+            "{name:<8} upright in {:>3} of {:<3} samples, mean ITSE x1 {:.5}  x3 {:.5}  x5 {:.5}{}\n",
+            e.upright,
+            e.samples,
+            e.itse[0],
+            e.itse[1],
+            e.itse[2],
+            e.measure
+                .map_or(String::new(), |m| format!("  measure {m:.6}"))
+        )
+    };
+    Ok(Done::text(format!(
+        "tuned `{}` for {} ({} candidates; objective: {})\n{}{}wrote {}\n",
+        spec.controller.name(),
+        file.display(),
+        tuned.evaluations,
+        spec.objective.describe(),
+        line("untuned", &tuned.untuned),
+        line("tuned", &tuned.best),
+        out.display()
+    )))
+}
+
 fn cmd_design(file: Option<&Path>, json: bool) -> Result<Done> {
     let design = match file {
         Some(f) => Scenario::load(f)?.design,
@@ -373,6 +447,28 @@ fn main() -> ExitCode {
         Command::Plot { dir } => cmd_plot(dir),
         Command::Design { file, json } => cmd_design(file.as_deref(), *json),
         Command::Margins { file, json, plot } => cmd_margins(file, *json, plot.as_deref()),
+        Command::Tune {
+            file,
+            controller,
+            out,
+            objective,
+            samples,
+            spread,
+            seed,
+            budget,
+            particles,
+        } => twip::ismc::ControllerKind::from_name(controller).and_then(|controller| {
+            let spec = twip::study::tune::TuneSpec {
+                controller,
+                objective: twip::study::tune::Objective::from_name(objective)?,
+                samples: *samples,
+                spread: *spread,
+                seed: *seed,
+                budget: *budget,
+                particles: *particles,
+            };
+            cmd_tune(file, out, &spec)
+        }),
         Command::Export {
             file,
             controller,

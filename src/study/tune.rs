@@ -1,0 +1,550 @@
+//! `twip tune`: a design searched for the scenario's own hardware.
+//!
+//! The design vector, in a unit box mapped onto ranges (logarithmic for rates and gains):
+//!
+//! - the six closed-loop poles of A − B·K, conjugate pairs kept: two pairs for the balance
+//!   (sum) channel and one for yaw, each pair σ·(−1 ± j·r) with σ in [0.5, 25] rad/s and
+//!   r in [0.02, 1] (decoupled placement, docs/reproduction.md §2);
+//! - the three observer poles −o1, −o1·(1 + d1), −o1·(1 + d1)·(1 + d2), o1 in [3, 60] rad/s,
+//!   d in [0.05, 1] (distinct by construction);
+//! - for `ismc` and `ismc_antiwindup`, μ in [0.1, 20], k in [0.1, 30], δ in [0.005, 1];
+//! - for `lqr`, the diagonal of Q (six entries in [10⁻³, 10³]) and R = r·I (r in [10⁻², 10²])
+//!   take the place of the poles.
+//!
+//! Each candidate is the scenario with its `[design]` (and `[lqr]`) replaced, run for the
+//! controller in M Monte-Carlo samples of the scenario's own hardware (factors
+//! 1 + w·U(−1, 1) on every Table 1 parameter but g, a fixed seed) through the sweep engine.
+//! The search is argmin's particle swarm, its random numbers from a seeded generator and its
+//! swarm evaluated in parallel (rayon) in a fixed order: the same seed gives the same design
+//! at any thread count.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use argmin::core::{CostFunction, Executor, State};
+use argmin::solver::particleswarm::ParticleSwarm;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use rand_xoshiro::rand_core::SeedableRng;
+
+use crate::control::ismc::ControllerKind;
+use crate::error::{Error, Result};
+use crate::plant::params::ParamMask;
+use crate::study::margins::{ControllerMargins, margins};
+use crate::study::scenario::Scenario;
+use crate::study::sweep::{MonteCarlo, Shard, Spread, SweepSpec, run_sweep};
+
+/// What the tuner minimises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Objective {
+    /// Upright in every sample; then the least mean ITSE of the pitch plus
+    /// [`POSITION_WEIGHT`] × the mean ITSE of position and yaw.
+    #[default]
+    Itse,
+    /// Upright in every sample with the least torque limit (bisected).
+    Torque,
+    /// Upright in every sample at the longest sample period (bisected on the dt grid; a
+    /// delay equal to the period follows it).
+    Period,
+    /// Upright in every sample with the largest disk margin (the least over both wheels).
+    Disk,
+}
+
+/// The weight of position and yaw beside the pitch in the default objective.
+pub const POSITION_WEIGHT: f64 = 5e-3;
+
+impl Objective {
+    /// Parses `itse`, `torque`, `period` or `disk`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for another name.
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name {
+            "itse" => Ok(Objective::Itse),
+            "torque" => Ok(Objective::Torque),
+            "period" => Ok(Objective::Period),
+            "disk" => Ok(Objective::Disk),
+            _ => Err(Error::input(
+                "--objective",
+                format!("`{name}`: expected itse, torque, period or disk"),
+            )),
+        }
+    }
+
+    /// In words, for the output file and the help.
+    #[must_use]
+    pub fn describe(self) -> &'static str {
+        match self {
+            Objective::Itse => {
+                "upright in every Monte-Carlo sample, then the least mean ITSE(x3) + 0.005 × mean \
+                 (ITSE(x1) + ITSE(x5))"
+            }
+            Objective::Torque => "upright in every Monte-Carlo sample with the least torque limit",
+            Objective::Period => "upright in every Monte-Carlo sample at the longest sample period",
+            Objective::Disk => "upright in every Monte-Carlo sample with the largest disk margin",
+        }
+    }
+}
+
+/// How to tune.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TuneSpec {
+    /// The controller tuned.
+    pub controller: ControllerKind,
+    /// What is minimised.
+    pub objective: Objective,
+    /// Monte-Carlo samples per candidate (M).
+    pub samples: usize,
+    /// The factors' spread w (uniform 1 ± w).
+    pub spread: f64,
+    /// The seed of the samples and of the swarm.
+    pub seed: u64,
+    /// Candidates evaluated at most (the swarm's size times its iterations, plus the first).
+    pub budget: usize,
+    /// The swarm's size.
+    pub particles: usize,
+}
+
+impl Default for TuneSpec {
+    fn default() -> Self {
+        TuneSpec {
+            controller: ControllerKind::IsmcAntiwindup,
+            objective: Objective::Itse,
+            samples: 20,
+            spread: 0.1,
+            seed: 1,
+            budget: 3_000,
+            particles: 25,
+        }
+    }
+}
+
+/// How one candidate did in the samples.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Evaluation {
+    /// The samples that stayed upright to the end.
+    pub upright: usize,
+    /// The samples.
+    pub samples: usize,
+    /// Mean ITSE of x1, x3, x5 over the samples.
+    pub itse: [f64; 3],
+    /// The objective's value (lower is better).
+    pub cost: f64,
+    /// The bisected torque limit [N·m], period [s] or the disk margin, for those objectives.
+    pub measure: Option<f64>,
+}
+
+/// The tuner's result.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tuned {
+    /// The tuned scenario, as TOML (comment block first).
+    pub text: String,
+    /// The best design vector (unit box).
+    pub unit: Vec<f64>,
+    /// How it did.
+    pub best: Evaluation,
+    /// The untuned design, in the same samples.
+    pub untuned: Evaluation,
+    /// Candidates evaluated.
+    pub evaluations: usize,
+}
+
+/// The number of coordinates of the design vector for `kind`.
+fn dimension(kind: ControllerKind) -> usize {
+    let ismc = matches!(kind, ControllerKind::Ismc | ControllerKind::IsmcAntiwindup);
+    match kind {
+        ControllerKind::Lqr => 7 + 3,
+        _ => 6 + 3 + if ismc { 3 } else { 0 },
+    }
+}
+
+/// u in [0, 1] onto [lo, hi], logarithmically.
+fn log_range(u: f64, lo: f64, hi: f64) -> f64 {
+    lo * (hi / lo).powf(u.clamp(0.0, 1.0))
+}
+
+/// The scenario's TOML with the design of unit vector `u` for `kind`.
+fn candidate_toml(base: &toml::Table, kind: ControllerKind, u: &[f64]) -> toml::Table {
+    use toml::Value;
+    let pair = |sigma: f64, r: f64| -> [Value; 2] {
+        [
+            Value::Array(vec![Value::Float(-sigma), Value::Float(sigma * r)]),
+            Value::Array(vec![Value::Float(-sigma), Value::Float(-sigma * r)]),
+        ]
+    };
+    let mut t = base.clone();
+    // The file runs the tuned controller (the design is the file's one design).
+    t.insert(
+        "controllers".into(),
+        Value::Array(vec![Value::String(kind.name().into())]),
+    );
+    let design = t
+        .entry("design")
+        .or_insert_with(|| Value::Table(toml::Table::new()));
+    let Value::Table(design) = design else {
+        return t;
+    };
+    let mut i = 0;
+    let mut next = || {
+        let v = u.get(i).copied().unwrap_or(0.5);
+        i += 1;
+        v
+    };
+    if kind != ControllerKind::Lqr {
+        let b1 = pair(log_range(next(), 0.5, 25.0), log_range(next(), 0.02, 1.0));
+        let b2 = pair(log_range(next(), 0.5, 25.0), log_range(next(), 0.02, 1.0));
+        let y = pair(log_range(next(), 0.5, 25.0), log_range(next(), 0.02, 1.0));
+        let poles: Vec<Value> = b1.into_iter().chain(b2).chain(y.clone()).collect();
+        design.insert("poles".into(), Value::Array(poles));
+        design.insert("yaw_poles".into(), Value::Array(y.to_vec()));
+        design.insert("placement".into(), Value::String("decoupled".into()));
+        design.remove("gain");
+    } else {
+        let q: Vec<Value> = (0..6)
+            .map(|_| Value::Float(log_range(next(), 1e-3, 1e3)))
+            .collect();
+        let r = log_range(next(), 1e-2, 1e2);
+        let mut lqr = toml::Table::new();
+        lqr.insert("q".into(), Value::Array(q));
+        lqr.insert(
+            "r".into(),
+            Value::Array(vec![Value::Float(r), Value::Float(r)]),
+        );
+        t.insert("lqr".into(), Value::Table(lqr));
+    }
+    let o1 = log_range(next(), 3.0, 60.0);
+    let o2 = o1 * (1.0 + log_range(next(), 0.05, 1.0));
+    let o3 = o2 * (1.0 + log_range(next(), 0.05, 1.0));
+    let Some(Value::Table(design)) = t.get_mut("design") else {
+        return t;
+    };
+    design.insert(
+        "observer_poles".into(),
+        Value::Array(vec![
+            Value::Float(-o1),
+            Value::Float(-o2),
+            Value::Float(-o3),
+        ]),
+    );
+    if matches!(kind, ControllerKind::Ismc | ControllerKind::IsmcAntiwindup) {
+        design.insert("mu".into(), Value::Float(log_range(next(), 0.1, 20.0)));
+        design.insert("k".into(), Value::Float(log_range(next(), 0.1, 30.0)));
+        design.insert("delta".into(), Value::Float(log_range(next(), 0.005, 1.0)));
+    }
+    t
+}
+
+/// The tuning problem: the base scenario's TOML and what to evaluate.
+struct Problem<'a> {
+    base: &'a Scenario,
+    table: toml::Table,
+    spec: &'a TuneSpec,
+    count: &'a AtomicUsize,
+    progress: &'a (dyn Fn(usize) + Sync),
+}
+
+/// The cost of a candidate that is not a valid design.
+const INVALID: f64 = 1e4;
+
+impl Problem<'_> {
+    /// The samples' sweep spec for the tuned controller.
+    fn sweep(&self) -> SweepSpec {
+        SweepSpec {
+            axes: Vec::new(),
+            monte_carlo: Some(MonteCarlo {
+                samples: self.spec.samples,
+                spread: Spread::Uniform(self.spec.spread),
+                seed: self.spec.seed,
+                parameters: ParamMask::all_but_g(),
+            }),
+            shard: Shard::all(),
+            controllers: Some(vec![self.spec.controller]),
+            perturb_keys: Vec::new(),
+            custom: Vec::new(),
+        }
+    }
+
+    /// The samples of a scenario: upright count and mean ITSE.
+    fn samples(&self, s: &Scenario) -> Result<Evaluation> {
+        let rows = run_sweep(s, &self.sweep(), &|_, _| {})?;
+        let mut e = Evaluation {
+            samples: rows.len(),
+            ..Evaluation::default()
+        };
+        for r in &rows {
+            if r.summary.outcome.completed() {
+                e.upright += 1;
+            }
+            for (m, o) in e.itse.iter_mut().zip(&r.summary.outputs) {
+                *m += o.itse / rows.len() as f64;
+            }
+        }
+        Ok(e)
+    }
+
+    /// The scenario of a candidate's TOML.
+    fn scenario(&self, table: &toml::Table) -> Result<Scenario> {
+        let text = toml::to_string(table)
+            .map_err(|e| Error::Numerical(format!("the tuned scenario as TOML: {e}")))?;
+        Scenario::from_toml(&text, &self.base.origin)
+    }
+
+    /// The scenario with one key set (the torque limit, or the period and its delay).
+    fn with(&self, table: &toml::Table, section: &str, key: &str, v: f64) -> toml::Table {
+        let mut t = table.clone();
+        let entry = t
+            .entry(section)
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        if let toml::Value::Table(s) = entry {
+            s.insert(key.into(), toml::Value::Float(v));
+        }
+        t
+    }
+
+    /// Bisects `ok` between `good` (holds) and `bad` (fails) in `n` halvings; `None` when
+    /// `good` does not hold.
+    fn bisect(
+        &self,
+        (mut good, mut bad): (f64, f64),
+        n: usize,
+        ok: impl Fn(f64) -> Result<bool>,
+    ) -> Result<Option<f64>> {
+        if !ok(good)? {
+            return Ok(None);
+        }
+        for _ in 0..n {
+            let mid = 0.5 * (good + bad);
+            if ok(mid)? {
+                good = mid;
+            } else {
+                bad = mid;
+            }
+        }
+        Ok(Some(good))
+    }
+
+    /// Evaluates a candidate's TOML.
+    fn evaluate(&self, table: &toml::Table) -> Result<Evaluation> {
+        let s = self.scenario(table)?;
+        let mut e = self.samples(&s)?;
+        let all = |e: &Evaluation| e.upright == e.samples;
+        let infeasible = 100.0 + 1e3 * (e.samples - e.upright) as f64 / e.samples.max(1) as f64;
+        match self.spec.objective {
+            Objective::Itse => {
+                e.cost = if all(&e) {
+                    e.itse[1] + POSITION_WEIGHT * (e.itse[0] + e.itse[2])
+                } else {
+                    infeasible
+                };
+            }
+            Objective::Torque => {
+                let limit = s
+                    .hardware
+                    .and_then(|h| h.actuator.torque_limit)
+                    .unwrap_or(10.0);
+                let found = self.bisect((2.0 * limit, 0.0), 7, |l| {
+                    let t = self.with(table, "actuator", "torque_limit", l);
+                    let e = self.samples(&self.scenario(&t)?)?;
+                    Ok(all(&e))
+                })?;
+                e.measure = found;
+                e.cost = found.unwrap_or(infeasible);
+            }
+            Objective::Period => {
+                let dt = s.sim.dt;
+                let one_period = s
+                    .hardware
+                    .is_some_and(|h| h.sampling.delay == h.sampling.period);
+                let steps = |p: f64| (p / dt).round().max(1.0) * dt;
+                let found = self.bisect((s.sim.dt, 0.25), 8, |p| {
+                    let p = steps(p);
+                    let mut t = self.with(table, "sampling", "period", p);
+                    if one_period {
+                        t = self.with(&t, "sampling", "delay", p);
+                    }
+                    let Ok(sc) = self.scenario(&t) else {
+                        return Ok(false);
+                    };
+                    Ok(all(&self.samples(&sc)?))
+                })?;
+                e.measure = found.map(steps);
+                e.cost = found.map_or(infeasible, |p| -steps(p));
+            }
+            Objective::Disk => {
+                let disk = match margins(&s)?
+                    .controllers
+                    .into_iter()
+                    .find(|(k, _)| *k == self.spec.controller)
+                {
+                    Some((_, ControllerMargins::Loops { wheels, .. })) => wheels
+                        .iter()
+                        .map(|w| w.2.disk)
+                        .fold(f64::INFINITY, f64::min),
+                    _ => 0.0,
+                };
+                e.measure = Some(disk);
+                e.cost = if all(&e) { -disk } else { infeasible };
+            }
+        }
+        if !e.cost.is_finite() {
+            e.cost = INVALID;
+        }
+        Ok(e)
+    }
+}
+
+impl CostFunction for Problem<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+
+    fn cost(&self, u: &Vec<f64>) -> std::result::Result<f64, argmin::core::Error> {
+        let t = candidate_toml(&self.table, self.spec.controller, u);
+        // A candidate whose design cannot be built (placement, observer) is a bad candidate,
+        // not an error of the search.
+        let cost = self.evaluate(&t).map_or(INVALID, |e| e.cost);
+        let n = self.count.fetch_add(1, Ordering::Relaxed) + 1;
+        (self.progress)(n);
+        Ok(cost)
+    }
+}
+
+/// The base scenario's TOML with `controllers` listing the tuned one (the file the tuner
+/// writes runs it; the design is the scenario's one `[design]`).
+fn base_table(base: &Scenario) -> Result<toml::Table> {
+    base.source
+        .parse::<toml::Table>()
+        .map_err(|e| Error::Scenario {
+            path: base.origin.clone(),
+            message: format!("the scenario's TOML cannot be re-read: {e}"),
+        })
+}
+
+/// Tunes the design of `spec.controller` for the scenario's hardware (see the module docs),
+/// calling `progress(evaluations)` as candidates finish.
+///
+/// # Errors
+/// [`Error::InvalidInput`] for a controller or spec the tuner cannot take (super-twisting,
+/// SMC, your own law; no samples; a spread out of (0, 1); a budget below the swarm);
+/// [`Error::Numerical`] when no design tried stays upright in every sample (the message gives
+/// the best one found) or the search fails.
+pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync)) -> Result<Tuned> {
+    match spec.controller {
+        ControllerKind::StateFeedback
+        | ControllerKind::Lqr
+        | ControllerKind::Ismc
+        | ControllerKind::IsmcAntiwindup => {}
+        other => {
+            return Err(Error::input(
+                "--controller",
+                format!(
+                    "`{}`: the tuner tunes state_feedback, lqr, ismc and ismc_antiwindup",
+                    other.name()
+                ),
+            ));
+        }
+    }
+    if spec.samples == 0 {
+        return Err(Error::input("--samples", "must be at least 1"));
+    }
+    if !(spec.spread > 0.0 && spec.spread < 1.0) {
+        return Err(Error::input(
+            "--spread",
+            format!("{} must lie in (0, 1)", spec.spread),
+        ));
+    }
+    if spec.particles < 2 || spec.budget < 2 * spec.particles {
+        return Err(Error::input(
+            "--budget",
+            format!(
+                "{} evaluations is less than two rounds of the swarm of {}",
+                spec.budget, spec.particles
+            ),
+        ));
+    }
+    let count = AtomicUsize::new(0);
+    let problem = Problem {
+        base,
+        table: base_table(base)?,
+        spec,
+        count: &count,
+        progress,
+    };
+    let untuned = problem.evaluate(&problem.table)?;
+    let n = dimension(spec.controller);
+    let swarm = ParticleSwarm::new((vec![0.0; n], vec![1.0; n]), spec.particles)
+        .with_rng_generator(Xoshiro256PlusPlus::seed_from_u64(spec.seed));
+    let iterations = (spec.budget / spec.particles).saturating_sub(1) as u64;
+    let result = Executor::new(
+        Problem {
+            base,
+            table: problem.table.clone(),
+            spec,
+            count: &count,
+            progress,
+        },
+        swarm,
+    )
+    .configure(|s| s.max_iters(iterations))
+    .run()
+    .map_err(|e| Error::Numerical(format!("the search failed: {e}")))?;
+    let best = result
+        .state()
+        .get_best_param()
+        .map(|p| p.position.clone())
+        .ok_or_else(|| Error::Numerical("the search found no design".into()))?;
+    let table = candidate_toml(&problem.table, spec.controller, &best);
+    let eval = problem.evaluate(&table)?;
+    if eval.upright < eval.samples {
+        return Err(Error::Numerical(format!(
+            "no design tried stays upright in all {} samples: the best holds {} of them \
+             (mean pitch ITSE {:.4}); the hardware may not allow `{}` to balance — try a \
+             larger budget, or more torque",
+            eval.samples,
+            eval.upright,
+            eval.itse[1],
+            spec.controller.name()
+        )));
+    }
+    let evaluations = count.load(Ordering::Relaxed);
+    let header = format!(
+        "# Tuned by `twip tune --controller {}` from {} (twip {}).\n\
+         # objective: {} (M = {} samples, parameters × (1 ± {}) uniform but g, seed {}).\n\
+         # budget: {} evaluations (particle swarm of {}, seed {}); {} made.\n\
+         # tuned:   {} of {} upright, mean ITSE x1 {:.5}, x3 {:.5}, x5 {:.5}{}.\n\
+         # untuned: {} of {} upright, mean ITSE x1 {:.5}, x3 {:.5}, x5 {:.5}{}.\n\
+         # The [design] below is the one design of this file: every controller listed runs it.\n\n",
+        spec.controller.name(),
+        base.origin.display(),
+        env!("CARGO_PKG_VERSION"),
+        spec.objective.describe(),
+        spec.samples,
+        spec.spread,
+        spec.seed,
+        spec.budget,
+        spec.particles,
+        spec.seed,
+        evaluations,
+        eval.upright,
+        eval.samples,
+        eval.itse[0],
+        eval.itse[1],
+        eval.itse[2],
+        eval.measure
+            .map_or(String::new(), |m| format!(", measure {m:.6}")),
+        untuned.upright,
+        untuned.samples,
+        untuned.itse[0],
+        untuned.itse[1],
+        untuned.itse[2],
+        untuned
+            .measure
+            .map_or(String::new(), |m| format!(", measure {m:.6}")),
+    );
+    let body = toml::to_string(&table)
+        .map_err(|e| Error::Numerical(format!("the tuned scenario as TOML: {e}")))?;
+    Ok(Tuned {
+        text: header + &body,
+        unit: best,
+        best: eval,
+        untuned,
+        evaluations,
+    })
+}

@@ -1,0 +1,163 @@
+//! `twip tune`: reproducible for a seed at any thread count, its file re-runs to the numbers it
+//! reports, and a scenario no design can balance is refused.
+
+use twip::ismc::ControllerKind;
+use twip::scenario::Scenario;
+use twip::study::tune::{Objective, TuneSpec, tune};
+
+use crate::common::{edited, shipped};
+
+/// configs/hardware.toml at 5 N·m, over 3 s (a cheap objective for the tests).
+fn short_hardware(limit: &str) -> Scenario {
+    let text = edited(
+        &edited(
+            &shipped("hardware.toml"),
+            "torque_limit = 10.0",
+            &format!("torque_limit = {limit}"),
+        ),
+        "t_end = 50.0",
+        "t_end = 3.0",
+    );
+    Scenario::from_toml(&text, std::path::Path::new("configs/hardware.toml")).unwrap()
+}
+
+fn spec(controller: ControllerKind) -> TuneSpec {
+    TuneSpec {
+        controller,
+        objective: Objective::Itse,
+        samples: 6,
+        spread: 0.1,
+        seed: 5,
+        budget: 60,
+        particles: 10,
+    }
+}
+
+#[test]
+fn the_same_seed_gives_the_same_design_on_one_thread_and_on_two() {
+    let s = short_hardware("5.0");
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| tune(&s, &spec(ControllerKind::IsmcAntiwindup), &|_| {}).unwrap())
+    };
+    let (one, two) = (run(1), run(2));
+    println!(
+        "{}",
+        one.text.lines().take(6).collect::<Vec<_>>().join("\n")
+    );
+    assert_eq!(one.text, two.text);
+    assert_eq!(one.evaluations, 60);
+    // Another seed searches elsewhere.
+    let other = tune(
+        &s,
+        &TuneSpec {
+            seed: 6,
+            ..spec(ControllerKind::IsmcAntiwindup)
+        },
+        &|_| {},
+    )
+    .unwrap();
+    assert_ne!(other.unit, one.unit);
+}
+
+#[test]
+fn the_written_scenario_reruns_to_what_the_tuner_reports() {
+    let s = short_hardware("5.0");
+    for kind in [ControllerKind::StateFeedback, ControllerKind::Lqr] {
+        let t = tune(&s, &spec(kind), &|_| {}).unwrap();
+        assert!(
+            t.text.starts_with("# Tuned by `twip tune"),
+            "{}",
+            &t.text[..80]
+        );
+        let tuned = Scenario::from_toml(&t.text, std::path::Path::new("tuned.toml")).unwrap();
+        assert_eq!(tuned.controllers, vec![kind]);
+        // The same samples of the file give the numbers of the report, bit for bit.
+        let sweep = twip::sweep::SweepSpec {
+            axes: Vec::new(),
+            monte_carlo: Some(twip::sweep::MonteCarlo {
+                samples: 6,
+                spread: twip::sweep::Spread::Uniform(0.1),
+                seed: 5,
+                parameters: twip::params::ParamMask::all_but_g(),
+            }),
+            shard: twip::sweep::Shard::all(),
+            controllers: None,
+            perturb_keys: Vec::new(),
+            custom: Vec::new(),
+        };
+        let rows = twip::sweep::run_sweep(&tuned, &sweep, &|_, _| {}).unwrap();
+        let upright = rows
+            .iter()
+            .filter(|r| r.summary.outcome.completed())
+            .count();
+        let pitch: f64 = rows.iter().map(|r| r.summary.outputs[1].itse / 6.0).sum();
+        println!(
+            "{}: upright {upright}/6, mean pitch ITSE {pitch} (reported {:?})",
+            kind.name(),
+            t.best
+        );
+        assert_eq!(upright, t.best.upright);
+        assert_eq!(pitch, t.best.itse[1]);
+        assert_eq!(upright, 6, "the tuned design stays upright in its samples");
+    }
+}
+
+#[test]
+fn a_robot_no_design_can_balance_is_refused_with_the_best_found() {
+    let s = short_hardware("0.3");
+    let e = tune(&s, &spec(ControllerKind::StateFeedback), &|_| {}).unwrap_err();
+    let msg = e.to_string();
+    println!("{msg}");
+    assert!(
+        msg.contains("no design tried stays upright") && msg.contains("the best holds"),
+        "{msg}"
+    );
+    assert!(
+        tune(&s, &spec(ControllerKind::SuperTwisting), &|_| {})
+            .unwrap_err()
+            .to_string()
+            .contains("--controller")
+    );
+}
+
+#[test]
+fn the_other_objectives_measure_what_they_say() {
+    let s = short_hardware("5.0");
+    for objective in [Objective::Torque, Objective::Period, Objective::Disk] {
+        let t = tune(
+            &s,
+            &TuneSpec {
+                objective,
+                budget: 30,
+                ..spec(ControllerKind::StateFeedback)
+            },
+            &|_| {},
+        )
+        .unwrap();
+        let (tuned, untuned) = (t.best.measure.unwrap(), t.untuned.measure.unwrap());
+        println!("{objective:?}: tuned {tuned}, untuned {untuned}");
+        match objective {
+            // The least torque limit that keeps every sample up: no more than the untuned
+            // design's, and below the scenario's 5 N·m.
+            Objective::Torque => assert!(tuned <= untuned && tuned < 5.0),
+            // The longest period: a whole number of dt, no shorter than the untuned one's.
+            Objective::Period => {
+                assert!(tuned >= untuned && ((tuned / 0.001).round() - tuned / 0.001).abs() < 1e-9)
+            }
+            Objective::Disk => assert!(tuned >= untuned && tuned > 0.0),
+            Objective::Itse => unreachable!(),
+        }
+        assert_eq!(
+            t.best.cost,
+            if objective == Objective::Torque {
+                tuned
+            } else {
+                -tuned
+            }
+        );
+    }
+}
