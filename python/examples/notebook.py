@@ -13,9 +13,9 @@ for name, run in runs.items():
     print(f"{name:15} {run.outcome:10} pitch ITSE {run.itse[1]:.4f}  "
           f"peak torque {run.peak_torque:5.2f} N·m  settles in {run.settling_time[1]:.2f} s")
 trace = runs["ismc"].trace
-k = int(np.argmax(np.abs(trace["x3"][1:]))) + 1  # after x0
-print(f"ismc: {len(trace['t'])} rows; the pitch's largest swing after t = 0 is "
-      f"{trace['x3'][k]:+.4f} rad at t = {trace['t'][k]:.3f} s")
+k = int(np.argmin(trace["x3"]))  # the undershoot, after the pitch crosses zero
+print(f"ismc: {len(trace['t'])} rows; the pitch undershoots to {trace['x3'][k]:+.4f} rad "
+      f"at t = {trace['t'][k]:.3f} s")
 print("columns:", ", ".join(trace))
 
 try:

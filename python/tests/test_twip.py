@@ -382,3 +382,21 @@ def test_actions_of_any_float_dtype_and_bad_actions():
         gym.make("twip/Balance-v0", randomize={"mass": 0.1})
     with pytest.raises(twip.Error, match="params: m_b"):
         gym.make("twip/Balance-v0").reset(seed=0, options={"params": {"m_b": -1.0}})
+
+
+def test_the_notebook_example_prints_what_readme_shows():
+    # README's Python section shows the example's output; the example runs from the root.
+    import sys
+
+    out = subprocess.run([sys.executable, str(ROOT / "python" / "examples" / "notebook.py")],
+                         cwd=ROOT, check=True, capture_output=True, text=True).stdout
+    readme = (ROOT / "README.md").read_text()
+    start = readme.index("<!-- python/examples/notebook.py: start -->\n```text\n")
+    start += len("<!-- python/examples/notebook.py: start -->\n```text\n")
+    shown = readme[start:readme.index("```\n<!-- python/examples/notebook.py: end -->")]
+    lines = out.splitlines()
+    # Its last line says whether matplotlib drew the figure: it depends on the machine.
+    assert lines[-1] in ("wrote pitch.png", "(matplotlib is not installed: no figure)")
+    assert "\n".join(lines[:-1]) + "\n" == shown
+    runs = twip.run_scenario(str(CONFIGS / "hardware.toml"), controllers=["lqr"], trace=False)
+    assert f"pitch ITSE {runs['lqr'].itse[1]:.4f}" in shown
