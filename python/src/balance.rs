@@ -229,7 +229,12 @@ impl Balance {
                 out.rewards[i] = reward(&x, self.actions[i], term);
                 (out.terminated[i], out.truncated[i]) = (term, trunc);
                 match self.autoreset {
-                    Autoreset::NextStep => self.done[i] = term || trunc,
+                    Autoreset::NextStep if term || trunc => {
+                        // Reset at the next step; until then the robot is parked (its
+                        // observation is already written).
+                        self.done[i] = true;
+                        self.fleet.park(i);
+                    }
                     Autoreset::SameStep if term || trunc => {
                         let (final_obs, mask) = out
                             .finals

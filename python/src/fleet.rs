@@ -159,6 +159,13 @@ impl Fleet {
         Ok(y)
     }
 
+    /// Parks robot `i` upright at rest until its next [`Fleet::reset`]: a robot whose episode
+    /// has ended is not stepped through its fall again (a fallen lane takes the slow
+    /// trigonometry of large angles, for the whole batch).
+    pub fn park(&mut self, i: usize) {
+        self.plants[i / LANE_WIDTH].set_state(i % LANE_WIDTH, &State::zeros());
+    }
+
     /// Robot `i`'s state.
     pub fn state(&self, i: usize) -> State {
         self.plants[i / LANE_WIDTH].state(i % LANE_WIDTH)

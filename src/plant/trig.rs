@@ -74,15 +74,19 @@ where
     r + v * (S[0] + z * p)
 }
 
-/// The sine kernel at r + tail, |r| ≤ π/4, for a reduced argument (the tail carries the
-/// bits of x − n·π/2 below r).
+/// The sine kernel at r in both its final forms, sharing the polynomial: plain (as
+/// [`sin_kernel`], for an argument that needed no reduction) and at r + tail for a reduced
+/// argument (the tail carries the bits of x − n·π/2 below r).
 #[inline(always)]
-fn sin_reduced<T: Real>(r: T, tail: T) -> T
+fn sin_forms<T: Real>(r: T, tail: T) -> (T, T)
 where
     f64: Add<T, Output = T> + Mul<T, Output = T>,
 {
     let (z, v, p) = sin_terms(r);
-    r - ((z * (0.5 * tail - v * p) - tail) - v * S[0])
+    (
+        r + v * (S[0] + z * p),
+        r - ((z * (0.5 * tail - v * p) - tail) - v * S[0]),
+    )
 }
 
 /// The cosine kernel at r + tail, |r| ≤ π/4, for one value or a pack.
@@ -115,8 +119,8 @@ pub fn sincos(x: f64) -> (f64, f64) {
 
 /// (sin x, cos x) of every lane, each equal bit for bit to `libm::sincos`.
 ///
-/// The lanes are computed together for |x| ≲ 3π/4 (both reductions evaluated and the right
-/// one selected per lane, as vector blends); a lane outside that range, or at x ≈ ±π/2, is
+/// The lanes are computed together for |x| ≲ 3π/4 (each lane's kernels at its own argument,
+/// x or x ∓ π/2, chosen by vector blends); a lane outside that range, or at x ≈ ±π/2, is
 /// recomputed by `libm::sincos` after the vector part. libm's branches on the upper 32 bits
 /// of |x| are comparisons of |x| with the doubles where those bits change, which is the same
 /// test for every non-NaN x (NaN fails every comparison and goes to libm).
@@ -128,22 +132,26 @@ pub fn sincos_pack(x: Pack) -> (Pack, Pack) {
     let small = a.lt(Pack::splat(bound(NO_REDUCTION + 1)));
     let one_step = a.lt(Pack::splat(bound(ONE_STEP + 1)));
     let near_pio2 = a.ge(Pack::splat(bound(PIO2_WORD))) & a.lt(Pack::splat(bound(PIO2_WORD + 1)));
-    // n = 0: the kernels at x itself.
-    let (s0, c0) = (sin_kernel(x), cos_kernel(x, Pack::splat(0.0)));
     if small.all() {
         // The usual case for a pendulum near upright: no lane needs a reduction.
+        let (s0, c0) = (sin_kernel(x), cos_kernel(x, Pack::splat(0.0)));
         return (tiny.select(x, s0), tiny.select(Pack::splat(1.0), c0));
     }
-    // n = ±1: r + tail = x ∓ π/2, sin x = ±cos r, cos x = ∓sin r.
+    // n = ±1: r + tail = x ∓ π/2, sin x = ±cos r, cos x = ∓sin r. Each lane's kernels run
+    // once, at its own argument: x (tail 0) where no reduction is needed, r + tail elsewhere;
+    // the sine's polynomial is shared by its two final forms (plain and reduced).
     let sign = x
         .lt(Pack::splat(0.0))
         .select(Pack::splat(-1.0), Pack::splat(1.0));
     let z = x - sign * PIO2_HI;
     let r = z - sign * PIO2_LO;
     let tail = (z - r) - sign * PIO2_LO;
-    let (s1, c1) = (sign * cos_kernel(r, tail), -sign * sin_reduced(r, tail));
-    let sin = tiny.select(x, small.select(s0, s1));
-    let cos = tiny.select(Pack::splat(1.0), small.select(c0, c1));
+    let arg = small.select(x, r);
+    let t = small.select(Pack::splat(0.0), tail);
+    let (sin_plain, sin_red) = sin_forms(arg, t);
+    let cos_k = cos_kernel(arg, t);
+    let sin = tiny.select(x, small.select(sin_plain, sign * cos_k));
+    let cos = tiny.select(Pack::splat(1.0), small.select(cos_k, -sign * sin_red));
     let outside = !one_step | near_pio2;
     if outside.any() {
         return fix_outside(x, outside, sin, cos);
