@@ -1,11 +1,11 @@
 //! `twip._twip`: the Python binding layer of `twip`, thin over the library's public API.
 //!
-//! - `runs`: [`runs::run_scenario`] (a scenario run for each controller, as `twip run` runs
-//!   it, with its indices and its trace as numpy arrays), [`runs::design`] (the design's
-//!   matrices) and [`runs::sweep`] (a sweep's rows as numpy columns);
-//! - `fleet`: [`fleet::Robots`], N robots with their hardware (sampled command, delay,
+//! - `runs`: `runs::run_scenario` (a scenario run for each controller, as `twip run` runs
+//!   it, with its indices and its trace as numpy arrays), `runs::design` (the design's
+//!   matrices) and `runs::sweep` (a sweep's rows as numpy columns);
+//! - `fleet`: `fleet::Robots`, N robots with their hardware (sampled command, delay,
 //!   motors, sensors) stepped together in Rust with the torques you give them;
-//! - `balance`: [`balance::Balance`], the Gymnasium environments' core (`twip/envs.py`): a
+//! - `balance`: `balance::Balance`, the Gymnasium environments' core (`twip/envs.py`): a
 //!   whole env step of N robots — actions, physics, observations, rewards, ends, autoresets —
 //!   in one call.
 //!

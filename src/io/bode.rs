@@ -19,7 +19,7 @@ pub struct BodeLoop {
     pub label: String,
     /// Line colour.
     pub color: RGBColor,
-    /// (ω [rad/s], L(jω)) points, ω increasing.
+    /// (ω \[rad/s\], L(jω)) points, ω increasing.
     pub response: Vec<(f64, Complex<f64>)>,
     /// Its margins, marked on the diagram.
     pub margins: Margins,

@@ -38,7 +38,7 @@ pub enum Domain {
     Continuous,
     /// Sampled every `period` seconds, z = e^{jω·period}.
     Sampled {
-        /// The sample period T [s].
+        /// The sample period T \[s\].
         period: f64,
     },
 }
@@ -65,17 +65,17 @@ pub struct Margins {
     pub gain_low: f64,
     /// The largest factor on L, above 1, up to which it stays stable (`None`: any).
     pub gain_high: Option<f64>,
-    /// The phase margin [deg] (`None`: |L| never crosses 1).
+    /// The phase margin \[deg\] (`None`: |L| never crosses 1).
     pub phase_deg: Option<f64>,
-    /// The gain crossover of the phase margin [rad/s].
+    /// The gain crossover of the phase margin \[rad/s\].
     pub crossover: Option<f64>,
-    /// The delay margin [s] (`None`: no crossover).
+    /// The delay margin \[s\] (`None`: no crossover).
     pub delay: Option<f64>,
     /// The balanced disk margin α.
     pub disk: f64,
-    /// The frequency of the disk margin's peak of |S − T| [rad/s].
+    /// The frequency of the disk margin's peak of |S − T| \[rad/s\].
     pub disk_frequency: f64,
-    /// The phase crossover of the margin `gain_high` or else `gain_low` [rad/s], if any.
+    /// The phase crossover of the margin `gain_high` or else `gain_low` \[rad/s\], if any.
     pub phase_crossover: Option<f64>,
 }
 
@@ -127,7 +127,7 @@ impl Loop {
         }
     }
 
-    /// L at frequency ω [rad/s]; `None` where (pI − a) is singular (a pole on the axis).
+    /// L at frequency ω \[rad/s\]; `None` where (pI − a) is singular (a pole on the axis).
     #[must_use]
     pub fn response(&self, w: f64) -> Option<Complex<f64>> {
         let n = self.order();

@@ -521,7 +521,7 @@ impl MarginsReport {
     /// Writes the Bode diagram of every loop, the margins marked, to `path` (SVG).
     ///
     /// # Errors
-    /// [`Error::Io`] / [`Error::Plot`] from writing the figure.
+    /// [`Error::Io`] / [`Error::Figure`] from writing the figure.
     pub fn plot(&self, path: &Path) -> Result<()> {
         let mut loops = Vec::new();
         for (kind, entry) in &self.controllers {

@@ -128,7 +128,7 @@ pub struct Evaluation {
     pub itse: [f64; 3],
     /// The objective's value (lower is better).
     pub cost: f64,
-    /// The bisected torque limit [N·m], period [s] or the disk margin, for those objectives.
+    /// The bisected torque limit \[N·m\], period \[s\] or the disk margin, for those objectives.
     pub measure: Option<f64>,
 }
 
