@@ -240,106 +240,87 @@ pub fn broken_loop(s: &Scenario, kind: ControllerKind, wheel: Wheel) -> Result<L
     let applied = s.observer_input == ObserverInput::Applied;
     let ej = DMatrix::from_fn(2, 1, |i, _| if i == j { 1.0 } else { 0.0 });
     let eo = DMatrix::from_fn(2, 1, |i, _| if i == other { 1.0 } else { 0.0 });
-    let b = dyn_of(&lin.b);
     let c_out = dyn_of(&lin.c);
-    match sampling(s)? {
-        None => {
-            let law = linear_law(s, kind, None)?;
-            let n = 6 + law.nc;
-            // u = e_j·v + e_o·cmd_o.
-            let u_x = &eo * law.cmd.row(other);
-            let obs_x = if applied {
-                u_x.clone()
-            } else {
-                law.cmd.clone()
-            };
-            let mut a = DMatrix::zeros(n, n);
-            add_block(&mut a, (0, 0), &(&b * &u_x));
-            add_block(&mut a, (0, 0), &dyn_of(&lin.a));
-            add_block(&mut a, (6, 0), &(&law.b_obs * &obs_x + &law.b_c * &law.u_c));
-            add_block(&mut a, (6, 0), &(&law.b_y * &c_out));
-            add_block(&mut a, (6, 6), &law.ac);
-            let mut bl = DVector::zeros(n);
-            bl.rows_mut(0, 6).copy_from(&(&b * &ej).column(0));
-            if applied {
-                bl.rows_mut(6, law.nc)
-                    .copy_from(&(&law.b_obs * &ej).column(0));
-            }
-            Ok(Loop {
-                a,
-                b: bl,
-                c: -RowDVector::from_iterator(n, law.cmd.row(j).iter().copied()),
-                d: 0.0,
-                domain: Domain::Continuous,
-            })
-        }
+    // The plant from tick to tick (continuous: x' = A·x + B·u; sampled: the zero-order hold
+    // at the period), the controller as it runs, and the delay in whole periods.
+    let (plant_a, plant_b, law, delay, domain) = match sampling(s)? {
+        None => (
+            dyn_of(&lin.a),
+            dyn_of(&lin.b),
+            linear_law(s, kind, None)?,
+            0,
+            Domain::Continuous,
+        ),
         Some((period, delay)) => {
-            let law = linear_law(s, kind, Some(period))?;
-            let (nx, nc) = (6, law.nc);
-            let n = nx + nc + 2 * delay;
-            let widen = |m: &DMatrix<f64>| {
-                let mut w = DMatrix::zeros(m.nrows(), n);
-                w.view_mut((0, 0), (m.nrows(), nx + nc)).copy_from(m);
-                w
-            };
-            let cmd = widen(&law.cmd);
-            let u_c = widen(&law.u_c);
-            // The command arriving now: sent now, or `delay` periods ago (the line's last).
-            let arrive = if delay == 0 {
-                cmd.clone()
-            } else {
-                let mut r = DMatrix::zeros(2, n);
-                let at = nx + nc + 2 * (delay - 1);
-                r[(0, at)] = 1.0;
-                r[(1, at + 1)] = 1.0;
-                r
-            };
-            let u_x = &eo * arrive.row(other);
-            // Fed the applied torque: the sent command plus what differs at the wheel,
-            // e_j·(v − arrive_j).
-            let obs_x = if applied {
-                &cmd - &ej * arrive.row(j)
-            } else {
-                cmd.clone()
-            };
-            // The plant by zero-order hold.
             let mut m = SMatrix::<f64, 8, 8>::zeros();
             m.fixed_view_mut::<6, 6>(0, 0).copy_from(&(lin.a * period));
             m.fixed_view_mut::<6, 2>(0, 6).copy_from(&(lin.b * period));
             let e = m.exp();
-            let phi_p = dyn_of(&e.fixed_view::<6, 6>(0, 0).into_owned());
-            let gam_p = dyn_of(&e.fixed_view::<6, 2>(0, 6).into_owned());
-            let mut a = DMatrix::zeros(n, n);
-            add_block(&mut a, (0, 0), &(&gam_p * &u_x));
-            add_block(&mut a, (0, 0), &phi_p);
-            add_block(&mut a, (6, 0), &(&law.b_obs * &obs_x + &law.b_c * &u_c));
-            add_block(&mut a, (6, 0), &(&law.b_y * &c_out));
-            add_block(&mut a, (6, 6), &law.ac);
-            // The delay line: its first slot takes the command sent now, each next the one
-            // before.
-            for p in 0..delay {
-                let at = nx + nc + 2 * p;
-                if p == 0 {
-                    a.view_mut((at, 0), (2, n)).copy_from(&cmd);
-                } else {
-                    a[(at, at - 2)] = 1.0;
-                    a[(at + 1, at - 1)] = 1.0;
-                }
-            }
-            let mut bl = DVector::zeros(n);
-            bl.rows_mut(0, 6).copy_from(&(&gam_p * &ej).column(0));
-            if applied {
-                bl.rows_mut(6, nc).copy_from(&(&law.b_obs * &ej).column(0));
-            }
-            Ok(Loop {
-                a,
-                b: bl,
-                c: -RowDVector::from_iterator(n, arrive.row(j).iter().copied()),
-                d: 0.0,
-                domain: Domain::Sampled { period },
-            })
+            (
+                dyn_of(&e.fixed_view::<6, 6>(0, 0).into_owned()),
+                dyn_of(&e.fixed_view::<6, 2>(0, 6).into_owned()),
+                linear_law(s, kind, Some(period))?,
+                delay,
+                Domain::Sampled { period },
+            )
+        }
+    };
+    let (nx, nc) = (6, law.nc);
+    let n = nx + nc + 2 * delay;
+    let widen = |m: &DMatrix<f64>| {
+        let mut w = DMatrix::zeros(m.nrows(), n);
+        w.view_mut((0, 0), (m.nrows(), nx + nc)).copy_from(m);
+        w
+    };
+    let cmd = widen(&law.cmd);
+    let u_c = widen(&law.u_c);
+    // The command arriving now: sent now, or `delay` periods ago (the line's last).
+    let arrive = if delay == 0 {
+        cmd.clone()
+    } else {
+        let mut r = DMatrix::zeros(2, n);
+        let at = nx + nc + 2 * (delay - 1);
+        r[(0, at)] = 1.0;
+        r[(1, at + 1)] = 1.0;
+        r
+    };
+    // u = e_j·v + e_o·arrive_o.
+    let u_x = &eo * arrive.row(other);
+    // Fed the applied torque: the sent command plus what differs at the wheel,
+    // e_j·(v − arrive_j) (without a delay, the torque at the wheels itself).
+    let obs_x = if applied {
+        &cmd - &ej * arrive.row(j)
+    } else {
+        cmd.clone()
+    };
+    let mut a = DMatrix::zeros(n, n);
+    add_block(&mut a, (0, 0), &(&plant_b * &u_x));
+    add_block(&mut a, (0, 0), &plant_a);
+    add_block(&mut a, (6, 0), &(&law.b_obs * &obs_x + &law.b_c * &u_c));
+    add_block(&mut a, (6, 0), &(&law.b_y * &c_out));
+    add_block(&mut a, (6, 6), &law.ac);
+    // The delay line: its first slot takes the command sent now, each next the one before.
+    for p in 0..delay {
+        let at = nx + nc + 2 * p;
+        if p == 0 {
+            a.view_mut((at, 0), (2, n)).copy_from(&cmd);
+        } else {
+            a[(at, at - 2)] = 1.0;
+            a[(at + 1, at - 1)] = 1.0;
         }
     }
+    let mut bl = DVector::zeros(n);
+    bl.rows_mut(0, 6).copy_from(&(&plant_b * &ej).column(0));
+    if applied {
+        bl.rows_mut(6, nc).copy_from(&(&law.b_obs * &ej).column(0));
+    }
+    Ok(Loop {
+        a,
+        b: bl,
+        c: -RowDVector::from_iterator(n, arrive.row(j).iter().copied()),
+        d: 0.0,
+        domain,
+    })
 }
 
 /// The margins of every controller of the scenario.

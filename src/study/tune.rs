@@ -233,9 +233,10 @@ fn candidate_toml(base: &toml::Table, kind: ControllerKind, u: &[f64]) -> toml::
 }
 
 /// The tuning problem: the base scenario's TOML and what to evaluate.
+#[derive(Clone, Copy)]
 struct Problem<'a> {
     base: &'a Scenario,
-    table: toml::Table,
+    table: &'a toml::Table,
     spec: &'a TuneSpec,
     count: &'a AtomicUsize,
     progress: &'a (dyn Fn(usize) + Sync),
@@ -396,7 +397,7 @@ impl CostFunction for Problem<'_> {
     type Output = f64;
 
     fn cost(&self, u: &Vec<f64>) -> std::result::Result<f64, argmin::core::Error> {
-        let t = candidate_toml(&self.table, self.spec.controller, u);
+        let t = candidate_toml(self.table, self.spec.controller, u);
         // A candidate whose design cannot be built (placement, observer) is a bad candidate,
         // not an error of the search.
         let cost = self.evaluate(&t).map_or(INVALID, |e| e.cost);
@@ -406,8 +407,7 @@ impl CostFunction for Problem<'_> {
     }
 }
 
-/// The base scenario's TOML with `controllers` listing the tuned one (the file the tuner
-/// writes runs it; the design is the scenario's one `[design]`).
+/// The base scenario's TOML, parsed (candidates replace its `[design]` and `[lqr]`).
 fn base_table(base: &Scenario) -> Result<toml::Table> {
     base.source
         .parse::<toml::Table>()
@@ -460,38 +460,30 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
         ));
     }
     let count = AtomicUsize::new(0);
+    let table = base_table(base)?;
     let problem = Problem {
         base,
-        table: base_table(base)?,
+        table: &table,
         spec,
         count: &count,
         progress,
     };
-    let untuned = problem.evaluate(&problem.table)?;
+    let untuned = problem.evaluate(&table)?;
     let n = dimension(spec.controller);
     let swarm = ParticleSwarm::new((vec![0.0; n], vec![1.0; n]), spec.particles)
         .with_rng_generator(Xoshiro256PlusPlus::seed_from_u64(spec.seed));
     let iterations = (spec.budget / spec.particles).saturating_sub(1) as u64;
-    let result = Executor::new(
-        Problem {
-            base,
-            table: problem.table.clone(),
-            spec,
-            count: &count,
-            progress,
-        },
-        swarm,
-    )
-    .configure(|s| s.max_iters(iterations))
-    .run()
-    .map_err(|e| Error::Numerical(format!("the search failed: {e}")))?;
+    let result = Executor::new(problem, swarm)
+        .configure(|s| s.max_iters(iterations))
+        .run()
+        .map_err(|e| Error::Numerical(format!("the search failed: {e}")))?;
     let best = result
         .state()
         .get_best_param()
         .map(|p| p.position.clone())
         .ok_or_else(|| Error::Numerical("the search found no design".into()))?;
-    let table = candidate_toml(&problem.table, spec.controller, &best);
-    let eval = problem.evaluate(&table)?;
+    let tuned = candidate_toml(&table, spec.controller, &best);
+    let eval = problem.evaluate(&tuned)?;
     if eval.upright < eval.samples {
         return Err(Error::Numerical(format!(
             "no design tried stays upright in all {} samples: the best holds {} of them \
@@ -538,7 +530,7 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
             .measure
             .map_or(String::new(), |m| format!(", measure {m:.6}")),
     );
-    let body = toml::to_string(&table)
+    let body = toml::to_string(&tuned)
         .map_err(|e| Error::Numerical(format!("the tuned scenario as TOML: {e}")))?;
     Ok(Tuned {
         text: header + &body,

@@ -7,12 +7,28 @@ use std::path::Path;
 use twip::batch::OutputOptions;
 use twip::paper::{PaperDesign, run_paper};
 
-fn block(readme: &str, name: &str) -> Option<(usize, usize)> {
-    let start_tag = format!("<!-- twip paper --design {name}: start -->\n");
-    let end_tag = format!("<!-- twip paper --design {name}: end -->");
-    let start = readme.find(&start_tag)? + start_tag.len();
-    let end = start + readme[start..].find(&end_tag)?;
-    Some((start, end))
+/// Puts `expected` between README's `<!-- TAG: start -->` and `<!-- TAG: end -->` lines
+/// (`update`), or checks that it is there.
+fn refresh(readme: &mut String, tag: &str, expected: &str, update: bool) {
+    let start_tag = format!("<!-- {tag}: start -->\n");
+    let end_tag = format!("<!-- {tag}: end -->");
+    let start = readme
+        .find(&start_tag)
+        .unwrap_or_else(|| panic!("README has no block for {tag}"))
+        + start_tag.len();
+    let end = start
+        + readme[start..]
+            .find(&end_tag)
+            .unwrap_or_else(|| panic!("README's block for {tag} has no end"));
+    if update {
+        readme.replace_range(start..end, expected);
+    } else {
+        assert_eq!(
+            &readme[start..end],
+            expected,
+            "README's {tag} block is stale: TWIP_UPDATE_README=1 cargo test --test it readme::"
+        );
+    }
 }
 
 #[test]
@@ -34,29 +50,14 @@ fn regression_readme_tables_are_the_tools_output() {
             design.label(),
         )
         .expect("runs");
-        let expected = report.to_markdown();
-        let (start, end) =
-            block(&readme, name).unwrap_or_else(|| panic!("README has no block for {name}"));
-        if update {
-            readme.replace_range(start..end, &expected);
-        } else {
-            assert_eq!(
-                &readme[start..end],
-                expected,
-                "README's {name} tables are stale: TWIP_UPDATE_README=1 cargo test --test it readme::"
-            );
-        }
+        refresh(
+            &mut readme,
+            &format!("twip paper --design {name}"),
+            &report.to_markdown(),
+            update,
+        );
     }
     // The margins of configs/hardware.toml, as `twip margins` prints them.
-    let (start_tag, end_tag) = (
-        "<!-- twip margins configs/hardware.toml: start -->\n",
-        "<!-- twip margins configs/hardware.toml: end -->",
-    );
-    let start = readme
-        .find(start_tag)
-        .expect("README has the margins block")
-        + start_tag.len();
-    let end = start + readme[start..].find(end_tag).expect("the block's end");
     let scenario = twip::scenario::Scenario::load(
         &Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/hardware.toml"),
     )
@@ -65,15 +66,12 @@ fn regression_readme_tables_are_the_tools_output() {
         .expect("margins")
         .to_text();
     let expected = format!("```text\n$ twip margins configs/hardware.toml\n{text}```\n");
-    if update {
-        readme.replace_range(start..end, &expected);
-    } else {
-        assert_eq!(
-            &readme[start..end],
-            expected,
-            "README's margins block is stale: TWIP_UPDATE_README=1 cargo test --test it readme::"
-        );
-    }
+    refresh(
+        &mut readme,
+        "twip margins configs/hardware.toml",
+        &expected,
+        update,
+    );
     if update {
         std::fs::write(&path, readme).expect("write README.md");
     }
