@@ -538,7 +538,7 @@ impl Balance {
     /// The env step: the scenario's control period [s].
     #[getter]
     fn period(&self) -> f64 {
-        self.fleet.period_steps as f64 * self.fleet.dt
+        self.fleet.period()
     }
 
     /// The torque [N·m] that an action of 1 commands: the motors' limit, 10 N·m without one.
@@ -550,7 +550,7 @@ impl Balance {
     /// The scenario's Table 1 parameters, `[(name, value)]` in SI units.
     #[getter]
     fn params(&self) -> Vec<(&'static str, f64)> {
-        PARAMETERS.into_iter().zip(self.fleet.params()).collect()
+        self.fleet.named_params()
     }
 
     /// Seconds spent in Rust by `step` since construction, from the actions read to the

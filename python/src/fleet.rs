@@ -121,6 +121,16 @@ impl Fleet {
         ]
     }
 
+    /// The control period [s].
+    pub fn period(&self) -> f64 {
+        self.period_steps as f64 * self.dt
+    }
+
+    /// Table 1's parameters by name, `[(name, value)]` in SI units.
+    pub fn named_params(&self) -> Vec<(&'static str, f64)> {
+        PARAMETERS.into_iter().zip(self.params()).collect()
+    }
+
     /// A delay [s] as whole steps of dt, checked as the scenario's `[sampling] delay` is.
     pub fn delay_steps_of(&self, delay: f64) -> twip::Result<usize> {
         let sampling = twip::sim::SamplingSpec {
@@ -303,7 +313,7 @@ impl Robots {
     /// The control period [s].
     #[getter]
     fn period(&self) -> f64 {
-        self.fleet.period_steps as f64 * self.fleet.dt
+        self.fleet.period()
     }
 
     /// The plant's step dt [s].
@@ -328,7 +338,7 @@ impl Robots {
     /// i1, i2, i3, j, j_v, g): what `reset`'s factors scale.
     #[getter]
     fn params(&self) -> Vec<(&'static str, f64)> {
-        PARAMETERS.into_iter().zip(self.fleet.params()).collect()
+        self.fleet.named_params()
     }
 
     /// Puts robot `i` at state `x0` (6 values) with its Table 1 parameters scaled by `factors`
