@@ -100,6 +100,18 @@ pub enum Error {
         /// The underlying error.
         source: std::io::Error,
     },
+    /// An output path that twip refuses to write, before any work: the same file as an input,
+    /// a folder where a file goes (or a file where a folder goes), a folder that does not exist.
+    /// Nothing was written.
+    #[error("{flag} {}: {why}", .path.display())]
+    Output {
+        /// The flag that named the path (`--out`, `--plot`, …).
+        flag: String,
+        /// The path as given.
+        path: PathBuf,
+        /// Why it is refused.
+        why: String,
+    },
     /// An I/O failure, naming the file.
     #[error("{}: {source}", .path.display())]
     Io {
@@ -167,6 +179,16 @@ impl Error {
                 path,
             },
             other => other,
+        }
+    }
+
+    /// Shorthand for [`Error::Output`].
+    #[must_use]
+    pub fn output(flag: &str, path: &std::path::Path, why: impl Into<String>) -> Self {
+        Error::Output {
+            flag: flag.to_string(),
+            path: path.to_path_buf(),
+            why: why.into(),
         }
     }
 

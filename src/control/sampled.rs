@@ -290,6 +290,66 @@ impl SampledController {
         self
     }
 
+    /// Checks that the law's constants survive single precision: a scalar that rounds to 0 or
+    /// to a subnormal (its reciprocal or product then overflows) or past f32's largest value,
+    /// or a matrix entry past f32's largest value, would make the f32 law compute NaN or ∞.
+    /// Matrix entries that round to 0 are kept: they are negligible terms.
+    ///
+    /// # Errors
+    /// [`Error::ScenarioKey`] naming the scenario key the constant comes from (`design.delta`,
+    /// `design.mu`, …; `design` for the matrices), with its value.
+    pub fn check_f32(&self) -> Result<()> {
+        let c = &self.constants;
+        let scalars = [
+            ("design.mu", c.mu),
+            ("design.k", c.k_s),
+            ("design.delta", c.delta),
+            ("design.st_k1", c.st_k1),
+            ("design.st_k2", c.st_k2),
+            ("sampling.period", c.period),
+            ("actuator.torque_limit", c.torque_limit),
+        ];
+        let limit = f64::from(f32::MAX);
+        let smallest = f64::from(f32::MIN_POSITIVE);
+        for (key, v) in scalars {
+            // No torque limit is ∞, which f32 holds.
+            if v.is_infinite() && key == "actuator.torque_limit" {
+                continue;
+            }
+            if v.abs() > limit || (v != 0.0 && v.abs() < smallest) {
+                return Err(Error::key(
+                    key,
+                    format!(
+                        "{v:?} is outside the range of precision = \"f32\" ({smallest:e} to \
+                         {limit:e} in magnitude): the f32 law would compute with 0 or ∞"
+                    ),
+                ));
+            }
+        }
+        let matrices: [(&str, &[f64]); 8] = [
+            ("K", c.k.as_flattened()),
+            ("G", c.g.as_flattened()),
+            ("(G·B)⁻¹", c.gb_inv.as_flattened()),
+            ("F", c.fy.as_flattened()),
+            ("F1", c.f1.as_flattened()),
+            ("L1", c.l1.as_flattened()),
+            ("Φ", c.phi.as_flattened()),
+            ("Γ", c.gamma.as_flattened()),
+        ];
+        for (name, m) in matrices {
+            if let Some(v) = m.iter().find(|v| v.abs() > limit) {
+                return Err(Error::key(
+                    "design",
+                    format!(
+                        "the law's {name} has an entry {v:?}, past the largest f32 ({limit:e}): \
+                         precision = \"f32\" cannot run this design"
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// The precision the law computes in.
     #[must_use]
     pub fn precision(&self) -> Precision {

@@ -104,6 +104,169 @@ pub fn clean_stale(dir: &Path) -> Vec<PathBuf> {
     removed
 }
 
+/// Where an output path leads: a symbolic link is followed, so that its target is written and
+/// the link kept; a link that leads nowhere is refused.
+fn resolve(target: &Path) -> Result<PathBuf> {
+    match std::fs::symlink_metadata(target) {
+        Ok(m) if m.file_type().is_symlink() => {
+            std::fs::canonicalize(target).map_err(|source| Error::Create {
+                path: target.to_path_buf(),
+                source: std::io::Error::new(
+                    source.kind(),
+                    format!("a symbolic link that leads nowhere ({source})"),
+                ),
+            })
+        }
+        _ => Ok(target.to_path_buf()),
+    }
+}
+
+/// The folder a path is in (`.` for a bare name).
+fn parent_of(path: &Path) -> &Path {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    }
+}
+
+/// Whether `meta` (an output's) and the file at `input` are one file: the same device and
+/// inode, so a hard link, a symbolic link or another spelling of the path is caught.
+fn same_file(meta: &std::fs::Metadata, input: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        std::fs::metadata(input).is_ok_and(|m| m.dev() == meta.dev() && m.ino() == meta.ino())
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = meta;
+        false
+    }
+}
+
+/// Checks an output file's path before any work, so that a command refuses at once what it
+/// would otherwise refuse (or destroy) at the end:
+/// - the same file as one of `inputs` (compared by device and inode) is refused;
+/// - a folder is refused, and so is a path whose folder does not exist;
+/// - a symbolic link is followed (its target is written, the link kept); one that leads
+///   nowhere is refused;
+/// - a special file (a FIFO, `/dev/null`) is accepted: [`AtomicFile`] writes through it.
+///
+/// `flag` names the path in the message (`--out`, `--plot`, …).
+///
+/// # Errors
+/// [`Error::Output`], naming `flag`, the path and why.
+pub fn check_output(path: &Path, flag: &str, inputs: &[&Path]) -> Result<()> {
+    if path.as_os_str().is_empty() {
+        return Err(Error::output(flag, path, "an empty path"));
+    }
+    let real = match std::fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() => std::fs::canonicalize(path)
+            .map_err(|_| Error::output(flag, path, "is a symbolic link that leads nowhere"))?,
+        _ => path.to_path_buf(),
+    };
+    let folder = parent_of(&real);
+    if !folder.is_dir() {
+        return Err(Error::output(
+            flag,
+            path,
+            format!("the folder {} does not exist", folder.display()),
+        ));
+    }
+    if let Ok(meta) = std::fs::metadata(&real) {
+        if meta.is_dir() {
+            return Err(Error::output(flag, path, "is a folder, not a file"));
+        }
+        if let Some(input) = inputs.iter().find(|i| same_file(&meta, i)) {
+            return Err(Error::output(
+                flag,
+                path,
+                format!(
+                    "is the input {}: twip never writes over its inputs; choose another path",
+                    input.display()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Checks an output folder's path before any work: a file there is refused (twip replaces a
+/// folder it wrote, never a file), and so is a folder that is one of `inputs`.
+///
+/// # Errors
+/// [`Error::Output`], naming `flag`.
+pub fn check_output_dir(dir: &Path, flag: &str, inputs: &[&Path]) -> Result<()> {
+    if dir.as_os_str().is_empty() {
+        return Err(Error::output(flag, dir, "an empty path"));
+    }
+    if let Ok(meta) = std::fs::metadata(dir) {
+        if !meta.is_dir() {
+            return Err(Error::output(
+                flag,
+                dir,
+                "is a file, not a folder: twip writes a folder there and does not replace a file",
+            ));
+        }
+        if let Some(input) = inputs.iter().find(|i| same_file(&meta, i)) {
+            return Err(Error::output(
+                flag,
+                dir,
+                format!(
+                    "is the input folder {}: choose another folder",
+                    input.display()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Whether a file of an earlier `twip sweep` (`sweep.csv`, `sweep_summary.csv`,
+/// `sweep.json` and their shards) is named `name`: a run that replaces a scenario's folder
+/// keeps them.
+fn is_sweep_file(name: &str) -> bool {
+    name.starts_with("sweep") && (name.ends_with(".csv") || name.ends_with(".json"))
+}
+
+/// A folder created for outputs, removed again when dropped if it is still empty: a command
+/// refused after creating it leaves no empty folder behind.
+#[derive(Debug)]
+pub struct NewDir {
+    created: Vec<PathBuf>,
+}
+
+impl NewDir {
+    /// Creates `dir` and the folders above it that are missing.
+    ///
+    /// # Errors
+    /// [`Error::Create`].
+    pub fn create(dir: &Path) -> Result<Self> {
+        let mut created = Vec::new();
+        let mut p = Some(dir);
+        while let Some(d) = p.filter(|d| !d.as_os_str().is_empty() && !d.exists()) {
+            created.push(d.to_path_buf());
+            p = d.parent();
+        }
+        std::fs::create_dir_all(dir).map_err(|source| Error::Create {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+        Ok(NewDir { created })
+    }
+}
+
+impl Drop for NewDir {
+    fn drop(&mut self) {
+        // `remove_dir` removes only an empty folder: one with outputs in it stays.
+        for d in &self.created {
+            if std::fs::remove_dir(d).is_err() {
+                break;
+            }
+        }
+    }
+}
+
 /// A folder written under a temporary name beside its target, then put in place as a whole.
 /// Dropped without a commit, the temporary folder and everything in it is removed.
 #[derive(Debug)]
@@ -115,26 +278,37 @@ pub struct StagedDir {
 
 impl StagedDir {
     /// Creates the temporary folder for `target` (its parent must exist), after removing the
-    /// stale temporary paths of dead processes beside it.
+    /// stale temporary paths of dead processes beside it. A symbolic link at `target` is
+    /// followed (the folder it leads to is replaced, the link kept).
     ///
     /// # Errors
+    /// [`Error::Output`] when a file (not a folder) is at `target`: it is never replaced;
     /// [`Error::Create`] when the folder cannot be created.
     pub fn create(target: &Path) -> Result<Self> {
-        let parent = target.parent().unwrap_or(Path::new("."));
+        let real = resolve(target)?;
+        if real.exists() && !real.is_dir() {
+            return Err(Error::output(
+                "--out",
+                target,
+                "is a file, not a folder: twip writes the scenario's folder there and does not \
+                 replace a file; move it or choose another --out",
+            ));
+        }
+        let parent = parent_of(&real);
         clean_stale(parent);
-        let name = target
+        let name = real
             .file_name()
             .and_then(|n| n.to_str())
             .unwrap_or("output");
         let n = STAGED.fetch_add(1, Ordering::Relaxed);
         let temp = parent.join(format!(".twip-{name}.{}.{n}.tmp", std::process::id()));
         std::fs::create_dir(&temp).map_err(|source| Error::Create {
-            path: temp.clone(),
+            path: target.to_path_buf(),
             source,
         })?;
         register(&temp);
         Ok(StagedDir {
-            target: target.to_path_buf(),
+            target: real,
             temp,
             committed: false,
         })
@@ -152,14 +326,32 @@ impl StagedDir {
         &self.target
     }
 
+    /// Carries an earlier sweep's files from the folder being replaced into the new one (hard
+    /// links where the file system allows, copies elsewhere): a run does not delete a sweep.
+    fn keep_sweep_files(&self) {
+        let Ok(entries) = std::fs::read_dir(&self.target) else {
+            return;
+        };
+        for e in entries.flatten() {
+            let name = e.file_name();
+            let keep = name.to_str().is_some_and(is_sweep_file)
+                && e.file_type().is_ok_and(|t| t.is_file());
+            let dest = self.temp.join(&name);
+            if keep && !dest.exists() && std::fs::hard_link(e.path(), &dest).is_err() {
+                let _ = std::fs::copy(e.path(), &dest);
+            }
+        }
+    }
+
     /// Puts the folder in place, replacing an earlier one as a whole: the old folder is moved
-    /// aside, the new one renamed into its place, and the old one removed. Another process
-    /// committing into the same place at the same moment is retried around (the last commit
-    /// wins, each whole).
+    /// aside, the new one renamed into its place, and the old one removed; an earlier sweep's
+    /// files in the old folder are kept. Another process committing into the same place at
+    /// the same moment is retried around (the last commit wins, each whole).
     ///
     /// # Errors
     /// [`Error::Io`] when a rename fails for another reason than a concurrent commit.
     pub fn commit(mut self) -> Result<()> {
+        self.keep_sweep_files();
         let mut asides = Vec::new();
         let mut last_err = None;
         for attempt in 0..16 {
@@ -231,11 +423,14 @@ impl Drop for StagedDir {
 }
 
 /// A file written under a temporary name and renamed to its target by [`AtomicFile::commit`].
-/// Dropped without a commit, the temporary file is removed.
+/// Dropped without a commit, the temporary file is removed. A symbolic link at the target is
+/// followed (its target replaced, the link kept); a special file there (a FIFO, a device such
+/// as `/dev/null`) is written through, never replaced.
 #[derive(Debug)]
 pub struct AtomicFile {
     target: PathBuf,
-    temp: PathBuf,
+    /// The temporary file renamed onto the target; `None` for a special file written through.
+    temp: Option<PathBuf>,
     file: Option<BufWriter<File>>,
 }
 
@@ -250,42 +445,67 @@ impl AtomicFile {
     /// Creates the temporary file for `target` (its folder must exist).
     ///
     /// # Errors
-    /// [`Error::Create`] when the temporary file cannot be created.
+    /// [`Error::Create`], naming `target`, when it is a folder or the temporary file cannot be
+    /// created.
     pub fn create(target: &Path) -> Result<Self> {
-        let name = target
+        let cannot = |source: std::io::Error| Error::Create {
+            path: target.to_path_buf(),
+            source,
+        };
+        let real = resolve(target)?;
+        match std::fs::metadata(&real) {
+            Ok(m) if m.is_dir() => return Err(cannot(std::io::Error::other("is a folder"))),
+            Ok(m) if !m.is_file() => {
+                let file = std::fs::OpenOptions::new()
+                    .write(true)
+                    .open(&real)
+                    .map_err(cannot)?;
+                return Ok(AtomicFile {
+                    target: real,
+                    temp: None,
+                    file: Some(BufWriter::with_capacity(1 << 16, file)),
+                });
+            }
+            _ => {}
+        }
+        let name = real
             .file_name()
             .and_then(|n| n.to_str())
             .unwrap_or("output");
-        let temp = target.with_file_name(format!(".{name}.tmp{}", std::process::id()));
-        let file = File::create(&temp).map_err(|source| Error::Create {
-            path: temp.clone(),
-            source,
-        })?;
+        let temp = real.with_file_name(format!(".{name}.tmp{}", std::process::id()));
+        let file = File::create(&temp).map_err(cannot)?;
         register(&temp);
         Ok(AtomicFile {
-            target: target.to_path_buf(),
-            temp,
+            target: real,
+            temp: Some(temp),
             file: Some(BufWriter::with_capacity(1 << 16, file)),
         })
     }
 
-    /// Flushes and renames the file into place.
+    /// Flushes and renames the file into place (a special file: flushes).
     ///
     /// # Errors
     /// [`Error::Io`] when flushing or renaming fails.
     pub fn commit(mut self) -> Result<()> {
-        if let Some(w) = self.file.take() {
-            let file = w.into_inner().map_err(|e| Error::Io {
-                path: self.temp.clone(),
-                source: e.into_error(),
-            })?;
-            file.sync_data().map_err(io_err(&self.temp))?;
-        }
-        let renamed = std::fs::rename(&self.temp, &self.target).map_err(io_err(&self.target));
+        let Some(w) = self.file.take() else {
+            return Ok(());
+        };
+        let Some(temp) = self.temp.take() else {
+            return w
+                .into_inner()
+                .map(drop)
+                .map_err(|e| io_err(&self.target)(e.into_error()));
+        };
+        let flushed = w
+            .into_inner()
+            .map_err(|e| io_err(&temp)(e.into_error()))
+            .and_then(|file| file.sync_data().map_err(io_err(&temp)));
+        let renamed = flushed
+            .and_then(|()| std::fs::rename(&temp, &self.target).map_err(io_err(&self.target)));
         if renamed.is_err() {
-            let _ = std::fs::remove_file(&self.temp);
+            let _ = std::fs::remove_file(&temp);
         }
-        unregister(&self.temp);
+        unregister(&temp);
         renamed
     }
 
@@ -314,9 +534,11 @@ impl Write for AtomicFile {
 
 impl Drop for AtomicFile {
     fn drop(&mut self) {
-        if self.file.take().is_some() {
-            let _ = std::fs::remove_file(&self.temp);
-            unregister(&self.temp);
+        if self.file.take().is_some()
+            && let Some(temp) = &self.temp
+        {
+            let _ = std::fs::remove_file(temp);
+            unregister(temp);
         }
     }
 }

@@ -53,6 +53,17 @@ impl Variation {
                     format!("{f:?} must be > 0"),
                 ));
             }
+            // The factor enters as 1 + (f − 1)·ρ, which rounds to 0 below about 1.1e-16:
+            // refused as what it is, not as a parameter of 0.
+            if 1.0 + (f - 1.0) <= 0.0 {
+                return Err(Error::input(
+                    format!("factor of {name}"),
+                    format!(
+                        "{f:?} is too small to apply: 1 + (f − 1) rounds to 0 in f64 (the \
+                         smallest factor is about 1.1e-16)"
+                    ),
+                ));
+            }
         }
         if let Some(r) = self.ramp
             && !(r.is_finite() && r > 0.0)

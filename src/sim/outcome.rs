@@ -20,7 +20,8 @@ pub enum Outcome {
         /// The time of the first non-finite state \[s\].
         t: f64,
         /// The first loop state found non-finite: `x1`..`x6`, `s1`, `s2`, `q1`..`q3` (the
-        /// observer's states).
+        /// observer's states); or, in a sampled run, `cmd_l` or `cmd_r`, a command the law
+        /// computed as NaN or ∞ (a fault: the run ends at that tick, the command unsent).
         variable: &'static str,
     },
 }

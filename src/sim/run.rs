@@ -161,6 +161,13 @@ impl SimConfig {
             ));
         }
         let n = t_end / dt;
+        // A fractional count is that, whatever its size (not "more than the cap").
+        if (n - n.round()).abs() > 1e-9 * n.max(1.0) {
+            return Err(Error::input(
+                "t_end",
+                format!("{t_end:?} is not a whole number of steps of dt = {dt:?} ({n} steps)"),
+            ));
+        }
         if n > max_steps as f64 {
             return Err(Error::input(
                 "t_end",
@@ -170,12 +177,6 @@ impl SimConfig {
                      --max-steps, to run it",
                     human_bytes(n * TRACE_ROW_BYTES as f64)
                 ),
-            ));
-        }
-        if (n - n.round()).abs() > 1e-9 * n.max(1.0) {
-            return Err(Error::input(
-                "t_end",
-                format!("{t_end:?} is not a whole number of steps of dt = {dt:?}"),
             ));
         }
         if let Some(i) = x0.iter().position(|v| !v.is_finite()) {

@@ -152,6 +152,9 @@ impl SampledLoop {
             hardware.actuator.torque_limit,
         )?
         .with_precision(hardware.sampling.precision);
+        if hardware.sampling.precision == Precision::F32 {
+            controller.check_f32()?;
+        }
         Ok(SampledLoop {
             plant,
             disturbance,
@@ -274,6 +277,11 @@ pub fn simulate_sampled<R: Recorder + ?Sized>(
     for j in 0..=config.steps {
         let t = j as f64 * dt;
         station.step(sl, j, t, &x);
+        if j.is_multiple_of(sl.period_steps)
+            && let Some(fault) = command_fault(&station.tick.cmd, t)
+        {
+            return Ok(tally.finish(fault));
+        }
         let torque = sl.actuator.deliver(&geometry, &station.command, &x);
         let d = sl.disturbance.at(t);
         let sample = Sample {
@@ -493,6 +501,20 @@ impl Station {
     }
 }
 
+/// The names of the command's entries in an outcome.
+const COMMAND_NAMES: [&str; 2] = ["cmd_l", "cmd_r"];
+
+/// A command that is not finite after the clip (a law that computed NaN or ∞) is a fault: the
+/// run ends there, with this outcome, and the command never reaches the motors or the trace.
+fn command_fault(u: &Input, t: f64) -> Option<Outcome> {
+    u.iter()
+        .position(|v| !v.is_finite())
+        .map(|i| Outcome::NonFinite {
+            t,
+            variable: COMMAND_NAMES[i],
+        })
+}
+
 /// Runs the loop with `controller` in place of the built-in law: the same plant, hardware,
 /// disturbance and observer (which hands the controller its estimate x̂ in each [`Reading`]).
 ///
@@ -550,6 +572,9 @@ pub fn simulate_with<R: Recorder + ?Sized, C: Controller + ?Sized>(
             }
             let asked = controller.update(&reading);
             let u = sl.actuator.clip_command(&asked);
+            if let Some(fault) = command_fault(&u, t) {
+                return Ok(tally.finish(fault));
+            }
             // The integral's input is the built-in law's own, so that for a built-in law the
             // observer's update is the law's, bit for bit.
             observer.advance(&y, &(u + seen), &observer.nominal(&xhat));

@@ -417,6 +417,13 @@ fn base_table(base: &Scenario) -> Result<toml::Table> {
         })
 }
 
+/// The most Monte-Carlo samples per candidate the tuner takes (`--samples`).
+pub const MAX_SAMPLES: usize = 100_000;
+/// The largest swarm the tuner takes (`--particles`): its positions are allocated at once.
+pub const MAX_PARTICLES: usize = 10_000;
+/// The largest budget the tuner takes (`--budget`): about a month of search on two cores.
+pub const MAX_BUDGET: usize = 10_000_000;
+
 /// Tunes the design of `spec.controller` for the scenario's hardware (see the module docs),
 /// calling `progress(evaluations)` as candidates finish.
 ///
@@ -443,6 +450,18 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
     }
     if spec.samples == 0 {
         return Err(Error::input("--samples", "must be at least 1"));
+    }
+    for (flag, value, cap) in [
+        ("--samples", spec.samples, MAX_SAMPLES),
+        ("--particles", spec.particles, MAX_PARTICLES),
+        ("--budget", spec.budget, MAX_BUDGET),
+    ] {
+        if value > cap {
+            return Err(Error::input(
+                flag,
+                format!("{value} is more than the tuner takes ({cap})"),
+            ));
+        }
     }
     if !(spec.spread > 0.0 && spec.spread < 1.0) {
         return Err(Error::input(

@@ -28,7 +28,7 @@ pub const INTERRUPTED: u8 = 130;
 pub fn status(e: &Error) -> u8 {
     match e {
         Error::Read { .. } | Error::MissingInput { .. } => NO_INPUT,
-        Error::Create { .. } => CANT_CREATE,
+        Error::Create { .. } | Error::Output { .. } => CANT_CREATE,
         Error::Io { .. } | Error::Csv { .. } => IO,
         Error::Figure { .. } | Error::Json(_) => SOFTWARE,
         _ => DATA,

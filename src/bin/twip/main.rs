@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand, ValueEnum};
 
 use twip::batch::{OutputOptions, RunResult, run_all_with_progress, scenario_files};
+use twip::io::atomic::{check_output, check_output_dir};
 use twip::ismc::ControllerKind;
 use twip::paper::load_dir;
 use twip::scenario::Scenario;
@@ -53,7 +54,8 @@ enum Command {
         /// Keep every N-th sample in the traces.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
         every: u64,
-        /// Allow up to N steps per run (overrides simulation.max_steps; default 10^8).
+        /// Allow up to N steps per run (overrides simulation.max_steps; default 10^8; above
+        /// 2^53, 2^53).
         #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
         max_steps: Option<u64>,
     },
@@ -142,7 +144,7 @@ enum Command {
         /// period), disk (the largest disk margin); each upright in every sample.
         #[arg(long, default_value = "itse")]
         objective: String,
-        /// Monte-Carlo samples per candidate (M).
+        /// Monte-Carlo samples per candidate (M; at most 100,000).
         #[arg(long, default_value_t = 20)]
         samples: usize,
         /// The factors' spread: uniform 1 ± W on every Table 1 parameter but g.
@@ -151,10 +153,10 @@ enum Command {
         /// The seed of the samples and of the search.
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// Candidates evaluated at most.
+        /// Candidates evaluated at most (at most 10^7).
         #[arg(long, default_value_t = 3000)]
         budget: usize,
-        /// The swarm's size.
+        /// The swarm's size (at most 10,000).
         #[arg(long, default_value_t = 25)]
         particles: usize,
     },
@@ -237,8 +239,10 @@ fn options(out: &Path, every: u64) -> OutputOptions {
 /// The scenario files, each read and validated before anything runs; a note on stderr for a
 /// file whose `name` sends its outputs to a folder not named after it.
 pub fn load_all(files: &[PathBuf], max_steps: Option<u64>) -> Result<Vec<Scenario>> {
+    // A count above 2^53 is past what an f64 (and a TOML integer) holds exactly, and past
+    // any run's length: it counts as 2^53.
     let overrides: Vec<(String, f64)> = max_steps
-        .map(|n| ("simulation.max_steps".to_string(), n as f64))
+        .map(|n| ("simulation.max_steps".to_string(), n.min(1 << 53) as f64))
         .into_iter()
         .collect();
     let scenarios: Vec<Scenario> = files
@@ -263,6 +267,8 @@ pub fn load_all(files: &[PathBuf], max_steps: Option<u64>) -> Result<Vec<Scenari
 }
 
 fn cmd_run(files: &[PathBuf], out: &Path, every: u64, max_steps: Option<u64>) -> Result<Done> {
+    let inputs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
+    check_output_dir(out, "--out", &inputs)?;
     let scenarios = load_all(files, max_steps)?;
     let results =
         run_all_with_progress(&scenarios, &options(out, every), &[], &progress_printer())?;
@@ -283,6 +289,7 @@ fn cmd_paper(
     every: u64,
     plots: bool,
 ) -> Result<Done> {
+    check_output_dir(out, "--out", &configs.into_iter().collect::<Vec<_>>())?;
     let (scenarios, label) = match (configs, design) {
         (Some(dir), _) => (
             load_dir(dir)?,
@@ -331,6 +338,7 @@ fn cmd_plot(dir: &Path) -> Result<Done> {
 }
 
 fn cmd_export(file: &Path, controller: &str, format: &str, out: &Path) -> Result<Done> {
+    check_output(out, "--out", &[file])?;
     let format = twip::io::export::ExportFormat::from_name(format)?;
     let kind = ControllerKind::from_name(controller).map_err(|e| match e {
         Error::InvalidInput { why, .. } => Error::input("--controller", why),
@@ -355,6 +363,9 @@ fn cmd_export(file: &Path, controller: &str, format: &str, out: &Path) -> Result
 }
 
 fn cmd_margins(file: &Path, json: bool, plot: Option<&Path>) -> Result<Done> {
+    if let Some(path) = plot {
+        check_output(path, "--plot", &[file])?;
+    }
     let report = twip::study::margins::margins(&Scenario::load(file)?)?;
     if let Some(path) = plot {
         report.plot(path)?;
@@ -370,6 +381,8 @@ fn cmd_margins(file: &Path, json: bool, plot: Option<&Path>) -> Result<Done> {
 
 fn cmd_tune(file: &Path, out: &Path, spec: &twip::study::tune::TuneSpec) -> Result<Done> {
     use std::io::IsTerminal;
+    // Before the search: an output that cannot be written is refused now, not after it.
+    check_output(out, "--out", &[file])?;
     let base = Scenario::load(file)?;
     let bar = if std::io::stderr().is_terminal() {
         indicatif::ProgressBar::new(spec.budget as u64)

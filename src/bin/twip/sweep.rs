@@ -213,6 +213,14 @@ pub fn cmd_sweep(cmd: &SweepCmd) -> Result<Done> {
         verify_seed,
     }) = &cmd.merge
     {
+        if *verify == Some(0) {
+            return Err(Error::input(
+                "--verify",
+                "0 points: give at least 1 point to rerun, or leave --verify out",
+            ));
+        }
+        let inputs: Vec<&std::path::Path> = dirs.iter().map(PathBuf::as_path).collect();
+        twip::io::atomic::check_output_dir(out, "--out", &inputs)?;
         let check = verify.map(|k| match *verify_seed {
             Some(seed) => Verify { points: k, seed },
             None => Verify::fresh(k),
@@ -224,6 +232,7 @@ pub fn cmd_sweep(cmd: &SweepCmd) -> Result<Done> {
         .file
         .as_deref()
         .ok_or_else(|| Error::input("FILE", "a scenario file is needed"))?;
+    twip::io::atomic::check_output_dir(&cmd.out, "--out", &[file])?;
     let base = load_all(&[file.to_path_buf()], cmd.max_steps)?.remove(0);
     let job = cmd.job(&base)?;
     let bar = if std::io::stderr().is_terminal() {

@@ -400,7 +400,7 @@ impl ScenarioFile {
         let plant = PlantSchedule::new(self.plant, self.design.b4_sign, variation)
             .map_err(|e| Error::key("variation", format!("the varied plant is invalid: {e}")))?;
         let hardware = hardware(self, sim.dt)?;
-        Ok(Scenario {
+        let scenario = Scenario {
             name,
             description: self.description.clone().unwrap_or_default(),
             origin: origin.to_path_buf(),
@@ -412,6 +412,17 @@ impl ScenarioFile {
             sim,
             observer_input: self.simulation.observer_input,
             hardware,
-        })
+        };
+        // A single-precision law is checked now, naming the key whose constant f32 cannot
+        // hold, rather than computing NaN in the run.
+        if hardware.is_some_and(|h| h.sampling.precision == crate::control::sampled::Precision::F32)
+        {
+            for &kind in &scenario.controllers {
+                if !matches!(kind, ControllerKind::Custom(_)) {
+                    scenario.sampled_loop_of(kind)?;
+                }
+            }
+        }
+        Ok(scenario)
     }
 }

@@ -54,7 +54,7 @@ fn parse_path(path: &str) -> std::result::Result<Vec<Step>, String> {
 /// The TOML value for `v`: an integer when `v` is a whole number that an f64 holds exactly (so
 /// that integer keys such as `simulation.max_steps` can be set; float keys accept integers).
 fn toml_number(v: f64) -> toml::Value {
-    if v.fract() == 0.0 && v.abs() < 9.0e15 {
+    if v.fract() == 0.0 && v.abs() <= 9_007_199_254_740_992.0 {
         toml::Value::Integer(v as i64)
     } else {
         toml::Value::Float(v)

@@ -413,10 +413,8 @@ pub fn run_job(
             check_confidence(*confidence)?;
             spec.check()?;
             let dir = out.join(&base.name);
-            std::fs::create_dir_all(&dir).map_err(|source| Error::Create {
-                path: dir.clone(),
-                source,
-            })?;
+            // Removed again, if still empty, when the sweep fails from here on.
+            let _made = crate::io::atomic::NewDir::create(&dir)?;
             let (rows_name, summary_name, manifest_name) =
                 shard_files(spec.shard.index, spec.shard.count);
             let path = dir.join(&rows_name);

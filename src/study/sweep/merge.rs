@@ -157,6 +157,38 @@ pub fn spec_of(record: &SpecRecord, path: &Path) -> Result<SweepSpec> {
 /// --shard`) into `out/<scenario>/sweep.csv`, `sweep_summary.csv` and `sweep.json`.
 ///
 /// # Errors
+/// What differs between the sweeps of two manifests, key by key (`monte_carlo: [20, 1, …]
+/// vs [50, 1, …]`), for the message that refuses to merge them.
+fn spec_difference(a: &Manifest, b: &Manifest) -> String {
+    let value = |m: &Manifest| serde_json::to_value(&m.spec).unwrap_or_default();
+    let (va, vb) = (value(a), value(b));
+    let mut diffs = Vec::new();
+    if a.total_points != b.total_points {
+        diffs.push(format!(
+            "total_points: {} vs {}",
+            a.total_points, b.total_points
+        ));
+    }
+    if let (Some(oa), Some(ob)) = (va.as_object(), vb.as_object()) {
+        for (k, x) in oa {
+            let y = ob.get(k).unwrap_or(&serde_json::Value::Null);
+            if x != y {
+                diffs.push(format!("{k}: {x} vs {y}"));
+            }
+        }
+        for (k, y) in ob {
+            if !oa.contains_key(k) {
+                diffs.push(format!("{k}: null vs {y}"));
+            }
+        }
+    }
+    if diffs.is_empty() {
+        "their specs differ".into()
+    } else {
+        diffs.join("; ")
+    }
+}
+
 /// As [`merge_verified`] without a verification.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<SweepReport> {
     merge_verified(dirs, out, None)
@@ -206,9 +238,10 @@ pub fn merge_verified(dirs: &[PathBuf], out: &Path, verify: Option<Verify>) -> R
         }
         if m.spec != first.spec || m.total_points != first.total_points {
             return Err(bad(format!(
-                "{} is of another sweep than {}",
+                "{} is of another sweep than {}: {}",
                 p.display(),
-                first_path.display()
+                first_path.display(),
+                spec_difference(m, &first)
             )));
         }
         if m.shard_count != first.shard_count || m.shard_index >= m.shard_count {
@@ -334,10 +367,8 @@ pub fn merge_verified(dirs: &[PathBuf], out: &Path, verify: Option<Verify>) -> R
     }
     let cols = Columns::of(&header);
     let chosen = verify.map(|v| v.choose(first.total_points));
-    std::fs::create_dir_all(&dir).map_err(|source| Error::Create {
-        path: dir.clone(),
-        source,
-    })?;
+    // Removed again, if still empty, when the merge is refused from here on.
+    let _made = crate::io::atomic::NewDir::create(&dir)?;
     let (rows_name, summary_name, manifest_name) = shard_files(0, 1);
     let rows_path = dir.join(&rows_name);
     let mut writer = RecordWriter::create(&rows_path, &header)?;
