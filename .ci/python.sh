@@ -14,7 +14,7 @@ if ! python3 -m venv "$venv"; then
     python3 -m venv "$venv"
 fi
 "$venv/bin/pip" install -q --upgrade pip
-"$venv/bin/pip" install -q ./python gymnasium numpy pytest
+"$venv/bin/pip" install -q ./python gymnasium numpy pytest hypothesis
 cargo build --locked --release --bin twip
 # From outside python/, so that the installed package is the one imported.
 (cd target && TWIP_BIN="$PWD/release/twip" "$OLDPWD/$venv/bin/pytest" -q "$OLDPWD/python/tests")

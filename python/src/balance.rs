@@ -19,7 +19,7 @@ use rand_chacha::ChaCha8Rng;
 use twip::model::Input;
 
 use crate::fleet::{Fleet, PARAMETERS, Start};
-use crate::{Error, err};
+use crate::{arg_err, count, err, float_of, seed_of, shield, type_err};
 
 /// The largest |x1|, |x3|, |x5| of a reset state: the paper's x0 (the rates start at zero).
 pub const RESET_BOUND: [f64; 6] = [0.1, 0.0, 0.2, 0.0, 0.3, 0.0];
@@ -84,6 +84,8 @@ pub struct Balance {
     steps: Vec<u64>,
     /// The robots whose episode ended at the last step (next-step autoreset).
     done: Vec<bool>,
+    /// Whether each robot has been reset once: a step before that is refused.
+    started: Vec<bool>,
     randomize: Randomize,
     sensors: bool,
     float32: bool,
@@ -132,12 +134,17 @@ impl Balance {
     fn set_params(&self, start: &mut Start, params: &Bound<'_, PyDict>) -> PyResult<()> {
         let nominal = self.fleet.params();
         for (key, value) in params.iter() {
-            let name: String = key.extract()?;
-            let bad = |why: String| Error::new_err(format!("params: {name}: {why}"));
+            let name: String = key
+                .extract()
+                .map_err(|_| type_err(format!("params: the key {key}: expected a name (str)")))?;
+            let bad = |why: String| arg_err(format!("params: {name}: {why}"));
             match name.as_str() {
                 "delay" => {
-                    let d: f64 = value.extract()?;
-                    start.delay = self.fleet.delay_steps_of(d).map_err(err)?;
+                    let d = float_of(&value, &format!("params: {name}"))?;
+                    start.delay = self
+                        .fleet
+                        .delay_steps_of(d)
+                        .map_err(|e| bad(e.to_string()))?;
                 }
                 "noise" => {
                     start.noise = value
@@ -150,7 +157,7 @@ impl Balance {
                             "unknown; expected one of {PARAMETERS:?}, delay or noise"
                         ))
                     })?;
-                    let v: f64 = value.extract()?;
+                    let v = float_of(&value, &format!("params: {name}"))?;
                     if !(v.is_finite() && v > 0.0) {
                         return Err(bad(format!("{v} must be a finite positive value")));
                     }
@@ -166,6 +173,7 @@ impl Balance {
         let y = self.fleet.reset(i, start)?;
         self.steps[i] = 0;
         self.done[i] = false;
+        self.started[i] = true;
         let v: &[f64] = if self.sensors {
             y.as_slice()
         } else {
@@ -269,14 +277,19 @@ impl Balance {
     /// The actions (N, 2) of any float dtype, checked and clipped to [−1, 1].
     fn take_actions(&mut self, actions: &Bound<'_, PyAny>) -> PyResult<()> {
         let n = self.fleet.len();
+        if let Some(i) = self.started.iter().position(|s| !s) {
+            return Err(arg_err(format!(
+                "step before reset: env {i} has not been reset; call reset() first"
+            )));
+        }
         let wrong = |shape: &[usize]| {
-            Error::new_err(format!(
+            arg_err(format!(
                 "actions: shape {shape:?}, expected ({n}, 2) floats in [-1, 1]"
             ))
         };
         let mut take = |i: usize, a: [f64; 2]| -> PyResult<()> {
             if !(a[0].is_finite() && a[1].is_finite()) {
-                return Err(Error::new_err(format!("actions[{i}]: {a:?} is not finite")));
+                return Err(arg_err(format!("actions[{i}]: {a:?} is not finite")));
             }
             self.actions[i] = a.map(|v| v.clamp(-1.0, 1.0));
             Ok(())
@@ -291,7 +304,7 @@ impl Balance {
             }
         } else {
             let a: PyReadonlyArray2<'_, f64> = actions.extract().map_err(|_| {
-                Error::new_err(format!(
+                arg_err(format!(
                     "actions: expected a float32 or float64 array of shape ({n}, 2)"
                 ))
             })?;
@@ -339,55 +352,208 @@ impl Balance {
         max_episode_steps=None, autoreset="none"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
-        source: &str,
-        num_envs: usize,
+        source: &Bound<'_, PyAny>,
+        num_envs: &Bound<'_, PyAny>,
+        randomize: Option<&Bound<'_, PyDict>>,
+        observe: &str,
+        float32: bool,
+        max_episode_steps: Option<&Bound<'_, PyAny>>,
+        autoreset: &str,
+    ) -> PyResult<Self> {
+        shield(|| {
+            let max_episode_steps = max_episode_steps.map(|m| whole_steps(m)).transpose()?;
+            Self::build(
+                Fleet::new(source, num_envs)?,
+                randomize,
+                observe,
+                float32,
+                max_episode_steps,
+                autoreset,
+            )
+        })
+    }
+
+    /// Seeds robot i's episode generator with `seeds[i]` (whole numbers from 0 to 2^64 − 1).
+    fn seed(&mut self, seeds: &Bound<'_, PyAny>) -> PyResult<()> {
+        shield(|| {
+            let seeds: Vec<Bound<'_, PyAny>> = seeds
+                .try_iter()
+                .and_then(|it| it.collect::<PyResult<_>>())
+                .map_err(|_| type_err("seed: expected a list of whole numbers"))?;
+            if seeds.len() != self.fleet.len() {
+                return Err(arg_err(format!(
+                    "seed: {} seeds for {} envs",
+                    seeds.len(),
+                    self.fleet.len()
+                )));
+            }
+            let seeds = seeds
+                .iter()
+                .enumerate()
+                .map(|(i, s)| seed_of(s, &format!("seed[{i}]")))
+                .collect::<PyResult<Vec<u64>>>()?;
+            self.rngs = seeds.into_iter().map(ChaCha8Rng::seed_from_u64).collect();
+            Ok(())
+        })
+    }
+
+    /// Starts a new episode of robot `i` from its generator, with exact values from `params`.
+    /// Returns its first observation and its info: `factors` (on Table 1's parameters),
+    /// `delay` [s] and `noise` [m, rad, rad].
+    #[pyo3(signature = (i, params=None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        i: &Bound<'py, PyAny>,
+        params: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyDict>)> {
+        shield(|| {
+            let i = count(i, "i", 0, self.fleet.len() as u64 - 1)?;
+            let mut obs = vec![0.0; self.width()];
+            let start = self.start(i, params, &mut obs)?;
+            let info = PyDict::new(py);
+            info.set_item("factors", PyArray1::from_slice(py, &start.factors))?;
+            info.set_item("delay", start.delay as f64 * self.fleet.dt)?;
+            info.set_item("noise", start.noise.to_vec())?;
+            let obs = self.observations(py, obs)?;
+            Ok((obs.call_method1("reshape", (self.width(),))?, info))
+        })
+    }
+
+    /// Starts a new episode of every robot; returns the observations (N, width) and the
+    /// episodes' info as the vector env reports it: `factors` (N, 11), `delay` (N,) [s] and
+    /// `noise` (N, 3) [m, rad, rad], each with its mask `_factors`, `_delay`, `_noise`.
+    #[pyo3(signature = (params=None))]
+    fn reset_all<'py>(
+        &mut self,
+        py: Python<'py>,
+        params: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyDict>)> {
+        shield(|| {
+            let (w, n) = (self.width(), self.fleet.len());
+            let mut obs = vec![0.0; n * w];
+            let (mut factors, mut delay, mut noise) = (Vec::new(), Vec::new(), Vec::new());
+            for i in 0..n {
+                let start = self.start(i, params, &mut obs[i * w..(i + 1) * w])?;
+                factors.extend_from_slice(&start.factors);
+                delay.push(start.delay as f64 * self.fleet.dt);
+                noise.extend_from_slice(&start.noise);
+            }
+            let info = PyDict::new(py);
+            let all = || PyArray1::from_vec(py, vec![true; n]);
+            info.set_item("factors", PyArray1::from_vec(py, factors).reshape([n, 11])?)?;
+            info.set_item("_factors", all())?;
+            info.set_item("delay", PyArray1::from_vec(py, delay))?;
+            info.set_item("_delay", all())?;
+            info.set_item("noise", PyArray1::from_vec(py, noise).reshape([n, 3])?)?;
+            info.set_item("_noise", all())?;
+            Ok((self.observations(py, obs)?, info))
+        })
+    }
+
+    /// One env step of every robot, robot i taking `actions[i]` in [−1, 1]² (float32 or
+    /// float64, clipped), scaled to ±torque_limit and held over the period. Returns
+    /// `(obs, reward, terminated, truncated, final)`, `final` being `(final_obs, mask)` when
+    /// same-step autoresets restarted episodes at this step and `None` otherwise. Refused
+    /// before every robot has been reset once.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: &Bound<'py, PyAny>,
+    ) -> PyResult<StepResult<'py>> {
+        shield(|| self.step_in(py, actions))
+    }
+
+    /// Robot i's state x1..x6 (for drawing it).
+    fn state(&self, i: &Bound<'_, PyAny>) -> PyResult<[f64; 6]> {
+        shield(|| {
+            let i = count(i, "i", 0, self.fleet.len() as u64 - 1)?;
+            Ok(self.fleet.state(i).into())
+        })
+    }
+
+    /// The number of robots.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.fleet.len()
+    }
+
+    /// The env step: the scenario's control period [s].
+    #[getter]
+    fn period(&self) -> f64 {
+        self.fleet.period()
+    }
+
+    /// The torque [N·m] that an action of 1 commands: the motors' limit, 10 N·m without one.
+    #[getter]
+    fn torque_limit(&self) -> f64 {
+        self.limit
+    }
+
+    /// The scenario's Table 1 parameters, `[(name, value)]` in SI units.
+    #[getter]
+    fn params(&self) -> Vec<(&'static str, f64)> {
+        self.fleet.named_params()
+    }
+
+    /// Seconds spent in Rust by `step` since construction, from the actions read to the
+    /// results built as numpy arrays (the rest of a step's time is Python's overhead).
+    #[getter]
+    fn busy(&self) -> f64 {
+        self.busy.as_secs_f64()
+    }
+}
+
+impl Balance {
+    /// The core of `Balance(...)`, its arguments checked.
+    fn build(
+        fleet: Fleet,
         randomize: Option<&Bound<'_, PyDict>>,
         observe: &str,
         float32: bool,
         max_episode_steps: Option<u64>,
         autoreset: &str,
     ) -> PyResult<Self> {
-        let fleet = Fleet::new(source, num_envs)?;
         let sensors = match observe {
             "state" => false,
             "sensors" => true,
             _ => {
-                return Err(Error::new_err(format!(
+                return Err(arg_err(format!(
                     "observe: {observe:?}; expected 'state' or 'sensors'"
                 )));
             }
         };
         let autoreset = match autoreset {
             "none" => Autoreset::None,
-            "next_step" => Autoreset::NextStep,
-            "same_step" => Autoreset::SameStep,
+            "next_step" | "NextStep" => Autoreset::NextStep,
+            "same_step" | "SameStep" => Autoreset::SameStep,
             _ => {
-                return Err(Error::new_err(format!(
+                return Err(arg_err(format!(
                     "autoreset_mode: {autoreset:?}; expected next_step or same_step"
                 )));
             }
         };
         let mut r = Randomize::default();
         for (key, value) in randomize.into_iter().flat_map(|d| d.iter()) {
-            let name: String = key.extract()?;
-            let w: f64 = value
-                .extract()
-                .map_err(|_| Error::new_err(format!("randomize: {name}: expected a number")))?;
+            let name: String = key.extract().map_err(|_| {
+                type_err(format!("randomize: the key {key}: expected a name (str)"))
+            })?;
+            let w = float_of(&value, &format!("randomize: {name}"))?;
             match name.as_str() {
                 "delay" => {
                     if w.is_nan() || w < 0.0 {
-                        return Err(Error::new_err(format!(
+                        return Err(arg_err(format!(
                             "randomize: delay = {w}; the largest delay [s] must be >= 0"
                         )));
                     }
                     let max = fleet
                         .delay_steps_of(w)
-                        .map_err(|e| Error::new_err(format!("randomize: delay = {w}: {e}")))?;
+                        .map_err(|e| arg_err(format!("randomize: delay = {w}: {e}")))?;
                     r.delay = Some(max);
                 }
                 _ => {
                     if !(0.0..1.0).contains(&w) {
-                        return Err(Error::new_err(format!(
+                        return Err(arg_err(format!(
                             "randomize: {name} = {w}; the spread must be in [0, 1)"
                         )));
                     }
@@ -395,7 +561,7 @@ impl Balance {
                         r.noise = Some(w);
                     } else {
                         let j = PARAMETERS.iter().position(|p| *p == name).ok_or_else(|| {
-                            Error::new_err(format!(
+                            arg_err(format!(
                                 "randomize: unknown parameter {name:?}; expected one of \
                                  {PARAMETERS:?}, delay or noise"
                             ))
@@ -406,7 +572,7 @@ impl Balance {
             }
         }
         if max_episode_steps == Some(0) {
-            return Err(Error::new_err("max_episode_steps: must be at least 1"));
+            return Err(arg_err("max_episode_steps: must be at least 1"));
         }
         let n = fleet.len();
         Ok(Balance {
@@ -415,6 +581,7 @@ impl Balance {
             rngs: (0..n as u64).map(ChaCha8Rng::seed_from_u64).collect(),
             steps: vec![0; n],
             done: vec![false; n],
+            started: vec![false; n],
             randomize: r,
             sensors,
             float32,
@@ -425,65 +592,7 @@ impl Balance {
         })
     }
 
-    /// Seeds robot i's episode generator with `seeds[i]`.
-    fn seed(&mut self, seeds: Vec<u64>) -> PyResult<()> {
-        if seeds.len() != self.fleet.len() {
-            return Err(Error::new_err(format!(
-                "seed: {} seeds for {} envs",
-                seeds.len(),
-                self.fleet.len()
-            )));
-        }
-        self.rngs = seeds.into_iter().map(ChaCha8Rng::seed_from_u64).collect();
-        Ok(())
-    }
-
-    /// Starts a new episode of robot `i` from its generator, with exact values from `params`.
-    /// Returns its first observation and its info: `factors` (on Table 1's parameters),
-    /// `delay` [s] and `noise` [m, rad, rad].
-    #[pyo3(signature = (i, params=None))]
-    fn reset<'py>(
-        &mut self,
-        py: Python<'py>,
-        i: usize,
-        params: Option<&Bound<'py, PyDict>>,
-    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyDict>)> {
-        if i >= self.fleet.len() {
-            return Err(Error::new_err(format!(
-                "i: {i} is not below num_envs = {}",
-                self.fleet.len()
-            )));
-        }
-        let mut obs = vec![0.0; self.width()];
-        let start = self.start(i, params, &mut obs)?;
-        let info = PyDict::new(py);
-        info.set_item("factors", PyArray1::from_slice(py, &start.factors))?;
-        info.set_item("delay", start.delay as f64 * self.fleet.dt)?;
-        info.set_item("noise", start.noise.to_vec())?;
-        let obs = self.observations(py, obs)?;
-        Ok((obs.call_method1("reshape", (self.width(),))?, info))
-    }
-
-    /// Starts a new episode of every robot; returns the observations (N, width).
-    #[pyo3(signature = (params=None))]
-    fn reset_all<'py>(
-        &mut self,
-        py: Python<'py>,
-        params: Option<&Bound<'py, PyDict>>,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        let w = self.width();
-        let mut obs = vec![0.0; self.fleet.len() * w];
-        for i in 0..self.fleet.len() {
-            self.start(i, params, &mut obs[i * w..(i + 1) * w])?;
-        }
-        self.observations(py, obs)
-    }
-
-    /// One env step of every robot, robot i taking `actions[i]` in [−1, 1]² (float32 or
-    /// float64, clipped), scaled to ±torque_limit and held over the period. Returns
-    /// `(obs, reward, terminated, truncated, final)`, `final` being `(final_obs, mask)` when
-    /// same-step autoresets restarted episodes at this step and `None` otherwise.
-    fn step<'py>(
+    fn step_in<'py>(
         &mut self,
         py: Python<'py>,
         actions: &Bound<'py, PyAny>,
@@ -520,43 +629,9 @@ impl Balance {
         self.busy += t0.elapsed();
         Ok(out)
     }
+}
 
-    /// Robot i's state x1..x6 (for drawing it).
-    fn state(&self, i: usize) -> PyResult<[f64; 6]> {
-        if i >= self.fleet.len() {
-            return Err(Error::new_err(format!("i: {i} is not below num_envs")));
-        }
-        Ok(self.fleet.state(i).into())
-    }
-
-    /// The number of robots.
-    #[getter]
-    fn num_envs(&self) -> usize {
-        self.fleet.len()
-    }
-
-    /// The env step: the scenario's control period [s].
-    #[getter]
-    fn period(&self) -> f64 {
-        self.fleet.period()
-    }
-
-    /// The torque [N·m] that an action of 1 commands: the motors' limit, 10 N·m without one.
-    #[getter]
-    fn torque_limit(&self) -> f64 {
-        self.limit
-    }
-
-    /// The scenario's Table 1 parameters, `[(name, value)]` in SI units.
-    #[getter]
-    fn params(&self) -> Vec<(&'static str, f64)> {
-        self.fleet.named_params()
-    }
-
-    /// Seconds spent in Rust by `step` since construction, from the actions read to the
-    /// results built as numpy arrays (the rest of a step's time is Python's overhead).
-    #[getter]
-    fn busy(&self) -> f64 {
-        self.busy.as_secs_f64()
-    }
+/// `max_episode_steps`: a whole number of at least 1.
+fn whole_steps(ob: &Bound<'_, PyAny>) -> PyResult<u64> {
+    crate::whole(ob, "max_episode_steps", 1, u64::MAX)
 }

@@ -11,12 +11,20 @@ use twip::model::{Input, Output, State};
 use twip::scenario::Scenario;
 use twip::sim::{HeldPlant, InFlight, LANE_WIDTH};
 
-use crate::{Error, err, scenario};
+use crate::{Class, arg_err, count, err, fits, float_of, raise, scenario, seed_of, shield};
 
 /// The names of Table 1's parameters in the order of the factors (`d`, `m_b`, …, `g`).
 pub const PARAMETERS: [&str; 11] = [
     "d", "m_b", "m_w", "l", "r", "i1", "i2", "i3", "j", "j_v", "g",
 ];
+
+/// The most robots one fleet holds (a `Robots`, a `Balance`, a vector env): 2^24.
+pub const MAX_ROBOTS: u64 = 1 << 24;
+
+/// What a robot takes in memory, about: its station, its share of a lane pack, its episode
+/// generator, and an env step's buffers and numpy arrays.
+const ROBOT_BYTES: usize =
+    std::mem::size_of::<Station>() + std::mem::size_of::<HeldPlant>() / LANE_WIDTH + 1024;
 
 /// One robot's hardware between actions: the sensors, the commands on their way, the command
 /// at the motors, its step count.
@@ -66,19 +74,21 @@ pub struct Fleet {
 }
 
 impl Fleet {
-    /// `n` robots of `source` (path or TOML text), which must have `[sampling]`; all at rest
-    /// at the origin until [`Fleet::reset`].
-    pub fn new(source: &str, n: usize) -> PyResult<Self> {
+    /// `num_envs` robots of `source` (path or TOML text), which must have `[sampling]`; all
+    /// at rest at the origin until [`Fleet::reset`]. `num_envs` is a whole number from 1 to
+    /// [`MAX_ROBOTS`] whose robots fit in half the memory available, checked before anything
+    /// is allocated.
+    pub fn new(source: &Bound<'_, PyAny>, num_envs: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let n = count(num_envs, "num_envs", 1, MAX_ROBOTS)?;
+        fits("num_envs", n as u128 * ROBOT_BYTES as u128)?;
         let base = scenario(source)?;
         let hw = base.hardware.ok_or_else(|| {
-            Error::new_err(
+            raise(
+                Class::Scenario,
                 "the scenario has no [sampling] table: the environment needs a control period",
             )
         })?;
         let (period_steps, delay_steps) = hw.sampling.steps(base.sim.dt).map_err(err)?;
-        if n == 0 {
-            return Err(Error::new_err("num_envs: must be at least 1"));
-        }
         let station = Station {
             sensor: hw.sensor.sensor(0),
             in_flight: InFlight::default(),
@@ -298,9 +308,11 @@ impl Robots {
     /// `[sampling]` table (its period is the control period); all at rest at the origin until
     /// [`Robots::reset`].
     #[new]
-    fn new(source: &str, num_envs: usize) -> PyResult<Self> {
-        Ok(Robots {
-            fleet: Fleet::new(source, num_envs)?,
+    fn new(source: &Bound<'_, PyAny>, num_envs: &Bound<'_, PyAny>) -> PyResult<Self> {
+        shield(|| {
+            Ok(Robots {
+                fleet: Fleet::new(source, num_envs)?,
+            })
         })
     }
 
@@ -347,9 +359,54 @@ impl Robots {
     /// delay for this robot (a whole number of dt, at most the period) and `noise`
     /// [m, rad, rad] its sensors' standard deviations. Returns the sensors' first reading y
     /// (3 values).
-    #[pyo3(signature = (i, x0, factors=None, stream=0, delay=None, noise=None))]
+    #[pyo3(signature = (i, x0, factors=None, stream=None, delay=None, noise=None))]
     #[allow(clippy::too_many_arguments)]
     fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        i: &Bound<'py, PyAny>,
+        x0: PyReadonlyArray1<'py, f64>,
+        factors: Option<PyReadonlyArray1<'py, f64>>,
+        stream: Option<&Bound<'py, PyAny>>,
+        delay: Option<&Bound<'py, PyAny>>,
+        noise: Option<[f64; 3]>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        shield(|| {
+            let i = count(i, "i", 0, self.fleet.len() as u64 - 1)?;
+            let stream = stream
+                .map(|s| seed_of(s, "stream"))
+                .transpose()?
+                .unwrap_or(0);
+            let delay = delay.map(|d| float_of(d, "delay")).transpose()?;
+            self.reset_in(py, i, x0, factors, stream, delay, noise)
+        })
+    }
+
+    /// One control period of every robot, robot i commanding `torques[i]` = (T_L, T_R) [N·m]
+    /// (clipped to the limit; NaN or ∞ refused, naming the robot). Returns
+    /// `(x, y, fallen, finite)`: the states after the period (shape (N, 6)), the sensors'
+    /// readings of them (N, 3; zeros with `read=False`, which draws no noise), whether
+    /// |pitch| ≥ π/2 and whether the state stayed finite.
+    #[allow(clippy::type_complexity)]
+    #[pyo3(signature = (torques, read=true))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        torques: PyReadonlyArray2<'py, f64>,
+        read: bool,
+    ) -> PyResult<(
+        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyArray1<bool>>,
+    )> {
+        shield(|| self.step_in(py, torques, read))
+    }
+}
+
+impl Robots {
+    #[allow(clippy::too_many_arguments)]
+    fn reset_in<'py>(
         &mut self,
         py: Python<'py>,
         i: usize,
@@ -359,26 +416,19 @@ impl Robots {
         delay: Option<f64>,
         noise: Option<[f64; 3]>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        if i >= self.fleet.len() {
-            return Err(Error::new_err(format!(
-                "i: {i} is not below num_envs = {}",
-                self.fleet.len()
-            )));
-        }
         let x0 = x0.as_slice()?;
         let x0: [f64; 6] = x0
             .try_into()
-            .map_err(|_| Error::new_err(format!("x0: needs 6 values, got {}", x0.len())))?;
+            .map_err(|_| arg_err(format!("x0: needs 6 values, got {}", x0.len())))?;
         if x0.iter().any(|v| !v.is_finite()) {
-            return Err(Error::new_err(format!("x0: {x0:?} must be finite")));
+            return Err(arg_err(format!("x0: {x0:?} must be finite")));
         }
         let factors = match factors {
             None => [1.0; 11],
             Some(f) => {
                 let f = f.as_slice()?;
-                f.try_into().map_err(|_| {
-                    Error::new_err(format!("factors: needs 11 values, got {}", f.len()))
-                })?
+                f.try_into()
+                    .map_err(|_| arg_err(format!("factors: needs 11 values, got {}", f.len())))?
             }
         };
         let delay = match delay {
@@ -396,13 +446,8 @@ impl Robots {
         Ok(PyArray1::from_vec(py, y.iter().copied().collect()))
     }
 
-    /// One control period of every robot, robot i commanding `torques[i]` = (T_L, T_R) [N·m]
-    /// (clipped to the limit). Returns `(x, y, fallen, finite)`: the states after the period
-    /// (shape (N, 6)), the sensors' readings of them (N, 3; zeros with `read=False`, which
-    /// draws no noise), whether |pitch| ≥ π/2 and whether the state stayed finite.
     #[allow(clippy::type_complexity)]
-    #[pyo3(signature = (torques, read=true))]
-    fn step<'py>(
+    fn step_in<'py>(
         &mut self,
         py: Python<'py>,
         torques: PyReadonlyArray2<'py, f64>,
@@ -416,11 +461,18 @@ impl Robots {
         let n = self.fleet.len();
         let shape = torques.as_array().shape().to_vec();
         if shape != [n, 2] {
-            return Err(Error::new_err(format!(
+            return Err(arg_err(format!(
                 "torques: shape {shape:?}, expected ({n}, 2)"
             )));
         }
         let torques: Vec<f64> = torques.as_array().iter().copied().collect();
+        if let Some(k) = torques.iter().position(|v| !v.is_finite()) {
+            return Err(arg_err(format!(
+                "torques[{}]: {:?} is not finite",
+                k / 2,
+                [torques[k - k % 2], torques[k - k % 2 + 1]]
+            )));
+        }
         let fleet = &mut self.fleet;
         let (x, y, fallen, finite) = py.detach(|| {
             fleet.advance(|i| Input::new(torques[2 * i], torques[2 * i + 1]));

@@ -9,13 +9,15 @@
 //!   whole env step of N robots — actions, physics, observations, rewards, ends, autoresets —
 //!   in one call.
 //!
-//! Errors raise `twip.Error` (a `ValueError`) with the library's message. The GIL is released
-//! while Rust simulates.
+//! Errors raise the classes of `twip.errors` (all `twip.Error`), chosen by the library
+//! error's kind, with the library's message; arguments are checked here, naming them, before
+//! anything is allocated. Every entry point runs under [`shield`], so that no Rust panic
+//! reaches Python as a `PanicException`. The GIL is released while Rust simulates.
 
-use std::path::Path;
+use std::path::PathBuf;
 
-use pyo3::create_exception;
 use pyo3::prelude::*;
+use pyo3::types::{PyString, PyType};
 
 use twip::scenario::Scenario;
 
@@ -23,36 +25,219 @@ mod balance;
 mod fleet;
 mod runs;
 
-create_exception!(
-    _twip,
-    Error,
-    pyo3::exceptions::PyValueError,
-    "An error of twip: bad input (which file, key or parameter, and why), as the CLI prints it."
-);
-
-/// The library's error as a `twip.Error`.
-fn err(e: twip::Error) -> PyErr {
-    Error::new_err(e.to_string())
+/// The classes of `twip.errors` that the binding raises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Class {
+    /// `twip.Error`: anything else (a figure, JSON, an internal error).
+    Base,
+    /// `twip.ScenarioError` (a `ValueError`): a scenario that is not valid.
+    Scenario,
+    /// `twip.ArgumentError` (a `ValueError`): an argument's value.
+    Argument,
+    /// `twip.ArgumentTypeError` (an `ArgumentError` and a `TypeError`): an argument's type.
+    ArgumentType,
+    /// `twip.NumericalError` (an `ArithmeticError`).
+    Numerical,
+    /// `twip.FileError` (an `OSError`): a file that cannot be read or written.
+    File,
+    /// `twip.MissingFileError` (a `FileError` and a `FileNotFoundError`).
+    MissingFile,
+    /// `twip.OutputError` (a `FileError`): an output path refused before any work.
+    Output,
 }
 
-/// The scenario of `source`: a path to a TOML file, or the TOML text itself.
-fn scenario(source: &str) -> PyResult<Scenario> {
-    let path = Path::new(source);
-    if !source.contains('\n') && path.is_file() {
+impl Class {
+    fn name(self) -> &'static str {
+        match self {
+            Class::Base => "Error",
+            Class::Scenario => "ScenarioError",
+            Class::Argument => "ArgumentError",
+            Class::ArgumentType => "ArgumentTypeError",
+            Class::Numerical => "NumericalError",
+            Class::File => "FileError",
+            Class::MissingFile => "MissingFileError",
+            Class::Output => "OutputError",
+        }
+    }
+
+    /// The class of a library error.
+    fn of(e: &twip::Error) -> Self {
+        use twip::Error as E;
+        let io = |source: &std::io::Error| match source.kind() {
+            std::io::ErrorKind::NotFound => Class::MissingFile,
+            _ => Class::File,
+        };
+        match e {
+            E::InvalidParameters { .. }
+            | E::Scenario { .. }
+            | E::ScenarioKey { .. }
+            | E::Override { .. }
+            | E::Placement(_) => Class::Scenario,
+            E::InvalidInput { .. } => Class::Argument,
+            E::Shape(_) | E::Numerical(_) => Class::Numerical,
+            E::Read { source, .. } => io(source),
+            E::MissingInput { .. } => Class::MissingFile,
+            E::Output { .. } => Class::Output,
+            E::Create { .. } | E::Io { .. } | E::Csv { .. } => Class::File,
+            _ => Class::Base,
+        }
+    }
+}
+
+/// A `twip.errors` exception of `class` with `message`.
+pub(crate) fn raise(class: Class, message: impl Into<String>) -> PyErr {
+    let message = message.into();
+    Python::attach(|py| {
+        let cls = py
+            .import("twip.errors")
+            .and_then(|m| m.getattr(class.name()))
+            .and_then(|c| c.cast_into::<PyType>().map_err(PyErr::from));
+        match cls {
+            Ok(cls) => PyErr::from_type(cls, message),
+            Err(e) => e,
+        }
+    })
+}
+
+/// A bad argument's value: `twip.ArgumentError`.
+pub(crate) fn arg_err(message: impl Into<String>) -> PyErr {
+    raise(Class::Argument, message)
+}
+
+/// An argument of the wrong type: `twip.ArgumentTypeError`.
+pub(crate) fn type_err(message: impl Into<String>) -> PyErr {
+    raise(Class::ArgumentType, message)
+}
+
+/// The library's error as the `twip.errors` class of its kind.
+pub(crate) fn err(e: twip::Error) -> PyErr {
+    raise(Class::of(&e), e.to_string())
+}
+
+/// Runs `f`, turning a Rust panic into a `twip.Error` that says it is a bug, so that a panic
+/// never reaches Python as a `PanicException` (a `BaseException`, which `except Exception`
+/// does not catch).
+pub(crate) fn shield<T>(f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
+        Ok(r) => r,
+        Err(payload) => {
+            let what = payload
+                .downcast_ref::<&str>()
+                .map(|s| (*s).to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "a panic".into());
+            Err(raise(
+                Class::Base,
+                format!("internal error in twip (a bug; please report it): {what}"),
+            ))
+        }
+    }
+}
+
+/// A whole number for argument `what`, from `min` to `max`: a Python int or anything with
+/// `__index__` (numpy's integers), not a bool or a float. Negative, fractional and too large
+/// values raise `twip.ArgumentError` / `twip.ArgumentTypeError` naming the argument.
+pub(crate) fn whole(ob: &Bound<'_, PyAny>, what: &str, min: u64, max: u64) -> PyResult<u64> {
+    let wrong = || {
+        type_err(format!(
+            "{what}: expected a whole number, got {} {}",
+            ob.get_type()
+                .name()
+                .map_or_else(|_| "?".into(), |n| n.to_string()),
+            ob.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+        ))
+    };
+    if ob.is_instance_of::<pyo3::types::PyBool>() {
+        return Err(wrong());
+    }
+    let index = ob.call_method0("__index__").map_err(|_| wrong())?;
+    let negative = index.lt(0).unwrap_or(false);
+    let value: Option<u64> = index.extract().ok();
+    match value {
+        Some(v) if (min..=max).contains(&v) => Ok(v),
+        _ if negative => Err(arg_err(format!(
+            "{what}: {index} is negative; expected {min} to {max}"
+        ))),
+        _ => Err(arg_err(format!("{what}: {index} is not in {min} to {max}"))),
+    }
+}
+
+/// [`whole`] as a `usize`.
+pub(crate) fn count(ob: &Bound<'_, PyAny>, what: &str, min: u64, max: u64) -> PyResult<usize> {
+    let v = whole(ob, what, min, max)?;
+    usize::try_from(v).map_err(|_| arg_err(format!("{what}: {v} is too large here")))
+}
+
+/// A seed: a whole number from 0 to 2^64 − 1.
+pub(crate) fn seed_of(ob: &Bound<'_, PyAny>, what: &str) -> PyResult<u64> {
+    whole(ob, what, 0, u64::MAX)
+}
+
+/// A float for argument `what` (a Python float or int, or numpy's); a string or another type
+/// raises `twip.ArgumentTypeError` naming the argument.
+pub(crate) fn float_of(ob: &Bound<'_, PyAny>, what: &str) -> PyResult<f64> {
+    if ob.is_instance_of::<PyString>() || ob.is_instance_of::<pyo3::types::PyBool>() {
+        return Err(type_err(format!(
+            "{what}: expected a number, got {}",
+            ob.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+        )));
+    }
+    ob.extract::<f64>().map_err(|_| {
+        type_err(format!(
+            "{what}: expected a number, got {}",
+            ob.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+        ))
+    })
+}
+
+/// The scenario of `source`: an `os.PathLike` is a path; a `str` is a path when it names a
+/// file, else TOML text when it looks like TOML (has a newline or an `=`).
+pub(crate) fn scenario(source: &Bound<'_, PyAny>) -> PyResult<Scenario> {
+    if !source.is_instance_of::<PyString>() {
+        let path: PathBuf = source
+            .py()
+            .import("os")
+            .and_then(|os| os.call_method1("fspath", (source,)))
+            .and_then(|p| p.extract())
+            .map_err(|_| {
+                type_err(format!(
+                    "source: expected a path or TOML text, got {}",
+                    source.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+                ))
+            })?;
+        return Scenario::load(&path).map_err(err);
+    }
+    let text: String = source.extract()?;
+    let path = std::path::Path::new(&text);
+    if !text.contains('\n') && path.is_file() {
         return Scenario::load(path).map_err(err);
     }
-    if source.contains('\n') || source.contains('=') {
-        return Scenario::from_toml(source, Path::new("<text>")).map_err(err);
+    if text.contains('\n') || text.contains('=') {
+        return Scenario::from_toml(&text, std::path::Path::new("<text>")).map_err(err);
     }
-    Err(Error::new_err(format!(
-        "{source}: no such scenario file (nor TOML text)"
+    Err(raise(
+        Class::MissingFile,
+        format!("{text}: no such scenario file (nor TOML text)"),
+    ))
+}
+
+/// Whether `bytes` more can be held: at most half the memory the system has available (from
+/// `/proc/meminfo`; where that cannot be read, 2^40 bytes). `what` names the argument.
+pub(crate) fn fits(what: &str, bytes: u128) -> PyResult<()> {
+    let available = twip::io::memory::available_bytes().unwrap_or(1 << 41);
+    if bytes <= u128::from(available / 2) {
+        return Ok(());
+    }
+    Err(arg_err(format!(
+        "{what}: would need about {} of memory, more than half of the {} available",
+        twip::io::memory::human(bytes),
+        twip::io::memory::human(u128::from(available))
     )))
 }
 
 /// The module `twip._twip`.
 #[pymodule]
 fn _twip(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add("Error", m.py().get_type::<Error>())?;
     m.add_function(wrap_pyfunction!(runs::run_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(runs::design, m)?)?;
     m.add_function(wrap_pyfunction!(runs::sweep, m)?)?;

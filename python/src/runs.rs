@@ -10,7 +10,7 @@ use twip::scenario::Scenario;
 use twip::sim::{Recorder, Sample, TickInfo};
 use twip::sweep::{Shard, SweepFlags, SweepSpec, csv_header, csv_record, run_sweep};
 
-use crate::{Error, err, scenario};
+use crate::{arg_err, count, err, fits, scenario, seed_of, shield};
 
 /// The controllers named, or the scenario's.
 fn controllers(s: &Scenario, names: Option<Vec<String>>) -> PyResult<Vec<ControllerKind>> {
@@ -18,7 +18,7 @@ fn controllers(s: &Scenario, names: Option<Vec<String>>) -> PyResult<Vec<Control
         None => Ok(s.controllers.clone()),
         Some(names) => names
             .iter()
-            .map(|n| ControllerKind::from_name(n).map_err(err))
+            .map(|n| ControllerKind::from_name(n).map_err(|e| arg_err(format!("controllers: {e}"))))
             .collect(),
     }
 }
@@ -124,24 +124,48 @@ fn array(py: Python<'_>, v: Vec<f64>) -> Py<PyArray1<f64>> {
     PyArray1::from_vec(py, v).unbind()
 }
 
-/// Runs the scenario `source` (a TOML file's path or TOML text) for each controller (the
-/// scenario's own list by default), as `twip run` does: the same numbers, bit for bit.
-/// Returns `{controller name: Run}`. `trace=False` keeps no trace; `every=N` keeps every N-th
-/// row.
+/// The bytes of a trace kept in memory per row and column: the row in Rust, then its column
+/// as a numpy array.
+const TRACE_CELL_BYTES: u128 = 2 * 8;
+
+/// Runs the scenario `source` (a TOML file's path, an `os.PathLike`, or TOML text) for each
+/// controller (the scenario's own list by default), as `twip run` does: the same numbers,
+/// bit for bit. Returns `{controller name: Run}`. `trace=False` keeps no trace; `every=N`
+/// keeps every N-th row (default 1). A trace that would take more than half the memory
+/// available is refused before the run (keep fewer rows with `every`, or none).
 #[pyfunction]
-#[pyo3(signature = (source, controllers=None, trace=true, every=1))]
+#[pyo3(signature = (source, controllers=None, trace=true, every=None))]
 pub fn run_scenario<'py>(
     py: Python<'py>,
-    source: &str,
+    source: &Bound<'py, PyAny>,
     controllers: Option<Vec<String>>,
     trace: bool,
-    every: usize,
+    every: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    if every == 0 {
-        return Err(Error::new_err("every: must be at least 1"));
-    }
+    shield(|| run_scenario_in(py, source, controllers, trace, every))
+}
+
+fn run_scenario_in<'py>(
+    py: Python<'py>,
+    source: &Bound<'py, PyAny>,
+    controllers: Option<Vec<String>>,
+    trace: bool,
+    every: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let every = match every {
+        None => 1,
+        Some(e) => count(e, "every", 1, u64::MAX)?,
+    };
     let s = scenario(source)?;
     let kinds = self::controllers(&s, controllers)?;
+    if trace {
+        let rows = (s.sim.steps / every + 1) as u128;
+        let width = (twip::io::trace::TRACE_WIDTH + twip::io::trace::TICK_COLUMNS.len()) as u128;
+        fits(
+            "trace",
+            rows * width * TRACE_CELL_BYTES * kinds.len() as u128,
+        )?;
+    }
     let results = py.detach(|| {
         kinds
             .iter()
@@ -216,7 +240,17 @@ fn matrix<'py, const R: usize, const C: usize>(
 /// `observer_poles` (eig(Aq)) as complex arrays.
 #[pyfunction]
 #[pyo3(signature = (source=None))]
-pub fn design<'py>(py: Python<'py>, source: Option<&str>) -> PyResult<Bound<'py, PyDict>> {
+pub fn design<'py>(
+    py: Python<'py>,
+    source: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    shield(|| design_in(py, source))
+}
+
+fn design_in<'py>(
+    py: Python<'py>,
+    source: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
     let d = match source {
         Some(src) => scenario(src)?.design,
         None => twip::design::Design::new(twip::design::DesignSpec::default()).map_err(err)?,
@@ -272,21 +306,65 @@ const TEXT_COLUMNS: [&str; 2] = ["controller", "outcome"];
 /// `holds` as bool, the rest float64 (NaN where the CSV cell is empty: no fall, not settled).
 /// `set`: axes `"KEY=START:STOP:N"` or `"KEY=V1,V2,…"`; `monte_carlo`: samples per point;
 /// `spread`: `"uniform:W"` or `"normal:SIGMA"`; `seed`: the samples' base seed; `perturb`:
-/// Table 1 names or key paths; `controllers`: names (the scenario's by default).
+/// Table 1 names or key paths; `controllers`: names (the scenario's by default). The rows
+/// are kept in memory: a sweep whose rows would take more than half the memory available is
+/// refused before it runs (the CLI's `twip sweep` streams them to a file instead).
 #[pyfunction]
-#[pyo3(signature = (source, set=None, monte_carlo=None, spread="uniform:0.1", seed=1,
+#[pyo3(signature = (source, set=None, monte_carlo=None, spread="uniform:0.1", seed=None,
     perturb=None, controllers=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn sweep<'py>(
     py: Python<'py>,
-    source: &str,
+    source: &Bound<'py, PyAny>,
     set: Option<Vec<String>>,
-    monte_carlo: Option<usize>,
+    monte_carlo: Option<&Bound<'py, PyAny>>,
     spread: &str,
-    seed: u64,
+    seed: Option<&Bound<'py, PyAny>>,
     perturb: Option<Vec<String>>,
     controllers: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    shield(|| {
+        let flags = Flags {
+            set,
+            monte_carlo: monte_carlo
+                .map(|m| count(m, "monte_carlo", 1, u64::MAX))
+                .transpose()?,
+            spread: spread.to_string(),
+            seed: seed.map(|s| seed_of(s, "seed")).transpose()?.unwrap_or(1),
+            perturb,
+            controllers,
+        };
+        sweep_in(py, source, flags)
+    })
+}
+
+/// `sweep`'s arguments, checked.
+struct Flags {
+    set: Option<Vec<String>>,
+    monte_carlo: Option<usize>,
+    spread: String,
+    seed: u64,
+    perturb: Option<Vec<String>>,
+    controllers: Option<Vec<String>>,
+}
+
+/// The bytes a sweep row takes in memory beyond the row itself, per column: its text cell
+/// and its numpy cell.
+const SWEEP_CELL_BYTES: u128 = 64;
+
+fn sweep_in<'py>(
+    py: Python<'py>,
+    source: &Bound<'py, PyAny>,
+    f: Flags,
+) -> PyResult<Bound<'py, PyDict>> {
+    let Flags {
+        set,
+        monte_carlo,
+        spread,
+        seed,
+        perturb,
+        controllers,
+    } = f;
     let base = scenario(source)?;
     let kinds = controllers
         .map(|names| self::controllers(&base, Some(names)))
@@ -294,7 +372,7 @@ pub fn sweep<'py>(
     let flags = SweepFlags {
         axes: set.unwrap_or_default(),
         samples: monte_carlo,
-        spread: Some(spread.to_string()),
+        spread: Some(spread),
         seed,
         perturb,
         controllers: kinds,
@@ -302,6 +380,14 @@ pub fn sweep<'py>(
     };
     let spec = SweepSpec::from_flags(&flags, base.controllers.len()).map_err(err)?;
     spec.check().map_err(err)?;
+    let runs = twip::sweep::checked_point_count(&spec).unwrap_or(u128::MAX)
+        * spec
+            .controllers
+            .as_ref()
+            .map_or(base.controllers.len(), Vec::len) as u128;
+    let row_bytes = std::mem::size_of::<twip::sweep::SweepRow>() as u128
+        + csv_header(&spec).len() as u128 * SWEEP_CELL_BYTES;
+    fits("monte_carlo", runs.saturating_mul(row_bytes))?;
     let rows = py
         .detach(|| run_sweep(&base, &spec, &|_, _| {}))
         .map_err(err)?;
@@ -313,10 +399,7 @@ pub fn sweep<'py>(
         let cells = records.iter().map(|r| r[c].as_str());
         let column: Bound<'py, PyAny> = if INTEGER_COLUMNS.contains(&name.as_str()) {
             let v: Vec<i64> = cells
-                .map(|s| {
-                    s.parse()
-                        .map_err(|_| Error::new_err(format!("{name}: {s:?}")))
-                })
+                .map(|s| s.parse().map_err(|_| arg_err(format!("{name}: {s:?}"))))
                 .collect::<PyResult<_>>()?;
             PyArray1::from_vec(py, v).into_any()
         } else if TEXT_COLUMNS.contains(&name.as_str()) {
@@ -329,8 +412,7 @@ pub fn sweep<'py>(
                     if s.is_empty() {
                         Ok(f64::NAN)
                     } else {
-                        s.parse()
-                            .map_err(|_| Error::new_err(format!("{name}: {s:?}")))
+                        s.parse().map_err(|_| arg_err(format!("{name}: {s:?}")))
                     }
                 })
                 .collect::<PyResult<_>>()?;

@@ -10,12 +10,19 @@ Sliding Mode Controller for a Two-Wheeled Inverted Pendulum", simulated in Rust.
   ``Balance`` is the Gymnasium environment's core (``twip/Balance-v0``, registered when
   gymnasium is installed: ``twip.envs``), a whole env step of N robots in one call.
 
-Errors raise ``twip.Error`` (a ``ValueError``) carrying the library's message.
+Errors raise the classes of ``twip.errors``, each a ``twip.Error`` carrying the library's
+message and also the built-in exception of its kind (``ScenarioError`` is a ``ValueError``,
+``MissingFileError`` a ``FileNotFoundError``, ``ArgumentTypeError`` a ``TypeError``, ...);
+they pickle, so they cross process boundaries with their message.
 """
 
-from twip._twip import Balance, Error, Robots, Run, design, run_scenario, sweep
+from twip._twip import Balance, Robots, Run, design, run_scenario, sweep
+from twip.errors import (ArgumentError, ArgumentTypeError, Error, FileError, MissingFileError,
+                         NumericalError, OutputError, ScenarioError)
 
-__all__ = ["Balance", "Error", "Robots", "Run", "design", "run_scenario", "sweep"]
+__all__ = ["ArgumentError", "ArgumentTypeError", "Balance", "Error", "FileError",
+           "MissingFileError", "NumericalError", "OutputError", "Robots", "Run", "ScenarioError",
+           "design", "run_scenario", "sweep"]
 
 try:  # The Gymnasium environment, when gymnasium is installed.
     import gymnasium as _gym

@@ -1,12 +1,13 @@
 """Type stubs of the Rust extension `twip._twip`."""
 
-from typing import Any, Optional
+import os
+from typing import Any, Optional, Union
 
 import numpy as np
 import numpy.typing as npt
 
-class Error(ValueError):
-    """An error of twip: bad input, with which file, key or parameter and why."""
+#: A scenario: a path (str or os.PathLike) or TOML text.
+Source = Union[str, os.PathLike[str]]
 
 class Run:
     """One controller's run of a scenario."""
@@ -28,14 +29,17 @@ class Run:
     trace: dict[str, npt.NDArray[np.float64]]
 
 def run_scenario(
-    source: str, controllers: Optional[list[str]] = None, trace: bool = True, every: int = 1
+    source: Source,
+    controllers: Optional[list[str]] = None,
+    trace: bool = True,
+    every: Optional[int] = None,
 ) -> dict[str, Run]: ...
-def design(source: Optional[str] = None) -> dict[str, npt.NDArray[np.generic]]: ...
+def design(source: Optional[Source] = None) -> dict[str, npt.NDArray[np.generic]]: ...
 
 class Robots:
     """N robots with their hardware, stepped together in Rust."""
 
-    def __init__(self, source: str, num_envs: int) -> None: ...
+    def __init__(self, source: Source, num_envs: int) -> None: ...
     @property
     def num_envs(self) -> int: ...
     @property
@@ -53,7 +57,7 @@ class Robots:
         i: int,
         x0: npt.NDArray[np.float64],
         factors: Optional[npt.NDArray[np.float64]] = None,
-        stream: int = 0,
+        stream: Optional[int] = None,
         delay: Optional[float] = None,
         noise: Optional[list[float]] = None,
     ) -> npt.NDArray[np.float64]: ...
@@ -67,11 +71,11 @@ class Robots:
     ]: ...
 
 def sweep(
-    source: str,
+    source: Source,
     set: Optional[list[str]] = None,
     monte_carlo: Optional[int] = None,
     spread: str = "uniform:0.1",
-    seed: int = 1,
+    seed: Optional[int] = None,
     perturb: Optional[list[str]] = None,
     controllers: Optional[list[str]] = None,
 ) -> dict[str, npt.NDArray[Any]]: ...
@@ -81,7 +85,7 @@ class Balance:
 
     def __init__(
         self,
-        source: str,
+        source: Source,
         num_envs: int,
         randomize: Optional[dict[str, float]] = None,
         observe: str = "state",
@@ -93,7 +97,9 @@ class Balance:
     def reset(
         self, i: int, params: Optional[dict[str, Any]] = None
     ) -> tuple[npt.NDArray[np.floating[Any]], dict[str, Any]]: ...
-    def reset_all(self, params: Optional[dict[str, Any]] = None) -> npt.NDArray[np.floating[Any]]: ...
+    def reset_all(
+        self, params: Optional[dict[str, Any]] = None
+    ) -> tuple[npt.NDArray[np.floating[Any]], dict[str, Any]]: ...
     def step(
         self, actions: npt.NDArray[np.floating[Any]]
     ) -> tuple[

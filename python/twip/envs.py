@@ -45,7 +45,8 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from twip._twip import Balance, Error
+from twip._twip import Balance
+from twip.errors import ArgumentError, ArgumentTypeError
 
 #: The default robot: the paper's plant (Table 1, the defaults), 200 Hz, no delay, 10 N·m.
 DEFAULT_SCENARIO = """\
@@ -77,26 +78,84 @@ PARAMETERS = ("d", "m_b", "m_w", "l", "r", "i1", "i2", "i3", "j", "j_v", "g")
 
 def _core(scenario: str | None, num_envs: int, randomize: dict | None, observe: str,
           dtype: Any, max_episode_steps: int | None, autoreset: str) -> Balance:
-    dtype = np.dtype(dtype)
+    try:
+        dtype = np.dtype(dtype)
+    except TypeError as e:
+        raise ArgumentTypeError(f"dtype: {dtype!r}: {e}") from None
     if dtype not in (np.float32, np.float64):
-        raise Error(f"dtype: {dtype}; expected float32 or float64")
+        raise ArgumentError(f"dtype: {dtype}; expected float32 or float64")
     return Balance(scenario or DEFAULT_SCENARIO, num_envs, randomize=dict(randomize or {}),
                    observe=observe, float32=dtype == np.float32,
                    max_episode_steps=max_episode_steps, autoreset=autoreset)
 
 
 def _actions(actions: Any, n: int) -> np.ndarray:
-    """The actions as an (n, 2) float array (float32 and float64 pass through untouched)."""
-    a = actions if isinstance(actions, np.ndarray) else np.asarray(actions, dtype=np.float64)
-    if a.dtype != np.float32 and a.dtype != np.float64:
-        a = a.astype(np.float64)
-    # (2,) for one env; a wrong size goes on to be refused, with its shape, by the core.
-    return a.reshape(n, 2) if a.shape != (n, 2) and a.size == 2 * n else a
+    """The actions as an (n, 2) float array (float32 and float64 pass through untouched).
+    Only (n, 2) is taken, and (2,) for one env: an array of another shape with 2·n entries
+    (a (2, n) array, say) is refused, never reshaped into torques for the wrong robots."""
+    try:
+        a = actions if isinstance(actions, np.ndarray) else np.asarray(actions, dtype=np.float64)
+        if a.dtype != np.float32 and a.dtype != np.float64:
+            a = a.astype(np.float64)
+    except (TypeError, ValueError) as e:
+        raise ArgumentTypeError(f"actions: expected ({n}, 2) floats in [-1, 1]: {e}") from None
+    if n == 1 and a.shape == (2,):
+        return a.reshape(1, 2)
+    return a  # any other shape but (n, 2) is refused, with its shape, by the core
+
+
+def _seed(seed: Any) -> int | None:
+    """A seed as given to ``reset``: None, or a whole number from 0 to 2**64 - 1."""
+    if seed is None:
+        return None
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise ArgumentTypeError(f"seed: expected a whole number, got {seed!r}")
+    if not 0 <= int(seed) < 2**64:
+        raise ArgumentError(f"seed: {seed} is not in 0 to 2**64 - 1")
+    return int(seed)
+
+
+#: The keys ``reset``'s ``options`` takes.
+RESET_OPTIONS = ("params",)
+
+
+def _params(options: Any) -> dict | None:
+    """The ``params`` of ``reset``'s options; any other key is refused, not ignored."""
+    if options is None:
+        return None
+    if not isinstance(options, dict):
+        raise ArgumentTypeError(f"options: expected a dict, got {options!r}")
+    unknown = sorted(str(k) for k in options if k not in RESET_OPTIONS)
+    if unknown:
+        raise ArgumentError(f"options: unknown key(s) {unknown}; expected {list(RESET_OPTIONS)}")
+    params = options.get("params")
+    if params is not None and not isinstance(params, dict):
+        raise ArgumentTypeError(f"options: params: expected a dict, got {params!r}")
+    return params
+
+
+def _autoreset(mode: Any) -> AutoresetMode:
+    """An autoreset mode: gymnasium's ``AutoresetMode``, its value ("NextStep"), or its name as
+    the env's messages write it ("next_step")."""
+    names = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
+    if isinstance(mode, str) and mode.lower() in names:
+        return names[mode.lower()]
+    try:
+        m = AutoresetMode(mode)
+    except ValueError:
+        raise ArgumentError(f"autoreset_mode: {mode!r}; expected next_step or same_step") from None
+    if m not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+        raise ArgumentError(f"autoreset_mode: {mode!r}; expected next_step or same_step")
+    return m
 
 
 def _render(x: np.ndarray, width: int = 320, height: int = 240) -> np.ndarray:
-    """The robot from the side (pitch, position) with a top view of its yaw, as RGB."""
+    """The robot from the side (pitch, position) with a top view of its yaw, as RGB; a state
+    that is no longer finite is drawn as a frame with a red band (nothing to place)."""
     img = np.full((height, width, 3), 255, dtype=np.uint8)
+    if not np.all(np.isfinite(x)):
+        img[height // 2 - 8:height // 2 + 8, :] = (213, 94, 0)
+        return img
     ground = int(height * 0.8)
     img[ground:ground + 2, :] = (90, 90, 90)
     scale = 80.0  # pixels per metre
@@ -131,7 +190,7 @@ class BalanceEnv(gym.Env):
                  observe: str = "state", dtype: Any = np.float64,
                  render_mode: str | None = None) -> None:
         if render_mode not in (None, "rgb_array"):
-            raise Error(f"render_mode: {render_mode!r}; expected None or 'rgb_array'")
+            raise ArgumentError(f"render_mode: {render_mode!r}; expected None or 'rgb_array'")
         self._core = _core(scenario, 1, randomize, observe, dtype, None, "none")
         self.render_mode = render_mode
         self.torque_limit = self._core.torque_limit
@@ -142,13 +201,15 @@ class BalanceEnv(gym.Env):
         self._seeded = False
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        seed = _seed(seed)
+        params = _params(options)
         super().reset(seed=seed)
         if seed is not None or not self._seeded:
             # The episodes' generator (in Rust) is seeded by the seed itself, so that the
             # vector env's sub-env i seeded seed + i is this env seeded so.
             self._core.seed([seed if seed is not None else int(self.np_random.integers(2**63))])
             self._seeded = True
-        obs, info = self._core.reset(0, (options or {}).get("params"))
+        obs, info = self._core.reset(0, params)
         self._t = 0.0
         info["t"] = 0.0
         return obs, info
@@ -178,15 +239,13 @@ class BalanceVectorEnv(VectorEnv):
                  dtype: Any = np.float64, max_episode_steps: int = 2000,
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
                  render_mode: str | None = None) -> None:
-        self.autoreset_mode = AutoresetMode(autoreset_mode)
-        if self.autoreset_mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
-            raise Error(f"autoreset_mode: {autoreset_mode!r}; expected next_step or same_step")
+        self.autoreset_mode = _autoreset(autoreset_mode)
         self.metadata = {"autoreset_mode": self.autoreset_mode, "render_modes": []}
-        self.num_envs = int(num_envs)
-        self.max_episode_steps = int(max_episode_steps)
-        self._core = _core(scenario, self.num_envs, randomize, observe, dtype,
-                           self.max_episode_steps,
+        # The counts are checked in Rust (whole numbers, within the caps), not truncated here.
+        self._core = _core(scenario, num_envs, randomize, observe, dtype, max_episode_steps,
                            "next_step" if self.autoreset_mode == AutoresetMode.NEXT_STEP else "same_step")
+        self.num_envs = self._core.num_envs
+        self.max_episode_steps = int(max_episode_steps)
         self.render_mode = render_mode
         self.torque_limit = self._core.torque_limit
         size = 6 if observe == "state" else 3
@@ -198,15 +257,21 @@ class BalanceVectorEnv(VectorEnv):
         self._seeded = False
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
+        params = _params(options)
         if seed is not None:
-            seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed)
+            if isinstance(seed, (list, tuple, np.ndarray)):
+                seeds = list(seed)
+            else:
+                first = _seed(seed)
+                seeds = [first + i for i in range(self.num_envs)]
             self._core.seed(seeds)
             self._seeded = True
         elif not self._seeded:
             entropy = seeding.np_random(None)[0].integers(2**63, size=self.num_envs)
             self._core.seed([int(s) for s in entropy])
             self._seeded = True
-        return self._core.reset_all((options or {}).get("params")), {}
+        # info: each env's factors, delay and noise, with their masks (gymnasium's layout).
+        return self._core.reset_all(params)
 
     def step(self, actions):
         obs, reward, terminated, truncated, final = self._core.step(_actions(actions, self.num_envs))

@@ -320,8 +320,10 @@ impl SampledController {
                 return Err(Error::key(
                     key,
                     format!(
-                        "{v:?} is outside the range of precision = \"f32\" ({smallest:e} to \
-                         {limit:e} in magnitude): the f32 law would compute with 0 or ∞"
+                        "{v:?} is outside the range of precision = \"f32\" ({:e} to {:e} in \
+                         magnitude): the f32 law would compute with 0 or ∞",
+                        f32::MIN_POSITIVE,
+                        f32::MAX
                     ),
                 ));
             }
@@ -341,8 +343,9 @@ impl SampledController {
                 return Err(Error::key(
                     "design",
                     format!(
-                        "the law's {name} has an entry {v:?}, past the largest f32 ({limit:e}): \
-                         precision = \"f32\" cannot run this design"
+                        "the law's {name} has an entry {v:?}, past the largest f32 ({:e}): \
+                         precision = \"f32\" cannot run this design",
+                        f32::MAX
                     ),
                 ));
             }

@@ -16,5 +16,7 @@ pub mod sampled;
 pub use closed_loop::{ClosedLoop, LOOP_STATES, LoopState, ObserverInput, Sample, measure};
 pub use lanes::{HeldPlant, LANE_WIDTH, SampledRun, simulate_lanes, simulate_sampled_lanes};
 pub use outcome::Outcome;
-pub use run::{DEFAULT_MAX_STEPS, Recorder, Run, RunSummary, SimConfig, TickInfo, simulate};
+pub use run::{
+    DEFAULT_MAX_STEPS, Recorder, Run, RunSummary, SimConfig, TickInfo, human_bytes, simulate,
+};
 pub use sampled::{Hardware, InFlight, SampledLoop, SamplingSpec, simulate_sampled};

@@ -120,7 +120,9 @@ pub const DEFAULT_MAX_STEPS: u64 = 100_000_000;
 pub const TRACE_ROW_BYTES: u64 = 380;
 
 /// `bytes` as a short human figure (kB, MB, GB, TB).
-fn human_bytes(bytes: f64) -> String {
+/// A size in bytes in words (`1.500 GB`), for messages.
+#[must_use]
+pub fn human_bytes(bytes: f64) -> String {
     let units = [("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)];
     for (name, size) in units {
         if bytes >= size {

@@ -138,12 +138,18 @@ impl Axis {
             .try_fold(1u128, |n, &c| n.checked_mul(u128::from(c)));
         if runs.is_none_or(|r| r > u128::from(MAX_AXIS_VALUES)) {
             let product: Vec<String> = counts.iter().map(u64::to_string).collect();
+            // Name what makes the sweep large: the samples when there is no grid.
+            let (flag, grid) = if product.is_empty() {
+                ("--monte-carlo (monte_carlo)", "1 point".to_string())
+            } else {
+                ("--set", format!("{} values", product.join(" × ")))
+            };
             return Err(Error::input(
-                "--set",
+                flag,
                 format!(
-                    "the grid is {} values × {} sample(s) × {} controller(s) = {} runs, more \
-                     than the cap of {MAX_AXIS_VALUES} runs one sweep may make",
-                    product.join(" × "),
+                    "the grid is {} × {} sample(s) × {} controller(s) = {} runs, more than the \
+                     cap of {MAX_AXIS_VALUES} runs one sweep may make",
+                    grid,
                     samples.max(1),
                     controllers.max(1),
                     runs.map_or("more than 2^128".into(), |r| r.to_string()),
