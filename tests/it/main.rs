@@ -24,6 +24,7 @@ mod place;
 mod plot;
 mod readme;
 mod recovered;
+mod reliability;
 mod robustness;
 mod sampled_lanes;
 mod step;
