@@ -170,17 +170,19 @@ fn run_scenario_in<'py>(
         kinds
             .iter()
             .map(|&kind| {
-                let mut rows = Rows {
-                    every: trace.then_some(every),
-                    count: 0,
-                    data: Vec::new(),
-                };
-                let summary = s.run(kind, &mut rows)?;
                 let width = if s.runs_continuous(kind) {
                     twip::io::trace::TRACE_WIDTH
                 } else {
                     twip::io::trace::TRACE_WIDTH + twip::io::trace::TICK_COLUMNS.len()
                 };
+                // Reserved once (the memory check above counted it), never doubled as it grows.
+                let kept = if trace { s.sim.steps / every + 1 } else { 0 };
+                let mut rows = Rows {
+                    every: trace.then_some(every),
+                    count: 0,
+                    data: Vec::with_capacity(kept * width),
+                };
+                let summary = s.run(kind, &mut rows)?;
                 Ok((kind, summary, rows.data, width))
             })
             .collect::<twip::Result<Vec<_>>>()
