@@ -12,6 +12,22 @@ use twip::sweep::{Shard, SweepFlags, SweepSpec, csv_header, csv_record, run_swee
 
 use crate::{arg_err, count, err, fits, scenario, seed_of, shield};
 
+/// A list of names for argument `what`: one `str`, or a sequence of them.
+pub(crate) fn names(ob: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Option<Vec<String>>> {
+    let Some(ob) = ob.filter(|o| !o.is_none()) else {
+        return Ok(None);
+    };
+    if let Ok(one) = ob.extract::<String>() {
+        return Ok(Some(vec![one]));
+    }
+    ob.extract::<Vec<String>>().map(Some).map_err(|_| {
+        crate::type_err(format!(
+            "{what}: expected a name or a list of names, got {}",
+            ob.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+        ))
+    })
+}
+
 /// The controllers named, or the scenario's.
 fn controllers(s: &Scenario, names: Option<Vec<String>>) -> PyResult<Vec<ControllerKind>> {
     match names {
@@ -138,11 +154,11 @@ const TRACE_CELL_BYTES: u128 = 2 * 8;
 pub fn run_scenario<'py>(
     py: Python<'py>,
     source: &Bound<'py, PyAny>,
-    controllers: Option<Vec<String>>,
+    controllers: Option<&Bound<'py, PyAny>>,
     trace: bool,
     every: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    shield(|| run_scenario_in(py, source, controllers, trace, every))
+    shield(|| run_scenario_in(py, source, names(controllers, "controllers")?, trace, every))
 }
 
 fn run_scenario_in<'py>(
@@ -318,23 +334,23 @@ const TEXT_COLUMNS: [&str; 2] = ["controller", "outcome"];
 pub fn sweep<'py>(
     py: Python<'py>,
     source: &Bound<'py, PyAny>,
-    set: Option<Vec<String>>,
+    set: Option<&Bound<'py, PyAny>>,
     monte_carlo: Option<&Bound<'py, PyAny>>,
     spread: &str,
     seed: Option<&Bound<'py, PyAny>>,
-    perturb: Option<Vec<String>>,
-    controllers: Option<Vec<String>>,
+    perturb: Option<&Bound<'py, PyAny>>,
+    controllers: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     shield(|| {
         let flags = Flags {
-            set,
+            set: names(set, "set")?,
             monte_carlo: monte_carlo
                 .map(|m| count(m, "monte_carlo", 1, u64::MAX))
                 .transpose()?,
             spread: spread.to_string(),
             seed: seed.map(|s| seed_of(s, "seed")).transpose()?.unwrap_or(1),
-            perturb,
-            controllers,
+            perturb: names(perturb, "perturb")?,
+            controllers: names(controllers, "controllers")?,
         };
         sweep_in(py, source, flags)
     })

@@ -276,3 +276,18 @@ def test_the_vector_env_raises_only_twip_errors():
     print(COUNT)
     assert COUNT["reached"] >= 30, COUNT
     assert COUNT["refused"] >= 50, COUNT
+
+
+def test_regression_wrong_types_for_names_and_modes_are_twip_errors():
+    runs = twip.run_scenario(CONFIGS / "regulation.toml", controllers="ismc", trace=False)
+    assert list(runs) == ["ismc"]
+    with pytest.raises(twip.ArgumentTypeError, match="controllers"):
+        twip.run_scenario(CONFIGS / "regulation.toml", controllers=3)
+    with pytest.raises(twip.ArgumentError, match="controllers"):
+        twip.run_scenario(CONFIGS / "regulation.toml", controllers=["nope"])
+    with pytest.raises(twip.ArgumentError, match="observe"):
+        BalanceEnv(observe=5)
+    with pytest.raises(twip.ArgumentTypeError, match="randomize"):
+        BalanceEnv(randomize=[0.1])
+    with pytest.raises(twip.ArgumentTypeError, match="scenario"):
+        BalanceEnv(scenario=42)

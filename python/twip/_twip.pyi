@@ -30,7 +30,7 @@ class Run:
 
 def run_scenario(
     source: Source,
-    controllers: Optional[list[str]] = None,
+    controllers: Optional[Union[str, list[str]]] = None,
     trace: bool = True,
     every: Optional[int] = None,
 ) -> dict[str, Run]: ...
@@ -72,12 +72,12 @@ class Robots:
 
 def sweep(
     source: Source,
-    set: Optional[list[str]] = None,
+    set: Optional[Union[str, list[str]]] = None,
     monte_carlo: Optional[int] = None,
     spread: str = "uniform:0.1",
     seed: Optional[int] = None,
-    perturb: Optional[list[str]] = None,
-    controllers: Optional[list[str]] = None,
+    perturb: Optional[Union[str, list[str]]] = None,
+    controllers: Optional[Union[str, list[str]]] = None,
 ) -> dict[str, npt.NDArray[Any]]: ...
 
 class Balance:

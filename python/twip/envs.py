@@ -36,6 +36,7 @@ its period.
 from __future__ import annotations
 
 import math
+import os
 from typing import Any
 
 import gymnasium as gym
@@ -78,6 +79,12 @@ PARAMETERS = ("d", "m_b", "m_w", "l", "r", "i1", "i2", "i3", "j", "j_v", "g")
 
 def _core(scenario: str | None, num_envs: int, randomize: dict | None, observe: str,
           dtype: Any, max_episode_steps: int | None, autoreset: str) -> Balance:
+    if observe not in ("state", "sensors"):
+        raise ArgumentError(f"observe: {observe!r}; expected 'state' or 'sensors'")
+    if randomize is not None and not isinstance(randomize, dict):
+        raise ArgumentTypeError(f"randomize: expected a dict of spreads, got {randomize!r}")
+    if scenario is not None and not isinstance(scenario, (str, os.PathLike)):
+        raise ArgumentTypeError(f"scenario: expected a path or TOML text, got {scenario!r}")
     try:
         dtype = np.dtype(dtype)
     except TypeError as e:

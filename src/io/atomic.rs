@@ -160,6 +160,10 @@ pub fn check_output(path: &Path, flag: &str, inputs: &[&Path]) -> Result<()> {
     if path.as_os_str().is_empty() {
         return Err(Error::output(flag, path, "an empty path"));
     }
+    if std::fs::metadata(path).is_ok_and(|m| !m.is_file() && !m.is_dir()) {
+        // A FIFO or a device, perhaps behind a link (`/dev/stdout`): written through.
+        return Ok(());
+    }
     let real = match std::fs::symlink_metadata(path) {
         Ok(m) if m.file_type().is_symlink() => std::fs::canonicalize(path)
             .map_err(|_| Error::output(flag, path, "is a symbolic link that leads nowhere"))?,
@@ -452,22 +456,24 @@ impl AtomicFile {
             path: target.to_path_buf(),
             source,
         };
-        let real = resolve(target)?;
-        match std::fs::metadata(&real) {
+        // A special file is opened by the path given (`/dev/stdout` leads to a pipe that has
+        // no path of its own); a regular file through its links' real path.
+        match std::fs::metadata(target) {
             Ok(m) if m.is_dir() => return Err(cannot(std::io::Error::other("is a folder"))),
             Ok(m) if !m.is_file() => {
                 let file = std::fs::OpenOptions::new()
                     .write(true)
-                    .open(&real)
+                    .open(target)
                     .map_err(cannot)?;
                 return Ok(AtomicFile {
-                    target: real,
+                    target: target.to_path_buf(),
                     temp: None,
                     file: Some(BufWriter::with_capacity(1 << 16, file)),
                 });
             }
             _ => {}
         }
+        let real = resolve(target)?;
         let name = real
             .file_name()
             .and_then(|n| n.to_str())
