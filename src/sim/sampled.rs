@@ -507,12 +507,14 @@ const COMMAND_NAMES: [&str; 2] = ["cmd_l", "cmd_r"];
 /// A command that is not finite after the clip (a law that computed NaN or ∞) is a fault: the
 /// run ends there, with this outcome, and the command never reaches the motors or the trace.
 fn command_fault(u: &Input, t: f64) -> Option<Outcome> {
+    non_finite_command(u).map(|variable| Outcome::NonFinite { t, variable })
+}
+
+/// The name of a command's first entry that is not finite, if one is not.
+pub(crate) fn non_finite_command(u: &Input) -> Option<&'static str> {
     u.iter()
         .position(|v| !v.is_finite())
-        .map(|i| Outcome::NonFinite {
-            t,
-            variable: COMMAND_NAMES[i],
-        })
+        .map(|i| COMMAND_NAMES[i])
 }
 
 /// Runs the loop with `controller` in place of the built-in law: the same plant, hardware,

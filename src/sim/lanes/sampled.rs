@@ -24,7 +24,7 @@ use crate::plant::model::{Input, Output, STATE_NAMES, State};
 use crate::sim::indices::LaneIndices;
 use crate::sim::outcome::Outcome;
 use crate::sim::run::{REACHING_FRACTION, Reaching, RunSummary, SimConfig, Tally};
-use crate::sim::sampled::{SampledLoop, Station};
+use crate::sim::sampled::{SampledLoop, Station, non_finite_command};
 
 #[cfg(doc)]
 use super::LANE_WIDTH;
@@ -144,6 +144,9 @@ struct Batch<'a> {
     reached_at: Pack,
     /// How each lane's run ended at the last step, if it did, and its t then.
     ended: [Option<Outcome>; PACK],
+    /// The command entry a lane's law computed as NaN or ∞ at this step's tick, if one did:
+    /// the run ends there, as the scalar loop ends it (`command_fault`).
+    fault: [Option<&'static str>; PACK],
     t_ended: [f64; PACK],
 }
 
@@ -177,6 +180,7 @@ impl<'a> Batch<'a> {
             reached: Mask::default(),
             reached_at: zero,
             ended: [None; PACK],
+            fault: [None; PACK],
             t_ended: [0.0; PACK],
         };
         for l in 0..PACK {
@@ -275,6 +279,7 @@ impl<'a> Batch<'a> {
                 ticking.set(l, true);
             } else {
                 station.step(sl, j, t[l], &self.plant.state(l));
+                self.fault[l] = non_finite_command(&station.tick.cmd);
             }
         }
         if ticking.any() {
@@ -283,12 +288,15 @@ impl<'a> Batch<'a> {
                 if let (true, Some(sl), Some(station)) =
                     (ticking.get(l), self.loops[l], &mut self.stations[l])
                 {
+                    let u = sl
+                        .actuator
+                        .clip_command(&Input::new(out.u[0][l], out.u[1][l]));
+                    self.fault[l] = non_finite_command(&u);
                     station.send(
                         sl,
                         self.k[l] as usize,
                         Output::new(y[0][l], y[1][l], y[2][l]),
-                        sl.actuator
-                            .clip_command(&Input::new(out.u[0][l], out.u[1][l])),
+                        u,
                         State::from_fn(|i, _| out.xhat[i][l]),
                         Vector2::new(out.s[0][l], out.s[1][l]),
                     );
@@ -320,6 +328,9 @@ impl<'a> Batch<'a> {
         let due = self.k.ge(self.next_event) & self.active;
         if due.any() {
             events(self, due, t);
+            if self.fault.iter().any(Option::is_some) {
+                return self.end_faults(t);
+            }
         }
         let torque = self.deliver();
         let x = *self.plant.x();
@@ -352,6 +363,25 @@ impl<'a> Batch<'a> {
                 })
             };
             self.t_ended[l] = t[l];
+        }
+        true
+    }
+
+    /// Ends the runs whose law computed a non-finite command at this step's tick, before its
+    /// sample is taken (as the scalar loop does); the other lanes take this step when `step`
+    /// is called again (their events are done: their next event is later).
+    #[cold]
+    fn end_faults(&mut self, t: Pack) -> bool {
+        for l in 0..PACK {
+            self.ended[l] = self.fault[l].take().map(|variable| {
+                // The last sample taken was the previous step's (none at the first).
+                self.t_ended[l] = if self.k[l] == 0.0 {
+                    0.0
+                } else {
+                    (self.k[l] - 1.0) * self.dt[l]
+                };
+                Outcome::NonFinite { t: t[l], variable }
+            });
         }
         true
     }
