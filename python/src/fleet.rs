@@ -49,7 +49,7 @@ pub struct Start {
     pub factors: [f64; 11],
     /// The sensor noise's stream of the scenario's sensor seed.
     pub stream: u64,
-    /// The delay in steps of dt (at most the period).
+    /// The delay in steps of dt (at most `MAX_DELAY_PERIODS` periods).
     pub delay: usize,
     /// The sensors' σ [m, rad, rad].
     pub noise: [f64; 3],
@@ -240,8 +240,10 @@ impl Fleet {
             // arrays: nothing is allocated per step).
             let mut cuts = [nsteps; LANE_WIDTH + 2];
             cuts[0] = 0;
+            // A delay of several periods lands its commands at the same offset in each
+            // period: delay mod period (0, the period's start, for whole periods).
             for (slot, i) in cuts[2..].iter_mut().zip(members.clone()) {
-                *slot = self.stations[i].delay.min(nsteps);
+                *slot = self.stations[i].delay % nsteps;
             }
             cuts.sort_unstable();
             let mut from = 0;
@@ -356,7 +358,7 @@ impl Robots {
     /// Puts robot `i` at state `x0` (6 values) with its Table 1 parameters scaled by `factors`
     /// (11 values in the order of `params`; all ones by default) and its sensor noise drawn
     /// from stream `stream` of the scenario's sensor seed. `delay` [s] replaces the scenario's
-    /// delay for this robot (a whole number of dt, at most the period) and `noise`
+    /// delay for this robot (a whole number of dt, at most ten periods) and `noise`
     /// [m, rad, rad] its sensors' standard deviations. Returns the sensors' first reading y
     /// (3 values).
     #[pyo3(signature = (i, x0, factors=None, stream=None, delay=None, noise=None))]

@@ -300,8 +300,21 @@ def test_the_delay_is_applied():
     unforced = gym.make("twip/Balance-v0")
     unforced.reset(seed=2)
     assert np.array_equal(late[0], unforced.step(np.zeros(2))[0])
+    # Delays of several periods are taken (up to ten periods), each one a period later.
+    two = trace(0.01)
+    assert not np.array_equal(two, late)
+    np.testing.assert_array_equal(two[:2], np.array([unforced_step(k) for k in (1, 2)]))
     with pytest.raises(twip.Error, match="delay"):
-        gym.make("twip/Balance-v0").reset(seed=0, options={"params": {"delay": 0.01}})
+        gym.make("twip/Balance-v0").reset(seed=0, options={"params": {"delay": 0.06}})
+
+
+def unforced_step(k):
+    """The observation after k unforced steps from the reset of seed 2."""
+    env = gym.make("twip/Balance-v0")
+    env.reset(seed=2)
+    for _ in range(k):
+        obs = env.step(np.zeros(2))[0]
+    return obs
 
 
 def test_sweep_equals_the_cli_sweep_csv_bit_for_bit(tmp_path):

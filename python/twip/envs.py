@@ -21,7 +21,7 @@ its period.
   ``max_episode_steps`` (2000 = 10 s at 200 Hz).
 - ``randomize={"m_b": 0.1, ...}`` scales each named Table 1 parameter by a factor drawn
   uniformly in [1 − w, 1 + w] per episode, from the episode's seed; ``"delay": D`` draws the
-  delay uniformly over the whole steps of dt in [0, D] seconds (at most the period);
+  delay uniformly over the whole steps of dt in [0, D] seconds (at most ten periods);
   ``"noise": w`` scales the scenario's sensor noise σ by 1 + w·U(−1, 1).
   ``reset(options={"params": {"m_b": 50.0, "delay": 0.004, "noise": [0, 1e-3, 5e-4]}})``
   sets exact values for one episode. ``info`` of ``reset`` reports the episode's factors, delay

@@ -19,4 +19,6 @@ pub use outcome::Outcome;
 pub use run::{
     DEFAULT_MAX_STEPS, Recorder, Run, RunSummary, SimConfig, TickInfo, human_bytes, simulate,
 };
-pub use sampled::{Hardware, InFlight, SampledLoop, SamplingSpec, simulate_sampled};
+pub use sampled::{
+    Hardware, InFlight, MAX_DELAY_PERIODS, SampledLoop, SamplingSpec, simulate_sampled,
+};

@@ -76,7 +76,7 @@ impl SamplingSpec {
     ///
     /// # Errors
     /// [`Error::InvalidInput`] naming `period` or `delay` when it is not on the dt grid, the
-    /// period is zero, or the delay exceeds the period.
+    /// period is zero, or the delay exceeds [`MAX_DELAY_PERIODS`] periods.
     pub fn steps(&self, dt: f64) -> Result<(usize, usize)> {
         let n = whole_steps("period", self.period, dt)?;
         if n == 0 {
@@ -86,11 +86,12 @@ impl SamplingSpec {
             ));
         }
         let m = whole_steps("delay", self.delay, dt)?;
-        if m > n {
+        if m > MAX_DELAY_PERIODS * n {
             return Err(Error::input(
                 "delay",
                 format!(
-                    "{:?} must not exceed the period {:?}",
+                    "{:?} is more than {MAX_DELAY_PERIODS} periods of {:?}: the longest delay \
+                     twip simulates is {MAX_DELAY_PERIODS} periods",
                     self.delay, self.period
                 ),
             ));
@@ -219,35 +220,61 @@ impl SampledLoop {
     }
 }
 
-/// Commands on their way to the wheels: at most two (the delay is at most one period), in a
-/// fixed array (nothing allocated per step).
+/// The longest delay the sampled loop takes, in control periods (`sampling.delay`): a bus, a
+/// motor driver's own loop and a slow IMU filter add up to a few periods on real robots.
+pub const MAX_DELAY_PERIODS: usize = 10;
+
+/// The commands a delay of [`MAX_DELAY_PERIODS`] keeps on their way at once, and one more.
+const IN_FLIGHT: usize = MAX_DELAY_PERIODS + 1;
+
+/// Commands on their way to the wheels, oldest first: one for each tick within the delay (at
+/// most [`MAX_DELAY_PERIODS`] + 1), in a fixed ring (nothing allocated per step).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct InFlight {
-    slots: [(usize, Input); 2],
+    slots: [(usize, Input); IN_FLIGHT],
+    /// The oldest command's slot.
+    head: usize,
     len: usize,
 }
 
 impl InFlight {
+    /// The slot `i` places after the oldest.
+    #[inline]
+    fn at(&self, i: usize) -> usize {
+        let k = self.head + i;
+        if k >= IN_FLIGHT { k - IN_FLIGHT } else { k }
+    }
+
     /// Queues command `u` to arrive at step `arrival`.
+    #[inline]
     pub fn push(&mut self, arrival: usize, u: Input) {
-        if self.len == 2 {
-            // Cannot happen with delay ≤ period; keep the newer commands if it ever does.
-            self.slots[0] = self.slots[1];
-            self.len = 1;
+        if self.len == IN_FLIGHT {
+            // Cannot happen within the delay's cap; keep the newer commands if it ever does.
+            self.head = self.at(1);
+            self.len -= 1;
         }
-        self.slots[self.len] = (arrival, u);
+        let k = self.at(self.len);
+        self.slots[k] = (arrival, u);
         self.len += 1;
     }
 
     /// The latest command that has arrived by step j, if one arrived now.
+    #[inline]
     pub fn arrived(&mut self, j: usize) -> Option<Input> {
         let mut got = None;
-        while self.len > 0 && self.slots[0].0 <= j {
-            got = Some(self.slots[0].1);
-            self.slots[0] = self.slots[1];
+        while self.len > 0 && self.slots[self.head].0 <= j {
+            got = Some(self.slots[self.head].1);
+            self.head = self.at(1);
             self.len -= 1;
         }
         got
+    }
+
+    /// The step at which the oldest command arrives, if one is on its way.
+    #[inline]
+    #[must_use]
+    pub fn next_arrival(&self) -> Option<usize> {
+        (self.len > 0).then(|| self.slots[self.head].0)
     }
 }
 
@@ -435,9 +462,9 @@ impl Station {
     pub(crate) fn next_event(&self, sl: &SampledLoop, j: usize) -> usize {
         let n = sl.period_steps;
         let tick = (j / n + 1) * n;
-        match self.in_flight.len {
-            0 => tick,
-            _ => tick.min(self.in_flight.slots[0].0),
+        match self.in_flight.next_arrival() {
+            None => tick,
+            Some(arrival) => tick.min(arrival),
         }
     }
 

@@ -426,3 +426,37 @@ fn a_sampled_run_without_estimation_indices_loses_those_alone() {
         );
     }
 }
+
+#[test]
+fn delays_of_several_periods_run_and_past_ten_periods_are_refused() {
+    let text = |delay: &str| {
+        edited(
+            &edited(&shipped("hardware.toml"), "t_end = 50.0", "t_end = 2.0"),
+            "delay = 0.004",
+            &format!("delay = {delay}"),
+        )
+    };
+    let run = |delay: &str| {
+        let s = Scenario::from_toml(&text(delay), Path::new("late.toml")).expect("scenario");
+        let mut samples: Vec<Sample> = Vec::new();
+        s.run(ControllerKind::StateFeedback, &mut samples)
+            .expect("run");
+        samples
+    };
+    // With two periods (8 ms) the first command reaches the wheels at 8 ms, not before.
+    let two = run("0.008");
+    let first_torque = two
+        .iter()
+        .position(|x| x.u.iter().any(|v| *v != 0.0))
+        .expect("a torque");
+    assert_eq!(first_torque, 8, "at step {first_torque}");
+    // Ten periods is the cap: 40 ms runs, 44 ms is refused naming the key.
+    assert!(run("0.04").len() > 1);
+    let err = Scenario::from_toml(&text("0.044"), Path::new("late.toml"))
+        .expect_err("refused")
+        .to_string();
+    assert!(
+        err.contains("sampling.delay") && err.contains("10 periods"),
+        "{err}"
+    );
+}

@@ -308,6 +308,23 @@ fn every_loop_matches_its_composition_on_a_dense_grid() {
                 "delay = 0.02",
             )),
         ),
+        // Delays of several periods (a bus, a driver's loop): z^-2 on the command.
+        (
+            "10 ms, 2 periods (20 ms), commanded",
+            scenario(&edited(
+                &edited(&hardware, "period = 0.004", "period = 0.01"),
+                "delay = 0.004",
+                "delay = 0.02",
+            )),
+        ),
+        (
+            "20 ms, 2 periods (40 ms), commanded",
+            scenario(&edited(
+                &edited(&hardware, "period = 0.004", "period = 0.02"),
+                "delay = 0.004",
+                "delay = 0.04",
+            )),
+        ),
     ];
     for (name, s) in &cases {
         for kind in [ControllerKind::StateFeedback, ControllerKind::Lqr] {

@@ -154,6 +154,21 @@ fn cases() -> Vec<Case> {
         short(&coarse, 5.0),
         7,
     );
+    // Delays of several periods (up to the cap of ten), whole and fractional: every lane keeps
+    // its own queue of commands in flight.
+    for (delay, seed, kind) in [
+        ("0.008", 10, ControllerKind::Ismc),
+        ("0.01", 11, ControllerKind::StateFeedback),
+        ("0.04", 12, ControllerKind::IsmcAntiwindup),
+    ] {
+        let late = hardware(&[("delay = 0.004 ", &format!("delay = {delay} "))], "");
+        add(
+            format!("{delay} s delay (several periods), {}", kind.name()),
+            sampled(&late, kind, [1.0; 11], None),
+            short(&late, 3.0),
+            seed,
+        );
+    }
     // The observer fed the applied torque under a constant and a sine disturbance, the
     // plant's parameters ramping for 2 s.
     let disturbed = hardware(
