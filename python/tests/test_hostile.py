@@ -291,3 +291,13 @@ def test_regression_wrong_types_for_names_and_modes_are_twip_errors():
         BalanceEnv(randomize=[0.1])
     with pytest.raises(twip.ArgumentTypeError, match="scenario"):
         BalanceEnv(scenario=42)
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")
+def test_regression_gymnasiums_async_vector_env_gets_the_error_back_not_a_hang():
+    envs = gym.make_vec("twip/Balance-v0", num_envs=2, vectorization_mode="async")
+    try:
+        with pytest.raises(twip.ArgumentError, match="options: unknown"):
+            envs.reset(seed=1, options={"bogus": 1})
+    finally:
+        envs.close(terminate=True)
