@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The firmware crate on its target: builds twip-firmware for thumbv7em-none-eabihf (no_std,
-# Debian's Rust 1.85) and replays configs/hardware.toml through it on an emulated Cortex-M4F
+# Debian's Rust) and replays configs/hardware.toml through it on an emulated Cortex-M4F
 # (firmware/qemu/replay.sh) for the ISMC and the anti-windup ISMC, each checked against the
 # simulator's trace (f64 bit for bit, f32 within 1e-3 N·m). Installs what is missing.
 set -euo pipefail
@@ -24,3 +24,10 @@ for law in ismc ismc_antiwindup; do
   bash firmware/qemu/replay.sh configs/hardware.toml "$law" >"target/replay-$law.txt"
   tail -n 1 "target/replay-$law.txt"
 done
+# A delay of three periods (a bus and a driver's own loop): the readings and the commands the
+# law computed from them are the same replay, the delay acting after the command.
+sed -e 's/^delay = 0.004 /delay = 0.012 /' -e 's/^t_end = 50.0/t_end = 10.0/' configs/hardware.toml \
+  >target/hardware_delay3.toml
+grep -q '^delay = 0.012 ' target/hardware_delay3.toml
+bash firmware/qemu/replay.sh target/hardware_delay3.toml ismc >target/replay-ismc-delay3.txt
+tail -n 1 target/replay-ismc-delay3.txt
