@@ -9,7 +9,7 @@
 //! /* every period: */ twip_controller_update(&ctl, y, seen_disturbance, u);
 //! ```
 
-use crate::{Constants, Controller};
+use crate::{Constants, Controller, Excitation, ExcitationSpec};
 
 /// Sets `*ctl` to a controller with the constants `*constants`, its states zero.
 ///
@@ -49,4 +49,52 @@ pub unsafe extern "C" fn twip_controller_update(
 ) {
     // SAFETY: as documented.
     unsafe { u.write((*ctl).update(*y, *seen)) }
+}
+
+/// Sets `*ex` to the excitation generator of `*spec` (f64 torques), before its first tick.
+///
+/// # Safety
+/// `ex` must point to writable storage of a `twip_excitation`, `spec` to a valid
+/// `twip_excitation_spec`.
+#[no_mangle]
+pub unsafe extern "C" fn twip_excitation_init(
+    ex: *mut Excitation<f64>,
+    spec: *const ExcitationSpec<f64>,
+) {
+    // SAFETY: the caller gives valid, aligned pointers.
+    unsafe { ex.write(Excitation::new(*spec)) }
+}
+
+/// [`Excitation::tick`]: writes this tick's torques [T_L, T_R] to `u`, to add to the law's
+/// command before the torque limit.
+///
+/// # Safety
+/// `ex` must point to an initialised generator and `u` to 2 writable doubles.
+#[no_mangle]
+pub unsafe extern "C" fn twip_excitation_tick(ex: *mut Excitation<f64>, u: *mut [f64; 2]) {
+    // SAFETY: as documented.
+    unsafe { u.write((*ex).tick()) }
+}
+
+/// [`twip_excitation_init`] in single precision.
+///
+/// # Safety
+/// As [`twip_excitation_init`], for a `twip_excitation_f32`.
+#[no_mangle]
+pub unsafe extern "C" fn twip_excitation_f32_init(
+    ex: *mut Excitation<f32>,
+    spec: *const ExcitationSpec<f32>,
+) {
+    // SAFETY: the caller gives valid, aligned pointers.
+    unsafe { ex.write(Excitation::new(*spec)) }
+}
+
+/// [`twip_excitation_tick`] in single precision.
+///
+/// # Safety
+/// `ex` must point to an initialised generator and `u` to 2 writable floats.
+#[no_mangle]
+pub unsafe extern "C" fn twip_excitation_f32_tick(ex: *mut Excitation<f32>, u: *mut [f32; 2]) {
+    // SAFETY: as documented.
+    unsafe { u.write((*ex).tick()) }
 }

@@ -29,7 +29,10 @@
 
 #[cfg(feature = "capi")]
 pub mod capi;
+mod excitation;
 mod float;
+
+pub use excitation::{Excitation, ExcitationSpec};
 
 /// A bare-metal static library needs a panic handler; the laws never panic on finite input.
 #[cfg(all(feature = "capi", target_os = "none"))]
