@@ -244,7 +244,22 @@ impl<T: Float> Controller<T> {
     /// One tick: the command for reading `y`, and the states advanced to the next tick.
     /// `seen_disturbance` is what the observer adds to the sent command (the disturbance at
     /// the tick when it is fed the applied torque; zero on a robot).
+    #[inline]
     pub fn tick(&mut self, y: [T; 3], seen_disturbance: [T; 2]) -> Tick<T> {
+        self.tick_with(y, seen_disturbance, None)
+    }
+
+    /// [`Controller::tick`] with `excitation` (an identification experiment's torques,
+    /// [`Excitation::tick`]) added to the command before the limit. The law is told of it:
+    /// the observer sees the command sent, excitation and all, and the integral's nominal
+    /// torque includes it, so the sliding variable does not take the excitation for a
+    /// disturbance to reject. `Tick::u_c` stays the law's own −K·x̂.
+    pub fn tick_with(
+        &mut self,
+        y: [T; 3],
+        seen_disturbance: [T; 2],
+        excitation: Option<[T; 2]>,
+    ) -> Tick<T> {
         // (By reference: a copy of the constants would be a kilobyte moved every tick.)
         let c = &self.c;
         let z = [self.state[3], self.state[4]];
@@ -272,15 +287,22 @@ impl<T: Float> Controller<T> {
                 [u_c[0] - w[0], u_c[1] - w[1]]
             }
         };
+        let (u_unclipped, u_known) = match excitation {
+            None => (u_unclipped, u_c),
+            Some(e) => (
+                [u_unclipped[0] + e[0], u_unclipped[1] + e[1]],
+                [u_c[0] + e[0], u_c[1] + e[1]],
+            ),
+        };
         let l = c.torque_limit;
         let u = u_unclipped.map(|v| clamp(v, -l, l));
         let u_int = if c.law == Law::IsmcAntiwindup {
             [
-                u_c[0] + (u[0] - u_unclipped[0]),
-                u_c[1] + (u[1] - u_unclipped[1]),
+                u_known[0] + (u[0] - u_unclipped[0]),
+                u_known[1] + (u[1] - u_unclipped[1]),
             ]
         } else {
-            u_c
+            u_known
         };
         let u_obs = [u[0] + seen_disturbance[0], u[1] + seen_disturbance[1]];
         let (law, period, st_k2) = (c.law, c.period, c.st_k2);

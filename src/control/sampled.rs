@@ -113,6 +113,16 @@ pub struct SampledController {
     firmware: Firmware,
     /// The sliding variable of the latest tick.
     last_s: Vector2<f64>,
+    /// An identification experiment's excitation, and its generator in the law's precision.
+    excitation: Option<twip_firmware::ExcitationSpec<f64>>,
+    exciter: Option<Exciter>,
+}
+
+/// The excitation's generator in the law's precision (the robot's own sequence, bit for bit).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Exciter {
+    F64(twip_firmware::Excitation<f64>),
+    F32(twip_firmware::Excitation<f32>),
 }
 
 /// The conventional SMC's sliding surface S = Bᵀ·P, with P the solution of
@@ -266,6 +276,8 @@ impl SampledController {
             constants,
             firmware: Firmware::F64(twip_firmware::Controller::new(constants)),
             last_s: Vector2::zeros(),
+            excitation: None,
+            exciter: None,
         })
     }
 
@@ -287,7 +299,37 @@ impl SampledController {
             Precision::F64 => Firmware::F64(twip_firmware::Controller::new(self.constants)),
             Precision::F32 => Firmware::F32(twip_firmware::Controller::new(self.constants.to())),
         };
+        self.with_excitation(self.excitation)
+    }
+
+    /// The controller with an identification experiment's `excitation` added to its command
+    /// at every tick, before the limit (`None`: none), its sequence from the start.
+    #[must_use]
+    pub fn with_excitation(
+        mut self,
+        excitation: Option<twip_firmware::ExcitationSpec<f64>>,
+    ) -> Self {
+        self.excitation = excitation;
+        self.exciter = excitation.map(|e| match self.firmware {
+            Firmware::F64(_) => Exciter::F64(twip_firmware::Excitation::new(e)),
+            Firmware::F32(_) => Exciter::F32(twip_firmware::Excitation::new(e.to())),
+        });
         self
+    }
+
+    /// The excitation, if the law has one.
+    #[must_use]
+    pub fn excitation(&self) -> Option<&twip_firmware::ExcitationSpec<f64>> {
+        self.excitation.as_ref()
+    }
+
+    /// The excitation's torques at this tick (the sequence advanced), if the law has one: what
+    /// the sampled loop adds to a user's law's command.
+    pub fn next_excitation(&mut self) -> Option<[f64; 2]> {
+        self.exciter.as_mut().map(|e| match e {
+            Exciter::F64(g) => g.tick(),
+            Exciter::F32(g) => widen(g.tick()),
+        })
     }
 
     /// Checks that the law's constants survive single precision: a scalar that rounds to 0 or
@@ -400,15 +442,23 @@ impl SampledController {
     /// `seen_disturbance` is what the observer adds to the sent command as the torque it is
     /// fed (the disturbance at the tick when it sees the applied torque; zero otherwise).
     #[inline]
+    /// With an excitation ([`SampledController::with_excitation`]), its torques at this tick
+    /// are added to the command before the limit (the firmware's `Controller::tick_with`: the
+    /// observer and the integral are told of them).
     pub fn tick(&mut self, y: &Output, seen_disturbance: &Input) -> Tick {
         let (y, seen) = (
             [y[0], y[1], y[2]],
             [seen_disturbance[0], seen_disturbance[1]],
         );
-        let t = match &mut self.firmware {
-            Firmware::F64(f) => f.tick(y, seen),
-            Firmware::F32(f) => {
-                let t = f.tick(narrow(y), narrow(seen));
+        let t = match (&mut self.firmware, &mut self.exciter) {
+            (Firmware::F64(f), Some(Exciter::F64(e))) => f.tick_with(y, seen, Some(e.tick())),
+            (Firmware::F64(f), _) => f.tick(y, seen),
+            (Firmware::F32(f), e) => {
+                let e = match e {
+                    Some(Exciter::F32(g)) => Some(g.tick()),
+                    _ => None,
+                };
+                let t = f.tick_with(narrow(y), narrow(seen), e);
                 twip_firmware::Tick {
                     u: widen(t.u),
                     u_unclipped: widen(t.u_unclipped),

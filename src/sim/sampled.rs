@@ -109,6 +109,8 @@ pub struct Hardware {
     pub actuator: ActuatorSpec,
     /// The sensors.
     pub sensor: SensorSpec,
+    /// An identification experiment's excitation, added to the command at each tick.
+    pub excitation: Option<twip_firmware::ExcitationSpec<f64>>,
 }
 
 /// The sampled loop of one controller: what [`simulate_sampled`] runs.
@@ -152,7 +154,8 @@ impl SampledLoop {
             hardware.sampling.discretization,
             hardware.actuator.torque_limit,
         )?
-        .with_precision(hardware.sampling.precision);
+        .with_precision(hardware.sampling.precision)
+        .with_excitation(hardware.excitation);
         if hardware.sampling.precision == Precision::F32 {
             controller.check_f32()?;
         }
@@ -599,14 +602,25 @@ pub fn simulate_with<R: Recorder + ?Sized, C: Controller + ?Sized>(
             if j == 0 {
                 controller.start(&reading);
             }
-            let asked = controller.update(&reading);
+            let mut asked = controller.update(&reading);
+            // The experiment's excitation, if any, is added to the law's command before the
+            // limit, and the observer is told of it.
+            let excitation = observer.next_excitation().map(Input::from);
+            if let Some(e) = excitation {
+                asked += e;
+            }
             let u = sl.actuator.clip_command(&asked);
             if let Some(fault) = command_fault(&u, t) {
                 return Ok(tally.finish(fault));
             }
             // The integral's input is the built-in law's own, so that for a built-in law the
             // observer's update is the law's, bit for bit.
-            observer.advance(&y, &(u + seen), &observer.nominal(&xhat));
+            let nominal = observer.nominal(&xhat);
+            observer.advance(
+                &y,
+                &(u + seen),
+                &excitation.map_or(nominal, |e| nominal + e),
+            );
             s = controller.sliding().unwrap_or_default();
             in_flight.push(j + sl.delay_steps, u);
             tick = TickInfo { y, cmd: u };

@@ -325,7 +325,7 @@ fn every_new_key_is_validated_with_its_name() {
         ("[sampling]\nperiod = 0.0045", "sampling.period"),
         ("[sampling]\nperiod = 0.0", "sampling.period"),
         (
-            "[sampling]\nperiod = 0.004\ndelay = 0.005",
+            "[sampling]\nperiod = 0.004\ndelay = 0.044",
             "sampling.delay",
         ),
         (
@@ -459,4 +459,124 @@ fn delays_of_several_periods_run_and_past_ten_periods_are_refused() {
         err.contains("sampling.delay") && err.contains("10 periods"),
         "{err}"
     );
+}
+
+/// The readings and commands at every step (the latest tick's).
+#[derive(Default)]
+struct Ticks(Vec<twip::sim::TickInfo>);
+
+impl twip::sim::Recorder for Ticks {
+    fn record(&mut self, _sample: &Sample) -> twip::Result<()> {
+        Ok(())
+    }
+
+    fn record_tick(&mut self, _sample: &Sample, tick: &twip::sim::TickInfo) -> twip::Result<()> {
+        self.0.push(*tick);
+        Ok(())
+    }
+}
+
+/// hardware.toml for 3 s with `[excitation]` (and `precision`), state feedback alone.
+fn excited(extra: &str, precision: &str) -> Scenario {
+    let text = edited(
+        &edited(&shipped("hardware.toml"), "t_end = 50.0", "t_end = 3.0"),
+        "discretization = \"zoh\"",
+        &format!("discretization = \"zoh\"\nprecision = \"{precision}\""),
+    );
+    Scenario::from_toml(&format!("{text}\n{extra}"), Path::new("excited.toml")).expect("scenario")
+}
+
+const EXPERIMENT: &str = "[excitation]\nsum = 1.0\ndifference = 0.5\nhold = 0.1\nseed = 3\n";
+
+#[test]
+fn the_excitation_is_the_firmwares_sequence_added_before_the_limit_and_replays_bit_for_bit() {
+    for precision in ["f64", "f32"] {
+        for kind in [ControllerKind::StateFeedback, ControllerKind::Ismc] {
+            let s = excited(EXPERIMENT, precision);
+            let mut ticks = Ticks::default();
+            s.run(kind, &mut ticks).expect("run");
+            let (period_steps, _) = s.sampled_loop_of(kind).expect("loop").steps();
+            let ticks: Vec<_> = ticks.0.iter().step_by(period_steps).copied().collect();
+            assert!(ticks.len() > 700, "{}", ticks.len());
+            // The robot's side: the exported constants, the firmware's generator, the readings.
+            let sl = s.sampled_loop_of(kind).expect("loop");
+            let spec = *sl.controller().excitation().expect("excitation");
+            assert_eq!(spec.hold_ticks, 25);
+            let c = *sl.controller().constants();
+            let mut sent = 0;
+            if precision == "f64" {
+                let mut law = twip_firmware::Controller::new(c);
+                let mut ex = twip_firmware::Excitation::new(spec);
+                for (k, t) in ticks.iter().enumerate() {
+                    let y = [t.y[0], t.y[1], t.y[2]];
+                    if k == 0 {
+                        law.start(y);
+                    }
+                    let u = law.tick_with(y, [0.0; 2], Some(ex.tick())).u;
+                    assert_eq!(u, [t.cmd[0], t.cmd[1]], "{precision} {kind:?} tick {k}");
+                    sent += 1;
+                }
+            } else {
+                let mut law = twip_firmware::Controller::<f32>::new(c.to());
+                let mut ex = twip_firmware::Excitation::new(spec.to::<f32>());
+                for (k, t) in ticks.iter().enumerate() {
+                    let y = [t.y[0] as f32, t.y[1] as f32, t.y[2] as f32];
+                    if k == 0 {
+                        law.start(y);
+                    }
+                    let u = law.tick_with(y, [0.0; 2], Some(ex.tick())).u;
+                    assert_eq!(
+                        [f64::from(u[0]), f64::from(u[1])],
+                        [t.cmd[0], t.cmd[1]],
+                        "{precision} {kind:?} tick {k}"
+                    );
+                    sent += 1;
+                }
+            }
+            assert_eq!(sent, ticks.len());
+        }
+    }
+}
+
+#[test]
+fn the_excitation_moves_the_commands_by_its_sequence_and_bad_tables_are_refused() {
+    let kind = ControllerKind::StateFeedback;
+    // Motors strong enough that the first commands are not clipped.
+    let strong = |extra: &str| {
+        let text = edited(
+            &edited(&shipped("hardware.toml"), "t_end = 50.0", "t_end = 3.0"),
+            "torque_limit = 10.0",
+            "torque_limit = 100.0",
+        );
+        Scenario::from_toml(&format!("{text}\n{extra}"), Path::new("e.toml")).expect("scenario")
+    };
+    let (plain, with) = (strong(""), strong(EXPERIMENT));
+    let mut a = Ticks::default();
+    let mut b = Ticks::default();
+    plain.run(kind, &mut a).expect("run");
+    with.run(kind, &mut b).expect("run");
+    // At the first tick the law's own command is the same: the difference is the excitation,
+    // ±1 on both wheels and ±0.5 in opposite signs.
+    let d = b.0[0].cmd - a.0[0].cmd;
+    let (s, diff) = ((d[0] + d[1]) / 2.0, (d[0] - d[1]) / 2.0);
+    assert!(
+        (s.abs() - 1.0).abs() < 1e-9 && (diff.abs() - 0.5).abs() < 1e-9,
+        "{d:?}"
+    );
+    for (table, key) in [
+        ("[excitation]\nsum = -1.0\n", "excitation.sum"),
+        ("[excitation]\nsum = 1.0\nhold = 0.005\n", "excitation.hold"),
+        ("[excitation]\nsum = 1.0\nhold = 0.0\n", "excitation.hold"),
+        ("[excitation]\nsum = 1.0\nsumm = 2.0\n", "summ"),
+    ] {
+        let text = edited(&shipped("hardware.toml"), "t_end = 50.0", "t_end = 3.0");
+        let err = Scenario::from_toml(&format!("{text}\n{table}"), Path::new("e.toml"))
+            .expect_err(table)
+            .to_string();
+        assert!(err.contains(key), "{table}: {err}");
+    }
+    let err = Scenario::from_toml("[excitation]\nsum = 1.0\n", Path::new("e.toml"))
+        .expect_err("no sampling")
+        .to_string();
+    assert!(err.contains("[sampling]"), "{err}");
 }

@@ -58,7 +58,9 @@ impl LawLanes {
     /// does (`false`: the lane ticks its scalar law).
     pub(super) fn load(&mut self, l: usize, law: &SampledController, exact_estimate: bool) -> bool {
         let c = law.constants();
+        // (A law with an experiment's excitation ticks its scalar law, which adds it.)
         let here = exact_estimate
+            && law.excitation().is_none()
             && law.precision() == Precision::F64
             && matches!(
                 c.law,

@@ -342,6 +342,12 @@ fn three(key: &str, v: &[f64]) -> Result<[f64; 3]> {
 /// `[sampling]`, `[actuator]`, `[sensor]`: the hardware layer, when any of them is given (a
 /// missing `[sampling]` means the controller ticks every step, without delay).
 fn hardware(file: &ScenarioFile, dt: f64) -> Result<Option<Hardware>> {
+    if file.excitation.is_some() && file.sampling.is_none() {
+        return Err(Error::key(
+            "excitation",
+            "needs a [sampling] table: the excitation is added to the command at each tick",
+        ));
+    }
     if file.sampling.is_none() && file.actuator.is_none() && file.sensor.is_none() {
         return Ok(None);
     }
@@ -374,6 +380,46 @@ fn hardware(file: &ScenarioFile, dt: f64) -> Result<Option<Hardware>> {
         sampling,
         actuator,
         sensor,
+        excitation: excitation(file, &sampling)?,
+    }))
+}
+
+/// The `[excitation]` table, checked: amplitudes finite and ≥ 0, the hold a whole number of
+/// periods (at least one), and a `[sampling]` table to tick with.
+fn excitation(
+    file: &ScenarioFile,
+    sampling: &SamplingSpec,
+) -> Result<Option<twip_firmware::ExcitationSpec<f64>>> {
+    let Some(e) = &file.excitation else {
+        return Ok(None);
+    };
+    for (key, v) in [
+        ("excitation.sum", e.sum),
+        ("excitation.difference", e.difference),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(Error::key(
+                key,
+                format!("{v:?} must be a finite amplitude >= 0 [N·m]"),
+            ));
+        }
+    }
+    let period = sampling.period;
+    let hold = finite("excitation.hold", e.hold.unwrap_or(period))?;
+    let ticks = hold / period;
+    if !(ticks >= 0.5 && (ticks - ticks.round()).abs() <= 1e-9 * ticks.max(1.0)) {
+        return Err(Error::key(
+            "excitation.hold",
+            format!("{hold:?} s is not a whole number of periods ({period:?} s), at least one"),
+        ));
+    }
+    let hold_ticks = u32::try_from(ticks.round() as u64)
+        .map_err(|_| Error::key("excitation.hold", format!("{hold:?} s is too many periods")))?;
+    Ok(Some(twip_firmware::ExcitationSpec {
+        sum: e.sum,
+        difference: e.difference,
+        hold_ticks,
+        seed: e.seed,
     }))
 }
 

@@ -291,6 +291,33 @@ impl Default for SensorFile {
     }
 }
 
+/// The `[excitation]` table: an identification experiment's PRBS added to the law's command
+/// at each tick, before the torque limit (the firmware crate's `Excitation`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ExcitationFile {
+    /// The sum channel's amplitude: ± this on both wheels (pitch and position) [N·m].
+    pub sum: f64,
+    /// The difference channel's amplitude: ± this on the left wheel, ∓ on the right (yaw)
+    /// [N·m].
+    pub difference: f64,
+    /// How long each sign is held [s]: a whole number of periods; default one period.
+    pub hold: Option<f64>,
+    /// The sequence's seed.
+    pub seed: u64,
+}
+
+impl Default for ExcitationFile {
+    fn default() -> Self {
+        ExcitationFile {
+            sum: 0.0,
+            difference: 0.0,
+            hold: None,
+            seed: 1,
+        }
+    }
+}
+
 /// A scenario file as written.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -324,6 +351,8 @@ pub struct ScenarioFile {
     pub actuator: Option<ActuatorFile>,
     /// The sensors.
     pub sensor: Option<SensorFile>,
+    /// An identification experiment's excitation (needs `[sampling]`).
+    pub excitation: Option<ExcitationFile>,
 }
 
 impl ScenarioFile {

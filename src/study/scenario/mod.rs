@@ -116,6 +116,7 @@ impl Scenario {
     #[must_use]
     pub fn hardware_or_ideal(&self) -> Hardware {
         self.hardware.unwrap_or(Hardware {
+            excitation: None,
             sampling: SamplingSpec::every_step(self.sim.dt),
             actuator: ActuatorSpec::default(),
             sensor: SensorSpec::default(),
