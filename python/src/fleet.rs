@@ -297,6 +297,14 @@ impl Fleet {
     }
 }
 
+/// What `Robots.step` returns: the states, the readings, fallen, finite.
+type Stepped<'py> = (
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray1<bool>>,
+);
+
 /// N robots with their hardware, stepped together in Rust with the torques you give them (the
 /// low-level API under the Gymnasium environments: no episodes, rewards or resets of its own).
 #[pyclass(module = "twip")]
@@ -389,19 +397,13 @@ impl Robots {
     /// `(x, y, fallen, finite)`: the states after the period (shape (N, 6)), the sensors'
     /// readings of them (N, 3; zeros with `read=False`, which draws no noise), whether
     /// |pitch| ≥ π/2 and whether the state stayed finite.
-    #[allow(clippy::type_complexity)]
     #[pyo3(signature = (torques, read=true))]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
         torques: PyReadonlyArray2<'py, f64>,
         read: bool,
-    ) -> PyResult<(
-        Bound<'py, PyArray2<f64>>,
-        Bound<'py, PyArray2<f64>>,
-        Bound<'py, PyArray1<bool>>,
-        Bound<'py, PyArray1<bool>>,
-    )> {
+    ) -> PyResult<Stepped<'py>> {
         shield(|| self.step_in(py, torques, read))
     }
 }
@@ -448,18 +450,12 @@ impl Robots {
         Ok(PyArray1::from_vec(py, y.iter().copied().collect()))
     }
 
-    #[allow(clippy::type_complexity)]
     fn step_in<'py>(
         &mut self,
         py: Python<'py>,
         torques: PyReadonlyArray2<'py, f64>,
         read: bool,
-    ) -> PyResult<(
-        Bound<'py, PyArray2<f64>>,
-        Bound<'py, PyArray2<f64>>,
-        Bound<'py, PyArray1<bool>>,
-        Bound<'py, PyArray1<bool>>,
-    )> {
+    ) -> PyResult<Stepped<'py>> {
         let n = self.fleet.len();
         let shape = torques.as_array().shape().to_vec();
         if shape != [n, 2] {

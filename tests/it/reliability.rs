@@ -19,6 +19,14 @@ fn short_hardware(dir: &Path, name: &str, t_end: &str) -> std::path::PathBuf {
     path
 }
 
+/// `twip export in.toml --controller ismc --out OUT` in `dir`.
+fn export(dir: &Path, out: &str) -> std::process::Output {
+    twip(
+        &["export", "in.toml", "--controller", "ismc", "--out", out],
+        dir,
+    )
+}
+
 fn status(o: &std::process::Output) -> i32 {
     o.status.code().expect("exited")
 }
@@ -104,10 +112,7 @@ fn regression_special_files_are_written_through_and_links_followed_never_replace
         let fifo = fifo.clone();
         std::thread::spawn(move || std::fs::read_to_string(fifo).expect("read fifo"))
     };
-    let o = twip(
-        &["export", "in.toml", "--controller", "ismc", "--out", "pipe"],
-        &dir,
-    );
+    let o = export(&dir, "pipe");
     assert_eq!(status(&o), 0, "{}", stderr(&o));
     let text = reader.join().expect("reader");
     assert!(text.contains("twip_firmware::Constants"), "{text}");
@@ -119,17 +124,7 @@ fn regression_special_files_are_written_through_and_links_followed_never_replace
             .is_fifo()
     );
     // /dev/null stays the device it is.
-    let o = twip(
-        &[
-            "export",
-            "in.toml",
-            "--controller",
-            "ismc",
-            "--out",
-            "/dev/null",
-        ],
-        &dir,
-    );
+    let o = export(&dir, "/dev/null");
     assert_eq!(status(&o), 0, "{}", stderr(&o));
     assert!(
         std::fs::symlink_metadata("/dev/null")
@@ -138,17 +133,7 @@ fn regression_special_files_are_written_through_and_links_followed_never_replace
             .is_char_device()
     );
     // /dev/full is written through, and its failure is an I/O error (74), not a new file.
-    let o = twip(
-        &[
-            "export",
-            "in.toml",
-            "--controller",
-            "ismc",
-            "--out",
-            "/dev/full",
-        ],
-        &dir,
-    );
+    let o = export(&dir, "/dev/full");
     assert_eq!(status(&o), 74, "{}", stderr(&o));
     assert!(
         std::fs::symlink_metadata("/dev/full")
@@ -159,17 +144,7 @@ fn regression_special_files_are_written_through_and_links_followed_never_replace
     // A symbolic link to a file: the file is replaced, the link stays a link.
     std::fs::write(dir.join("target.rs"), "old").expect("write");
     std::os::unix::fs::symlink("target.rs", dir.join("link.rs")).expect("symlink");
-    let o = twip(
-        &[
-            "export",
-            "in.toml",
-            "--controller",
-            "ismc",
-            "--out",
-            "link.rs",
-        ],
-        &dir,
-    );
+    let o = export(&dir, "link.rs");
     assert_eq!(status(&o), 0, "{}", stderr(&o));
     assert!(
         std::fs::symlink_metadata(dir.join("link.rs"))
@@ -181,17 +156,7 @@ fn regression_special_files_are_written_through_and_links_followed_never_replace
     assert!(written.contains("Constants"), "{written}");
     // A link that leads nowhere is refused, not replaced by a file.
     std::os::unix::fs::symlink("nowhere/x.rs", dir.join("dangling.rs")).expect("symlink");
-    let o = twip(
-        &[
-            "export",
-            "in.toml",
-            "--controller",
-            "ismc",
-            "--out",
-            "dangling.rs",
-        ],
-        &dir,
-    );
+    let o = export(&dir, "dangling.rs");
     assert_eq!(status(&o), 73, "{}", stderr(&o));
     assert!(
         std::fs::symlink_metadata(dir.join("dangling.rs"))
@@ -267,17 +232,7 @@ fn regression_a_run_keeps_an_earlier_sweeps_files() {
 fn regression_a_missing_folder_is_named_by_its_flag() {
     let dir = temp_dir("reliability", "nofolder");
     short_hardware(&dir, "in.toml", "1.0");
-    let o = twip(
-        &[
-            "export",
-            "in.toml",
-            "--controller",
-            "ismc",
-            "--out",
-            "no/such/x.h",
-        ],
-        &dir,
-    );
+    let o = export(&dir, "no/such/x.h");
     assert_eq!(status(&o), 73);
     let msg = stderr(&o);
     assert!(
