@@ -21,6 +21,56 @@ use crate::error::{Error, Result};
 /// The temporary paths of this process not yet committed or removed.
 static PENDING: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
+/// The inputs of this process that no output may replace: each one's real path, device and
+/// inode ([`protect_input`]).
+static INPUTS: Mutex<Vec<(PathBuf, u64, u64)>> = Mutex::new(Vec::new());
+
+/// Marks `path` as an input of this process: from now on an [`AtomicFile`] refuses to replace
+/// it (through a link or another spelling too), and a [`StagedDir`] refuses to replace a
+/// folder that holds it. The CLI marks every file it reads; a path that cannot be read is
+/// left out (nothing to protect).
+pub fn protect_input(path: &Path) {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let (Ok(real), Ok(meta)) = (std::fs::canonicalize(path), std::fs::metadata(path))
+            && let Ok(mut inputs) = INPUTS.lock()
+        {
+            inputs.push((real, meta.dev(), meta.ino()));
+        }
+    }
+    #[cfg(not(unix))]
+    let _ = path;
+}
+
+/// The protected input that `meta` is, if it is one.
+fn protected_file(meta: &std::fs::Metadata) -> Option<PathBuf> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        let inputs = INPUTS.lock().ok()?;
+        inputs
+            .iter()
+            .find(|(_, dev, ino)| *dev == meta.dev() && *ino == meta.ino())
+            .map(|(p, ..)| p.clone())
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = meta;
+        None
+    }
+}
+
+/// A protected input inside the folder `dir`, if one is.
+fn protected_inside(dir: &Path) -> Option<PathBuf> {
+    let real = std::fs::canonicalize(dir).ok()?;
+    let inputs = INPUTS.lock().ok()?;
+    inputs
+        .iter()
+        .find(|(p, ..)| p.starts_with(&real))
+        .map(|(p, ..)| p.clone())
+}
+
 /// A counter that keeps the staging folders of one process apart.
 static STAGED: AtomicUsize = AtomicUsize::new(0);
 
@@ -290,6 +340,17 @@ impl StagedDir {
     /// [`Error::Create`] when the folder cannot be created.
     pub fn create(target: &Path) -> Result<Self> {
         let real = resolve(target)?;
+        if let Some(input) = protected_inside(&real) {
+            return Err(Error::output(
+                "--out",
+                target,
+                format!(
+                    "holds the input {}: the folder is replaced as a whole, which would delete \
+                     it; choose another --out",
+                    input.display()
+                ),
+            ));
+        }
         if real.exists() && !real.is_dir() {
             return Err(Error::output(
                 "--out",
@@ -458,6 +519,20 @@ impl AtomicFile {
         };
         // A special file is opened by the path given (`/dev/stdout` leads to a pipe that has
         // no path of its own); a regular file through its links' real path.
+        if let Some(input) = std::fs::metadata(target)
+            .ok()
+            .as_ref()
+            .and_then(protected_file)
+        {
+            return Err(Error::output(
+                "output",
+                target,
+                format!(
+                    "is the input {}: twip never writes over its inputs",
+                    input.display()
+                ),
+            ));
+        }
         match std::fs::metadata(target) {
             Ok(m) if m.is_dir() => return Err(cannot(std::io::Error::other("is a folder"))),
             Ok(m) if !m.is_file() => {

@@ -472,3 +472,27 @@ fn regression_merges_of_two_sweeps_say_what_differs_and_leave_no_empty_folder() 
     assert!(!dir.join("m2/hardware").exists(), "{}", stderr(&o));
     assert!(!dir.join("m2").exists());
 }
+
+#[test]
+fn regression_an_input_inside_the_folder_a_run_replaces_or_behind_an_outputs_link_is_kept() {
+    let dir = temp_dir("reliability", "inside");
+    std::fs::create_dir_all(dir.join("out/hardware")).expect("dir");
+    let input = short_hardware(&dir.join("out/hardware"), "h.toml", "0.5");
+    let before = std::fs::read(&input).expect("read");
+    let o = twip(&["run", "out/hardware/h.toml", "--out", "out"], &dir);
+    assert_eq!(status(&o), 73, "{}", stderr(&o));
+    assert!(stderr(&o).contains("holds the input"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&input).expect("kept"), before);
+    // A sweep's rows file that is a link to the scenario being swept.
+    let scenario = short_hardware(&dir, "s.toml", "0.5");
+    let before = std::fs::read(&scenario).expect("read");
+    std::fs::create_dir_all(dir.join("sw/hardware")).expect("dir");
+    std::os::unix::fs::symlink("../../s.toml", dir.join("sw/hardware/sweep.csv")).expect("link");
+    let o = twip(
+        &["sweep", "s.toml", "--monte-carlo", "2", "--out", "sw"],
+        &dir,
+    );
+    assert_eq!(status(&o), 73, "{}", stderr(&o));
+    assert!(stderr(&o).contains("is the input"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&scenario).expect("kept"), before);
+}

@@ -239,6 +239,9 @@ fn options(out: &Path, every: u64) -> OutputOptions {
 /// The scenario files, each read and validated before anything runs; a note on stderr for a
 /// file whose `name` sends its outputs to a folder not named after it.
 pub fn load_all(files: &[PathBuf], max_steps: Option<u64>) -> Result<Vec<Scenario>> {
+    for f in files {
+        twip::io::atomic::protect_input(f);
+    }
     // A count above 2^53 is past what an f64 (and a TOML integer) holds exactly, and past
     // any run's length: it counts as 2^53.
     let overrides: Vec<(String, f64)> = max_steps
@@ -366,6 +369,7 @@ fn cmd_margins(file: &Path, json: bool, plot: Option<&Path>) -> Result<Done> {
     if let Some(path) = plot {
         check_output(path, "--plot", &[file])?;
     }
+    twip::io::atomic::protect_input(file);
     let report = twip::study::margins::margins(&Scenario::load(file)?)?;
     if let Some(path) = plot {
         report.plot(path)?;
@@ -383,6 +387,7 @@ fn cmd_tune(file: &Path, out: &Path, spec: &twip::study::tune::TuneSpec) -> Resu
     use std::io::IsTerminal;
     // Before the search: an output that cannot be written is refused now, not after it.
     check_output(out, "--out", &[file])?;
+    twip::io::atomic::protect_input(file);
     let base = Scenario::load(file)?;
     let bar = if std::io::stderr().is_terminal() {
         indicatif::ProgressBar::new(spec.budget as u64)
