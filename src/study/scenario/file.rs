@@ -296,12 +296,12 @@ impl Default for SensorFile {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ExcitationFile {
-    /// The sum channel's amplitude: ± this on both wheels (pitch and position) [N·m].
+    /// The sum channel's amplitude: ± this on both wheels (pitch and position) \[N·m\].
     pub sum: f64,
     /// The difference channel's amplitude: ± this on the left wheel, ∓ on the right (yaw)
-    /// [N·m].
+    /// \[N·m\].
     pub difference: f64,
-    /// How long each sign is held [s]: a whole number of periods; default one period.
+    /// How long each sign is held \[s\]: a whole number of periods; default one period.
     pub hold: Option<f64>,
     /// The sequence's seed.
     pub seed: u64,
