@@ -361,7 +361,9 @@ impl Balance {
         autoreset: &str,
     ) -> PyResult<Self> {
         shield(|| {
-            let max_episode_steps = max_episode_steps.map(|m| whole_steps(m)).transpose()?;
+            let max_episode_steps = max_episode_steps
+                .map(|m| crate::whole(m, "max_episode_steps", 1, u64::MAX))
+                .transpose()?;
             Self::build(
                 Fleet::new(source, num_envs)?,
                 randomize,
@@ -571,9 +573,6 @@ impl Balance {
                 }
             }
         }
-        if max_episode_steps == Some(0) {
-            return Err(arg_err("max_episode_steps: must be at least 1"));
-        }
         let n = fleet.len();
         Ok(Balance {
             limit: fleet.torque_limit().unwrap_or(10.0),
@@ -629,9 +628,4 @@ impl Balance {
         self.busy += t0.elapsed();
         Ok(out)
     }
-}
-
-/// `max_episode_steps`: a whole number of at least 1.
-fn whole_steps(ob: &Bound<'_, PyAny>) -> PyResult<u64> {
-    crate::whole(ob, "max_episode_steps", 1, u64::MAX)
 }

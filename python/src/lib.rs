@@ -134,6 +134,11 @@ pub(crate) fn shield<T>(f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
     }
 }
 
+/// `repr(ob)`, for messages (`?` where it cannot be had).
+pub(crate) fn repr(ob: &Bound<'_, PyAny>) -> String {
+    ob.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+}
+
 /// A whole number for argument `what`, from `min` to `max`: a Python int or anything with
 /// `__index__` (numpy's integers), not a bool or a float. Negative, fractional and too large
 /// values raise `twip.ArgumentError` / `twip.ArgumentTypeError` naming the argument.
@@ -144,7 +149,7 @@ pub(crate) fn whole(ob: &Bound<'_, PyAny>, what: &str, min: u64, max: u64) -> Py
             ob.get_type()
                 .name()
                 .map_or_else(|_| "?".into(), |n| n.to_string()),
-            ob.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+            repr(ob)
         ))
     };
     if ob.is_instance_of::<pyo3::types::PyBool>() {
@@ -176,18 +181,11 @@ pub(crate) fn seed_of(ob: &Bound<'_, PyAny>, what: &str) -> PyResult<u64> {
 /// A float for argument `what` (a Python float or int, or numpy's); a string or another type
 /// raises `twip.ArgumentTypeError` naming the argument.
 pub(crate) fn float_of(ob: &Bound<'_, PyAny>, what: &str) -> PyResult<f64> {
-    if ob.is_instance_of::<PyString>() || ob.is_instance_of::<pyo3::types::PyBool>() {
-        return Err(type_err(format!(
-            "{what}: expected a number, got {}",
-            ob.repr().map_or_else(|_| "?".into(), |r| r.to_string())
-        )));
-    }
-    ob.extract::<f64>().map_err(|_| {
-        type_err(format!(
-            "{what}: expected a number, got {}",
-            ob.repr().map_or_else(|_| "?".into(), |r| r.to_string())
-        ))
-    })
+    let number = !ob.is_instance_of::<PyString>() && !ob.is_instance_of::<pyo3::types::PyBool>();
+    number
+        .then(|| ob.extract::<f64>().ok())
+        .flatten()
+        .ok_or_else(|| type_err(format!("{what}: expected a number, got {}", repr(ob))))
 }
 
 /// The scenario of `source`: an `os.PathLike` is a path; a `str` is a path when it names a
@@ -202,7 +200,7 @@ pub(crate) fn scenario(source: &Bound<'_, PyAny>) -> PyResult<Scenario> {
             .map_err(|_| {
                 type_err(format!(
                     "source: expected a path or TOML text, got {}",
-                    source.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+                    repr(source)
                 ))
             })?;
         return Scenario::load(&path).map_err(err);

@@ -23,7 +23,7 @@ pub(crate) fn names(ob: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Optio
     ob.extract::<Vec<String>>().map(Some).map_err(|_| {
         crate::type_err(format!(
             "{what}: expected a name or a list of names, got {}",
-            ob.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+            crate::repr(ob)
         ))
     })
 }

@@ -450,11 +450,17 @@ impl SampledController {
             [y[0], y[1], y[2]],
             [seen_disturbance[0], seen_disturbance[1]],
         );
-        let t = match (&mut self.firmware, &mut self.exciter) {
-            (Firmware::F64(f), Some(Exciter::F64(e))) => f.tick_with(y, seen, Some(e.tick())),
-            (Firmware::F64(f), _) => f.tick(y, seen),
-            (Firmware::F32(f), e) => {
-                let e = match e {
+        // (The generator's precision is the law's: `with_excitation` makes it so.)
+        let t = match &mut self.firmware {
+            Firmware::F64(f) => {
+                let e = match &mut self.exciter {
+                    Some(Exciter::F64(g)) => Some(g.tick()),
+                    _ => None,
+                };
+                f.tick_with(y, seen, e)
+            }
+            Firmware::F32(f) => {
+                let e = match &mut self.exciter {
                     Some(Exciter::F32(g)) => Some(g.tick()),
                     _ => None,
                 };

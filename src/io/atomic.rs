@@ -30,35 +30,38 @@ static INPUTS: Mutex<Vec<(PathBuf, u64, u64)>> = Mutex::new(Vec::new());
 /// folder that holds it. The CLI marks every file it reads; a path that cannot be read is
 /// left out (nothing to protect).
 pub fn protect_input(path: &Path) {
-    #[cfg(unix)]
+    if let (Ok(real), Some((dev, ino))) = (
+        std::fs::canonicalize(path),
+        std::fs::metadata(path).ok().as_ref().and_then(file_id),
+    ) && let Ok(mut inputs) = INPUTS.lock()
     {
-        use std::os::unix::fs::MetadataExt;
-        if let (Ok(real), Ok(meta)) = (std::fs::canonicalize(path), std::fs::metadata(path))
-            && let Ok(mut inputs) = INPUTS.lock()
-        {
-            inputs.push((real, meta.dev(), meta.ino()));
-        }
+        inputs.push((real, dev, ino));
     }
-    #[cfg(not(unix))]
-    let _ = path;
 }
 
-/// The protected input that `meta` is, if it is one.
-fn protected_file(meta: &std::fs::Metadata) -> Option<PathBuf> {
+/// A file's identity, its device and inode: the same for every link and spelling of its path
+/// (`None` where the platform has no inodes).
+fn file_id(meta: &std::fs::Metadata) -> Option<(u64, u64)> {
     #[cfg(unix)]
     {
         use std::os::unix::fs::MetadataExt;
-        let inputs = INPUTS.lock().ok()?;
-        inputs
-            .iter()
-            .find(|(_, dev, ino)| *dev == meta.dev() && *ino == meta.ino())
-            .map(|(p, ..)| p.clone())
+        Some((meta.dev(), meta.ino()))
     }
     #[cfg(not(unix))]
     {
         let _ = meta;
         None
     }
+}
+
+/// The protected input that `meta` is, if it is one.
+fn protected_file(meta: &std::fs::Metadata) -> Option<PathBuf> {
+    let id = file_id(meta)?;
+    let inputs = INPUTS.lock().ok()?;
+    inputs
+        .iter()
+        .find(|(_, dev, ino)| (*dev, *ino) == id)
+        .map(|(p, ..)| p.clone())
 }
 
 /// A protected input inside the folder `dir`, if one is.
@@ -182,16 +185,13 @@ fn parent_of(path: &Path) -> &Path {
 /// Whether `meta` (an output's) and the file at `input` are one file: the same device and
 /// inode, so a hard link, a symbolic link or another spelling of the path is caught.
 fn same_file(meta: &std::fs::Metadata, input: &Path) -> bool {
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::MetadataExt;
-        std::fs::metadata(input).is_ok_and(|m| m.dev() == meta.dev() && m.ino() == meta.ino())
-    }
-    #[cfg(not(unix))]
-    {
-        let _ = meta;
-        false
-    }
+    file_id(meta).is_some_and(|id| {
+        std::fs::metadata(input)
+            .ok()
+            .as_ref()
+            .and_then(file_id)
+            .is_some_and(|other| other == id)
+    })
 }
 
 /// Checks an output file's path before any work, so that a command refuses at once what it
@@ -214,11 +214,8 @@ pub fn check_output(path: &Path, flag: &str, inputs: &[&Path]) -> Result<()> {
         // A FIFO or a device, perhaps behind a link (`/dev/stdout`): written through.
         return Ok(());
     }
-    let real = match std::fs::symlink_metadata(path) {
-        Ok(m) if m.file_type().is_symlink() => std::fs::canonicalize(path)
-            .map_err(|_| Error::output(flag, path, "is a symbolic link that leads nowhere"))?,
-        _ => path.to_path_buf(),
-    };
+    let real = resolve(path)
+        .map_err(|_| Error::output(flag, path, "is a symbolic link that leads nowhere"))?;
     let folder = parent_of(&real);
     if !folder.is_dir() {
         return Err(Error::output(
@@ -517,13 +514,8 @@ impl AtomicFile {
             path: target.to_path_buf(),
             source,
         };
-        // A special file is opened by the path given (`/dev/stdout` leads to a pipe that has
-        // no path of its own); a regular file through its links' real path.
-        if let Some(input) = std::fs::metadata(target)
-            .ok()
-            .as_ref()
-            .and_then(protected_file)
-        {
+        let meta = std::fs::metadata(target).ok();
+        if let Some(input) = meta.as_ref().and_then(protected_file) {
             return Err(Error::output(
                 "output",
                 target,
@@ -533,9 +525,11 @@ impl AtomicFile {
                 ),
             ));
         }
-        match std::fs::metadata(target) {
-            Ok(m) if m.is_dir() => return Err(cannot(std::io::Error::other("is a folder"))),
-            Ok(m) if !m.is_file() => {
+        // A special file is opened by the path given (`/dev/stdout` leads to a pipe that has
+        // no path of its own); a regular file through its links' real path.
+        match meta {
+            Some(m) if m.is_dir() => return Err(cannot(std::io::Error::other("is a folder"))),
+            Some(m) if !m.is_file() => {
                 let file = std::fs::OpenOptions::new()
                     .write(true)
                     .open(target)

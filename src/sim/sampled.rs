@@ -47,14 +47,20 @@ pub struct SamplingSpec {
 
 /// `v / dt` as a whole number of steps, or why not.
 fn whole_steps(name: &str, v: f64, dt: f64) -> Result<usize> {
-    let n = v / dt;
+    whole_multiple(name, v, dt, "steps of dt")
+}
+
+/// `v / unit` as a whole number (to 1e-9) of `units` (`"steps of dt"`, `"periods"`), or why
+/// not, naming `name`.
+pub(crate) fn whole_multiple(name: &str, v: f64, unit: f64, units: &str) -> Result<usize> {
+    let n = v / unit;
     if !(v.is_finite() && v >= 0.0) {
         return Err(Error::input(name, format!("{v:?} must be finite and >= 0")));
     }
     if (n - n.round()).abs() > 1e-9 * n.max(1.0) || n > 1e12 {
         return Err(Error::input(
             name,
-            format!("{v:?} is not a whole number of steps of dt = {dt:?}"),
+            format!("{v:?} is not a whole number of {units} = {unit:?}"),
         ));
     }
     Ok(n.round() as usize)

@@ -405,15 +405,16 @@ fn excitation(
         }
     }
     let period = sampling.period;
-    let hold = finite("excitation.hold", e.hold.unwrap_or(period))?;
-    let ticks = hold / period;
-    if !(ticks >= 0.5 && (ticks - ticks.round()).abs() <= 1e-9 * ticks.max(1.0)) {
+    let hold = e.hold.unwrap_or(period);
+    let ticks = crate::sim::sampled::whole_multiple("hold", hold, period, "periods")
+        .map_err(|e| under("excitation", e))?;
+    if ticks == 0 {
         return Err(Error::key(
             "excitation.hold",
-            format!("{hold:?} s is not a whole number of periods ({period:?} s), at least one"),
+            format!("{hold:?} s must be at least one period ({period:?} s)"),
         ));
     }
-    let hold_ticks = u32::try_from(ticks.round() as u64)
+    let hold_ticks = u32::try_from(ticks)
         .map_err(|_| Error::key("excitation.hold", format!("{hold:?} s is too many periods")))?;
     Ok(Some(twip_firmware::ExcitationSpec {
         sum: e.sum,
