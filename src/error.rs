@@ -67,6 +67,17 @@ pub enum Error {
         /// The scenario file.
         path: PathBuf,
     },
+    /// A robot's log (`twip identify`) that cannot be right: a missing column, a cell that is
+    /// not a number, time that does not increase, ticks off the period, too few ticks.
+    #[error("{}: {}{why}", .path.display(), .line.map_or(String::new(), |n| format!("line {n}: ")))]
+    Log {
+        /// The log file (or `<columns>` for columns passed from Python).
+        path: PathBuf,
+        /// The line of the file (the header is line 1), where one line is at fault.
+        line: Option<usize>,
+        /// What is wrong, with the value.
+        why: String,
+    },
     /// A figure that could not be drawn.
     #[error("figure \"{title}\": drawing failed: {message}")]
     Figure {

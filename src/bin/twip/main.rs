@@ -18,6 +18,7 @@ use twip::sweep::SweepReport;
 use twip::{Error, Result};
 
 mod exit;
+mod identify;
 mod sweep;
 
 use sweep::{KEY_PATHS, SweepCmd};
@@ -160,6 +161,11 @@ enum Command {
         #[arg(long, default_value_t = 25)]
         particles: usize,
     },
+    /// Fit the robot's own parameters to its log (a prediction-error method: an extended
+    /// Kalman filter of the robot, Levenberg–Marquardt), with 95 % intervals, and write the
+    /// robot's scenario. Keys the log cannot determine are reported `identifiable: no`, with
+    /// the combination it does determine.
+    Identify(identify::IdentifyCmd),
     /// Print the linear model and the design (A, B, eigenvalues, ranks, K, L1, Aq, G).
     Design {
         /// A scenario file (default: the paper's design).
@@ -494,6 +500,7 @@ fn main() -> ExitCode {
             out,
         } => cmd_export(file, controller, format, out),
         Command::Sweep(cmd) => sweep::cmd_sweep(cmd),
+        Command::Identify(cmd) => identify::cmd_identify(cmd),
     };
     match result {
         Ok(done) => {

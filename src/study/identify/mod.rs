@@ -1,0 +1,650 @@
+//! `twip identify`: the robot's own parameters, fitted to its log (docs/reproduction.md §14).
+//!
+//! A log ([`Log`]) holds the readings and the commands of every tick. The fit chooses the
+//! free keys ([`FreeKey`]: Table 1 parameters, the sensors' biases, the delay) that make the
+//! log's readings most predictable by an extended Kalman filter of the robot
+//! ([`predictor`]): a prediction-error method, solved by Levenberg–Marquardt (the
+//! `levenberg-marquardt` crate) with the Jacobian by central differences, the filter passes
+//! run in parallel. The delay is searched over whole steps of dt.
+//!
+//! **Parameterisation and prior.** A Table 1 parameter is fitted as θ = θ₀·e^u (it stays
+//! positive), θ₀ the base scenario's value, with a weak prior u ~ N(0, 1) (a factor of e); a
+//! bias as b = b₀ + u·0.01 with a prior σ of 0.05 (m or rad). The prior decides nothing the
+//! log can see (the log's information on a parameter it determines is thousands of times the
+//! prior's); where the log sees nothing, it keeps the value at the base's.
+//!
+//! **Uncertainty.** The covariance of u is (JᵀJ/σ̂² + prior)⁻¹, J the Jacobian of the whitened
+//! innovations at the optimum and σ̂² their mean square (the residual's variance, which
+//! widens the intervals when the model does not fit the noise it was told of). The 95 %
+//! interval is u ± 1.96·σ_u mapped to the parameter. A parameter is **identifiable** when the
+//! log shrinks its prior σ at least tenfold ([`IDENTIFIABLE_SHRINK`]); otherwise it is
+//! reported `identifiable: false` with the combination of the free parameters that the log
+//! does determine (from the Fisher information restricted to the parameters that trade off
+//! with it), e.g. `i3 + 2·j_v` for the yaw inertia of a balancing log.
+
+pub mod log;
+pub(crate) mod predictor;
+mod report;
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
+use nalgebra_lm as lm;
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::plant::model::Twip;
+use crate::plant::params::{PARAM_NAMES, Params};
+use crate::sim::sampled::{Hardware, MAX_DELAY_PERIODS};
+use crate::study::scenario::Scenario;
+
+pub use log::{LOG_COLUMNS, Log, TICK_TOLERANCE};
+pub use report::{Combination, Estimate, Identified};
+
+use predictor::{Filtered, Model, Noise, filter, nrmse_fit, predict_ahead};
+
+/// A key `twip identify` fits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FreeKey {
+    /// A Table 1 parameter, by its index in [`PARAM_NAMES`] (`plant.l`, or `l`).
+    Plant(usize),
+    /// The bias of output i (`sensor.bias[1]`: the pitch reading's).
+    Bias(usize),
+    /// The delay from a tick to its command at the wheels (`sampling.delay`), in whole steps
+    /// of dt.
+    Delay,
+}
+
+impl FreeKey {
+    /// The key of `text`: a Table 1 name (`l`), `plant.NAME`, `sensor.bias[I]` or
+    /// `sampling.delay`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] (`--free`) for anything else, naming what is accepted.
+    pub fn parse(text: &str) -> Result<FreeKey> {
+        let t = text.trim();
+        let name = t.strip_prefix("plant.").unwrap_or(t);
+        if let Some(i) = PARAM_NAMES.iter().position(|n| *n == name) {
+            return Ok(FreeKey::Plant(i));
+        }
+        if t == "sampling.delay" {
+            return Ok(FreeKey::Delay);
+        }
+        if let Some(i) = t
+            .strip_prefix("sensor.bias[")
+            .and_then(|r| r.strip_suffix(']'))
+            .and_then(|i| i.trim().parse::<usize>().ok())
+            .filter(|i| *i < 3)
+        {
+            return Ok(FreeKey::Bias(i));
+        }
+        Err(Error::input(
+            "--free",
+            format!(
+                "`{t}` is not a key identify fits: a Table 1 parameter ({} or plant.NAME), \
+                 sensor.bias[0..2] or sampling.delay",
+                PARAM_NAMES.join(", ")
+            ),
+        ))
+    }
+
+    /// The canonical key (`plant.l`, `sensor.bias[1]`, `sampling.delay`).
+    #[must_use]
+    pub fn canonical(self) -> String {
+        match self {
+            FreeKey::Plant(i) => format!("plant.{}", PARAM_NAMES[i]),
+            FreeKey::Bias(i) => format!("sensor.bias[{i}]"),
+            FreeKey::Delay => "sampling.delay".into(),
+        }
+    }
+
+    /// The keys of `texts`, each once.
+    ///
+    /// # Errors
+    /// As [`FreeKey::parse`]; a key named twice (in any spelling); no key at all.
+    pub fn parse_all<S: AsRef<str>>(texts: &[S]) -> Result<Vec<FreeKey>> {
+        let mut keys: Vec<FreeKey> = Vec::new();
+        for t in texts {
+            let k = FreeKey::parse(t.as_ref())?;
+            if keys.contains(&k) {
+                return Err(Error::input(
+                    "--free",
+                    format!("{} is named twice", k.canonical()),
+                ));
+            }
+            keys.push(k);
+        }
+        if keys.is_empty() {
+            return Err(Error::input("--free", "names no key to fit"));
+        }
+        Ok(keys)
+    }
+}
+
+/// A bias is fitted in units of this \[m or rad\].
+const BIAS_UNIT: f64 = 0.01;
+/// The prior's standard deviation of a Table 1 parameter's u (θ = θ₀·e^u).
+const PRIOR_LOG_SIGMA: f64 = 1.0;
+/// The prior's standard deviation of a bias \[m or rad\].
+const PRIOR_BIAS_SIGMA: f64 = 0.05;
+/// A parameter is identifiable when the log shrinks its prior σ by at least this factor.
+pub const IDENTIFIABLE_SHRINK: f64 = 0.1;
+/// The filter's first ticks, dropped from the fit while it settles, in seconds.
+const BURN_IN: f64 = 0.2;
+/// The fewest ticks a fit takes per unknown (each free key and the six initial states).
+pub const TICKS_PER_UNKNOWN: usize = 100;
+/// The z-value of a two-sided 95 % interval.
+const Z95: f64 = 1.959_963_984_540_054;
+
+/// What `twip identify` is asked.
+#[derive(Debug, Clone)]
+pub struct IdentifySpec {
+    /// The keys to fit.
+    pub free: Vec<FreeKey>,
+    /// A second log to report the fit on (`--validate`); `None`: the fitting log.
+    pub validate: Option<Log>,
+    /// How far ahead the reported fit predicts \[s\] (a whole number of periods, at least one).
+    pub horizon: f64,
+    /// The standard deviation of the unknown torque the filter allows for on each wheel [N·m].
+    pub process_torque: f64,
+    /// The most Levenberg–Marquardt evaluations of the residuals.
+    pub max_evaluations: usize,
+}
+
+impl IdentifySpec {
+    /// The spec for `free`, with the defaults: fit reported on the fitting log 0.2 s ahead,
+    /// an unknown torque of 0.02 N·m per wheel, at most 200 evaluations.
+    #[must_use]
+    pub fn new(free: Vec<FreeKey>) -> Self {
+        IdentifySpec {
+            free,
+            validate: None,
+            horizon: 0.2,
+            process_torque: 0.02,
+            max_evaluations: 200,
+        }
+    }
+}
+
+/// The fixed part of a fit: the base robot, the log, the keys.
+struct Context<'a> {
+    base: Params,
+    b4: crate::plant::model::B4Sign,
+    hardware: Hardware,
+    dt: f64,
+    period_steps: usize,
+    log: &'a Log,
+    /// The continuous free keys, in the order of u.
+    keys: Vec<FreeKey>,
+    burn: usize,
+    noise: Noise,
+    passes: &'a AtomicUsize,
+    progress: &'a (dyn Fn(usize) + Sync),
+}
+
+impl Context<'_> {
+    /// The parameter of key i at u.
+    fn value(&self, i: usize, u: f64) -> f64 {
+        match self.keys[i] {
+            FreeKey::Plant(p) => self.base.to_array()[p] * u.exp(),
+            FreeKey::Bias(b) => self.hardware.sensor.bias[b] + BIAS_UNIT * u,
+            FreeKey::Delay => f64::NAN,
+        }
+    }
+
+    /// dθ/du of key i at u (the scale of u in the key's units).
+    fn slope(&self, i: usize, u: f64) -> f64 {
+        match self.keys[i] {
+            FreeKey::Plant(_) => self.value(i, u),
+            FreeKey::Bias(_) => BIAS_UNIT,
+            FreeKey::Delay => f64::NAN,
+        }
+    }
+
+    /// The prior σ of u for key i.
+    fn prior(&self, i: usize) -> f64 {
+        match self.keys[i] {
+            FreeKey::Bias(_) => PRIOR_BIAS_SIGMA / BIAS_UNIT,
+            _ => PRIOR_LOG_SIGMA,
+        }
+    }
+
+    /// The candidate robot at u with the delay of `delay` steps.
+    fn model(&self, u: &[f64], delay: usize) -> Result<Model> {
+        let mut params = self.base.to_array();
+        let mut bias = self.hardware.sensor.bias;
+        for (i, &ui) in u.iter().enumerate() {
+            match self.keys[i] {
+                FreeKey::Plant(p) => params[p] = self.value(i, ui),
+                FreeKey::Bias(b) => bias[b] = self.value(i, ui),
+                FreeKey::Delay => {}
+            }
+        }
+        Ok(Model {
+            twip: Twip::new(Params::from_array(params), self.b4)?,
+            actuator: self.hardware.actuator,
+            bias,
+            dt: self.dt,
+            period_steps: self.period_steps,
+            delay_steps: delay,
+        })
+    }
+
+    /// One pass of the filter over the log at (u, delay).
+    fn pass(&self, u: &[f64], delay: usize, keep: bool) -> Result<Filtered> {
+        let out = filter(&self.model(u, delay)?, &self.noise, self.log, self.burn, keep);
+        (self.progress)(self.passes.fetch_add(1, Ordering::Relaxed) + 1);
+        out
+    }
+
+    /// The residuals at (u, delay): the log's whitened innovations, then the prior's terms.
+    fn residuals(&self, u: &[f64], delay: usize) -> Result<Vec<f64>> {
+        let mut r = self.pass(u, delay, false)?.residuals;
+        r.extend(u.iter().enumerate().map(|(i, ui)| ui / self.prior(i)));
+        Ok(r)
+    }
+
+    /// The Jacobian of [`Context::residuals`] by central differences, column by column in
+    /// parallel.
+    fn jacobian(&self, u: &[f64], delay: usize) -> Result<DMatrix<f64>> {
+        const H: f64 = 1e-5;
+        let columns: Vec<Result<Vec<f64>>> = (0..u.len())
+            .into_par_iter()
+            .map(|i| {
+                let at = |s: f64| {
+                    let mut v = u.to_vec();
+                    v[i] += s * H;
+                    self.residuals(&v, delay)
+                };
+                let (plus, minus) = rayon::join(|| at(1.0), || at(-1.0));
+                let (plus, minus) = (plus?, minus?);
+                Ok(plus
+                    .iter()
+                    .zip(&minus)
+                    .map(|(a, b)| (a - b) / (2.0 * H))
+                    .collect())
+            })
+            .collect();
+        let columns = columns.into_iter().collect::<Result<Vec<_>>>()?;
+        let rows = columns.first().map_or(0, Vec::len);
+        Ok(DMatrix::from_fn(rows, u.len(), |r, c| columns[c][r]))
+    }
+}
+
+/// The least-squares problem as the `levenberg-marquardt` crate takes it (nalgebra 0.34's
+/// types: u and the residuals cross as slices).
+struct Problem<'a, 'b> {
+    ctx: &'a Context<'b>,
+    delay: usize,
+    u: lm::DVector<f64>,
+    residuals: Option<Vec<f64>>,
+    /// The first error a pass met (a candidate the plant refuses, a filter that diverged).
+    failure: Option<Error>,
+}
+
+impl Problem<'_, '_> {
+    fn evaluate(&mut self) {
+        match self.ctx.residuals(self.u.as_slice(), self.delay) {
+            Ok(r) => self.residuals = Some(r),
+            Err(e) => {
+                self.residuals = None;
+                self.failure.get_or_insert(e);
+            }
+        }
+    }
+}
+
+impl levenberg_marquardt::LeastSquaresProblem<f64, lm::Dyn, lm::Dyn> for Problem<'_, '_> {
+    type ResidualStorage = lm::VecStorage<f64, lm::Dyn, lm::U1>;
+    type JacobianStorage = lm::VecStorage<f64, lm::Dyn, lm::Dyn>;
+    type ParameterStorage = lm::VecStorage<f64, lm::Dyn, lm::U1>;
+
+    fn set_params(&mut self, u: &lm::DVector<f64>) {
+        self.u.copy_from(u);
+        self.evaluate();
+    }
+
+    fn params(&self) -> lm::DVector<f64> {
+        self.u.clone()
+    }
+
+    fn residuals(&self) -> Option<lm::DVector<f64>> {
+        self.residuals.clone().map(lm::DVector::from_vec)
+    }
+
+    fn jacobian(&self) -> Option<lm::DMatrix<f64>> {
+        let j = self.ctx.jacobian(self.u.as_slice(), self.delay).ok()?;
+        Some(lm::DMatrix::from_column_slice(
+            j.nrows(),
+            j.ncols(),
+            j.as_slice(),
+        ))
+    }
+}
+
+/// The sum of squares of the log's part of the residuals (the prior's terms left out).
+fn data_cost(r: &[f64], free: usize) -> f64 {
+    r[..r.len() - free].iter().map(|v| v * v).sum()
+}
+
+/// Fits u at a fixed delay from `start`.
+///
+/// # Errors
+/// [`Error::Numerical`] when the search does not converge, with its best fit.
+fn fit_at(ctx: &Context, delay: usize, start: &[f64], max_evaluations: usize) -> Result<Vec<f64>> {
+    let p = start.len();
+    if p == 0 {
+        return Ok(Vec::new());
+    }
+    let mut problem = Problem {
+        ctx,
+        delay,
+        u: lm::DVector::from_column_slice(start),
+        residuals: None,
+        failure: None,
+    };
+    problem.evaluate();
+    if let Some(e) = problem.failure.take() {
+        return Err(e);
+    }
+    let patience = max_evaluations.div_ceil(p + 1).max(1);
+    let (problem, report) = levenberg_marquardt::LevenbergMarquardt::new()
+        .with_patience(patience)
+        .with_ftol(1e-10)
+        .with_xtol(1e-8)
+        .minimize(problem);
+    let u: Vec<f64> = problem.u.as_slice().to_vec();
+    if report.termination.was_successful() {
+        return Ok(u);
+    }
+    let best: Vec<String> = u
+        .iter()
+        .enumerate()
+        .map(|(i, &ui)| format!("{} = {:.6}", ctx.keys[i].canonical(), ctx.value(i, ui)))
+        .collect();
+    Err(Error::Numerical(format!(
+        "the fit did not converge ({:?}, {} evaluations): its best has a residual sum of \
+         squares {:.6e} at {}; nothing written — check the base scenario's guesses, the \
+         period and the delay, or free fewer keys",
+        report.termination,
+        report.number_of_evaluations,
+        2.0 * report.objective_function,
+        best.join(", ")
+    )))
+}
+
+/// Fits the free keys of `spec` to `log` for the robot of `base` (see the module docs),
+/// calling `progress(passes)` as filter passes finish.
+///
+/// # Errors
+/// [`Error::InvalidInput`] for a scenario without `[sampling]` or a bad horizon;
+/// [`Error::Log`] for a log too short for the free keys; [`Error::Numerical`] when the fit does
+/// not converge (with its best fit) or the filter diverges at the base's guesses.
+pub fn identify(
+    base: &Scenario,
+    log: &Log,
+    spec: &IdentifySpec,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<Identified> {
+    let hardware = base.hardware.ok_or_else(|| {
+        Error::input(
+            "--scenario",
+            format!(
+                "{} has no [sampling]: identify needs the robot's period and delay",
+                base.origin.display()
+            ),
+        )
+    })?;
+    let dt = base.sim.dt;
+    let (period_steps, base_delay) = hardware.sampling.steps(dt)?;
+    let period = period_steps as f64 * dt;
+    let ahead = whole_ticks(spec.horizon, period)?;
+    let keys: Vec<FreeKey> = spec
+        .free
+        .iter()
+        .copied()
+        .filter(|k| *k != FreeKey::Delay)
+        .collect();
+    let search_delay = spec.free.contains(&FreeKey::Delay);
+    let burn = (BURN_IN / period).ceil() as usize;
+    let needed = burn + TICKS_PER_UNKNOWN * (spec.free.len() + 6);
+    if log.len() < needed {
+        return Err(log.error(format!(
+            "{} ticks ({:.2} s) is too short to fit {} key(s): identify needs at least {needed} \
+             ({:.1} s at this period: {} per unknown, the six initial states included, and \
+             {BURN_IN} s to settle)",
+            log.len(),
+            log.len() as f64 * period,
+            spec.free.len(),
+            needed as f64 * period,
+            TICKS_PER_UNKNOWN
+        )));
+    }
+    for (name, v) in [
+        ("process_torque", spec.process_torque),
+        ("horizon", spec.horizon),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(Error::input(name, format!("{v:?} must be finite and >= 0")));
+        }
+    }
+    let s = &hardware.sensor;
+    let variance = std::array::from_fn(|i| {
+        let v = s.noise[i].powi(2) + s.quantum[i].powi(2) / 12.0;
+        // A perfect sensor is still read in floating point: a floor keeps S invertible.
+        v.max(1e-12)
+    });
+    let passes = AtomicUsize::new(0);
+    let ctx = Context {
+        base: *base.plant.at(0.0).params(),
+        b4: base.plant.at(0.0).b4_sign(),
+        hardware,
+        dt,
+        period_steps,
+        log,
+        keys,
+        burn,
+        noise: Noise {
+            variance,
+            torque: spec.process_torque,
+        },
+        passes: &passes,
+        progress,
+    };
+    let p = ctx.keys.len();
+    let mut delay = base_delay;
+    let mut u = fit_at(&ctx, delay, &vec![0.0; p], spec.max_evaluations)?;
+    let mut scan = Vec::new();
+    if search_delay {
+        // Coordinate search: the delay that fits best at u, then u at that delay, until the
+        // delay stays.
+        for _ in 0..4 {
+            scan = (0..=MAX_DELAY_PERIODS * period_steps)
+                .into_par_iter()
+                .map(|d| {
+                    let cost = ctx
+                        .residuals(&u, d)
+                        .map_or(f64::INFINITY, |r| data_cost(&r, p));
+                    (d, cost)
+                })
+                .collect();
+            let best = scan
+                .iter()
+                .copied()
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .map_or(delay, |(d, _)| d);
+            if best == delay {
+                break;
+            }
+            delay = best;
+            u = fit_at(&ctx, delay, &u, spec.max_evaluations)?;
+        }
+    }
+    // The uncertainty at the optimum.
+    let r = ctx.residuals(&u, delay)?;
+    let n_data = r.len() - p;
+    let sigma2 = data_cost(&r, p) / (n_data.saturating_sub(p).max(1)) as f64;
+    let (cov, fisher) = if p > 0 {
+        let j = ctx.jacobian(&u, delay)?;
+        let jd = j.rows(0, n_data);
+        let fisher = (jd.transpose() * jd) / sigma2;
+        let prior = DMatrix::from_fn(p, p, |a, b| {
+            if a == b { ctx.prior(a).powi(-2) } else { 0.0 }
+        });
+        let cov = (&fisher + prior)
+            .try_inverse()
+            .ok_or_else(|| Error::Numerical("the fit's information matrix is singular".into()))?;
+        (cov, fisher)
+    } else {
+        (DMatrix::zeros(0, 0), DMatrix::zeros(0, 0))
+    };
+    let mut estimates: Vec<Estimate> = (0..p)
+        .map(|i| {
+            let sd = cov[(i, i)].max(0.0).sqrt();
+            let (value, low, high) = (
+                ctx.value(i, u[i]),
+                ctx.value(i, u[i] - Z95 * sd),
+                ctx.value(i, u[i] + Z95 * sd),
+            );
+            Estimate {
+                key: ctx.keys[i].canonical(),
+                initial: ctx.value(i, 0.0),
+                value,
+                low,
+                high,
+                identifiable: sd < IDENTIFIABLE_SHRINK * ctx.prior(i),
+                combination: None,
+            }
+        })
+        .collect();
+    name_combinations(&ctx, &u, &fisher, &cov, &mut estimates);
+    if search_delay {
+        estimates.push(report::delay_estimate(&scan, delay, dt, base_delay, sigma2));
+    }
+    // The fit in percent, on the validation log when there is one.
+    let shown = spec.validate.as_ref().unwrap_or(log);
+    let model = ctx.model(&u, delay)?;
+    let states = filter(&model, &ctx.noise, shown, burn.min(shown.len()), true)?.states;
+    let from = burn.max(ahead);
+    let predicted = predict_ahead(&model, shown, &states, from, ahead);
+    let measured = &shown.y[from.min(shown.len())..];
+    let fit = nrmse_fit(measured, &predicted);
+    let mut fitted = hardware;
+    fitted.sensor.bias = model.bias;
+    fitted.sampling.delay = delay as f64 * dt;
+    Ok(Identified {
+        estimates,
+        fit,
+        horizon: ahead as f64 * period,
+        fit_log: shown.origin.clone(),
+        log: log.origin.clone(),
+        ticks: log.len(),
+        residual_variance: sigma2,
+        passes: passes.load(Ordering::Relaxed),
+        params: *model.twip.params(),
+        hardware: fitted,
+        free: spec.free.clone(),
+        shown_t: shown.t[from.min(shown.len())..].to_vec(),
+        measured: measured.to_vec(),
+        predicted,
+    })
+}
+
+/// `horizon` in whole ticks of `period` (at least one).
+fn whole_ticks(horizon: f64, period: f64) -> Result<usize> {
+    let n = crate::sim::sampled::whole_multiple("horizon", horizon, period, "periods")?;
+    if n == 0 {
+        return Err(Error::input(
+            "horizon",
+            format!("{horizon:?} must be at least one period ({period:?})"),
+        ));
+    }
+    Ok(n)
+}
+
+/// For each parameter the log does not determine, the combination of the free parameters it
+/// does: the best-determined direction of the log's information restricted to the parameters
+/// that share its poorly determined directions (see the module docs).
+fn name_combinations(
+    ctx: &Context,
+    u: &[f64],
+    fisher: &DMatrix<f64>,
+    cov: &DMatrix<f64>,
+    estimates: &mut [Estimate],
+) {
+    let p = u.len();
+    if p == 0 {
+        return;
+    }
+    // The information in units of each prior σ: a direction is poorly determined when the log
+    // adds less than 1/shrink² of the prior's information along it.
+    let scale = DVector::from_fn(p, |i, _| ctx.prior(i));
+    let z = DMatrix::from_fn(p, p, |a, b| fisher[(a, b)] * scale[a] * scale[b]);
+    let eig = SymmetricEigen::new(z);
+    let weak: Vec<DVector<f64>> = (0..p)
+        .filter(|&k| eig.eigenvalues[k] < IDENTIFIABLE_SHRINK.powi(-2))
+        .map(|k| eig.eigenvectors.column(k).into_owned())
+        .collect();
+    for j in 0..p {
+        if estimates[j].identifiable {
+            continue;
+        }
+        let mut support = vec![j];
+        for w in weak.iter().filter(|w| w[j].abs() >= 0.3) {
+            let top = w.amax();
+            for k in 0..p {
+                if w[k].abs() >= 0.1 * top && !support.contains(&k) {
+                    support.push(k);
+                }
+            }
+        }
+        support.sort_unstable();
+        if support.len() < 2 {
+            continue;
+        }
+        let sub = DMatrix::from_fn(support.len(), support.len(), |a, b| {
+            fisher[(support[a], support[b])]
+        });
+        let e = SymmetricEigen::new(sub);
+        let Some(top) = (0..support.len()).max_by(|&a, &b| e.eigenvalues[a].total_cmp(&e.eigenvalues[b]))
+        else {
+            continue;
+        };
+        if e.eigenvalues[top] < IDENTIFIABLE_SHRINK.powi(-2) {
+            continue;
+        }
+        let v = e.eigenvectors.column(top);
+        let lead = v.iamax();
+        // d(combination) = Σ c_k dθ_k, with dθ_k = slope_k du_k: c_k = v_k / slope_k.
+        let c: Vec<f64> = (0..support.len())
+            .map(|a| v[a] / ctx.slope(support[a], u[support[a]]))
+            .collect();
+        let norm = c[lead];
+        let c: Vec<f64> = c.iter().map(|x| x / norm).collect();
+        let value: f64 = (0..support.len())
+            .map(|a| c[a] * ctx.value(support[a], u[support[a]]))
+            .sum();
+        let var: f64 = (0..support.len())
+            .flat_map(|a| (0..support.len()).map(move |b| (a, b)))
+            .map(|(a, b)| {
+                let (ka, kb) = (support[a], support[b]);
+                c[a] * c[b]
+                    * ctx.slope(ka, u[ka])
+                    * ctx.slope(kb, u[kb])
+                    * cov[(ka, kb)]
+            })
+            .sum();
+        let sd = var.max(0.0).sqrt();
+        let terms: Vec<(String, f64)> = support
+            .iter()
+            .zip(&c)
+            .map(|(&k, &ck)| (report::short_name(ctx.keys[k]), ck))
+            .collect();
+        estimates[j].combination = Some(Combination {
+            terms,
+            value,
+            low: value - Z95 * sd,
+            high: value + Z95 * sd,
+        });
+    }
+}
