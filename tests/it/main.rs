@@ -12,6 +12,7 @@ mod design;
 mod export;
 mod firmware;
 mod hardware;
+mod identify;
 mod indices;
 mod lanes;
 mod layers;

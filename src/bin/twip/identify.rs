@@ -43,6 +43,9 @@ pub struct IdentifyCmd {
     /// [N·m].
     #[arg(long, default_value_t = 0.02)]
     process_noise: f64,
+    /// The most evaluations of the fit's residuals per search (Levenberg–Marquardt's budget).
+    #[arg(long, default_value_t = 200)]
+    max_evaluations: usize,
 }
 
 /// Runs `twip identify`.
@@ -64,22 +67,20 @@ pub fn cmd_identify(cmd: &IdentifyCmd) -> Result<Done> {
     }
     let free = FreeKey::parse_all(&cmd.free)?;
     let base = Scenario::load(&cmd.scenario)?;
-    let period = base
-        .hardware
-        .map(|h| h.sampling.period)
-        .ok_or_else(|| {
-            Error::input(
-                "--scenario",
-                format!(
-                    "{} has no [sampling]: identify needs the robot's period and delay",
-                    cmd.scenario.display()
-                ),
-            )
-        })?;
+    let period = base.hardware.map(|h| h.sampling.period).ok_or_else(|| {
+        Error::input(
+            "--scenario",
+            format!(
+                "{} has no [sampling]: identify needs the robot's period and delay",
+                cmd.scenario.display()
+            ),
+        )
+    })?;
     let log = Log::read(&cmd.log, period)?;
     let mut spec = IdentifySpec::new(free);
     spec.horizon = cmd.horizon;
     spec.process_torque = cmd.process_noise;
+    spec.max_evaluations = cmd.max_evaluations;
     if let Some(v) = &cmd.validate {
         spec.validate = Some(Log::read(v, period)?);
     }

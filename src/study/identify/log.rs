@@ -84,7 +84,11 @@ impl Log {
             for ((v, &col), name) in row.iter_mut().zip(&at).zip(LOG_COLUMNS) {
                 let cell = record.get(col).unwrap_or("").trim();
                 *v = cell.parse::<f64>().map_err(|_| {
-                    log_error(path, Some(line), format!("{name} = `{cell}` is not a number"))
+                    log_error(
+                        path,
+                        Some(line),
+                        format!("{name} = `{cell}` is not a number"),
+                    )
                 })?;
             }
             rows.push((line, row));
@@ -109,7 +113,10 @@ impl Log {
                     log_error(
                         origin,
                         None,
-                        format!("no column `{name}` (a log needs {})", LOG_COLUMNS.join(", ")),
+                        format!(
+                            "no column `{name}` (a log needs {})",
+                            LOG_COLUMNS.join(", ")
+                        ),
                     )
                 })?;
         }
@@ -246,7 +253,10 @@ mod tests {
         let log = Log::from_rows(p, &rows(&[1.0, 1.004, 1.0081, 1.012]), 0.004).expect("ok");
         assert_eq!(log.len(), 4);
         let gap = Log::from_rows(p, &rows(&[0.0, 0.004, 0.012]), 0.004).unwrap_err();
-        assert!(gap.to_string().contains("line 4: t = 0.012 skips 1 tick"), "{gap}");
+        assert!(
+            gap.to_string().contains("line 4: t = 0.012 skips 1 tick"),
+            "{gap}"
+        );
         let off = Log::from_rows(p, &rows(&[0.0, 0.004, 0.006]), 0.004).unwrap_err();
         assert!(off.to_string().contains("line 4:") && off.to_string().contains("off the period"));
         let back = Log::from_rows(p, &rows(&[0.0, 0.004, 0.004]), 0.004).unwrap_err();
@@ -262,7 +272,13 @@ mod tests {
     fn a_traces_rows_between_ticks_collapse() {
         let p = Path::new("trace.csv");
         let r = |t: f64, y: f64| (0, [t, y, 0.0, 0.0, 1.0, 1.0]);
-        let rows = [r(0.0, 1.0), r(0.001, 1.0), r(0.002, 1.0), r(0.004, 2.0), r(0.005, 2.0)];
+        let rows = [
+            r(0.0, 1.0),
+            r(0.001, 1.0),
+            r(0.002, 1.0),
+            r(0.004, 2.0),
+            r(0.005, 2.0),
+        ];
         let log = Log::from_rows(p, &rows, 0.004).expect("a trace");
         assert_eq!(log.t, vec![0.0, 0.004]);
         let changed = [r(0.0, 1.0), r(0.001, 1.5)];

@@ -28,7 +28,7 @@ mod report;
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use nalgebra::{DMatrix, DVector, SymmetricEigen};
+use nalgebra::{DMatrix, SymmetricEigen};
 use nalgebra_lm as lm;
 use rayon::prelude::*;
 
@@ -232,7 +232,13 @@ impl Context<'_> {
 
     /// One pass of the filter over the log at (u, delay).
     fn pass(&self, u: &[f64], delay: usize, keep: bool) -> Result<Filtered> {
-        let out = filter(&self.model(u, delay)?, &self.noise, self.log, self.burn, keep);
+        let out = filter(
+            &self.model(u, delay)?,
+            &self.noise,
+            self.log,
+            self.burn,
+            keep,
+        );
         (self.progress)(self.passes.fetch_add(1, Ordering::Relaxed) + 1);
         out
     }
@@ -488,9 +494,13 @@ pub fn identify(
         let j = ctx.jacobian(&u, delay)?;
         let jd = j.rows(0, n_data);
         let fisher = (jd.transpose() * jd) / sigma2;
-        let prior = DMatrix::from_fn(p, p, |a, b| {
-            if a == b { ctx.prior(a).powi(-2) } else { 0.0 }
-        });
+        let prior = DMatrix::from_fn(
+            p,
+            p,
+            |a, b| {
+                if a == b { ctx.prior(a).powi(-2) } else { 0.0 }
+            },
+        );
         let cov = (&fisher + prior)
             .try_inverse()
             .ok_or_else(|| Error::Numerical("the fit's information matrix is singular".into()))?;
@@ -562,9 +572,13 @@ fn whole_ticks(horizon: f64, period: f64) -> Result<usize> {
     Ok(n)
 }
 
+/// Two parameters trade off when the log's information on them is correlated at least this
+/// much (|F_jk| ≥ 0.9·√(F_jj·F_kk)).
+const TRADE_OFF: f64 = 0.9;
+
 /// For each parameter the log does not determine, the combination of the free parameters it
 /// does: the best-determined direction of the log's information restricted to the parameters
-/// that share its poorly determined directions (see the module docs).
+/// that trade off with it ([`TRADE_OFF`]; see the module docs).
 fn name_combinations(
     ctx: &Context,
     u: &[f64],
@@ -573,31 +587,30 @@ fn name_combinations(
     estimates: &mut [Estimate],
 ) {
     let p = u.len();
-    if p == 0 {
-        return;
+    // The parameters the log sees almost only together with j, j first.
+    let trading = |j: usize| -> Vec<usize> {
+        let mut support = vec![j];
+        for k in (0..p).filter(|&k| k != j) {
+            let scale = (fisher[(j, j)] * fisher[(k, k)]).sqrt();
+            if scale > 0.0 && fisher[(j, k)].abs() >= TRADE_OFF * scale {
+                support.push(k);
+            }
+        }
+        support
+    };
+    // A parameter that trades off with one the log does not determine is not determined
+    // alone either, whatever its interval (which then leans on the other's prior).
+    let unseen: Vec<usize> = (0..p).filter(|&j| !estimates[j].identifiable).collect();
+    for j in unseen {
+        for k in trading(j) {
+            estimates[k].identifiable = false;
+        }
     }
-    // The information in units of each prior σ: a direction is poorly determined when the log
-    // adds less than 1/shrink² of the prior's information along it.
-    let scale = DVector::from_fn(p, |i, _| ctx.prior(i));
-    let z = DMatrix::from_fn(p, p, |a, b| fisher[(a, b)] * scale[a] * scale[b]);
-    let eig = SymmetricEigen::new(z);
-    let weak: Vec<DVector<f64>> = (0..p)
-        .filter(|&k| eig.eigenvalues[k] < IDENTIFIABLE_SHRINK.powi(-2))
-        .map(|k| eig.eigenvectors.column(k).into_owned())
-        .collect();
     for j in 0..p {
         if estimates[j].identifiable {
             continue;
         }
-        let mut support = vec![j];
-        for w in weak.iter().filter(|w| w[j].abs() >= 0.3) {
-            let top = w.amax();
-            for k in 0..p {
-                if w[k].abs() >= 0.1 * top && !support.contains(&k) {
-                    support.push(k);
-                }
-            }
-        }
+        let mut support = trading(j);
         support.sort_unstable();
         if support.len() < 2 {
             continue;
@@ -606,7 +619,8 @@ fn name_combinations(
             fisher[(support[a], support[b])]
         });
         let e = SymmetricEigen::new(sub);
-        let Some(top) = (0..support.len()).max_by(|&a, &b| e.eigenvalues[a].total_cmp(&e.eigenvalues[b]))
+        let Some(top) =
+            (0..support.len()).max_by(|&a, &b| e.eigenvalues[a].total_cmp(&e.eigenvalues[b]))
         else {
             continue;
         };
@@ -628,10 +642,7 @@ fn name_combinations(
             .flat_map(|a| (0..support.len()).map(move |b| (a, b)))
             .map(|(a, b)| {
                 let (ka, kb) = (support[a], support[b]);
-                c[a] * c[b]
-                    * ctx.slope(ka, u[ka])
-                    * ctx.slope(kb, u[kb])
-                    * cov[(ka, kb)]
+                c[a] * c[b] * ctx.slope(ka, u[ka]) * ctx.slope(kb, u[kb]) * cov[(ka, kb)]
             })
             .sum();
         let sd = var.max(0.0).sqrt();

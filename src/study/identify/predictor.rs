@@ -171,7 +171,10 @@ pub(crate) fn filter(
             let h = 1e-6 * (1.0 + x[i].abs());
             let mut xp = x;
             xp[i] += h;
-            f.set_column(i, &((model.advance(log, k, &xp, &Input::zeros()) - next) / h));
+            f.set_column(
+                i,
+                &((model.advance(log, k, &xp, &Input::zeros()) - next) / h),
+            );
         }
         let mut q = Matrix6::zeros();
         if q_torque > 0.0 {

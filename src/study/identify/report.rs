@@ -115,10 +115,7 @@ pub(crate) fn delay_estimate(
     initial: usize,
     sigma2: f64,
 ) -> Estimate {
-    let least = scan
-        .iter()
-        .map(|s| s.1)
-        .fold(f64::INFINITY, f64::min);
+    let least = scan.iter().map(|s| s.1).fold(f64::INFINITY, f64::min);
     let within: Vec<usize> = scan
         .iter()
         .filter(|s| (s.1 - least) / sigma2 < 3.841_458_820_694_124)
@@ -269,7 +266,11 @@ impl Identified {
                     plant.insert(PARAM_NAMES[i].into(), toml::Value::Float(six(fitted[i])));
                 }
                 FreeKey::Bias(_) => {
-                    let bias = self.hardware.sensor.bias.map(|b| toml::Value::Float(six(b)));
+                    let bias = self
+                        .hardware
+                        .sensor
+                        .bias
+                        .map(|b| toml::Value::Float(six(b)));
                     sensor.insert("bias".into(), toml::Value::Array(bias.to_vec()));
                 }
                 FreeKey::Delay => {
@@ -320,7 +321,10 @@ impl Identified {
                         c.text(),
                         c.value
                     ),
-                    None => write!(head, " — NOT identifiable from this log (kept near the initial)"),
+                    None => write!(
+                        head,
+                        " — NOT identifiable from this log (kept near the initial)"
+                    ),
                 };
             }
             head.push('\n');
@@ -340,7 +344,12 @@ impl Identified {
                     Series {
                         label: "measured".into(),
                         color: plotters::style::RGBColor(0, 0, 0),
-                        points: self.shown_t.iter().zip(&self.measured).map(|(t, y)| (*t, y[i])).collect(),
+                        points: self
+                            .shown_t
+                            .iter()
+                            .zip(&self.measured)
+                            .map(|(t, y)| (*t, y[i]))
+                            .collect(),
                         fell: false,
                         dash: None,
                     },
@@ -350,7 +359,12 @@ impl Identified {
                             self.horizon, self.fit[i]
                         ),
                         color: plotters::style::RGBColor(0, 114, 178),
-                        points: self.shown_t.iter().zip(&self.predicted).map(|(t, y)| (*t, y[i])).collect(),
+                        points: self
+                            .shown_t
+                            .iter()
+                            .zip(&self.predicted)
+                            .map(|(t, y)| (*t, y[i]))
+                            .collect(),
                         fell: false,
                         dash: Some((6, 3)),
                     },
