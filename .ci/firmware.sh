@@ -31,3 +31,6 @@ sed -e 's/^delay = 0.004 /delay = 0.012 /' -e 's/^t_end = 50.0/t_end = 10.0/' co
 grep -q '^delay = 0.012 ' target/hardware_delay3.toml
 bash firmware/qemu/replay.sh target/hardware_delay3.toml ismc >target/replay-ismc-delay3.txt
 tail -n 1 target/replay-ismc-delay3.txt
+# README's chain from a robot's log to a flashed law, replay included.
+rm -rf target/chain
+bash examples/identify/chain.sh target/chain

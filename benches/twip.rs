@@ -1,6 +1,7 @@
 //! Criterion benchmarks on fixed inputs: the plant, the closed-loop step, the lane engine and a
 //! 1,000-sample Monte-Carlo sweep, a whole scenario,
-//! `twip paper` end to end, robust pole placement and the Riccati solve.
+//! `twip paper` end to end, `twip identify`'s 60 s fit, robust pole placement and the Riccati
+//! solve.
 //!
 //! `cargo bench` (release build); medians are in README.md with the machine.
 
@@ -388,6 +389,34 @@ fn paper(c: &mut Criterion) {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `twip identify`'s 60 s fit: examples/identify's log (written once by the CLI), five keys
+/// freed from the guess, the delay fixed.
+fn identify(c: &mut Criterion) {
+    use twip::study::identify::{FreeKey, IdentifySpec, Log, identify};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/identify");
+    let dir = std::env::temp_dir().join(format!("twip-bench-identify-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_twip"))
+        .arg("run")
+        .arg(root.join("robot.toml"))
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .expect("twip runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let log = Log::read(&dir.join("robot/trace_ismc.csv"), 0.004).expect("log");
+    let base = Scenario::load(&root.join("guess.toml")).expect("guess");
+    let free = FreeKey::parse_all(&["l", "i2", "j", "i3", "sensor.bias[1]"]).expect("keys");
+    let spec = IdentifySpec::new(free);
+    let mut g = c.benchmark_group("identify");
+    g.sample_size(10);
+    g.bench_function("60 s log at 250 Hz, l, i2, j, i3, sensor.bias[1]", |b| {
+        b.iter(|| identify(&base, &log, &spec, &|_| {}).expect("fit"))
+    });
+    g.finish();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 fn design(c: &mut Criterion) {
     let s = continuous();
     let (a, b) = (s.design.linear.a_dyn(), s.design.linear.b_dyn());
@@ -421,5 +450,5 @@ fn design(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, model, hardware, paper, design);
+criterion_group!(benches, model, hardware, paper, identify, design);
 criterion_main!(benches);

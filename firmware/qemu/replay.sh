@@ -12,12 +12,16 @@
 # the readings rounded to f32 (numbers in shortest round-trip form), and last `elf PATH`. It
 # then checks the lines against the trace's commands (cmd_l, cmd_r): f64 bit for bit at every
 # tick, f32 within 1e-3 N·m, and exits 1 otherwise (the check's verdict goes to stderr).
+# With --f32-advisory as a third argument, an f32 law beyond 1e-3 N·m is reported (do not
+# flash that design's f32 build) but does not fail the replay; the f64 check still does.
 #
 # Toolchain (Debian's packages): rustc-web, cargo-web, rust-web-src (Rust 1.85 with core's
 # source, for -Zbuild-std=core under RUSTC_BOOTSTRAP=1), qemu-system-arm; the linker is the
 # rust-lld of the rustup toolchain.
 set -euo pipefail
-[ $# -eq 2 ] || { echo "usage: $0 SCENARIO CONTROLLER" >&2; exit 2; }
+[ $# -eq 2 ] || { [ $# -eq 3 ] && [ "$3" = --f32-advisory ]; } ||
+  { echo "usage: $0 SCENARIO CONTROLLER [--f32-advisory]" >&2; exit 2; }
+advisory=${3:+1}
 root=$(cd "$(dirname "$0")/../.." && pwd)
 scenario=$(cd "$(dirname "$1")" && pwd)/$(basename "$1")
 controller=$2
@@ -88,17 +92,23 @@ awk '/^# systick/ { printf "replay.sh: instructions per update (QEMU -icount, Sy
 size=$(command -v llvm-size || command -v size)
 "$size" "$root/target/replay-size/twip-replay-law-only.elf" | awk 'NR == 2 { printf "replay.sh: the program with the law alone (one reading): text %d B, data %d B, bss %d B\n", $1, $2, $3 }' >&2
 
-python3 - "$work/qemu.out" "$work/cmds.txt" "$controller" <<'PY' >&2
+python3 - "$work/qemu.out" "$work/cmds.txt" "$controller" "${advisory:-0}" <<'PY' >&2
 import sys
 out, cmds, controller = open(sys.argv[1]).read().split("\n"), sys.argv[2], sys.argv[3]
+advisory = sys.argv[4] == "1"
 want = [tuple(float(v) for v in l.split()) for l in open(cmds) if l.strip()]
 f64 = [l.split() for l in out if l.startswith("f64 ")]
 f32 = [l.split() for l in out if l.startswith("f32 ")]
 bad = [k for k, (l, w) in enumerate(zip(f64, want)) if (float(l[2]), float(l[3])) != w]
 worst = max(abs(float(l[i]) - w[i - 2]) for l, w in zip(f32, want) for i in (2, 3))
-ok = len(f64) == len(want) == len(f32) and not bad and worst <= 1e-3
+f64_ok = len(f64) == len(want) == len(f32) and not bad
+f32_ok = worst <= 1e-3
+ok = f64_ok and (f32_ok or advisory)
 print(f"replay.sh: {controller}: {len(want)} ticks; f64 bit for bit at {len(want) - len(bad)} of "
       f"{len(f64)}; f32 within {worst:.3e} N·m (≤ 1e-3){'' if ok else ' — FAILED'}")
+if f64_ok and not f32_ok and advisory:
+    print(f"replay.sh: {controller}: the f32 law departs {worst:.3e} N·m from the f64 law on "
+          "this design: flash its f64 build, not its f32 one")
 if bad:
     print(f"replay.sh: first f64 mismatch at tick {bad[0]}: {f64[bad[0]]} vs {want[bad[0]]}")
 sys.exit(0 if ok else 1)

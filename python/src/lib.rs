@@ -7,7 +7,8 @@
 //!   motors, sensors) stepped together in Rust with the torques you give them;
 //! - `balance`: `balance::Balance`, the Gymnasium environments' core (`twip/envs.py`): a
 //!   whole env step of N robots — actions, physics, observations, rewards, ends, autoresets —
-//!   in one call.
+//!   in one call;
+//! - `identify`: `identify::identify`, `twip identify` on a log file or numpy columns.
 //!
 //! Errors raise the classes of `twip.errors` (all `twip.Error`), chosen by the library
 //! error's kind, with the library's message; arguments are checked here, naming them, before
@@ -23,6 +24,7 @@ use twip::scenario::Scenario;
 
 mod balance;
 mod fleet;
+mod identify;
 mod runs;
 
 /// The classes of `twip.errors` that the binding raises.
@@ -44,6 +46,8 @@ pub(crate) enum Class {
     MissingFile,
     /// `twip.OutputError` (a `FileError`): an output path refused before any work.
     Output,
+    /// `twip.LogError` (a `ValueError`): a robot's log that cannot be right.
+    Log,
 }
 
 impl Class {
@@ -56,6 +60,7 @@ impl Class {
             Class::Numerical => "NumericalError",
             Class::File => "FileError",
             Class::MissingFile => "MissingFileError",
+            Class::Log => "LogError",
             Class::Output => "OutputError",
         }
     }
@@ -78,6 +83,7 @@ impl Class {
             E::Read { source, .. } => io(source),
             E::MissingInput { .. } => Class::MissingFile,
             E::Output { .. } => Class::Output,
+            E::Log { .. } => Class::Log,
             E::Create { .. } | E::Io { .. } | E::Csv { .. } => Class::File,
             _ => Class::Base,
         }
@@ -239,6 +245,7 @@ fn _twip(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(runs::run_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(runs::design, m)?)?;
     m.add_function(wrap_pyfunction!(runs::sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(identify::identify, m)?)?;
     m.add_class::<runs::Run>()?;
     m.add_class::<fleet::Robots>()?;
     m.add_class::<balance::Balance>()?;

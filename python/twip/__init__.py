@@ -6,6 +6,8 @@ Sliding Mode Controller for a Two-Wheeled Inverted Pendulum", simulated in Rust.
 - ``design(path_or_toml=None)`` gives the design's matrices for python-control;
 - ``sweep(path_or_toml, set=[...], monte_carlo=N, ...)`` runs a sweep as ``twip sweep`` does
   and returns the rows of ``sweep.csv`` as numpy columns;
+- ``identify(log, scenario, free=[...])`` fits the robot's own parameters to its log as
+  ``twip identify --json`` does (the log a path or a mapping of numpy columns);
 - ``Robots`` steps N robots with their hardware in Rust with the torques you give them;
   ``Balance`` is the Gymnasium environment's core (``twip/Balance-v0``, registered when
   gymnasium is installed: ``twip.envs``), a whole env step of N robots in one call.
@@ -16,13 +18,13 @@ message and also the built-in exception of its kind (``ScenarioError`` is a ``Va
 they pickle, so they cross process boundaries with their message.
 """
 
-from twip._twip import Balance, Robots, Run, design, run_scenario, sweep
-from twip.errors import (ArgumentError, ArgumentTypeError, Error, FileError, MissingFileError,
-                         NumericalError, OutputError, ScenarioError)
+from twip._twip import Balance, Robots, Run, design, identify, run_scenario, sweep
+from twip.errors import (ArgumentError, ArgumentTypeError, Error, FileError, LogError,
+                         MissingFileError, NumericalError, OutputError, ScenarioError)
 
-__all__ = ["ArgumentError", "ArgumentTypeError", "Balance", "Error", "FileError",
+__all__ = ["ArgumentError", "ArgumentTypeError", "Balance", "Error", "FileError", "LogError",
            "MissingFileError", "NumericalError", "OutputError", "Robots", "Run", "ScenarioError",
-           "design", "run_scenario", "sweep"]
+           "design", "identify", "run_scenario", "sweep"]
 
 try:  # The Gymnasium environment, when gymnasium is installed.
     import gymnasium as _gym

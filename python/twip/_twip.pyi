@@ -1,7 +1,7 @@
 """Type stubs of the Rust extension `twip._twip`."""
 
 import os
-from typing import Any, Optional, Union
+from typing import Any, Mapping, Optional, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -79,6 +79,15 @@ def sweep(
     perturb: Optional[Union[str, list[str]]] = None,
     controllers: Optional[Union[str, list[str]]] = None,
 ) -> dict[str, npt.NDArray[Any]]: ...
+
+def identify(
+    log: Union[Source, Mapping[str, npt.ArrayLike]],
+    scenario: Source,
+    free: Union[str, list[str]],
+    validate: Optional[Union[Source, Mapping[str, npt.ArrayLike]]] = None,
+    horizon: Optional[float] = None,
+    process_noise: Optional[float] = None,
+) -> dict[str, Any]: ...
 
 class Balance:
     """The Gymnasium environments' core: a whole env step of N robots in one call."""

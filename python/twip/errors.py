@@ -6,6 +6,8 @@ a caller would catch for its kind, and every one pickles (so gymnasium's async v
   and key;
 - :class:`ArgumentError` (also ``ValueError``): an argument's value, naming the argument;
   :class:`ArgumentTypeError` (also ``TypeError``): an argument of the wrong type;
+- :class:`LogError` (also ``ValueError``): a robot's log that cannot be right (``identify``),
+  naming the line or the column;
 - :class:`NumericalError` (also ``ArithmeticError``): a computation that failed;
 - :class:`FileError` (also ``OSError``): a file that cannot be read or written;
   :class:`MissingFileError` (also ``FileNotFoundError``): one that is not there;
@@ -31,6 +33,11 @@ class ArgumentTypeError(ArgumentError, TypeError):
     """An argument of the wrong type; the message names the argument."""
 
 
+class LogError(Error, ValueError):
+    """A robot's log that cannot be right: a missing column, a cell that is not a number, time
+    that does not increase, ticks off the period, too few ticks."""
+
+
 class NumericalError(Error, ArithmeticError):
     """A numerical computation that did not succeed."""
 
@@ -47,5 +54,5 @@ class OutputError(FileError):
     """An output path refused before any work."""
 
 
-__all__ = ["ArgumentError", "ArgumentTypeError", "Error", "FileError", "MissingFileError",
-           "NumericalError", "OutputError", "ScenarioError"]
+__all__ = ["ArgumentError", "ArgumentTypeError", "Error", "FileError", "LogError",
+           "MissingFileError", "NumericalError", "OutputError", "ScenarioError"]

@@ -165,6 +165,41 @@ void twip_controller_init(twip_controller *ctl, const twip_constants *constants)
 void twip_controller_start(twip_controller *ctl, const double y0[3]);
 void twip_controller_update(twip_controller *ctl, const double y[3], const double seen[2],
                             double u[2]);
+
+/* twip_firmware::ExcitationSpec: an identification experiment's PRBS, [excitation] of the
+   scenario (hold_ticks = hold / period). Add each tick's torques to the law's command
+   before the torque limit. */
+typedef struct {
+    double sum, difference;
+    uint32_t hold_ticks;
+    uint64_t seed;
+} twip_excitation_spec;
+
+typedef struct {
+    float sum, difference;
+    uint32_t hold_ticks;
+    uint64_t seed;
+} twip_excitation_spec_f32;
+
+/* twip_firmware::Excitation: the generator's state (opaque). */
+typedef struct {
+    twip_excitation_spec spec;
+    uint64_t state;
+    uint32_t left;
+    double value[2];
+} twip_excitation;
+
+typedef struct {
+    twip_excitation_spec_f32 spec;
+    uint64_t state;
+    uint32_t left;
+    float value[2];
+} twip_excitation_f32;
+
+void twip_excitation_init(twip_excitation *ex, const twip_excitation_spec *spec);
+void twip_excitation_tick(twip_excitation *ex, double u[2]);
+void twip_excitation_f32_init(twip_excitation_f32 *ex, const twip_excitation_spec_f32 *spec);
+void twip_excitation_f32_tick(twip_excitation_f32 *ex, float u[2]);
 ";
 
 /// The constants `c` as a file of `format`; `about` is a line saying where they come from
@@ -195,7 +230,7 @@ pub fn export_text(c: &Constants<f64>, format: ExportFormat, about: &str) -> Str
         ExportFormat::C => {
             let _ = writeln!(out, "/* Written by `twip export`: {about}. */");
             let _ = writeln!(out, "#ifndef TWIP_CONSTANTS_H\n#define TWIP_CONSTANTS_H\n");
-            let _ = writeln!(out, "#include <math.h>\n");
+            let _ = writeln!(out, "#include <math.h>\n#include <stdint.h>\n");
             out.push_str(C_TYPES);
             let _ = writeln!(out, "\nstatic const twip_constants TWIP_CONSTANTS = {{");
             let _ = writeln!(out, "    TWIP_LAW_{},", upper_snake(law_name(c.law)));

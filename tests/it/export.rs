@@ -188,6 +188,76 @@ int main(void) {
 }
 
 #[test]
+fn the_c_headers_excitation_is_the_firmware_crates_sequence_in_f64_and_f32() {
+    // The header's excitation types and entry points, linked against the static library: the
+    // PRBS a C firmware adds to its commands is the one the simulator added to the log's.
+    let dir = temp_dir("excitation");
+    std::fs::write(dir.join("h.toml"), shipped("hardware.toml")).expect("write");
+    let lib = static_library();
+    let o = export(&dir, "ismc", "c", "twip_constants.h");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let program = r#"#include <stdio.h>
+#include "twip_constants.h"
+int main(void) {
+    twip_excitation_spec spec = {1.0, 0.5, 25, 5};
+    twip_excitation_spec_f32 spec32 = {1.0f, 0.5f, 25, 5};
+    twip_excitation ex;
+    twip_excitation_f32 ex32;
+    twip_excitation_init(&ex, &spec);
+    twip_excitation_f32_init(&ex32, &spec32);
+    for (int k = 0; k < 500; k++) {
+        double u[2];
+        float v[2];
+        twip_excitation_tick(&ex, u);
+        twip_excitation_f32_tick(&ex32, v);
+        printf("%g %g %g %g\n", u[0], u[1], (double)v[0], (double)v[1]);
+    }
+    return 0;
+}
+"#;
+    std::fs::write(dir.join("main.c"), program).expect("write");
+    let exe = dir.join("prbs");
+    let gcc = Command::new("gcc")
+        .args(["-O2", "-Wall", "-Werror", "-std=c11", "-I"])
+        .arg(&*dir)
+        .arg(dir.join("main.c"))
+        .arg(&lib)
+        .args(["-lpthread", "-ldl", "-lm", "-o"])
+        .arg(&exe)
+        .output()
+        .expect("gcc runs");
+    assert!(
+        gcc.status.success(),
+        "{}",
+        String::from_utf8_lossy(&gcc.stderr)
+    );
+    let run = Command::new(&exe).output().expect("runs");
+    let lines: Vec<String> = String::from_utf8_lossy(&run.stdout)
+        .lines()
+        .map(String::from)
+        .collect();
+    assert_eq!(lines.len(), 500);
+    let spec = twip_firmware::ExcitationSpec {
+        sum: 1.0,
+        difference: 0.5,
+        hold_ticks: 25,
+        seed: 5,
+    };
+    let mut ex = twip_firmware::Excitation::new(spec);
+    let mut ex32 = twip_firmware::Excitation::new(spec.to::<f32>());
+    let mut signs = std::collections::BTreeSet::new();
+    for (k, line) in lines.iter().enumerate() {
+        let u = ex.tick();
+        let v = ex32.tick();
+        signs.insert(format!("{} {}", u[0], u[1]));
+        let want = format!("{} {} {} {}", u[0], u[1], v[0], v[1]);
+        assert_eq!(line, &want, "tick {k}");
+    }
+    // All four sign pairs occur: 1.5 0.5, 0.5 1.5 and their negatives.
+    assert_eq!(signs.len(), 4, "{signs:?}");
+}
+
+#[test]
 fn the_firmware_examples_constants_are_a_fresh_export() {
     // firmware/examples/balance/main.rs flies the constants of hardware_constants.rs: they must be
     // what `twip export` writes for configs/hardware.toml today, or the example would fly an

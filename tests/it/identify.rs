@@ -328,3 +328,89 @@ fn an_output_that_is_an_input_is_refused_before_the_fit() {
     assert_eq!(o.status.code(), Some(73), "{}", stderr(&o));
     assert_eq!(std::fs::read(dir.join("log.csv")).expect("read"), before);
 }
+
+/// The README's chain, "From your robot's log to a flashed law", on the robot of
+/// examples/identify: the experiment's log → `identify` from the guess → `tune` of the
+/// identified robot (a small budget) → `export --format c`; then the tuned design, which was
+/// tuned on the identified robot only, balances the true one. (The replay on the emulated
+/// Cortex-M4F, the chain's last step, is examples/identify/chain.sh in .ci/firmware.sh.)
+#[test]
+fn the_docs_chain_runs_from_the_experiment_to_the_exported_law() {
+    let dir = temp_dir("identify", "chain");
+    let log = experiment().join("o/robot/trace_ismc.csv");
+    let guess = example("guess.toml");
+    let o = twip(
+        &[
+            "identify",
+            log.to_str().expect("utf-8"),
+            "--scenario",
+            guess.to_str().expect("utf-8"),
+            "--free",
+            "l,i2,j,i3,sensor.bias[1]",
+            "--out",
+            "identified.toml",
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = twip(
+        &[
+            "tune",
+            "identified.toml",
+            "--controller",
+            "ismc_antiwindup",
+            "--budget",
+            "100",
+            "--samples",
+            "5",
+            "--out",
+            "tuned.toml",
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = twip(
+        &[
+            "export",
+            "tuned.toml",
+            "--controller",
+            "ismc_antiwindup",
+            "--format",
+            "c",
+            "--out",
+            "law.h",
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let header = std::fs::read_to_string(dir.join("law.h")).expect("law.h");
+    assert!(header.contains("twip_controller_update"), "{header}");
+
+    // The tuned file is the identified robot with a tuned design.
+    let table = |name: &str| -> toml::Table {
+        toml::from_str(&std::fs::read_to_string(dir.join(name)).expect(name)).expect("TOML")
+    };
+    let identified = table("identified.toml");
+    let mut tuned = table("tuned.toml");
+    assert_eq!(tuned["plant"], identified["plant"]);
+    assert!(tuned.contains_key("design"), "{tuned:?}");
+    // The true robot (robot.toml's plant, bias and timing), balanced by the tuned design.
+    let truth: toml::Table =
+        toml::from_str(&std::fs::read_to_string(example("robot.toml")).expect("robot"))
+            .expect("TOML");
+    for key in ["plant", "sensor", "sampling", "actuator"] {
+        tuned.insert(key.into(), truth[key].clone());
+    }
+    std::fs::write(
+        dir.join("true.toml"),
+        toml::to_string(&tuned).expect("TOML"),
+    )
+    .expect("write");
+    let o = twip(&["run", "true.toml", "--out", "true"], &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let table = stdout(&o);
+    assert!(
+        table.contains("ismc_antiwindup") && table.contains("completed"),
+        "{table}"
+    );
+}

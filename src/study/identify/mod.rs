@@ -1,4 +1,4 @@
-//! `twip identify`: the robot's own parameters, fitted to its log (docs/reproduction.md §14).
+//! `twip identify`: the robot's own parameters, fitted to its log (docs/reproduction.md §15).
 //!
 //! A log ([`Log`]) holds the readings and the commands of every tick. The fit chooses the
 //! free keys ([`FreeKey`]: Table 1 parameters, the sensors' biases, the delay) that make the

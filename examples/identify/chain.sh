@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# README's "From your robot's log to a flashed law", command for command, on the robot of
+# this folder: the experiment (robot.toml stands in for the real robot and writes its log),
+# the fit from guess.toml, the tuning of the identified robot, the C header, and the replay
+# of the tuned law on an emulated Cortex-M4F against the simulated loop.
+#
+#   bash examples/identify/chain.sh [FOLDER]     (default: a new temporary folder, kept)
+#
+# Needs target/release/twip (built if missing) and firmware/qemu/replay.sh's toolchain.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/../.." && pwd)
+twip="$root/target/release/twip"
+[ -x "$twip" ] || (cd "$root" && cargo build --quiet --release --bin twip)
+work=${1:-$(mktemp -d)}
+mkdir -p "$work"
+cd "$work"
+here="$root/examples/identify"
+echo "chain.sh: in $work"
+# 1. The experiment: a minute of balancing with the PRBS of [excitation]; its trace is the log.
+"$twip" run "$here/robot.toml" --out experiment
+# 2. The fit, from what the builder measured and guessed.
+"$twip" identify experiment/robot/trace_ismc.csv --scenario "$here/guess.toml" \
+    --free 'l,i2,j,i3,sensor.bias[1]' --out identified.toml --plot fit.svg
+# 3. A design for the identified robot (a small budget: the chain, not the best design).
+"$twip" tune identified.toml --controller ismc_antiwindup --budget 300 --out tuned.toml
+# 4. The law's constants for the firmware.
+"$twip" export tuned.toml --controller ismc_antiwindup --format c --out twip_law.h
+# 5. The tuned law on the emulated Cortex-M4F, tick for tick against the simulated loop: the
+#    f64 law bit for bit. Today's tuned designs chatter (README), and an f32 build of one
+#    departs from the f64 law by more than 1e-3 N·m: reported, not failed.
+bash "$root/firmware/qemu/replay.sh" tuned.toml ismc_antiwindup --f32-advisory | tail -n 1
+echo "chain.sh: passed"

@@ -1,0 +1,83 @@
+"""`twip.identify` against the CLI's `twip identify --json`, on a log file and on columns."""
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import twip
+
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLE = ROOT / "examples" / "identify"
+TRUTH = {"plant.l": 0.16, "plant.i2": 2.5}
+
+
+def cli(*args: str) -> subprocess.CompletedProcess:
+    """Runs the CLI (`TWIP_BIN`, or `cargo run --release` from the repository)."""
+    binary = os.environ.get("TWIP_BIN")
+    cmd = [binary] if binary else ["cargo", "run", "--quiet", "--release", "--"]
+    return subprocess.run(cmd + list(args), cwd=ROOT, capture_output=True, text=True)
+
+
+@pytest.fixture(scope="module")
+def experiment(tmp_path_factory):
+    """A 20 s experiment of examples/identify/robot.toml: its scenario and its trace."""
+    work = tmp_path_factory.mktemp("identify")
+    robot = (EXAMPLE / "robot.toml").read_text().replace("t_end = 60.0", "t_end = 20.0")
+    assert "t_end = 20.0" in robot
+    (work / "robot.toml").write_text(robot)
+    done = cli("run", str(work / "robot.toml"), "--out", str(work / "o"))
+    assert done.returncode == 0, done.stderr
+    return work, work / "o" / "robot" / "trace_ismc.csv"
+
+
+def test_identify_on_a_path_and_on_columns_equals_the_cli(experiment, tmp_path):
+    work, trace = experiment
+    guess = str(EXAMPLE / "guess.toml")
+    done = cli("identify", str(trace), "--scenario", guess, "--free", "l,i2",
+               "--out", str(tmp_path / "robot.toml"), "--json")
+    assert done.returncode == 0, done.stderr
+    expected = json.loads(done.stdout)
+
+    from_path = twip.identify(trace, guess, free=["l", "i2"])
+    assert from_path["parameters"] == expected["parameters"]
+    assert from_path["fit"] == expected["fit"]
+    # The robot it returns is the file the CLI wrote, and a scenario twip runs.
+    assert from_path["robot"] == (tmp_path / "robot.toml").read_text()
+    runs = twip.run_scenario(from_path["robot"])
+    assert runs["ismc"].outcome == "completed"
+
+    # The same log as numpy columns, ticks only (the trace has four rows a tick).
+    columns = np.genfromtxt(trace, delimiter=",", names=True)
+    log = {name: columns[name][::4] for name in ("t", "y1", "y2", "y3", "cmd_l", "cmd_r")}
+    from_columns = twip.identify(log, guess, free="l,i2")
+    assert from_columns["parameters"] == expected["parameters"]
+    for key, truth in TRUTH.items():
+        p = from_columns["parameters"][key]
+        assert p["identifiable"] is True
+        assert abs(p["value"] - truth) <= 0.03 * truth, (key, p)
+        assert p["low"] < p["value"] < p["high"]
+
+
+def test_bad_logs_and_keys_raise_typed_errors(experiment):
+    _, trace = experiment
+    guess = str(EXAMPLE / "guess.toml")
+    columns = np.genfromtxt(trace, delimiter=",", names=True)
+    log = {name: columns[name][::4] for name in ("t", "y1", "y2", "y3", "cmd_l")}
+    with pytest.raises(twip.LogError, match="cmd_r"):
+        twip.identify(log, guess, free=["l"])
+    log["cmd_r"] = columns["cmd_r"][::4].copy()
+    log["cmd_r"][7] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        twip.identify(log, guess, free=["l"])
+    with pytest.raises(twip.ArgumentError, match="height"):
+        twip.identify(trace, guess, free=["l", "height"])
+    with pytest.raises(twip.ArgumentError, match="twice"):
+        twip.identify(trace, guess, free="l,plant.l")
+    with pytest.raises(twip.MissingFileError):
+        twip.identify(trace.parent / "no_such_log.csv", guess, free=["l"])
+    with pytest.raises(twip.ArgumentTypeError):
+        twip.identify(3.5, guess, free=["l"])
