@@ -13,8 +13,9 @@ use crate::Done;
 /// `twip identify`.
 #[derive(clap::Args)]
 pub struct IdentifyCmd {
-    /// The robot's log: a CSV with t, y1, y2, y3, cmd_l, cmd_r, one row per tick (a sampled
-    /// `twip run` trace is one).
+    /// The robot's log: a CSV with t, y1, y2, y3, cmd_l, cmd_r, one row per tick at the
+    /// scenario's period (within 5 % of it; a sampled `twip run` trace is one). Record a
+    /// minute with [excitation].
     log: PathBuf,
     /// The robot's scenario: its [sampling], [actuator] and [sensor], and its [plant] as the
     /// known values and the initial guesses.

@@ -22,6 +22,7 @@
 //! does determine (from the Fisher information restricted to the parameters that trade off
 //! with it), e.g. `i3 + 2·j_v` for the yaw inertia of a balancing log.
 
+mod keys;
 pub mod log;
 pub(crate) mod predictor;
 mod report;
@@ -34,92 +35,15 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::plant::model::Twip;
-use crate::plant::params::{PARAM_NAMES, Params};
+use crate::plant::params::Params;
 use crate::sim::sampled::{Hardware, MAX_DELAY_PERIODS};
 use crate::study::scenario::Scenario;
 
+pub use keys::FreeKey;
 pub use log::{LOG_COLUMNS, Log, TICK_TOLERANCE};
 pub use report::{Combination, Estimate, Identified};
 
 use predictor::{Filtered, Model, Noise, filter, nrmse_fit, predict_ahead};
-
-/// A key `twip identify` fits.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FreeKey {
-    /// A Table 1 parameter, by its index in [`PARAM_NAMES`] (`plant.l`, or `l`).
-    Plant(usize),
-    /// The bias of output i (`sensor.bias[1]`: the pitch reading's).
-    Bias(usize),
-    /// The delay from a tick to its command at the wheels (`sampling.delay`), in whole steps
-    /// of dt.
-    Delay,
-}
-
-impl FreeKey {
-    /// The key of `text`: a Table 1 name (`l`), `plant.NAME`, `sensor.bias[I]` or
-    /// `sampling.delay`.
-    ///
-    /// # Errors
-    /// [`Error::InvalidInput`] (`--free`) for anything else, naming what is accepted.
-    pub fn parse(text: &str) -> Result<FreeKey> {
-        let t = text.trim();
-        let name = t.strip_prefix("plant.").unwrap_or(t);
-        if let Some(i) = PARAM_NAMES.iter().position(|n| *n == name) {
-            return Ok(FreeKey::Plant(i));
-        }
-        if t == "sampling.delay" {
-            return Ok(FreeKey::Delay);
-        }
-        if let Some(i) = t
-            .strip_prefix("sensor.bias[")
-            .and_then(|r| r.strip_suffix(']'))
-            .and_then(|i| i.trim().parse::<usize>().ok())
-            .filter(|i| *i < 3)
-        {
-            return Ok(FreeKey::Bias(i));
-        }
-        Err(Error::input(
-            "--free",
-            format!(
-                "`{t}` is not a key identify fits: a Table 1 parameter ({} or plant.NAME), \
-                 sensor.bias[0..2] or sampling.delay",
-                PARAM_NAMES.join(", ")
-            ),
-        ))
-    }
-
-    /// The canonical key (`plant.l`, `sensor.bias[1]`, `sampling.delay`).
-    #[must_use]
-    pub fn canonical(self) -> String {
-        match self {
-            FreeKey::Plant(i) => format!("plant.{}", PARAM_NAMES[i]),
-            FreeKey::Bias(i) => format!("sensor.bias[{i}]"),
-            FreeKey::Delay => "sampling.delay".into(),
-        }
-    }
-
-    /// The keys of `texts`, each once.
-    ///
-    /// # Errors
-    /// As [`FreeKey::parse`]; a key named twice (in any spelling); no key at all.
-    pub fn parse_all<S: AsRef<str>>(texts: &[S]) -> Result<Vec<FreeKey>> {
-        let mut keys: Vec<FreeKey> = Vec::new();
-        for t in texts {
-            let k = FreeKey::parse(t.as_ref())?;
-            if keys.contains(&k) {
-                return Err(Error::input(
-                    "--free",
-                    format!("{} is named twice", k.canonical()),
-                ));
-            }
-            keys.push(k);
-        }
-        if keys.is_empty() {
-            return Err(Error::input("--free", "names no key to fit"));
-        }
-        Ok(keys)
-    }
-}
 
 /// A bias is fitted in units of this \[m or rad\].
 const BIAS_UNIT: f64 = 0.01;
@@ -606,8 +530,8 @@ fn name_combinations(
             estimates[k].identifiable = false;
         }
     }
-    for j in 0..p {
-        if estimates[j].identifiable {
+    for (j, estimate) in estimates.iter_mut().enumerate().take(p) {
+        if estimate.identifiable {
             continue;
         }
         let mut support = trading(j);
@@ -651,7 +575,7 @@ fn name_combinations(
             .zip(&c)
             .map(|(&k, &ck)| (report::short_name(ctx.keys[k]), ck))
             .collect();
-        estimates[j].combination = Some(Combination {
+        estimate.combination = Some(Combination {
             terms,
             value,
             low: value - Z95 * sd,
