@@ -101,6 +101,19 @@ pub struct TuneSpec {
     pub budget: usize,
     /// The swarm's size.
     pub particles: usize,
+    /// Samples of the held-out check after the search (`--held-out`, drawn with
+    /// [`held_out_seed`]).
+    pub held_out: usize,
+}
+
+/// The held-out check's samples by default.
+pub const HELD_OUT_SAMPLES: usize = 50;
+
+/// The seed of the held-out check's samples: the search's seed mixed with the bytes of
+/// "hold_out", a stream of samples the search never draws.
+#[must_use]
+pub fn held_out_seed(seed: u64) -> u64 {
+    seed ^ 0x686f_6c64_5f6f_7574
 }
 
 impl Default for TuneSpec {
@@ -113,6 +126,7 @@ impl Default for TuneSpec {
             seed: 1,
             budget: 3_000,
             particles: 25,
+            held_out: HELD_OUT_SAMPLES,
         }
     }
 }
@@ -132,6 +146,28 @@ pub struct Evaluation {
     pub measure: Option<f64>,
 }
 
+/// A design judged on samples the search never saw, on what a robot feels.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Judged {
+    /// The samples.
+    pub samples: usize,
+    /// The samples that stayed upright to the end.
+    pub upright: usize,
+    /// Mean ITSE of x1, x3, x5 over the samples.
+    pub itse: [f64; 3],
+    /// Mean torque variation (total variation of u over the run's duration) [N·m/s].
+    pub variation: f64,
+    /// Mean share of the torque's power above 10 Hz, in [0, 1] (over the samples that have
+    /// one).
+    pub hf_share: f64,
+    /// The nominal loop's disk margin, the least over both wheels (`None`: no margins, the
+    /// loop unstable or not linear).
+    pub disk: Option<f64>,
+    /// The nominal loop's delay margin, the least over both wheels \[s\] (`None` as for
+    /// `disk`; infinite when |L| never crosses 1).
+    pub delay_margin: Option<f64>,
+}
+
 /// The tuner's result.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Tuned {
@@ -145,6 +181,10 @@ pub struct Tuned {
     pub untuned: Evaluation,
     /// Candidates evaluated.
     pub evaluations: usize,
+    /// The tuned design in the held-out samples.
+    pub held_tuned: Judged,
+    /// The untuned design in the same held-out samples.
+    pub held_untuned: Judged,
 }
 
 /// The number of coordinates of the design vector for `kind`.
@@ -246,26 +286,14 @@ struct Problem<'a> {
 const INVALID: f64 = 1e4;
 
 impl Problem<'_> {
-    /// The samples' sweep spec for the tuned controller.
-    fn sweep(&self) -> SweepSpec {
-        SweepSpec {
-            axes: Vec::new(),
-            monte_carlo: Some(MonteCarlo {
-                samples: self.spec.samples,
-                spread: Spread::Uniform(self.spec.spread),
-                seed: self.spec.seed,
-                parameters: ParamMask::all_but_g(),
-            }),
-            shard: Shard::all(),
-            controllers: Some(vec![self.spec.controller]),
-            perturb_keys: Vec::new(),
-            custom: Vec::new(),
-        }
-    }
-
     /// The samples of a scenario: upright count and mean ITSE.
     fn samples(&self, s: &Scenario) -> Result<Evaluation> {
-        let rows = run_sweep(s, &self.sweep(), &|_, _| {})?;
+        let spec = self.spec;
+        let rows = run_sweep(
+            s,
+            &samples_spec(spec.controller, spec.samples, spec.spread, spec.seed),
+            &|_, _| {},
+        )?;
         let mut e = Evaluation {
             samples: rows.len(),
             ..Evaluation::default()
@@ -370,17 +398,7 @@ impl Problem<'_> {
                 e.cost = found.map_or(infeasible, |p| -steps(p));
             }
             Objective::Disk => {
-                let disk = match margins(&s)?
-                    .controllers
-                    .into_iter()
-                    .find(|(k, _)| *k == self.spec.controller)
-                {
-                    Some((_, ControllerMargins::Loops { wheels, .. })) => wheels
-                        .iter()
-                        .map(|w| w.2.disk)
-                        .fold(f64::INFINITY, f64::min),
-                    _ => 0.0,
-                };
+                let disk = loop_margins(&s, self.spec.controller)?.map_or(0.0, |m| m.0);
                 e.measure = Some(disk);
                 e.cost = if all(&e) { -disk } else { infeasible };
             }
@@ -389,6 +407,107 @@ impl Problem<'_> {
             e.cost = INVALID;
         }
         Ok(e)
+    }
+}
+
+/// The sweep of `kind` alone on `samples` Monte-Carlo samples (uniform 1 ± `spread` on every
+/// parameter but g, `seed`).
+fn samples_spec(kind: ControllerKind, samples: usize, spread: f64, seed: u64) -> SweepSpec {
+    SweepSpec {
+        axes: Vec::new(),
+        monte_carlo: Some(MonteCarlo {
+            samples,
+            spread: Spread::Uniform(spread),
+            seed,
+            parameters: ParamMask::all_but_g(),
+        }),
+        shard: Shard::all(),
+        controllers: Some(vec![kind]),
+        perturb_keys: Vec::new(),
+        custom: Vec::new(),
+    }
+}
+
+/// The disk and delay margins of `kind`'s nominal loop in `s`, each the least over both
+/// wheels (a delay margin is infinite when |L| never crosses 1); `None` when the loop has no
+/// margins (unstable, or not a linear law).
+fn loop_margins(s: &Scenario, kind: ControllerKind) -> Result<Option<(f64, f64)>> {
+    let found = margins(s)?
+        .controllers
+        .into_iter()
+        .find(|(k, _)| *k == kind);
+    Ok(match found {
+        Some((_, ControllerMargins::Loops { wheels, .. })) => Some(wheels.iter().fold(
+            (f64::INFINITY, f64::INFINITY),
+            |(disk, delay), w| {
+                (
+                    disk.min(w.2.disk),
+                    delay.min(w.2.delay.unwrap_or(f64::INFINITY)),
+                )
+            },
+        )),
+        _ => None,
+    })
+}
+
+/// Runs `kind` in `s` on `samples` Monte-Carlo samples (uniform 1 ± `spread` on every
+/// parameter but g, `seed`) and measures what a robot feels.
+///
+/// # Errors
+/// As [`run_sweep`] and [`margins`].
+pub fn judge(
+    s: &Scenario,
+    kind: ControllerKind,
+    samples: usize,
+    spread: f64,
+    seed: u64,
+) -> Result<Judged> {
+    let rows = run_sweep(s, &samples_spec(kind, samples, spread, seed), &|_, _| {})?;
+    let n = rows.len().max(1) as f64;
+    let mut j = Judged {
+        samples: rows.len(),
+        ..Judged::default()
+    };
+    let mut with_share = 0usize;
+    for r in &rows {
+        j.upright += usize::from(r.summary.outcome.completed());
+        for (m, o) in j.itse.iter_mut().zip(&r.summary.outputs) {
+            *m += o.itse / n;
+        }
+        j.variation += r.summary.control.chattering / n;
+        if let Some(h) = r.summary.control.hf_share {
+            j.hf_share += h;
+            with_share += 1;
+        }
+    }
+    j.hf_share /= with_share.max(1) as f64;
+    let m = loop_margins(s, kind)?;
+    j.disk = m.map(|m| m.0);
+    j.delay_margin = m.map(|m| m.1);
+    Ok(j)
+}
+
+impl Judged {
+    /// One line of the held-out table (the CLI's and the file's comment block).
+    #[must_use]
+    pub fn line(&self, name: &str) -> String {
+        let margin = |m: Option<f64>, f: &dyn Fn(f64) -> String| m.map_or("—".to_string(), f);
+        format!(
+            "{name:<8} upright {:>3} of {:<3} pitch ITSE {:.5}  position ITSE {:.4}  \
+             TV {:.0} N·m/s  HF>10 {:.0} %  disk {}  delay margin {}",
+            self.upright,
+            self.samples,
+            self.itse[1],
+            self.itse[0],
+            self.variation,
+            100.0 * self.hf_share,
+            margin(self.disk, &|d| format!("{d:.3}")),
+            margin(self.delay_margin, &|d| if d.is_finite() {
+                format!("{:.1} ms", 1e3 * d)
+            } else {
+                "∞".into()
+            }),
+        )
     }
 }
 
@@ -451,8 +570,12 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
     if spec.samples == 0 {
         return Err(Error::input("--samples", "must be at least 1"));
     }
+    if spec.held_out == 0 {
+        return Err(Error::input("--held-out", "must be at least 1"));
+    }
     for (flag, value, cap) in [
         ("--samples", spec.samples, MAX_SAMPLES),
+        ("--held-out", spec.held_out, MAX_SAMPLES),
         ("--particles", spec.particles, MAX_PARTICLES),
         ("--budget", spec.budget, MAX_BUDGET),
     ] {
@@ -515,12 +638,27 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
         )));
     }
     let evaluations = count.load(Ordering::Relaxed);
+    // The held-out check: both designs on samples the search never saw.
+    let held = |t: &toml::Table| {
+        judge(
+            &problem.scenario(t)?,
+            spec.controller,
+            spec.held_out,
+            spec.spread,
+            held_out_seed(spec.seed),
+        )
+    };
+    let held_tuned = held(&tuned)?;
+    let held_untuned = held(&table)?;
     let header = format!(
         "# Tuned by `twip tune --controller {}` from {} (twip {}).\n\
          # objective: {} (M = {} samples, parameters × (1 ± {}) uniform but g, seed {}).\n\
          # budget: {} evaluations (particle swarm of {}, seed {}); {} made.\n\
          # tuned:   {} of {} upright, mean ITSE x1 {:.5}, x3 {:.5}, x5 {:.5}{}.\n\
          # untuned: {} of {} upright, mean ITSE x1 {:.5}, x3 {:.5}, x5 {:.5}{}.\n\
+         # held out: {} samples (× (1 ± {}), seed {}) the search never saw, nominal margins:\n\
+         # {}\n\
+         # {}\n\
          # The [design] below is the one design of this file: every controller listed runs it.\n\n",
         spec.controller.name(),
         base.origin.display(),
@@ -548,6 +686,11 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
         untuned
             .measure
             .map_or(String::new(), |m| format!(", measure {m:.6}")),
+        spec.held_out,
+        spec.spread,
+        held_out_seed(spec.seed),
+        held_tuned.line("tuned"),
+        held_untuned.line("untuned"),
     );
     let body = toml::to_string(&tuned)
         .map_err(|e| Error::Numerical(format!("the tuned scenario as TOML: {e}")))?;
@@ -557,5 +700,7 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
         best: eval,
         untuned,
         evaluations,
+        held_tuned,
+        held_untuned,
     })
 }

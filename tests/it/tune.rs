@@ -3,7 +3,7 @@
 
 use twip::ismc::ControllerKind;
 use twip::scenario::Scenario;
-use twip::study::tune::{Objective, TuneSpec, tune};
+use twip::study::tune::{Objective, TuneSpec, held_out_seed, tune};
 
 use crate::common::{edited, shipped};
 
@@ -30,6 +30,7 @@ fn spec(controller: ControllerKind) -> TuneSpec {
         seed: 5,
         budget: 60,
         particles: 10,
+        held_out: 8,
     }
 }
 
@@ -160,4 +161,93 @@ fn the_other_objectives_measure_what_they_say() {
             }
         );
     }
+}
+
+#[test]
+fn the_held_out_check_runs_both_designs_on_samples_the_search_never_saw() {
+    let s = short_hardware("5.0");
+    let t = tune(&s, &spec(ControllerKind::StateFeedback), &|_| {}).unwrap();
+    let tuned = Scenario::from_toml(&t.text, std::path::Path::new("tuned.toml")).unwrap();
+    let seed = held_out_seed(5);
+    assert_ne!(seed, 5);
+    let sweep = |seed: u64| twip::sweep::SweepSpec {
+        axes: Vec::new(),
+        monte_carlo: Some(twip::sweep::MonteCarlo {
+            samples: 8,
+            spread: twip::sweep::Spread::Uniform(0.1),
+            seed,
+            parameters: twip::params::ParamMask::all_but_g(),
+        }),
+        shard: twip::sweep::Shard::all(),
+        controllers: Some(vec![ControllerKind::StateFeedback]),
+        perturb_keys: Vec::new(),
+        custom: Vec::new(),
+    };
+    // The held-out samples are not the search's: no factor vector in common.
+    let factors = |seed: u64| -> Vec<[f64; 11]> {
+        twip::sweep::run_sweep(&tuned, &sweep(seed), &|_, _| {})
+            .unwrap()
+            .iter()
+            .map(|r| r.sample.expect("a sample").1)
+            .collect()
+    };
+    let (search, held) = (factors(5), factors(seed));
+    assert!(held.iter().all(|f| !search.contains(f)));
+    let mut checked = 0;
+    for (scenario, judged) in [(&tuned, &t.held_tuned), (&s, &t.held_untuned)] {
+        let rows = twip::sweep::run_sweep(scenario, &sweep(seed), &|_, _| {}).unwrap();
+        assert_eq!(judged.samples, 8);
+        let upright = rows
+            .iter()
+            .filter(|r| r.summary.outcome.completed())
+            .count();
+        assert_eq!(judged.upright, upright);
+        let mean = |f: &dyn Fn(&twip::sweep::SweepRow) -> f64| {
+            rows.iter().map(|r| f(r) / 8.0).sum::<f64>()
+        };
+        assert_eq!(judged.itse[1], mean(&|r| r.summary.outputs[1].itse));
+        assert_eq!(judged.itse[0], mean(&|r| r.summary.outputs[0].itse));
+        assert_eq!(judged.variation, mean(&|r| r.summary.control.chattering));
+        let shares: Vec<f64> = rows
+            .iter()
+            .filter_map(|r| r.summary.control.hf_share)
+            .collect();
+        assert_eq!(
+            judged.hf_share,
+            shares.iter().sum::<f64>() / shares.len() as f64
+        );
+        assert!(judged.hf_share > 0.0 && judged.hf_share < 1.0);
+        // The nominal loop's margins, the least over the two wheels.
+        let report = twip::study::margins::margins(scenario).unwrap();
+        let Some((_, twip::study::margins::ControllerMargins::Loops { wheels, .. })) = report
+            .controllers
+            .iter()
+            .find(|(k, _)| *k == ControllerKind::StateFeedback)
+        else {
+            panic!("state feedback has loops");
+        };
+        let disk = wheels
+            .iter()
+            .map(|w| w.2.disk)
+            .fold(f64::INFINITY, f64::min);
+        assert_eq!(judged.disk, Some(disk));
+        assert!(disk > 0.0 && judged.delay_margin.expect("a delay margin") > 0.0);
+        checked += 1;
+    }
+    assert_eq!(checked, 2);
+    // Both are in the file's comment block.
+    assert!(t.text.contains("# held out: 8 samples"), "{}", t.text);
+    assert!(t.text.contains(&t.held_tuned.line("tuned")));
+    assert!(t.text.contains(&t.held_untuned.line("untuned")));
+    // A held-out count of zero is refused before the search.
+    let e = tune(
+        &s,
+        &TuneSpec {
+            held_out: 0,
+            ..spec(ControllerKind::StateFeedback)
+        },
+        &|_| {},
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("--held-out"), "{e}");
 }

@@ -160,6 +160,11 @@ enum Command {
         /// The swarm's size (at most 10,000).
         #[arg(long, default_value_t = 25)]
         particles: usize,
+        /// After the search, both designs are run on this many samples drawn with a seed the
+        /// search never saw (the same spread), and judged on what a robot feels: upright count,
+        /// pitch and position ITSE, torque variation, power above 10 Hz, disk and delay margin.
+        #[arg(long, default_value_t = twip::study::tune::HELD_OUT_SAMPLES)]
+        held_out: usize,
     },
     /// Fit the robot's own parameters to its log (a prediction-error method: an extended
     /// Kalman filter of the robot, Levenberg–Marquardt), with 95 % intervals, and write the
@@ -420,13 +425,19 @@ fn cmd_tune(file: &Path, out: &Path, spec: &twip::study::tune::TuneSpec) -> Resu
         )
     };
     Ok(Done::text(format!(
-        "tuned `{}` for {} ({} candidates; objective: {})\n{}{}wrote {}\n",
+        "tuned `{}` for {} ({} candidates; objective: {})\n{}{}\
+         held out: {} samples the search never saw (seed {}), nominal margins:\n{}\n{}\n\
+         wrote {}\n",
         spec.controller.name(),
         file.display(),
         tuned.evaluations,
         spec.objective.describe(),
         line("untuned", &tuned.untuned),
         line("tuned", &tuned.best),
+        spec.held_out,
+        twip::study::tune::held_out_seed(spec.seed),
+        tuned.held_untuned.line("untuned"),
+        tuned.held_tuned.line("tuned"),
         out.display()
     )))
 }
@@ -481,6 +492,7 @@ fn main() -> ExitCode {
             seed,
             budget,
             particles,
+            held_out,
         } => twip::ismc::ControllerKind::from_name(controller).and_then(|controller| {
             let spec = twip::study::tune::TuneSpec {
                 controller,
@@ -490,6 +502,7 @@ fn main() -> ExitCode {
                 seed: *seed,
                 budget: *budget,
                 particles: *particles,
+                held_out: *held_out,
             };
             cmd_tune(file, out, &spec)
         }),
