@@ -432,7 +432,10 @@ fn samples_spec(kind: ControllerKind, samples: usize, spread: f64, seed: u64) ->
 /// wheels (a delay margin is infinite when |L| never crosses 1); `None` when the loop has no
 /// margins (unstable, or not a linear law).
 fn loop_margins(s: &Scenario, kind: ControllerKind) -> Result<Option<(f64, f64)>> {
-    let found = margins(s)?
+    // The controller's loop whether or not the scenario lists it.
+    let mut alone = s.clone();
+    alone.controllers = vec![kind];
+    let found = margins(&alone)?
         .controllers
         .into_iter()
         .find(|(k, _)| *k == kind);

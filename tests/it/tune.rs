@@ -239,6 +239,21 @@ fn the_held_out_check_runs_both_designs_on_samples_the_search_never_saw() {
     assert!(t.text.contains("# held out: 8 samples"), "{}", t.text);
     assert!(t.text.contains(&t.held_tuned.line("tuned")));
     assert!(t.text.contains(&t.held_untuned.line("untuned")));
+    // A law the scenario does not list (hardware.toml lists no anti-windup ISMC) has its
+    // untuned margins too: those of its linearised loop, the plain ISMC's.
+    let t = tune(&s, &spec(ControllerKind::IsmcAntiwindup), &|_| {}).unwrap();
+    let ismc = twip::study::margins::margins(&s).unwrap();
+    let Some((_, twip::study::margins::ControllerMargins::Loops { wheels, .. })) = ismc
+        .controllers
+        .iter()
+        .find(|(k, _)| *k == ControllerKind::Ismc)
+    else {
+        panic!("the ISMC has loops");
+    };
+    assert_eq!(
+        t.held_untuned.disk,
+        Some(wheels[0].2.disk.min(wheels[1].2.disk))
+    );
     // A held-out count of zero is refused before the search.
     let e = tune(
         &s,
