@@ -69,13 +69,26 @@ impl Objective {
         }
     }
 
+    /// The name `--objective` takes.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Objective::Itse => "itse",
+            Objective::Torque => "torque",
+            Objective::Period => "period",
+            Objective::Disk => "disk",
+        }
+    }
+
     /// In words, for the output file and the help.
     #[must_use]
     pub fn describe(self) -> &'static str {
         match self {
             Objective::Itse => {
-                "upright in every Monte-Carlo sample, then the least mean ITSE(x3) + 0.005 × mean \
-                 (ITSE(x1) + ITSE(x5))"
+                "upright in every Monte-Carlo sample, the torque's variation and power above 10 Hz \
+                 no higher than the untuned design's (or --max-variation, --max-hf), a disk margin \
+                 of at least 0.6 and a delay margin of at least 20 ms (--min-disk, --min-delay); \
+                 then the least mean ITSE(x3) + 0.005 × mean (ITSE(x1) + ITSE(x5))"
             }
             Objective::Torque => "upright in every Monte-Carlo sample with the least torque limit",
             Objective::Period => "upright in every Monte-Carlo sample at the longest sample period",
@@ -104,7 +117,49 @@ pub struct TuneSpec {
     /// Samples of the held-out check after the search (`--held-out`, drawn with
     /// [`held_out_seed`]).
     pub held_out: usize,
+    /// The hard goals of the default objective.
+    pub goals: Goals,
 }
+
+/// The hard goals of the default objective ([`Objective::Itse`]): a design that misses one
+/// costs more than any that meets them all.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Goals {
+    /// The most mean torque variation in the samples \[N·m/s\]; `None`: the untuned
+    /// design's in the same samples.
+    pub max_variation: Option<f64>,
+    /// The most mean share of the torque's power above 10 Hz, in (0, 1]; `None`: the
+    /// untuned design's.
+    pub max_hf: Option<f64>,
+    /// The least disk margin of the nominal (linearised) loop, each wheel.
+    pub min_disk: f64,
+    /// The least delay margin of the nominal loop, each wheel \[s\].
+    pub min_delay: f64,
+}
+
+impl Default for Goals {
+    fn default() -> Self {
+        Goals {
+            max_variation: None,
+            max_hf: None,
+            min_disk: 0.6,
+            min_delay: 0.02,
+        }
+    }
+}
+
+/// The goals with the untuned design's values filled in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Limits {
+    max_variation: f64,
+    max_hf: f64,
+    min_disk: f64,
+    min_delay: f64,
+}
+
+/// The cost of a design that stays up in every sample but misses a hard goal: this plus
+/// how far it misses (less than a fall's 100, more than any ITSE that meets them).
+const MISSED_GOAL: f64 = 10.0;
 
 /// The held-out check's samples by default.
 pub const HELD_OUT_SAMPLES: usize = 50;
@@ -127,6 +182,7 @@ impl Default for TuneSpec {
             budget: 3_000,
             particles: 25,
             held_out: HELD_OUT_SAMPLES,
+            goals: Goals::default(),
         }
     }
 }
@@ -144,6 +200,12 @@ pub struct Evaluation {
     pub cost: f64,
     /// The bisected torque limit \[N·m\], period \[s\] or the disk margin, for those objectives.
     pub measure: Option<f64>,
+    /// Mean torque variation over the samples \[N·m/s\].
+    pub variation: f64,
+    /// Mean share of the torque's power above 10 Hz (over the samples that have one).
+    pub hf_share: f64,
+    /// The first hard goal the design misses (the default objective), if any.
+    pub missed: Option<&'static str>,
 }
 
 /// A design judged on samples the search never saw, on what a robot feels.
@@ -181,6 +243,8 @@ pub struct Tuned {
     pub untuned: Evaluation,
     /// Candidates evaluated.
     pub evaluations: usize,
+    /// No design the search met beat the untuned one: the result is the untuned design.
+    pub kept: bool,
     /// The tuned design in the held-out samples.
     pub held_tuned: Judged,
     /// The untuned design in the same held-out samples.
@@ -276,6 +340,8 @@ fn candidate_toml(base: &toml::Table, kind: ControllerKind, u: &[f64]) -> toml::
 #[derive(Clone, Copy)]
 struct Problem<'a> {
     base: &'a Scenario,
+    /// The hard goals, once the untuned design has given its values (`None` before).
+    limits: Option<Limits>,
     table: &'a toml::Table,
     spec: &'a TuneSpec,
     count: &'a AtomicUsize,
@@ -298,6 +364,7 @@ impl Problem<'_> {
             samples: rows.len(),
             ..Evaluation::default()
         };
+        let mut with_share = 0usize;
         for r in &rows {
             if r.summary.outcome.completed() {
                 e.upright += 1;
@@ -305,8 +372,63 @@ impl Problem<'_> {
             for (m, o) in e.itse.iter_mut().zip(&r.summary.outputs) {
                 *m += o.itse / rows.len() as f64;
             }
+            e.variation += r.summary.control.chattering / rows.len() as f64;
+            if let Some(h) = r.summary.control.hf_share {
+                e.hf_share += h;
+                with_share += 1;
+            }
         }
+        e.hf_share /= with_share.max(1) as f64;
         Ok(e)
+    }
+
+    /// The default objective's cost of a design upright in every sample: its ITSE mix when it
+    /// meets every hard goal, else [`MISSED_GOAL`] plus how far it misses them (the margins
+    /// are computed only for a design whose torque meets its goals; one that does not counts
+    /// them as missed).
+    fn goals_cost(&self, s: &Scenario, e: &mut Evaluation) -> Result<f64> {
+        let mix = e.itse[1] + POSITION_WEIGHT * (e.itse[0] + e.itse[2]);
+        let Some(g) = self.limits else {
+            return Ok(mix);
+        };
+        let over = |v: f64, max: f64| (v / max - 1.0).max(0.0);
+        let under = |v: f64, min: f64| {
+            if min > 0.0 {
+                (1.0 - v / min).max(0.0)
+            } else {
+                0.0
+            }
+        };
+        let torque = over(e.variation, g.max_variation) + over(e.hf_share, g.max_hf);
+        if e.variation > g.max_variation {
+            e.missed = Some("--max-variation");
+        } else if e.hf_share > g.max_hf {
+            e.missed = Some("--max-hf");
+        }
+        let margins = if torque > 0.0 {
+            1.0
+        } else {
+            match loop_margins(s, self.spec.controller)? {
+                None => {
+                    e.missed = Some("--min-disk");
+                    2.0
+                }
+                Some((disk, delay)) => {
+                    if disk < g.min_disk {
+                        e.missed = Some("--min-disk");
+                    } else if delay < g.min_delay {
+                        e.missed = Some("--min-delay");
+                    }
+                    under(disk, g.min_disk) + under(delay, g.min_delay)
+                }
+            }
+        };
+        let miss = torque + margins;
+        Ok(if miss > 0.0 {
+            MISSED_GOAL + miss.min(80.0)
+        } else {
+            mix
+        })
     }
 
     /// The scenario of a candidate's TOML.
@@ -359,7 +481,7 @@ impl Problem<'_> {
         match self.spec.objective {
             Objective::Itse => {
                 e.cost = if all(&e) {
-                    e.itse[1] + POSITION_WEIGHT * (e.itse[0] + e.itse[2])
+                    self.goals_cost(&s, &mut e)?
                 } else {
                     infeasible
                 };
@@ -573,6 +695,46 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
     if spec.samples == 0 {
         return Err(Error::input("--samples", "must be at least 1"));
     }
+    let g = spec.goals;
+    if let Some(v) = g.max_variation
+        && !(v > 0.0 && v.is_finite())
+    {
+        return Err(Error::input(
+            "--max-variation",
+            format!("{v} must be a positive number of N·m/s"),
+        ));
+    }
+    if let Some(h) = g.max_hf
+        && !(h > 0.0 && h <= 1.0)
+    {
+        return Err(Error::input("--max-hf", format!("{h} must lie in (0, 1]")));
+    }
+    // A balanced disk margin lies in [0, 2): a goal of 2 or more no loop can meet.
+    if !(g.min_disk >= 0.0 && g.min_disk < 2.0) {
+        return Err(Error::input(
+            "--min-disk",
+            format!(
+                "{} must lie in [0, 2) (no loop has a disk margin of 2)",
+                g.min_disk
+            ),
+        ));
+    }
+    if !(g.min_delay >= 0.0 && g.min_delay.is_finite()) {
+        return Err(Error::input(
+            "--min-delay",
+            format!("{} must be a non-negative number of seconds", g.min_delay),
+        ));
+    }
+    if spec.objective != Objective::Itse && g != Goals::default() {
+        return Err(Error::input(
+            "--objective",
+            format!(
+                "the hard goals (--max-variation, --max-hf, --min-disk, --min-delay) are the \
+                 default objective's (itse), not `{}`'s",
+                spec.objective.name()
+            ),
+        ));
+    }
     if spec.held_out == 0 {
         return Err(Error::input("--held-out", "must be at least 1"));
     }
@@ -606,13 +768,24 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
     }
     let count = AtomicUsize::new(0);
     let table = base_table(base)?;
-    let problem = Problem {
+    let mut problem = Problem {
         base,
+        limits: None,
         table: &table,
         spec,
         count: &count,
         progress,
     };
+    // The untuned design first: its torque's variation and power above 10 Hz are the goals'
+    // defaults; then its cost under the goals.
+    let first = problem.evaluate(&table)?;
+    let g = spec.goals;
+    problem.limits = Some(Limits {
+        max_variation: g.max_variation.unwrap_or(first.variation),
+        max_hf: g.max_hf.unwrap_or(first.hf_share),
+        min_disk: g.min_disk,
+        min_delay: g.min_delay,
+    });
     let untuned = problem.evaluate(&table)?;
     let n = dimension(spec.controller);
     let swarm = ParticleSwarm::new((vec![0.0; n], vec![1.0; n]), spec.particles)
@@ -627,8 +800,21 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
         .get_best_param()
         .map(|p| p.position.clone())
         .ok_or_else(|| Error::Numerical("the search found no design".into()))?;
-    let tuned = candidate_toml(&table, spec.controller, &best);
-    let eval = problem.evaluate(&tuned)?;
+    let searched = candidate_toml(&table, spec.controller, &best);
+    let found = problem.evaluate(&searched)?;
+    // Never worse than the start: when no design the search met beats the untuned one on
+    // the objective, the untuned design is the result.
+    let kept = untuned.cost <= found.cost;
+    let (tuned, eval) = if kept {
+        let mut t = table.clone();
+        t.insert(
+            "controllers".into(),
+            toml::Value::Array(vec![toml::Value::String(spec.controller.name().into())]),
+        );
+        (t, untuned)
+    } else {
+        (searched, found)
+    };
     if eval.upright < eval.samples {
         return Err(Error::Numerical(format!(
             "no design tried stays upright in all {} samples: the best holds {} of them \
@@ -639,6 +825,33 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
             eval.itse[1],
             spec.controller.name()
         )));
+    }
+    let limits = problem.limits.unwrap_or(Limits {
+        max_variation: f64::INFINITY,
+        max_hf: 1.0,
+        min_disk: 0.0,
+        min_delay: 0.0,
+    });
+    if spec.objective == Objective::Itse
+        && let Some(goal) = eval.missed
+    {
+        return Err(Error::input(
+            goal,
+            format!(
+                "no design tried meets every hard goal: the best (upright in all {} samples, \
+                 mean pitch ITSE {:.5}, torque variation {:.0} N·m/s, power above 10 Hz {:.0} %) \
+                 misses {goal} (goals: variation ≤ {:.0} N·m/s, above 10 Hz ≤ {:.0} %, disk \
+                 margin ≥ {}, delay margin ≥ {} ms); relax it, or give a larger budget",
+                eval.samples,
+                eval.itse[1],
+                eval.variation,
+                100.0 * eval.hf_share,
+                limits.max_variation,
+                100.0 * limits.max_hf,
+                limits.min_disk,
+                1e3 * limits.min_delay
+            ),
+        ));
     }
     let evaluations = count.load(Ordering::Relaxed);
     // The held-out check: both designs on samples the search never saw.
@@ -659,6 +872,7 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
          # budget: {} evaluations (particle swarm of {}, seed {}); {} made.\n\
          # tuned:   {} of {} upright, mean ITSE x1 {:.5}, x3 {:.5}, x5 {:.5}{}.\n\
          # untuned: {} of {} upright, mean ITSE x1 {:.5}, x3 {:.5}, x5 {:.5}{}.\n\
+         {}\
          # held out: {} samples (× (1 ± {}), seed {}) the search never saw, nominal margins:\n\
          # {}\n\
          # {}\n\
@@ -689,6 +903,22 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
         untuned
             .measure
             .map_or(String::new(), |m| format!(", measure {m:.6}")),
+        if spec.objective == Objective::Itse {
+            format!(
+                "# hard goals: torque variation ≤ {:.1} N·m/s and power above 10 Hz ≤ {:.1} % \
+                 (the samples' means), disk margin ≥ {} and delay margin ≥ {} ms (each wheel).\n",
+                limits.max_variation,
+                100.0 * limits.max_hf,
+                limits.min_disk,
+                1e3 * limits.min_delay
+            )
+        } else {
+            String::new()
+        } + if kept {
+            "# kept: no design the search met beats the untuned one; this is the untuned design.\n"
+        } else {
+            ""
+        },
         spec.held_out,
         spec.spread,
         held_out_seed(spec.seed),
@@ -703,6 +933,7 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
         best: eval,
         untuned,
         evaluations,
+        kept,
         held_tuned,
         held_untuned,
     })

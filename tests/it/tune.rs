@@ -31,6 +31,7 @@ fn spec(controller: ControllerKind) -> TuneSpec {
         budget: 60,
         particles: 10,
         held_out: 8,
+        goals: twip::study::tune::Goals::default(),
     }
 }
 
@@ -265,4 +266,112 @@ fn the_held_out_check_runs_both_designs_on_samples_the_search_never_saw() {
     )
     .unwrap_err();
     assert!(e.to_string().contains("--held-out"), "{e}");
+}
+
+#[test]
+fn the_default_objective_meets_its_hard_goals_and_is_never_worse_than_the_start() {
+    let s = short_hardware("5.0");
+    let t = tune(&s, &spec(ControllerKind::IsmcAntiwindup), &|_| {}).unwrap();
+    println!(
+        "{}",
+        t.text
+            .lines()
+            .take_while(|l| l.starts_with('#'))
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
+    // Never worse than the start on the objective.
+    assert!(
+        t.best.cost <= t.untuned.cost,
+        "{:?} vs {:?}",
+        t.best,
+        t.untuned
+    );
+    // The torque goals default to the untuned design's own numbers in the same samples.
+    assert!(t.best.variation <= t.untuned.variation);
+    assert!(t.best.hf_share <= t.untuned.hf_share);
+    assert_eq!(t.best.missed, None);
+    assert!(
+        t.text.contains("# hard goals: torque variation ≤ "),
+        "{}",
+        t.text
+    );
+    // The margins of the written design's loop meet theirs.
+    let tuned = Scenario::from_toml(&t.text, std::path::Path::new("tuned.toml")).unwrap();
+    let report = twip::study::margins::margins(&tuned).unwrap();
+    let Some((_, twip::study::margins::ControllerMargins::Loops { wheels, .. })) =
+        report.controllers.first()
+    else {
+        panic!("the anti-windup ISMC has loops");
+    };
+    for w in wheels {
+        assert!(w.2.disk >= 0.6, "{:?}", w.2);
+        assert!(w.2.delay.is_none_or(|d| d >= 0.02), "{:?}", w.2);
+    }
+}
+
+#[test]
+fn goals_no_design_can_meet_or_that_make_no_sense_are_refused_naming_the_flag() {
+    let s = short_hardware("5.0");
+    let with = |goals: twip::study::tune::Goals, objective: Objective| {
+        tune(
+            &s,
+            &TuneSpec {
+                goals,
+                objective,
+                budget: 20,
+                ..spec(ControllerKind::StateFeedback)
+            },
+            &|_| {},
+        )
+        .unwrap_err()
+        .to_string()
+    };
+    let g = twip::study::tune::Goals::default();
+    let cases = [
+        (
+            twip::study::tune::Goals {
+                max_variation: Some(1e-3),
+                ..g
+            },
+            Objective::Itse,
+            "--max-variation",
+            "no design tried meets every hard goal",
+        ),
+        (
+            twip::study::tune::Goals { min_disk: 2.5, ..g },
+            Objective::Itse,
+            "--min-disk",
+            "must lie in [0, 2)",
+        ),
+        (
+            twip::study::tune::Goals {
+                max_hf: Some(0.0),
+                ..g
+            },
+            Objective::Itse,
+            "--max-hf",
+            "(0, 1]",
+        ),
+        (
+            twip::study::tune::Goals {
+                min_delay: -0.01,
+                ..g
+            },
+            Objective::Itse,
+            "--min-delay",
+            "non-negative",
+        ),
+        (
+            twip::study::tune::Goals { min_disk: 0.8, ..g },
+            Objective::Torque,
+            "--objective",
+            "the default objective's",
+        ),
+    ];
+    for (goals, objective, flag, why) in cases {
+        let m = with(goals, objective);
+        println!("{m}");
+        assert!(m.contains(flag) && m.contains(why), "{flag}: {m}");
+    }
 }

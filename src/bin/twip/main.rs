@@ -165,6 +165,20 @@ enum Command {
         /// pitch and position ITSE, torque variation, power above 10 Hz, disk and delay margin.
         #[arg(long, default_value_t = twip::study::tune::HELD_OUT_SAMPLES)]
         held_out: usize,
+        /// Hard goal (objective itse): the most mean torque variation [N·m/s] in the samples
+        /// (default: the untuned design's).
+        #[arg(long)]
+        max_variation: Option<f64>,
+        /// Hard goal (itse): the most mean share of the torque's power above 10 Hz, in (0, 1]
+        /// (default: the untuned design's).
+        #[arg(long)]
+        max_hf: Option<f64>,
+        /// Hard goal (itse): the least disk margin of the nominal loop, each wheel.
+        #[arg(long, default_value_t = 0.6)]
+        min_disk: f64,
+        /// Hard goal (itse): the least delay margin of the nominal loop, each wheel [s].
+        #[arg(long, default_value_t = 0.02)]
+        min_delay: f64,
     },
     /// Fit the robot's own parameters to its log (a prediction-error method: an extended
     /// Kalman filter of the robot, Levenberg–Marquardt), with 95 % intervals, and write the
@@ -414,12 +428,15 @@ fn cmd_tune(file: &Path, out: &Path, spec: &twip::study::tune::TuneSpec) -> Resu
     twip::io::atomic::write_text(out, &tuned.text)?;
     let line = |name: &str, e: &twip::study::tune::Evaluation| {
         format!(
-            "{name:<8} upright in {:>3} of {:<3} samples, mean ITSE x1 {:.5}  x3 {:.5}  x5 {:.5}{}\n",
+            "{name:<8} upright in {:>3} of {:<3} samples, mean ITSE x1 {:.5}  x3 {:.5}  x5 {:.5}  \
+             TV {:.0} N·m/s  HF>10 {:.0} %{}\n",
             e.upright,
             e.samples,
             e.itse[0],
             e.itse[1],
             e.itse[2],
+            e.variation,
+            100.0 * e.hf_share,
             e.measure
                 .map_or(String::new(), |m| format!("  measure {m:.6}"))
         )
@@ -433,7 +450,12 @@ fn cmd_tune(file: &Path, out: &Path, spec: &twip::study::tune::TuneSpec) -> Resu
         tuned.evaluations,
         spec.objective.describe(),
         line("untuned", &tuned.untuned),
-        line("tuned", &tuned.best),
+        line("tuned", &tuned.best)
+            + if tuned.kept {
+                "kept the untuned design: no design the search met beats it\n"
+            } else {
+                ""
+            },
         spec.held_out,
         twip::study::tune::held_out_seed(spec.seed),
         tuned.held_untuned.line("untuned"),
@@ -493,6 +515,10 @@ fn main() -> ExitCode {
             budget,
             particles,
             held_out,
+            max_variation,
+            max_hf,
+            min_disk,
+            min_delay,
         } => twip::ismc::ControllerKind::from_name(controller).and_then(|controller| {
             let spec = twip::study::tune::TuneSpec {
                 controller,
@@ -503,6 +529,12 @@ fn main() -> ExitCode {
                 budget: *budget,
                 particles: *particles,
                 held_out: *held_out,
+                goals: twip::study::tune::Goals {
+                    max_variation: *max_variation,
+                    max_hf: *max_hf,
+                    min_disk: *min_disk,
+                    min_delay: *min_delay,
+                },
             };
             cmd_tune(file, out, &spec)
         }),
