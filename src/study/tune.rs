@@ -86,7 +86,7 @@ impl Objective {
         match self {
             Objective::Itse => {
                 "upright in every Monte-Carlo sample, the torque's variation and power above 10 Hz \
-                 no higher than the untuned design's (or --max-variation, --max-hf), a disk margin \
+                 at most 0.95 × the untuned design's (or --max-variation, --max-hf), a disk margin \
                  of at least 0.6 and a delay margin of at least 20 ms (--min-disk, --min-delay); \
                  then the least mean ITSE(x3) + 0.005 × mean (ITSE(x1) + ITSE(x5))"
             }
@@ -106,8 +106,11 @@ pub struct TuneSpec {
     pub objective: Objective,
     /// Monte-Carlo samples per candidate (M).
     pub samples: usize,
-    /// The factors' spread w (uniform 1 ± w).
+    /// The spread w the design is judged on (the held-out check's factors, uniform 1 ± w).
     pub spread: f64,
+    /// The spread the search trains on; `None`: [`TRAIN_WIDER`] × `spread`, wider than the
+    /// judged one so that staying upright holds out of sample.
+    pub train_spread: Option<f64>,
     /// The seed of the samples and of the swarm.
     pub seed: u64,
     /// Candidates evaluated at most (the swarm's size times its iterations, plus the first).
@@ -157,9 +160,26 @@ struct Limits {
     min_delay: f64,
 }
 
+/// The torque goals' defaults as a share of the untuned design's own values in the training
+/// samples: a little below them, so that "no higher than the untuned design" holds out of
+/// sample too (at exactly its values the tuned anti-windup ISMC's nominal run had 47.4 % of
+/// its power above 10 Hz against the untuned design's 47.0 %).
+pub const TORQUE_GOAL_SHARE: f64 = 0.95;
+
 /// The cost of a design that stays up in every sample but misses a hard goal: this plus
 /// how far it misses (less than a fall's 100, more than any ITSE that meets them).
 const MISSED_GOAL: f64 = 10.0;
+
+/// The training spread's factor over the judged spread by default.
+pub const TRAIN_WIDER: f64 = 1.5;
+
+impl TuneSpec {
+    /// The spread the search trains on.
+    #[must_use]
+    pub fn training_spread(&self) -> f64 {
+        self.train_spread.unwrap_or(TRAIN_WIDER * self.spread)
+    }
+}
 
 /// The held-out check's samples by default.
 pub const HELD_OUT_SAMPLES: usize = 50;
@@ -178,8 +198,9 @@ impl Default for TuneSpec {
             objective: Objective::Itse,
             samples: 20,
             spread: 0.1,
+            train_spread: None,
             seed: 1,
-            budget: 3_000,
+            budget: 2_500,
             particles: 25,
             held_out: HELD_OUT_SAMPLES,
             goals: Goals::default(),
@@ -206,6 +227,9 @@ pub struct Evaluation {
     pub hf_share: f64,
     /// The first hard goal the design misses (the default objective), if any.
     pub missed: Option<&'static str>,
+    /// Mean torque variation and share above 10 Hz over the samples that stayed upright
+    /// (the torque goals' defaults: a fall's torque is not a robot's).
+    pub upright_torque: Option<(f64, f64)>,
 }
 
 /// A design judged on samples the search never saw, on what a robot feels.
@@ -357,7 +381,12 @@ impl Problem<'_> {
         let spec = self.spec;
         let rows = run_sweep(
             s,
-            &samples_spec(spec.controller, spec.samples, spec.spread, spec.seed),
+            &samples_spec(
+                spec.controller,
+                spec.samples,
+                spec.training_spread(),
+                spec.seed,
+            ),
             &|_, _| {},
         )?;
         let mut e = Evaluation {
@@ -365,9 +394,15 @@ impl Problem<'_> {
             ..Evaluation::default()
         };
         let mut with_share = 0usize;
+        let (mut up_var, mut up_hf, mut up_shares) = (0.0, 0.0, 0usize);
         for r in &rows {
             if r.summary.outcome.completed() {
                 e.upright += 1;
+                up_var += r.summary.control.chattering;
+                if let Some(h) = r.summary.control.hf_share {
+                    up_hf += h;
+                    up_shares += 1;
+                }
             }
             for (m, o) in e.itse.iter_mut().zip(&r.summary.outputs) {
                 *m += o.itse / rows.len() as f64;
@@ -379,6 +414,9 @@ impl Problem<'_> {
             }
         }
         e.hf_share /= with_share.max(1) as f64;
+        if e.upright > 0 {
+            e.upright_torque = Some((up_var / e.upright as f64, up_hf / up_shares.max(1) as f64));
+        }
         Ok(e)
     }
 
@@ -751,11 +789,13 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
             ));
         }
     }
-    if !(spec.spread > 0.0 && spec.spread < 1.0) {
-        return Err(Error::input(
-            "--spread",
-            format!("{} must lie in (0, 1)", spec.spread),
-        ));
+    for (flag, w) in [
+        ("--spread", spec.spread),
+        ("--train-spread", spec.training_spread()),
+    ] {
+        if !(w > 0.0 && w < 1.0) {
+            return Err(Error::input(flag, format!("{w} must lie in (0, 1)")));
+        }
     }
     if spec.particles < 2 || spec.budget < 2 * spec.particles {
         return Err(Error::input(
@@ -778,11 +818,20 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
     };
     // The untuned design first: its torque's variation and power above 10 Hz are the goals'
     // defaults; then its cost under the goals.
+    // Over the samples where it stays up; a design that falls in more than half of them gives
+    // no torque goal (a fall's torque is not a robot's): then only --max-variation and
+    // --max-hf bound the torque.
     let first = problem.evaluate(&table)?;
     let g = spec.goals;
+    let own = first
+        .upright_torque
+        .filter(|_| 2 * first.upright >= first.samples)
+        .map_or((f64::INFINITY, 1.0), |(v, h)| {
+            (TORQUE_GOAL_SHARE * v, TORQUE_GOAL_SHARE * h)
+        });
     problem.limits = Some(Limits {
-        max_variation: g.max_variation.unwrap_or(first.variation),
-        max_hf: g.max_hf.unwrap_or(first.hf_share),
+        max_variation: g.max_variation.unwrap_or(own.0),
+        max_hf: g.max_hf.unwrap_or(own.1),
         min_disk: g.min_disk,
         min_delay: g.min_delay,
     });
@@ -868,7 +917,7 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
     let held_untuned = held(&table)?;
     let header = format!(
         "# Tuned by `twip tune --controller {}` from {} (twip {}).\n\
-         # objective: {} (M = {} samples, parameters × (1 ± {}) uniform but g, seed {}).\n\
+         # objective: {} (trained on M = {} samples, parameters × (1 ± {}) uniform but g, seed {}).\n\
          # budget: {} evaluations (particle swarm of {}, seed {}); {} made.\n\
          # tuned:   {} of {} upright, mean ITSE x1 {:.5}, x3 {:.5}, x5 {:.5}{}.\n\
          # untuned: {} of {} upright, mean ITSE x1 {:.5}, x3 {:.5}, x5 {:.5}{}.\n\
@@ -882,7 +931,7 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
         env!("CARGO_PKG_VERSION"),
         spec.objective.describe(),
         spec.samples,
-        spec.spread,
+        (spec.training_spread() * 1e9).round() / 1e9,
         spec.seed,
         spec.budget,
         spec.particles,
@@ -905,10 +954,21 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
             .map_or(String::new(), |m| format!(", measure {m:.6}")),
         if spec.objective == Objective::Itse {
             format!(
-                "# hard goals: torque variation ≤ {:.1} N·m/s and power above 10 Hz ≤ {:.1} % \
-                 (the samples' means), disk margin ≥ {} and delay margin ≥ {} ms (each wheel).\n",
-                limits.max_variation,
-                100.0 * limits.max_hf,
+                "# hard goals: {}, disk margin ≥ {} and delay margin ≥ {} ms (each wheel).\n",
+                if limits.max_variation.is_finite() || limits.max_hf < 1.0 {
+                    format!(
+                        "torque variation ≤ {:.1} N·m/s and power above 10 Hz ≤ {:.1} % (the \
+                         samples' means)",
+                        limits.max_variation,
+                        100.0 * limits.max_hf
+                    )
+                } else {
+                    format!(
+                        "no torque goal (the untuned design stays up in {} of {} training \
+                         samples: a fall's torque is no robot's)",
+                        untuned.upright, untuned.samples
+                    )
+                },
                 limits.min_disk,
                 1e3 * limits.min_delay
             )

@@ -27,6 +27,7 @@ fn spec(controller: ControllerKind) -> TuneSpec {
         objective: Objective::Itse,
         samples: 6,
         spread: 0.1,
+        train_spread: None,
         seed: 5,
         budget: 60,
         particles: 10,
@@ -77,12 +78,13 @@ fn the_written_scenario_reruns_to_what_the_tuner_reports() {
         );
         let tuned = Scenario::from_toml(&t.text, std::path::Path::new("tuned.toml")).unwrap();
         assert_eq!(tuned.controllers, vec![kind]);
-        // The same samples of the file give the numbers of the report, bit for bit.
+        // The same samples of the file give the numbers of the report, bit for bit: trained
+        // on 1.5 × the judged spread of 0.1.
         let sweep = twip::sweep::SweepSpec {
             axes: Vec::new(),
             monte_carlo: Some(twip::sweep::MonteCarlo {
                 samples: 6,
-                spread: twip::sweep::Spread::Uniform(0.1),
+                spread: twip::sweep::Spread::Uniform(twip::study::tune::TRAIN_WIDER * 0.1),
                 seed: 5,
                 parameters: twip::params::ParamMask::all_but_g(),
             }),

@@ -128,10 +128,13 @@ enum Command {
     },
     /// Search the design (poles, observer poles; μ, k, δ for the ISMC family; Q and R for the
     /// LQR) for the scenario's own hardware with a particle swarm, and write the scenario with
-    /// the tuned [design]. Default objective (itse): stay upright in every one of M
-    /// Monte-Carlo samples (±10 % parameters but g, a fixed seed), then the least mean ITSE of
-    /// the pitch + 0.005 × that of position and yaw. Reproducible for a --seed at any thread
-    /// count.
+    /// the tuned [design]. Default objective (itse), hard goals first: upright in every one of
+    /// M = 20 Monte-Carlo samples (±15 % on every parameter but g, 1.5 × the judged --spread),
+    /// the torque's mean variation and power above 10 Hz at most 0.95 × the untuned design's,
+    /// a disk margin ≥ 0.6 and a delay margin ≥ 20 ms; then the least mean ITSE of the pitch
+    /// plus 0.005 × that of position and yaw. Never worse than the untuned design. Then both
+    /// are judged on 50 held-out samples (±10 %, a seed the search never saw). Reproducible
+    /// for a --seed at any thread count.
     Tune {
         /// The scenario file.
         file: PathBuf,
@@ -148,14 +151,19 @@ enum Command {
         /// Monte-Carlo samples per candidate (M; at most 100,000).
         #[arg(long, default_value_t = 20)]
         samples: usize,
-        /// The factors' spread: uniform 1 ± W on every Table 1 parameter but g.
+        /// The spread the design is judged on (the held-out check): factors uniform 1 ± W on
+        /// every Table 1 parameter but g.
         #[arg(long, default_value_t = 0.1)]
         spread: f64,
+        /// The spread the search trains on (default 1.5 × --spread: wider than the judged one,
+        /// so that staying upright holds out of sample).
+        #[arg(long)]
+        train_spread: Option<f64>,
         /// The seed of the samples and of the search.
         #[arg(long, default_value_t = 1)]
         seed: u64,
         /// Candidates evaluated at most (at most 10^7).
-        #[arg(long, default_value_t = 3000)]
+        #[arg(long, default_value_t = 2500)]
         budget: usize,
         /// The swarm's size (at most 10,000).
         #[arg(long, default_value_t = 25)]
@@ -166,11 +174,11 @@ enum Command {
         #[arg(long, default_value_t = twip::study::tune::HELD_OUT_SAMPLES)]
         held_out: usize,
         /// Hard goal (objective itse): the most mean torque variation [N·m/s] in the samples
-        /// (default: the untuned design's).
+        /// (default: 0.95 × the untuned design's, over its upright samples).
         #[arg(long)]
         max_variation: Option<f64>,
         /// Hard goal (itse): the most mean share of the torque's power above 10 Hz, in (0, 1]
-        /// (default: the untuned design's).
+        /// (default: 0.95 × the untuned design's).
         #[arg(long)]
         max_hf: Option<f64>,
         /// Hard goal (itse): the least disk margin of the nominal loop, each wheel.
@@ -511,6 +519,7 @@ fn main() -> ExitCode {
             objective,
             samples,
             spread,
+            train_spread,
             seed,
             budget,
             particles,
@@ -525,6 +534,7 @@ fn main() -> ExitCode {
                 objective: twip::study::tune::Objective::from_name(objective)?,
                 samples: *samples,
                 spread: *spread,
+                train_spread: *train_spread,
                 seed: *seed,
                 budget: *budget,
                 particles: *particles,
