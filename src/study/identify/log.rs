@@ -1,6 +1,6 @@
 //! A robot's log: one row per control tick, the readings taken and the command sent.
 //!
-//! The columns are `t` [s], `y1` \[m\], `y2` \[rad\], `y3` \[rad\] (the readings taken at t) and
+//! The columns are `t` \[s\], `y1` \[m\], `y2` \[rad\], `y3` \[rad\] (the readings taken at t) and
 //! `cmd_l`, `cmd_r` [N·m] (the command sent at t): the tick columns of a sampled `twip run`
 //! trace, so such a trace is a log too. Other columns are ignored. A row is a tick when its t
 //! lies within [`TICK_TOLERANCE`] of a period of the period grid that starts at the first

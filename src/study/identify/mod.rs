@@ -3,7 +3,7 @@
 //! A log ([`Log`]) holds the readings and the commands of every tick. The fit chooses the
 //! free keys ([`FreeKey`]: Table 1 parameters, the sensors' biases, the delay) that make the
 //! log's readings most predictable by an extended Kalman filter of the robot
-//! ([`predictor`]): a prediction-error method, solved by Levenberg–Marquardt (the
+//! (`predictor`): a prediction-error method, solved by Levenberg–Marquardt (the
 //! `levenberg-marquardt` crate) with the Jacobian by central differences, the filter passes
 //! run in parallel. The delay is searched over whole steps of dt.
 //!
