@@ -26,7 +26,7 @@ echo "chain.sh: in $work"
 # 4. The law's constants for the firmware.
 "$twip" export tuned.toml --controller ismc_antiwindup --format c --out twip_law.h
 # 5. The tuned law on the emulated Cortex-M4F, tick for tick against the simulated loop: the
-#    f64 law bit for bit. Today's tuned designs chatter (README), and an f32 build of one
-#    departs from the f64 law by more than 1e-3 N·m: reported, not failed.
+#    f64 law bit for bit. This design's f32 build drifts from the f64 law (its slow observer
+#    lets single-precision rounding accumulate; README): reported, not failed.
 bash "$root/firmware/qemu/replay.sh" tuned.toml ismc_antiwindup --f32-advisory | tail -n 1
 echo "chain.sh: passed"
