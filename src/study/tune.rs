@@ -372,6 +372,9 @@ struct Problem<'a> {
     progress: &'a (dyn Fn(usize) + Sync),
 }
 
+/// The least cost of a candidate that falls in a sample (plus 1000 × the share that fell).
+const INFEASIBLE: f64 = 100.0;
+
 /// The cost of a candidate that is not a valid design.
 const INVALID: f64 = 1e4;
 
@@ -515,7 +518,8 @@ impl Problem<'_> {
         let s = self.scenario(table)?;
         let mut e = self.samples(&s)?;
         let all = |e: &Evaluation| e.upright == e.samples;
-        let infeasible = 100.0 + 1e3 * (e.samples - e.upright) as f64 / e.samples.max(1) as f64;
+        let infeasible =
+            INFEASIBLE + 1e3 * (e.samples - e.upright) as f64 / e.samples.max(1) as f64;
         match self.spec.objective {
             Objective::Itse => {
                 e.cost = if all(&e) {
@@ -872,6 +876,18 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
             eval.samples,
             eval.upright,
             eval.itse[1],
+            spec.controller.name()
+        )));
+    }
+    // A bisecting objective whose every design, the untuned one too, fails at the bisection's
+    // easy end (the least period, twice the torque limit) has measured nothing.
+    if eval.cost >= INFEASIBLE && spec.objective != Objective::Itse {
+        return Err(Error::Numerical(format!(
+            "no design tried stays upright in all {} samples anywhere on the {} objective's \
+             search: the hardware may not allow `{}` to balance — try a larger budget, or \
+             more torque",
+            eval.samples,
+            spec.objective.name(),
             spec.controller.name()
         )));
     }

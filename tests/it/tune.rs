@@ -137,6 +137,9 @@ fn the_other_objectives_measure_what_they_say() {
             &TuneSpec {
                 objective,
                 budget: 30,
+                // Trained on the judged spread: at ±15 % the untuned state feedback of this
+                // 3 s scenario falls in 2 of the 6 samples, so it has no measure to compare.
+                train_spread: Some(0.1),
                 ..spec(ControllerKind::StateFeedback)
             },
             &|_| {},
