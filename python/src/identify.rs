@@ -9,7 +9,7 @@ use pyo3::types::{PyMapping, PyString};
 use twip::study::identify::{FreeKey, IdentifySpec, LOG_COLUMNS, Log, identify as fit};
 
 use crate::runs::names;
-use crate::{arg_err, err, float_of, repr, shield, type_err};
+use crate::{arg_err, err, float_of, fspath, shield, type_err};
 
 /// The log of `ob`: a path (`str` or `os.PathLike`), or a mapping of the columns `t, y1, y2,
 /// y3, cmd_l, cmd_r` to 1-D arrays (numpy, or anything `numpy.asarray` takes).
@@ -37,16 +37,7 @@ fn log_of(ob: &Bound<'_, PyAny>, what: &str, period: f64) -> PyResult<Log> {
     let path: PathBuf = if ob.is_instance_of::<PyString>() {
         ob.extract()?
     } else {
-        ob.py()
-            .import("os")
-            .and_then(|os| os.call_method1("fspath", (ob,)))
-            .and_then(|p| p.extract())
-            .map_err(|_| {
-                type_err(format!(
-                    "{what}: expected a path or a mapping of columns, got {}",
-                    repr(ob)
-                ))
-            })?
+        fspath(ob, what, "a path or a mapping of columns")?
     };
     Log::read(&path, period).map_err(err)
 }

@@ -194,21 +194,21 @@ pub(crate) fn float_of(ob: &Bound<'_, PyAny>, what: &str) -> PyResult<f64> {
         .ok_or_else(|| type_err(format!("{what}: expected a number, got {}", repr(ob))))
 }
 
+/// The path of `ob` through `os.fspath` (an `os.PathLike`, or `str`); a `TypeError` that
+/// says what `what` expected otherwise.
+pub(crate) fn fspath(ob: &Bound<'_, PyAny>, what: &str, expected: &str) -> PyResult<PathBuf> {
+    ob.py()
+        .import("os")
+        .and_then(|os| os.call_method1("fspath", (ob,)))
+        .and_then(|p| p.extract())
+        .map_err(|_| type_err(format!("{what}: expected {expected}, got {}", repr(ob))))
+}
+
 /// The scenario of `source`: an `os.PathLike` is a path; a `str` is a path when it names a
 /// file, else TOML text when it looks like TOML (has a newline or an `=`).
 pub(crate) fn scenario(source: &Bound<'_, PyAny>) -> PyResult<Scenario> {
     if !source.is_instance_of::<PyString>() {
-        let path: PathBuf = source
-            .py()
-            .import("os")
-            .and_then(|os| os.call_method1("fspath", (source,)))
-            .and_then(|p| p.extract())
-            .map_err(|_| {
-                type_err(format!(
-                    "source: expected a path or TOML text, got {}",
-                    repr(source)
-                ))
-            })?;
+        let path = fspath(source, "source", "a path or TOML text")?;
         return Scenario::load(&path).map_err(err);
     }
     let text: String = source.extract()?;

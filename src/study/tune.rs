@@ -392,35 +392,7 @@ impl Problem<'_> {
             ),
             &|_, _| {},
         )?;
-        let mut e = Evaluation {
-            samples: rows.len(),
-            ..Evaluation::default()
-        };
-        let mut with_share = 0usize;
-        let (mut up_var, mut up_hf, mut up_shares) = (0.0, 0.0, 0usize);
-        for r in &rows {
-            if r.summary.outcome.completed() {
-                e.upright += 1;
-                up_var += r.summary.control.chattering;
-                if let Some(h) = r.summary.control.hf_share {
-                    up_hf += h;
-                    up_shares += 1;
-                }
-            }
-            for (m, o) in e.itse.iter_mut().zip(&r.summary.outputs) {
-                *m += o.itse / rows.len() as f64;
-            }
-            e.variation += r.summary.control.chattering / rows.len() as f64;
-            if let Some(h) = r.summary.control.hf_share {
-                e.hf_share += h;
-                with_share += 1;
-            }
-        }
-        e.hf_share /= with_share.max(1) as f64;
-        if e.upright > 0 {
-            e.upright_torque = Some((up_var / e.upright as f64, up_hf / up_shares.max(1) as f64));
-        }
-        Ok(e)
+        Ok(tally(&rows))
     }
 
     /// The default objective's cost of a design upright in every sample: its ITSE mix when it
@@ -617,6 +589,42 @@ fn loop_margins(s: &Scenario, kind: ControllerKind) -> Result<Option<(f64, f64)>
     })
 }
 
+/// The samples' rows summed up: upright count, mean ITSE, mean torque variation and share
+/// above 10 Hz (over the rows that have one), and the same torque numbers over the upright
+/// rows; no cost or measure.
+fn tally(rows: &[crate::study::sweep::SweepRow]) -> Evaluation {
+    let n = rows.len().max(1) as f64;
+    let mut e = Evaluation {
+        samples: rows.len(),
+        ..Evaluation::default()
+    };
+    let mut with_share = 0usize;
+    let (mut up_var, mut up_hf, mut up_shares) = (0.0, 0.0, 0usize);
+    for r in rows {
+        if r.summary.outcome.completed() {
+            e.upright += 1;
+            up_var += r.summary.control.chattering;
+            if let Some(h) = r.summary.control.hf_share {
+                up_hf += h;
+                up_shares += 1;
+            }
+        }
+        for (m, o) in e.itse.iter_mut().zip(&r.summary.outputs) {
+            *m += o.itse / n;
+        }
+        e.variation += r.summary.control.chattering / n;
+        if let Some(h) = r.summary.control.hf_share {
+            e.hf_share += h;
+            with_share += 1;
+        }
+    }
+    e.hf_share /= with_share.max(1) as f64;
+    if e.upright > 0 {
+        e.upright_torque = Some((up_var / e.upright as f64, up_hf / up_shares.max(1) as f64));
+    }
+    e
+}
+
 /// Runs `kind` in `s` on `samples` Monte-Carlo samples (uniform 1 ± `spread` on every
 /// parameter but g, `seed`) and measures what a robot feels.
 ///
@@ -630,24 +638,15 @@ pub fn judge(
     seed: u64,
 ) -> Result<Judged> {
     let rows = run_sweep(s, &samples_spec(kind, samples, spread, seed), &|_, _| {})?;
-    let n = rows.len().max(1) as f64;
+    let e = tally(&rows);
     let mut j = Judged {
-        samples: rows.len(),
+        samples: e.samples,
+        upright: e.upright,
+        itse: e.itse,
+        variation: e.variation,
+        hf_share: e.hf_share,
         ..Judged::default()
     };
-    let mut with_share = 0usize;
-    for r in &rows {
-        j.upright += usize::from(r.summary.outcome.completed());
-        for (m, o) in j.itse.iter_mut().zip(&r.summary.outputs) {
-            *m += o.itse / n;
-        }
-        j.variation += r.summary.control.chattering / n;
-        if let Some(h) = r.summary.control.hf_share {
-            j.hf_share += h;
-            with_share += 1;
-        }
-    }
-    j.hf_share /= with_share.max(1) as f64;
     let m = loop_margins(s, kind)?;
     j.disk = m.map(|m| m.0);
     j.delay_margin = m.map(|m| m.1);
@@ -839,7 +838,12 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
         min_disk: g.min_disk,
         min_delay: g.min_delay,
     });
-    let untuned = problem.evaluate(&table)?;
+    // The goals change only the default objective's cost: the others keep the first pass.
+    let untuned = if spec.objective == Objective::Itse {
+        problem.evaluate(&table)?
+    } else {
+        first
+    };
     let n = dimension(spec.controller);
     let swarm = ParticleSwarm::new((vec![0.0; n], vec![1.0; n]), spec.particles)
         .with_rng_generator(Xoshiro256PlusPlus::seed_from_u64(spec.seed));

@@ -111,6 +111,28 @@ fn static_library() -> std::path::PathBuf {
     target.join("release").join("libtwip_firmware.a")
 }
 
+/// `program` as `dir/main.c`, compiled with gcc (warnings as errors, C11, `dir` on the
+/// include path) and linked against the static library `lib`, to `dir/NAME`.
+fn compile(dir: &Path, program: &str, lib: &Path, name: &str) -> std::path::PathBuf {
+    std::fs::write(dir.join("main.c"), program).expect("write");
+    let exe = dir.join(name);
+    let gcc = Command::new("gcc")
+        .args(["-O2", "-Wall", "-Werror", "-std=c11", "-I"])
+        .arg(dir)
+        .arg(dir.join("main.c"))
+        .arg(lib)
+        .args(["-lpthread", "-ldl", "-lm", "-o"])
+        .arg(&exe)
+        .output()
+        .expect("gcc runs");
+    assert!(
+        gcc.status.success(),
+        "{}",
+        String::from_utf8_lossy(&gcc.stderr)
+    );
+    exe
+}
+
 #[test]
 fn the_c_header_and_the_static_library_give_the_simulators_commands() {
     let dir = temp_dir("c");
@@ -140,22 +162,7 @@ int main(void) {
     return 0;
 }
 "#;
-        std::fs::write(dir.join("main.c"), program).expect("write");
-        let exe = dir.join("ticks");
-        let gcc = Command::new("gcc")
-            .args(["-O2", "-Wall", "-Werror", "-std=c11", "-I"])
-            .arg(&*dir)
-            .arg(dir.join("main.c"))
-            .arg(&lib)
-            .args(["-lpthread", "-ldl", "-lm", "-o"])
-            .arg(&exe)
-            .output()
-            .expect("gcc runs");
-        assert!(
-            gcc.status.success(),
-            "{}",
-            String::from_utf8_lossy(&gcc.stderr)
-        );
+        let exe = compile(&dir, program, &lib, "ticks");
         let run = Command::new(&exe).output().expect("runs");
         let c_lines: Vec<String> = String::from_utf8_lossy(&run.stdout)
             .lines()
@@ -215,22 +222,7 @@ int main(void) {
     return 0;
 }
 "#;
-    std::fs::write(dir.join("main.c"), program).expect("write");
-    let exe = dir.join("prbs");
-    let gcc = Command::new("gcc")
-        .args(["-O2", "-Wall", "-Werror", "-std=c11", "-I"])
-        .arg(&*dir)
-        .arg(dir.join("main.c"))
-        .arg(&lib)
-        .args(["-lpthread", "-ldl", "-lm", "-o"])
-        .arg(&exe)
-        .output()
-        .expect("gcc runs");
-    assert!(
-        gcc.status.success(),
-        "{}",
-        String::from_utf8_lossy(&gcc.stderr)
-    );
+    let exe = compile(&dir, program, &lib, "prbs");
     let run = Command::new(&exe).output().expect("runs");
     let lines: Vec<String> = String::from_utf8_lossy(&run.stdout)
         .lines()
