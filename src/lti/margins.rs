@@ -130,16 +130,7 @@ impl Loop {
     /// L at frequency ω \[rad/s\]; `None` where (pI − a) is singular (a pole on the axis).
     #[must_use]
     pub fn response(&self, w: f64) -> Option<Complex<f64>> {
-        let n = self.order();
-        let p = self.point(w);
-        let m = DMatrix::from_fn(n, n, |i, j| {
-            let v = Complex::new(-self.a[(i, j)], 0.0);
-            if i == j { v + p } else { v }
-        });
-        let rhs = DVector::from_fn(n, |i, _| Complex::new(self.b[i], 0.0));
-        let x = m.lu().solve(&rhs)?;
-        let l = (0..n).fold(Complex::new(self.d, 0.0), |acc, i| acc + x[i] * self.c[i]);
-        l.re.is_finite().then_some(l).filter(|l| l.im.is_finite())
+        Evaluator::new(self).at(w)
     }
 
     /// Whether the loop closed under gain g (u = −g·y) is stable: eigenvalues in the open
@@ -197,10 +188,11 @@ impl Loop {
     /// # Errors
     /// [`Error::Numerical`] when the eigenvalues of `a` cannot be computed.
     pub fn frequency_response(&self) -> Result<Vec<(f64, Complex<f64>)>> {
+        let l = Evaluator::new(self);
         Ok(self
             .grid()?
             .into_iter()
-            .filter_map(|w| self.response(w).map(|l| (w, l)))
+            .filter_map(|w| l.at(w).map(|v| (w, v)))
             .collect())
     }
 
@@ -218,6 +210,7 @@ impl Loop {
             ));
         }
         let pts = self.frequency_response()?;
+        let at = Evaluator::new(self);
         // Phase crossovers: Im L changes sign (or is zero at the Nyquist frequency).
         let mut candidates: Vec<(f64, f64)> = Vec::new();
         let mut push_candidate = |w: f64, l: Complex<f64>| {
@@ -227,7 +220,7 @@ impl Loop {
             }
         };
         // L is real at ω = 0 (where finite) and, continuous, as ω → ∞ (L → d).
-        if let Some(l) = self.response(0.0) {
+        if let Some(l) = at.at(0.0) {
             push_candidate(0.0, Complex::new(l.re, 0.0));
         }
         if self.domain == Domain::Continuous {
@@ -238,8 +231,8 @@ impl Loop {
             if l0.im == 0.0 {
                 push_candidate(w0, l0);
             } else if l0.im.signum() != l1.im.signum() && l1.im != 0.0 {
-                let w = self.bisect(w0, w1, |l| l.im);
-                if let Some(l) = self.response(w) {
+                let w = at.bisect(w0, w1, |l| l.im);
+                if let Some(l) = at.at(w) {
                     push_candidate(w, l);
                 }
             }
@@ -259,9 +252,9 @@ impl Loop {
                 let w = if f0 == 0.0 {
                     w0
                 } else {
-                    self.bisect(w0, w1, |l| l.norm() - 1.0)
+                    at.bisect(w0, w1, |l| l.norm() - 1.0)
                 };
-                if let Some(l) = self.response(w) {
+                if let Some(l) = at.at(w) {
                     crossings.push((w, wrap_pi(std::f64::consts::PI + l.arg())));
                 }
             }
@@ -284,7 +277,7 @@ impl Loop {
         if let Some(i) = pts.iter().position(|p| p.0 == w_peak) {
             let lo = pts[i.saturating_sub(1)].0;
             let hi = pts[(i + 1).min(pts.len() - 1)].0;
-            let (w, v) = golden_max(lo, hi, |w| self.response(w).map_or(0.0, dist));
+            let (w, v) = golden_max(lo, hi, |w| at.at(w).map_or(0.0, dist));
             if v > peak {
                 (w_peak, peak) = (w, v);
             }
@@ -335,14 +328,105 @@ impl Loop {
         let crossover = high.or(low).map(|c| c.1);
         Ok((low.map_or(0.0, |c| c.0), high.map(|c| c.0), crossover))
     }
+}
+
+/// L(p) = c·(pI − a)⁻¹·b + d evaluated at many points: a = Q·H·Qᵀ reduced once to upper
+/// Hessenberg form H (orthogonal, so as well conditioned as a), after which each point is an
+/// O(n²) elimination on pI − H instead of an O(n³) LU of pI − a (Laub, 1981).
+struct Evaluator<'a> {
+    looped: &'a Loop,
+    /// H, row-major.
+    h: Vec<f64>,
+    /// Qᵀ·b.
+    b: Vec<f64>,
+    /// c·Q.
+    c: Vec<f64>,
+}
+
+impl<'a> Evaluator<'a> {
+    fn new(looped: &'a Loop) -> Self {
+        let n = looped.order();
+        if n == 0 {
+            return Evaluator {
+                looped,
+                h: Vec::new(),
+                b: Vec::new(),
+                c: Vec::new(),
+            };
+        }
+        let (q, h) = looped.a.clone().hessenberg().unpack();
+        let b = q.transpose() * &looped.b;
+        let c = &looped.c * &q;
+        Evaluator {
+            looped,
+            h: (0..n * n).map(|k| h[(k / n, k % n)]).collect(),
+            b: b.iter().copied().collect(),
+            c: c.iter().copied().collect(),
+        }
+    }
+
+    /// L at frequency ω; `None` where pI − H is singular or L is not finite.
+    fn at(&self, w: f64) -> Option<Complex<f64>> {
+        let n = self.b.len();
+        let p = self.looped.point(w);
+        // m = pI − H (upper Hessenberg), x = Qᵀ·b; eliminate the one subdiagonal entry of
+        // each column, the larger of the two rows as the pivot.
+        let mut m: Vec<Complex<f64>> = self
+            .h
+            .iter()
+            .enumerate()
+            .map(|(k, &v)| {
+                let e = Complex::new(-v, 0.0);
+                if k / n == k % n { e + p } else { e }
+            })
+            .collect();
+        let mut x: Vec<Complex<f64>> = self.b.iter().map(|&v| Complex::new(v, 0.0)).collect();
+        for k in 0..n.saturating_sub(1) {
+            let (top, below) = (k * n, (k + 1) * n);
+            if m[below + k].norm_sqr() > m[top + k].norm_sqr() {
+                for j in k..n {
+                    m.swap(top + j, below + j);
+                }
+                x.swap(k, k + 1);
+            }
+            let pivot = m[top + k];
+            if pivot == Complex::new(0.0, 0.0) {
+                return None;
+            }
+            let f = m[below + k] / pivot;
+            if f != Complex::new(0.0, 0.0) {
+                for j in k + 1..n {
+                    let v = m[top + j];
+                    m[below + j] -= f * v;
+                }
+                let v = x[k];
+                x[k + 1] -= f * v;
+            }
+        }
+        for k in (0..n).rev() {
+            let mut v = x[k];
+            for j in k + 1..n {
+                v -= m[k * n + j] * x[j];
+            }
+            let pivot = m[k * n + k];
+            if pivot == Complex::new(0.0, 0.0) {
+                return None;
+            }
+            x[k] = v / pivot;
+        }
+        let l = (0..n).fold(Complex::new(self.looped.d, 0.0), |acc, i| {
+            acc + x[i] * self.c[i]
+        });
+        (l.re.is_finite() && l.im.is_finite()).then_some(l)
+    }
 
     /// The frequency in [w0, w1] where `f(L)` changes sign, by bisection in log ω.
     fn bisect(&self, w0: f64, w1: f64, f: impl Fn(Complex<f64>) -> f64) -> f64 {
         let (mut lo, mut hi) = (w0, w1);
-        let sign_lo = self.response(lo).map_or(0.0, &f).signum();
+        let sign_lo = self.at(lo).map_or(0.0, &f).signum();
         for _ in 0..60 {
             let mid = (lo * hi).sqrt();
-            match self.response(mid) {
+            match self.at(mid) {
                 Some(l) if f(l).signum() == sign_lo => lo = mid,
                 _ => hi = mid,
             }
