@@ -9,6 +9,8 @@
 //!   whole env step of N robots — actions, physics, observations, rewards, ends, autoresets —
 //!   in one call;
 //! - `identify`: `identify::identify`, `twip identify` on a log file or numpy columns.
+//! - `tune`: `tune::tune`, `twip tune` with its result (design, held-out table, front) as
+//!   numpy arrays.
 //!
 //! Errors raise the classes of `twip.errors` (all `twip.Error`), chosen by the library
 //! error's kind, with the library's message; arguments are checked here, naming them, before
@@ -26,6 +28,7 @@ mod balance;
 mod fleet;
 mod identify;
 mod runs;
+mod tune;
 
 /// The classes of `twip.errors` that the binding raises.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -246,6 +249,7 @@ fn _twip(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(runs::design, m)?)?;
     m.add_function(wrap_pyfunction!(runs::sweep, m)?)?;
     m.add_function(wrap_pyfunction!(identify::identify, m)?)?;
+    m.add_function(wrap_pyfunction!(tune::tune, m)?)?;
     m.add_class::<runs::Run>()?;
     m.add_class::<fleet::Robots>()?;
     m.add_class::<balance::Balance>()?;

@@ -136,7 +136,7 @@ impl Run {
     }
 }
 
-fn array(py: Python<'_>, v: Vec<f64>) -> Py<PyArray1<f64>> {
+pub(crate) fn array(py: Python<'_>, v: Vec<f64>) -> Py<PyArray1<f64>> {
     PyArray1::from_vec(py, v).unbind()
 }
 

@@ -8,6 +8,9 @@ Sliding Mode Controller for a Two-Wheeled Inverted Pendulum", simulated in Rust.
   and returns the rows of ``sweep.csv`` as numpy columns;
 - ``identify(log, scenario, free=[...])`` fits the robot's own parameters to its log as
   ``twip identify --json`` does (the log a path or a mapping of numpy columns);
+- ``tune(path_or_toml, controller="ismc_antiwindup", **options)`` tunes a design as
+  ``twip tune`` does and returns the scenario it would write, the design, the held-out table
+  and the trade-off front as numpy arrays;
 - ``Robots`` steps N robots with their hardware in Rust with the torques you give them;
   ``Balance`` is the Gymnasium environment's core (``twip/Balance-v0``, registered when
   gymnasium is installed: ``twip.envs``), a whole env step of N robots in one call.
@@ -18,13 +21,13 @@ message and also the built-in exception of its kind (``ScenarioError`` is a ``Va
 they pickle, so they cross process boundaries with their message.
 """
 
-from twip._twip import Balance, Robots, Run, design, identify, run_scenario, sweep
+from twip._twip import Balance, Robots, Run, design, identify, run_scenario, sweep, tune
 from twip.errors import (ArgumentError, ArgumentTypeError, Error, FileError, LogError,
                          MissingFileError, NumericalError, OutputError, ScenarioError)
 
 __all__ = ["ArgumentError", "ArgumentTypeError", "Balance", "Error", "FileError", "LogError",
            "MissingFileError", "NumericalError", "OutputError", "Robots", "Run", "ScenarioError",
-           "design", "identify", "run_scenario", "sweep"]
+           "design", "identify", "run_scenario", "sweep", "tune"]
 
 try:  # The Gymnasium environment, when gymnasium is installed.
     import gymnasium as _gym

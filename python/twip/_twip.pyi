@@ -89,6 +89,24 @@ def identify(
     process_noise: Optional[float] = None,
 ) -> dict[str, Any]: ...
 
+def tune(
+    scenario: Source,
+    controller: str = "ismc_antiwindup",
+    *,
+    objective: Optional[str] = None,
+    samples: Optional[int] = None,
+    spread: Optional[float] = None,
+    train_spread: Optional[float] = None,
+    seed: Optional[int] = None,
+    budget: Optional[int] = None,
+    particles: Optional[int] = None,
+    held_out: Optional[int] = None,
+    max_variation: Optional[float] = None,
+    max_hf: Optional[float] = None,
+    min_disk: Optional[float] = None,
+    min_delay: Optional[float] = None,
+) -> dict[str, Any]: ...
+
 class Balance:
     """The Gymnasium environments' core: a whole env step of N robots in one call."""
 

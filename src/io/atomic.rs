@@ -242,6 +242,17 @@ pub fn check_output(path: &Path, flag: &str, inputs: &[&Path]) -> Result<()> {
     Ok(())
 }
 
+/// Whether two output paths name one file (compared as written, then as resolved), for
+/// refusing two outputs of one command that would write each other's file.
+#[must_use]
+pub fn same_path(a: &Path, b: &Path) -> bool {
+    a == b
+        || matches!(
+            (std::path::absolute(a), std::path::absolute(b)),
+            (Ok(x), Ok(y)) if x == y
+        )
+}
+
 /// Checks an output folder's path before any work: a file there is refused (twip replaces a
 /// folder it wrote, never a file), and so is a folder that is one of `inputs`.
 ///

@@ -3,7 +3,7 @@
 
 use twip::ismc::ControllerKind;
 use twip::scenario::Scenario;
-use twip::study::tune::{Objective, TuneSpec, held_out_seed, tune};
+use twip::study::tune::{Objective, TORQUE_GOAL_SHARE, TuneSpec, held_out_seed, tune};
 
 use crate::common::{edited, shipped};
 
@@ -79,7 +79,7 @@ fn the_written_scenario_reruns_to_what_the_tuner_reports() {
         let tuned = Scenario::from_toml(&t.text, std::path::Path::new("tuned.toml")).unwrap();
         assert_eq!(tuned.controllers, vec![kind]);
         // The same samples of the file give the numbers of the report, bit for bit: trained
-        // on 1.5 × the judged spread of 0.1.
+        // on TRAIN_WIDER × the judged spread of 0.1.
         let sweep = twip::sweep::SweepSpec {
             axes: Vec::new(),
             monte_carlo: Some(twip::sweep::MonteCarlo {
@@ -292,9 +292,19 @@ fn the_default_objective_meets_its_hard_goals_and_is_never_worse_than_the_start(
         t.best,
         t.untuned
     );
-    // The torque goals default to the untuned design's own numbers in the same samples.
-    assert!(t.best.variation <= t.untuned.variation);
-    assert!(t.best.hf_share <= t.untuned.hf_share);
+    // The torque goals default to 0.95 × the untuned design's own numbers over the samples
+    // where it stays up (it falls in some of these).
+    let (variation, hf) = t
+        .untuned
+        .upright_torque
+        .expect("the untuned design stays up in some");
+    assert!(t.untuned.upright * 2 >= t.untuned.samples);
+    assert!(
+        t.best.variation <= TORQUE_GOAL_SHARE * variation,
+        "{:?}",
+        t.best
+    );
+    assert!(t.best.hf_share <= TORQUE_GOAL_SHARE * hf, "{:?}", t.best);
     assert_eq!(t.best.missed, None);
     assert!(
         t.text.contains("# hard goals: torque variation ≤ "),
@@ -379,4 +389,313 @@ fn goals_no_design_can_meet_or_that_make_no_sense_are_refused_naming_the_flag() 
         println!("{m}");
         assert!(m.contains(flag) && m.contains(why), "{flag}: {m}");
     }
+}
+
+/// The training samples of `spec` as a sweep (the tuner's own, built here independently).
+fn training_sweep(spec: &TuneSpec) -> twip::sweep::SweepSpec {
+    twip::sweep::SweepSpec {
+        axes: Vec::new(),
+        monte_carlo: Some(twip::sweep::MonteCarlo {
+            samples: spec.samples,
+            spread: twip::sweep::Spread::Uniform(spec.training_spread()),
+            seed: spec.seed,
+            parameters: twip::params::ParamMask::all_but_g(),
+        }),
+        shard: twip::sweep::Shard::all(),
+        controllers: None,
+        perturb_keys: Vec::new(),
+        custom: Vec::new(),
+    }
+}
+
+#[test]
+fn the_front_is_non_dominated_true_to_its_designs_and_each_row_can_be_written() {
+    use twip::study::tune::front::read_row;
+    let s = short_hardware("5.0");
+    let spec = TuneSpec {
+        budget: 80,
+        ..spec(ControllerKind::IsmcAntiwindup)
+    };
+    let t = tune(&s, &spec, &|_| {}).unwrap();
+    let rows = &t.front.rows;
+    println!("{} rows, kept {}", rows.len(), t.kept);
+    assert!(rows.len() >= 3, "a front of {} designs", rows.len());
+    // No row (but the written one, which may be dominated) is beaten on all four measures.
+    let m = |p: &twip::study::tune::front::Point| {
+        [
+            p.eval.itse[1],
+            p.eval.variation,
+            p.fell(),
+            -p.margins.map_or(0.0, |m| m.0),
+        ]
+    };
+    let mut pairs = 0;
+    for a in rows {
+        for b in rows.iter().filter(|b| !b.written) {
+            let (ma, mb) = (m(a), m(b));
+            let dominates = ma.iter().zip(&mb).all(|(x, y)| x <= y) && ma != mb;
+            assert!(!dominates, "{ma:?} dominates {mb:?}");
+            pairs += 1;
+        }
+    }
+    assert!(pairs >= 6, "{pairs} pairs compared");
+    // Sorted by pitch ITSE; the written design is marked, with its values.
+    assert!(
+        rows.windows(2)
+            .all(|w| w[0].eval.itse[1] <= w[1].eval.itse[1])
+    );
+    let written: Vec<_> = rows.iter().filter(|p| p.written).collect();
+    assert_eq!(written.len(), usize::from(!t.kept));
+    if let Some(w) = written.first() {
+        assert_eq!(w.values, t.values);
+        assert_eq!(w.eval.itse, t.best.itse);
+    }
+
+    let dir = crate::common::temp_dir("tune", "front");
+    let csv = dir.join("front.csv");
+    t.front.write_csv(&csv).unwrap();
+    let table = twip::study::tune::design::Family::columns(ControllerKind::IsmcAntiwindup);
+    for (k, row) in rows.iter().enumerate() {
+        // The CSV gives the row's values back, bit for bit.
+        let read = read_row(&csv, k + 1).unwrap();
+        assert_eq!(read.kind, ControllerKind::IsmcAntiwindup);
+        assert_eq!(read.values, row.values, "row {}", k + 1);
+        assert_eq!(read.values.len(), table.len());
+    }
+    // Every row's measures are its design's: the written scenario rerun on the search's
+    // samples gives the row's upright count and pitch ITSE; its margins are `twip margins`'.
+    for k in [0, rows.len() / 2, rows.len() - 1] {
+        let read = read_row(&csv, k + 1).unwrap();
+        let written = twip::study::tune::from_front(&s, &read, &csv, k + 1, &spec).unwrap();
+        assert!(
+            written
+                .text
+                .starts_with(&format!("# Row {} of the front", k + 1))
+        );
+        let scenario =
+            Scenario::from_toml(&written.text, std::path::Path::new("row.toml")).unwrap();
+        let swept = twip::sweep::run_sweep(&scenario, &training_sweep(&spec), &|_, _| {}).unwrap();
+        let upright = swept
+            .iter()
+            .filter(|r| r.summary.outcome.completed())
+            .count();
+        let n = swept.len() as f64;
+        let pitch: f64 = swept.iter().map(|r| r.summary.outputs[1].itse / n).sum();
+        assert_eq!(upright, rows[k].eval.upright, "row {}", k + 1);
+        assert_eq!(pitch, rows[k].eval.itse[1], "row {}", k + 1);
+        let report = twip::study::margins::margins(&scenario).unwrap();
+        let disk = report.controllers.iter().find_map(|(_, m)| match m {
+            twip::study::margins::ControllerMargins::Loops { wheels, .. } => Some(
+                wheels
+                    .iter()
+                    .map(|w| w.2.disk)
+                    .fold(f64::INFINITY, f64::min),
+            ),
+            _ => None,
+        });
+        assert_eq!(disk, rows[k].margins.map(|m| m.0), "row {}", k + 1);
+    }
+    // A row the front does not have is refused naming --row; another controller names
+    // --controller.
+    let e = read_row(&csv, rows.len() + 1).unwrap_err().to_string();
+    assert!(e.contains("--row") && e.contains("no such row"), "{e}");
+    let read = read_row(&csv, 1).unwrap();
+    let other = TuneSpec {
+        controller: ControllerKind::Ismc,
+        ..spec.clone()
+    };
+    let e = twip::study::tune::from_front(&s, &read, &csv, 1, &other)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("--controller") && e.contains("ismc_antiwindup"),
+        "{e}"
+    );
+}
+
+#[test]
+fn the_observer_poles_stay_below_the_bound_the_sensors_give() {
+    use twip::study::tune::design::{Family, observer_bounds};
+    let s = short_hardware("5.0");
+    // The untuned (paper's) velocity gains 19.57, 14.22 and 3.524 N·m·s; the readings'
+    // noise 3.117e-4/√12 m, 1 mrad and 0.5 mrad; 10 % of 5 N·m.
+    let by_hand = [
+        0.5 / (19.565_606 * 3.117e-4 / 12f64.sqrt()),
+        0.5 / (14.221_999 * 1e-3),
+        0.5 / (3.524_251 * 5e-4),
+    ]
+    .map(|b: f64| b.min(60.0));
+    let bounds = observer_bounds(&s, ControllerKind::IsmcAntiwindup);
+    for (b, h) in bounds.iter().zip(by_hand) {
+        assert!((b - h).abs() < 1e-4 * h, "{bounds:?} against {by_hand:?}");
+    }
+    assert!(bounds[1] < 36.0 && bounds[1] > 35.0, "{bounds:?}");
+    // Every design of the box has its pitch observer pole within the bound.
+    let family = Family::new(&s, ControllerKind::IsmcAntiwindup);
+    let mut seen = 0;
+    for i in 0..=20 {
+        let u = vec![f64::from(i) / 20.0; family.dimension()];
+        let v = family.values(&u);
+        assert!(v[7] >= -bounds[1] - 1e-9 && v[7] <= -3.0 + 1e-9, "{v:?}");
+        seen += 1;
+    }
+    assert_eq!(seen, 21);
+    // Ideal sensors bound nothing.
+    let ideal = Scenario::from_toml(
+        &edited(
+            &edited(
+                &shipped("hardware.toml"),
+                "noise = [0.0, 0.001, 0.0005]",
+                "noise = [0.0, 0.0, 0.0]",
+            ),
+            "quantum = [3.117e-4, 0.0, 0.0]",
+            "quantum = [0.0, 0.0, 0.0]",
+        ),
+        std::path::Path::new("ideal.toml"),
+    )
+    .unwrap();
+    assert_eq!(
+        observer_bounds(&ideal, ControllerKind::IsmcAntiwindup),
+        [60.0; 3]
+    );
+}
+
+#[test]
+fn the_cli_writes_the_front_and_a_row_of_it_and_refuses_bad_outputs_before_the_search() {
+    use crate::common::{stderr, stdout, temp_dir, twip};
+    let dir = temp_dir("tune", "cli_front");
+    let text = edited(
+        &edited(
+            &shipped("hardware.toml"),
+            "torque_limit = 10.0",
+            "torque_limit = 5.0",
+        ),
+        "t_end = 50.0",
+        "t_end = 3.0",
+    );
+    std::fs::write(dir.join("h5.toml"), &text).unwrap();
+    let small = [
+        "--samples",
+        "4",
+        "--budget",
+        "40",
+        "--particles",
+        "8",
+        "--held-out",
+        "4",
+    ];
+    let tune_args = |extra: &[&str]| -> Vec<String> {
+        ["tune", "h5.toml", "--controller", "state_feedback"]
+            .iter()
+            .chain(&small)
+            .chain(extra)
+            .map(|s| (*s).to_string())
+            .collect()
+    };
+    let run = |args: Vec<String>| {
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        twip(&a, &dir)
+    };
+    // Refused before any search, nothing written: a missing folder, --front on --out, the
+    // input as --front.
+    for (extra, flag, why) in [
+        (
+            vec!["--out", "t.toml", "--front", "no/such/f.csv"],
+            "--front",
+            "does not exist",
+        ),
+        (
+            vec!["--out", "t.toml", "--front", "t.toml"],
+            "--front",
+            "is the --out file",
+        ),
+        (
+            vec!["--out", "t.toml", "--front", "h5.toml"],
+            "--front",
+            "is the input",
+        ),
+    ] {
+        let started = std::time::Instant::now();
+        let o = run(tune_args(&extra));
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(73), "{e}");
+        assert!(e.contains(flag) && e.contains(why), "{e}");
+        assert!(!dir.join("t.toml").exists());
+        assert!(
+            started.elapsed().as_secs() < 20,
+            "refused only after the search"
+        );
+    }
+    assert_eq!(std::fs::read_to_string(dir.join("h5.toml")).unwrap(), text);
+
+    let o = run(tune_args(&[
+        "--out",
+        "t.toml",
+        "--front",
+        "f.csv",
+        "--front-plot",
+        "f.svg",
+    ]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(
+        out.contains("wrote f.csv (") && out.contains("wrote f.svg"),
+        "{out}"
+    );
+    let csv = std::fs::read_to_string(dir.join("f.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert!(header.starts_with(
+        "row,controller,written,pitch_itse,position_itse,yaw_itse,torque_variation,hf_share,\
+         fell_share,disk_margin,delay_margin,cost,pole1_re"
+    ));
+    let svg = std::fs::read_to_string(dir.join("f.svg")).unwrap();
+    assert!(
+        svg.starts_with("<svg") && svg.contains("untuned"),
+        "{}",
+        &svg[..200]
+    );
+    // Row 1 written as a scenario, which runs; a row it does not have is refused.
+    let o = twip(
+        &[
+            "tune",
+            "h5.toml",
+            "--from-front",
+            "f.csv",
+            "--row",
+            "1",
+            "--out",
+            "r.toml",
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r = std::fs::read_to_string(dir.join("r.toml")).unwrap();
+    assert!(r.starts_with("# Row 1 of the front f.csv"), "{}", &r[..100]);
+    let first = csv.lines().nth(1).unwrap();
+    let observer1 = first.split(',').nth(18).unwrap();
+    assert!(
+        r.contains(observer1),
+        "row 1's observer pole {observer1} in\n{r}"
+    );
+    let o = twip(&["run", "r.toml", "--out", "o"], &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = twip(
+        &[
+            "tune",
+            "h5.toml",
+            "--from-front",
+            "f.csv",
+            "--row",
+            "999",
+            "--out",
+            "r2.toml",
+        ],
+        &dir,
+    );
+    let e = stderr(&o);
+    assert!(
+        !o.status.success() && e.contains("--row") && e.contains("999"),
+        "{e}"
+    );
+    assert!(!dir.join("r2.toml").exists());
 }

@@ -3,7 +3,7 @@
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
-use twip::io::atomic::{check_output, protect_input, write_text};
+use twip::io::atomic::{check_output, protect_input, same_path, write_text};
 use twip::scenario::Scenario;
 use twip::study::identify::{FreeKey, IdentifySpec, Log, identify};
 use twip::{Error, Result};
@@ -115,13 +115,4 @@ pub fn cmd_identify(cmd: &IdentifyCmd) -> Result<Done> {
     }
     text.push_str(&format!("wrote {}\n", cmd.out.display()));
     Ok(Done::text(text))
-}
-
-/// Whether two output paths name one file (compared as written, then as resolved).
-fn same_path(a: &Path, b: &Path) -> bool {
-    a == b
-        || matches!(
-            (std::path::absolute(a), std::path::absolute(b)),
-            (Ok(x), Ok(y)) if x == y
-        )
 }

@@ -20,6 +20,7 @@ use twip::{Error, Result};
 mod exit;
 mod identify;
 mod sweep;
+mod tune;
 
 use sweep::{KEY_PATHS, SweepCmd};
 
@@ -129,65 +130,17 @@ enum Command {
     /// Search the design (poles, observer poles; μ, k, δ for the ISMC family; Q and R for the
     /// LQR) for the scenario's own hardware with a particle swarm, and write the scenario with
     /// the tuned [design]. Default objective (itse), hard goals first: upright in every one of
-    /// M = 20 Monte-Carlo samples (±15 % on every parameter but g, 1.5 × the judged --spread),
+    /// M = 20 Monte-Carlo samples (±20 % on every parameter but g, 2 × the judged --spread),
     /// the torque's mean variation and power above 10 Hz at most 0.95 × the untuned design's,
-    /// a disk margin ≥ 0.6 and a delay margin ≥ 20 ms; then the least mean ITSE of the pitch
-    /// plus 0.005 × that of position and yaw. Never worse than the untuned design. Then both
-    /// are judged on 50 held-out samples (±10 %, a seed the search never saw). Reproducible
-    /// for a --seed at any thread count.
-    Tune {
-        /// The scenario file.
-        file: PathBuf,
-        /// The controller: ismc_antiwindup, ismc, state_feedback or lqr.
-        #[arg(long)]
-        controller: String,
-        /// The file to write: the scenario with the tuned [design].
-        #[arg(long)]
-        out: PathBuf,
-        /// itse (default), torque (the least torque limit), period (the longest sample
-        /// period), disk (the largest disk margin); each upright in every sample.
-        #[arg(long, default_value = "itse")]
-        objective: String,
-        /// Monte-Carlo samples per candidate (M; at most 100,000).
-        #[arg(long, default_value_t = 20)]
-        samples: usize,
-        /// The spread the design is judged on (the held-out check): factors uniform 1 ± W on
-        /// every Table 1 parameter but g.
-        #[arg(long, default_value_t = 0.1)]
-        spread: f64,
-        /// The spread the search trains on (default 1.5 × --spread: wider than the judged one,
-        /// so that staying upright holds out of sample).
-        #[arg(long)]
-        train_spread: Option<f64>,
-        /// The seed of the samples and of the search.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Candidates evaluated at most (at most 10^7).
-        #[arg(long, default_value_t = 2500)]
-        budget: usize,
-        /// The swarm's size (at most 10,000).
-        #[arg(long, default_value_t = 25)]
-        particles: usize,
-        /// After the search, both designs are run on this many samples drawn with a seed the
-        /// search never saw (the same spread), and judged on what a robot feels: upright count,
-        /// pitch and position ITSE, torque variation, power above 10 Hz, disk and delay margin.
-        #[arg(long, default_value_t = twip::study::tune::HELD_OUT_SAMPLES)]
-        held_out: usize,
-        /// Hard goal (objective itse): the most mean torque variation [N·m/s] in the samples
-        /// (default: 0.95 × the untuned design's, over its upright samples).
-        #[arg(long)]
-        max_variation: Option<f64>,
-        /// Hard goal (itse): the most mean share of the torque's power above 10 Hz, in (0, 1]
-        /// (default: 0.95 × the untuned design's).
-        #[arg(long)]
-        max_hf: Option<f64>,
-        /// Hard goal (itse): the least disk margin of the nominal loop, each wheel.
-        #[arg(long, default_value_t = 0.6)]
-        min_disk: f64,
-        /// Hard goal (itse): the least delay margin of the nominal loop, each wheel [s].
-        #[arg(long, default_value_t = 0.02)]
-        min_delay: f64,
-    },
+    /// a disk margin ≥ 0.6 and a delay margin ≥ 20 ms, and each observer pole no faster than
+    /// the sensor allows (the noise of reading i, √(noise² + quantum²/12), through velocity
+    /// i's estimate and the untuned gain on it, at most 10 % of the torque limit: ω_i ≤
+    /// 0.1·u_max/(|K_i|·σ_i), and 60 rad/s); then the least mean ITSE of the pitch plus 0.005
+    /// × that of position and yaw. Never worse than the untuned design. Then both are judged
+    /// on 50 held-out samples (±10 %, a seed the search never saw). --front writes the
+    /// trade-off front; --from-front writes one of its rows. Reproducible for a --seed at any
+    /// thread count.
+    Tune(tune::TuneCmd),
     /// Fit the robot's own parameters to its log (a prediction-error method: an extended
     /// Kalman filter of the robot, Levenberg–Marquardt), with 95 % intervals, and write the
     /// robot's scenario. Keys the log cannot determine are reported `identifiable: no`, with
@@ -416,62 +369,6 @@ fn cmd_margins(file: &Path, json: bool, plot: Option<&Path>) -> Result<Done> {
     }
 }
 
-fn cmd_tune(file: &Path, out: &Path, spec: &twip::study::tune::TuneSpec) -> Result<Done> {
-    use std::io::IsTerminal;
-    // Before the search: an output that cannot be written is refused now, not after it.
-    check_output(out, "--out", &[file])?;
-    twip::io::atomic::protect_input(file);
-    let base = Scenario::load(file)?;
-    let bar = if std::io::stderr().is_terminal() {
-        indicatif::ProgressBar::new(spec.budget as u64)
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("tune {bar:40} {pos}/{len} candidates {elapsed}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    let tuned = twip::study::tune::tune(&base, spec, &|n| bar.set_position(n as u64))?;
-    bar.finish_and_clear();
-    twip::io::atomic::write_text(out, &tuned.text)?;
-    let line = |name: &str, e: &twip::study::tune::Evaluation| {
-        format!(
-            "{name:<8} upright in {:>3} of {:<3} samples, mean ITSE x1 {:.5}  x3 {:.5}  x5 {:.5}  \
-             TV {:.0} N·m/s  HF>10 {:.0} %{}\n",
-            e.upright,
-            e.samples,
-            e.itse[0],
-            e.itse[1],
-            e.itse[2],
-            e.variation,
-            100.0 * e.hf_share,
-            e.measure
-                .map_or(String::new(), |m| format!("  measure {m:.6}"))
-        )
-    };
-    Ok(Done::text(format!(
-        "tuned `{}` for {} ({} candidates; objective: {})\n{}{}\
-         held out: {} samples the search never saw (seed {}), nominal margins:\n{}\n{}\n\
-         wrote {}\n",
-        spec.controller.name(),
-        file.display(),
-        tuned.evaluations,
-        spec.objective.describe(),
-        line("untuned", &tuned.untuned),
-        line("tuned", &tuned.best)
-            + if tuned.kept {
-                "kept the untuned design: no design the search met beats it\n"
-            } else {
-                ""
-            },
-        spec.held_out,
-        twip::study::tune::held_out_seed(spec.seed),
-        tuned.held_untuned.line("untuned"),
-        tuned.held_tuned.line("tuned"),
-        out.display()
-    )))
-}
-
 fn cmd_design(file: Option<&Path>, json: bool) -> Result<Done> {
     let design = match file {
         Some(f) => Scenario::load(f)?.design,
@@ -512,42 +409,7 @@ fn main() -> ExitCode {
         Command::Plot { dir } => cmd_plot(dir),
         Command::Design { file, json } => cmd_design(file.as_deref(), *json),
         Command::Margins { file, json, plot } => cmd_margins(file, *json, plot.as_deref()),
-        Command::Tune {
-            file,
-            controller,
-            out,
-            objective,
-            samples,
-            spread,
-            train_spread,
-            seed,
-            budget,
-            particles,
-            held_out,
-            max_variation,
-            max_hf,
-            min_disk,
-            min_delay,
-        } => twip::ismc::ControllerKind::from_name(controller).and_then(|controller| {
-            let spec = twip::study::tune::TuneSpec {
-                controller,
-                objective: twip::study::tune::Objective::from_name(objective)?,
-                samples: *samples,
-                spread: *spread,
-                train_spread: *train_spread,
-                seed: *seed,
-                budget: *budget,
-                particles: *particles,
-                held_out: *held_out,
-                goals: twip::study::tune::Goals {
-                    max_variation: *max_variation,
-                    max_hf: *max_hf,
-                    min_disk: *min_disk,
-                    min_delay: *min_delay,
-                },
-            };
-            cmd_tune(file, out, &spec)
-        }),
+        Command::Tune(cmd) => tune::cmd_tune(cmd),
         Command::Export {
             file,
             controller,

@@ -18,6 +18,10 @@
 //! swarm evaluated in parallel (rayon) in a fixed order: the same seed gives the same design
 //! at any thread count.
 
+pub mod design;
+pub mod front;
+
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use argmin::core::{CostFunction, Executor, State};
@@ -31,6 +35,8 @@ use crate::plant::params::ParamMask;
 use crate::study::margins::{ControllerMargins, margins};
 use crate::study::scenario::Scenario;
 use crate::study::sweep::{MonteCarlo, Shard, Spread, SweepSpec, run_sweep};
+use design::{Family, apply};
+use front::{Front, Point};
 
 /// What the tuner minimises.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -170,8 +176,11 @@ pub const TORQUE_GOAL_SHARE: f64 = 0.95;
 /// how far it misses (less than a fall's 100, more than any ITSE that meets them).
 const MISSED_GOAL: f64 = 10.0;
 
-/// The training spread's factor over the judged spread by default.
-pub const TRAIN_WIDER: f64 = 1.5;
+/// The training spread's factor over the judged spread by default. At 1.5 (±15 % for the
+/// judged ±10 %) the tuned anti-windup ISMC of `configs/hardware.toml` at 5 N·m stayed up in
+/// all 20 training samples and fell in 1 of 50 held-out ones; trained at ±20 % it fell in
+/// none of 250.
+pub const TRAIN_WIDER: f64 = 2.0;
 
 impl TuneSpec {
     /// The spread the search trains on.
@@ -230,6 +239,9 @@ pub struct Evaluation {
     /// Mean torque variation and share above 10 Hz over the samples that stayed upright
     /// (the torque goals' defaults: a fall's torque is not a robot's).
     pub upright_torque: Option<(f64, f64)>,
+    /// The nominal loop's disk and delay margins when the search measured them (`None`: not
+    /// measured; `Some(None)`: the loop has none).
+    pub margins: Option<Option<(f64, f64)>>,
 }
 
 /// A design judged on samples the search never saw, on what a robot feels.
@@ -273,97 +285,21 @@ pub struct Tuned {
     pub held_tuned: Judged,
     /// The untuned design in the same held-out samples.
     pub held_untuned: Judged,
-}
-
-/// The number of coordinates of the design vector for `kind`.
-fn dimension(kind: ControllerKind) -> usize {
-    let ismc = matches!(kind, ControllerKind::Ismc | ControllerKind::IsmcAntiwindup);
-    match kind {
-        ControllerKind::Lqr => 7 + 3,
-        _ => 6 + 3 + if ismc { 3 } else { 0 },
-    }
-}
-
-/// u in [0, 1] onto [lo, hi], logarithmically.
-fn log_range(u: f64, lo: f64, hi: f64) -> f64 {
-    lo * (hi / lo).powf(u.clamp(0.0, 1.0))
-}
-
-/// The scenario's TOML with the design of unit vector `u` for `kind`.
-fn candidate_toml(base: &toml::Table, kind: ControllerKind, u: &[f64]) -> toml::Table {
-    use toml::Value;
-    let pair = |sigma: f64, r: f64| -> [Value; 2] {
-        [
-            Value::Array(vec![Value::Float(-sigma), Value::Float(sigma * r)]),
-            Value::Array(vec![Value::Float(-sigma), Value::Float(-sigma * r)]),
-        ]
-    };
-    let mut t = base.clone();
-    // The file runs the tuned controller (the design is the file's one design).
-    t.insert(
-        "controllers".into(),
-        Value::Array(vec![Value::String(kind.name().into())]),
-    );
-    let design = t
-        .entry("design")
-        .or_insert_with(|| Value::Table(toml::Table::new()));
-    let Value::Table(design) = design else {
-        return t;
-    };
-    let mut i = 0;
-    let mut next = || {
-        let v = u.get(i).copied().unwrap_or(0.5);
-        i += 1;
-        v
-    };
-    if kind != ControllerKind::Lqr {
-        let b1 = pair(log_range(next(), 0.5, 25.0), log_range(next(), 0.02, 1.0));
-        let b2 = pair(log_range(next(), 0.5, 25.0), log_range(next(), 0.02, 1.0));
-        let y = pair(log_range(next(), 0.5, 25.0), log_range(next(), 0.02, 1.0));
-        let poles: Vec<Value> = b1.into_iter().chain(b2).chain(y.clone()).collect();
-        design.insert("poles".into(), Value::Array(poles));
-        design.insert("yaw_poles".into(), Value::Array(y.to_vec()));
-        design.insert("placement".into(), Value::String("decoupled".into()));
-        design.remove("gain");
-    } else {
-        let q: Vec<Value> = (0..6)
-            .map(|_| Value::Float(log_range(next(), 1e-3, 1e3)))
-            .collect();
-        let r = log_range(next(), 1e-2, 1e2);
-        let mut lqr = toml::Table::new();
-        lqr.insert("q".into(), Value::Array(q));
-        lqr.insert(
-            "r".into(),
-            Value::Array(vec![Value::Float(r), Value::Float(r)]),
-        );
-        t.insert("lqr".into(), Value::Table(lqr));
-    }
-    let o1 = log_range(next(), 3.0, 60.0);
-    let o2 = o1 * (1.0 + log_range(next(), 0.05, 1.0));
-    let o3 = o2 * (1.0 + log_range(next(), 0.05, 1.0));
-    let Some(Value::Table(design)) = t.get_mut("design") else {
-        return t;
-    };
-    design.insert(
-        "observer_poles".into(),
-        Value::Array(vec![
-            Value::Float(-o1),
-            Value::Float(-o2),
-            Value::Float(-o3),
-        ]),
-    );
-    if matches!(kind, ControllerKind::Ismc | ControllerKind::IsmcAntiwindup) {
-        design.insert("mu".into(), Value::Float(log_range(next(), 0.1, 20.0)));
-        design.insert("k".into(), Value::Float(log_range(next(), 0.1, 30.0)));
-        design.insert("delta".into(), Value::Float(log_range(next(), 0.005, 1.0)));
-    }
-    t
+    /// The written design's values ([`design::Family::columns`]; empty when the untuned
+    /// design was kept).
+    pub values: Vec<f64>,
+    /// The trade-off front of the designs the search met.
+    pub front: Front,
 }
 
 /// The tuning problem: the base scenario's TOML and what to evaluate.
 #[derive(Clone, Copy)]
 struct Problem<'a> {
     base: &'a Scenario,
+    /// The box searched.
+    family: Family,
+    /// Every design evaluated in the search: its values and how it did.
+    met: &'a Mutex<Vec<(Vec<f64>, Evaluation)>>,
     /// The hard goals, once the untuned design has given its values (`None` before).
     limits: Option<Limits>,
     table: &'a toml::Table,
@@ -421,7 +357,9 @@ impl Problem<'_> {
         let margins = if torque > 0.0 {
             1.0
         } else {
-            match loop_margins(s, self.spec.controller)? {
+            let measured = loop_margins(s, self.spec.controller)?;
+            e.margins = Some(measured);
+            match measured {
                 None => {
                     e.missed = Some("--min-disk");
                     2.0
@@ -654,6 +592,24 @@ pub fn judge(
 }
 
 impl Judged {
+    /// Its measures by name (the Python binding's held-out table): upright, samples, pitch,
+    /// position and yaw ITSE, torque variation, share above 10 Hz, disk and delay margin (NaN
+    /// when the loop has none).
+    #[must_use]
+    pub fn fields(&self) -> [(&'static str, f64); 9] {
+        [
+            ("upright", self.upright as f64),
+            ("samples", self.samples as f64),
+            ("pitch_itse", self.itse[1]),
+            ("position_itse", self.itse[0]),
+            ("yaw_itse", self.itse[2]),
+            ("torque_variation", self.variation),
+            ("hf_share", self.hf_share),
+            ("disk_margin", self.disk.unwrap_or(f64::NAN)),
+            ("delay_margin", self.delay_margin.unwrap_or(f64::NAN)),
+        ]
+    }
+
     /// One line of the held-out table (the CLI's and the file's comment block).
     #[must_use]
     pub fn line(&self, name: &str) -> String {
@@ -682,10 +638,19 @@ impl CostFunction for Problem<'_> {
     type Output = f64;
 
     fn cost(&self, u: &Vec<f64>) -> std::result::Result<f64, argmin::core::Error> {
-        let t = candidate_toml(self.table, self.spec.controller, u);
+        let values = self.family.values(u);
+        let t = apply(self.table, self.spec.controller, &values);
         // A candidate whose design cannot be built (placement, observer) is a bad candidate,
         // not an error of the search.
-        let cost = self.evaluate(&t).map_or(INVALID, |e| e.cost);
+        let cost = match self.evaluate(&t) {
+            Ok(e) => {
+                if let Ok(mut met) = self.met.lock() {
+                    met.push((values, e));
+                }
+                e.cost
+            }
+            Err(_) => INVALID,
+        };
         let n = self.count.fetch_add(1, Ordering::Relaxed) + 1;
         (self.progress)(n);
         Ok(cost)
@@ -710,14 +675,50 @@ pub const MAX_PARTICLES: usize = 10_000;
 pub const MAX_BUDGET: usize = 10_000_000;
 
 /// Tunes the design of `spec.controller` for the scenario's hardware (see the module docs),
-/// calling `progress(evaluations)` as candidates finish.
+/// calling `progress(evaluations)` as candidates finish: [`search`], then
+/// [`Search::finish`].
+///
+/// # Errors
+/// As [`search`] and [`Search::finish`].
+pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync)) -> Result<Tuned> {
+    search(base, spec, progress)?.finish()
+}
+
+/// A finished search, before its result is judged: the design found, the untuned one, and
+/// the front of what it met (which [`Search::finish`] keeps, and which a caller can write
+/// even when the result is refused).
+#[derive(Debug, Clone)]
+pub struct Search<'a> {
+    base: &'a Scenario,
+    spec: &'a TuneSpec,
+    table: toml::Table,
+    /// The scenario with the result's design.
+    tuned: toml::Table,
+    /// The search's best point (unit box).
+    unit: Vec<f64>,
+    /// The result's design values (empty when kept).
+    values: Vec<f64>,
+    eval: Evaluation,
+    untuned: Evaluation,
+    kept: bool,
+    limits: Limits,
+    evaluations: usize,
+    /// The trade-off front of the designs the search met.
+    pub front: Front,
+}
+
+/// Searches the design of `spec.controller` for the scenario's hardware (see the module
+/// docs), calling `progress(evaluations)` as candidates finish.
 ///
 /// # Errors
 /// [`Error::InvalidInput`] for a controller or spec the tuner cannot take (super-twisting,
-/// SMC, your own law; no samples; a spread out of (0, 1); a budget below the swarm);
-/// [`Error::Numerical`] when no design tried stays upright in every sample (the message gives
-/// the best one found) or the search fails.
-pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync)) -> Result<Tuned> {
+/// SMC, your own law; no samples; a spread out of (0, 1); a budget below the swarm; goals
+/// that make no sense); [`Error::Numerical`] when the search fails.
+pub fn search<'a>(
+    base: &'a Scenario,
+    spec: &'a TuneSpec,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<Search<'a>> {
     match spec.controller {
         ControllerKind::StateFeedback
         | ControllerKind::Lqr
@@ -810,9 +811,13 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
         ));
     }
     let count = AtomicUsize::new(0);
+    let met = Mutex::new(Vec::new());
     let table = base_table(base)?;
+    let family = Family::new(base, spec.controller);
     let mut problem = Problem {
         base,
+        family,
+        met: &met,
         limits: None,
         table: &table,
         spec,
@@ -844,7 +849,7 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
     } else {
         first
     };
-    let n = dimension(spec.controller);
+    let n = family.dimension();
     let swarm = ParticleSwarm::new((vec![0.0; n], vec![1.0; n]), spec.particles)
         .with_rng_generator(Xoshiro256PlusPlus::seed_from_u64(spec.seed));
     let iterations = (spec.budget / spec.particles).saturating_sub(1) as u64;
@@ -857,7 +862,8 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
         .get_best_param()
         .map(|p| p.position.clone())
         .ok_or_else(|| Error::Numerical("the search found no design".into()))?;
-    let searched = candidate_toml(&table, spec.controller, &best);
+    let searched_values = family.values(&best);
+    let searched = apply(&table, spec.controller, &searched_values);
     let found = problem.evaluate(&searched)?;
     // Never worse than the start: when no design the search met beats the untuned one on
     // the objective, the untuned design is the result.
@@ -872,71 +878,192 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
     } else {
         (searched, found)
     };
-    if eval.upright < eval.samples {
-        return Err(Error::Numerical(format!(
-            "no design tried stays upright in all {} samples: the best holds {} of them \
-             (mean pitch ITSE {:.4}); the hardware may not allow `{}` to balance — try a \
-             larger budget, or more torque",
-            eval.samples,
-            eval.upright,
-            eval.itse[1],
-            spec.controller.name()
-        )));
-    }
-    // A bisecting objective whose every design, the untuned one too, fails at the bisection's
-    // easy end (the least period, twice the torque limit) has measured nothing.
-    if eval.cost >= INFEASIBLE && spec.objective != Objective::Itse {
-        return Err(Error::Numerical(format!(
-            "no design tried stays upright in all {} samples anywhere on the {} objective's \
-             search: the hardware may not allow `{}` to balance — try a larger budget, or \
-             more torque",
-            eval.samples,
-            spec.objective.name(),
-            spec.controller.name()
-        )));
-    }
     let limits = problem.limits.unwrap_or(Limits {
         max_variation: f64::INFINITY,
         max_hf: 1.0,
         min_disk: 0.0,
         min_delay: 0.0,
     });
-    if spec.objective == Objective::Itse
-        && let Some(goal) = eval.missed
-    {
-        return Err(Error::input(
-            goal,
-            format!(
-                "no design tried meets every hard goal: the best (upright in all {} samples, \
+    let evaluations = count.load(Ordering::Relaxed);
+    let met = std::mem::take(
+        &mut *met
+            .lock()
+            .map_err(|_| Error::Numerical("a candidate's evaluation panicked".into()))?,
+    );
+    let untuned_margins = loop_margins(base, spec.controller)?;
+    let written = (!kept).then_some(searched_values.as_slice());
+    let front = trade_off_front(
+        &problem,
+        met,
+        written,
+        Point {
+            values: Vec::new(),
+            eval: untuned,
+            margins: untuned_margins,
+            written: kept,
+        },
+    )?;
+    Ok(Search {
+        base,
+        spec,
+        table,
+        tuned,
+        unit: best,
+        values: if kept { Vec::new() } else { searched_values },
+        eval,
+        untuned,
+        kept,
+        limits,
+        evaluations,
+        front,
+    })
+}
+
+/// The front of the designs the search `met` (see [`front`]'s docs): the written design's
+/// values `written` among its rows, marked.
+fn trade_off_front(
+    problem: &Problem<'_>,
+    mut met: Vec<(Vec<f64>, Evaluation)>,
+    written: Option<&[f64]>,
+    untuned: Point,
+) -> Result<Front> {
+    use rayon::prelude::*;
+    let order = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .fold(std::cmp::Ordering::Equal, |o, (x, y)| {
+                o.then(x.total_cmp(y))
+            })
+    };
+    // The order the swarm's threads finished in is not the search's: sort, and keep one of
+    // each design.
+    met.sort_by(|a, b| order(&a.0, &b.0));
+    met.dedup_by(|a, b| a.0 == b.0);
+    let simulated: Vec<[f64; 3]> = met.iter().map(|(_, e)| front::simulated(e)).collect();
+    let mut chosen = vec![false; met.len()];
+    for i in front::non_dominated(&simulated) {
+        chosen[i] = true;
+    }
+    for (c, (v, e)) in chosen.iter_mut().zip(&met) {
+        *c |= e.margins.is_some() || written == Some(v.as_slice());
+    }
+    let kind = problem.spec.controller;
+    let points: Vec<Point> = met
+        .into_par_iter()
+        .zip(chosen)
+        .filter(|(_, c)| *c)
+        .map(|((values, eval), _)| {
+            let margins = match eval.margins {
+                Some(m) => m,
+                None => loop_margins(
+                    &problem.scenario(&apply(problem.table, kind, &values))?,
+                    kind,
+                )?,
+            };
+            Ok(Point {
+                written: written == Some(values.as_slice()),
+                values,
+                eval,
+                margins,
+            })
+        })
+        .collect::<Result<Vec<Point>>>()?;
+    let on_front = Front::select(&points);
+    let rows = points
+        .into_iter()
+        .enumerate()
+        .filter(|(i, p)| p.written || on_front.contains(i))
+        .map(|(_, p)| p)
+        .collect();
+    Ok(Front::new(kind, rows, untuned))
+}
+
+impl Search<'_> {
+    /// Refuses a result that is not a design a robot can take, else runs the held-out check
+    /// and writes the tuned scenario's text.
+    ///
+    /// # Errors
+    /// [`Error::Numerical`] when no design tried stays upright in every sample (the message
+    /// gives the best one found); [`Error::InvalidInput`] naming the goal's flag when no design
+    /// tried meets every hard goal (with the best one's numbers); as [`judge`].
+    pub fn finish(self) -> Result<Tuned> {
+        let Search {
+            base,
+            spec,
+            table,
+            tuned,
+            unit,
+            values,
+            eval,
+            untuned,
+            kept,
+            limits,
+            evaluations,
+            front,
+        } = self;
+        let problem_scenario = |t: &toml::Table| -> Result<Scenario> {
+            let text = toml::to_string(t)
+                .map_err(|e| Error::Numerical(format!("the tuned scenario as TOML: {e}")))?;
+            Scenario::from_toml(&text, &base.origin)
+        };
+        if eval.upright < eval.samples {
+            return Err(Error::Numerical(format!(
+                "no design tried stays upright in all {} samples: the best holds {} of them \
+             (mean pitch ITSE {:.4}); the hardware may not allow `{}` to balance — try a \
+             larger budget, or more torque",
+                eval.samples,
+                eval.upright,
+                eval.itse[1],
+                spec.controller.name()
+            )));
+        }
+        // A bisecting objective whose every design, the untuned one too, fails at the bisection's
+        // easy end (the least period, twice the torque limit) has measured nothing.
+        if eval.cost >= INFEASIBLE && spec.objective != Objective::Itse {
+            return Err(Error::Numerical(format!(
+                "no design tried stays upright in all {} samples anywhere on the {} objective's \
+             search: the hardware may not allow `{}` to balance — try a larger budget, or \
+             more torque",
+                eval.samples,
+                spec.objective.name(),
+                spec.controller.name()
+            )));
+        }
+        if spec.objective == Objective::Itse
+            && let Some(goal) = eval.missed
+        {
+            return Err(Error::input(
+                goal,
+                format!(
+                    "no design tried meets every hard goal: the best (upright in all {} samples, \
                  mean pitch ITSE {:.5}, torque variation {:.0} N·m/s, power above 10 Hz {:.0} %) \
                  misses {goal} (goals: variation ≤ {:.0} N·m/s, above 10 Hz ≤ {:.0} %, disk \
                  margin ≥ {}, delay margin ≥ {} ms); relax it, or give a larger budget",
-                eval.samples,
-                eval.itse[1],
-                eval.variation,
-                100.0 * eval.hf_share,
-                limits.max_variation,
-                100.0 * limits.max_hf,
-                limits.min_disk,
-                1e3 * limits.min_delay
-            ),
-        ));
-    }
-    let evaluations = count.load(Ordering::Relaxed);
-    // The held-out check: both designs on samples the search never saw.
-    let held = |t: &toml::Table| {
-        judge(
-            &problem.scenario(t)?,
-            spec.controller,
-            spec.held_out,
-            spec.spread,
-            held_out_seed(spec.seed),
-        )
-    };
-    let held_tuned = held(&tuned)?;
-    let held_untuned = held(&table)?;
-    let header = format!(
-        "# Tuned by `twip tune --controller {}` from {} (twip {}).\n\
+                    eval.samples,
+                    eval.itse[1],
+                    eval.variation,
+                    100.0 * eval.hf_share,
+                    limits.max_variation,
+                    100.0 * limits.max_hf,
+                    limits.min_disk,
+                    1e3 * limits.min_delay
+                ),
+            ));
+        }
+        // The held-out check: both designs on samples the search never saw.
+        let held = |t: &toml::Table| {
+            judge(
+                &problem_scenario(t)?,
+                spec.controller,
+                spec.held_out,
+                spec.spread,
+                held_out_seed(spec.seed),
+            )
+        };
+        let held_tuned = held(&tuned)?;
+        let held_untuned = held(&table)?;
+        let header = format!(
+            "# Tuned by `twip tune --controller {}` from {} (twip {}).\n\
          # objective: {} (trained on M = {} samples, parameters × (1 ± {}) uniform but g, seed {}).\n\
          # budget: {} evaluations (particle swarm of {}, seed {}); {} made.\n\
          # tuned:   {} of {} upright, mean ITSE x1 {:.5}, x3 {:.5}, x5 {:.5}{}.\n\
@@ -946,75 +1073,161 @@ pub fn tune(base: &Scenario, spec: &TuneSpec, progress: &(dyn Fn(usize) + Sync))
          # {}\n\
          # {}\n\
          # The [design] below is the one design of this file: every controller listed runs it.\n\n",
-        spec.controller.name(),
-        base.origin.display(),
-        env!("CARGO_PKG_VERSION"),
-        spec.objective.describe(),
-        spec.samples,
-        (spec.training_spread() * 1e9).round() / 1e9,
-        spec.seed,
-        spec.budget,
-        spec.particles,
-        spec.seed,
-        evaluations,
-        eval.upright,
-        eval.samples,
-        eval.itse[0],
-        eval.itse[1],
-        eval.itse[2],
-        eval.measure
-            .map_or(String::new(), |m| format!(", measure {m:.6}")),
-        untuned.upright,
-        untuned.samples,
-        untuned.itse[0],
-        untuned.itse[1],
-        untuned.itse[2],
-        untuned
-            .measure
-            .map_or(String::new(), |m| format!(", measure {m:.6}")),
-        if spec.objective == Objective::Itse {
-            format!(
-                "# hard goals: {}, disk margin ≥ {} and delay margin ≥ {} ms (each wheel).\n",
-                if limits.max_variation.is_finite() || limits.max_hf < 1.0 {
-                    format!(
-                        "torque variation ≤ {:.1} N·m/s and power above 10 Hz ≤ {:.1} % (the \
+            spec.controller.name(),
+            base.origin.display(),
+            env!("CARGO_PKG_VERSION"),
+            spec.objective.describe(),
+            spec.samples,
+            (spec.training_spread() * 1e9).round() / 1e9,
+            spec.seed,
+            spec.budget,
+            spec.particles,
+            spec.seed,
+            evaluations,
+            eval.upright,
+            eval.samples,
+            eval.itse[0],
+            eval.itse[1],
+            eval.itse[2],
+            eval.measure
+                .map_or(String::new(), |m| format!(", measure {m:.6}")),
+            untuned.upright,
+            untuned.samples,
+            untuned.itse[0],
+            untuned.itse[1],
+            untuned.itse[2],
+            untuned
+                .measure
+                .map_or(String::new(), |m| format!(", measure {m:.6}")),
+            if spec.objective == Objective::Itse {
+                format!(
+                    "# hard goals: {}, disk margin ≥ {} and delay margin ≥ {} ms (each wheel).\n",
+                    if limits.max_variation.is_finite() || limits.max_hf < 1.0 {
+                        format!(
+                            "torque variation ≤ {:.1} N·m/s and power above 10 Hz ≤ {:.1} % (the \
                          samples' means)",
-                        limits.max_variation,
-                        100.0 * limits.max_hf
-                    )
-                } else {
-                    format!(
-                        "no torque goal (the untuned design stays up in {} of {} training \
+                            limits.max_variation,
+                            100.0 * limits.max_hf
+                        )
+                    } else {
+                        format!(
+                            "no torque goal (the untuned design stays up in {} of {} training \
                          samples: a fall's torque is no robot's)",
-                        untuned.upright, untuned.samples
-                    )
-                },
-                limits.min_disk,
-                1e3 * limits.min_delay
-            )
-        } else {
-            String::new()
-        } + if kept {
-            "# kept: no design the search met beats the untuned one; this is the untuned design.\n"
-        } else {
-            ""
-        },
+                            untuned.upright, untuned.samples
+                        )
+                    },
+                    limits.min_disk,
+                    1e3 * limits.min_delay
+                )
+            } else {
+                String::new()
+            } + if kept {
+                "# kept: no design the search met beats the untuned one; this is the untuned design.\n"
+            } else {
+                ""
+            },
+            spec.held_out,
+            spec.spread,
+            held_out_seed(spec.seed),
+            held_tuned.line("tuned"),
+            held_untuned.line("untuned"),
+        );
+        let body = toml::to_string(&tuned)
+            .map_err(|e| Error::Numerical(format!("the tuned scenario as TOML: {e}")))?;
+        Ok(Tuned {
+            text: header + &body,
+            unit,
+            best: eval,
+            untuned,
+            evaluations,
+            kept,
+            held_tuned,
+            held_untuned,
+            values,
+            front,
+        })
+    }
+}
+
+/// A row of a front written as a scenario ([`from_front`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FromFront {
+    /// The scenario, as TOML (comment block first).
+    pub text: String,
+    /// The row's design in the held-out samples.
+    pub held: Judged,
+    /// The untuned design in the same samples.
+    pub held_untuned: Judged,
+}
+
+/// The base scenario with the design of row `k` of the front `path` (read as `row`), judged
+/// on `spec`'s held-out samples beside the untuned design, as [`tune`] judges its result.
+///
+/// # Errors
+/// [`Error::InvalidInput`] naming `--controller` when `spec.controller` is not the front's;
+/// [`Error::Scenario`] when the row's design cannot be built for the base scenario; as
+/// [`judge`].
+pub fn from_front(
+    base: &Scenario,
+    row: &front::FrontRow,
+    path: &std::path::Path,
+    k: usize,
+    spec: &TuneSpec,
+) -> Result<FromFront> {
+    if row.kind != spec.controller {
+        return Err(Error::input(
+            "--controller",
+            format!(
+                "`{}`, but the front {} is of `{}`",
+                spec.controller.name(),
+                path.display(),
+                row.kind.name()
+            ),
+        ));
+    }
+    let table = base_table(base)?;
+    let chosen = apply(&table, row.kind, &row.values);
+    let text = toml::to_string(&chosen)
+        .map_err(|e| Error::Numerical(format!("the scenario as TOML: {e}")))?;
+    let scenario = Scenario::from_toml(&text, &base.origin)?;
+    let held = |s: &Scenario| {
+        judge(
+            s,
+            row.kind,
+            spec.held_out,
+            spec.spread,
+            held_out_seed(spec.seed),
+        )
+    };
+    let judged = held(&scenario)?;
+    let held_untuned = held(base)?;
+    let measures: Vec<String> = row
+        .measures
+        .iter()
+        .filter(|(c, _)| c != "row" && c != "controller")
+        .map(|(c, v)| format!("{c} {v}"))
+        .collect();
+    let header = format!(
+        "# Row {k} of the front {} (`twip tune --from-front`, twip {}), for `{}` from {}.\n\
+         # in the search's samples: {}.\n\
+         # held out: {} samples (× (1 ± {}), seed {}), nominal margins:\n\
+         # {}\n\
+         # {}\n\
+         # The [design] below is the one design of this file: every controller listed runs it.\n\n",
+        path.display(),
+        env!("CARGO_PKG_VERSION"),
+        row.kind.name(),
+        base.origin.display(),
+        measures.join(", "),
         spec.held_out,
         spec.spread,
         held_out_seed(spec.seed),
-        held_tuned.line("tuned"),
+        judged.line("row"),
         held_untuned.line("untuned"),
     );
-    let body = toml::to_string(&tuned)
-        .map_err(|e| Error::Numerical(format!("the tuned scenario as TOML: {e}")))?;
-    Ok(Tuned {
-        text: header + &body,
-        unit: best,
-        best: eval,
-        untuned,
-        evaluations,
-        kept,
-        held_tuned,
+    Ok(FromFront {
+        text: header + &text,
+        held: judged,
         held_untuned,
     })
 }

@@ -1,0 +1,435 @@
+//! The trade-off front of a search: the designs it met that no other design it met beats on
+//! pitch ITSE, torque variation, the share of samples that fell and disk margin at once; its
+//! CSV (`--front`), read back (`--from-front`), and its figure (`--front-plot`).
+//!
+//! A disk margin costs tens of milliseconds, so the search measures it only for the designs
+//! that stay upright and meet the torque goals. The front is therefore taken in two steps:
+//! the designs not dominated on the three simulated measures, together with every design
+//! whose margins the search measured, have their margins measured; the front is the designs
+//! among them not dominated on all four. A design left out was dominated on the simulated
+//! three by one of them and its margin was never measured.
+
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use crate::control::ismc::ControllerKind;
+use crate::error::{Error, Result};
+use crate::io::atomic::write_text;
+use crate::study::tune::Evaluation;
+use crate::study::tune::design::Family;
+
+/// One design of the front, or a design marked beside it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Point {
+    /// The design's values, in [`Family::columns`] order (empty for the untuned design).
+    pub values: Vec<f64>,
+    /// How it did in the training samples.
+    pub eval: Evaluation,
+    /// The nominal loop's disk margin and delay margin, the least over both wheels (`None`:
+    /// the loop has none).
+    pub margins: Option<(f64, f64)>,
+    /// This is the design written to `--out`.
+    pub written: bool,
+}
+
+impl Point {
+    /// The share of the samples that fell.
+    #[must_use]
+    pub fn fell(&self) -> f64 {
+        (self.eval.samples - self.eval.upright) as f64 / self.eval.samples.max(1) as f64
+    }
+
+    /// The four measures, each to be made smaller (the disk margin negated; no margin: 0).
+    fn measures(&self) -> [f64; 4] {
+        [
+            self.eval.itse[1],
+            self.eval.variation,
+            self.fell(),
+            -self.margins.map_or(0.0, |m| m.0),
+        ]
+    }
+}
+
+/// Whether `a` is no worse than `b` on every measure and better on one.
+fn dominates<const N: usize>(a: &[f64; N], b: &[f64; N]) -> bool {
+    a.iter().zip(b).all(|(x, y)| x <= y) && a.iter().zip(b).any(|(x, y)| x < y)
+}
+
+/// The indices of `points` no other point dominates, with one of each set of equal measures
+/// (the first).
+pub(crate) fn non_dominated<const N: usize>(measures: &[[f64; N]]) -> Vec<usize> {
+    (0..measures.len())
+        .filter(|&i| {
+            let m = &measures[i];
+            !measures
+                .iter()
+                .enumerate()
+                .any(|(j, o)| dominates(o, m) || (j < i && o == m))
+        })
+        .collect()
+}
+
+/// The simulated three of the four measures.
+pub(crate) fn simulated(e: &Evaluation) -> [f64; 3] {
+    let fell = (e.samples - e.upright) as f64 / e.samples.max(1) as f64;
+    [e.itse[1], e.variation, fell]
+}
+
+/// A search's trade-off front.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Front {
+    /// The controller tuned.
+    pub kind: ControllerKind,
+    /// The non-dominated designs, by pitch ITSE; the written design among them (marked)
+    /// even when another dominates it on these four measures (it may be the one that meets
+    /// the delay margin or the goal above 10 Hz).
+    pub rows: Vec<Point>,
+    /// The untuned design, in the same samples.
+    pub untuned: Point,
+}
+
+/// The CSV's columns before the design's values.
+pub const MEASURE_COLUMNS: [&str; 12] = [
+    "row",
+    "controller",
+    "written",
+    "pitch_itse",
+    "position_itse",
+    "yaw_itse",
+    "torque_variation",
+    "hf_share",
+    "fell_share",
+    "disk_margin",
+    "delay_margin",
+    "cost",
+];
+
+impl Front {
+    /// Puts the points in order (pitch ITSE, then the values) — the front's rows.
+    pub(crate) fn new(kind: ControllerKind, mut rows: Vec<Point>, untuned: Point) -> Self {
+        rows.sort_by(|a, b| {
+            a.eval.itse[1].total_cmp(&b.eval.itse[1]).then_with(|| {
+                a.values
+                    .iter()
+                    .zip(&b.values)
+                    .fold(std::cmp::Ordering::Equal, |o, (x, y)| {
+                        o.then(x.total_cmp(y))
+                    })
+            })
+        });
+        Front {
+            kind,
+            rows,
+            untuned,
+        }
+    }
+
+    /// The four measures of every candidate `points`, their non-dominated set.
+    pub(crate) fn select(points: &[Point]) -> Vec<usize> {
+        let m: Vec<[f64; 4]> = points.iter().map(Point::measures).collect();
+        non_dominated(&m)
+    }
+
+    /// The front's numeric columns, one entry per row: [`MEASURE_COLUMNS`] but `controller`,
+    /// then the design's values ([`Family::columns`]); `row` counts from 1, `written` is 1 or
+    /// 0, a margin the loop does not have is NaN (an infinite delay margin is infinite).
+    #[must_use]
+    pub fn table(&self) -> Vec<(&'static str, Vec<f64>)> {
+        let nan = f64::NAN;
+        let measures = |i: usize, p: &Point| -> [f64; 11] {
+            let e = &p.eval;
+            [
+                (i + 1) as f64,
+                f64::from(u8::from(p.written)),
+                e.itse[1],
+                e.itse[0],
+                e.itse[2],
+                e.variation,
+                e.hf_share,
+                p.fell(),
+                p.margins.map_or(nan, |m| m.0),
+                p.margins.map_or(nan, |m| m.1),
+                e.cost,
+            ]
+        };
+        let names = MEASURE_COLUMNS.iter().filter(|c| **c != "controller");
+        let mut out: Vec<(&'static str, Vec<f64>)> = names
+            .enumerate()
+            .map(|(j, c)| {
+                let column = self.rows.iter().enumerate().map(|(i, p)| measures(i, p)[j]);
+                (*c, column.collect())
+            })
+            .collect();
+        for (j, c) in Family::columns(self.kind).into_iter().enumerate() {
+            let column = self
+                .rows
+                .iter()
+                .map(|p| p.values.get(j).copied().unwrap_or(nan));
+            out.push((c, column.collect()));
+        }
+        out
+    }
+
+    /// The front as CSV: [`MEASURE_COLUMNS`], then the design's values, one row per design
+    /// (the cells of [`Front::table`], the controller's name in the second column, a margin
+    /// the loop does not have empty).
+    #[must_use]
+    pub fn to_csv(&self) -> String {
+        let table = self.table();
+        let mut names: Vec<&str> = table.iter().map(|(c, _)| *c).collect();
+        names.insert(1, "controller");
+        let mut out = names.join(",") + "\n";
+        for i in 0..self.rows.len() {
+            let mut cells: Vec<String> = table
+                .iter()
+                .map(|(_, col)| {
+                    let v = col[i];
+                    if v.is_nan() {
+                        String::new()
+                    } else {
+                        format!("{v}")
+                    }
+                })
+                .collect();
+            cells.insert(1, self.kind.name().to_string());
+            out.push_str(&cells.join(","));
+            out.push('\n');
+        }
+        out
+    }
+
+    /// Writes [`Front::to_csv`] to `path` (atomically).
+    ///
+    /// # Errors
+    /// As [`write_text`].
+    pub fn write_csv(&self, path: &Path) -> Result<()> {
+        write_text(path, &self.to_csv())
+    }
+
+    /// The front as an SVG: pitch ITSE (logarithmic) against torque variation, each design a
+    /// dot whose size grows with its disk margin, filled when it stayed upright in every
+    /// sample and hollow when it fell in some; the written design and the untuned one marked.
+    ///
+    /// # Errors
+    /// [`Error::Figure`] when plotters fails to draw.
+    pub fn render_svg(&self, title: &str) -> Result<String> {
+        let err = |message: String| Error::Figure {
+            title: title.to_string(),
+            message,
+        };
+        let all: Vec<&Point> = self.rows.iter().chain([&self.untuned]).collect();
+        let finite = |f: fn(&Point) -> f64| {
+            all.iter()
+                .map(|p| f(p))
+                .filter(|v| v.is_finite() && *v > 0.0)
+                .fold((f64::INFINITY, 0.0f64), |(lo, hi), v| {
+                    (lo.min(v), hi.max(v))
+                })
+        };
+        let (x_lo, x_hi) = finite(|p| p.eval.variation);
+        let (y_lo, y_hi) = finite(|p| p.eval.itse[1]);
+        let (x_lo, x_hi) = if x_lo < x_hi {
+            (0.0, x_hi * 1.08)
+        } else {
+            (0.0, 1.0)
+        };
+        let (y_lo, y_hi) = if y_lo < y_hi {
+            (y_lo / 1.3, y_hi * 1.3)
+        } else {
+            (1e-3, 1.0)
+        };
+        let blue = RGBColor(0x00, 0x72, 0xB2);
+        let orange = RGBColor(0xD5, 0x5E, 0x00);
+        let (width, height) = (900u32, 600u32);
+        let mut svg = String::new();
+        {
+            let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
+            root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+            let root = root
+                .titled(title, ("sans-serif", 20))
+                .map_err(|e| err(e.to_string()))?;
+            let mut chart = ChartBuilder::on(&root)
+                .margin(14)
+                .x_label_area_size(45)
+                .y_label_area_size(70)
+                .build_cartesian_2d(x_lo..x_hi, (y_lo..y_hi).log_scale())
+                .map_err(|e| err(e.to_string()))?;
+            chart
+                .configure_mesh()
+                .x_desc("mean torque variation [N·m/s]")
+                .y_desc("mean pitch ITSE")
+                .draw()
+                .map_err(|e| err(e.to_string()))?;
+            let size =
+                |p: &Point| 3 + (6.0 * p.margins.map_or(0.0, |m| m.0).clamp(0.0, 2.0)) as i32;
+            let (upright, fell): (Vec<&Point>, Vec<&Point>) = self
+                .rows
+                .iter()
+                .partition(|p| p.eval.upright == p.eval.samples);
+            chart
+                .draw_series(upright.iter().map(|p| {
+                    Circle::new((p.eval.variation, p.eval.itse[1]), size(p), blue.filled())
+                }))
+                .map_err(|e| err(e.to_string()))?
+                .label("upright in every sample (size: disk margin)")
+                .legend(move |(x, y)| Circle::new((x + 10, y), 5, blue.filled()));
+            chart
+                .draw_series(fell.iter().map(|p| {
+                    Circle::new(
+                        (p.eval.variation, p.eval.itse[1]),
+                        size(p),
+                        orange.stroke_width(2),
+                    )
+                }))
+                .map_err(|e| err(e.to_string()))?
+                .label("fell in some samples")
+                .legend(move |(x, y)| Circle::new((x + 10, y), 5, orange.stroke_width(2)));
+            let mut mark = |p: &Point, name: &str, color: RGBColor| {
+                let at = (p.eval.variation, p.eval.itse[1]);
+                chart
+                    .draw_series([EmptyElement::at(at)
+                        + Cross::new((0, 0), 9, color.stroke_width(3))
+                        + Text::new(
+                            name.to_string(),
+                            (10, -16),
+                            ("sans-serif", 15).into_font().color(&color),
+                        )])
+                    .map(|_| ())
+                    .map_err(|e| err(e.to_string()))
+            };
+            if let Some(w) = self.rows.iter().find(|p| p.written) {
+                mark(w, "written", BLACK)?;
+            }
+            let name = if self.untuned.written {
+                "untuned (written)"
+            } else {
+                "untuned"
+            };
+            mark(&self.untuned, name, RGBColor(0xCC, 0x00, 0x00))?;
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.9))
+                .border_style(RGBColor(0x99, 0x99, 0x99))
+                .position(SeriesLabelPosition::UpperRight)
+                .draw()
+                .map_err(|e| err(e.to_string()))?;
+            root.present().map_err(|e| err(e.to_string()))?;
+        }
+        Ok(svg)
+    }
+}
+
+/// A row read back from a front's CSV.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrontRow {
+    /// The controller of the front.
+    pub kind: ControllerKind,
+    /// The design's values, in [`Family::columns`] order.
+    pub values: Vec<f64>,
+    /// The row's cells of [`MEASURE_COLUMNS`] as written (for the comment block).
+    pub measures: Vec<(String, String)>,
+}
+
+/// Reads row `row` (its `row` column) of the front CSV `path`.
+///
+/// # Errors
+/// [`Error::Read`] when the file cannot be read; [`Error::InvalidInput`] naming `--from-front`
+/// or `--row` for a file that is not a front (a column missing, a cell not a number, an
+/// unknown controller) or a row it does not have.
+pub fn read_row(path: &Path, row: usize) -> Result<FrontRow> {
+    let bad = |m: String| Error::input("--from-front", format!("{}: {m}", path.display()));
+    let text = std::fs::read_to_string(path).map_err(|source| Error::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .from_reader(text.as_bytes());
+    let header: Vec<String> = reader
+        .headers()
+        .map_err(|e| bad(format!("not a CSV: {e}")))?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    let col = |name: &str| {
+        header.iter().position(|h| h == name).ok_or_else(|| {
+            bad(format!(
+                "no `{name}` column: not a `twip tune --front` file"
+            ))
+        })
+    };
+    let (row_at, kind_at) = (col("row")?, col("controller")?);
+    let mut rows = 0;
+    for (line, record) in reader.records().enumerate() {
+        let record = record.map_err(|e| bad(format!("line {}: {e}", line + 2)))?;
+        rows += 1;
+        let cell = |i: usize| record.get(i).unwrap_or("").trim();
+        if cell(row_at).parse::<usize>().ok() != Some(row) {
+            continue;
+        }
+        let kind = ControllerKind::from_name(cell(kind_at)).map_err(|_| {
+            bad(format!(
+                "line {}: unknown controller `{}`",
+                line + 2,
+                cell(kind_at)
+            ))
+        })?;
+        let values = Family::columns(kind)
+            .into_iter()
+            .map(|c| {
+                let at = col(c)?;
+                cell(at)
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| {
+                        bad(format!(
+                            "line {}, column `{c}`: `{}` is not a number",
+                            line + 2,
+                            cell(at)
+                        ))
+                    })
+            })
+            .collect::<Result<Vec<f64>>>()?;
+        let measures = MEASURE_COLUMNS
+            .iter()
+            .filter_map(|c| {
+                header
+                    .iter()
+                    .position(|h| h == c)
+                    .map(|i| ((*c).to_string(), cell(i).to_string()))
+            })
+            .collect();
+        return Ok(FrontRow {
+            kind,
+            values,
+            measures,
+        });
+    }
+    Err(Error::input(
+        "--row",
+        format!(
+            "{row}: {} has no such row (its rows are 1 to {rows})",
+            path.display()
+        ),
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_non_dominated_set_keeps_each_trade_off_once() {
+        let m = [
+            [1.0, 5.0],
+            [2.0, 2.0],
+            [3.0, 3.0], // dominated by [2, 2]
+            [5.0, 1.0],
+            [2.0, 2.0], // equal to an earlier one
+            [1.0, 6.0], // dominated by [1, 5]
+        ];
+        assert_eq!(non_dominated(&m), vec![0, 1, 3]);
+    }
+}
