@@ -5,7 +5,9 @@ use pyo3::types::{PyDict, PyString};
 
 use twip::ismc::ControllerKind;
 use twip::study::tune::design::Family;
-use twip::study::tune::{Goals, MAX_BUDGET, MAX_PARTICLES, MAX_SAMPLES, Objective, TuneSpec, tune as search};
+use twip::study::tune::{
+    Goals, MAX_BUDGET, MAX_PARTICLES, MAX_SAMPLES, Objective, TuneSpec, tune as search,
+};
 
 use crate::runs::array;
 use crate::{arg_err, count, err, float_of, seed_of, shield, type_err};
