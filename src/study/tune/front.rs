@@ -37,7 +37,7 @@ impl Point {
     /// The share of the samples that fell.
     #[must_use]
     pub fn fell(&self) -> f64 {
-        (self.eval.samples - self.eval.upright) as f64 / self.eval.samples.max(1) as f64
+        self.eval.fell_share()
     }
 
     /// The four measures, each to be made smaller (the disk margin negated; no margin: 0).
@@ -70,10 +70,19 @@ pub(crate) fn non_dominated<const N: usize>(measures: &[[f64; N]]) -> Vec<usize>
         .collect()
 }
 
+/// Design values in lexicographic order (each by `total_cmp`): the order the front's rows and
+/// the search's record are sorted in, whatever order the threads finished in.
+pub(crate) fn by_values(a: &[f64], b: &[f64]) -> std::cmp::Ordering {
+    a.iter()
+        .zip(b)
+        .fold(std::cmp::Ordering::Equal, |o, (x, y)| {
+            o.then(x.total_cmp(y))
+        })
+}
+
 /// The simulated three of the four measures.
 pub(crate) fn simulated(e: &Evaluation) -> [f64; 3] {
-    let fell = (e.samples - e.upright) as f64 / e.samples.max(1) as f64;
-    [e.itse[1], e.variation, fell]
+    [e.itse[1], e.variation, e.fell_share()]
 }
 
 /// A search's trade-off front.
@@ -109,14 +118,9 @@ impl Front {
     /// Puts the points in order (pitch ITSE, then the values) — the front's rows.
     pub(crate) fn new(kind: ControllerKind, mut rows: Vec<Point>, untuned: Point) -> Self {
         rows.sort_by(|a, b| {
-            a.eval.itse[1].total_cmp(&b.eval.itse[1]).then_with(|| {
-                a.values
-                    .iter()
-                    .zip(&b.values)
-                    .fold(std::cmp::Ordering::Equal, |o, (x, y)| {
-                        o.then(x.total_cmp(y))
-                    })
-            })
+            a.eval.itse[1]
+                .total_cmp(&b.eval.itse[1])
+                .then_with(|| by_values(&a.values, &b.values))
         });
         Front {
             kind,

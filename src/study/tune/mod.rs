@@ -244,6 +244,14 @@ pub struct Evaluation {
     pub margins: Option<Option<(f64, f64)>>,
 }
 
+impl Evaluation {
+    /// The share of the samples that fell (0 without samples).
+    #[must_use]
+    pub fn fell_share(&self) -> f64 {
+        (self.samples - self.upright) as f64 / self.samples.max(1) as f64
+    }
+}
+
 /// A design judged on samples the search never saw, on what a robot feels.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Judged {
@@ -290,6 +298,13 @@ pub struct Tuned {
     pub values: Vec<f64>,
     /// The trade-off front of the designs the search met.
     pub front: Front,
+}
+
+/// The scenario of a candidate's TOML, read as if from `origin` (the base scenario's file).
+fn scenario_of(table: &toml::Table, origin: &std::path::Path) -> Result<Scenario> {
+    let text = toml::to_string(table)
+        .map_err(|e| Error::Numerical(format!("the tuned scenario as TOML: {e}")))?;
+    Scenario::from_toml(&text, origin)
 }
 
 /// The tuning problem: the base scenario's TOML and what to evaluate.
@@ -384,9 +399,7 @@ impl Problem<'_> {
 
     /// The scenario of a candidate's TOML.
     fn scenario(&self, table: &toml::Table) -> Result<Scenario> {
-        let text = toml::to_string(table)
-            .map_err(|e| Error::Numerical(format!("the tuned scenario as TOML: {e}")))?;
-        Scenario::from_toml(&text, &self.base.origin)
+        scenario_of(table, &self.base.origin)
     }
 
     /// The scenario with one key set (the torque limit, or the period and its delay).
@@ -928,16 +941,9 @@ fn trade_off_front(
     untuned: Point,
 ) -> Result<Front> {
     use rayon::prelude::*;
-    let order = |a: &[f64], b: &[f64]| {
-        a.iter()
-            .zip(b)
-            .fold(std::cmp::Ordering::Equal, |o, (x, y)| {
-                o.then(x.total_cmp(y))
-            })
-    };
     // The order the swarm's threads finished in is not the search's: sort, and keep one of
     // each design.
-    met.sort_by(|a, b| order(&a.0, &b.0));
+    met.sort_by(|a, b| front::by_values(&a.0, &b.0));
     met.dedup_by(|a, b| a.0 == b.0);
     let simulated: Vec<[f64; 3]> = met.iter().map(|(_, e)| front::simulated(e)).collect();
     let mut chosen = vec![false; met.len()];
@@ -1001,11 +1007,6 @@ impl Search<'_> {
             evaluations,
             front,
         } = self;
-        let problem_scenario = |t: &toml::Table| -> Result<Scenario> {
-            let text = toml::to_string(t)
-                .map_err(|e| Error::Numerical(format!("the tuned scenario as TOML: {e}")))?;
-            Scenario::from_toml(&text, &base.origin)
-        };
         if eval.upright < eval.samples {
             return Err(Error::Numerical(format!(
                 "no design tried stays upright in all {} samples: the best holds {} of them \
@@ -1053,7 +1054,7 @@ impl Search<'_> {
         // The held-out check: both designs on samples the search never saw.
         let held = |t: &toml::Table| {
             judge(
-                &problem_scenario(t)?,
+                &scenario_of(t, &base.origin)?,
                 spec.controller,
                 spec.held_out,
                 spec.spread,
