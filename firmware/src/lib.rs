@@ -29,10 +29,15 @@
 
 #[cfg(feature = "capi")]
 pub mod capi;
+mod constants;
 mod excitation;
 mod float;
+mod law;
 
+pub use constants::{Constants, Field, Invalid};
 pub use excitation::{Excitation, ExcitationSpec};
+pub use law::{Law, Switching};
+use law::sign;
 
 /// A bare-metal static library needs a panic handler; the laws never panic on finite input.
 #[cfg(all(feature = "capi", target_os = "none"))]
@@ -42,77 +47,6 @@ fn panic(_: &core::panic::PanicInfo) -> ! {
 }
 
 pub use float::Float;
-
-/// Which law the controller runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(C)]
-pub enum Law {
-    /// The paper's ISMC (Eq. 52): u_c − (G·B)⁻¹·(μ·φ(s) + k·s), its integral fed u_c.
-    Ismc = 0,
-    /// The ISMC whose integral is fed u_c + (u_sent − u) (back-calculation anti-windup).
-    IsmcAntiwindup = 1,
-    /// The conventional SMC on σ = S·x̂ (no integral), `g` holding S and `gb_inv` (S·B)⁻¹.
-    Smc = 2,
-    /// The super-twisting SMC on the ISMC's s.
-    SuperTwisting = 3,
-    /// u = −K·x̂ alone (state feedback, or an LQR gain in `k`).
-    StateFeedback = 4,
-}
-
-/// The switching function φ of the sliding-mode laws.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(C)]
-pub enum Switching {
-    /// s / (|s| + δ): the boundary layer of the paper.
-    BoundaryLayer = 0,
-    /// sign(s), with sign(0) = 0.
-    Sign = 1,
-    /// tanh(s/δ).
-    Tanh = 2,
-}
-
-/// Everything a law needs, for one design and one sample period. `twip export` writes it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[repr(C)]
-pub struct Constants<T> {
-    /// The law.
-    pub law: Law,
-    /// Its switching function.
-    pub switching: Switching,
-    /// K (2×6): u_c = −K·x̂.
-    pub k: [[T; 6]; 2],
-    /// G (2×6), the sliding variable's map (S = Bᵀ·P for the SMC).
-    pub g: [[T; 6]; 2],
-    /// (G·B)⁻¹ (2×2) ((S·B)⁻¹ for the SMC).
-    pub gb_inv: [[T; 2]; 2],
-    /// Fy = F + F1·L1 (6×3): x̂ from y.
-    pub fy: [[T; 3]; 6],
-    /// F1 (6×3): x̂ from q̂.
-    pub f1: [[T; 3]; 6],
-    /// L1 (3×3): q̂(0) = −L1·y(0).
-    pub l1: [[T; 3]; 3],
-    /// Φ (5×5): the update of (q̂, z) over one period.
-    pub phi: [[T; 5]; 5],
-    /// Γ (5×7): the update's input map, from (y, u_obs, u_c).
-    pub gamma: [[T; 7]; 5],
-    /// μ, the switching gain.
-    pub mu: T,
-    /// k, the proportional reaching gain.
-    pub k_s: T,
-    /// δ, the boundary layer's width.
-    pub delta: T,
-    /// k1 of super-twisting.
-    pub st_k1: T,
-    /// k2 of super-twisting.
-    pub st_k2: T,
-    /// The sample period Tc \[s\].
-    pub period: T,
-    /// Each wheel's command is clipped to ±this [N·m]; infinity for no limit.
-    pub torque_limit: T,
-    /// States smaller than this in magnitude are set to zero after each update (so that a
-    /// controller at rest does not run into subnormal numbers); 0 for none.
-    pub flush_below: T,
-}
 
 /// What one tick computed.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -139,6 +73,8 @@ pub struct Controller<T> {
     state: [T; 5],
     /// Super-twisting's integral w.
     twist: [T; 2],
+    /// Whether [`Controller::start`] has run (else [`Controller::update`] runs it first).
+    started: bool,
 }
 
 /// Σ_j m_j·v_j, summed left to right from the first term (as nalgebra's products do).
@@ -161,18 +97,6 @@ fn mul<T: Float, const R: usize, const N: usize>(m: &[[T; N]; R], v: &[T; N]) ->
     out
 }
 
-/// sign(v), sign(0) = 0 (and NaN).
-#[inline(always)]
-fn sign<T: Float>(v: T) -> T {
-    if v > T::ZERO {
-        T::ONE
-    } else if v < T::ZERO {
-        -T::ONE
-    } else {
-        T::ZERO
-    }
-}
-
 /// v clamped to [lo, hi] (NaN passes through, as `f64::clamp`).
 #[inline(always)]
 fn clamp<T: Float>(v: T, lo: T, hi: T) -> T {
@@ -193,6 +117,7 @@ impl<T: Float> Controller<T> {
             c: constants,
             state: [T::ZERO; 5],
             twist: [T::ZERO; 2],
+            started: false,
         }
     }
 
@@ -211,6 +136,14 @@ impl<T: Float> Controller<T> {
         let gx = mul(&self.c.g, &xhat);
         self.state = [q0[0], q0[1], q0[2], -gx[0], -gx[1]];
         self.twist = [T::ZERO; 2];
+        self.started = true;
+    }
+
+    /// Whether the law has been started (by [`Controller::start`], or by the first
+    /// [`Controller::update`]).
+    #[must_use]
+    pub fn is_started(&self) -> bool {
+        self.started
     }
 
     /// x̂ = Fy·y + F1·q̂.
@@ -232,11 +165,7 @@ impl<T: Float> Controller<T> {
     #[inline(always)]
     fn correction(&self, s: &[T; 2]) -> [T; 2] {
         let c = &self.c;
-        let phi = s.map(|si| match c.switching {
-            Switching::BoundaryLayer => si / (si.abs() + c.delta),
-            Switching::Sign => sign(si),
-            Switching::Tanh => (si / c.delta).tanh(),
-        });
+        let phi = s.map(|si| c.switching.apply(si, c.delta));
         let v = [phi[0] * c.mu + s[0] * c.k_s, phi[1] * c.mu + s[1] * c.k_s];
         mul(&c.gb_inv, &v)
     }
@@ -343,8 +272,13 @@ impl<T: Float> Controller<T> {
         [-kx[0], -kx[1]]
     }
 
-    /// [`Controller::tick`]'s command alone: the torques [T_L, T_R] to send [N·m].
+    /// [`Controller::tick`]'s command alone: the torques [T_L, T_R] to send [N·m]. The
+    /// first call, unless [`Controller::start`] came before it, starts the law on its reading
+    /// (so a timer interrupt needs no flag of its own).
     pub fn update(&mut self, y: [T; 3], seen_disturbance: [T; 2]) -> [T; 2] {
+        if !self.started {
+            self.start(y);
+        }
         self.tick(y, seen_disturbance).u
     }
 
@@ -358,36 +292,6 @@ impl<T: Float> Controller<T> {
     #[must_use]
     pub fn twist(&self) -> &[T; 2] {
         &self.twist
-    }
-}
-
-impl Constants<f64> {
-    /// The constants rounded to another precision (f32 for a Cortex-M4F's FPU).
-    #[must_use]
-    pub fn to<T: Float>(&self) -> Constants<T> {
-        fn m<T: Float, const R: usize, const C: usize>(a: &[[f64; C]; R]) -> [[T; C]; R] {
-            a.map(|row| row.map(T::from_f64))
-        }
-        Constants {
-            law: self.law,
-            switching: self.switching,
-            k: m(&self.k),
-            g: m(&self.g),
-            gb_inv: m(&self.gb_inv),
-            fy: m(&self.fy),
-            f1: m(&self.f1),
-            l1: m(&self.l1),
-            phi: m(&self.phi),
-            gamma: m(&self.gamma),
-            mu: T::from_f64(self.mu),
-            k_s: T::from_f64(self.k_s),
-            delta: T::from_f64(self.delta),
-            st_k1: T::from_f64(self.st_k1),
-            st_k2: T::from_f64(self.st_k2),
-            period: T::from_f64(self.period),
-            torque_limit: T::from_f64(self.torque_limit),
-            flush_below: T::from_f64(self.flush_below),
-        }
     }
 }
 
@@ -470,6 +374,64 @@ mod tests {
         let fed = t.u_c[0] + (t.u[0] - t.u_unclipped[0]);
         assert_eq!(law.state()[3], fed);
         assert!((fed - t.u_c[0]).abs() > 0.1, "the limit took something off");
+    }
+
+    #[test]
+    fn the_first_update_starts_the_law_on_its_reading_and_a_start_is_not_redone() {
+        let c = constants(Law::Ismc, 5.0);
+        let ys = |k: usize| [0.1 - 0.001 * k as f64, 0.2, -0.05 * k as f64];
+        let mut explicit = Controller::new(c);
+        explicit.start(ys(0));
+        let mut implicit = Controller::new(c);
+        assert!(!implicit.is_started());
+        for k in 0..20 {
+            assert_eq!(implicit.update(ys(k), [0.0; 2]), explicit.update(ys(k), [0.0; 2]));
+        }
+        assert!(implicit.is_started());
+        // Started on another reading, the first update does not start it again.
+        let mut other = Controller::new(c);
+        other.start([0.0; 3]);
+        let mut fresh = Controller::new(c);
+        assert_ne!(other.update(ys(5), [0.0; 2]), fresh.update(ys(5), [0.0; 2]));
+    }
+
+    #[test]
+    fn validation_refuses_what_a_law_cannot_run() {
+        let good = constants(Law::Smc, f64::INFINITY);
+        assert_eq!(good.validate(), Ok(()));
+        let mut c = good;
+        c.g[1][3] = f64::NAN;
+        assert_eq!(c.validate(), Err(Invalid::Value));
+        let mut c = good;
+        c.period = 0.0;
+        assert_eq!(c.validate(), Err(Invalid::Value));
+        let mut c = good;
+        c.mu = f64::INFINITY;
+        assert_eq!(c.validate(), Err(Invalid::Value));
+        let mut c = good;
+        c.torque_limit = -1.0;
+        assert_eq!(c.validate(), Err(Invalid::Value));
+        assert_eq!(good.to::<f32>().validate(), Ok(()));
+    }
+
+    #[test]
+    fn the_field_table_is_the_structs_layout() {
+        // Every value is visited once, in memory order: the table's shapes add up to the
+        // struct's size after its two codes.
+        let n: usize = Constants::<f64>::FIELDS.iter().map(|f| f.rows * f.cols).sum();
+        assert_eq!(8 + 8 * n, core::mem::size_of::<Constants<f64>>());
+        assert_eq!(8 + 4 * n, core::mem::size_of::<Constants<f32>>());
+        let c = constants(Law::Ismc, 2.5);
+        let base = (&c as *const Constants<f64>).cast::<u8>();
+        let mut at = 8;
+        c.for_each(|field, values| {
+            // SAFETY: both pointers are into `c`.
+            let offset = unsafe { values.as_ptr().cast::<u8>().offset_from(base) };
+            assert_eq!(offset, at as isize, "{}", field.name);
+            assert_eq!(values.len(), field.rows * field.cols);
+            at += 8 * values.len();
+        });
+        assert_eq!(c.to::<f32>().torque_limit, 2.5);
     }
 
     #[test]

@@ -18,7 +18,9 @@ use rand_chacha::ChaCha8Rng;
 
 use twip::model::Input;
 
-use crate::fleet::{Fleet, PARAMETERS, Start};
+use twip::params::PARAM_NAMES;
+
+use crate::fleet::{Fleet, Start, fleet};
 use crate::{arg_err, count, err, float_of, seed_of, shield, type_err};
 
 /// The largest |x1|, |x3|, |x5| of a reset state: the paper's x0 (the rates start at zero).
@@ -152,9 +154,9 @@ impl Balance {
                         .map_err(|_| bad("expected three σ [m, rad, rad]".into()))?;
                 }
                 _ => {
-                    let j = PARAMETERS.iter().position(|p| *p == name).ok_or_else(|| {
+                    let j = PARAM_NAMES.iter().position(|p| *p == name).ok_or_else(|| {
                         bad(format!(
-                            "unknown; expected one of {PARAMETERS:?}, delay or noise"
+                            "unknown; expected one of {PARAM_NAMES:?}, delay or noise"
                         ))
                     })?;
                     let v = float_of(&value, &format!("params: {name}"))?;
@@ -365,7 +367,7 @@ impl Balance {
                 .map(|m| crate::whole(m, "max_episode_steps", 1, u64::MAX))
                 .transpose()?;
             Self::build(
-                Fleet::new(source, num_envs)?,
+                fleet(source, num_envs)?,
                 randomize,
                 observe,
                 float32,
@@ -562,10 +564,10 @@ impl Balance {
                     if name == "noise" {
                         r.noise = Some(w);
                     } else {
-                        let j = PARAMETERS.iter().position(|p| *p == name).ok_or_else(|| {
+                        let j = PARAM_NAMES.iter().position(|p| *p == name).ok_or_else(|| {
                             arg_err(format!(
                                 "randomize: unknown parameter {name:?}; expected one of \
-                                 {PARAMETERS:?}, delay or noise"
+                                 {PARAM_NAMES:?}, delay or noise"
                             ))
                         })?;
                         r.spreads[j] = w;

@@ -71,11 +71,6 @@ torque_limit = 10.0
 #: state that is no longer finite is reported as ±this, and ends the episode).
 BOUND = float(np.finfo(np.float32).max)
 
-#: The largest |x1|, |x3|, |x5| of a reset state: the paper's x0.
-RESET_BOUND = np.array([0.1, 0.0, 0.2, 0.0, 0.3, 0.0])
-
-PARAMETERS = ("d", "m_b", "m_w", "l", "r", "i1", "i2", "i3", "j", "j_v", "g")
-
 
 def _core(scenario: str | None, num_envs: int, randomize: dict | None, observe: str,
           dtype: Any, max_episode_steps: int | None, autoreset: str) -> Balance:

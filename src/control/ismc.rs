@@ -16,39 +16,9 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::plant::model::{Input, State};
 
-/// The function φ that replaces sgn(s) in the discontinuous part of the control.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Switching {
-    /// φ(s) = s/(|s| + δ), elementwise: the boundary layer of Eq. (52). The default.
-    #[default]
-    BoundaryLayer,
-    /// φ(s) = sgn(s), Eq. (50): the ideal discontinuous law (chatters).
-    Sign,
-    /// φ(s) = tanh(s/δ): a smooth alternative with the same slope 1/δ at s = 0.
-    Tanh,
-}
-
-impl Switching {
-    /// φ(s) for one component.
-    #[inline]
-    #[must_use]
-    pub fn apply(self, s: f64, delta: f64) -> f64 {
-        match self {
-            Switching::BoundaryLayer => s / (s.abs() + delta),
-            Switching::Sign => {
-                if s > 0.0 {
-                    1.0
-                } else if s < 0.0 {
-                    -1.0
-                } else {
-                    0.0
-                }
-            }
-            Switching::Tanh => libm::tanh(s / delta),
-        }
-    }
-}
+/// The function φ that replaces sgn(s) in the discontinuous part of the control (Eqs. 50, 52),
+/// owned by the firmware crate so that the simulated and the flashed law share one definition.
+pub use twip_firmware::Switching;
 
 /// Which control law runs in the loop. In scenario files and CSV by [`ControllerKind::name`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -145,6 +115,23 @@ impl ControllerKind {
             ControllerKind::SuperTwisting => "super_twisting",
             ControllerKind::IsmcAntiwindup => "ismc_antiwindup",
             ControllerKind::Custom(name) => name,
+        }
+    }
+
+    /// The firmware law that runs this kind in the sampled loop: state feedback for the
+    /// "LQR" baselines (their gain in `k`) and for a user's law (which the loop does not run
+    /// through the firmware).
+    #[must_use]
+    pub fn law(self) -> twip_firmware::Law {
+        use twip_firmware::Law;
+        match self {
+            ControllerKind::Ismc => Law::Ismc,
+            ControllerKind::IsmcAntiwindup => Law::IsmcAntiwindup,
+            ControllerKind::Smc => Law::Smc,
+            ControllerKind::SuperTwisting => Law::SuperTwisting,
+            ControllerKind::StateFeedback | ControllerKind::Lqr | ControllerKind::Custom(_) => {
+                Law::StateFeedback
+            }
         }
     }
 
@@ -406,15 +393,6 @@ impl Ismc {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn switching_functions() {
-        let d = 0.1;
-        assert!((Switching::BoundaryLayer.apply(0.1, d) - 0.5).abs() < 1e-15);
-        assert_eq!(Switching::Sign.apply(-3.0, d), -1.0);
-        assert_eq!(Switching::Sign.apply(0.0, d), 0.0);
-        assert!((Switching::Tanh.apply(0.1, d) - 1f64.tanh()).abs() < 1e-15);
-    }
 
     #[test]
     fn tuning_validation_names_the_parameter() {

@@ -25,9 +25,8 @@
 use nalgebra::{SMatrix, SVector, Vector2};
 use serde::{Deserialize, Serialize};
 
-use twip_firmware::Law;
 
-use crate::control::ismc::{ControllerKind, Ismc, Switching};
+use crate::control::ismc::{ControllerKind, Ismc};
 use crate::control::observer::TwipObserver;
 use crate::error::{Error, Result};
 use crate::lti::numeric::FLUSH_BELOW;
@@ -235,20 +234,8 @@ impl SampledController {
             (*law.g(), *law.gb_inv())
         };
         let constants = twip_firmware::Constants {
-            law: match law.kind() {
-                ControllerKind::Ismc => Law::Ismc,
-                ControllerKind::IsmcAntiwindup => Law::IsmcAntiwindup,
-                ControllerKind::Smc => Law::Smc,
-                ControllerKind::SuperTwisting => Law::SuperTwisting,
-                ControllerKind::StateFeedback | ControllerKind::Lqr | ControllerKind::Custom(_) => {
-                    Law::StateFeedback
-                }
-            },
-            switching: match t.switching {
-                Switching::BoundaryLayer => twip_firmware::Switching::BoundaryLayer,
-                Switching::Sign => twip_firmware::Switching::Sign,
-                Switching::Tanh => twip_firmware::Switching::Tanh,
-            },
+            law: law.kind().law(),
+            switching: t.switching,
             k: rows(law.k_gain()),
             g: rows(&g),
             gb_inv: rows(&gb_inv),

@@ -5,7 +5,7 @@
 
 use std::fmt::Write as _;
 
-use twip_firmware::{Constants, Law, Switching};
+use twip_firmware::{Constants, Controller, Field, Invalid, Law, Switching};
 
 use crate::error::{Error, Result};
 
@@ -38,34 +38,9 @@ impl ExportFormat {
     }
 }
 
-fn law_name(l: Law) -> &'static str {
-    match l {
-        Law::Ismc => "Ismc",
-        Law::IsmcAntiwindup => "IsmcAntiwindup",
-        Law::Smc => "Smc",
-        Law::SuperTwisting => "SuperTwisting",
-        Law::StateFeedback => "StateFeedback",
-    }
-}
-
-fn switching_name(s: Switching) -> &'static str {
-    match s {
-        Switching::BoundaryLayer => "BoundaryLayer",
-        Switching::Sign => "Sign",
-        Switching::Tanh => "Tanh",
-    }
-}
-
-/// `UpperCamel` as `UPPER_SNAKE`.
-fn upper_snake(name: &str) -> String {
-    let mut out = String::new();
-    for (i, ch) in name.chars().enumerate() {
-        if ch.is_uppercase() && i > 0 {
-            out.push('_');
-        }
-        out.push(ch.to_ascii_uppercase());
-    }
-    out
+/// `snake_case` as `UPPER_SNAKE`.
+fn upper(name: &str) -> String {
+    name.to_ascii_uppercase()
 }
 
 /// A number as a literal of `format` (shortest round trip; infinity spelled out).
@@ -79,92 +54,149 @@ fn number(v: f64, format: ExportFormat) -> String {
     }
 }
 
-/// The fields of the constants in order: name and its rows of numbers (scalars as one 1×1).
-fn fields(c: &Constants<f64>) -> Vec<(&'static str, Vec<Vec<f64>>)> {
-    fn m<const R: usize, const C: usize>(a: &[[f64; C]; R]) -> Vec<Vec<f64>> {
-        a.iter().map(|r| r.to_vec()).collect()
+/// A single-precision C literal: the value rounded as [`Constants::to`] rounds it, in
+/// shortest round-trip form with an `f` suffix.
+fn number_f32(v: f32) -> String {
+    if v.is_infinite() {
+        "INFINITY".into()
+    } else if v.fract() == 0.0 && v.abs() < 1e7 {
+        format!("{v:.1}f")
+    } else {
+        format!("{v:?}f")
     }
-    vec![
-        ("k", m(&c.k)),
-        ("g", m(&c.g)),
-        ("gb_inv", m(&c.gb_inv)),
-        ("fy", m(&c.fy)),
-        ("f1", m(&c.f1)),
-        ("l1", m(&c.l1)),
-        ("phi", m(&c.phi)),
-        ("gamma", m(&c.gamma)),
-        ("mu", vec![vec![c.mu]]),
-        ("k_s", vec![vec![c.k_s]]),
-        ("delta", vec![vec![c.delta]]),
-        ("st_k1", vec![vec![c.st_k1]]),
-        ("st_k2", vec![vec![c.st_k2]]),
-        ("period", vec![vec![c.period]]),
-        ("torque_limit", vec![vec![c.torque_limit]]),
-        ("flush_below", vec![vec![c.flush_below]]),
-    ]
 }
 
-/// The value of a field in `format`'s syntax: a scalar, or nested rows.
-fn value(rows: &[Vec<f64>], format: ExportFormat, scalar: bool) -> String {
+/// The value of a field in `format`'s syntax: a scalar, or nested rows; `cell` writes a number.
+fn value(field: &Field, values: &[String], format: ExportFormat) -> String {
     let (open, close) = match format {
         ExportFormat::C => ("{", "}"),
         _ => ("[", "]"),
     };
-    if scalar {
-        return number(rows[0][0], format);
+    if !field.matrix {
+        return values[0].clone();
     }
-    let inner: Vec<String> = rows
-        .iter()
-        .map(|r| {
-            let cells: Vec<String> = r.iter().map(|&v| number(v, format)).collect();
-            format!("{open}{}{close}", cells.join(", "))
-        })
+    let inner: Vec<String> = values
+        .chunks(field.cols)
+        .map(|r| format!("{open}{}{close}", r.join(", ")))
         .collect();
     format!("{open}{}{close}", inner.join(", "))
 }
 
-/// The C declarations of the firmware crate's `#[repr(C)]` types and its C API.
-const C_TYPES: &str = "typedef enum {
-    TWIP_LAW_ISMC = 0,
-    TWIP_LAW_ISMC_ANTIWINDUP = 1,
-    TWIP_LAW_SMC = 2,
-    TWIP_LAW_SUPER_TWISTING = 3,
-    TWIP_LAW_STATE_FEEDBACK = 4
-} twip_law;
+/// Each field of `c` (after `law` and `switching`) and its value in `format`'s syntax.
+fn field_values(c: &Constants<f64>, format: ExportFormat) -> Vec<(&'static str, String)> {
+    let mut out = Vec::new();
+    c.for_each(|field, values| {
+        let cells: Vec<String> = values.iter().map(|&v| number(v, format)).collect();
+        out.push((field.name, value(field, &cells, format)));
+    });
+    out
+}
 
-typedef enum {
-    TWIP_SWITCHING_BOUNDARY_LAYER = 0,
-    TWIP_SWITCHING_SIGN = 1,
-    TWIP_SWITCHING_TANH = 2
-} twip_switching;
+/// The C declaration of `twip_constants` (`scalar` = `double`) or `twip_constants_f32`,
+/// from [`Constants::FIELDS`].
+fn c_struct(scalar: &str, name: &str) -> String {
+    let mut out = String::from(
+        "typedef struct {\n    uint32_t law;       /* TWIP_LAW_* */\n    uint32_t switching; /* TWIP_SWITCHING_* */\n",
+    );
+    for f in Constants::<f64>::FIELDS {
+        if f.matrix {
+            let _ = writeln!(out, "    {scalar} {}[{}][{}];", f.name, f.rows, f.cols);
+        } else {
+            let _ = writeln!(out, "    {scalar} {};", f.name);
+        }
+    }
+    let _ = writeln!(out, "}} {name};");
+    out
+}
 
-/* twip_firmware::Constants<f64>: matrices row-major. */
-typedef struct {
-    twip_law law;
-    twip_switching switching;
-    double k[2][6];
-    double g[2][6];
-    double gb_inv[2][2];
-    double fy[6][3];
-    double f1[6][3];
-    double l1[3][3];
-    double phi[5][5];
-    double gamma[5][7];
-    double mu, k_s, delta, st_k1, st_k2, period, torque_limit, flush_below;
-} twip_constants;
+/// The C declarations of the firmware crate's `#[repr(C)]` types and its C API, the codes
+/// from [`Law::ALL`], [`Switching::ALL`] and [`Invalid::ALL`], the sizes from this build's
+/// layout (the same on x86-64 and on a Cortex-M, where a double is 8-aligned).
+fn c_types() -> String {
+    let mut out = String::new();
+    let codes = |items: Vec<(String, u32)>| {
+        let lines: Vec<String> = items
+            .iter()
+            .map(|(n, v)| format!("    {n} = {v}"))
+            .collect();
+        lines.join(",\n")
+    };
+    let _ = writeln!(
+        out,
+        "/* twip_firmware::Law: the code in twip_constants.law. */\ntypedef enum {{\n{}\n}} twip_law;\n",
+        codes(Law::ALL.map(|l| (format!("TWIP_LAW_{}", upper(l.name())), l as u32)).to_vec())
+    );
+    let _ = writeln!(
+        out,
+        "/* twip_firmware::Switching: the code in twip_constants.switching. */\ntypedef enum {{\n{}\n}} twip_switching;\n",
+        codes(
+            Switching::ALL
+                .map(|s| (format!("TWIP_SWITCHING_{}", upper(s.name())), s as u32))
+                .to_vec()
+        )
+    );
+    let mut status = vec![("TWIP_OK".to_string(), 0)];
+    status.extend(Invalid::ALL.map(|e| (e.c_name().to_string(), e as u32)));
+    let _ = writeln!(
+        out,
+        "/* What twip_controller_init and twip_controller_f32_init return. */\nenum {{\n{}\n}};\n",
+        codes(status)
+    );
+    out.push_str("/* twip_firmware::Constants<f64>: matrices row-major. */\n");
+    out.push_str(&c_struct("double", "twip_constants"));
+    out.push_str("\n/* twip_firmware::Constants<f32>: the same in single precision. */\n");
+    out.push_str(&c_struct("float", "twip_constants_f32"));
+    out.push_str(C_CONTROLLERS);
+    let sizes = [
+        ("twip_constants", size_of::<Constants<f64>>()),
+        ("twip_constants_f32", size_of::<Constants<f32>>()),
+        ("twip_controller", size_of::<Controller<f64>>()),
+        ("twip_controller_f32", size_of::<Controller<f32>>()),
+    ];
+    out.push_str("\n/* The layouts of twip-firmware's #[repr(C)] types. */\n");
+    for (name, size) in sizes {
+        let _ = writeln!(
+            out,
+            "_Static_assert(sizeof({name}) == {size}, \"{name} is not twip-firmware's layout\");"
+        );
+    }
+    out.push_str(C_API);
+    out
+}
 
-/* twip_firmware::Controller<f64>: the constants, (q, z) and super-twisting's w. */
+/// The controllers' C structs (opaque: their fields are the law's).
+const C_CONTROLLERS: &str = "
+/* twip_firmware::Controller<f64>: the constants, (q, z), super-twisting's w, started. */
 typedef struct {
     twip_constants c;
     double state[5];
     double twist[2];
+    bool started;
 } twip_controller;
 
-/* The C API of twip-firmware (feature `capi`; link its static library). */
-void twip_controller_init(twip_controller *ctl, const twip_constants *constants);
+/* twip_firmware::Controller<f32>. */
+typedef struct {
+    twip_constants_f32 c;
+    float state[5];
+    float twist[2];
+    bool started;
+} twip_controller_f32;
+";
+
+/// The C API's prototypes and the excitation's types.
+const C_API: &str = "
+/* The C API of twip-firmware (feature `capi`; link its static library). init checks the
+   constants and returns TWIP_OK, or a TWIP_ERROR_* code and writes nothing. The first update
+   starts the law on its reading (start is only needed to start it on another). Null
+   pointers are refused (init) or ignored (start, update). */
+int twip_controller_init(twip_controller *ctl, const twip_constants *constants);
 void twip_controller_start(twip_controller *ctl, const double y0[3]);
 void twip_controller_update(twip_controller *ctl, const double y[3], const double seen[2],
                             double u[2]);
+int twip_controller_f32_init(twip_controller_f32 *ctl, const twip_constants_f32 *constants);
+void twip_controller_f32_start(twip_controller_f32 *ctl, const float y0[3]);
+void twip_controller_f32_update(twip_controller_f32 *ctl, const float y[3], const float seen[2],
+                                float u[2]);
 
 /* twip_firmware::ExcitationSpec: an identification experiment's PRBS, [excitation] of the
    scenario (hold_ticks = hold / period). Add each tick's torques to the law's command
@@ -207,7 +239,7 @@ void twip_excitation_f32_tick(twip_excitation_f32 *ex, float u[2]);
 #[must_use]
 pub fn export_text(c: &Constants<f64>, format: ExportFormat, about: &str) -> String {
     let mut out = String::new();
-    let fields = fields(c);
+    let fields = field_values(c, format);
     match format {
         ExportFormat::Rust => {
             let _ = writeln!(out, "// Written by `twip export`: {about}.");
@@ -215,48 +247,63 @@ pub fn export_text(c: &Constants<f64>, format: ExportFormat, about: &str) -> Str
                 out,
                 "pub const CONSTANTS: twip_firmware::Constants<f64> = twip_firmware::Constants {{"
             );
-            let _ = writeln!(out, "    law: twip_firmware::Law::{},", law_name(c.law));
+            let _ = writeln!(out, "    law: twip_firmware::Law::{:?},", c.law);
             let _ = writeln!(
                 out,
-                "    switching: twip_firmware::Switching::{},",
-                switching_name(c.switching)
+                "    switching: twip_firmware::Switching::{:?},",
+                c.switching
             );
-            for (name, rows) in &fields {
-                let scalar = rows.len() == 1 && rows[0].len() == 1;
-                let _ = writeln!(out, "    {name}: {},", value(rows, format, scalar));
+            for (name, v) in &fields {
+                let _ = writeln!(out, "    {name}: {v},");
             }
             let _ = writeln!(out, "}};");
         }
         ExportFormat::C => {
             let _ = writeln!(out, "/* Written by `twip export`: {about}. */");
             let _ = writeln!(out, "#ifndef TWIP_CONSTANTS_H\n#define TWIP_CONSTANTS_H\n");
-            let _ = writeln!(out, "#include <math.h>\n#include <stdint.h>\n");
-            out.push_str(C_TYPES);
-            let _ = writeln!(out, "\nstatic const twip_constants TWIP_CONSTANTS = {{");
-            let _ = writeln!(out, "    TWIP_LAW_{},", upper_snake(law_name(c.law)));
             let _ = writeln!(
                 out,
-                "    TWIP_SWITCHING_{},",
-                upper_snake(switching_name(c.switching))
+                "#include <math.h>\n#include <stdbool.h>\n#include <stdint.h>\n"
+            );
+            out.push_str(&c_types());
+            let head = format!(
+                "    TWIP_LAW_{},\n    TWIP_SWITCHING_{},\n",
+                upper(c.law.name()),
+                upper(c.switching.name())
             );
             let cells: Vec<String> = fields
                 .iter()
-                .map(|(name, rows)| {
-                    let scalar = rows.len() == 1 && rows[0].len() == 1;
-                    format!("    /* {name} */ {}", value(rows, format, scalar))
-                })
+                .map(|(name, v)| format!("    /* {name} */ {v}"))
                 .collect();
-            let _ = writeln!(out, "{}\n}};\n\n#endif", cells.join(",\n"));
+            let _ = writeln!(
+                out,
+                "\nstatic const twip_constants TWIP_CONSTANTS = {{\n{head}{}\n}};",
+                cells.join(",\n")
+            );
+            let single = c.to::<f32>();
+            let mut cells = Vec::new();
+            single.for_each(|field, values| {
+                let v: Vec<String> = values.iter().map(|&v| number_f32(v)).collect();
+                cells.push(format!(
+                    "    /* {} */ {}",
+                    field.name,
+                    value(field, &v, format)
+                ));
+            });
+            let _ = writeln!(
+                out,
+                "\n/* The same rounded to single precision (Constants::to::<f32>()). */\nstatic const twip_constants_f32 TWIP_CONSTANTS_F32 = {{\n{head}{}\n}};\n\n#endif",
+                cells.join(",\n")
+            );
         }
         ExportFormat::Json => {
             let mut items = vec![
                 format!("  \"source\": {}", serde_json::Value::from(about)),
-                format!("  \"law\": \"{}\"", law_name(c.law)),
-                format!("  \"switching\": \"{}\"", switching_name(c.switching)),
+                format!("  \"law\": \"{:?}\"", c.law),
+                format!("  \"switching\": \"{:?}\"", c.switching),
             ];
-            for (name, rows) in &fields {
-                let scalar = rows.len() == 1 && rows[0].len() == 1;
-                items.push(format!("  \"{name}\": {}", value(rows, format, scalar)));
+            for (name, v) in &fields {
+                items.push(format!("  \"{name}\": {v}"));
             }
             let _ = writeln!(out, "{{\n{}\n}}", items.join(",\n"));
         }

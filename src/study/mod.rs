@@ -6,6 +6,7 @@
 pub mod batch;
 pub mod compare;
 pub mod figures;
+pub mod fleet;
 pub mod identify;
 pub mod margins;
 pub mod paper;

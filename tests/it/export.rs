@@ -42,12 +42,7 @@ fn reading(k: usize) -> [f64; 3] {
 fn json_export_holds_the_simulators_constants_bit_for_bit() {
     let dir = temp_dir("json");
     std::fs::write(dir.join("h.toml"), shipped("hardware.toml")).expect("write");
-    for kind in [
-        "ismc",
-        "ismc_antiwindup",
-        "super_twisting",
-        "state_feedback",
-    ] {
+    for kind in ControllerKind::ALL.map(ControllerKind::name) {
         let o = export(&dir, kind, "json", "c.json");
         assert!(o.status.success(), "{}", stderr(&o));
         let v: serde_json::Value =
@@ -133,65 +128,159 @@ fn compile(dir: &Path, program: &str, lib: &Path, name: &str) -> std::path::Path
     exe
 }
 
-#[test]
-fn the_c_header_and_the_static_library_give_the_simulators_commands() {
-    let dir = temp_dir("c");
-    let mut text = shipped("hardware.toml");
-    text = crate::common::edited(&text, "torque_limit = 10.0", "torque_limit = 5.0");
-    std::fs::write(dir.join("h.toml"), &text).expect("write");
-    let lib = static_library();
-    for kind in ["ismc", "ismc_antiwindup", "super_twisting"] {
-        let o = export(&dir, kind, "c", "twip_constants.h");
-        assert!(o.status.success(), "{}", stderr(&o));
-        let program = r#"#include <stdint.h>
+/// The C program of the bit-for-bit test: `twip_controller_init` (its status checked), then
+/// 1000 updates of the f64 and the f32 controller on `reading(k)`, with no call to start (the
+/// first update starts the law), each command's bits printed.
+const TICKS_PROGRAM: &str = r#"#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 #include "twip_constants.h"
 static uint64_t bits(double v) { uint64_t b; memcpy(&b, &v, 8); return b; }
+static uint32_t bits32(float v) { uint32_t b; memcpy(&b, &v, 4); return b; }
 int main(void) {
     twip_controller ctl;
-    twip_controller_init(&ctl, &TWIP_CONSTANTS);
+    twip_controller_f32 ctl32;
+    if (twip_controller_init(&ctl, &TWIP_CONSTANTS) != TWIP_OK) return 2;
+    if (twip_controller_f32_init(&ctl32, &TWIP_CONSTANTS_F32) != TWIP_OK) return 3;
     for (int k = 0; k < 1000; k++) {
         double a = 1.0 - (double)k / 1000.0;
         double y[3] = {0.1 * a, 0.2 * a * a - 0.05, 0.3 * a * a * a};
+        float y32[3] = {(float)y[0], (float)y[1], (float)y[2]};
         double seen[2] = {0.0, 0.0}, u[2];
-        if (k == 0) twip_controller_start(&ctl, y);
+        float seen32[2] = {0.0f, 0.0f}, u32[2];
         twip_controller_update(&ctl, y, seen, u);
-        printf("%016llx %016llx\n", (unsigned long long)bits(u[0]), (unsigned long long)bits(u[1]));
+        twip_controller_f32_update(&ctl32, y32, seen32, u32);
+        printf("%016llx %016llx %08lx %08lx\n", (unsigned long long)bits(u[0]),
+               (unsigned long long)bits(u[1]), (unsigned long)bits32(u32[0]),
+               (unsigned long)bits32(u32[1]));
     }
     return 0;
 }
 "#;
-        let exe = compile(&dir, program, &lib, "ticks");
+
+#[test]
+fn the_c_header_and_the_static_library_give_the_simulators_commands() {
+    use twip::ismc::Switching;
+    let dir = temp_dir("c");
+    let lib = static_library();
+    // Every law with the boundary layer, and every switching function with the two laws
+    // whose φ differs (the ISMC on s, the SMC on σ).
+    let mut cases: Vec<(ControllerKind, Switching)> = ControllerKind::ALL
+        .into_iter()
+        .map(|k| (k, Switching::BoundaryLayer))
+        .collect();
+    for sw in [Switching::Sign, Switching::Tanh] {
+        cases.push((ControllerKind::Ismc, sw));
+        cases.push((ControllerKind::Smc, sw));
+    }
+    let mut laws = std::collections::BTreeSet::new();
+    let mut switchings = std::collections::BTreeSet::new();
+    for (kind, switching) in cases {
+        let mut text = shipped("hardware.toml");
+        text = crate::common::edited(&text, "torque_limit = 10.0", "torque_limit = 5.0");
+        text.push_str(&format!("\n[design]\nswitching = \"{}\"\n", switching.name()));
+        std::fs::write(dir.join("h.toml"), &text).expect("write");
+        let o = export(&dir, kind.name(), "c", "twip_constants.h");
+        assert!(o.status.success(), "{}", stderr(&o));
+        let exe = compile(&dir, TICKS_PROGRAM, &lib, "ticks");
         let run = Command::new(&exe).output().expect("runs");
+        assert!(run.status.success(), "{kind:?}: init refused: {:?}", run.status);
         let c_lines: Vec<String> = String::from_utf8_lossy(&run.stdout)
             .lines()
             .map(String::from)
             .collect();
-        // The simulator's law on the same readings.
+        // The simulator's law on the same readings, started explicitly on the first.
         let s = Scenario::load(&dir.join("h.toml")).expect("scenario");
-        let lp = s
-            .sampled_loop_of(ControllerKind::from_name(kind).expect("kind"))
-            .expect("loop");
+        let lp = s.sampled_loop_of(kind).expect("loop");
         let mut law = *lp.controller();
+        let c = *law.constants();
+        laws.insert(c.law.name());
+        switchings.insert(c.switching.name());
+        assert_eq!(c.switching, switching);
+        let mut single = twip_firmware::Controller::<f32>::new(c.to());
         let mut clipped = 0;
         for (k, line) in c_lines.iter().enumerate() {
-            let y = twip::model::Output::from(reading(k));
+            let y = reading(k);
             if k == 0 {
-                law.start(&y);
+                law.start(&twip::model::Output::from(y));
+                single.start(y.map(|v| v as f32));
             }
-            let t = law.tick(&y, &twip::model::Input::zeros());
+            let t = law.tick(&twip::model::Output::from(y), &twip::model::Input::zeros());
             if t.u != t.u_unclipped {
                 clipped += 1;
             }
-            let want = format!("{:016x} {:016x}", t.u[0].to_bits(), t.u[1].to_bits());
-            assert_eq!(line, &want, "{kind}, tick {k}");
+            let v = single.tick(y.map(|v| v as f32), [0.0; 2]).u;
+            let want = format!(
+                "{:016x} {:016x} {:08x} {:08x}",
+                t.u[0].to_bits(),
+                t.u[1].to_bits(),
+                v[0].to_bits(),
+                v[1].to_bits()
+            );
+            assert_eq!(line, &want, "{kind:?}, {switching:?}, tick {k}");
         }
         assert_eq!(c_lines.len(), 1000);
         println!(
-            "{kind}: 1000 ticks from C equal the simulator's bit for bit ({clipped} clipped at 5 N·m)"
+            "{} ({}): 1000 ticks from C, f64 and f32, equal the laws' bit for bit ({clipped} clipped at 5 N·m)",
+            kind.name(),
+            switching.name()
         );
     }
+    // Every firmware law and switching function reached C.
+    assert_eq!(laws.len(), twip_firmware::Law::ALL.len(), "{laws:?}");
+    assert_eq!(switchings.len(), Switching::ALL.len(), "{switchings:?}");
+}
+
+#[test]
+fn the_c_api_refuses_invalid_constants_with_a_code_and_ignores_null_pointers() {
+    let dir = temp_dir("c-misuse");
+    std::fs::write(dir.join("h.toml"), shipped("hardware.toml")).expect("write");
+    let lib = static_library();
+    let o = export(&dir, "ismc", "c", "twip_constants.h");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let program = r#"#include <math.h>
+#include <stdio.h>
+#include "twip_constants.h"
+int main(void) {
+    twip_controller ctl;
+    twip_constants c = TWIP_CONSTANTS;
+    twip_constants_f32 c32 = TWIP_CONSTANTS_F32;
+    double y[3] = {0.1, 0.2, 0.3}, seen[2] = {0.0, 0.0}, u[2] = {7.0, 7.0};
+    printf("ok %d\n", twip_controller_init(&ctl, &c));
+    printf("null %d %d\n", twip_controller_init(NULL, &c), twip_controller_init(&ctl, NULL));
+    c.law = 99u;
+    printf("law %d\n", twip_controller_init(&ctl, &c));
+    c = TWIP_CONSTANTS;
+    c.switching = 3u;
+    printf("switching %d\n", twip_controller_init(&ctl, &c));
+    c = TWIP_CONSTANTS;
+    c.k[1][4] = NAN;
+    printf("nan %d\n", twip_controller_init(&ctl, &c));
+    c = TWIP_CONSTANTS;
+    c.period = 0.0;
+    printf("period %d\n", twip_controller_init(&ctl, &c));
+    c = TWIP_CONSTANTS;
+    c.torque_limit = INFINITY;
+    printf("no limit %d\n", twip_controller_init(&ctl, &c));
+    c32.law = 5u;
+    twip_controller_f32 ctl32;
+    printf("f32 law %d\n", twip_controller_f32_init(&ctl32, &c32));
+    twip_controller_update(NULL, y, seen, u);
+    twip_controller_update(&ctl, y, seen, NULL);
+    twip_controller_start(&ctl, NULL);
+    printf("untouched %g %g\n", u[0], u[1]);
+    twip_controller_update(&ctl, y, seen, u);
+    printf("finite %d\n", isfinite(u[0]) && isfinite(u[1]));
+    return 0;
+}
+"#;
+    let exe = compile(&dir, program, &lib, "misuse");
+    let run = Command::new(&exe).output().expect("runs");
+    assert!(run.status.success(), "{run:?}");
+    let out = String::from_utf8_lossy(&run.stdout);
+    let want = "ok 0\nnull 1 1\nlaw 2\nswitching 3\nnan 4\nperiod 4\nno limit 0\nf32 law 2\n\
+                untouched 7 7\nfinite 1\n";
+    assert_eq!(out, want);
 }
 
 #[test]

@@ -115,12 +115,15 @@ fn cases() -> Vec<(String, ClosedLoop, SimConfig)> {
         cont.closed_loop(ControllerKind::Ismc).expect("loop"),
         short(&cont, 7.0, 1e-3),
     ));
-    for (name, switching) in [("tanh", "tanh"), ("sign", "sign")] {
+    // Every switching function (the packs compute the boundary layer and sign; any other φ
+    // goes lane by lane through `Switching::apply`).
+    for switching in twip::ismc::Switching::ALL {
+        let name = switching.name();
         let s = scenario(
             1,
             &[(
                 "switching = \"boundary_layer\"",
-                &format!("switching = \"{switching}\""),
+                &format!("switching = \"{name}\""),
             )],
         );
         cases.push((

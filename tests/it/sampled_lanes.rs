@@ -86,6 +86,22 @@ fn cases() -> Vec<Case> {
             );
         }
     }
+    // Every switching function with every sliding law: the lanes tick the boundary layer and
+    // sign in packs and send any other φ to the scalar law; both must give the same bits.
+    for switching in twip::ismc::Switching::ALL {
+        let s = hardware(
+            &[],
+            &format!("\n[design]\nswitching = \"{}\"\n", switching.name()),
+        );
+        for kind in LAWS.into_iter().filter(|k| k.is_sliding()) {
+            add(
+                format!("{} switching, {}", switching.name(), kind.name()),
+                sampled(&s, kind, factors(31, 0.1), None),
+                short(&s, 2.0),
+                6,
+            );
+        }
+    }
     // 4 N·m motors: the paper's ISMC falls; so does the plant ×3 with state feedback.
     let weak = hardware(&[("torque_limit = 10.0", "torque_limit = 4.0")], "");
     for kind in [ControllerKind::Ismc, ControllerKind::IsmcAntiwindup] {

@@ -37,7 +37,6 @@ pub trait Motors {
 pub struct Balancer<B> {
     law: Controller<f32>,
     board: B,
-    started: bool,
 }
 
 impl<B: Imu + Encoders + Motors> Balancer<B> {
@@ -46,7 +45,6 @@ impl<B: Imu + Encoders + Motors> Balancer<B> {
         Balancer {
             law: Controller::new(constants.to()),
             board,
-            started: false,
         }
     }
 
@@ -56,10 +54,7 @@ impl<B: Imu + Encoders + Motors> Balancer<B> {
     pub fn on_timer(&mut self) {
         let (pitch, yaw) = self.board.angles();
         let y = [self.board.position(), pitch, yaw];
-        if !self.started {
-            self.law.start(y);
-            self.started = true;
-        }
+        // (The first update starts the law on its reading.)
         let u = self.law.update(y, [0.0, 0.0]);
         self.board.set_torques(u);
     }

@@ -7,7 +7,7 @@
 //! state feedback (the "LQR" too), with boundary-layer or sign switching, in f64. A lane with
 //! another law (super-twisting, tanh, f32) ticks its own scalar law (`Station`).
 
-use twip_firmware::{Law, Switching};
+use twip_firmware::{Constants, Law, Switching};
 
 use crate::control::sampled::{Precision, SampledController};
 use crate::lti::pack::{Mask, Pack};
@@ -22,21 +22,12 @@ fn dot<const N: usize>(m: &[Pack; N], v: &[Pack; N]) -> Pack {
     acc
 }
 
-/// Each lane's constants, a pack per entry, and its states (q̂, z).
-#[derive(Debug, Clone, Default)]
+/// Each lane's constants, a pack per entry (the firmware's own [`Constants`] of packs, so a
+/// field added there arrives here), and its states (q̂, z).
+#[derive(Debug, Clone)]
 pub(super) struct LawLanes {
-    fy: [[Pack; 3]; 6],
-    f1: [[Pack; 3]; 6],
-    k: [[Pack; 6]; 2],
-    g: [[Pack; 6]; 2],
-    gb_inv: [[Pack; 2]; 2],
-    phi: [[Pack; 5]; 5],
-    gamma: [[Pack; 7]; 5],
-    mu: Pack,
-    k_s: Pack,
-    delta: Pack,
-    limit: Pack,
-    flush: Pack,
+    /// Each value a pack; its `law` and `switching` are unused (the masks below say).
+    c: Constants<Pack>,
     smc: Mask,
     state_feedback: Mask,
     antiwindup: Mask,
@@ -44,6 +35,42 @@ pub(super) struct LawLanes {
     /// The lanes whose law ticks here.
     pub(super) here: Mask,
     state: [Pack; 5],
+}
+
+impl Default for LawLanes {
+    fn default() -> Self {
+        LawLanes {
+            c: Constants::splat(Law::Ismc, Switching::BoundaryLayer, Pack::default()),
+            smc: Mask::default(),
+            state_feedback: Mask::default(),
+            antiwindup: Mask::default(),
+            sign: Mask::default(),
+            here: Mask::default(),
+            state: [Pack::default(); 5],
+        }
+    }
+}
+
+/// Whether a law's tick runs in packs here, and its masks (SMC, state feedback, anti-windup);
+/// `None` for a law that ticks its scalar law. Exhaustive: a new law must be placed here.
+fn law_masks(law: Law) -> Option<(bool, bool, bool)> {
+    match law {
+        Law::Ismc => Some((false, false, false)),
+        Law::IsmcAntiwindup => Some((false, false, true)),
+        Law::Smc => Some((true, false, false)),
+        Law::StateFeedback => Some((false, true, false)),
+        Law::SuperTwisting => None,
+    }
+}
+
+/// Whether φ runs in packs here (`Some(is_sign)`), `None` for a switching function that
+/// ticks the scalar law. Exhaustive: a new switching function must be placed here.
+fn switching_mask(switching: Switching) -> Option<bool> {
+    match switching {
+        Switching::BoundaryLayer => Some(false),
+        Switching::Sign => Some(true),
+        Switching::Tanh => None,
+    }
 }
 
 /// What a tick in lanes gives: the command (clipped to the law's limit), x̂ and s.
@@ -59,45 +86,23 @@ impl LawLanes {
     pub(super) fn load(&mut self, l: usize, law: &SampledController, exact_estimate: bool) -> bool {
         let c = law.constants();
         // (A law with an experiment's excitation ticks its scalar law, which adds it.)
+        let masks = match (law_masks(c.law), switching_mask(c.switching)) {
+            (Some(m), Some(sign)) => Some((m, sign)),
+            _ => None,
+        };
         let here = exact_estimate
             && law.excitation().is_none()
             && law.precision() == Precision::F64
-            && matches!(
-                c.law,
-                Law::Ismc | Law::IsmcAntiwindup | Law::Smc | Law::StateFeedback
-            )
-            && matches!(c.switching, Switching::BoundaryLayer | Switching::Sign);
+            && masks.is_some();
         self.here.set(l, here);
-        if !here {
+        let Some(((smc, state_feedback, antiwindup), sign)) = masks.filter(|_| here) else {
             return false;
-        }
-        fn put<const R: usize, const C: usize>(
-            d: &mut [[Pack; C]; R],
-            s: &[[f64; C]; R],
-            l: usize,
-        ) {
-            for (dr, sr) in d.iter_mut().zip(s) {
-                for (p, v) in dr.iter_mut().zip(sr) {
-                    p[l] = *v;
-                }
-            }
-        }
-        put(&mut self.fy, &c.fy, l);
-        put(&mut self.f1, &c.f1, l);
-        put(&mut self.k, &c.k, l);
-        put(&mut self.g, &c.g, l);
-        put(&mut self.gb_inv, &c.gb_inv, l);
-        put(&mut self.phi, &c.phi, l);
-        put(&mut self.gamma, &c.gamma, l);
-        self.mu[l] = c.mu;
-        self.k_s[l] = c.k_s;
-        self.delta[l] = c.delta;
-        self.limit[l] = c.torque_limit;
-        self.flush[l] = c.flush_below;
-        self.smc.set(l, c.law == Law::Smc);
-        self.state_feedback.set(l, c.law == Law::StateFeedback);
-        self.antiwindup.set(l, c.law == Law::IsmcAntiwindup);
-        self.sign.set(l, c.switching == Switching::Sign);
+        };
+        self.c.zip_mut(c, |p, v| p[l] = *v);
+        self.smc.set(l, smc);
+        self.state_feedback.set(l, state_feedback);
+        self.antiwindup.set(l, antiwindup);
+        self.sign.set(l, sign);
         true
     }
 
@@ -121,10 +126,10 @@ impl LawLanes {
         let z = [self.state[3], self.state[4]];
         let mut xhat = [Pack::default(); 6];
         for (i, x) in xhat.iter_mut().enumerate() {
-            *x = dot(&self.fy[i], y) + dot(&self.f1[i], &q);
+            *x = dot(&self.c.fy[i], y) + dot(&self.c.f1[i], &q);
         }
-        let u_c = [-dot(&self.k[0], &xhat), -dot(&self.k[1], &xhat)];
-        let gx = [dot(&self.g[0], &xhat), dot(&self.g[1], &xhat)];
+        let u_c = [-dot(&self.c.k[0], &xhat), -dot(&self.c.k[1], &xhat)];
+        let gx = [dot(&self.c.g[0], &xhat), dot(&self.c.g[1], &xhat)];
         let s = [
             self.smc.select(gx[0], gx[0] + z[0]),
             self.smc.select(gx[1], gx[1] + z[1]),
@@ -132,25 +137,25 @@ impl LawLanes {
         let zero = Pack::default();
         let mut v = [zero; 2];
         for (vi, si) in v.iter_mut().zip(s) {
-            let layer = si / (si.abs() + self.delta);
+            let layer = si / (si.abs() + self.c.delta);
             let sign = si.gt(zero).select(
                 Pack::splat(1.0),
                 si.lt(zero).select(Pack::splat(-1.0), zero),
             );
             let phi = self.sign.select(sign, layer);
-            *vi = phi * self.mu + si * self.k_s;
+            *vi = phi * self.c.mu + si * self.c.k_s;
         }
         let mut u_unclipped = [zero; 2];
         let mut u = [zero; 2];
         let mut u_int = [zero; 2];
         for r in 0..2 {
-            let corrected = u_c[r] - dot(&self.gb_inv[r], &v);
+            let corrected = u_c[r] - dot(&self.c.gb_inv[r], &v);
             u_unclipped[r] = self.state_feedback.select(u_c[r], corrected);
-            let low = -self.limit;
+            let low = -self.c.torque_limit;
             let w = u_unclipped[r];
             u[r] = w
                 .lt(low)
-                .select(low, w.gt(self.limit).select(self.limit, w));
+                .select(low, w.gt(self.c.torque_limit).select(self.c.torque_limit, w));
             u_int[r] = self
                 .antiwindup
                 .select(u_c[r] + (u[r] - u_unclipped[r]), u_c[r]);
@@ -166,8 +171,8 @@ impl LawLanes {
         ];
         let mut next = [zero; 5];
         for (i, n) in next.iter_mut().enumerate() {
-            let sum = dot(&self.phi[i], &self.state) + dot(&self.gamma[i], &w);
-            *n = sum.abs().lt(self.flush).select(zero, sum);
+            let sum = dot(&self.c.phi[i], &self.state) + dot(&self.c.gamma[i], &w);
+            *n = sum.abs().lt(self.c.flush_below).select(zero, sum);
         }
         for (st, n) in self.state.iter_mut().zip(next) {
             *st = ticking.select(n, *st);

@@ -12,7 +12,9 @@
 //! those terms are not added (adding 0·v = ±0 leaves a non-zero sum as it is; a non-finite v
 //! takes the full rows).
 //! What does not vectorise is done lane by lane where it occurs: the disturbance torques, a
-//! plant whose parameters are still ramping, `tanh` switching, a pitch beyond 3π/4.
+//! plant whose parameters are still ramping, a switching function the packs do not compute
+//! (any but the boundary layer and sign, today `tanh`: [`Switching::apply`] in its lanes), a
+//! pitch beyond 3π/4.
 //!
 //! A lane whose run ends (completed, fallen or no longer finite) takes the next run of the
 //! list, so falls early in a Monte-Carlo set do not leave lanes idle. The lanes never mix,
@@ -143,7 +145,9 @@ struct Batch<'a> {
     twip_zeros: Mask,
     delta: Pack,
     sign: Mask,
-    tanh: Mask,
+    /// The lanes whose φ is not computed in packs, and each lane's φ for them.
+    scalar_phi: Mask,
+    switching: [Switching; PACK],
     sliding: Mask,
     applied: Mask,
     /// The settled plant's p1..p18 and the sign of b4.
@@ -192,7 +196,8 @@ impl<'a> Batch<'a> {
             twip_zeros: Mask::default(),
             delta: Pack::splat(1.0),
             sign: Mask::default(),
-            tanh: Mask::default(),
+            scalar_phi: Mask::default(),
+            switching: [Switching::BoundaryLayer; PACK],
             sliding: Mask::default(),
             applied: Mask::default(),
             p: [zero; 19],
@@ -244,8 +249,16 @@ impl<'a> Batch<'a> {
             has_twip_observer_zeros(&kn.n) && has_twip_estimator_zeros(&kn.estimator),
         );
         self.delta[l] = kn.delta;
-        self.sign.set(l, kn.switching == Switching::Sign);
-        self.tanh.set(l, kn.switching == Switching::Tanh);
+        // The packs compute the boundary layer, and sign where `sign` is set; every other φ
+        // goes lane by lane (a new variant must be placed here: the match is exhaustive).
+        let (sign, scalar) = match kn.switching {
+            Switching::BoundaryLayer => (false, false),
+            Switching::Sign => (true, false),
+            Switching::Tanh => (false, true),
+        };
+        self.sign.set(l, sign);
+        self.scalar_phi.set(l, scalar);
+        self.switching[l] = kn.switching;
         self.sliding.set(l, kn.sliding);
         self.applied.set(l, kn.applied);
         let plant = cl.plant().final_plant();
@@ -292,7 +305,7 @@ impl<'a> Batch<'a> {
         self.d[1][l] = 0.0;
         self.disturbed.set(l, false);
         self.ramp[l] = f64::NEG_INFINITY;
-        self.tanh.set(l, false);
+        self.scalar_phi.set(l, false);
         self.steps[l] = f64::INFINITY;
         self.active.set(l, false);
         self.estimating.set(l, false);
@@ -428,8 +441,8 @@ impl<'a> Batch<'a> {
                 *p = self.sign.select(sign, *p);
             }
         }
-        if self.tanh.any() {
-            self.tanh_switching(&s, &mut phi);
+        if self.scalar_phi.any() {
+            self.scalar_switching(&s, &mut phi);
         }
         let (g, kk) = (&self.gamma_mu, &self.gamma_k);
         let mut u = [Pack::default(); 2];
@@ -480,14 +493,14 @@ impl<'a> Batch<'a> {
         u
     }
 
-    /// φ = tanh(s/δ) in the lanes that switch by tanh.
+    /// φ by [`Switching::apply`] in the lanes whose switching the packs do not compute.
     #[cold]
     #[inline(never)]
-    fn tanh_switching(&self, s: &[Pack; 2], phi: &mut [Pack; 2]) {
+    fn scalar_switching(&self, s: &[Pack; 2], phi: &mut [Pack; 2]) {
         for l in 0..PACK {
-            if self.tanh.get(l) {
+            if self.scalar_phi.get(l) {
                 for (p, si) in phi.iter_mut().zip(s) {
-                    p[l] = Switching::Tanh.apply(si[l], self.delta[l]);
+                    p[l] = self.switching[l].apply(si[l], self.delta[l]);
                 }
             }
         }

@@ -35,10 +35,8 @@ fn main() -> ! {
     cp.SYST.enable_counter();
     let (mut counts64, mut counts32) = (0u64, 0u64);
     let mut law = Controller::new(CONSTANTS);
+    // (The first update starts each law on its reading.)
     for (k, y) in READINGS.iter().enumerate() {
-        if k == 0 {
-            law.start(*y);
-        }
         let t0 = SYST::get_current();
         let u = law.update(*y, SEEN[k]);
         counts64 += u64::from(since(t0));
@@ -47,9 +45,6 @@ fn main() -> ! {
     let mut law = Controller::<f32>::new(CONSTANTS.to());
     for (k, y) in READINGS.iter().enumerate() {
         let y = [y[0] as f32, y[1] as f32, y[2] as f32];
-        if k == 0 {
-            law.start(y);
-        }
         let t0 = SYST::get_current();
         let u = law.update(y, [SEEN[k][0] as f32, SEEN[k][1] as f32]);
         counts32 += u64::from(since(t0));
