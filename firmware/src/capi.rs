@@ -123,10 +123,7 @@ pub unsafe extern "C" fn twip_controller_f32_init(
 /// # Safety
 /// As [`twip_controller_start`], for a `twip_controller_f32` and 3 floats.
 #[no_mangle]
-pub unsafe extern "C" fn twip_controller_f32_start(
-    ctl: *mut Controller<f32>,
-    y0: *const [f32; 3],
-) {
+pub unsafe extern "C" fn twip_controller_f32_start(ctl: *mut Controller<f32>, y0: *const [f32; 3]) {
     // SAFETY: as documented.
     unsafe { start(ctl, y0) }
 }

@@ -166,6 +166,9 @@ mod tests {
         assert_eq!(Switching::Sign.apply(-1e-30, d), -1.0);
         assert_eq!(Switching::Sign.apply(0.0, d), 0.0);
         assert_eq!(Switching::Tanh.apply(0.05, d), libm::tanh(0.5));
-        assert_eq!(Switching::Tanh.apply(0.05_f32, 0.1_f32), libm::tanhf(0.05 / 0.1));
+        assert_eq!(
+            Switching::Tanh.apply(0.05_f32, 0.1_f32),
+            libm::tanhf(0.05 / 0.1)
+        );
     }
 }

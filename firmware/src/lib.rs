@@ -36,8 +36,8 @@ mod law;
 
 pub use constants::{Constants, Field, Invalid};
 pub use excitation::{Excitation, ExcitationSpec};
-pub use law::{Law, Switching};
 use law::sign;
+pub use law::{Law, Switching};
 
 /// A bare-metal static library needs a panic handler; the laws never panic on finite input.
 #[cfg(all(feature = "capi", target_os = "none"))]
@@ -385,7 +385,10 @@ mod tests {
         let mut implicit = Controller::new(c);
         assert!(!implicit.is_started());
         for k in 0..20 {
-            assert_eq!(implicit.update(ys(k), [0.0; 2]), explicit.update(ys(k), [0.0; 2]));
+            assert_eq!(
+                implicit.update(ys(k), [0.0; 2]),
+                explicit.update(ys(k), [0.0; 2])
+            );
         }
         assert!(implicit.is_started());
         // Started on another reading, the first update does not start it again.
@@ -418,7 +421,10 @@ mod tests {
     fn the_field_table_is_the_structs_layout() {
         // Every value is visited once, in memory order: the table's shapes add up to the
         // struct's size after its two codes.
-        let n: usize = Constants::<f64>::FIELDS.iter().map(|f| f.rows * f.cols).sum();
+        let n: usize = Constants::<f64>::FIELDS
+            .iter()
+            .map(|f| f.rows * f.cols)
+            .sum();
         assert_eq!(8 + 8 * n, core::mem::size_of::<Constants<f64>>());
         assert_eq!(8 + 4 * n, core::mem::size_of::<Constants<f32>>());
         let c = constants(Law::Ismc, 2.5);

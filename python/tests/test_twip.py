@@ -398,12 +398,12 @@ def test_actions_of_any_float_dtype_and_bad_actions():
 
 
 def test_the_notebook_example_prints_what_readme_shows():
-    # README's Python section shows the example's output; the example runs from the root.
+    # The package's README shows the example's output; the example runs from the root.
     import sys
 
     out = subprocess.run([sys.executable, str(ROOT / "python" / "examples" / "notebook.py")],
                          cwd=ROOT, check=True, capture_output=True, text=True).stdout
-    readme = (ROOT / "README.md").read_text()
+    readme = (ROOT / "python" / "README.md").read_text()
     start = readme.index("<!-- python/examples/notebook.py: start -->\n```text\n")
     start += len("<!-- python/examples/notebook.py: start -->\n```text\n")
     shown = readme[start:readme.index("```\n<!-- python/examples/notebook.py: end -->")]

@@ -25,7 +25,6 @@
 use nalgebra::{SMatrix, SVector, Vector2};
 use serde::{Deserialize, Serialize};
 
-
 use crate::control::ismc::{ControllerKind, Ismc};
 use crate::control::observer::TwipObserver;
 use crate::error::{Error, Result};

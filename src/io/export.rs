@@ -21,20 +21,37 @@ pub enum ExportFormat {
 }
 
 impl ExportFormat {
+    /// Every format.
+    pub const ALL: [ExportFormat; 3] = [ExportFormat::Rust, ExportFormat::C, ExportFormat::Json];
+
     /// `rust`, `c` or `json`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            ExportFormat::Rust => "rust",
+            ExportFormat::C => "c",
+            ExportFormat::Json => "json",
+        }
+    }
+
+    /// The format called `name` (one of [`ExportFormat::ALL`]'s).
     ///
     /// # Errors
     /// [`Error::InvalidInput`] (`--format`) for another name.
     pub fn from_name(name: &str) -> Result<Self> {
-        match name.trim() {
-            "rust" => Ok(ExportFormat::Rust),
-            "c" => Ok(ExportFormat::C),
-            "json" => Ok(ExportFormat::Json),
-            other => Err(Error::input(
-                "--format",
-                format!("unknown format `{other}`; expected rust, c or json"),
-            )),
-        }
+        let name = name.trim();
+        Self::ALL
+            .into_iter()
+            .find(|f| f.name() == name)
+            .ok_or_else(|| {
+                Error::input(
+                    "--format",
+                    format!(
+                        "unknown format `{name}`; expected one of {}",
+                        Self::ALL.map(ExportFormat::name).join(", ")
+                    ),
+                )
+            })
     }
 }
 
@@ -124,7 +141,11 @@ fn c_types() -> String {
     let _ = writeln!(
         out,
         "/* twip_firmware::Law: the code in twip_constants.law. */\ntypedef enum {{\n{}\n}} twip_law;\n",
-        codes(Law::ALL.map(|l| (format!("TWIP_LAW_{}", upper(l.name())), l as u32)).to_vec())
+        codes(
+            Law::ALL
+                .map(|l| (format!("TWIP_LAW_{}", upper(l.name())), l as u32))
+                .to_vec()
+        )
     );
     let _ = writeln!(
         out,

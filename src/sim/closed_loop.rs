@@ -15,8 +15,7 @@
 //! t_k = k·dt from the step index. The run stops when the pendulum falls (|x3| ≥ π/2) or the
 //! state stops being finite; either is an [`super::Outcome`], never a trace of NaNs.
 
-use nalgebra::{SVector, Vector2};
-use serde::{Deserialize, Serialize};
+use nalgebra::Vector2;
 
 use crate::control::design::Design;
 use crate::control::ismc::{ControllerKind, Ismc};
@@ -27,22 +26,7 @@ use crate::plant::model::{Input, OUTPUTS, Output, State};
 use crate::plant::variation::PlantSchedule;
 
 use super::kernel::{self, Kernel, Lanes};
-
-/// The number of closed-loop states: plant 6, observer 3, integral 2.
-pub const LOOP_STATES: usize = 11;
-/// The closed-loop state (x, q̂, z).
-pub type LoopState = SVector<f64, LOOP_STATES>;
-
-/// Which torque the observer is fed (docs/reproduction.md §5).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ObserverInput {
-    /// The torque applied to the wheels, u + d. Reproduces the paper's tables. The default.
-    #[default]
-    Applied,
-    /// The commanded torque u; the disturbance is unseen by the observer.
-    Commanded,
-}
+pub use super::loop_state::{LOOP_STATES, LoopState, ObserverInput};
 
 /// Everything that defines the closed loop apart from the run's length and initial state.
 ///

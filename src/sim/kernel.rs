@@ -20,7 +20,7 @@ use crate::control::observer::TwipObserver;
 use crate::plant::model::{Input, Plant, State, Twip};
 use crate::plant::variation::PlantSchedule;
 
-use super::closed_loop::{LoopState, ObserverInput};
+use super::loop_state::{LoopState, ObserverInput};
 
 /// Lanes of W: x in 0..6, s in 6..8, q̂ in 8..11, and one unused lane (always 0). Pairs of
 /// lanes line up with pairs of rows of N, so the compiler can use two-wide vector operations.

@@ -8,6 +8,7 @@ pub mod closed_loop;
 pub mod indices;
 mod kernel;
 pub mod lanes;
+mod loop_state;
 pub mod outcome;
 pub mod rk4;
 pub mod run;

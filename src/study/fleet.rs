@@ -6,6 +6,7 @@
 //! (docs/reproduction.md §11), with the caller as the law: the Python binding's `Robots` and
 //! its Gymnasium environments are this type, and a Rust user can step a fleet the same way.
 
+use crate::error::{Error, Result};
 use crate::lti::pack::Pack;
 use crate::plant::model::{Input, Output, State};
 use crate::plant::params::PARAM_NAMES;
@@ -13,7 +14,6 @@ use crate::plant::sensor::{Sensor, SensorSpec};
 use crate::plant::variation::PlantSchedule;
 use crate::sim::{Hardware, HeldPlant, InFlight, LANE_WIDTH, SamplingSpec};
 use crate::study::scenario::Scenario;
-use crate::error::{Error, Result};
 
 /// One robot's hardware between actions: the sensors, the commands on their way, the command
 /// at the motors, its step count.
@@ -40,7 +40,7 @@ pub struct Start {
     pub stream: u64,
     /// The delay in steps of dt (at most `MAX_DELAY_PERIODS` periods).
     pub delay: usize,
-    /// The sensors' σ [m, rad, rad].
+    /// The sensors' σ \[m, rad, rad\].
     pub noise: [f64; 3],
 }
 
@@ -59,7 +59,7 @@ pub struct Fleet {
     pub period_steps: usize,
     /// The scenario's delay in steps of dt.
     pub delay_steps: usize,
-    /// The plant's step [s].
+    /// The plant's step \[s\].
     pub dt: f64,
     /// Whether each robot's state stayed finite over the last period.
     finite: Vec<bool>,
@@ -95,8 +95,7 @@ impl Fleet {
         }
         let hw = base.hardware.ok_or_else(|| Error::Scenario {
             path: base.origin.clone(),
-            message: "the scenario has no [sampling] table: a fleet needs a control period"
-                .into(),
+            message: "the scenario has no [sampling] table: a fleet needs a control period".into(),
         })?;
         let (period_steps, delay_steps) = hw.sampling.steps(base.sim.dt)?;
         let robot = Robot {
@@ -124,13 +123,19 @@ impl Fleet {
         self.robots.len()
     }
 
-    /// The scenario's sensor noise σ [m, rad, rad].
+    /// Whether the fleet has no robot (never: [`Fleet::new`] refuses none).
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.robots.is_empty()
+    }
+
+    /// The scenario's sensor noise σ \[m, rad, rad\].
     #[must_use]
     pub fn noise(&self) -> [f64; 3] {
         self.hw.sensor.noise
     }
 
-    /// The motors' torque limit [N·m], if any.
+    /// The motors' torque limit \[N·m\], if any.
     #[must_use]
     pub fn torque_limit(&self) -> Option<f64> {
         self.hw.actuator.torque_limit
@@ -142,7 +147,7 @@ impl Fleet {
         self.base.design.spec.params.to_array()
     }
 
-    /// The control period [s].
+    /// The control period \[s\].
     #[must_use]
     pub fn period(&self) -> f64 {
         self.period_steps as f64 * self.dt
@@ -154,7 +159,7 @@ impl Fleet {
         PARAM_NAMES.into_iter().zip(self.params()).collect()
     }
 
-    /// A delay [s] as whole steps of dt, checked as the scenario's `[sampling] delay` is.
+    /// A delay \[s\] as whole steps of dt, checked as the scenario's `[sampling] delay` is.
     ///
     /// # Errors
     /// As [`SamplingSpec::steps`].
@@ -242,7 +247,7 @@ impl Fleet {
         (c * LANE_WIDTH)..(self.robots.len().min((c + 1) * LANE_WIDTH))
     }
 
-    /// One control period of every robot, robot i commanding `torques(i)` [N·m] (clipped to
+    /// One control period of every robot, robot i commanding `torques(i)` \[N·m\] (clipped to
     /// the motors' limit). Nothing is allocated.
     pub fn advance(&mut self, torques: impl Fn(usize) -> Input) {
         for c in 0..self.plants.len() {
@@ -326,4 +331,3 @@ impl Fleet {
         }
     }
 }
-

@@ -76,9 +76,15 @@ fn json_export_holds_the_simulators_constants_bit_for_bit() {
         assert_eq!(v["period"].as_f64(), Some(0.004));
         println!("{kind}: law {} — Φ, Γ, K equal bit for bit", v["law"]);
     }
+    // clap refuses a format that is not one of the library's, listing them (a usage error).
     let o = export(&dir, "ismc", "yaml", "c.y");
-    assert_eq!(o.status.code(), Some(65));
-    assert!(stderr(&o).contains("--format"), "{}", stderr(&o));
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(
+        e.contains("--format") && e.contains("[possible values: rust, c, json]"),
+        "{e}"
+    );
+    assert!(!dir.join("c.y").exists());
 }
 
 /// Builds the firmware crate's host static library with the C API, in a target folder of
@@ -178,13 +184,20 @@ fn the_c_header_and_the_static_library_give_the_simulators_commands() {
     for (kind, switching) in cases {
         let mut text = shipped("hardware.toml");
         text = crate::common::edited(&text, "torque_limit = 10.0", "torque_limit = 5.0");
-        text.push_str(&format!("\n[design]\nswitching = \"{}\"\n", switching.name()));
+        text.push_str(&format!(
+            "\n[design]\nswitching = \"{}\"\n",
+            switching.name()
+        ));
         std::fs::write(dir.join("h.toml"), &text).expect("write");
         let o = export(&dir, kind.name(), "c", "twip_constants.h");
         assert!(o.status.success(), "{}", stderr(&o));
         let exe = compile(&dir, TICKS_PROGRAM, &lib, "ticks");
         let run = Command::new(&exe).output().expect("runs");
-        assert!(run.status.success(), "{kind:?}: init refused: {:?}", run.status);
+        assert!(
+            run.status.success(),
+            "{kind:?}: init refused: {:?}",
+            run.status
+        );
         let c_lines: Vec<String> = String::from_utf8_lossy(&run.stdout)
             .lines()
             .map(String::from)

@@ -132,17 +132,18 @@ fn monte_carlo_samples_rerun_alone_and_shards_add_up() {
     parts.sort_by_key(|r| r.point);
     assert_eq!(parts, all, "the shards' rows are the whole sweep's");
     // Sample 7's factors depend on (seed, 7) only, and lie in the spread.
-    let f = mc.factors(7).expect("factors");
+    let f = mc.draw(7, 0).expect("factors").0;
     assert_eq!(
         f,
         MonteCarlo {
             samples: 1000,
             ..mc
         }
-        .factors(7)
+        .draw(7, 0)
         .expect("factors")
+        .0
     );
-    assert_ne!(f, mc.factors(8).expect("factors"));
+    assert_ne!(f, mc.draw(8, 0).expect("factors").0);
     assert!(f[..10].iter().all(|v| (0.7..=1.3).contains(v)) && f[10] == 1.0);
     assert_eq!(all[7].sample.expect("sampled").1, f);
     // Different samples give different runs.

@@ -8,7 +8,7 @@ use twip::scenario::Scenario;
 use twip::study::identify::{FreeKey, IdentifySpec, Log, identify};
 use twip::{Error, Result};
 
-use crate::Done;
+use crate::shared::Done;
 
 /// `twip identify`.
 #[derive(clap::Args)]
@@ -50,7 +50,7 @@ pub struct IdentifyCmd {
 }
 
 /// Runs `twip identify`.
-pub fn cmd_identify(cmd: &IdentifyCmd) -> Result<Done> {
+pub fn run(cmd: &IdentifyCmd) -> Result<Done> {
     let mut inputs: Vec<&Path> = vec![&cmd.log, &cmd.scenario];
     if let Some(v) = &cmd.validate {
         inputs.push(v);

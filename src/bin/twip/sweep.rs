@@ -7,12 +7,10 @@ use std::path::PathBuf;
 
 use twip::ismc::ControllerKind;
 use twip::scenario::Scenario;
-use twip::sweep::{
-    Criterion, Shard, SweepFlags, SweepJob, SweepSpec, Verify, chernoff_samples, run_job,
-};
+use twip::sweep::{Shard, SweepFlags, SweepJob, SweepSpec, Verify, chernoff_samples, run_job};
 use twip::{Error, Result};
 
-use crate::{Done, load_all};
+use crate::shared::{Done, load_all};
 
 /// Key paths, for `twip sweep --help`.
 pub const KEY_PATHS: &str = "KEY PATHS (--set, --find-limit, --perturb):
@@ -83,10 +81,10 @@ pub struct SweepCmd {
     /// What holds means: `settles` (completes with every output in the 2 % band) or
     /// `upright` (completes, settled or not).
     #[arg(long, default_value = "settles", requires = "find_limit")]
-    criterion: String,
+    criterion: crate::choice::Criterion,
     /// Controllers to run, comma-separated (default: the scenario's).
     #[arg(long, value_delimiter = ',')]
-    controllers: Option<Vec<String>>,
+    controllers: Option<Vec<crate::choice::Controller>>,
     /// Run only every N-th point from K (K/N); `auto` reads the array-job index of Slurm,
     /// Kubernetes or AWS Batch from the environment (docs/cluster.md).
     #[arg(long, value_name = "K/N|auto")]
@@ -126,30 +124,17 @@ pub enum SweepSub {
 impl SweepCmd {
     /// The flags turned into a library [`SweepJob`].
     fn job(&self, base: &Scenario) -> Result<SweepJob> {
-        let flag = |name: &'static str| {
-            move |e: Error| match e {
-                Error::InvalidInput { why, .. } => Error::input(name, why),
-                other => other,
-            }
-        };
-        let controllers = self
+        let controllers: Option<Vec<ControllerKind>> = self
             .controllers
             .as_ref()
-            .map(|names| {
-                names
-                    .iter()
-                    .map(|n| ControllerKind::from_name(n))
-                    .collect::<Result<Vec<_>>>()
-            })
-            .transpose()
-            .map_err(flag("--controllers"))?;
+            .map(|c| c.iter().map(|k| k.0).collect());
         if let Some(key) = &self.find_limit {
             return Ok(SweepJob::Limit {
                 key: key.clone(),
                 range: (self.from, self.to),
                 tolerance: self.tolerance,
                 controllers,
-                criterion: Criterion::from_name(&self.criterion)?,
+                criterion: self.criterion.0,
             });
         }
         let shard = match self.shard.as_deref() {
@@ -205,7 +190,7 @@ fn parse_certify(text: &str) -> Result<(f64, f64)> {
 }
 
 /// `twip sweep` and `twip sweep merge`.
-pub fn cmd_sweep(cmd: &SweepCmd) -> Result<Done> {
+pub fn run(cmd: &SweepCmd) -> Result<Done> {
     if let Some(SweepSub::Merge {
         dirs,
         out,

@@ -8,11 +8,12 @@ use twip::ismc::ControllerKind;
 use twip::scenario::Scenario;
 use twip::study::tune::front::read_row;
 use twip::study::tune::{
-    Evaluation, Goals, HELD_OUT_SAMPLES, Objective, TuneSpec, from_front, held_out_seed, search,
+    Evaluation, Goals, HELD_OUT_SAMPLES, TuneSpec, from_front, held_out_seed, search,
 };
 use twip::{Error, Result};
 
-use crate::Done;
+use crate::choice::{Controller, Objective};
+use crate::shared::Done;
 
 /// `twip tune`.
 #[derive(clap::Args)]
@@ -22,14 +23,14 @@ pub struct TuneCmd {
     /// The controller: ismc_antiwindup, ismc, state_feedback or lqr (with --from-front: the
     /// front's, which is the default).
     #[arg(long)]
-    controller: Option<String>,
+    controller: Option<Controller>,
     /// The file to write: the scenario with the tuned [design].
     #[arg(long)]
     out: PathBuf,
     /// itse (default), torque (the least torque limit), period (the longest sample
     /// period), disk (the largest disk margin); each upright in every sample.
     #[arg(long, default_value = "itse")]
-    objective: String,
+    objective: Objective,
     /// Monte-Carlo samples per candidate (M; at most 100,000).
     #[arg(long, default_value_t = 20)]
     samples: usize,
@@ -92,7 +93,7 @@ impl TuneCmd {
     fn spec(&self, controller: ControllerKind) -> Result<TuneSpec> {
         Ok(TuneSpec {
             controller,
-            objective: Objective::from_name(&self.objective)?,
+            objective: self.objective.0,
             samples: self.samples,
             spread: self.spread,
             train_spread: self.train_spread,
@@ -126,7 +127,7 @@ fn check_outputs(inputs: &[&Path], outputs: &[(&str, Option<&PathBuf>)]) -> Resu
 }
 
 /// Runs `twip tune`.
-pub fn cmd_tune(cmd: &TuneCmd) -> Result<Done> {
+pub fn run(cmd: &TuneCmd) -> Result<Done> {
     let mut inputs: Vec<&Path> = vec![&cmd.file];
     if let Some(f) = &cmd.from_front {
         inputs.push(f);
@@ -145,10 +146,10 @@ pub fn cmd_tune(cmd: &TuneCmd) -> Result<Done> {
     if let (Some(path), Some(k)) = (&cmd.from_front, cmd.row) {
         return write_row(cmd, path, k);
     }
-    let controller = cmd.controller.as_deref().ok_or_else(|| {
+    let controller = cmd.controller.ok_or_else(|| {
         Error::input("--controller", "is needed to search (or give --from-front)")
     })?;
-    let spec = cmd.spec(ControllerKind::from_name(controller)?)?;
+    let spec = cmd.spec(controller.0)?;
     let base = Scenario::load(&cmd.file)?;
     let bar = if std::io::stderr().is_terminal() {
         indicatif::ProgressBar::new(spec.budget as u64)
@@ -230,10 +231,7 @@ pub fn cmd_tune(cmd: &TuneCmd) -> Result<Done> {
 /// `twip tune --from-front FILE --row K`.
 fn write_row(cmd: &TuneCmd, path: &Path, k: usize) -> Result<Done> {
     let row = read_row(path, k)?;
-    let spec = cmd.spec(match &cmd.controller {
-        Some(c) => ControllerKind::from_name(c)?,
-        None => row.kind,
-    })?;
+    let spec = cmd.spec(cmd.controller.map_or(row.kind, |c| c.0))?;
     let base = Scenario::load(&cmd.file)?;
     let written = from_front(&base, &row, path, k, &spec)?;
     write_text(&cmd.out, &written.text)?;

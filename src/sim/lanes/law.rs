@@ -153,9 +153,10 @@ impl LawLanes {
             u_unclipped[r] = self.state_feedback.select(u_c[r], corrected);
             let low = -self.c.torque_limit;
             let w = u_unclipped[r];
-            u[r] = w
-                .lt(low)
-                .select(low, w.gt(self.c.torque_limit).select(self.c.torque_limit, w));
+            u[r] = w.lt(low).select(
+                low,
+                w.gt(self.c.torque_limit).select(self.c.torque_limit, w),
+            );
             u_int[r] = self
                 .antiwindup
                 .select(u_c[r] + (u[r] - u_unclipped[r]), u_c[r]);

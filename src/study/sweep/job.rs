@@ -15,9 +15,11 @@ use crate::io::csv::RecordWriter;
 pub use crate::io::digest::{sha256_file, sha256_hex};
 use crate::study::scenario::Scenario;
 use crate::study::sweep::confidence::{check_confidence, chernoff_samples};
+use crate::study::sweep::draw::Spread;
 use crate::study::sweep::limit::{Limit, find_limit_by};
-use crate::study::sweep::runner::{Criterion, point_count, run_sweep_each};
-use crate::study::sweep::spec::{Spread, SweepSpec};
+use crate::study::sweep::rows::Criterion;
+use crate::study::sweep::runner::{point_count, run_sweep_each};
+use crate::study::sweep::spec::SweepSpec;
 use crate::study::sweep::summary::{SummaryAcc, SweepSummary};
 use crate::study::sweep::table::{csv_header, csv_record, write_summary_csv};
 

@@ -15,7 +15,7 @@ use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
 use crate::study::scenario::Scenario;
 use crate::study::scenario::with_overrides;
-use crate::study::sweep::runner::Criterion;
+use crate::study::sweep::rows::Criterion;
 
 /// Interior points per round when the caller asks for the default (0).
 pub const DEFAULT_PROBES: usize = 3;

@@ -22,14 +22,16 @@ use crate::io::csv::RecordWriter;
 use crate::io::digest::{sha256_file, sha256_hex};
 use crate::plant::params::ParamMask;
 use crate::study::scenario::Scenario;
+use crate::study::sweep::draw::{MonteCarlo, Spread};
 use crate::study::sweep::job::{
     MANIFEST_FORMAT, Manifest, PointSet, SpecRecord, SweepReport, shard_files,
 };
-use crate::study::sweep::rows::{Columns, expected_prefix, row_fault};
 use crate::study::sweep::runner::run_points;
-use crate::study::sweep::spec::{Axis, MonteCarlo, Shard, Spread, SweepSpec};
+use crate::study::sweep::shard::Shard;
+use crate::study::sweep::spec::{Axis, SweepSpec};
 use crate::study::sweep::summary::{RowFacts, SummaryAcc};
 use crate::study::sweep::table::{csv_header, csv_record, write_summary_csv};
+use crate::study::sweep::verify::{Columns, expected_prefix, row_fault};
 
 /// Points drawn at random from a merged sweep and rerun: how many, and the seed of the draw
 /// (printed, so the same check can be repeated).

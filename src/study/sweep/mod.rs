@@ -21,30 +21,32 @@
 //! - [`mod@merge`]: shards put back together.
 
 pub mod confidence;
+pub mod draw;
 pub mod job;
 pub mod limit;
 pub mod merge;
 pub mod rows;
 pub mod runner;
+pub mod shard;
 pub mod spec;
 pub mod summary;
 pub mod table;
+pub mod verify;
 
 pub use crate::study::scenario::overrides::with_overrides;
 pub use confidence::{chernoff_samples, clopper_pearson};
+pub use draw::{MonteCarlo, Spread};
 pub use job::{Manifest, SweepJob, SweepReport, run_job};
 pub use limit::{
     DEFAULT_PROBES, Limit, LimitFinding, LimitStop, MAX_ROUNDS, find_limit, find_limit_by,
     find_limit_with,
 };
 pub use merge::{Verify, merge, merge_verified, spec_of};
-pub use runner::{
-    Criterion, MAX_RUNS, SweepRow, checked_point_count, holds, point_count, run_points, run_sweep,
-    run_sweep_each,
-};
+pub use rows::{Criterion, SweepRow, holds};
+pub use runner::{checked_point_count, point_count, run_points, run_sweep, run_sweep_each};
+pub use shard::Shard;
 pub use spec::{
-    Axis, CustomLaw, MAX_AXIS_VALUES, MonteCarlo, Shard, Spread, SweepFlags, SweepSpec,
-    UNPERTURBABLE_KEYS,
+    Axis, CustomLaw, MAX_AXIS_VALUES, MAX_RUNS, SweepFlags, SweepSpec, UNPERTURBABLE_KEYS,
 };
 pub use summary::{DEFAULT_CONFIDENCE, RowFacts, SummaryAcc, SweepSummary, summarize};
 pub use table::{SUMMARY_COLUMNS, csv_header, csv_record, write_csv, write_summary_csv};

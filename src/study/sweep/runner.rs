@@ -12,91 +12,8 @@ use crate::sim::sampled::SampledLoop;
 use crate::study::scenario::Scenario;
 use crate::study::scenario::overrides::number_at;
 use crate::study::scenario::with_overrides;
-use crate::study::sweep::spec::SweepSpec;
-
-/// One run of a sweep.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SweepRow {
-    /// The point's index in the whole sweep (shards keep it).
-    pub point: usize,
-    /// The values of the axes at this point.
-    pub values: Vec<f64>,
-    /// The Monte-Carlo sample index and its factors, if sampling.
-    pub sample: Option<(usize, [f64; 11])>,
-    /// The factors of the perturbed keys (`SweepSpec::perturb_keys`), in order.
-    pub key_factors: Vec<f64>,
-    /// The controller.
-    pub controller: ControllerKind,
-    /// The run's result, made without estimation indices (`estimation` is `None`: a row does
-    /// not report them; [`crate::sim::SimConfig::without_estimation_indices`]).
-    pub summary: RunSummary,
-}
-
-impl SweepRow {
-    /// Completed, and every output settled within the horizon.
-    #[must_use]
-    pub fn holds(&self) -> bool {
-        holds(&self.summary)
-    }
-}
-
-/// What "holds" means for a limit search.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Criterion {
-    /// The run completes and every output settles (2 % band) within the horizon
-    /// ([`holds`]). The default.
-    #[default]
-    Settles,
-    /// The run completes: the pendulum stays upright and the state finite, settled or not
-    /// (a loop that chatters at the edge of a long sample period still counts).
-    Upright,
-}
-
-impl Criterion {
-    /// Whether `run` holds by this criterion.
-    #[must_use]
-    pub fn holds(self, run: &RunSummary) -> bool {
-        match self {
-            Criterion::Settles => holds(run),
-            Criterion::Upright => run.outcome.completed(),
-        }
-    }
-
-    /// `settles` / `upright`.
-    #[must_use]
-    pub fn name(self) -> &'static str {
-        match self {
-            Criterion::Settles => "settles",
-            Criterion::Upright => "upright",
-        }
-    }
-
-    /// The criterion called `name`.
-    ///
-    /// # Errors
-    /// [`Error::InvalidInput`] (`--criterion`) for another name.
-    pub fn from_name(name: &str) -> Result<Self> {
-        match name.trim() {
-            "settles" => Ok(Criterion::Settles),
-            "upright" => Ok(Criterion::Upright),
-            other => Err(Error::input(
-                "--criterion",
-                format!("unknown criterion `{other}`; expected settles or upright"),
-            )),
-        }
-    }
-}
-
-/// Completed, and every output settled (2 % band) within the horizon.
-#[must_use]
-pub fn holds(run: &RunSummary) -> bool {
-    run.outcome.completed() && run.outputs.iter().all(|e| e.settling_time.is_some())
-}
-
-/// The most runs one sweep may make (points × controllers, all shards): 10⁸, some 12 days of
-/// computing for 50 s scenarios on one core. A larger request is refused before anything is
-/// allocated.
-pub const MAX_RUNS: u128 = 100_000_000;
+use crate::study::sweep::rows::SweepRow;
+use crate::study::sweep::spec::{MAX_RUNS, SweepSpec, grid_values};
 
 /// Points run together and written out before the next block (rows stream to the file).
 const BLOCK: usize = 4096;
@@ -118,18 +35,6 @@ pub fn checked_point_count(spec: &SweepSpec) -> Option<u128> {
 #[must_use]
 pub fn point_count(spec: &SweepSpec) -> usize {
     checked_point_count(spec).map_or(usize::MAX, |n| usize::try_from(n).unwrap_or(usize::MAX))
-}
-
-/// The grid values of grid point `g` (the last axis varies fastest).
-pub(crate) fn grid_values(spec: &SweepSpec, g: usize) -> Vec<f64> {
-    let mut rem = g;
-    let mut values = vec![0.0; spec.axes.len()];
-    for (i, axis) in spec.axes.iter().enumerate().rev() {
-        let n = axis.values.len();
-        values[i] = axis.values[rem % n];
-        rem /= n;
-    }
-    values
 }
 
 /// The scenario at the grid values `values`.
@@ -365,8 +270,7 @@ impl<'a> Setup<'a> {
                     let (s, sample, key_factors) = match &spec.monte_carlo {
                         None => (None, None, Vec::new()),
                         Some(mc) => {
-                            let f = mc.factors(sample)?;
-                            let kf = mc.key_factors(sample, spec.perturb_keys.len())?;
+                            let (f, kf) = mc.draw(sample, spec.perturb_keys.len())?;
                             let mut s = if kf.is_empty() {
                                 scenario.clone()
                             } else {

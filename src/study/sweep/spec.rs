@@ -1,14 +1,29 @@
 //! What a sweep runs: grid axes, Monte-Carlo sampling, the shard, the controllers; each
 //! parsed from the command line's words.
 
-use rand::SeedableRng;
-use rand_distr::{Distribution, Normal, Uniform};
-
 use crate::control::controller::ControllerFactory;
 use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
 use crate::plant::params::ParamMask;
-use crate::study::sweep::runner::MAX_RUNS;
+use crate::study::sweep::draw::{MonteCarlo, Spread};
+use crate::study::sweep::shard::Shard;
+
+/// The most runs one sweep may make (points × controllers, all shards): 10⁸, some 12 days of
+/// computing for 50 s scenarios on one core. A larger request is refused before anything is
+/// allocated.
+pub const MAX_RUNS: u128 = 100_000_000;
+
+/// The grid values of grid point `g` (the last axis varies fastest).
+pub(crate) fn grid_values(spec: &SweepSpec, g: usize) -> Vec<f64> {
+    let mut rem = g;
+    let mut values = vec![0.0; spec.axes.len()];
+    for (i, axis) in spec.axes.iter().enumerate().rev() {
+        let n = axis.values.len();
+        values[i] = axis.values[rem % n];
+        rem /= n;
+    }
+    values
+}
 
 /// One swept key and its values.
 #[derive(Debug, Clone, PartialEq)]
@@ -113,24 +128,14 @@ impl Axis {
 
     /// Parses every `--set` of a grid. Each axis's count, the count of the whole grid (times
     /// `samples` Monte-Carlo samples) and the runs (times `controllers`) are checked before
-    /// any list of values is built, and a key given twice is refused.
+    /// any list of values is built (a key given twice is [`SweepSpec::check`]'s to refuse).
     ///
     /// # Errors
-    /// As [`Axis::parse`]; [`Error::InvalidInput`] (`--set`) for a key given twice or a grid
+    /// As [`Axis::parse`]; [`Error::InvalidInput`] (`--set`) for a grid
     /// over [`MAX_AXIS_VALUES`] points or runs, with its count and the cap.
     pub fn parse_all(specs: &[String], samples: usize, controllers: usize) -> Result<Vec<Axis>> {
         let words: Vec<(String, AxisWords)> =
             specs.iter().map(|s| axis_words(s)).collect::<Result<_>>()?;
-        let keys: Vec<&str> = words.iter().map(|(k, _)| k.as_str()).collect();
-        if let Some(key) = first_duplicate(&keys) {
-            return Err(Error::input(
-                format!("--set {key}"),
-                format!(
-                    "the key `{key}` is given twice; a key is one axis (give its values in one \
-                     --set {key}=V1,V2,…)"
-                ),
-            ));
-        }
         let counts: Vec<u64> = words.iter().map(|(_, w)| w.count()).collect();
         let runs = counts
             .iter()
@@ -160,276 +165,6 @@ impl Axis {
             .into_iter()
             .map(|(key, w)| Axis::build(key, w))
             .collect())
-    }
-}
-
-/// The distribution of a Monte-Carlo factor.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Spread {
-    /// factor = 1 + w·U(−1, 1), 0 < w < 1.
-    Uniform(f64),
-    /// factor = 1 + σ·N(0, 1), 0 < σ ≤ 0.3, redrawn while the factor is below 0.05.
-    Normal(f64),
-}
-
-impl Spread {
-    /// Parses `uniform:W` or `normal:SIGMA`.
-    ///
-    /// # Errors
-    /// [`Error::InvalidInput`] for another form or a width out of range.
-    pub fn parse(spec: &str) -> Result<Self> {
-        let bad = |why: &str| Error::input(format!("--spread {spec}"), why.to_string());
-        let (kind, w) = spec
-            .split_once(':')
-            .ok_or_else(|| bad("expected uniform:W or normal:SIGMA"))?;
-        let w: f64 = w
-            .trim()
-            .parse()
-            .map_err(|_| bad("the width is not a number"))?;
-        match kind.trim() {
-            "uniform" if w > 0.0 && w < 1.0 => Ok(Spread::Uniform(w)),
-            "normal" if w > 0.0 && w <= 0.3 => Ok(Spread::Normal(w)),
-            "uniform" => Err(bad("W must lie in (0, 1)")),
-            "normal" => Err(bad("SIGMA must lie in (0, 0.3]")),
-            _ => Err(bad("the distribution is uniform or normal")),
-        }
-    }
-}
-
-/// Monte-Carlo sampling of the plant parameters.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MonteCarlo {
-    /// The number of samples.
-    pub samples: usize,
-    /// The factor distribution.
-    pub spread: Spread,
-    /// The base seed.
-    pub seed: u64,
-    /// Which parameters are perturbed; default all but g.
-    pub parameters: ParamMask,
-}
-
-/// A mix of the seed and the sample index (SplitMix64), so each sample has its own stream.
-fn sample_seed(seed: u64, index: usize) -> u64 {
-    let mut z = seed ^ (index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
-impl MonteCarlo {
-    /// The factors of sample `index` for `n` scenario keys (`--perturb` with key paths),
-    /// from a stream of their own (so the parameters' factors do not depend on them).
-    ///
-    /// # Errors
-    /// As [`MonteCarlo::factors`].
-    pub fn key_factors(&self, index: usize, n: usize) -> Result<Vec<f64>> {
-        if n == 0 {
-            return Ok(Vec::new());
-        }
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(sample_seed(
-            self.seed ^ 0x6b65_7973_5f73_616c, // "keys_sal": another stream of the same seed
-            index,
-        ));
-        let mut f = vec![1.0; n];
-        match self.spread {
-            Spread::Uniform(w) => {
-                let d = Uniform::new_inclusive(-1.0, 1.0)
-                    .map_err(|e| Error::Numerical(format!("uniform distribution: {e}")))?;
-                for fi in &mut f {
-                    *fi = 1.0 + w * d.sample(&mut rng);
-                }
-            }
-            Spread::Normal(s) => {
-                let d = Normal::new(0.0, 1.0)
-                    .map_err(|e| Error::Numerical(format!("normal distribution: {e}")))?;
-                for fi in &mut f {
-                    *fi = loop {
-                        let v = 1.0 + s * d.sample(&mut rng);
-                        if v >= 0.05 {
-                            break v;
-                        }
-                    };
-                }
-            }
-        }
-        Ok(f)
-    }
-
-    /// The factors of sample `index` (1 for parameters not perturbed).
-    ///
-    /// # Errors
-    /// [`Error::Numerical`] if the distribution cannot be built (not for parsed spreads).
-    pub fn factors(&self, index: usize) -> Result<[f64; 11]> {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(sample_seed(self.seed, index));
-        let mut f = [1.0; 11];
-        match self.spread {
-            Spread::Uniform(w) => {
-                let d = Uniform::new_inclusive(-1.0, 1.0)
-                    .map_err(|e| Error::Numerical(format!("uniform distribution: {e}")))?;
-                for (fi, on) in f.iter_mut().zip(self.parameters.as_array()) {
-                    if on {
-                        *fi = 1.0 + w * d.sample(&mut rng);
-                    }
-                }
-            }
-            Spread::Normal(s) => {
-                let d = Normal::new(0.0, 1.0)
-                    .map_err(|e| Error::Numerical(format!("normal distribution: {e}")))?;
-                for (fi, on) in f.iter_mut().zip(self.parameters.as_array()) {
-                    if on {
-                        *fi = loop {
-                            let v = 1.0 + s * d.sample(&mut rng);
-                            if v >= 0.05 {
-                                break v;
-                            }
-                        };
-                    }
-                }
-            }
-        }
-        Ok(f)
-    }
-}
-
-/// Which points of the sweep this process runs: every `count`-th from `index`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Shard {
-    /// K of K/N, 0 ≤ K < N.
-    pub index: usize,
-    /// N of K/N.
-    pub count: usize,
-}
-
-impl Shard {
-    /// The whole sweep.
-    #[must_use]
-    pub fn all() -> Self {
-        Shard { index: 0, count: 1 }
-    }
-
-    /// The shard of an array job, from the batch system's environment (`get` reads a
-    /// variable), normalised to 0-based K of N:
-    ///
-    /// - Slurm: `SLURM_ARRAY_TASK_ID`, less `SLURM_ARRAY_TASK_MIN` (default 0) and divided by
-    ///   `SLURM_ARRAY_TASK_STEP` (default 1); N from `SLURM_ARRAY_TASK_COUNT`, or else from
-    ///   `SLURM_ARRAY_TASK_MAX`.
-    /// - Kubernetes Indexed Jobs: `JOB_COMPLETION_INDEX` (already 0-based); N from `count`
-    ///   (`--shard-count`) or `TWIP_SHARD_COUNT` (the Job's `completions`).
-    /// - AWS Batch array jobs: `AWS_BATCH_JOB_ARRAY_INDEX` and `AWS_BATCH_JOB_ARRAY_SIZE`.
-    ///
-    /// Returns the shard and the scheduler it was read from.
-    ///
-    /// # Errors
-    /// [`Error::InvalidInput`] (`--shard auto`) when none of the three is set, a variable is
-    /// not a number, N is missing, or K is not below N.
-    pub fn from_env(
-        get: &dyn Fn(&str) -> Option<String>,
-        count: Option<usize>,
-    ) -> Result<(Self, &'static str)> {
-        let bad = |why: String| Error::input("--shard auto", why);
-        let num = |name: &str| -> Result<Option<usize>> {
-            match get(name) {
-                None => Ok(None),
-                Some(v) => v.trim().parse().map(Some).map_err(|_| {
-                    Error::input(
-                        "--shard auto",
-                        format!("{name} = {v:?} is not a whole number"),
-                    )
-                }),
-            }
-        };
-        let (index, count, source) = if let Some(id) = num("SLURM_ARRAY_TASK_ID")? {
-            let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
-            let step = num("SLURM_ARRAY_TASK_STEP")?.unwrap_or(1);
-            if step == 0 {
-                return Err(bad(
-                    "SLURM_ARRAY_TASK_STEP = 0: an array's step is at least 1".into(),
-                ));
-            }
-            let max = num("SLURM_ARRAY_TASK_MAX")?;
-            if let Some(max) = max.filter(|&max| max < min) {
-                return Err(bad(format!(
-                    "SLURM_ARRAY_TASK_MAX = {max} is below SLURM_ARRAY_TASK_MIN = {min}"
-                )));
-            }
-            if let Some(max) = max.filter(|&max| id > max) {
-                return Err(bad(format!(
-                    "SLURM_ARRAY_TASK_ID = {id} is above SLURM_ARRAY_TASK_MAX = {max}"
-                )));
-            }
-            let n = match (num("SLURM_ARRAY_TASK_COUNT")?, max) {
-                (Some(n), Some(max)) if n != (max - min) / step + 1 => {
-                    return Err(bad(format!(
-                        "SLURM_ARRAY_TASK_COUNT = {n} disagrees with SLURM_ARRAY_TASK_MIN = \
-                         {min}, SLURM_ARRAY_TASK_MAX = {max}, SLURM_ARRAY_TASK_STEP = {step} \
-                         ({} tasks); --shard auto needs an array MIN-MAX:STEP (not a list \
-                         of indices)",
-                        (max - min) / step + 1
-                    )));
-                }
-                (Some(n), _) => n,
-                (None, Some(max)) => (max - min) / step + 1,
-                _ => {
-                    return Err(bad(
-                        "SLURM_ARRAY_TASK_ID is set but neither SLURM_ARRAY_TASK_COUNT nor \
-                         SLURM_ARRAY_TASK_MAX is"
-                            .into(),
-                    ));
-                }
-            };
-            if id < min || (id - min) % step != 0 {
-                return Err(bad(format!(
-                    "SLURM_ARRAY_TASK_ID = {id} is not on the array MIN = {min}, STEP = {step}"
-                )));
-            }
-            ((id - min) / step, n, "Slurm")
-        } else if let Some(i) = num("JOB_COMPLETION_INDEX")? {
-            let n = match count {
-                Some(n) => n,
-                None => num("TWIP_SHARD_COUNT")?.ok_or_else(|| {
-                    bad(
-                        "JOB_COMPLETION_INDEX is set: give the number of completions with \
-                         --shard-count N or TWIP_SHARD_COUNT"
-                            .into(),
-                    )
-                })?,
-            };
-            (i, n, "Kubernetes")
-        } else if let Some(i) = num("AWS_BATCH_JOB_ARRAY_INDEX")? {
-            let n = num("AWS_BATCH_JOB_ARRAY_SIZE")?.ok_or_else(|| {
-                bad("AWS_BATCH_JOB_ARRAY_INDEX is set but AWS_BATCH_JOB_ARRAY_SIZE is not".into())
-            })?;
-            (i, n, "AWS Batch")
-        } else {
-            return Err(bad(
-                "no array-job index in the environment: set SLURM_ARRAY_TASK_ID (Slurm), \
-                 JOB_COMPLETION_INDEX (Kubernetes) or AWS_BATCH_JOB_ARRAY_INDEX (AWS Batch), \
-                 or give --shard K/N"
-                    .into(),
-            ));
-        };
-        if count == 0 || index >= count {
-            return Err(bad(format!(
-                "{source} gives shard {index} of {count}: it must be below the count"
-            )));
-        }
-        Ok((Shard { index, count }, source))
-    }
-
-    /// Parses `K/N`.
-    ///
-    /// # Errors
-    /// [`Error::InvalidInput`] unless 0 ≤ K < N.
-    pub fn parse(spec: &str) -> Result<Self> {
-        let bad = || Error::input(format!("--shard {spec}"), "expected K/N with 0 <= K < N");
-        let (k, n) = spec.split_once('/').ok_or_else(bad)?;
-        let index: usize = k.trim().parse().map_err(|_| bad())?;
-        let count: usize = n.trim().parse().map_err(|_| bad())?;
-        if count == 0 || index >= count {
-            return Err(bad());
-        }
-        Ok(Shard { index, count })
     }
 }
 
@@ -469,12 +204,6 @@ pub struct SweepFlags {
     pub controllers: Option<Vec<ControllerKind>>,
     /// The part of the sweep to run.
     pub shard: Shard,
-}
-
-impl Default for Shard {
-    fn default() -> Self {
-        Shard::all()
-    }
 }
 
 impl SweepSpec {
@@ -574,7 +303,10 @@ impl SweepSpec {
         if let Some(k) = first_duplicate(&keys) {
             return Err(Error::input(
                 format!("--set {k}"),
-                format!("the key `{k}` is given twice; a key is one axis"),
+                format!(
+                    "the key `{k}` is given twice; a key is one axis (give its values in one \
+                     --set {k}=V1,V2,…)"
+                ),
             ));
         }
         if let Some(k) = first_duplicate(&self.perturb_keys) {

@@ -6,7 +6,7 @@ use crate::control::ismc::ControllerKind;
 use crate::error::Result;
 use crate::sim::outcome::Outcome;
 use crate::study::sweep::confidence::clopper_pearson;
-use crate::study::sweep::runner::SweepRow;
+use crate::study::sweep::rows::SweepRow;
 
 /// What the summary needs of one row: enough to recompute it from `sweep.csv` alone (which
 /// is how shards are merged).

@@ -7,7 +7,7 @@ use crate::error::Result;
 use crate::io::csv::write_records;
 use crate::plant::params::PARAM_NAMES;
 use crate::sim::outcome::Outcome;
-use crate::study::sweep::runner::SweepRow;
+use crate::study::sweep::rows::SweepRow;
 use crate::study::sweep::spec::SweepSpec;
 use crate::study::sweep::summary::{RowFacts, SweepSummary};
 

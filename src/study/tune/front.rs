@@ -9,6 +9,10 @@
 //! among them not dominated on all four. A design left out was dominated on the simulated
 //! three by one of them and its margin was never measured.
 
+use super::design::apply;
+use super::evaluate::{Judged, base_table, judge};
+use super::{TuneSpec, held_out_seed};
+use crate::study::scenario::Scenario;
 use std::path::Path;
 
 use plotters::prelude::*;
@@ -436,4 +440,87 @@ mod tests {
         ];
         assert_eq!(non_dominated(&m), vec![0, 1, 3]);
     }
+}
+
+/// A row of a front written as a scenario ([`from_front`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FromFront {
+    /// The scenario, as TOML (comment block first).
+    pub text: String,
+    /// The row's design in the held-out samples.
+    pub held: Judged,
+    /// The untuned design in the same samples.
+    pub held_untuned: Judged,
+}
+
+/// The base scenario with the design of row `k` of the front `path` (read as `row`), judged
+/// on `spec`'s held-out samples beside the untuned design, as [`super::tune`] judges its result.
+///
+/// # Errors
+/// [`Error::InvalidInput`] naming `--controller` when `spec.controller` is not the front's;
+/// [`Error::Scenario`] when the row's design cannot be built for the base scenario; as
+/// [`judge`].
+pub fn from_front(
+    base: &Scenario,
+    row: &FrontRow,
+    path: &std::path::Path,
+    k: usize,
+    spec: &TuneSpec,
+) -> Result<FromFront> {
+    if row.kind != spec.controller {
+        return Err(Error::input(
+            "--controller",
+            format!(
+                "`{}`, but the front {} is of `{}`",
+                spec.controller.name(),
+                path.display(),
+                row.kind.name()
+            ),
+        ));
+    }
+    let table = base_table(base)?;
+    let chosen = apply(&table, row.kind, &row.values);
+    let text = toml::to_string(&chosen)
+        .map_err(|e| Error::Numerical(format!("the scenario as TOML: {e}")))?;
+    let scenario = Scenario::from_toml(&text, &base.origin)?;
+    let held = |s: &Scenario| {
+        judge(
+            s,
+            row.kind,
+            spec.held_out,
+            spec.spread,
+            held_out_seed(spec.seed),
+        )
+    };
+    let judged = held(&scenario)?;
+    let held_untuned = held(base)?;
+    let measures: Vec<String> = row
+        .measures
+        .iter()
+        .filter(|(c, _)| c != "row" && c != "controller")
+        .map(|(c, v)| format!("{c} {v}"))
+        .collect();
+    let header = format!(
+        "# Row {k} of the front {} (`twip tune --from-front`, twip {}), for `{}` from {}.\n\
+         # in the search's samples: {}.\n\
+         # held out: {} samples (× (1 ± {}), seed {}), nominal margins:\n\
+         # {}\n\
+         # {}\n\
+         # The [design] below is the one design of this file: every controller listed runs it.\n\n",
+        path.display(),
+        env!("CARGO_PKG_VERSION"),
+        row.kind.name(),
+        base.origin.display(),
+        measures.join(", "),
+        spec.held_out,
+        spec.spread,
+        held_out_seed(spec.seed),
+        judged.line("row"),
+        held_untuned.line("untuned"),
+    );
+    Ok(FromFront {
+        text: header + &text,
+        held: judged,
+        held_untuned,
+    })
 }
