@@ -15,7 +15,9 @@ if ! python3 -m venv "$venv"; then
 fi
 "$venv/bin/pip" install -q --upgrade pip
 "$venv/bin/pip" install -q ./python gymnasium numpy pytest hypothesis
-cargo build --locked --release --bin twip
+# The binary the tests compare with: the CI's release build (.ci/release.sh).
+source .ci/release.sh
+TWIP_BIN=${TWIP_BIN:-$(twip_release)}
 # From outside python/, so that the installed package is the one imported.
-(cd target && TWIP_BIN="$PWD/release/twip" "$OLDPWD/$venv/bin/pytest" -q "$OLDPWD/python/tests")
+(cd target && TWIP_BIN="$TWIP_BIN" "$OLDPWD/$venv/bin/pytest" -q "$OLDPWD/python/tests")
 echo "python.sh: passed"

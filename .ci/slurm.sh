@@ -10,12 +10,12 @@
 # the merge's --verify step passed. Then it submits the array again with one task given a bad
 # scenario path, and checks that `afterok` keeps the merge from running.
 #
-# Run as root from a clone, after `cargo build --release`: `bash .ci/slurm.sh`.
+# Run as root from a clone: `bash .ci/slurm.sh` (it builds the release binary if needed).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 repo=$(pwd)
-twip_bin="$repo/target/release/twip"
-[ -x "$twip_bin" ] || { echo "slurm.sh: build first: cargo build --release" >&2; exit 1; }
+source .ci/release.sh
+twip_bin=${TWIP_BIN:-$(twip_release)}
 
 say() { printf 'slurm.sh: %s\n' "$*"; }
 fail() { printf 'slurm.sh: FAILED: %s\n' "$*" >&2; exit 1; }

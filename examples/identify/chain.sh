@@ -6,11 +6,13 @@
 #
 #   bash examples/identify/chain.sh [FOLDER]     (default: a new temporary folder, kept)
 #
-# Needs target/release/twip (built if missing) and firmware/qemu/replay.sh's toolchain.
+# Needs the release binary (built if missing; TWIP_BIN names another) and
+# firmware/qemu/replay.sh's toolchain.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
-twip="$root/target/release/twip"
-[ -x "$twip" ] || (cd "$root" && cargo build --quiet --release --bin twip)
+# shellcheck source=../../.ci/release.sh
+source "$root/.ci/release.sh"
+twip=${TWIP_BIN:-$(twip_release)}
 work=${1:-$(mktemp -d)}
 mkdir -p "$work"
 cd "$work"

@@ -25,8 +25,9 @@ advisory=${3:+1}
 root=$(cd "$(dirname "$0")/../.." && pwd)
 scenario=$(cd "$(dirname "$1")" && pwd)/$(basename "$1")
 controller=$2
-twip="$root/target/release/twip"
-[ -x "$twip" ] || (cd "$root" && cargo build --quiet --release)
+# shellcheck source=../../.ci/release.sh
+source "$root/.ci/release.sh"
+twip=${TWIP_BIN:-$(twip_release)}
 lld=$(ls "$(rustc --print sysroot)"/lib/rustlib/*/bin/rust-lld 2>/dev/null | head -n1)
 [ -x "$lld" ] || { echo "replay.sh: no rust-lld in the rustup toolchain" >&2; exit 1; }
 for tool in /usr/bin/cargo /usr/bin/rustc qemu-system-arm; do
