@@ -14,7 +14,9 @@ if ! python3 -m venv "$venv"; then
     python3 -m venv "$venv"
 fi
 "$venv/bin/pip" install -q --upgrade pip
-"$venv/bin/pip" install -q ./python gymnasium numpy pytest hypothesis
+"$venv/bin/pip" install -q ./python gymnasium numpy pytest hypothesis mypy
+# The stubs against the extension as built (names, signatures, defaults).
+(cd target && "$OLDPWD/$venv/bin/python" -m mypy.stubtest twip._twip)
 # The binary the tests compare with: the CI's release build (.ci/release.sh).
 source .ci/release.sh
 TWIP_BIN=${TWIP_BIN:-$(twip_release)}

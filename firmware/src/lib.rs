@@ -1,28 +1,4 @@
-//! The sampled controllers of `twip`, as a microcontroller runs them: the integral sliding
-//! mode controller of the paper (its integral and boundary layer, or sign or tanh switching),
-//! the ISMC with back-calculation anti-windup, the conventional SMC, the super-twisting SMC
-//! and state feedback (the paper's "LQR" baseline, or a true LQR gain), each with the
-//! reduced-order observer advanced between ticks by the discretisation `twip` computed.
-//!
-//! `#![no_std]`, no allocation, no panics on finite input; generic over [`f32`] and [`f64`];
-//! matrices are plain arrays, row-major. The simulator `twip` runs this very code in its
-//! sampled loop, so the law that is simulated is the law that is flashed.
-//!
-//! At a tick the law reads y = (x1, x3, x5) and, with its states (q̂, z):
-//!
-//! - x̂ = Fy·y + F1·q̂ (Eq. 65, Fy = F + F1·L1), u_c = −K·x̂ (Eq. 45);
-//! - s = G·x̂ + z (Eq. 46; S·x̂ for the SMC), u = u_c − (G·B)⁻¹·(μ·φ(s) + k·s) (Eq. 52),
-//!   φ the switching function; state feedback sends u_c alone; super-twisting sends
-//!   u_c − (G·B)⁻¹·(k1·|s|^½·sign(s) + w) and integrates ẇ = k2·sign(s);
-//! - the command is clipped to ±`torque_limit` inside the law, so the observer and the
-//!   integral see the command that was actually sent;
-//! - (q̂, z) ← Φ·(q̂, z) + Γ·(y, u_obs, u_c'), u_obs the sent command plus what the observer
-//!   is told of the disturbance, u_c' the nominal torque (corrected by what the limit took
-//!   off, for the anti-windup law).
-//!
-//! The operations are those of `twip::control::SampledController` in the same order, with no
-//! fused multiply–add, so in f64 the commands are the simulator's bit for bit.
-
+#![doc = include_str!("../README.md")]
 // A hosted build of the C API links std (its panic handler); everything else is `no_std`.
 #![cfg_attr(not(all(feature = "capi", not(target_os = "none"))), no_std)]
 #![deny(missing_docs)]

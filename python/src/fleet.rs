@@ -11,7 +11,7 @@ pub use twip::study::fleet::{Fleet, Start};
 
 use crate::{arg_err, count, err, fits, float_of, scenario, seed_of, shield};
 
-/// The fleet of `num_envs` robots of `source` (path or TOML text), which must have
+/// The fleet of `num_envs` robots of `source` (a path or `twip.from_toml(text)`), which must have
 /// `[sampling]`: `num_envs` a whole number from 1 to [`Fleet::MAX_ROBOTS`] whose robots fit in
 /// half the memory available, checked before anything is allocated.
 pub fn fleet(source: &Bound<'_, PyAny>, num_envs: &Bound<'_, PyAny>) -> PyResult<Fleet> {
@@ -37,7 +37,7 @@ pub struct Robots {
 
 #[pymethods]
 impl Robots {
-    /// `num_envs` robots of the scenario `source` (path or TOML text), which must have a
+    /// `num_envs` robots of the scenario `source` (a path or `twip.from_toml(text)`), which must have a
     /// `[sampling]` table (its period is the control period); all at rest at the origin until
     /// [`Robots::reset`].
     #[new]

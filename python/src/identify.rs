@@ -47,7 +47,7 @@ fn log_of(ob: &Bound<'_, PyAny>, what: &str, period: f64) -> PyResult<Log> {
 /// "identifiable", "initial"[, "determined"]}, …}, "fit": {"y1", "y2", "y3"}, …}`, with
 /// `"robot"`, the scenario file `--out` would write (TOML text). `log` (and `validate`) is a
 /// path or a mapping of the columns `t, y1, y2, y3, cmd_l, cmd_r` to arrays; `scenario` the
-/// robot's scenario (a path or TOML text); `free` the keys to fit (a list, or one string,
+/// robot's scenario (a path or `twip.from_toml(text)`); `free` the keys to fit (a list, or one string,
 /// comma-separated); `horizon` [s] and `process_noise` [N·m] as the CLI's flags (0.2 and
 /// 0.02 by default).
 #[pyfunction]

@@ -207,25 +207,56 @@ pub(crate) fn fspath(ob: &Bound<'_, PyAny>, what: &str, expected: &str) -> PyRes
         .map_err(|_| type_err(format!("{what}: expected {expected}, got {}", repr(ob))))
 }
 
-/// The scenario of `source`: an `os.PathLike` is a path; a `str` is a path when it names a
-/// file, else TOML text when it looks like TOML (has a newline or an `=`).
+/// A scenario parsed from TOML text by [`from_toml`], accepted wherever a scenario's path is.
+#[pyclass(frozen, module = "twip")]
+pub struct ScenarioText {
+    scenario: Scenario,
+}
+
+#[pymethods]
+impl ScenarioText {
+    /// The scenario's `name`.
+    #[getter]
+    fn name(&self) -> String {
+        self.scenario.name.clone()
+    }
+
+    /// The TOML text it was parsed from.
+    #[getter]
+    fn toml(&self) -> String {
+        self.scenario.source.clone()
+    }
+
+    fn __repr__(&self) -> String {
+        format!("twip.from_toml(...)  # scenario {:?}", self.scenario.name)
+    }
+}
+
+/// The scenario of TOML `text` (as a scenario file holds it), checked as a file would be;
+/// `name` is what error messages call it. Pass the result wherever a scenario's path goes.
+#[pyfunction]
+#[pyo3(signature = (text, name="<text>"))]
+fn from_toml(text: &str, name: &str) -> PyResult<ScenarioText> {
+    shield(|| {
+        let scenario = Scenario::from_toml(text, std::path::Path::new(name)).map_err(err)?;
+        Ok(ScenarioText { scenario })
+    })
+}
+
+/// The scenario of `source`: a [`from_toml`] scenario, or a path (`str` or `os.PathLike`);
+/// a path that names no file raises `twip.MissingFileError` (a `FileNotFoundError`).
 pub(crate) fn scenario(source: &Bound<'_, PyAny>) -> PyResult<Scenario> {
-    if !source.is_instance_of::<PyString>() {
-        let path = fspath(source, "source", "a path or TOML text")?;
-        return Scenario::load(&path).map_err(err);
+    if let Ok(text) = source.cast::<ScenarioText>() {
+        return Ok(text.get().scenario.clone());
     }
-    let text: String = source.extract()?;
-    let path = std::path::Path::new(&text);
-    if !text.contains('\n') && path.is_file() {
-        return Scenario::load(path).map_err(err);
+    let path = fspath(source, "source", "a path or twip.from_toml(text)")?;
+    if !path.exists() {
+        return Err(raise(
+            Class::MissingFile,
+            format!("{}: no such scenario file", path.display()),
+        ));
     }
-    if text.contains('\n') || text.contains('=') {
-        return Scenario::from_toml(&text, std::path::Path::new("<text>")).map_err(err);
-    }
-    Err(raise(
-        Class::MissingFile,
-        format!("{text}: no such scenario file (nor TOML text)"),
-    ))
+    Scenario::load(&path).map_err(err)
 }
 
 /// Whether `bytes` more can be held: at most half the memory the system has available (from
@@ -250,6 +281,8 @@ fn _twip(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(runs::sweep, m)?)?;
     m.add_function(wrap_pyfunction!(identify::identify, m)?)?;
     m.add_function(wrap_pyfunction!(tune::tune, m)?)?;
+    m.add_function(wrap_pyfunction!(from_toml, m)?)?;
+    m.add_class::<ScenarioText>()?;
     m.add_class::<runs::Run>()?;
     m.add_class::<fleet::Robots>()?;
     m.add_class::<balance::Balance>()?;

@@ -5,9 +5,9 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use twip::io::trace::TraceTable;
 use twip::ismc::ControllerKind;
 use twip::scenario::Scenario;
-use twip::sim::{Recorder, Sample, TickInfo};
 use twip::sweep::{Shard, SweepFlags, SweepSpec, csv_header, csv_record, run_sweep};
 
 use crate::{arg_err, count, err, fits, scenario, seed_of, shield};
@@ -36,47 +36,6 @@ fn controllers(s: &Scenario, names: Option<Vec<String>>) -> PyResult<Vec<Control
             .iter()
             .map(|n| ControllerKind::from_name(n).map_err(|e| arg_err(format!("controllers: {e}"))))
             .collect(),
-    }
-}
-
-/// Keeps every `every`-th trace row (none when `every` is `None`), in the columns of the CLI's
-/// trace files.
-struct Rows {
-    every: Option<usize>,
-    count: usize,
-    data: Vec<f64>,
-}
-
-impl Rows {
-    fn keep(&mut self) -> bool {
-        let keep = self.every.is_some_and(|e| self.count.is_multiple_of(e));
-        self.count += 1;
-        keep
-    }
-}
-
-impl Recorder for Rows {
-    fn record(&mut self, sample: &Sample) -> twip::Result<()> {
-        if self.keep() {
-            self.data
-                .extend_from_slice(&twip::io::trace::trace_row(sample));
-        }
-        Ok(())
-    }
-
-    fn record_tick(&mut self, sample: &Sample, tick: &TickInfo) -> twip::Result<()> {
-        if self.keep() {
-            self.data
-                .extend_from_slice(&twip::io::trace::trace_row(sample));
-            self.data.extend_from_slice(&[
-                tick.y[0],
-                tick.y[1],
-                tick.y[2],
-                tick.cmd[0],
-                tick.cmd[1],
-            ]);
-        }
-        Ok(())
     }
 }
 
@@ -144,7 +103,7 @@ pub(crate) fn array(py: Python<'_>, v: Vec<f64>) -> Py<PyArray1<f64>> {
 /// as a numpy array.
 const TRACE_CELL_BYTES: u128 = 2 * 8;
 
-/// Runs the scenario `source` (a TOML file's path, an `os.PathLike`, or TOML text) for each
+/// Runs the scenario `source` (a path, `str` or `os.PathLike`, or `twip.from_toml(text)`) for each
 /// controller (the scenario's own list by default), as `twip run` does: the same numbers,
 /// bit for bit. Returns `{controller name: Run}`. `trace=False` keeps no trace; `every=N`
 /// keeps every N-th row (default 1). A trace that would take more than half the memory
@@ -186,34 +145,19 @@ fn run_scenario_in<'py>(
         kinds
             .iter()
             .map(|&kind| {
-                let width = if s.runs_continuous(kind) {
-                    twip::io::trace::TRACE_WIDTH
-                } else {
-                    twip::io::trace::TRACE_WIDTH + twip::io::trace::TICK_COLUMNS.len()
-                };
                 // Reserved once (the memory check above counted it), never doubled as it grows.
                 let kept = if trace { s.sim.steps / every + 1 } else { 0 };
-                let mut rows = Rows {
-                    every: trace.then_some(every),
-                    count: 0,
-                    data: Vec::with_capacity(kept * width),
-                };
-                let summary = s.run(kind, &mut rows)?;
-                Ok((kind, summary, rows.data, width))
+                let mut table = TraceTable::new(if trace { every } else { 0 }, kept);
+                let summary = s.run(kind, &mut table)?;
+                Ok((kind, summary, table))
             })
             .collect::<twip::Result<Vec<_>>>()
     });
     let out = PyDict::new(py);
-    for (kind, summary, data, width) in results.map_err(err)? {
-        let columns = twip::io::trace::TRACE_COLUMNS
-            .iter()
-            .chain(twip::io::trace::TICK_COLUMNS.iter())
-            .take(width);
+    for (kind, summary, rows) in results.map_err(err)? {
         let table = PyDict::new(py);
-        let n = data.len() / width;
-        for (c, name) in columns.enumerate() {
-            let col: Vec<f64> = (0..n).map(|r| data[r * width + c]).collect();
-            table.set_item(*name, array(py, col))?;
+        for (name, col) in rows.columns() {
+            table.set_item(name, array(py, col))?;
         }
         let pick = |f: fn(&twip::indices::ErrorIndices) -> f64| {
             array(py, summary.outputs.iter().map(f).collect())
@@ -251,7 +195,7 @@ fn matrix<'py, const R: usize, const C: usize>(
     PyArray1::from_vec(py, rows).reshape([R, C])
 }
 
-/// The design of the scenario `source` (path or TOML text; the paper's without one): numpy
+/// The design of the scenario `source` (a path or `twip.from_toml(text)`; the paper's without one): numpy
 /// arrays `A`, `B`, `C` (the linearised plant), `K` (u = −K·x), `L1`, `Aq`, `Bq`, `Lq`, `Fy`,
 /// `F1` (the reduced-order observer, Eq. 65), `G` and `GB_inv` (the sliding surface),
 /// `K_lqr` when the scenario has LQR weights, and the poles `poles` (eig(A − B·K)),

@@ -44,7 +44,7 @@ def test_regression_a_raised_error_pickles_and_keeps_its_kind():
 
 
 def _bad_scenario(_):
-    return twip.run_scenario("name = 'x'\n[simulation]\ndt = -1.0\n")
+    return twip.run_scenario(twip.from_toml("name = 'x'\n[simulation]\ndt = -1.0\n"))
 
 
 def test_regression_an_error_crosses_a_process_pool_with_its_message():
@@ -59,7 +59,7 @@ def test_regression_error_classes_are_the_builtin_kinds():
     with pytest.raises(twip.MissingFileError):
         twip.run_scenario("/nonexistent/robot.toml")
     with pytest.raises(ValueError):
-        twip.run_scenario("name = 'x'\n[simulation]\ndt = -1.0\n")
+        twip.run_scenario(twip.from_toml("name = 'x'\n[simulation]\ndt = -1.0\n"))
     with pytest.raises(TypeError):
         twip.Balance(DEFAULT_SCENARIO, 1.5)
 
@@ -98,7 +98,7 @@ def test_regression_a_trace_too_large_for_memory_is_refused_before_the_run():
     text = ("name = 'long'\ncontrollers = ['state_feedback']\n[simulation]\ndt = 0.001\n"
             "t_end = 20000000.0\nmax_steps = 30000000000\n")
     with pytest.raises(twip.ArgumentError, match="trace"):
-        twip.run_scenario(text)
+        twip.run_scenario(twip.from_toml(text))
 
 
 # --- Arguments named in the error -----------------------------------------------------------

@@ -47,7 +47,7 @@ def test_identify_on_a_path_and_on_columns_equals_the_cli(experiment, tmp_path):
     assert from_path["fit"] == expected["fit"]
     # The robot it returns is the file the CLI wrote, and a scenario twip runs.
     assert from_path["robot"] == (tmp_path / "robot.toml").read_text()
-    runs = twip.run_scenario(from_path["robot"])
+    runs = twip.run_scenario(twip.from_toml(from_path["robot"]))
     assert runs["ismc"].outcome == "completed"
 
     # The same log as numpy columns, ticks only (the trace has four rows a tick).

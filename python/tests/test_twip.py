@@ -13,7 +13,7 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode
 
 import twip
-from twip.envs import DEFAULT_SCENARIO
+from twip.envs import DEFAULT_SCENARIO, DEFAULT_TOML
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = ROOT / "configs"
@@ -79,7 +79,7 @@ def test_bad_input_raises_twip_error_with_the_message():
     with pytest.raises(twip.Error, match="no such scenario"):
         twip.run_scenario("missing.toml")
     with pytest.raises(ValueError, match="dt"):
-        twip.run_scenario("name = 'x'\n[simulation]\ndt = -1.0\n")
+        twip.run_scenario(twip.from_toml("name = 'x'\n[simulation]\ndt = -1.0\n"))
     with pytest.raises(twip.Error, match="controller"):
         twip.run_scenario(str(CONFIGS / "regulation.toml"), controllers=["nope"])
 
@@ -143,8 +143,10 @@ def test_randomised_and_exact_parameters_are_used():
             if e.step(np.array([0.0, 0.0]))[2]:
                 return k
         return None
-    light, heavy = fall_step({"l": 0.135}), fall_step({"l": 0.5})
-    assert light is not None and heavy is not None and heavy != light
+    # (Twice the body's mass, its pitch inertia kept: the upright's growth rate
+    # √(m_b·g·l / (i2 + m_b·l²)) goes from 4.5 to 5.6 rad/s.)
+    light, heavy = fall_step({"m_b": 45.0}), fall_step({"m_b": 90.0})
+    assert light is not None and heavy is not None and heavy < light, (light, heavy)
 
 
 def test_sub_env_i_is_the_single_env_seeded_with_seed_plus_i():
@@ -259,11 +261,11 @@ def test_the_sb3_style_adapter_reports_terminal_observations(capsys):
 
 
 # The default robot with noisy sensors.
-NOISY = DEFAULT_SCENARIO + """
+NOISY = twip.from_toml(DEFAULT_TOML + """
 [sensor]
 noise = [0.0, 0.001, 0.0005]
 seed = 3
-"""
+""")
 
 
 @pytest.mark.parametrize("scenario", [NOISY, str(CONFIGS / "hardware.toml")])
@@ -413,3 +415,28 @@ def test_the_notebook_example_prints_what_readme_shows():
     assert "\n".join(lines[:-1]) + "\n" == shown
     runs = twip.run_scenario(str(CONFIGS / "hardware.toml"), controllers=["lqr"], trace=False)
     assert f"pitch ITSE {runs['lqr'].itse[1]:.4f}" in shown
+
+
+def test_a_scenario_is_a_path_or_from_toml_never_a_guess(tmp_path):
+    # A pathlib.Path is a path; a missing file is a FileNotFoundError that is a twip.Error.
+    runs = twip.run_scenario(CONFIGS / "regulation.toml", controllers="ismc", trace=False)
+    assert runs["ismc"].completed
+    missing = tmp_path / "nope.toml"
+    for source in (missing, str(missing)):
+        with pytest.raises(FileNotFoundError) as e:
+            twip.run_scenario(source)
+        assert isinstance(e.value, twip.Error) and isinstance(e.value, twip.MissingFileError)
+        assert "nope.toml" in str(e.value)
+    # A string with an `=` is a path too, not TOML text read by accident.
+    with pytest.raises(twip.MissingFileError):
+        twip.design("name = 'x'")
+    # TOML text goes through from_toml, which checks it at once.
+    text = (CONFIGS / "regulation.toml").read_text()
+    s = twip.from_toml(text, "mine.toml")
+    assert s.name == "regulation" and s.toml == text
+    assert np.array_equal(twip.design(s)["K"], twip.design(CONFIGS / "regulation.toml")["K"])
+    with pytest.raises(twip.ScenarioError, match="mine.toml") as e:
+        twip.from_toml(text.replace("dt = 0.001", "dt = -1.0"), "mine.toml")
+    assert isinstance(e.value, ValueError)
+    with pytest.raises(twip.ArgumentTypeError):
+        twip.run_scenario(3)

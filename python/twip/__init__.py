@@ -1,14 +1,17 @@
 """twip from Python: the two-wheeled inverted pendulum of the paper "Observer-Based Integral
 Sliding Mode Controller for a Two-Wheeled Inverted Pendulum", simulated in Rust.
 
-- ``run_scenario(path_or_toml, controllers=None)`` runs a scenario as ``twip run`` does and
+A scenario is a path (``str`` or ``os.PathLike``) or ``from_toml(text)``, the scenario of
+TOML text; a path that names no file raises ``MissingFileError`` (a ``FileNotFoundError``).
+
+- ``run_scenario(scenario, controllers=None)`` runs a scenario as ``twip run`` does and
   returns ``{controller: Run}`` with the indices and the trace as numpy arrays;
-- ``design(path_or_toml=None)`` gives the design's matrices for python-control;
-- ``sweep(path_or_toml, set=[...], monte_carlo=N, ...)`` runs a sweep as ``twip sweep`` does
+- ``design(scenario=None)`` gives the design's matrices for python-control;
+- ``sweep(scenario, set=[...], monte_carlo=N, ...)`` runs a sweep as ``twip sweep`` does
   and returns the rows of ``sweep.csv`` as numpy columns;
 - ``identify(log, scenario, free=[...])`` fits the robot's own parameters to its log as
   ``twip identify --json`` does (the log a path or a mapping of numpy columns);
-- ``tune(path_or_toml, controller="ismc_antiwindup", **options)`` tunes a design as
+- ``tune(scenario, controller="ismc_antiwindup", **options)`` tunes a design as
   ``twip tune`` does and returns the scenario it would write, the design, the held-out table
   and the trade-off front as numpy arrays;
 - ``Robots`` steps N robots with their hardware in Rust with the torques you give them;
@@ -21,13 +24,14 @@ message and also the built-in exception of its kind (``ScenarioError`` is a ``Va
 they pickle, so they cross process boundaries with their message.
 """
 
-from twip._twip import Balance, Robots, Run, design, identify, run_scenario, sweep, tune
+from twip._twip import (Balance, Robots, Run, ScenarioText, design, from_toml, identify,
+                        run_scenario, sweep, tune)
 from twip.errors import (ArgumentError, ArgumentTypeError, Error, FileError, LogError,
                          MissingFileError, NumericalError, OutputError, ScenarioError)
 
 __all__ = ["ArgumentError", "ArgumentTypeError", "Balance", "Error", "FileError", "LogError",
            "MissingFileError", "NumericalError", "OutputError", "Robots", "Run", "ScenarioError",
-           "design", "identify", "run_scenario", "sweep", "tune"]
+           "ScenarioText", "design", "from_toml", "identify", "run_scenario", "sweep", "tune"]
 
 try:  # The Gymnasium environment, when gymnasium is installed.
     import gymnasium as _gym

@@ -3,7 +3,7 @@ stepped together in Rust (``BalanceVectorEnv``).
 
 The default robot is the paper's plant (Table 1) commanded at 200 Hz: an env step is one
 control period of 5 ms, the plant integrated by RK4 at dt = 1 ms with the torque held, no
-delay, motors limited to ±10 N·m. ``scenario=`` takes a twip scenario (a TOML path or text)
+delay, motors limited to ±10 N·m. ``scenario=`` takes a twip scenario (a path, or ``twip.from_toml(text)``)
 instead: its plant, disturbances, ``[sampling]`` (period, delay), ``[actuator]`` (limit,
 torque–speed envelope) and ``[sensor]`` (noise, bias, quantisation) apply, and the env step is
 its period.
@@ -46,11 +46,11 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from twip._twip import Balance
+from twip._twip import Balance, ScenarioText, from_toml
 from twip.errors import ArgumentError, ArgumentTypeError
 
 #: The default robot: the paper's plant (Table 1, the defaults), 200 Hz, no delay, 10 N·m.
-DEFAULT_SCENARIO = """\
+DEFAULT_TOML = """\
 name = "balance"
 controllers = ["state_feedback"]
 
@@ -67,19 +67,26 @@ delay = 0.0
 torque_limit = 10.0
 """
 
+#: The default robot as a scenario.
+DEFAULT_SCENARIO = from_toml(DEFAULT_TOML, "<twip.envs default robot>")
+
 #: The observation space's bound on every entry (finite, so that checkers do not warn; a
 #: state that is no longer finite is reported as ±this, and ends the episode).
 BOUND = float(np.finfo(np.float32).max)
 
 
-def _core(scenario: str | None, num_envs: int, randomize: dict | None, observe: str,
+Scenario = str | os.PathLike[str] | ScenarioText
+
+
+def _core(scenario: Scenario | None, num_envs: int, randomize: dict | None, observe: str,
           dtype: Any, max_episode_steps: int | None, autoreset: str) -> Balance:
     if observe not in ("state", "sensors"):
         raise ArgumentError(f"observe: {observe!r}; expected 'state' or 'sensors'")
     if randomize is not None and not isinstance(randomize, dict):
         raise ArgumentTypeError(f"randomize: expected a dict of spreads, got {randomize!r}")
-    if scenario is not None and not isinstance(scenario, (str, os.PathLike)):
-        raise ArgumentTypeError(f"scenario: expected a path or TOML text, got {scenario!r}")
+    if scenario is not None and not isinstance(scenario, (str, os.PathLike, ScenarioText)):
+        raise ArgumentTypeError(
+            f"scenario: expected a path or twip.from_toml(text), got {scenario!r}")
     try:
         dtype = np.dtype(dtype)
     except TypeError as e:
@@ -188,7 +195,7 @@ class BalanceEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
 
-    def __init__(self, scenario: str | None = None, randomize: dict[str, float] | None = None,
+    def __init__(self, scenario: Scenario | None = None, randomize: dict[str, float] | None = None,
                  observe: str = "state", dtype: Any = np.float64,
                  render_mode: str | None = None) -> None:
         if render_mode not in (None, "rgb_array"):
@@ -236,7 +243,7 @@ class BalanceVectorEnv(VectorEnv):
     step returns the reset observation; ``info["final_obs"]``, ``info["final_info"]`` and
     ``info["_final_obs"]`` carry the last one)."""
 
-    def __init__(self, num_envs: int = 1, scenario: str | None = None,
+    def __init__(self, num_envs: int = 1, scenario: Scenario | None = None,
                  randomize: dict[str, float] | None = None, observe: str = "state",
                  dtype: Any = np.float64, max_episode_steps: int = 2000,
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,

@@ -153,3 +153,80 @@ impl Recorder for TraceWriter {
         self.push_row(sample, tick)
     }
 }
+
+/// A [`Recorder`] that keeps every `every`-th sample in memory, in the columns of a trace
+/// file ([`TRACE_COLUMNS`], then [`TICK_COLUMNS`] for a sampled run): a trace for a caller
+/// that wants arrays, not a file (the Python binding's `Run.trace`).
+#[derive(Debug, Clone, Default)]
+pub struct TraceTable {
+    every: usize,
+    count: usize,
+    /// Whether rows carry [`TICK_COLUMNS`] (set by the first sample that has them).
+    sampled: bool,
+    data: Vec<f64>,
+}
+
+impl TraceTable {
+    /// A table keeping every `every`-th sample (1 = all; 0 keeps none), with room for `rows`
+    /// rows of a sampled run reserved at once.
+    #[must_use]
+    pub fn new(every: usize, rows: usize) -> Self {
+        TraceTable {
+            every,
+            count: 0,
+            sampled: false,
+            data: Vec::with_capacity(rows * (TRACE_WIDTH + TICK_COLUMNS.len())),
+        }
+    }
+
+    fn keep(&mut self) -> bool {
+        let keep = self.every > 0 && self.count.is_multiple_of(self.every);
+        self.count += 1;
+        keep
+    }
+
+    /// The rows kept.
+    #[must_use]
+    pub fn rows(&self) -> usize {
+        let width = TRACE_WIDTH + if self.sampled { TICK_COLUMNS.len() } else { 0 };
+        self.data.len() / width
+    }
+
+    /// Each column's name and values, in the order of the trace file.
+    #[must_use]
+    pub fn columns(&self) -> Vec<(&'static str, Vec<f64>)> {
+        let width = TRACE_WIDTH + if self.sampled { TICK_COLUMNS.len() } else { 0 };
+        let n = self.rows();
+        TRACE_COLUMNS
+            .iter()
+            .chain(TICK_COLUMNS.iter())
+            .take(width)
+            .enumerate()
+            .map(|(c, name)| (*name, (0..n).map(|r| self.data[r * width + c]).collect()))
+            .collect()
+    }
+}
+
+impl Recorder for TraceTable {
+    fn record(&mut self, sample: &Sample) -> Result<()> {
+        if self.keep() {
+            self.data.extend_from_slice(&trace_row(sample));
+        }
+        Ok(())
+    }
+
+    fn record_tick(&mut self, sample: &Sample, tick: &TickInfo) -> Result<()> {
+        self.sampled = true;
+        if self.keep() {
+            self.data.extend_from_slice(&trace_row(sample));
+            self.data.extend_from_slice(&[
+                tick.y[0],
+                tick.y[1],
+                tick.y[2],
+                tick.cmd[0],
+                tick.cmd[1],
+            ]);
+        }
+        Ok(())
+    }
+}

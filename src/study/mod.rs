@@ -3,6 +3,7 @@
 //! margins ([`margins`]), designs tuned for the hardware ([`tune`]), and the paper's tables and
 //! claims ([`paper`]).
 
+pub mod balance;
 pub mod batch;
 pub mod compare;
 pub mod figures;

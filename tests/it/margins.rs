@@ -469,4 +469,22 @@ fn the_cli_prints_json_and_a_bode_figure_and_refuses_a_fractional_delay() {
         matches!(&r.controllers[0].1, ControllerMargins::NotApplicable(w) if w.contains("super-twisting"))
     );
     assert!(matches!(r.domain, Domain::Sampled { period } if period == 0.004));
+    // The ISMC with sign switching: not applicable, saying why; the state feedback beside it
+    // still has its margins.
+    let mut text = edited(
+        &shipped("hardware.toml"),
+        "controllers = [\"ismc\", \"state_feedback\", \"lqr\"]",
+        "controllers = [\"ismc\", \"state_feedback\"]",
+    );
+    text.push_str("\n[design]\nswitching = \"sign\"\n");
+    let r = margins(&scenario(&text)).unwrap();
+    assert!(
+        matches!(&r.controllers[0].1, ControllerMargins::NotApplicable(w) if w.contains("sign switching")),
+        "{:?}",
+        r.controllers[0]
+    );
+    assert!(!matches!(
+        &r.controllers[1].1,
+        ControllerMargins::NotApplicable(_)
+    ));
 }

@@ -1,0 +1,519 @@
+//! The balancing task for learning agents: N robots of a [`Fleet`] with their episodes — an
+//! action in [−1, 1]² per robot scaled to the torque limit, the observation (the state or the
+//! sensors' reading), a bounded reward, terminated (a fall, or a state no longer finite) and
+//! truncated (the episode's length), and Gymnasium's autoreset modes. The Python binding's
+//! `Balance` (and so `twip/Balance-v0`) is this type with numpy around it; a Rust agent can
+//! step it the same way.
+//!
+//! Each robot has its own episode generator (ChaCha8, [`BalanceTask::seed`]); an episode's
+//! draws come in a fixed order whatever is randomised (19 uniforms in [−1, 1): six for x0,
+//! eleven for the parameters' factors, one for the delay, one for the noise; then 64 bits for
+//! the sensor stream), so robot i seeded s is the single env seeded s, step for step.
+
+use std::f64::consts::FRAC_PI_2;
+
+use rand::{Rng, RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::error::{Error, Result};
+use crate::plant::model::Input;
+use crate::plant::params::PARAM_NAMES;
+use crate::study::fleet::{Fleet, Start};
+
+/// The largest |x1|, |x3|, |x5| of a reset state: the paper's x0 (the rates start at zero).
+pub const RESET_BOUND: [f64; 6] = [0.1, 0.0, 0.2, 0.0, 0.3, 0.0];
+
+/// The reward's weights on x1² … x6²: position, speed, pitch (1/(π/2)², so a fall costs 1),
+/// pitch rate, yaw, yaw rate.
+pub const WEIGHTS: [f64; 6] = [0.1, 0.01, 1.0 / (FRAC_PI_2 * FRAC_PI_2), 0.01, 0.1, 0.01];
+
+/// The reward's weight on |a|², a the action in [−1, 1]².
+pub const ACTION_WEIGHT: f64 = 0.001;
+
+/// The bound on every observation entry: f32's largest (a state that is no longer finite is
+/// reported as ±this).
+pub const BOUND: f64 = f32::MAX as f64;
+
+/// The torque an action of 1 commands when the scenario's motors have no limit \[N·m\].
+pub const DEFAULT_LIMIT: f64 = 10.0;
+
+/// What happens after an episode ends (Gymnasium's autoreset modes; `None` for the single
+/// env, which its caller resets).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Autoreset {
+    /// The caller resets.
+    None,
+    /// The step after the end starts the next episode (its action ignored).
+    NextStep,
+    /// The step that ends an episode starts the next, reporting the final observation.
+    SameStep,
+}
+
+impl Autoreset {
+    /// Every mode.
+    pub const ALL: [Autoreset; 3] = [Autoreset::None, Autoreset::NextStep, Autoreset::SameStep];
+
+    /// `none`, `next_step`, `same_step`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Autoreset::None => "none",
+            Autoreset::NextStep => "next_step",
+            Autoreset::SameStep => "same_step",
+        }
+    }
+
+    /// The mode called `name` (or Gymnasium's `NextStep` and `SameStep`).
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] (`autoreset_mode`) for another name.
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name {
+            "NextStep" => Ok(Autoreset::NextStep),
+            "SameStep" => Ok(Autoreset::SameStep),
+            _ => Self::ALL
+                .into_iter()
+                .find(|a| a.name() == name)
+                .ok_or_else(|| {
+                    Error::input(
+                        "autoreset_mode",
+                        format!("{name:?}; expected next_step or same_step"),
+                    )
+                }),
+        }
+    }
+}
+
+/// What the agent observes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Observe {
+    /// The state x1..x6.
+    State,
+    /// The sensors' reading y1..y3 (noise, bias and quantisation of the scenario).
+    Sensors,
+}
+
+impl Observe {
+    /// Every choice.
+    pub const ALL: [Observe; 2] = [Observe::State, Observe::Sensors];
+
+    /// `state` or `sensors`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Observe::State => "state",
+            Observe::Sensors => "sensors",
+        }
+    }
+
+    /// The choice called `name`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] (`observe`) for another name.
+    pub fn from_name(name: &str) -> Result<Self> {
+        Self::ALL
+            .into_iter()
+            .find(|o| o.name() == name)
+            .ok_or_else(|| {
+                Error::input(
+                    "observe",
+                    format!("{name:?}; expected 'state' or 'sensors'"),
+                )
+            })
+    }
+
+    /// The observation's width.
+    #[must_use]
+    pub fn width(self) -> usize {
+        match self {
+            Observe::State => 6,
+            Observe::Sensors => 3,
+        }
+    }
+}
+
+/// Per-episode randomisation: spreads of the parameters' factors (1 + w·U(−1, 1)), the
+/// largest delay (in steps of dt; uniform over 0..=max) and the noise's spread.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Randomize {
+    /// The spread of each Table 1 factor, in [`PARAM_NAMES`] order.
+    pub spreads: [f64; 11],
+    /// The largest delay, in steps of dt.
+    pub delay: Option<usize>,
+    /// The spread of the sensors' σ (a factor 1 + w·U(−1, 1) on all three).
+    pub noise: Option<f64>,
+}
+
+impl Randomize {
+    /// Sets `name` (a Table 1 name, `delay` \[s\] or `noise`) to `w` for `fleet`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] (`randomize`) for an unknown name, a spread outside [0, 1) or a
+    /// delay the fleet's sampling refuses.
+    pub fn set(&mut self, fleet: &Fleet, name: &str, w: f64) -> Result<()> {
+        let bad = |why: String| Error::input("randomize", format!("{name} = {w}: {why}"));
+        if name == "delay" {
+            if w.is_nan() || w < 0.0 {
+                return Err(bad("the largest delay [s] must be >= 0".into()));
+            }
+            self.delay = Some(fleet.delay_steps_of(w).map_err(|e| bad(e.to_string()))?);
+            return Ok(());
+        }
+        if !(0.0..1.0).contains(&w) {
+            return Err(bad("the spread must be in [0, 1)".into()));
+        }
+        if name == "noise" {
+            self.noise = Some(w);
+            return Ok(());
+        }
+        let j = PARAM_NAMES.iter().position(|p| *p == name).ok_or_else(|| {
+            Error::input(
+                "randomize",
+                format!(
+                    "unknown parameter {name:?}; expected one of {PARAM_NAMES:?}, delay or noise"
+                ),
+            )
+        })?;
+        self.spreads[j] = w;
+        Ok(())
+    }
+}
+
+/// An exact value for an episode's start (`reset(options={"params": …})`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Exact {
+    /// A Table 1 parameter's value (by its index in [`PARAM_NAMES`]), finite and positive.
+    Param(usize, f64),
+    /// The delay \[s\].
+    Delay(f64),
+    /// The sensors' σ \[m, rad, rad\].
+    Noise([f64; 3]),
+}
+
+impl Exact {
+    /// The exact value of `name` (a Table 1 name, `delay` or `noise`) from `values` (one
+    /// number, or three for `noise`).
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] (`params: NAME`) for an unknown name or a value of the wrong
+    /// size or sign.
+    pub fn of(name: &str, values: &[f64]) -> Result<Self> {
+        let bad = |why: String| Error::input(format!("params: {name}"), why);
+        let one = || match values {
+            [v] => Ok(*v),
+            _ => Err(bad(format!("expected one number, got {values:?}"))),
+        };
+        match name {
+            "delay" => Ok(Exact::Delay(one()?)),
+            "noise" => values
+                .try_into()
+                .map(Exact::Noise)
+                .map_err(|_| bad("expected three σ [m, rad, rad]".into())),
+            _ => {
+                let j = PARAM_NAMES.iter().position(|p| *p == name).ok_or_else(|| {
+                    bad(format!(
+                        "unknown; expected one of {PARAM_NAMES:?}, delay or noise"
+                    ))
+                })?;
+                let v = one()?;
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(bad(format!("{v} must be a finite positive value")));
+                }
+                Ok(Exact::Param(j, v))
+            }
+        }
+    }
+}
+
+/// What a step writes: each robot's observation (row-major, [`BalanceTask::width`] wide),
+/// reward, terminated and truncated, and for same-step autoresets the final observations of
+/// the episodes that ended with their mask.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StepBuffers {
+    /// The observations after the step.
+    pub obs: Vec<f64>,
+    /// The rewards.
+    pub rewards: Vec<f64>,
+    /// A fall, or a state no longer finite.
+    pub terminated: Vec<bool>,
+    /// The episode's length reached.
+    pub truncated: Vec<bool>,
+    /// Same-step autoresets: the final observations and which robots have one.
+    pub finals: Option<(Vec<f64>, Vec<bool>)>,
+}
+
+/// The bounded reward, in [0, 1]: 1 − min(1, Σ wᵢ·xᵢ² + 0.001·|a|²), 0 on an ending fall.
+#[must_use]
+pub fn reward(x: &[f64; 6], a: [f64; 2], terminated: bool) -> f64 {
+    let mut cost = ACTION_WEIGHT * (a[0] * a[0] + a[1] * a[1]);
+    for (xi, w) in x.iter().zip(WEIGHTS) {
+        cost += w * xi * xi;
+    }
+    // Beyond 1 and NaN alike cost 1.
+    if terminated || cost.is_nan() || cost > 1.0 {
+        cost = 1.0;
+    }
+    1.0 - cost
+}
+
+/// An observation entry within ±[`BOUND`] (NaN as +BOUND).
+#[must_use]
+pub fn bounded(v: f64) -> f64 {
+    if v.is_nan() {
+        BOUND
+    } else {
+        v.clamp(-BOUND, BOUND)
+    }
+}
+
+/// N robots' episodes (see the module docs).
+pub struct BalanceTask {
+    fleet: Fleet,
+    rngs: Vec<ChaCha8Rng>,
+    /// Steps of each robot's episode.
+    steps: Vec<u64>,
+    /// The robots whose episode ended at the last step (next-step autoreset).
+    done: Vec<bool>,
+    /// Whether each robot has been reset once: a step before that is refused.
+    started: Vec<bool>,
+    randomize: Randomize,
+    observe: Observe,
+    max_steps: u64,
+    autoreset: Autoreset,
+    limit: f64,
+    /// The clipped actions of the step.
+    actions: Vec<[f64; 2]>,
+}
+
+impl BalanceTask {
+    /// The task over `fleet`'s robots, generator i seeded with i.
+    #[must_use]
+    pub fn new(
+        fleet: Fleet,
+        randomize: Randomize,
+        observe: Observe,
+        max_steps: Option<u64>,
+        autoreset: Autoreset,
+    ) -> Self {
+        let n = fleet.len();
+        BalanceTask {
+            limit: fleet.torque_limit().unwrap_or(DEFAULT_LIMIT),
+            fleet,
+            rngs: (0..n as u64).map(ChaCha8Rng::seed_from_u64).collect(),
+            steps: vec![0; n],
+            done: vec![false; n],
+            started: vec![false; n],
+            randomize,
+            observe,
+            max_steps: max_steps.unwrap_or(u64::MAX),
+            autoreset,
+            actions: vec![[0.0; 2]; n],
+        }
+    }
+
+    /// The robots.
+    #[must_use]
+    pub fn fleet(&self) -> &Fleet {
+        &self.fleet
+    }
+
+    /// The observation's width (6 for the state, 3 for the sensors).
+    #[must_use]
+    pub fn width(&self) -> usize {
+        self.observe.width()
+    }
+
+    /// The torque \[N·m\] an action of 1 commands: the motors' limit, [`DEFAULT_LIMIT`] without.
+    #[must_use]
+    pub fn torque_limit(&self) -> f64 {
+        self.limit
+    }
+
+    /// Seeds robot i's episode generator with `seeds[i]`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] (`seed`) unless there is one seed per robot.
+    pub fn seed(&mut self, seeds: &[u64]) -> Result<()> {
+        if seeds.len() != self.fleet.len() {
+            return Err(Error::input(
+                "seed",
+                format!("{} seeds for {} envs", seeds.len(), self.fleet.len()),
+            ));
+        }
+        self.rngs = seeds
+            .iter()
+            .map(|&s| ChaCha8Rng::seed_from_u64(s))
+            .collect();
+        Ok(())
+    }
+
+    /// The draws of robot i's next episode from its generator.
+    fn draw(&mut self, i: usize) -> Start {
+        let rng = &mut self.rngs[i];
+        let mut u = [0.0; 19];
+        for v in &mut u {
+            *v = 2.0 * rng.random::<f64>() - 1.0;
+        }
+        let stream = rng.next_u64() >> 1;
+        let r = &self.randomize;
+        Start {
+            x0: std::array::from_fn(|j| RESET_BOUND[j] * u[j]),
+            factors: std::array::from_fn(|j| 1.0 + r.spreads[j] * u[6 + j]),
+            stream,
+            delay: match r.delay {
+                None => self.fleet.delay_steps,
+                // Uniform over 0..=max steps.
+                Some(max) => (((u[17] + 1.0) / 2.0 * (max + 1) as f64) as usize).min(max),
+            },
+            noise: {
+                let s = r.noise.map_or(1.0, |w| 1.0 + w * u[18]);
+                self.fleet.noise().map(|v| v * s)
+            },
+        }
+    }
+
+    /// Starts robot i's episode at `start`, writing its first observation to `obs`.
+    fn restart(&mut self, i: usize, start: &Start, obs: &mut [f64]) -> Result<()> {
+        let y = self.fleet.reset(i, start)?;
+        self.steps[i] = 0;
+        self.done[i] = false;
+        self.started[i] = true;
+        let v: &[f64] = match self.observe {
+            Observe::Sensors => y.as_slice(),
+            Observe::State => &start.x0,
+        };
+        for (o, v) in obs.iter_mut().zip(v) {
+            *o = bounded(*v);
+        }
+        Ok(())
+    }
+
+    /// Starts robot i's next episode from its generator, with `exact` values on top; returns
+    /// its start and writes its first observation to `obs`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for a robot out of range or an exact delay the sampling refuses;
+    /// the fleet's errors for a start it cannot take.
+    pub fn start(&mut self, i: usize, exact: &[Exact], obs: &mut [f64]) -> Result<Start> {
+        if i >= self.fleet.len() {
+            return Err(Error::input(
+                "i",
+                format!("env {i}: there are {}", self.fleet.len()),
+            ));
+        }
+        let mut start = self.draw(i);
+        let nominal = self.fleet.params();
+        for e in exact {
+            match *e {
+                Exact::Param(j, v) => start.factors[j] = v / nominal[j],
+                Exact::Delay(d) => {
+                    start.delay = self
+                        .fleet
+                        .delay_steps_of(d)
+                        .map_err(|e| Error::input("params: delay", e.to_string()))?;
+                }
+                Exact::Noise(n) => start.noise = n,
+            }
+        }
+        self.restart(i, &start, obs)?;
+        Ok(start)
+    }
+
+    /// Takes robot i's action `action(i)` in [−1, 1]² (clipped) for the next step.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] before every robot has been reset once, or for an action that
+    /// is not finite, naming the robot.
+    pub fn take_actions(&mut self, action: impl Fn(usize) -> [f64; 2]) -> Result<()> {
+        if let Some(i) = self.started.iter().position(|s| !s) {
+            return Err(Error::input(
+                "step before reset",
+                format!("env {i} has not been reset; call reset() first"),
+            ));
+        }
+        for (i, slot) in self.actions.iter_mut().enumerate() {
+            let a = action(i);
+            if !(a[0].is_finite() && a[1].is_finite()) {
+                return Err(Error::input(
+                    format!("actions[{i}]"),
+                    format!("{a:?} is not finite"),
+                ));
+            }
+            *slot = a.map(|v| v.clamp(-1.0, 1.0));
+        }
+        Ok(())
+    }
+
+    /// The step of every robot after [`BalanceTask::take_actions`], batch by batch: the
+    /// period, then each robot's observation, reward, ends and autoreset, into `out`.
+    ///
+    /// # Errors
+    /// The fleet's errors for an autoreset start it cannot take.
+    pub fn step(&mut self, out: &mut StepBuffers) -> Result<()> {
+        let w = self.width();
+        let n = self.fleet.len();
+        out.obs.clear();
+        out.obs.resize(n * w, 0.0);
+        out.rewards.clear();
+        out.rewards.resize(n, 0.0);
+        out.terminated.clear();
+        out.terminated.resize(n, false);
+        out.truncated.clear();
+        out.truncated.resize(n, false);
+        out.finals = None;
+        for c in 0..self.fleet.batches() {
+            let (actions, limit) = (&self.actions, self.limit);
+            self.fleet.advance_batch(c, |i| {
+                Input::new(actions[i][0] * limit, actions[i][1] * limit)
+            });
+            for i in self.fleet.members(c) {
+                let row = &mut out.obs[i * w..(i + 1) * w];
+                if self.autoreset == Autoreset::NextStep && self.done[i] {
+                    // The episode ended at the last step: this step starts the next one.
+                    let start = self.draw(i);
+                    self.restart(i, &start, row)?;
+                    continue;
+                }
+                let x: [f64; 6] = self.fleet.state(i).into();
+                self.steps[i] += 1;
+                // (A NaN pitch is a fall too.)
+                let term = !self.fleet.finite(i) || x[2].is_nan() || x[2].abs() >= FRAC_PI_2;
+                let trunc = !term && self.steps[i] >= self.max_steps;
+                match self.observe {
+                    Observe::Sensors => {
+                        let y = self.fleet.read(i);
+                        for (o, v) in row.iter_mut().zip(y.iter()) {
+                            *o = bounded(*v);
+                        }
+                    }
+                    Observe::State => {
+                        for (o, v) in row.iter_mut().zip(x) {
+                            *o = bounded(v);
+                        }
+                    }
+                }
+                out.rewards[i] = reward(&x, self.actions[i], term);
+                (out.terminated[i], out.truncated[i]) = (term, trunc);
+                match self.autoreset {
+                    Autoreset::NextStep if term || trunc => {
+                        // Reset at the next step; until then the robot is parked (its
+                        // observation is already written).
+                        self.done[i] = true;
+                        self.fleet.park(i);
+                    }
+                    Autoreset::SameStep if term || trunc => {
+                        let (final_obs, mask) = out
+                            .finals
+                            .get_or_insert_with(|| (vec![0.0; n * w], vec![false; n]));
+                        final_obs[i * w..(i + 1) * w].copy_from_slice(row);
+                        mask[i] = true;
+                        let start = self.draw(i);
+                        self.restart(i, &start, row)?;
+                    }
+                    _ => {}
+                }
+            }
+        }
+        Ok(())
+    }
+}
