@@ -99,11 +99,16 @@ fn value(field: &Field, values: &[String], format: ExportFormat) -> String {
     format!("{open}{}{close}", inner.join(", "))
 }
 
-/// Each field of `c` (after `law` and `switching`) and its value in `format`'s syntax.
-fn field_values(c: &Constants<f64>, format: ExportFormat) -> Vec<(&'static str, String)> {
+/// Each field of `c` (after `law` and `switching`) and its value in `format`'s syntax, each
+/// number written by `cell`.
+fn field_values<T: Copy>(
+    c: &Constants<T>,
+    format: ExportFormat,
+    cell: impl Fn(T) -> String,
+) -> Vec<(&'static str, String)> {
     let mut out = Vec::new();
     c.for_each(|field, values| {
-        let cells: Vec<String> = values.iter().map(|&v| number(v, format)).collect();
+        let cells: Vec<String> = values.iter().map(|&v| cell(v)).collect();
         out.push((field.name, value(field, &cells, format)));
     });
     out
@@ -260,7 +265,7 @@ void twip_excitation_f32_tick(twip_excitation_f32 *ex, float u[2]);
 #[must_use]
 pub fn export_text(c: &Constants<f64>, format: ExportFormat, about: &str) -> String {
     let mut out = String::new();
-    let fields = field_values(c, format);
+    let fields = field_values(c, format, |v| number(v, format));
     match format {
         ExportFormat::Rust => {
             let _ = writeln!(out, "// Written by `twip export`: {about}.");
@@ -301,16 +306,10 @@ pub fn export_text(c: &Constants<f64>, format: ExportFormat, about: &str) -> Str
                 "\nstatic const twip_constants TWIP_CONSTANTS = {{\n{head}{}\n}};",
                 cells.join(",\n")
             );
-            let single = c.to::<f32>();
-            let mut cells = Vec::new();
-            single.for_each(|field, values| {
-                let v: Vec<String> = values.iter().map(|&v| number_f32(v)).collect();
-                cells.push(format!(
-                    "    /* {} */ {}",
-                    field.name,
-                    value(field, &v, format)
-                ));
-            });
+            let cells: Vec<String> = field_values(&c.to::<f32>(), format, number_f32)
+                .iter()
+                .map(|(name, v)| format!("    /* {name} */ {v}"))
+                .collect();
             let _ = writeln!(
                 out,
                 "\n/* The same rounded to single precision (Constants::to::<f32>()). */\nstatic const twip_constants_f32 TWIP_CONSTANTS_F32 = {{\n{head}{}\n}};\n\n#endif",

@@ -185,18 +185,21 @@ impl TraceTable {
         keep
     }
 
+    /// The columns of a row.
+    fn width(&self) -> usize {
+        TRACE_WIDTH + if self.sampled { TICK_COLUMNS.len() } else { 0 }
+    }
+
     /// The rows kept.
     #[must_use]
     pub fn rows(&self) -> usize {
-        let width = TRACE_WIDTH + if self.sampled { TICK_COLUMNS.len() } else { 0 };
-        self.data.len() / width
+        self.data.len() / self.width()
     }
 
     /// Each column's name and values, in the order of the trace file.
     #[must_use]
     pub fn columns(&self) -> Vec<(&'static str, Vec<f64>)> {
-        let width = TRACE_WIDTH + if self.sampled { TICK_COLUMNS.len() } else { 0 };
-        let n = self.rows();
+        let (width, n) = (self.width(), self.rows());
         TRACE_COLUMNS
             .iter()
             .chain(TICK_COLUMNS.iter())
