@@ -141,6 +141,60 @@ pub enum Error {
     },
 }
 
+/// What kind of failure an [`Error`] is: what the CLI's exit status and the Python binding's
+/// exception class are chosen by (each maps every kind, so a new error variant is placed once,
+/// here).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ErrorKind {
+    /// A scenario that is not valid: its parameters, keys, overrides, a design that cannot
+    /// be placed.
+    Scenario,
+    /// A value passed in (a flag's, an argument's) out of its domain.
+    Argument,
+    /// A numerical computation that failed.
+    Numerical,
+    /// A robot's log that cannot be right.
+    Log,
+    /// An input that is not there.
+    Missing,
+    /// An input that is there but cannot be read.
+    Unreadable,
+    /// An output path refused before any work.
+    Output,
+    /// An output that cannot be created.
+    Create,
+    /// A failure while writing.
+    Write,
+    /// A failure inside twip (a figure that cannot be drawn, JSON output).
+    Internal,
+}
+
+impl Error {
+    /// The kind of this error.
+    #[must_use]
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            Error::InvalidParameters { .. }
+            | Error::Scenario { .. }
+            | Error::ScenarioKey { .. }
+            | Error::Override { .. }
+            | Error::Placement(_) => ErrorKind::Scenario,
+            Error::InvalidInput { .. } => ErrorKind::Argument,
+            Error::Shape(_) | Error::Numerical(_) => ErrorKind::Numerical,
+            Error::Log { .. } => ErrorKind::Log,
+            Error::Read { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
+                ErrorKind::Missing
+            }
+            Error::MissingInput { .. } => ErrorKind::Missing,
+            Error::Read { .. } => ErrorKind::Unreadable,
+            Error::Output { .. } => ErrorKind::Output,
+            Error::Create { .. } => ErrorKind::Create,
+            Error::Io { .. } | Error::Csv { .. } => ErrorKind::Write,
+            Error::Figure { .. } | Error::Json(_) => ErrorKind::Internal,
+        }
+    }
+}
+
 /// `Result` with the crate's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 

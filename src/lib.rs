@@ -104,5 +104,5 @@ pub use plant::{disturbance, linearize, model, params, variation};
 pub use sim::{indices, rk4};
 pub use study::{batch, paper, scenario, sweep};
 
-pub use error::{Error, Result};
+pub use error::{Error, ErrorKind, Result};
 pub use nalgebra::Complex;

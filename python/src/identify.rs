@@ -1,15 +1,13 @@
 //! `identify`: `twip identify` from Python, on a log file or on columns in memory.
 
-use std::path::PathBuf;
-
-use numpy::PyArrayMethods;
+use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::{PyMapping, PyString};
+use pyo3::types::PyMapping;
 
 use twip::study::identify::{FreeKey, IdentifySpec, LOG_COLUMNS, Log, identify as fit};
 
 use crate::runs::names;
-use crate::{arg_err, err, float_of, fspath, shield, type_err};
+use crate::{arg_err, err, float_of, fspath, given, shield, type_err};
 
 /// The log of `ob`: a path (`str` or `os.PathLike`), or a mapping of the columns `t, y1, y2,
 /// y3, cmd_l, cmd_r` to 1-D arrays (numpy, or anything `numpy.asarray` takes).
@@ -21,35 +19,20 @@ fn log_of(ob: &Bound<'_, PyAny>, what: &str, period: f64) -> PyResult<Log> {
             let Ok(column) = mapping.get_item(name) else {
                 continue;
             };
-            let array = numpy
-                .call_method1("asarray", (column, "float64"))
-                .and_then(|a| a.call_method0("ravel"))
+            let array = (numpy.call_method1("asarray", (column, "float64")))
+                .and_then(|a| Ok(a.call_method0("ravel")?.cast_into::<PyArray1<f64>>()?))
                 .map_err(|_| type_err(format!("{what}[{name:?}]: expected numbers")))?;
-            let array = array
-                .cast::<numpy::PyArray1<f64>>()
-                .map_err(|_| type_err(format!("{what}[{name:?}]: expected a 1-D array")))?;
             columns.push((name, array.to_vec()?));
         }
         let borrowed: Vec<(&str, &[f64])> =
             columns.iter().map(|(n, v)| (*n, v.as_slice())).collect();
         return Log::from_columns(&borrowed, period).map_err(err);
     }
-    let path: PathBuf = if ob.is_instance_of::<PyString>() {
-        ob.extract()?
-    } else {
-        fspath(ob, what, "a path or a mapping of columns")?
-    };
+    let path = fspath(ob, what, "a path or a mapping of columns")?;
     Log::read(&path, period).map_err(err)
 }
 
-/// Fits the robot's own parameters to its log, as `twip identify --json` does, and returns
-/// that report as a dict: `{"parameters": {"plant.l": {"value", "low", "high",
-/// "identifiable", "initial"[, "determined"]}, …}, "fit": {"y1", "y2", "y3"}, …}`, with
-/// `"robot"`, the scenario file `--out` would write (TOML text). `log` (and `validate`) is a
-/// path or a mapping of the columns `t, y1, y2, y3, cmd_l, cmd_r` to arrays; `scenario` the
-/// robot's scenario (a path or `twip.from_toml(text)`); `free` the keys to fit (a list, or one string,
-/// comma-separated); `horizon` [s] and `process_noise` [N·m] as the CLI's flags (0.2 and
-/// 0.02 by default).
+/// Fits the robot's own parameters to its log, as `twip identify --json` does.
 #[pyfunction]
 #[pyo3(signature = (log, scenario, free, validate=None, horizon=None, process_noise=None))]
 pub fn identify<'py>(
@@ -75,21 +58,16 @@ pub fn identify<'py>(
         })?;
         let log = log_of(log, "log", period)?;
         let mut spec = IdentifySpec::new(free);
-        if let Some(h) = horizon.filter(|h| !h.is_none()) {
+        if let Some(h) = given(horizon) {
             spec.horizon = float_of(h, "horizon")?;
         }
-        if let Some(q) = process_noise.filter(|q| !q.is_none()) {
+        if let Some(q) = given(process_noise) {
             spec.process_torque = float_of(q, "process_noise")?;
         }
-        if let Some(v) = validate.filter(|v| !v.is_none()) {
-            spec.validate = Some(log_of(v, "validate", period)?);
-        }
-        let found = py
-            .detach(|| fit(&base, &log, &spec, &|_| {}))
-            .map_err(err)?;
+        spec.validate = given(validate).map(|v| log_of(v, "validate", period)).transpose()?;
+        let found = py.detach(|| fit(&base, &log, &spec, &|_| {})).map_err(err)?;
         let mut report = found.to_json();
         report["robot"] = found.robot_toml(&base).map_err(err)?.into();
-        py.import("json")?
-            .call_method1("loads", (report.to_string(),))
+        py.import("json")?.call_method1("loads", (report.to_string(),))
     })
 }

@@ -1,7 +1,7 @@
 //! `tune`: `twip tune` from Python, its result as a dict of numpy arrays.
 
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyString};
+use pyo3::types::{IntoPyDict, PyDict, PyString};
 
 use twip::ismc::ControllerKind;
 use twip::study::tune::design::Family;
@@ -13,28 +13,13 @@ use crate::runs::array;
 use crate::{arg_err, count, err, float_of, seed_of, shield, type_err};
 
 /// The options `tune` takes beside the scenario and the controller (the CLI's flags, with
-/// `_` for `-`).
-const OPTIONS: [&str; 12] = [
-    "objective",
-    "samples",
-    "spread",
-    "train_spread",
-    "seed",
-    "budget",
-    "particles",
-    "held_out",
-    "max_variation",
-    "max_hf",
-    "min_disk",
-    "min_delay",
-];
+/// `_` for `-`), as its error message lists them.
+const OPTIONS: &str = "objective, samples, spread, train_spread, seed, budget, particles, \
+    held_out, max_variation, max_hf, min_disk, min_delay";
 
 /// The spec of `options` (unknown keys refused, each value checked by name).
 fn spec_of(controller: ControllerKind, options: Option<&Bound<'_, PyDict>>) -> PyResult<TuneSpec> {
-    let mut spec = TuneSpec {
-        controller,
-        ..TuneSpec::default()
-    };
+    let mut spec = TuneSpec { controller, ..TuneSpec::default() };
     let Some(options) = options else {
         return Ok(spec);
     };
@@ -47,9 +32,8 @@ fn spec_of(controller: ControllerKind, options: Option<&Bound<'_, PyDict>>) -> P
         let cap = |c: usize| c as u64;
         match key.as_str() {
             "objective" => {
-                let name: String = value
-                    .extract()
-                    .map_err(|_| type_err("objective: expected a str"))?;
+                let name: String =
+                    value.extract().map_err(|_| type_err("objective: expected a str"))?;
                 spec.objective = Objective::from_name(&name).map_err(err)?;
             }
             "samples" => spec.samples = count(&value, "samples", 1, cap(MAX_SAMPLES))?,
@@ -66,7 +50,7 @@ fn spec_of(controller: ControllerKind, options: Option<&Bound<'_, PyDict>>) -> P
             other => {
                 return Err(arg_err(format!(
                     "{other}: not an option of tune (its options: {})",
-                    OPTIONS.join(", ")
+                    OPTIONS
                 )));
             }
         }
@@ -75,14 +59,7 @@ fn spec_of(controller: ControllerKind, options: Option<&Bound<'_, PyDict>>) -> P
     Ok(spec)
 }
 
-/// Tunes `controller`'s design for the scenario's hardware as `twip tune` does (the same
-/// defaults; `options` are its flags: `objective`, `samples`, `spread`, `train_spread`,
-/// `seed`, `budget`, `particles`, `held_out`, `max_variation`, `max_hf`, `min_disk`,
-/// `min_delay`; `controller` `"ismc_antiwindup"` by default) and returns a dict: `"scenario"` (the TOML `--out` would write), `"design"`
-/// (the written design's values by name; empty when the untuned design was kept), `"kept"`,
-/// `"evaluations"`, `"held_out"` (the held-out table: `"design"` = `["tuned", "untuned"]` and
-/// one array per measure) and `"front"` (the trade-off front, one array per column of the
-/// `--front` CSV but `controller`). The search releases the GIL.
+/// Tunes `controller`'s design for the scenario's hardware, as `twip tune` does.
 #[pyfunction]
 #[pyo3(signature = (scenario, controller=None, **options))]
 pub fn tune<'py>(
@@ -101,28 +78,21 @@ pub fn tune<'py>(
         let spec = spec_of(kind, options)?;
         let base = crate::scenario(scenario)?;
         let tuned = py.detach(|| search(&base, &spec, &|_| {})).map_err(err)?;
+        let column = |(name, c): (&'static str, Vec<f64>)| (name, array(py, c));
+        let design = Family::columns(kind).into_iter().zip(tuned.values.iter().copied());
+        let (a, b) = (tuned.held_tuned.fields(), tuned.held_untuned.fields());
+        let held = a.into_iter().zip(b).map(|((name, t), (_, u))| column((name, vec![t, u])));
+        let held = held.into_py_dict(py)?;
+        held.set_item("design", vec!["tuned", "untuned"])?;
         let out = PyDict::new(py);
         out.set_item("scenario", &tuned.text)?;
         out.set_item("controller", kind.name())?;
         out.set_item("kept", tuned.kept)?;
         out.set_item("evaluations", tuned.evaluations)?;
-        let design = PyDict::new(py);
-        for (c, v) in Family::columns(kind).into_iter().zip(&tuned.values) {
-            design.set_item(c, *v)?;
-        }
-        out.set_item("design", design)?;
-        let held = PyDict::new(py);
-        held.set_item("design", vec!["tuned", "untuned"])?;
-        let (a, b) = (tuned.held_tuned.fields(), tuned.held_untuned.fields());
-        for ((name, t), (_, u)) in a.into_iter().zip(b) {
-            held.set_item(name, array(py, vec![t, u]))?;
-        }
+        out.set_item("design", design.into_py_dict(py)?)?;
         out.set_item("held_out", held)?;
-        let front = PyDict::new(py);
-        for (name, column) in tuned.front.table() {
-            front.set_item(name, array(py, column))?;
-        }
-        out.set_item("front", front)?;
+        let front = tuned.front.table().into_iter().map(column);
+        out.set_item("front", front.into_py_dict(py)?)?;
         Ok(out)
     })
 }

@@ -1,4 +1,5 @@
-"""Type stubs of the Rust extension `twip._twip`."""
+"""Type stubs of the Rust extension `twip._twip`, with its documentation (what an editor shows;
+``help()`` at run time gives each item's first line)."""
 
 __all__ = [
     "Balance", "Robots", "Run", "ScenarioText", "design", "from_toml", "identify",
@@ -20,7 +21,9 @@ class ScenarioText:
     @property
     def toml(self) -> str: ...
 
-def from_toml(text: str, name: str = "<text>") -> ScenarioText: ...
+def from_toml(text: str, name: str = "<text>") -> ScenarioText:
+    """The scenario of TOML `text` (as a scenario file holds it), checked as a file would be;
+    `name` is what error messages call it. Pass the result wherever a scenario's path goes."""
 
 #: A scenario: a path (str or os.PathLike), or from_toml(text).
 _Source = Union[str, os.PathLike[str], ScenarioText]
@@ -58,7 +61,19 @@ class _Design(_DesignBase, total=False):
 
 @final
 class Run:
-    """One controller's run of a scenario."""
+    """One controller's run of a scenario, as ``twip run`` reports it.
+
+    - `controller`: its name; `outcome`: as ``indices.csv`` writes it (``completed``,
+      ``fell at t = …``, …); `completed`: upright and finite to the end;
+    - `itse`, `itae`, `ise`, `iae`: ∫ t·e², ∫ t·|e|, ∫ e², ∫ |e| dt of x1, x3, x5 (shape (3,));
+    - `settling_time`: the 2 % settling time of x1, x3, x5 [s], None where not settled;
+    - `peak_torque`: peak |u| [N·m]; `effort`: ∫ |u|² dt; `chattering`: total variation of u a
+      second [N·m/s]; `hf_share`: u's power above 10 Hz (None for a run too short to tell);
+    - `reaching_time`: when the sliding variable reached its band [s], if it did;
+    - `t_last`: the last sample's time [s];
+    - `trace`: one numpy array per column of the CLI's trace file (``t``, ``x1``, …, and for a
+      sampled run ``y1``, …, ``cmd_r``); empty with ``trace=False``.
+    """
 
     controller: str
     outcome: str
@@ -81,14 +96,33 @@ def run_scenario(
     controllers: Optional[Union[_ControllerName, list[_ControllerName]]] = None,
     trace: bool = True,
     every: Optional[int] = None,
-) -> dict[str, Run]: ...
-def design(source: Optional[_Source] = None) -> _Design: ...
+) -> dict[str, Run]:
+    """Runs the scenario `source` (a path, str or os.PathLike, or ``from_toml(text)``) for each
+    controller (the scenario's own list by default), as ``twip run`` does: the same numbers, bit
+    for bit. Returns ``{controller name: Run}``. ``trace=False`` keeps no trace; ``every=N``
+    keeps every N-th row (default 1). A trace that would take more than half the memory
+    available is refused before the run (keep fewer rows with `every`, or none)."""
+def design(source: Optional[_Source] = None) -> _Design:
+    """The design of the scenario `source` (the paper's without one): the matrices as 2-D
+    arrays — `A`, `B`, `C` (the linearised plant), `K` (u = −K·x), `L1`, `Aq`, `Bq`, `Lq`,
+    `Fy`, `F1` (the reduced-order observer, Eq. 65), `G` and `GB_inv` (the sliding surface),
+    `K_lqr` when the scenario has LQR weights — and the poles `poles` (eig(A − B·K)) and
+    `observer_poles` (eig(Aq)) as complex arrays."""
 
 @final
 class Robots:
-    """N robots with their hardware, stepped together in Rust."""
+    """N robots with their hardware (sampled command, delay, motors, sensors), stepped together
+    in Rust with the torques you give them: the low-level API under the Gymnasium environments,
+    with no episodes, rewards or resets of its own.
 
-    def __new__(cls, source: _Source, num_envs: int) -> "Robots": ...
+    `period` is the control period [s], `dt` the plant's step [s], `noise` the scenario's
+    sensor noise σ [m, rad, rad], `torque_limit` the motors' limit [N·m] (None for none), and
+    `params` the scenario's Table 1 parameters ``[(name, value)]`` in SI units (d, m_b, m_w,
+    l, r, i1, i2, i3, j, j_v, g): what `reset`'s factors scale."""
+
+    def __new__(cls, source: _Source, num_envs: int) -> "Robots":
+        """`num_envs` robots of the scenario `source`, which must have a ``[sampling]`` table
+        (its period is the control period); all at rest at the origin until `reset`."""
     @property
     def num_envs(self) -> int: ...
     @property
@@ -109,7 +143,13 @@ class Robots:
         stream: Optional[int] = None,
         delay: Optional[float] = None,
         noise: Optional[Sequence[float]] = None,
-    ) -> npt.NDArray[np.float64]: ...
+    ) -> npt.NDArray[np.float64]:
+        """Puts robot `i` at state `x0` (6 values) with its Table 1 parameters scaled by
+        `factors` (11 values in the order of `params`; all ones by default) and its sensor
+        noise drawn from stream `stream` of the scenario's sensor seed. `delay` [s] replaces the
+        scenario's delay for this robot (a whole number of dt, at most ten periods) and `noise`
+        [m, rad, rad] its sensors' standard deviations. Returns the sensors' first reading y
+        (3 values)."""
     def step(
         self, torques: npt.NDArray[np.float64], read: bool = True
     ) -> tuple[
@@ -117,7 +157,12 @@ class Robots:
         npt.NDArray[np.float64],
         npt.NDArray[np.bool_],
         npt.NDArray[np.bool_],
-    ]: ...
+    ]:
+        """One control period of every robot, robot i commanding ``torques[i]`` = (T_L, T_R)
+        [N·m] (clipped to the limit; NaN or ∞ refused, naming the robot). Returns
+        ``(x, y, fallen, finite)``: the states after the period (N, 6), the sensors' readings
+        of them (N, 3; zeros with ``read=False``, which draws no noise), whether
+        |pitch| ≥ π/2, and whether the state stayed finite."""
 
 def sweep(
     source: _Source,
@@ -127,7 +172,17 @@ def sweep(
     seed: Optional[int] = None,
     perturb: Optional[Union[str, list[str]]] = None,
     controllers: Optional[Union[_ControllerName, list[_ControllerName]]] = None,
-) -> dict[str, npt.NDArray[Any]]: ...
+) -> dict[str, npt.NDArray[Any]]:
+    """Runs a sweep of the scenario `source` as ``twip sweep`` does, without writing files, and
+    returns its rows as ``{column: array}`` in the columns of ``sweep.csv`` (the same numbers,
+    bit for bit): `point` and `sample` int64, `controller` and `outcome` str, `holds` bool, the
+    rest float64 (NaN where the CSV cell is empty: no fall, not settled).
+
+    `set`: axes ``"KEY=START:STOP:N"`` or ``"KEY=V1,V2,…"``; `monte_carlo`: samples per
+    point; `spread`: ``"uniform:W"`` or ``"normal:SIGMA"``; `seed`: the samples' base seed;
+    `perturb`: Table 1 names or key paths; `controllers`: names (the scenario's by default).
+    The rows are kept in memory: a sweep whose rows would take more than half the memory
+    available is refused before it runs (``twip sweep`` streams them to a file instead)."""
 
 def identify(
     log: Union[_Source, Mapping[str, npt.ArrayLike]],
@@ -136,7 +191,16 @@ def identify(
     validate: Optional[Union[_Source, Mapping[str, npt.ArrayLike]]] = None,
     horizon: Optional[float] = None,
     process_noise: Optional[float] = None,
-) -> dict[str, Any]: ...
+) -> dict[str, Any]:
+    """Fits the robot's own parameters to its log, as ``twip identify --json`` does, and
+    returns that report as a dict: ``{"parameters": {"plant.l": {"value", "low", "high",
+    "identifiable", "initial"[, "determined"]}, …}, "fit": {"y1", "y2", "y3"}, …}``, with
+    ``"robot"``, the scenario file ``--out`` would write (TOML text).
+
+    `log` (and `validate`) is a path or a mapping of the columns ``t, y1, y2, y3, cmd_l,
+    cmd_r`` to 1-D arrays; `scenario` the robot's scenario; `free` the keys to fit (a list, or
+    one string, comma-separated); `horizon` [s] and `process_noise` [N·m] as the CLI's flags
+    (0.2 and 0.02 by default)."""
 
 def tune(
     scenario: _Source,
@@ -154,11 +218,25 @@ def tune(
     max_hf: Optional[float] = None,
     min_disk: Optional[float] = None,
     min_delay: Optional[float] = None,
-) -> dict[str, Any]: ...
+) -> dict[str, Any]:
+    """Tunes `controller`'s design (``"ismc_antiwindup"`` by default) for the scenario's
+    hardware as ``twip tune`` does, with the same defaults; the options are its flags. Returns
+    a dict: ``"scenario"`` (the TOML ``--out`` would write), ``"controller"``, ``"design"``
+    (the written design's values by name; empty when the untuned design was kept), ``"kept"``,
+    ``"evaluations"``, ``"held_out"`` (the held-out table: ``"design"`` = ``["tuned",
+    "untuned"]`` and one array per measure) and ``"front"`` (the trade-off front, one array
+    per column of the ``--front`` CSV but ``controller``). The search releases the GIL."""
 
 @final
 class Balance:
-    """The Gymnasium environments' core: a whole env step of N robots in one call."""
+    """The Gymnasium environments' core (``twip/envs.py``): a whole env step of N robots —
+    actions to torques, the robots' period, observations, rewards, terminated and truncated,
+    the autoresets with their episodes drawn in Rust — in one call.
+
+    `period` is the env step (the scenario's control period [s]), `torque_limit` the torque
+    [N·m] an action of 1 commands (the motors' limit, 10 N·m without one), `params` the
+    scenario's Table 1 parameters, and `busy` the seconds `step` has spent in Rust, from the
+    actions read to the results built as arrays (the rest of a step's time is Python's)."""
 
     def __new__(
         cls,
@@ -169,14 +247,26 @@ class Balance:
         float32: bool = False,
         max_episode_steps: Optional[int] = None,
         autoreset: _AutoresetMode = "none",
-    ) -> "Balance": ...
-    def seed(self, seeds: list[int]) -> None: ...
+    ) -> "Balance":
+        """`num_envs` robots of the scenario `source` (which has ``[sampling]``). `randomize`:
+        ``{name: w}`` spreads of Table 1 factors (1 + w·U(−1, 1), 0 ≤ w < 1), ``delay``: the
+        largest delay [s] (uniform over the whole steps of dt up to it), ``noise``: the spread
+        of the sensors' σ."""
+    def seed(self, seeds: list[int]) -> None:
+        """Seeds robot i's episode generator with ``seeds[i]`` (0 to 2**64 − 1)."""
     def reset(
         self, i: int, params: Optional[dict[str, Any]] = None
-    ) -> tuple[npt.NDArray[np.floating[Any]], dict[str, Any]]: ...
+    ) -> tuple[npt.NDArray[np.floating[Any]], dict[str, Any]]:
+        """Starts a new episode of robot `i` from its generator, with exact values from
+        `params` (``{name: value}``, ``delay`` [s], ``noise`` [m, rad, rad]). Returns its first
+        observation and its info: `factors` (on Table 1's parameters), `delay` [s] and `noise`
+        [m, rad, rad]."""
     def reset_all(
         self, params: Optional[dict[str, Any]] = None
-    ) -> tuple[npt.NDArray[np.floating[Any]], dict[str, Any]]: ...
+    ) -> tuple[npt.NDArray[np.floating[Any]], dict[str, Any]]:
+        """Starts a new episode of every robot; returns the observations (N, width) and the
+        info as the vector env reports it: `factors` (N, 11), `delay` (N,) [s] and `noise`
+        (N, 3), each with its mask `_factors`, `_delay`, `_noise`."""
     def step(
         self, actions: npt.NDArray[np.floating[Any]]
     ) -> tuple[
@@ -185,8 +275,14 @@ class Balance:
         npt.NDArray[np.bool_],
         npt.NDArray[np.bool_],
         Optional[tuple[npt.NDArray[np.floating[Any]], npt.NDArray[np.bool_]]],
-    ]: ...
-    def state(self, i: int) -> list[float]: ...
+    ]:
+        """One env step of every robot, robot i taking ``actions[i]`` in [−1, 1]² (clipped),
+        scaled to ±torque_limit and held over the period. Returns ``(obs, reward,
+        terminated, truncated, final)``, `final` being ``(final_obs, mask)`` when same-step
+        autoresets restarted episodes at this step and None otherwise. Refused before every
+        robot has been reset once."""
+    def state(self, i: int) -> list[float]:
+        """Robot i's state x1..x6 (for drawing it)."""
     @property
     def num_envs(self) -> int: ...
     @property

@@ -82,6 +82,33 @@ impl Design {
     }
 }
 
+impl Design {
+    /// Every matrix of the design by name, as rows: `A`, `B`, `C` (the linearised plant),
+    /// `K` (u = −K·x), `L1`, `Aq`, `Bq`, `Lq`, `Fy`, `F1` (the reduced-order observer,
+    /// Eq. 65), `G` and `GB_inv` (the sliding surface), and `K_lqr` when the design has LQR
+    /// weights. What the Python binding's `design()` returns.
+    #[must_use]
+    pub fn matrices(&self) -> Vec<(&'static str, Vec<Vec<f64>>)> {
+        let (l, o) = (&self.linear, &self.observer);
+        let mut out = vec![
+            ("A", rows(&l.a)),
+            ("B", rows(&l.b)),
+            ("C", rows(&l.c)),
+            ("K", rows(self.ismc.k_gain())),
+            ("L1", rows(&o.l1)),
+            ("Aq", rows(&o.aq)),
+            ("Bq", rows(&o.bq)),
+            ("Lq", rows(&o.lq)),
+            ("Fy", rows(&o.fy)),
+            ("F1", rows(&o.f1)),
+            ("G", rows(self.ismc.g())),
+            ("GB_inv", rows(self.ismc.gb_inv())),
+        ];
+        out.extend(self.lqr.as_ref().map(|q| ("K_lqr", rows(&q.k))));
+        out
+    }
+}
+
 impl DesignSummary {
     /// A readable multi-line text.
     #[must_use]

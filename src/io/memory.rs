@@ -1,6 +1,8 @@
 //! The machine's memory, for refusing a count before allocating for it: what the system has
 //! available, and a size in words.
 
+use crate::error::{Error, Result};
+
 /// The memory the system has available \[bytes\] (`MemAvailable` of `/proc/meminfo`), `None`
 /// where that cannot be read (not Linux).
 #[must_use]
@@ -15,6 +17,24 @@ pub fn available_bytes() -> Option<u64> {
 #[must_use]
 pub fn human(bytes: u128) -> String {
     crate::sim::human_bytes(bytes as f64)
+}
+
+/// Refuses a request for `bytes` more than half the memory the system has available (from
+/// [`available_bytes`]; 2 TiB where that cannot be read), before anything is allocated for it.
+///
+/// # Errors
+/// [`Error::InvalidInput`] naming `what`, with the two sizes.
+pub fn check_fits(what: &str, bytes: u128) -> Result<()> {
+    let available = u128::from(available_bytes().unwrap_or(1 << 41));
+    if bytes <= available / 2 {
+        return Ok(());
+    }
+    let why = format!(
+        "would need about {} of memory, more than half of the {} available",
+        human(bytes),
+        human(available)
+    );
+    Err(Error::input(what, why))
 }
 
 #[cfg(test)]

@@ -44,6 +44,19 @@ pub struct Start {
     pub noise: [f64; 3],
 }
 
+/// The robots after [`Fleet::step`], robot by robot.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Snapshot {
+    /// The states x1..x6, 6 values a robot.
+    pub x: Vec<f64>,
+    /// The sensors' readings y1..y3, 3 values a robot.
+    pub y: Vec<f64>,
+    /// Whether |pitch| ≥ π/2.
+    pub fallen: Vec<bool>,
+    /// Whether the state stayed finite over the period.
+    pub finite: Vec<bool>,
+}
+
 /// N robots of one scenario with their hardware, stepped together: each [`Fleet::advance`]
 /// holds each robot's command (the two wheel torques, clipped to the motors' limit) over one
 /// control period, with the scenario's delay, motor envelope, disturbance and sensors, the
@@ -208,6 +221,85 @@ impl Fleet {
         };
         self.finite[i] = true;
         Ok(y)
+    }
+
+    /// A [`Start`] from values as a caller holds them, checked: `x0` 6 finite values,
+    /// `factors` 11 (all ones when `None`), `delay` \[s\] a whole number of dt as
+    /// [`Fleet::delay_steps_of`] checks it (the scenario's when `None`), `noise` the sensors'
+    /// σ (the scenario's when `None`).
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] naming the argument of the wrong length or not finite, and
+    /// [`Fleet::delay_steps_of`]'s.
+    pub fn start_of(
+        &self,
+        x0: &[f64],
+        factors: Option<&[f64]>,
+        stream: u64,
+        delay: Option<f64>,
+        noise: Option<[f64; 3]>,
+    ) -> Result<Start> {
+        let x0: [f64; 6] = x0
+            .try_into()
+            .map_err(|_| Error::input("x0", format!("needs 6 values, got {}", x0.len())))?;
+        if x0.iter().any(|v| !v.is_finite()) {
+            return Err(Error::input("x0", format!("{x0:?} must be finite")));
+        }
+        let factors = match factors {
+            None => [1.0; 11],
+            Some(f) => f.try_into().map_err(|_| {
+                Error::input("factors", format!("needs 11 values, got {}", f.len()))
+            })?,
+        };
+        let delay = match delay {
+            None => self.delay_steps,
+            Some(d) => self.delay_steps_of(d)?,
+        };
+        let noise = noise.unwrap_or(self.noise());
+        Ok(Start {
+            x0,
+            factors,
+            stream,
+            delay,
+            noise,
+        })
+    }
+
+    /// One control period of every robot, robot i commanding `torques[2i]`, `torques[2i+1]`
+    /// (T_L, T_R) \[N·m\], clipped to the limit; then each robot's state, its sensors'
+    /// reading (zeros, and no noise drawn, when not `read`), whether it fell (|pitch| ≥ π/2)
+    /// and whether it stayed finite. For callers that hold torques as one array (the Python
+    /// binding); [`Fleet::advance`] allocates nothing.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for a length other than 2·[`Fleet::len`] or a torque that is
+    /// not finite (naming the robot), before any robot moves.
+    pub fn step(&mut self, torques: &[f64], read: bool) -> Result<Snapshot> {
+        let n = self.len();
+        if torques.len() != 2 * n {
+            return Err(Error::input(
+                "torques",
+                format!("{} values, expected ({n}, 2)", torques.len()),
+            ));
+        }
+        if let Some(k) = torques.iter().position(|v| !v.is_finite()) {
+            let i = k / 2;
+            return Err(Error::input(
+                format!("torques[{i}]"),
+                format!("{:?} is not finite", [torques[2 * i], torques[2 * i + 1]]),
+            ));
+        }
+        self.advance(|i| Input::new(torques[2 * i], torques[2 * i + 1]));
+        let mut out = Snapshot::default();
+        for i in 0..n {
+            let x = self.state(i);
+            out.x.extend(x.iter());
+            let y = if read { self.read(i) } else { Output::zeros() };
+            out.y.extend(y.iter());
+            out.fallen.push(x[2].abs() >= std::f64::consts::FRAC_PI_2);
+            out.finite.push(self.finite(i));
+        }
+        Ok(out)
     }
 
     /// Parks robot `i` upright at rest until its next [`Fleet::reset`]: a robot whose episode

@@ -11,6 +11,7 @@ mod controllers;
 mod design;
 mod export;
 mod firmware;
+mod fleet;
 mod hardware;
 mod identify;
 mod indices;

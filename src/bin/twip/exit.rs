@@ -1,6 +1,6 @@
 //! The exit statuses, in the sysexits tradition (README, "Exit status").
 
-use twip::Error;
+use twip::{Error, ErrorKind};
 
 /// Every run completed or fell; everything was written.
 pub const OK: u8 = 0;
@@ -24,13 +24,13 @@ pub const IO: u8 = 74;
 /// Interrupted by SIGINT or SIGTERM (128 + SIGINT); temporary outputs removed.
 pub const INTERRUPTED: u8 = 130;
 
-/// The exit status of an error.
+/// The exit status of an error, by its kind.
 pub fn status(e: &Error) -> u8 {
-    match e {
-        Error::Read { .. } | Error::MissingInput { .. } => NO_INPUT,
-        Error::Create { .. } | Error::Output { .. } => CANT_CREATE,
-        Error::Io { .. } | Error::Csv { .. } => IO,
-        Error::Figure { .. } | Error::Json(_) => SOFTWARE,
-        _ => DATA,
+    match e.kind() {
+        ErrorKind::Scenario | ErrorKind::Argument | ErrorKind::Numerical | ErrorKind::Log => DATA,
+        ErrorKind::Missing | ErrorKind::Unreadable => NO_INPUT,
+        ErrorKind::Output | ErrorKind::Create => CANT_CREATE,
+        ErrorKind::Write => IO,
+        ErrorKind::Internal => SOFTWARE,
     }
 }
