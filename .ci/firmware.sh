@@ -2,11 +2,12 @@
 # The firmware crate on its target: builds twip-firmware for thumbv7em-none-eabihf (no_std,
 # Debian's Rust) and replays configs/hardware.toml through it on an emulated Cortex-M4F
 # (firmware/qemu/replay.sh) for the ISMC and the anti-windup ISMC, each checked against the
-# simulator's trace (f64 bit for bit, f32 within 1e-3 N·m). Installs what is missing.
+# simulator's trace (f64 bit for bit, f32 within 1e-3 N·m); builds the C example
+# (firmware/c) with arm-none-eabi-gcc and runs it there. Installs what is missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 need=()
-for p in rustc-web cargo-web rust-web-src qemu-system-arm; do
+for p in rustc-web cargo-web rust-web-src qemu-system-arm gcc-arm-none-eabi libnewlib-arm-none-eabi; do
   dpkg -s "$p" >/dev/null 2>&1 || need+=("$p")
 done
 if [ ${#need[@]} -gt 0 ]; then
@@ -23,6 +24,10 @@ echo "firmware.sh: twip-firmware and its balance example build for thumbv7em-non
 for law in ismc ismc_antiwindup; do
   bash firmware/qemu/replay.sh configs/hardware.toml "$law" >"target/replay-$law.txt"
   tail -n 1 "target/replay-$law.txt"
+done
+# The C example: main.c over the f32 C API, linked for the Cortex-M4F, its commands the host's.
+for law in ismc ismc_antiwindup; do
+  bash firmware/c/run.sh configs/hardware.toml "$law"
 done
 # A delay of three periods (a bus and a driver's own loop): the readings and the commands the
 # law computed from them are the same replay, the delay acting after the command.
