@@ -49,6 +49,28 @@ impl Real for Pack {}
 /// The number of lanes of a [`Pack`].
 pub const PACK: usize = 8;
 
+/// `[e(0), e(1), …, e(7)]` for `lanes!(|l| e(l))`: one expression per lane, written out.
+///
+/// Every pack operation is built on it rather than on a loop over the lanes. The result is
+/// the same straight-line code once LLVM has unrolled such a loop, but LLVM no longer has to:
+/// in the lane engine's long inlined functions, fully unrolling thousands of eight-trip loops
+/// took most of the crate's compile time (about 35 s a function and instruction set).
+macro_rules! lanes {
+    (|$l:ident| $e:expr) => {
+        [
+            { let $l: usize = 0; $e },
+            { let $l: usize = 1; $e },
+            { let $l: usize = 2; $e },
+            { let $l: usize = 3; $e },
+            { let $l: usize = 4; $e },
+            { let $l: usize = 5; $e },
+            { let $l: usize = 6; $e },
+            { let $l: usize = 7; $e },
+        ]
+    };
+}
+const _: () = assert!(PACK == 8, "lanes! writes out eight lanes");
+
 /// Eight doubles, one per lane.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[repr(transparent)]
@@ -72,13 +94,9 @@ impl Pack {
     #[inline(always)]
     #[must_use]
     pub fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
-        // A plain loop: `array::from_fn` is not always inlined, and a call leaves the
+        // Written out: `array::from_fn` is not always inlined, and a call leaves the
         // instruction set a caller was compiled for.
-        let mut out = [0.0; PACK];
-        for (l, v) in out.iter_mut().enumerate() {
-            *v = f(l);
-        }
-        Pack(out)
+        Pack(lanes!(|l| f(l)))
     }
 
     /// |v| in every lane.
@@ -99,32 +117,23 @@ impl Pack {
     #[inline(always)]
     #[must_use]
     pub fn map(self, f: impl Fn(f64) -> f64) -> Self {
-        let mut out = self;
-        for v in &mut out.0 {
-            *v = f(*v);
-        }
-        out
+        let a = self.0;
+        Pack(lanes!(|l| f(a[l])))
     }
 
     /// `f(a, b)` lane by lane.
     #[inline(always)]
     #[must_use]
     pub fn zip(self, other: Self, f: impl Fn(f64, f64) -> f64) -> Self {
-        let mut out = self;
-        for (a, b) in out.0.iter_mut().zip(other.0) {
-            *a = f(*a, b);
-        }
-        out
+        let (a, b) = (self.0, other.0);
+        Pack(lanes!(|l| f(a[l], b[l])))
     }
 
     /// `f(a, b)` lane by lane, as a mask.
     #[inline(always)]
     fn compare(self, other: Self, f: impl Fn(f64, f64) -> bool) -> Mask {
-        let mut out = [0; PACK];
-        for ((m, a), b) in out.iter_mut().zip(self.0).zip(other.0) {
-            *m = if f(a, b) { u64::MAX } else { 0 };
-        }
-        Mask(out)
+        let (a, b) = (self.0, other.0);
+        Mask(lanes!(|l| if f(a[l], b[l]) { u64::MAX } else { 0 }))
     }
 
     /// a < b lane by lane.
@@ -188,35 +197,31 @@ impl Mask {
     #[inline(always)]
     #[must_use]
     pub fn select(self, yes: Pack, no: Pack) -> Pack {
-        let mut out = no;
-        for ((o, m), y) in out.0.iter_mut().zip(self.0).zip(yes.0) {
-            *o = if m != 0 { y } else { *o };
-        }
-        out
+        let (m, y, n) = (self.0, yes.0, no.0);
+        Pack(lanes!(|l| if m[l] != 0 { y[l] } else { n[l] }))
     }
 
     /// `f(a, b)` on the bits of each lane.
     #[inline(always)]
     fn zip(self, other: Mask, f: impl Fn(u64, u64) -> u64) -> Mask {
-        let mut out = self;
-        for (a, b) in out.0.iter_mut().zip(other.0) {
-            *a = f(*a, b);
-        }
-        out
+        let (a, b) = (self.0, other.0);
+        Mask(lanes!(|l| f(a[l], b[l])))
     }
 
     /// Whether every lane is set.
     #[inline(always)]
     #[must_use]
     pub fn all(self) -> bool {
-        self.0.iter().fold(u64::MAX, |a, m| a & m) == u64::MAX
+        let m = self.0;
+        (m[0] & m[1] & m[2] & m[3] & m[4] & m[5] & m[6] & m[7]) == u64::MAX
     }
 
     /// Whether any lane is set.
     #[inline(always)]
     #[must_use]
     pub fn any(self) -> bool {
-        self.0.iter().fold(0, |a, m| a | m) != 0
+        let m = self.0;
+        (m[0] | m[1] | m[2] | m[3] | m[4] | m[5] | m[6] | m[7]) != 0
     }
 }
 
