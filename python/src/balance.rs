@@ -1,7 +1,5 @@
 //! [`Balance`]: the Gymnasium environment's core, the library's [`BalanceTask`] with numpy
-//! around it — an env step of N robots (actions to torques, the robots' period,
-//! observations, rewards, terminated and truncated, the autoresets with their episodes drawn
-//! in Rust) in one call.
+//! around it: an env step of N robots in one call.
 
 use std::time::{Duration, Instant};
 
@@ -89,14 +87,16 @@ impl Balance {
     fn actions(&self, actions: &Bound<'_, PyAny>) -> PyResult<Vec<[f64; 2]>> {
         let n = self.fleet().len();
         let wrong = |what: String| arg_err(format!("actions: {what}, expected ({n}, 2) floats"));
-        let a = actions
-            .py()
-            .import("numpy")?
-            .call_method1("asarray", (actions, "float64"))
-            .map_err(|_| wrong("not an array".into()))?;
-        let shape = || a.getattr("shape").map_or_else(|_| "?".into(), |s| crate::repr(&s));
-        let a: PyReadonlyArray2<'_, f64> =
-            a.extract().map_err(|_| wrong(format!("shape {}", shape())))?;
+        // A float64 array as it is (no call into Python); anything else through numpy.asarray.
+        let cast = || actions.py().import("numpy")?.call_method1("asarray", (actions, "float64"));
+        let a: PyReadonlyArray2<'_, f64> = match actions.extract() {
+            Ok(a) => a,
+            Err(_) => {
+                let a = cast().map_err(|_| wrong("not an array".into()))?;
+                let shape = a.getattr("shape").map_or_else(|_| "?".into(), |s| crate::repr(&s));
+                a.extract().map_err(|_| wrong(format!("shape {shape}")))?
+            }
+        };
         let v = a.as_array();
         if v.shape() != [n, 2] {
             return Err(wrong(format!("shape {:?}", v.shape())));
