@@ -1,7 +1,7 @@
 //! Scenarios from Python: [`run_scenario`] (as `twip run`), [`design`] (the design's
 //! matrices) and [`sweep`] (as `twip sweep`, the rows as numpy columns).
 
-use numpy::{Complex64, PyArray1, PyArray2};
+use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -138,16 +138,15 @@ pub fn design<'py>(
             Some(src) => scenario(src)?.design,
             None => twip::design::Design::new(twip::design::DesignSpec::default()).map_err(err)?,
         };
-        let summary = d.summary().map_err(err)?;
         let out = PyDict::new(py);
         for (name, rows) in d.matrices() {
             out.set_item(name, PyArray2::from_vec2(py, &rows)?)?;
         }
-        let complex = |p: &Vec<[f64; 2]>| {
-            PyArray1::from_iter(py, p.iter().map(|&[re, im]| Complex64::new(re, im)))
-        };
-        out.set_item("poles", complex(&summary.placed_poles))?;
-        out.set_item("observer_poles", complex(&summary.observer_poles))?;
+        out.set_item("poles", PyArray1::from_slice(py, &d.feedback.achieved))?;
+        out.set_item(
+            "observer_poles",
+            PyArray1::from_slice(py, &d.observer_design.achieved_poles),
+        )?;
         Ok(out)
     })
 }

@@ -10,7 +10,7 @@ use twip::study::tune::{
 };
 
 use crate::runs::array;
-use crate::{arg_err, count, err, float_of, seed_of, shield, type_err};
+use crate::{arg_err, count, err, float_of, given, seed_of, shield, type_err};
 
 /// The options `tune` takes beside the scenario and the controller (the CLI's flags, with
 /// `_` for `-`), as its error message lists them.
@@ -69,7 +69,7 @@ pub fn tune<'py>(
     options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     shield(|| {
-        let name: String = match controller.filter(|c| !c.is_none()) {
+        let name: String = match given(controller) {
             None => ControllerKind::IsmcAntiwindup.name().to_string(),
             Some(c) if c.is_instance_of::<PyString>() => c.extract()?,
             Some(_) => return Err(type_err("controller: expected a str")),

@@ -290,7 +290,12 @@ impl Fleet {
             ));
         }
         self.advance(|i| Input::new(torques[2 * i], torques[2 * i + 1]));
-        let mut out = Snapshot::default();
+        let mut out = Snapshot {
+            x: Vec::with_capacity(6 * n),
+            y: Vec::with_capacity(3 * n),
+            fallen: Vec::with_capacity(n),
+            finite: Vec::with_capacity(n),
+        };
         for i in 0..n {
             let x = self.state(i);
             out.x.extend(x.iter());
