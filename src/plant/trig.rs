@@ -11,8 +11,6 @@
 //! where libm switches to a more careful reduction, non-finite x) goes to `libm::sincos`
 //! itself, so no result changes anywhere: a test compares all three bit for bit.
 
-use std::ops::{Add, Mul, Sub};
-
 use crate::lti::pack::{Mask, PACK, Pack, Real};
 
 /// The coefficients of the sine kernel on [−π/4, π/4]: sin r ≈ r + r³·(S1 + r²·(S2 + …)),
@@ -52,55 +50,105 @@ fn high_word(x: f64) -> u32 {
     ((x.to_bits() >> 32) as u32) & 0x7fff_ffff
 }
 
+/// The kernels' constants as values of `T`: the coefficients and ½, 1 for one value, and for a
+/// pack the same in every lane plus the bounds of [`sincos_pack`]'s branches.
+///
+/// For packs they are data, not literals: a lane engine keeps a [`TrigPacks`] among its
+/// fields, so that each multiplication by a coefficient reads it from memory as an operand.
+/// With literals the compiler re-broadcasts each constant into a register before each use
+/// (AVX2 has no broadcast operand), about a tenth of the plant's instructions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Kernels<T> {
+    s: [T; 6],
+    c: [T; 6],
+    half: T,
+    one: T,
+}
+
+/// The scalar kernels' constants.
+const SCALAR: Kernels<f64> = Kernels {
+    s: S,
+    c: C,
+    half: 0.5,
+    one: 1.0,
+};
+
+/// [`sincos_pack`]'s constants, every lane alike (see [`Kernels`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrigPacks {
+    kernels: Kernels<Pack>,
+    /// |x| below which sin x = x, no reduction is needed, one step suffices, and the range
+    /// near π/2 libm reduces more carefully.
+    tiny: Pack,
+    small: Pack,
+    one_step: Pack,
+    near_pio2: [Pack; 2],
+}
+
+impl Default for TrigPacks {
+    fn default() -> Self {
+        TrigPacks::new()
+    }
+}
+
+impl TrigPacks {
+    /// The constants.
+    #[must_use]
+    pub fn new() -> Self {
+        TrigPacks {
+            kernels: Kernels {
+                s: S.map(Pack::splat),
+                c: C.map(Pack::splat),
+                half: Pack::splat(0.5),
+                one: Pack::splat(1.0),
+            },
+            tiny: Pack::splat(bound(TINY)),
+            small: Pack::splat(bound(NO_REDUCTION + 1)),
+            one_step: Pack::splat(bound(ONE_STEP + 1)),
+            near_pio2: [bound(PIO2_WORD), bound(PIO2_WORD + 1)].map(Pack::splat),
+        }
+    }
+}
+
 /// The sine kernel's terms at r: z = r², v = r³ and the polynomial p(z) after S1.
 #[inline(always)]
-fn sin_terms<T: Real>(r: T) -> (T, T, T)
-where
-    f64: Add<T, Output = T>,
-{
+fn sin_terms<T: Real>(r: T, k: &Kernels<T>) -> (T, T, T) {
+    let s = &k.s;
     let z = r * r;
     let w = z * z;
-    let p = S[1] + z * (S[2] + z * S[3]) + z * w * (S[4] + z * S[5]);
+    let p = s[1] + z * (s[2] + z * s[3]) + z * w * (s[4] + z * s[5]);
     (z, z * r, p)
 }
 
 /// The sine kernel at r, |r| ≤ π/4, with no reduction, for one value or a pack.
 #[inline(always)]
-fn sin_kernel<T: Real>(r: T) -> T
-where
-    f64: Add<T, Output = T>,
-{
-    let (z, v, p) = sin_terms(r);
-    r + v * (S[0] + z * p)
+fn sin_kernel<T: Real>(r: T, k: &Kernels<T>) -> T {
+    let (z, v, p) = sin_terms(r, k);
+    r + v * (k.s[0] + z * p)
 }
 
 /// The sine kernel at r in both its final forms, sharing the polynomial: plain (as
 /// [`sin_kernel`], for an argument that needed no reduction) and at r + tail for a reduced
 /// argument (the tail carries the bits of x − n·π/2 below r).
 #[inline(always)]
-fn sin_forms<T: Real>(r: T, tail: T) -> (T, T)
-where
-    f64: Add<T, Output = T> + Mul<T, Output = T>,
-{
-    let (z, v, p) = sin_terms(r);
+fn sin_forms<T: Real>(r: T, tail: T, k: &Kernels<T>) -> (T, T) {
+    let (z, v, p) = sin_terms(r, k);
     (
-        r + v * (S[0] + z * p),
-        r - ((z * (0.5 * tail - v * p) - tail) - v * S[0]),
+        r + v * (k.s[0] + z * p),
+        r - ((z * (k.half * tail - v * p) - tail) - v * k.s[0]),
     )
 }
 
 /// The cosine kernel at r + tail, |r| ≤ π/4, for one value or a pack.
 #[inline(always)]
-fn cos_kernel<T: Real>(r: T, tail: T) -> T
-where
-    f64: Add<T, Output = T> + Sub<T, Output = T> + Mul<T, Output = T>,
-{
+fn cos_kernel<T: Real>(r: T, tail: T, k: &Kernels<T>) -> T {
+    let c = &k.c;
     let z = r * r;
     let w = z * z;
-    let p = z * (C[0] + z * (C[1] + z * C[2])) + w * w * (C[3] + z * (C[4] + z * C[5]));
-    let hz = 0.5 * z;
-    let one_minus = 1.0 - hz;
-    one_minus + (((1.0 - one_minus) - hz) + (z * p - r * tail))
+    let p = z * (c[0] + z * (c[1] + z * c[2])) + w * w * (c[3] + z * (c[4] + z * c[5]));
+    let hz = k.half * z;
+    let one_minus = k.one - hz;
+    one_minus + (((k.one - one_minus) - hz) + (z * p - r * tail))
 }
 
 /// (sin x, cos x), equal bit for bit to `libm::sincos(x)`; inline for |x| ≲ π/4.
@@ -112,12 +160,13 @@ pub fn sincos(x: f64) -> (f64, f64) {
         if ix < TINY {
             return (x, 1.0);
         }
-        return (sin_kernel(x), cos_kernel(x, 0.0));
+        return (sin_kernel(x, &SCALAR), cos_kernel(x, 0.0, &SCALAR));
     }
     libm::sincos(x)
 }
 
-/// (sin x, cos x) of every lane, each equal bit for bit to `libm::sincos`.
+/// (sin x, cos x) of every lane, each equal bit for bit to `libm::sincos`, with the
+/// constants `k`.
 ///
 /// The lanes are computed together for |x| ≲ 3π/4 (each lane's kernels at its own argument,
 /// x or x ∓ π/2, chosen by vector blends); a lane outside that range, or at x ≈ ±π/2, is
@@ -126,32 +175,32 @@ pub fn sincos(x: f64) -> (f64, f64) {
 /// test for every non-NaN x (NaN fails every comparison and goes to libm).
 #[inline(always)]
 #[must_use]
-pub fn sincos_pack(x: Pack) -> (Pack, Pack) {
+pub fn sincos_pack(x: Pack, k: &TrigPacks) -> (Pack, Pack) {
+    let kernels = &k.kernels;
     let a = x.abs();
-    let tiny = a.lt(Pack::splat(bound(TINY)));
-    let small = a.lt(Pack::splat(bound(NO_REDUCTION + 1)));
-    let one_step = a.lt(Pack::splat(bound(ONE_STEP + 1)));
-    let near_pio2 = a.ge(Pack::splat(bound(PIO2_WORD))) & a.lt(Pack::splat(bound(PIO2_WORD + 1)));
+    let tiny = a.lt(k.tiny);
+    let small = a.lt(k.small);
+    let one_step = a.lt(k.one_step);
+    let near_pio2 = a.ge(k.near_pio2[0]) & a.lt(k.near_pio2[1]);
+    let zero = Pack::splat(0.0);
     if small.all() {
         // The usual case for a pendulum near upright: no lane needs a reduction.
-        let (s0, c0) = (sin_kernel(x), cos_kernel(x, Pack::splat(0.0)));
-        return (tiny.select(x, s0), tiny.select(Pack::splat(1.0), c0));
+        let (s0, c0) = (sin_kernel(x, kernels), cos_kernel(x, zero, kernels));
+        return (tiny.select(x, s0), tiny.select(kernels.one, c0));
     }
     // n = ±1: r + tail = x ∓ π/2, sin x = ±cos r, cos x = ∓sin r. Each lane's kernels run
     // once, at its own argument: x (tail 0) where no reduction is needed, r + tail elsewhere;
     // the sine's polynomial is shared by its two final forms (plain and reduced).
-    let sign = x
-        .lt(Pack::splat(0.0))
-        .select(Pack::splat(-1.0), Pack::splat(1.0));
+    let sign = x.lt(zero).select(-kernels.one, kernels.one);
     let z = x - sign * PIO2_HI;
     let r = z - sign * PIO2_LO;
     let tail = (z - r) - sign * PIO2_LO;
     let arg = small.select(x, r);
-    let t = small.select(Pack::splat(0.0), tail);
-    let (sin_plain, sin_red) = sin_forms(arg, t);
-    let cos_k = cos_kernel(arg, t);
+    let t = small.select(zero, tail);
+    let (sin_plain, sin_red) = sin_forms(arg, t, kernels);
+    let cos_k = cos_kernel(arg, t, kernels);
     let sin = tiny.select(x, small.select(sin_plain, sign * cos_k));
-    let cos = tiny.select(Pack::splat(1.0), small.select(cos_k, -sign * sin_red));
+    let cos = tiny.select(kernels.one, small.select(cos_k, -sign * sin_red));
     let outside = !one_step | near_pio2;
     if outside.any() {
         return fix_outside(x, outside, sin, cos);
@@ -236,7 +285,7 @@ mod tests {
         let xs = arguments();
         for chunk in xs.chunks_exact(PACK) {
             let lanes = Pack::from_fn(|l| chunk[l]);
-            let (s, c) = sincos_pack(lanes);
+            let (s, c) = sincos_pack(lanes, &TrigPacks::new());
             for (i, x) in lanes.0.iter().enumerate() {
                 let (ls, lc) = libm::sincos(*x);
                 assert!(same(s[i], ls) && same(c[i], lc), "x = {x:e}: lane {i}");

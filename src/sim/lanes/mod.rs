@@ -32,7 +32,7 @@ use crate::control::ismc::Switching;
 use crate::lti::numeric::FLUSH_BELOW;
 use crate::lti::pack::{Mask, PACK, Pack, unrolled};
 use crate::plant::model::{Input, State, accelerations};
-use crate::plant::trig::sincos_pack;
+use crate::plant::trig::{TrigPacks, sincos_pack};
 use crate::sim::indices::LaneIndices;
 
 use super::closed_loop::ClosedLoop;
@@ -178,6 +178,8 @@ struct Batch<'a> {
     /// How each lane's run ended at the last step, if it did, and its t_k then.
     ended: [Option<Outcome>; PACK],
     t_ended: [f64; PACK],
+    /// sin and cos's constants.
+    trig: TrigPacks,
 }
 
 impl<'a> Batch<'a> {
@@ -380,8 +382,13 @@ impl<'a> Batch<'a> {
     /// ramping their parameters redone by their own plant.
     #[inline(always)]
     fn plant(&self, t: Pack, w: &Packs, u: &[Pack; 2]) -> [Pack; 6] {
-        let [dv, dw, dr] =
-            accelerations(&self.p, self.b4, sincos_pack(w[2]), [w[1], w[3], w[5]], *u);
+        let [dv, dw, dr] = accelerations(
+            &self.p,
+            self.b4,
+            sincos_pack(w[2], &self.trig),
+            [w[1], w[3], w[5]],
+            *u,
+        );
         let mut dx = [w[1], dv, w[3], dw, w[5], dr];
         if t.lt(self.ramp).any() {
             self.plant_ramping(t, w, u, &mut dx);

@@ -9,7 +9,7 @@ use crate::lti::numeric::FLUSH_BELOW;
 use crate::lti::pack::{Mask, PACK, Pack, unrolled};
 use crate::plant::disturbance::Disturbance;
 use crate::plant::model::{Input, State, accelerations};
-use crate::plant::trig::sincos_pack;
+use crate::plant::trig::{TrigPacks, sincos_pack};
 use crate::plant::variation::PlantSchedule;
 
 /// [`HeldPlant::steps`], for each instruction set.
@@ -51,6 +51,8 @@ pub struct HeldPlant {
     disturbances: [Disturbance; PACK],
     /// The states x1..x6, a pack each.
     x: [Pack; 6],
+    /// sin and cos's constants.
+    trig: TrigPacks,
 }
 
 impl Default for HeldPlant {
@@ -72,6 +74,7 @@ impl HeldPlant {
             disturbed: Mask::default(),
             disturbances: Default::default(),
             x: [zero; 6],
+            trig: TrigPacks::new(),
         }
     }
 
@@ -185,8 +188,13 @@ impl HeldPlant {
     /// `Twip::deriv`, the same generic code), lanes still ramping redone by their schedule.
     #[inline(always)]
     fn deriv(&self, t: Pack, x: &[Pack; 6], u: &[Pack; 2]) -> [Pack; 6] {
-        let [dv, dw, dr] =
-            accelerations(&self.p, self.b4, sincos_pack(x[2]), [x[1], x[3], x[5]], *u);
+        let [dv, dw, dr] = accelerations(
+            &self.p,
+            self.b4,
+            sincos_pack(x[2], &self.trig),
+            [x[1], x[3], x[5]],
+            *u,
+        );
         let mut dx = [x[1], dv, x[3], dw, x[5], dr];
         if t.lt(self.ramp).any() {
             self.deriv_ramping(t, x, u, &mut dx);

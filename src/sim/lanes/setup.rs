@@ -42,6 +42,7 @@ impl<'a> Batch<'a> {
             reached_at: zero,
             ended: [None; PACK],
             t_ended: [0.0; PACK],
+            trig: TrigPacks::new(),
         };
         for l in 0..PACK {
             b.set_constants(l, template);
