@@ -1,5 +1,7 @@
 """ns per env-step of twip's vector env (stepped in Rust) against the same physics in numpy
-(`numpy_env.py`), N = 1, 64 and 1024 robots, random actions, one thread:
+(`numpy_env.py`) and against gymnasium's CartPole native vector env (one Euler step of four
+states in numpy: far less physics, the cost of an env step itself), N = 1, 64 and 1024
+robots, random actions, one thread:
 
     RAYON_NUM_THREADS=1 OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python python/bench/bench_env.py
 
@@ -33,7 +35,7 @@ def per_step(step, n, reps=5, steps=200):
 def main():
     rng = np.random.default_rng(0)
     print(f"{'envs':>6} {'twip ns/env-step':>18} {'python share':>13} {'numpy ns/env-step':>18} "
-          f"{'ratio':>7}")
+          f"{'ratio':>7} {'CartPole ns/env-step':>21} {'twip/CartPole':>14}")
     for n in (1, 64, 1024):
         acts = rng.uniform(-1, 1, size=(64, n, 2))
         venv = gym.make_vec("twip/Balance-v0", num_envs=n, vectorization_mode="vector_entry_point")
@@ -52,7 +54,12 @@ def main():
             ref.x[fallen] = x0[fallen]
 
         theirs = per_step(numpy_step, n)
-        print(f"{n:>6} {ours:>18.0f} {share:>12.1%} {theirs:>18.0f} {theirs / ours:>6.1f}x")
+        cart = gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point")
+        cart.reset(seed=0)
+        pushes = rng.integers(0, 2, size=(64, n))
+        pole = per_step(lambda k: cart.step(pushes[k % 64]), n)
+        print(f"{n:>6} {ours:>18.0f} {share:>12.1%} {theirs:>18.0f} {theirs / ours:>6.1f}x "
+              f"{pole:>21.0f} {ours / pole:>13.2f}x")
 
 
 if __name__ == "__main__":

@@ -13,6 +13,14 @@ fn keep<const ALL: bool>(on: Mask, new: Pack, old: Pack) -> Pack {
     if ALL { new } else { on.select(new, old) }
 }
 
+/// `m.select(new, old)` for a field about to take the result, `old` its value: blended in
+/// registers and stored whole. (Seen as a select of the field's own value, it becomes a masked
+/// store, which AMD's cores execute slowly; `black_box` keeps the compiler from seeing it.)
+#[inline(always)]
+fn merge(m: Mask, new: Pack, old: Pack) -> Pack {
+    m.select(new, std::hint::black_box(old))
+}
+
 /// The channels of a [`LaneIndices`].
 const P: usize = 3;
 
@@ -171,16 +179,16 @@ impl LaneIndices {
         self.ise[i] = keep::<ALL>(on, ise, self.ise[i]);
         self.iae[i] = keep::<ALL>(on, iae, self.iae[i]);
         // `f64::max` for the finite, non-negative values a run's samples have.
-        let peak = a.gt(self.peak[i]).select(a, self.peak[i]);
+        let peak = merge(a.gt(self.peak[i]), a, self.peak[i]);
         self.peak[i] = peak;
         let over = a.gt(SETTLING_FRACTION * peak);
         let back = !over & self.last[i] & !self.after[i];
         self.last[i] = self.last[i] | over;
-        self.last_t[i] = over.select(t, self.last_t[i]);
-        self.last_a[i] = over.select(a, self.last_a[i]);
+        self.last_t[i] = merge(over, t, self.last_t[i]);
+        self.last_a[i] = merge(over, a, self.last_a[i]);
         self.after[i] = !over & (self.after[i] | back);
-        self.after_t[i] = back.select(t, self.after_t[i]);
-        self.after_a[i] = back.select(a, self.after_a[i]);
+        self.after_t[i] = merge(back, t, self.after_t[i]);
+        self.after_a[i] = merge(back, a, self.after_a[i]);
     }
 
     /// The control part of [`IndexAccumulator::push`], before the previous sample moves on.

@@ -330,7 +330,7 @@ impl<'a> Batch<'a> {
             self.applied.select(applied[1], u[1]),
         ];
         let dx = self.plant(t, w, &applied);
-        k[..6].copy_from_slice(&dx);
+        unrolled!(i in [0, 1, 2, 3, 4, 5] { k[i] = dx[i]; });
         unrolled!(r in [0, 1] {
             v[r] = self.n[0][r] * input[0];
             unrolled!(j in [1, 2, 3, 4, 5] {

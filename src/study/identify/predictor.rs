@@ -77,11 +77,12 @@ impl Model {
         for s in 0..n {
             let sent = self.command(log, k * n + s);
             let u = self.actuator.deliver(self.twip.params(), &sent, &x) + w;
-            let f = |x: &State| self.twip.deriv(x, &u);
-            let k1 = f(&x);
-            let k2 = f(&(x + k1 * h));
-            let k3 = f(&(x + k2 * h));
-            let k4 = f(&(x + k3 * dt));
+            // (Calls, not a closure: a closure is a function of its own, which a build with
+            // many codegen units, as the test profile's, does not always inline.)
+            let k1 = self.twip.deriv(&x, &u);
+            let k2 = self.twip.deriv(&(x + k1 * h), &u);
+            let k3 = self.twip.deriv(&(x + k2 * h), &u);
+            let k4 = self.twip.deriv(&(x + k3 * dt), &u);
             x += (k1 + (k2 + k3) * 2.0 + k4) * (dt / 6.0);
         }
         x
