@@ -164,6 +164,13 @@ impl Pack {
         self.compare(other, |a, b| a >= b)
     }
 
+    /// Whether each lane is NaN.
+    #[inline(always)]
+    #[must_use]
+    pub fn is_nan(self) -> Mask {
+        self.compare(self, |a, _| a.is_nan())
+    }
+
     /// Whether each lane is finite.
     #[inline(always)]
     #[must_use]

@@ -16,6 +16,7 @@ use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::{Error, Result};
+use crate::lti::pack::{Mask, Pack};
 use crate::plant::model::Input;
 use crate::plant::params::PARAM_NAMES;
 use crate::study::fleet::{Fleet, Start};
@@ -245,25 +246,38 @@ pub struct StepBuffers {
 /// The bounded reward, in [0, 1]: 1 − min(1, Σ wᵢ·xᵢ² + 0.001·|a|²), 0 on an ending fall.
 #[must_use]
 pub fn reward(x: &[f64; 6], a: [f64; 2], terminated: bool) -> f64 {
+    let mut m = Mask::splat(false);
+    m.set(0, terminated);
+    rewards(&x.map(Pack::splat), &a.map(Pack::splat), m)[0]
+}
+
+/// [`reward`] of every lane: the states x, the actions a, and the lanes whose episode ended
+/// in a fall.
+#[must_use]
+pub fn rewards(x: &[Pack; 6], a: &[Pack; 2], terminated: Mask) -> Pack {
     let mut cost = ACTION_WEIGHT * (a[0] * a[0] + a[1] * a[1]);
     for (xi, w) in x.iter().zip(WEIGHTS) {
-        cost += w * xi * xi;
+        cost += w * *xi * *xi;
     }
     // Beyond 1 and NaN alike cost 1.
-    if terminated || cost.is_nan() || cost > 1.0 {
-        cost = 1.0;
-    }
-    1.0 - cost
+    let one = Pack::splat(1.0);
+    let capped = terminated | cost.is_nan() | cost.gt(one);
+    1.0 - capped.select(one, cost)
 }
 
 /// An observation entry within ±[`BOUND`] (NaN as +BOUND).
 #[must_use]
 pub fn bounded(v: f64) -> f64 {
-    if v.is_nan() {
-        BOUND
-    } else {
-        v.clamp(-BOUND, BOUND)
-    }
+    bounded_lanes(Pack::splat(v))[0]
+}
+
+/// [`bounded`] in every lane.
+#[must_use]
+pub fn bounded_lanes(v: Pack) -> Pack {
+    let (low, high) = (Pack::splat(-BOUND), Pack::splat(BOUND));
+    // `f64::clamp`, then NaN.
+    let clamped = v.lt(low).select(low, v.gt(high).select(high, v));
+    v.is_nan().select(high, clamped)
 }
 
 /// N robots' episodes (see the module docs).
@@ -466,7 +480,22 @@ impl BalanceTask {
             self.fleet.advance_batch(c, |i| {
                 Input::new(actions[i][0] * limit, actions[i][1] * limit)
             });
-            for i in self.fleet.members(c) {
+            // The batch's rewards, falls and bounded states in lanes; then robot by robot.
+            let members = self.fleet.members(c);
+            let x = *self.fleet.states_of(c);
+            let mut a = [Pack::default(); 2];
+            let mut broken = Mask::splat(false);
+            for i in members.clone() {
+                let l = i - members.start;
+                (a[0][l], a[1][l]) = (self.actions[i][0], self.actions[i][1]);
+                broken.set(l, !self.fleet.finite(i));
+            }
+            // (A NaN pitch is a fall too.)
+            let fell = broken | x[2].is_nan() | x[2].abs().ge(Pack::splat(FRAC_PI_2));
+            let rewards = rewards(&x, &a, fell);
+            let seen = x.map(bounded_lanes);
+            for i in members.clone() {
+                let l = i - members.start;
                 let row = &mut out.obs[i * w..(i + 1) * w];
                 if self.autoreset == Autoreset::NextStep && self.done[i] {
                     // The episode ended at the last step: this step starts the next one.
@@ -474,10 +503,8 @@ impl BalanceTask {
                     self.restart(i, &start, row)?;
                     continue;
                 }
-                let x: [f64; 6] = self.fleet.state(i).into();
                 self.steps[i] += 1;
-                // (A NaN pitch is a fall too.)
-                let term = !self.fleet.finite(i) || x[2].is_nan() || x[2].abs() >= FRAC_PI_2;
+                let term = fell.get(l);
                 let trunc = !term && self.steps[i] >= self.max_steps;
                 match self.observe {
                     Observe::Sensors => {
@@ -487,12 +514,12 @@ impl BalanceTask {
                         }
                     }
                     Observe::State => {
-                        for (o, v) in row.iter_mut().zip(x) {
-                            *o = bounded(v);
+                        for (o, v) in row.iter_mut().zip(&seen) {
+                            *o = v[l];
                         }
                     }
                 }
-                out.rewards[i] = reward(&x, self.actions[i], term);
+                out.rewards[i] = rewards[l];
                 (out.terminated[i], out.truncated[i]) = (term, trunc);
                 match self.autoreset {
                     Autoreset::NextStep if term || trunc => {

@@ -320,6 +320,13 @@ impl Fleet {
         self.plants[i / LANE_WIDTH].state(i % LANE_WIDTH)
     }
 
+    /// The states of batch `c`'s robots ([`Fleet::members`]), a pack per state x1..x6, robot
+    /// `i` in lane `i − members.start`.
+    #[must_use]
+    pub fn states_of(&self, c: usize) -> &[Pack; 6] {
+        self.plants[c].x()
+    }
+
     /// Whether robot `i`'s state stayed finite over the last period.
     #[must_use]
     pub fn finite(&self, i: usize) -> bool {

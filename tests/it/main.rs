@@ -2,6 +2,7 @@
 //! is one kind of check. Run one with `cargo test --test it MODULE::`.
 
 mod alloc;
+mod balance;
 mod c_anchor;
 mod claims;
 mod cli;
