@@ -67,8 +67,10 @@ fn observations_are_bounded_with_nan_as_the_bound() {
 fn task(n: usize, autoreset: Autoreset) -> BalanceTask {
     let s = Scenario::from_toml(&shipped("hardware.toml"), Path::new("hardware.toml"));
     let fleet = Fleet::new(s.expect("shipped scenario"), n).expect("fleet");
-    let mut randomize = Randomize::default();
-    randomize.spreads = [0.2; 11];
+    let randomize = Randomize {
+        spreads: [0.2; 11],
+        ..Randomize::default()
+    };
     BalanceTask::new(fleet, randomize, Observe::State, Some(60), autoreset)
 }
 
