@@ -21,6 +21,8 @@ use twip::sim::{
     ClosedLoop, HeldPlant, LoopState, Run, SampledLoop, SimConfig, simulate, simulate_lanes,
     simulate_sampled, simulate_sampled_lanes,
 };
+use twip::study::balance::{Autoreset, BalanceTask, Observe, Randomize, StepBuffers};
+use twip::study::fleet::Fleet;
 use twip::sweep::{MonteCarlo, Shard, Spread, SweepSpec, run_sweep};
 use twip::variation::{PlantSchedule, Variation};
 
@@ -355,6 +357,40 @@ fn hardware(c: &mut Criterion) {
             })
         },
     );
+    g.finish();
+    // The whole env step in Rust, without Python: the default robot of `twip/Balance-v0`
+    // (Table 1, 200 Hz, no delay, 10 N·m), 1,024 robots, the state observed, fixed actions.
+    // Per env-step: the median / 1 024 (`python/bench/bench_env.py` adds the binding).
+    let robot = Scenario::from_toml(
+        "name = \"balance\"\ncontrollers = [\"state_feedback\"]\n\
+         [simulation]\ndt = 0.001\nt_end = 10.0\nx0 = [0.1, 0.0, 0.2, 0.0, 0.3, 0.0]\n\
+         [sampling]\nperiod = 0.005\ndelay = 0.0\n[actuator]\ntorque_limit = 10.0\n",
+        Path::new("balance.toml"),
+    )
+    .expect("the default robot");
+    let fleet = Fleet::new(robot, 1024).expect("fleet");
+    let mut task = BalanceTask::new(
+        fleet,
+        Randomize::default(),
+        Observe::State,
+        Some(1000),
+        Autoreset::NextStep,
+    );
+    let mut obs = [0.0; 6];
+    for i in 0..1024 {
+        task.start(i, &[], &mut obs).expect("start");
+    }
+    let mut out = StepBuffers::default();
+    let mut g = c.benchmark_group("env step (task)");
+    g.sample_size(20);
+    g.bench_function("1,024 envs: BalanceTask::step (the env's Rust core)", |b| {
+        b.iter(|| {
+            task.take_actions(|i| [((i % 7) as f64 - 3.0) * 0.01, 0.02])
+                .expect("actions");
+            task.step(&mut out).expect("step");
+            black_box(out.rewards[0])
+        })
+    });
     g.finish();
 }
 
