@@ -50,15 +50,10 @@ fn high_word(x: f64) -> u32 {
     ((x.to_bits() >> 32) as u32) & 0x7fff_ffff
 }
 
-/// The kernels' constants as values of `T`: the coefficients and ½, 1 for one value, and for a
-/// pack the same in every lane plus the bounds of [`sincos_pack`]'s branches.
-///
-/// For packs they are data, not literals: a lane engine keeps a [`TrigPacks`] among its
-/// fields, so that each multiplication by a coefficient reads it from memory as an operand.
-/// With literals the compiler re-broadcasts each constant into a register before each use
-/// (AVX2 has no broadcast operand), about a tenth of the plant's instructions.
+/// The kernels' constants as values of `T`: the coefficients, ½ and 1 (for packs, the same in
+/// every lane: see [`TrigPacks`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Kernels<T> {
+struct Kernels<T> {
     s: [T; 6],
     c: [T; 6],
     half: T,
@@ -73,7 +68,13 @@ const SCALAR: Kernels<f64> = Kernels {
     one: 1.0,
 };
 
-/// [`sincos_pack`]'s constants, every lane alike (see [`Kernels`]).
+/// [`sincos_pack`]'s constants, every lane alike: the kernels' coefficients, ½ and 1, and the
+/// bounds of its branches.
+///
+/// They are data, not literals: a lane engine keeps a `TrigPacks` among its fields, so that
+/// each multiplication by a coefficient reads it from memory as an operand. With literals the
+/// compiler re-broadcasts each constant into a register before each use (AVX2 has no broadcast
+/// operand), about a tenth of the plant's instructions.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrigPacks {
     kernels: Kernels<Pack>,
