@@ -21,7 +21,9 @@ use twip::sim::{
     ClosedLoop, HeldPlant, LoopState, Run, SampledLoop, SimConfig, simulate, simulate_lanes,
     simulate_sampled, simulate_sampled_lanes,
 };
-use twip::study::balance::{Autoreset, BalanceTask, Observe, Randomize, StepBuffers};
+use twip::study::balance::{
+    Autoreset, BalanceTask, DEFAULT_ROBOT, Observe, Randomize, StepBuffers,
+};
 use twip::study::fleet::Fleet;
 use twip::sweep::{MonteCarlo, Shard, Spread, SweepSpec, run_sweep};
 use twip::variation::{PlantSchedule, Variation};
@@ -361,13 +363,8 @@ fn hardware(c: &mut Criterion) {
     // The whole env step in Rust, without Python: the default robot of `twip/Balance-v0`
     // (Table 1, 200 Hz, no delay, 10 N·m), 1,024 robots, the state observed, fixed actions.
     // Per env-step: the median / 1 024 (`python/bench/bench_env.py` adds the binding).
-    let robot = Scenario::from_toml(
-        "name = \"balance\"\ncontrollers = [\"state_feedback\"]\n\
-         [simulation]\ndt = 0.001\nt_end = 10.0\nx0 = [0.1, 0.0, 0.2, 0.0, 0.3, 0.0]\n\
-         [sampling]\nperiod = 0.005\ndelay = 0.0\n[actuator]\ntorque_limit = 10.0\n",
-        Path::new("balance.toml"),
-    )
-    .expect("the default robot");
+    let robot =
+        Scenario::from_toml(DEFAULT_ROBOT, Path::new("balance.toml")).expect("the default robot");
     let fleet = Fleet::new(robot, 1024).expect("fleet");
     let mut task = BalanceTask::new(
         fleet,

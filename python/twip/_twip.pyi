@@ -2,7 +2,7 @@
 ``help()`` at run time gives each item's first line)."""
 
 __all__ = [
-    "Balance", "Robots", "Run", "ScenarioText", "design", "from_toml", "identify",
+    "DEFAULT_ROBOT", "Balance", "Robots", "Run", "ScenarioText", "design", "from_toml", "identify",
     "run_scenario", "sweep", "tune",
 ]
 
@@ -20,6 +20,10 @@ class ScenarioText:
     def name(self) -> str: ...
     @property
     def toml(self) -> str: ...
+
+DEFAULT_ROBOT: str
+"""The balancing task's default robot as scenario text: the paper's plant (Table 1), 200 Hz, no
+delay, motors limited to ±10 N·m."""
 
 def from_toml(text: str, name: str = "<text>") -> ScenarioText:
     """The scenario of TOML `text` (as a scenario file holds it), checked as a file would be;

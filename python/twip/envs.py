@@ -46,26 +46,12 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from twip._twip import Balance, ScenarioText, from_toml
+from twip._twip import DEFAULT_ROBOT, Balance, ScenarioText, from_toml
 from twip.errors import ArgumentError, ArgumentTypeError
 
-#: The default robot: the paper's plant (Table 1, the defaults), 200 Hz, no delay, 10 N·m.
-DEFAULT_TOML = """\
-name = "balance"
-controllers = ["state_feedback"]
-
-[simulation]
-dt = 0.001
-t_end = 10.0
-x0 = [0.1, 0.0, 0.2, 0.0, 0.3, 0.0]
-
-[sampling]
-period = 0.005
-delay = 0.0
-
-[actuator]
-torque_limit = 10.0
-"""
+#: The default robot: the paper's plant (Table 1, the defaults), 200 Hz, no delay, 10 N·m
+#: (the library's ``twip::study::balance::DEFAULT_ROBOT``).
+DEFAULT_TOML = DEFAULT_ROBOT
 
 #: The default robot as a scenario.
 DEFAULT_SCENARIO = from_toml(DEFAULT_TOML, "<twip.envs default robot>")

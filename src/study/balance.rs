@@ -35,6 +35,24 @@ pub const ACTION_WEIGHT: f64 = 0.001;
 /// reported as ±this).
 pub const BOUND: f64 = f32::MAX as f64;
 
+/// The task's default robot as scenario text: the paper's plant (Table 1, the defaults),
+/// 200 Hz, no delay, motors limited to ±10 N·m (`twip/Balance-v0` without `scenario=`).
+pub const DEFAULT_ROBOT: &str = r#"name = "balance"
+controllers = ["state_feedback"]
+
+[simulation]
+dt = 0.001
+t_end = 10.0
+x0 = [0.1, 0.0, 0.2, 0.0, 0.3, 0.0]
+
+[sampling]
+period = 0.005
+delay = 0.0
+
+[actuator]
+torque_limit = 10.0
+"#;
+
 /// The torque an action of 1 commands when the scenario's motors have no limit \[N·m\].
 pub const DEFAULT_LIMIT: f64 = 10.0;
 
