@@ -28,6 +28,28 @@ use twip::study::fleet::Fleet;
 use twip::sweep::{MonteCarlo, Shard, Spread, SweepSpec, run_sweep};
 use twip::variation::{PlantSchedule, Variation};
 
+/// The repository's root (this package is its `benches/` folder).
+fn repo() -> &'static Path {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+}
+
+/// The `twip` binary of the same build, beside this benchmark's folder (`target/release/`).
+/// The benchmarks that run the CLI need it built first: `cargo build --release`.
+fn twip_bin() -> std::path::PathBuf {
+    let exe = std::env::current_exe().expect("the benchmark's path");
+    let bin = exe
+        .parent()
+        .and_then(Path::parent)
+        .map(|d| d.join(format!("twip{}", std::env::consts::EXE_SUFFIX)))
+        .expect("target/release/");
+    assert!(
+        bin.is_file(),
+        "{} is missing: run `cargo build --release` before the benches that run the CLI",
+        bin.display()
+    );
+    bin
+}
+
 /// A Monte-Carlo sweep of `samples` samples (±10 %, seed 1) of the ISMC alone.
 fn monte_carlo(samples: usize) -> SweepSpec {
     SweepSpec {
@@ -199,7 +221,7 @@ fn spread(i: usize) -> Variation {
 /// sweeps of both through `run_sweep` and the CLI; and the plant alone with the torque held,
 /// as an environment steps it (one robot, and 1,024 in lanes).
 fn hardware(c: &mut Criterion) {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = repo();
     let read = |name: &str| {
         let path = root.join("configs").join(name);
         Scenario::load(&path).expect("shipped config")
@@ -289,7 +311,7 @@ fn hardware(c: &mut Criterion) {
             format!("twip sweep {name}.toml --monte-carlo 200, one thread"),
             |b| {
                 b.iter(|| {
-                    let status = std::process::Command::new(env!("CARGO_BIN_EXE_twip"))
+                    let status = std::process::Command::new(twip_bin())
                         .args([
                             "sweep",
                             "--monte-carlo",
@@ -426,28 +448,29 @@ fn paper(c: &mut Criterion) {
 /// freed from the guess, the delay fixed.
 fn identify(c: &mut Criterion) {
     use twip::study::identify::{FreeKey, IdentifySpec, Log, identify};
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/identify");
-    let dir = std::env::temp_dir().join(format!("twip-bench-identify-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_twip"))
-        .arg("run")
-        .arg(root.join("robot.toml"))
-        .arg("--out")
-        .arg(&dir)
-        .output()
-        .expect("twip runs");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let log = Log::read(&dir.join("robot/trace_ismc.csv"), 0.004).expect("log");
-    let base = Scenario::load(&root.join("guess.toml")).expect("guess");
-    let free = FreeKey::parse_all(&["l", "i2", "j", "i3", "sensor.bias[1]"]).expect("keys");
-    let spec = IdentifySpec::new(free);
     let mut g = c.benchmark_group("identify");
     g.sample_size(10);
     g.bench_function("60 s log at 250 Hz, l, i2, j, i3, sensor.bias[1]", |b| {
-        b.iter(|| identify(&base, &log, &spec, &|_| {}).expect("fit"))
+        // The log is written once, when this benchmark is selected.
+        let root = repo().join("examples/identify");
+        let dir = std::env::temp_dir().join(format!("twip-bench-identify-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let o = std::process::Command::new(twip_bin())
+            .arg("run")
+            .arg(root.join("robot.toml"))
+            .arg("--out")
+            .arg(&dir)
+            .output()
+            .expect("twip runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let log = Log::read(&dir.join("robot/trace_ismc.csv"), 0.004).expect("log");
+        let base = Scenario::load(&root.join("guess.toml")).expect("guess");
+        let free = FreeKey::parse_all(&["l", "i2", "j", "i3", "sensor.bias[1]"]).expect("keys");
+        let spec = IdentifySpec::new(free);
+        b.iter(|| identify(&base, &log, &spec, &|_| {}).expect("fit"));
+        let _ = std::fs::remove_dir_all(&dir);
     });
     g.finish();
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 fn design(c: &mut Criterion) {

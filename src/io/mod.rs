@@ -1,6 +1,6 @@
 //! Writing and reading results: atomic files ([`atomic`]), CSV tables ([`csv`]), streamed
 //! traces ([`trace`]), traces and index tables read back by their headers ([`read`]), SVG
-//! figures ([`figure`]) and Bode diagrams ([`bode`]), the memory available ([`memory`]), SHA-256 digests ([`digest`]), Markdown reports built from structured tables ([`report`]), and a
+//! figures ([`figure`]) and Bode diagrams ([`bode`]), the animated page of a run ([`view`]), the memory available ([`memory`]), SHA-256 digests ([`digest`]), Markdown reports built from structured tables ([`report`]), and a
 //! sampled law's constants for firmware ([`export`]).
 
 pub mod atomic;
@@ -13,3 +13,4 @@ pub mod memory;
 pub mod read;
 pub mod report;
 pub mod trace;
+pub mod view;

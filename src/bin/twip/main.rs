@@ -19,6 +19,7 @@ mod run;
 mod shared;
 mod sweep;
 mod tune;
+mod view;
 
 /// Simulate the observer-based ISMC of a two-wheeled inverted pendulum and reproduce the
 /// paper's tables.
@@ -39,6 +40,10 @@ enum Command {
 
     /// Draw SVG figures from the traces under DIR (as written by `run` or `paper`).
     Plot(plot::PlotCmd),
+
+    /// Write a page (HTML, self-contained) that animates each robot of DIR's runs beside its
+    /// plots.
+    View(view::ViewCmd),
 
     /// Run one scenario over a grid of values and/or Monte-Carlo samples, in parallel; or
     /// bisect for the value at which each controller stops holding; or merge shards.
@@ -94,6 +99,7 @@ fn main() -> ExitCode {
         Command::Run(cmd) => run::run(cmd),
         Command::Paper(cmd) => paper::run(cmd),
         Command::Plot(cmd) => plot::run(cmd),
+        Command::View(cmd) => view::run(cmd),
         Command::Design(cmd) => design::run(cmd),
         Command::Margins(cmd) => margins::run(cmd),
         Command::Tune(cmd) => tune::run(cmd),

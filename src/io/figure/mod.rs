@@ -166,6 +166,17 @@ fn plot_err(title: &str) -> impl Fn(String) -> Error + '_ {
 /// A box in pixels: (x0, y0, x1, y1).
 pub type Rect = (i32, i32, i32, i32);
 
+/// An axis tick's label, as plotters writes it, except that a zero is `0`: the tick at zero is
+/// computed as a sum that may land at -1e-17 (`-0.0`) or print as `0.0`.
+fn tick_label(v: &f64) -> String {
+    let text = <plotters::coord::types::RangedCoordf64 as plotters::coord::ranged1d::ValueFormatter<f64>>::format(v);
+    if text.chars().all(|c| matches!(c, '-' | '0' | '.')) {
+        "0".to_string()
+    } else {
+        text
+    }
+}
+
 /// One legend entry: the label, the colour and the dashes of its line.
 type LegendEntry = (String, RGBColor, Option<(u32, u32)>);
 
@@ -258,6 +269,8 @@ fn draw_panel<DB: DrawingBackend>(
         .map_err(|e| err(e.to_string()))?;
     chart
         .configure_mesh()
+        .x_label_formatter(&tick_label)
+        .y_label_formatter(&tick_label)
         .x_desc(if last { "t [s]" } else { "" })
         .y_desc(panel.ylabel.as_str())
         .label_style(("sans-serif", 16))
