@@ -77,6 +77,8 @@ pub struct Section {
     pub notes: Vec<String>,
     /// Figure files (relative to the report) shown after the notes, where they exist.
     pub figures: Vec<String>,
+    /// Pages (relative to the report) linked after the figures, where they exist.
+    pub pages: Vec<String>,
 }
 
 /// A report: a preamble and sections.
@@ -98,7 +100,9 @@ impl Report {
         }
         for (i, sec) in self.sections.iter().enumerate() {
             let figures: Vec<&String> = sec.figures.iter().filter(|f| show(f)).collect();
-            if sec.table.is_none() && sec.notes.is_empty() && figures.is_empty() {
+            let pages: Vec<&String> = sec.pages.iter().filter(|f| show(f)).collect();
+            if sec.table.is_none() && sec.notes.is_empty() && figures.is_empty() && pages.is_empty()
+            {
                 continue;
             }
             let _ = writeln!(s, "### {}\n", sec.title);
@@ -108,11 +112,17 @@ impl Report {
             for n in &sec.notes {
                 let _ = writeln!(s, "\n{n}");
             }
-            if i + 1 < self.sections.len() || !figures.is_empty() {
+            if i + 1 < self.sections.len() || !figures.is_empty() || !pages.is_empty() {
                 s.push('\n');
             }
             for f in figures {
                 let _ = writeln!(s, "![{f}]({f})\n");
+            }
+            for p in &pages {
+                let _ = writeln!(s, "- [{p}]({p})");
+            }
+            if !pages.is_empty() && i + 1 < self.sections.len() {
+                s.push('\n');
             }
         }
         s
@@ -124,7 +134,7 @@ impl Report {
         self.to_markdown_with(&|_| false)
     }
 
-    /// Writes `dir/report.md` headed `title`, with the figures that exist in `dir`, and
+    /// Writes `dir/report.md` headed `title`, with the figures and pages that exist in `dir`, and
     /// returns its path.
     ///
     /// # Errors

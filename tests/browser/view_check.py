@@ -166,7 +166,8 @@ def main():
     try:
         for domain in ("Runtime", "Log", "Page"):
             b.call(f"{domain}.enable")
-        b.call("Page.navigate", url=page.as_uri())
+        # The page opens on the scenario whose traces are compared.
+        b.call("Page.navigate", url=page.as_uri() + "#scenario=" + Path(a.scenario_dir).resolve().name)
         b.wait_event("Page.loadEventFired")
         deadline = time.monotonic() + 30
         while b.evaluate("document.documentElement.dataset.ready") != "1":

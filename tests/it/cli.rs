@@ -274,6 +274,13 @@ fn paper_with_plots_writes_figures_and_a_report() {
     ] {
         assert!(dir.join("p").join(f).exists(), "{f}");
     }
+    // Each scenario's animated page, linked from the report.
+    let report = std::fs::read_to_string(dir.join("p/report.md")).expect("report");
+    for s in ["regulation", "continuous", "constant", "parameter"] {
+        let page = format!("{s}/view.html");
+        assert!(dir.join("p").join(&page).is_file(), "{page}");
+        assert!(report.contains(&format!("- [{page}]({page})")), "{report}");
+    }
     let o = twip(&["plot", "nothing-here"], &dir);
     assert!(!o.status.success());
     assert!(

@@ -34,3 +34,4 @@ mod step;
 mod sweep;
 mod trust;
 mod tune;
+mod view;

@@ -8,6 +8,7 @@ use clap::ValueEnum;
 
 use twip::batch::scenario_files;
 use twip::io::atomic::check_output_dir;
+use twip::io::view::write_scenario_page;
 use twip::paper::load_dir;
 use twip::study::figures::plot_dir;
 use twip::{Error, Result};
@@ -43,7 +44,8 @@ pub struct PaperCmd {
     /// Keep every N-th sample in the traces.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     every: u64,
-    /// Also draw Fig. 5–9 and per-scenario figures (SVG) and write DIR/report.md.
+    /// Also draw Fig. 5–9 and per-scenario figures (SVG), write each scenario's animated page
+    /// (DIR/<scenario>/view.html) and DIR/report.md, which links them.
     #[arg(long)]
     plots: bool,
 }
@@ -83,6 +85,10 @@ pub fn run(cmd: &PaperCmd) -> Result<Done> {
     if plots {
         let drawn = plot_dir(out)?;
         written.extend(drawn.into_iter().map(|d| d.path));
+        for s in &scenarios {
+            let robot = s.plant.at(0.0);
+            written.push(write_scenario_page(&out.join(&s.name), Some(robot.params()))?);
+        }
         written.push(report.write_report(out)?);
     }
     let mut text = report.to_markdown();

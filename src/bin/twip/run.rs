@@ -7,11 +7,12 @@ use std::path::{Path, PathBuf};
 use twip::Result;
 use twip::batch::{run_all_with_progress, scenario_files};
 use twip::io::atomic::check_output_dir;
+use twip::io::view::write_scenario_page;
 use twip::study::compare::index_table;
 
 use crate::shared::{Done, load_all, options, progress_printer};
 
-/// `twip run FILES… [--out DIR] [--every N] [--max-steps N]`.
+/// `twip run FILES… [--out DIR] [--every N] [--max-steps N] [--view]`.
 #[derive(clap::Args)]
 pub struct RunCmd {
     /// Scenario files (TOML); see configs/README.md.
@@ -27,6 +28,10 @@ pub struct RunCmd {
     /// 2^53, 2^53).
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
     max_steps: Option<u64>,
+    /// Also write each scenario's animated page, DIR/<scenario>/view.html (`twip view`),
+    /// drawn with the scenario's robot.
+    #[arg(long)]
+    view: bool,
 }
 
 /// Runs `twip run`.
@@ -46,6 +51,11 @@ pub fn run(cmd: &RunCmd) -> Result<Done> {
     for s in &scenarios {
         for p in scenario_files(out, s) {
             let _ = writeln!(text, "wrote {}", p.display());
+        }
+        if cmd.view {
+            let robot = s.plant.at(0.0);
+            let page = write_scenario_page(&out.join(&s.name), Some(robot.params()))?;
+            let _ = writeln!(text, "wrote {}", page.display());
         }
     }
     Ok(Done::from_runs(text, &results))

@@ -4,8 +4,7 @@
 use std::path::PathBuf;
 
 use twip::Result;
-use twip::io::atomic::{check_output, protect_input};
-use twip::io::view::{PAGE, view_dir};
+use twip::io::view::view_dir;
 
 use crate::shared::Done;
 
@@ -22,15 +21,6 @@ pub struct ViewCmd {
 
 /// Runs `twip view`.
 pub fn run(cmd: &ViewCmd) -> Result<Done> {
-    let out = cmd.out.clone().unwrap_or_else(|| cmd.dir.join(PAGE));
-    let traces: Vec<PathBuf> = std::fs::read_dir(&cmd.dir)
-        .map(|d| d.flatten().map(|e| e.path()).collect())
-        .unwrap_or_default();
-    for t in &traces {
-        protect_input(t);
-    }
-    let inputs: Vec<&std::path::Path> = traces.iter().map(PathBuf::as_path).collect();
-    check_output(&out, "--out", &inputs)?;
-    let written = view_dir(&cmd.dir, Some(&out), None)?;
+    let written = view_dir(&cmd.dir, cmd.out.as_deref(), None)?;
     Ok(Done::text(format!("wrote {}\n", written.display())))
 }

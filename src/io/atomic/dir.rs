@@ -75,7 +75,9 @@ impl StagedDir {
                 ),
             ));
         }
-        if real.exists() && !real.is_dir() {
+        // One look at the path: between two (`exists`, then `is_dir`), another commit into
+        // the same place may move the folder aside, and a folder would pass for a file.
+        if std::fs::metadata(&real).is_ok_and(|m| !m.is_dir()) {
             return Err(Error::output(
                 "--out",
                 target,

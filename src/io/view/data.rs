@@ -57,45 +57,40 @@ pub fn keyframes(t: &[f64], cols: &[&[f64]], tol: &[f64]) -> Vec<usize> {
     }
     let k = cols.len();
     let mut keep = vec![0];
-    let (mut lo, mut hi) = (vec![f64::NEG_INFINITY; k], vec![f64::INFINITY; k]);
+    let (mut lo, mut hi) = (vec![0.0; k], vec![0.0; k]);
     let mut a = 0;
-    let mut end = 1;
-    let mut j = 1;
-    while j < n {
-        let dt = t[j] - t[a];
-        if dt <= 0.0 {
-            // A repeated time: the sample cannot be on a line through its predecessor.
-            keep.push(j);
-            a = j;
-            (end, j) = (j + 1, j + 1);
-            lo.fill(f64::NEG_INFINITY);
-            hi.fill(f64::INFINITY);
-            continue;
+    while a < n - 1 {
+        lo.fill(f64::NEG_INFINITY);
+        hi.fill(f64::INFINITY);
+        // The next sample always ends a segment; a later one does while every sample
+        // between lies within the tolerance of the line to it.
+        let mut end = a + 1;
+        let mut j = a + 1;
+        while j < n && j - a <= MAX_SPAN {
+            let dt = t[j] - t[a];
+            if dt <= 0.0 {
+                // A repeated time: no line through both, the segment ends before it.
+                break;
+            }
+            if (0..k).all(|c| {
+                let s = (cols[c][j] - cols[c][a]) / dt;
+                s >= lo[c] && s <= hi[c]
+            }) {
+                end = j;
+            }
+            let mut open = true;
+            for c in 0..k {
+                lo[c] = lo[c].max((cols[c][j] - tol[c] - cols[c][a]) / dt);
+                hi[c] = hi[c].min((cols[c][j] + tol[c] - cols[c][a]) / dt);
+                open &= lo[c] <= hi[c];
+            }
+            if !open {
+                break;
+            }
+            j += 1;
         }
-        if (0..k).all(|c| {
-            let s = (cols[c][j] - cols[c][a]) / dt;
-            s >= lo[c] && s <= hi[c]
-        }) {
-            end = j;
-        }
-        let mut open = true;
-        for c in 0..k {
-            lo[c] = lo[c].max((cols[c][j] - tol[c] - cols[c][a]) / dt);
-            hi[c] = hi[c].min((cols[c][j] + tol[c] - cols[c][a]) / dt);
-            open &= lo[c] <= hi[c];
-        }
-        if !open || j - a >= MAX_SPAN {
-            keep.push(end);
-            a = end;
-            (end, j) = (a + 1, a + 1);
-            lo.fill(f64::NEG_INFINITY);
-            hi.fill(f64::INFINITY);
-            continue;
-        }
-        j += 1;
-    }
-    if keep.last() != Some(&(n - 1)) {
-        keep.push(n - 1);
+        keep.push(end);
+        a = end;
     }
     keep
 }

@@ -17,7 +17,7 @@ pub mod data;
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
-use crate::io::atomic::write_text;
+use crate::io::atomic::{check_output, write_text};
 use crate::io::read::read_scenario;
 use crate::plant::params::Params;
 
@@ -60,7 +60,7 @@ pub fn scenario_dirs(dir: &Path) -> Result<Vec<PathBuf>> {
     found.sort();
     if found.is_empty() {
         return Err(Error::input(
-            dir.display().to_string(),
+            format!("folder {}", dir.display()),
             "holds no trace_<controller>.csv, nor a scenario folder that does (run `twip run` \
              or `twip paper` first; a sweep keeps no traces)",
         ));
@@ -88,7 +88,7 @@ pub fn read_view(dir: &Path, robot: Option<&Params>) -> Result<ScenarioView> {
 }
 
 /// The page of `scenarios`, as text: the template with the style, the script and the data
-/// (JSON, with `</` escaped so that no string ends the script element) filled in.
+/// (JSON, each `<` written `\u003c` so that no name can end or open an element) filled in.
 ///
 /// # Errors
 /// [`Error::InvalidInput`] when there is no scenario.
@@ -96,12 +96,29 @@ pub fn page(title: &str, scenarios: &[ScenarioView]) -> Result<String> {
     if scenarios.is_empty() {
         return Err(Error::input("twip view", "no scenario to draw"));
     }
-    let json = data::page_json(title, scenarios).replace("</", "<\\/");
-    Ok(TEMPLATE
-        .replace("{{title}}", &html_escape(title))
-        .replace("{{style}}", STYLE)
-        .replace("{{data}}", &json)
-        .replace("{{script}}", SCRIPT))
+    let json = data::page_json(title, scenarios).replace('<', "\\u003c");
+    let title = html_escape(title);
+    // One pass over the template: a filled-in text is never searched for a placeholder.
+    let mut out = String::with_capacity(TEMPLATE.len() + json.len() + SCRIPT.len());
+    let mut rest = TEMPLATE;
+    while let Some(i) = rest.find("{{") {
+        out.push_str(&rest[..i]);
+        let after = &rest[i + 2..];
+        let Some(j) = after.find("}}") else {
+            rest = &rest[i..];
+            break;
+        };
+        out.push_str(match &after[..j] {
+            "title" => &title,
+            "style" => STYLE,
+            "data" => &json,
+            "script" => SCRIPT,
+            other => other,
+        });
+        rest = &after[j + 2..];
+    }
+    out.push_str(rest);
+    Ok(out)
 }
 
 /// Writes the page of `scenarios` to `path`, atomically (never half-written).
@@ -112,17 +129,51 @@ pub fn write_page(path: &Path, title: &str, scenarios: &[ScenarioView]) -> Resul
     write_text(path, &page(title, scenarios)?)
 }
 
-/// `twip view DIR`: the page of every scenario folder at or under `dir`, written to `out`
-/// (default `dir/view.html`). Returns the path written.
+/// Writes `dir/view.html`, the page of the scenario folder `dir`, drawn with `robot` (as
+/// `twip run --view` and `twip paper --plots` do with the scenario's plant). Returns its path.
 ///
 /// # Errors
-/// As [`scenario_dirs`], [`read_view`] and [`write_page`].
+/// As [`read_view`] and [`write_page`].
+pub fn write_scenario_page(dir: &Path, robot: Option<&Params>) -> Result<PathBuf> {
+    let view = read_view(dir, robot)?;
+    let path = dir.join(PAGE);
+    write_page(
+        &path,
+        &format!("twip view: {}", view.name),
+        std::slice::from_ref(&view),
+    )?;
+    Ok(path)
+}
+
+/// `twip view DIR`: the page of every scenario folder at or under `dir`, written to `out`
+/// (default `dir/view.html`), which may not be one of the traces read. Returns the path written.
+///
+/// # Errors
+/// As [`scenario_dirs`], [`read_view`] and [`write_page`]; [`Error::Output`] (`--out`) for an
+/// output that is a trace or whose folder does not exist.
 pub fn view_dir(dir: &Path, out: Option<&Path>, robot: Option<&Params>) -> Result<PathBuf> {
-    let scenarios = scenario_dirs(dir)?
+    let dirs = scenario_dirs(dir)?;
+    let path = out.map_or_else(|| dir.join(PAGE), Path::to_path_buf);
+    let mut traces = Vec::new();
+    for d in &dirs {
+        for e in std::fs::read_dir(d)
+            .map_err(|source| Error::Io {
+                path: d.clone(),
+                source,
+            })?
+            .flatten()
+        {
+            if is_trace(&e.file_name().to_string_lossy()) || e.file_name() == "indices.csv" {
+                traces.push(e.path());
+            }
+        }
+    }
+    let inputs: Vec<&Path> = traces.iter().map(PathBuf::as_path).collect();
+    check_output(&path, "--out", &inputs)?;
+    let scenarios = dirs
         .iter()
         .map(|d| read_view(d, robot))
         .collect::<Result<Vec<_>>>()?;
-    let path = out.map_or_else(|| dir.join(PAGE), Path::to_path_buf);
     let title = scenarios
         .iter()
         .map(|s| s.name.as_str())

@@ -75,6 +75,7 @@ fn comparison_section(title: String, cells: &[&Comparison]) -> Section {
         table: Some(table),
         notes,
         figures: Vec::new(),
+        pages: Vec::new(),
     }
 }
 
@@ -121,6 +122,7 @@ impl PaperReport {
             figures: PaperFigure::of(PaperScenario::Regulation)
                 .map(|f| f.file().to_string())
                 .collect(),
+            pages: Vec::new(),
         });
         let mut claims = Table::new(&["claim", "ours", "verdict"], &[]);
         for c in &self.claims {
@@ -135,6 +137,17 @@ impl PaperReport {
             table: Some(claims),
             notes: Vec::new(),
             figures: Vec::new(),
+            pages: Vec::new(),
+        });
+        sections.push(Section {
+            title: "Each scenario's runs, animated (`twip view`)".into(),
+            table: None,
+            notes: Vec::new(),
+            figures: Vec::new(),
+            pages: PaperScenario::ALL
+                .iter()
+                .map(|s| format!("{}/{}", s.name(), crate::io::view::PAGE))
+                .collect(),
         });
         Report {
             preamble: vec![format!("Design: {}", self.design_label)],
