@@ -45,12 +45,7 @@ pub fn identify<'py>(
     process_noise: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     shield(|| {
-        let keys: Vec<String> = names(Some(free), "free")?
-            .unwrap_or_default()
-            .iter()
-            .flat_map(|k| k.split(',').map(str::to_string).collect::<Vec<_>>())
-            .filter(|k| !k.trim().is_empty())
-            .collect();
+        let keys = names(Some(free), "free")?.unwrap_or_default();
         let free = FreeKey::parse_all(&keys).map_err(|e| arg_err(format!("free: {e}")))?;
         let base = crate::scenario(scenario)?;
         let period = base.hardware.map(|h| h.sampling.period).ok_or_else(|| {

@@ -22,46 +22,26 @@ mod identify;
 mod runs;
 mod tune;
 
-/// The classes of `twip.errors` that the binding raises, each named `{variant}Error` but
-/// `Base` (`twip.Error`); their bases, and so what catches them, are in `twip/errors.py`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Class {
-    Base,
-    Scenario,
-    Argument,
-    ArgumentType,
-    Numerical,
-    File,
-    MissingFile,
-    Output,
-    Log,
-}
-
-impl Class {
-    /// The class of a library error, by its kind.
-    fn of(e: &twip::Error) -> Self {
-        use twip::ErrorKind as K;
-        match e.kind() {
-            K::Scenario => Class::Scenario,
-            K::Argument => Class::Argument,
-            K::Numerical => Class::Numerical,
-            K::Log => Class::Log,
-            K::Missing => Class::MissingFile,
-            K::Unreadable | K::Create | K::Write => Class::File,
-            K::Output => Class::Output,
-            K::Internal => Class::Base,
-        }
+/// The `twip.errors` class of a library error, by its kind (their bases, and so what catches
+/// them, are in `twip/errors.py`).
+fn class_of(e: &twip::Error) -> &'static str {
+    use twip::ErrorKind as K;
+    match e.kind() {
+        K::Scenario => "ScenarioError",
+        K::Argument => "ArgumentError",
+        K::Numerical => "NumericalError",
+        K::Log => "LogError",
+        K::Missing => "MissingFileError",
+        K::Unreadable | K::Create | K::Write => "FileError",
+        K::Output => "OutputError",
+        K::Internal => "Error",
     }
 }
 
-/// A `twip.errors` exception of `class` with `message`.
-pub(crate) fn raise(class: Class, message: impl Into<String>) -> PyErr {
-    let name = match class {
-        Class::Base => "Error".to_string(),
-        other => format!("{other:?}Error"),
-    };
+/// A `twip.errors` exception of class `name` with `message`.
+pub(crate) fn raise(name: &str, message: impl Into<String>) -> PyErr {
     Python::attach(|py| {
-        let cls = py.import("twip.errors").and_then(|m| m.getattr(name.as_str()));
+        let cls = py.import("twip.errors").and_then(|m| m.getattr(name));
         match cls.and_then(|c| Ok(c.cast_into::<PyType>()?)) {
             Ok(cls) => PyErr::from_type(cls, message.into()),
             Err(e) => e,
@@ -71,17 +51,17 @@ pub(crate) fn raise(class: Class, message: impl Into<String>) -> PyErr {
 
 /// A bad argument's value: `twip.ArgumentError`.
 pub(crate) fn arg_err(message: impl Into<String>) -> PyErr {
-    raise(Class::Argument, message)
+    raise("ArgumentError", message)
 }
 
 /// An argument of the wrong type: `twip.ArgumentTypeError`.
 pub(crate) fn type_err(message: impl Into<String>) -> PyErr {
-    raise(Class::ArgumentType, message)
+    raise("ArgumentTypeError", message)
 }
 
 /// The library's error as the `twip.errors` class of its kind.
 pub(crate) fn err(e: twip::Error) -> PyErr {
-    raise(Class::of(&e), e.to_string())
+    raise(class_of(&e), e.to_string())
 }
 
 /// Runs `f`, turning a Rust panic into a `twip.Error` that says it is a bug (a
@@ -92,7 +72,7 @@ pub(crate) fn shield<T>(f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
             .or_else(|| payload.downcast_ref::<String>().cloned())
             .unwrap_or_else(|| "a panic".into());
         let message = format!("internal error in twip (a bug; please report it): {what}");
-        Err(raise(Class::Base, message))
+        Err(raise("Error", message))
     })
 }
 
@@ -197,7 +177,7 @@ pub(crate) fn scenario(source: &Bound<'_, PyAny>) -> PyResult<Scenario> {
     let path = fspath(source, "source", "a path or twip.from_toml(text)")?;
     if !path.exists() {
         let message = format!("{}: no such scenario file", path.display());
-        return Err(raise(Class::MissingFile, message));
+        return Err(raise("MissingFileError", message));
     }
     Scenario::load(&path).map_err(err)
 }
@@ -208,6 +188,7 @@ fn _twip(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(runs::run_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(runs::design, m)?)?;
     m.add_function(wrap_pyfunction!(runs::sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(runs::view, m)?)?;
     m.add_function(wrap_pyfunction!(identify::identify, m)?)?;
     m.add_function(wrap_pyfunction!(tune::tune, m)?)?;
     m.add_function(wrap_pyfunction!(from_toml, m)?)?;

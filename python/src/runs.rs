@@ -1,5 +1,7 @@
 //! Scenarios from Python: [`run_scenario`] (as `twip run`), [`design`] (the design's
-//! matrices) and [`sweep`] (as `twip sweep`, the rows as numpy columns).
+//! matrices), [`sweep`] (as `twip sweep`, the rows as numpy columns) and [`view`].
+
+use std::path::PathBuf;
 
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
@@ -10,7 +12,7 @@ use twip::ismc::ControllerKind;
 use twip::scenario::Scenario;
 use twip::sweep::{Shard, SweepFlags, SweepSpec, csv_header, csv_record, run_sweep};
 
-use crate::{arg_err, count, err, fits, given, repr, scenario, seed_of, shield, type_err};
+use crate::{arg_err, count, err, fits, fspath, given, repr, scenario, seed_of, shield, type_err};
 
 /// A list of names for argument `what`: one `str`, or a sequence of them.
 pub(crate) fn names(ob: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Option<Vec<String>>> {
@@ -56,6 +58,21 @@ impl Run {
     fn __repr__(&self) -> String {
         let (c, o) = (&self.controller, &self.outcome);
         format!("Run(controller={c:?}, outcome={o:?})")
+    }
+
+    /// The run's animated page (`twip view`), shown inline by Jupyter: a `twip.Page`.
+    fn view<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        shield(|| {
+            let mut columns = std::collections::BTreeMap::new();
+            for (name, v) in self.trace.bind(py) {
+                let v: numpy::PyReadonlyArray1<'_, f64> = v.extract()?;
+                columns.insert(name.extract()?, v.as_slice()?.to_vec());
+            }
+            let outcome = Some(self.outcome.clone());
+            let runs = [(self.controller.clone(), twip::io::read::Trace { columns, outcome })];
+            let html = twip::io::view::traces_page(&self.controller, &runs.into(), None);
+            py.import("twip.page")?.getattr("Page")?.call1((html.map_err(err)?,))
+        })
     }
 }
 
@@ -126,6 +143,18 @@ pub fn run_scenario<'py>(
     })
 }
 
+/// Writes the animated page of the runs under `folder` (`twip view`) to `out` (default
+/// `folder/view.html`); returns its path.
+#[pyfunction]
+#[pyo3(signature = (folder, out=None))]
+pub fn view(folder: &Bound<'_, PyAny>, out: Option<&Bound<'_, PyAny>>) -> PyResult<PathBuf> {
+    shield(|| {
+        let out = given(out).map(|o| fspath(o, "out", "a path")).transpose()?;
+        let folder = fspath(folder, "folder", "a path")?;
+        twip::io::view::view_dir(&folder, out.as_deref(), None).map_err(err)
+    })
+}
+
 /// The design of the scenario `source` (the paper's without one): its matrices and poles.
 #[pyfunction]
 #[pyo3(signature = (source=None))]
@@ -142,11 +171,9 @@ pub fn design<'py>(
         for (name, rows) in d.matrices() {
             out.set_item(name, PyArray2::from_vec2(py, &rows)?)?;
         }
-        out.set_item("poles", PyArray1::from_slice(py, &d.feedback.achieved))?;
-        out.set_item(
-            "observer_poles",
-            PyArray1::from_slice(py, &d.observer_design.achieved_poles),
-        )?;
+        let (poles, observer) = (&d.feedback.achieved, &d.observer_design.achieved_poles);
+        out.set_item("poles", PyArray1::from_slice(py, poles))?;
+        out.set_item("observer_poles", PyArray1::from_slice(py, observer))?;
         Ok(out)
     })
 }

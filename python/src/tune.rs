@@ -14,8 +14,8 @@ use crate::{arg_err, count, err, float_of, given, seed_of, shield, type_err};
 
 /// The options `tune` takes beside the scenario and the controller (the CLI's flags, with
 /// `_` for `-`), as its error message lists them.
-const OPTIONS: &str = "objective, samples, spread, train_spread, seed, budget, particles, \
-    held_out, max_variation, max_hf, min_disk, min_delay";
+const OPTIONS: &str = "its options: objective, samples, spread, train_spread, seed, budget, \
+    particles, held_out, max_variation, max_hf, min_disk, min_delay";
 
 /// The spec of `options` (unknown keys refused, each value checked by name).
 fn spec_of(controller: ControllerKind, options: Option<&Bound<'_, PyDict>>) -> PyResult<TuneSpec> {
@@ -48,10 +48,7 @@ fn spec_of(controller: ControllerKind, options: Option<&Bound<'_, PyDict>>) -> P
             "min_disk" => goals.min_disk = float_of(&value, "min_disk")?,
             "min_delay" => goals.min_delay = float_of(&value, "min_delay")?,
             other => {
-                return Err(arg_err(format!(
-                    "{other}: not an option of tune (its options: {})",
-                    OPTIONS
-                )));
+                return Err(arg_err(format!("{other}: not an option of tune ({OPTIONS})")));
             }
         }
     }

@@ -14,6 +14,8 @@ TOML text; a path that names no file raises ``MissingFileError`` (a ``FileNotFou
 - ``tune(scenario, controller="ismc_antiwindup", **options)`` tunes a design as
   ``twip tune`` does and returns the scenario it would write, the design, the held-out table
   and the trade-off front as numpy arrays;
+- ``view(folder)`` writes the animated page of a run folder as ``twip view`` does, and
+  ``Run.view()`` shows one run's page inline in Jupyter (a ``Page``);
 - ``Robots`` steps N robots with their hardware in Rust with the torques you give them;
   ``Balance`` is the Gymnasium environment's core (``twip/Balance-v0``, registered when
   gymnasium is installed: ``twip.envs``), a whole env step of N robots in one call.
@@ -25,13 +27,15 @@ they pickle, so they cross process boundaries with their message.
 """
 
 from twip._twip import (Balance, Robots, Run, ScenarioText, design, from_toml, identify,
-                        run_scenario, sweep, tune)
+                        run_scenario, sweep, tune, view)
+from twip.page import Page
 from twip.errors import (ArgumentError, ArgumentTypeError, Error, FileError, LogError,
                          MissingFileError, NumericalError, OutputError, ScenarioError)
 
 __all__ = ["ArgumentError", "ArgumentTypeError", "Balance", "Error", "FileError", "LogError",
-           "MissingFileError", "NumericalError", "OutputError", "Robots", "Run", "ScenarioError",
-           "ScenarioText", "design", "from_toml", "identify", "run_scenario", "sweep", "tune"]
+           "MissingFileError", "NumericalError", "OutputError", "Page", "Robots", "Run",
+           "ScenarioError", "ScenarioText", "design", "from_toml", "identify", "run_scenario",
+           "sweep", "tune", "view"]
 
 try:  # The Gymnasium environment, when gymnasium is installed.
     import gymnasium as _gym

@@ -3,10 +3,13 @@
 
 __all__ = [
     "DEFAULT_ROBOT", "Balance", "Robots", "Run", "ScenarioText", "design", "from_toml", "identify",
-    "run_scenario", "sweep", "tune",
+    "run_scenario", "sweep", "tune", "view",
 ]
 
 import os
+import pathlib
+
+import twip.page
 from typing import Any, Literal, Mapping, Optional, Sequence, TypedDict, Union, final
 
 import numpy as np
@@ -95,6 +98,11 @@ class Run:
     t_last: float
     trace: dict[str, npt.NDArray[np.float64]]
 
+    def view(self) -> "twip.page.Page":
+        """This run's animated page (``twip view``: the robot beside plots of x1, x3, x5 and the
+        torques), a ``twip.Page`` that Jupyter shows inline; its ``html`` is the whole page. The
+        robot is drawn with the paper's dimensions. Needs the trace (``trace=True``)."""
+
 def run_scenario(
     source: _Source,
     controllers: Optional[Union[_ControllerName, list[_ControllerName]]] = None,
@@ -167,6 +175,13 @@ class Robots:
         ``(x, y, fallen, finite)``: the states after the period (N, 6), the sensors' readings
         of them (N, 3; zeros with ``read=False``, which draws no noise), whether
         |pitch| ≥ π/2, and whether the state stayed finite."""
+
+def view(folder: Union[str, os.PathLike[str]],
+         out: Optional[Union[str, os.PathLike[str]]] = None) -> pathlib.Path:
+    """Writes the animated page of the runs under `folder` (what ``twip run`` or ``twip paper``
+    wrote: a scenario folder, or the folder above several) to `out` (default
+    ``folder/view.html``), atomically, as ``twip view`` does; returns its path. A folder without
+    traces raises ``twip.ScenarioError``; an `out` that is one of the traces, ``OutputError``."""
 
 def sweep(
     source: _Source,

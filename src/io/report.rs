@@ -66,6 +66,12 @@ impl Table {
     }
 }
 
+/// The figures and the pages of `sec` that `show` keeps.
+fn shown<'a>(sec: &'a Section, show: &dyn Fn(&str) -> bool) -> (Vec<&'a String>, Vec<&'a String>) {
+    let keep = |files: &'a [String]| files.iter().filter(|f| show(f)).collect();
+    (keep(&sec.figures), keep(&sec.pages))
+}
+
 /// One section of a report.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Section {
@@ -98,13 +104,17 @@ impl Report {
         for p in &self.preamble {
             let _ = writeln!(s, "{p}\n");
         }
+        let drawn = |sec: &Section| {
+            let (figures, pages) = shown(sec, show);
+            sec.table.is_some() || !sec.notes.is_empty() || !figures.is_empty() || !pages.is_empty()
+        };
+        // Sections are separated by a blank line; the last one drawn ends without one.
+        let last = self.sections.iter().rposition(drawn).unwrap_or(0);
         for (i, sec) in self.sections.iter().enumerate() {
-            let figures: Vec<&String> = sec.figures.iter().filter(|f| show(f)).collect();
-            let pages: Vec<&String> = sec.pages.iter().filter(|f| show(f)).collect();
-            if sec.table.is_none() && sec.notes.is_empty() && figures.is_empty() && pages.is_empty()
-            {
+            if !drawn(sec) {
                 continue;
             }
+            let (figures, pages) = shown(sec, show);
             let _ = writeln!(s, "### {}\n", sec.title);
             if let Some(t) = &sec.table {
                 s.push_str(&t.to_markdown());
@@ -112,7 +122,7 @@ impl Report {
             for n in &sec.notes {
                 let _ = writeln!(s, "\n{n}");
             }
-            if i + 1 < self.sections.len() || !figures.is_empty() || !pages.is_empty() {
+            if i < last || !figures.is_empty() || !pages.is_empty() {
                 s.push('\n');
             }
             for f in figures {
@@ -121,7 +131,7 @@ impl Report {
             for p in &pages {
                 let _ = writeln!(s, "- [{p}]({p})");
             }
-            if !pages.is_empty() && i + 1 < self.sections.len() {
+            if !pages.is_empty() && i < last {
                 s.push('\n');
             }
         }

@@ -30,7 +30,11 @@ fn keyframes_replace_no_sample_by_more_than_the_tolerance_and_drop_most_of_a_smo
         let (f, a, noise, step) = (
             rng.random_range(0.1..20.0),
             rng.random_range(0.0..2.0),
-            if case % 3 == 0 { rng.random_range(0.0..1e-3) } else { 0.0 },
+            if case % 3 == 0 {
+                rng.random_range(0.0..1e-3)
+            } else {
+                0.0
+            },
             rng.random_range(0.0..0.5),
         );
         let cols: Vec<Vec<f64>> = (0..3)
@@ -54,7 +58,10 @@ fn keyframes_replace_no_sample_by_more_than_the_tolerance_and_drop_most_of_a_smo
             let kv: Vec<f64> = keep.iter().map(|&i| col[i]).collect();
             for i in 0..n {
                 let e = (interpolate(&kt, &kv, t[i]) - col[i]).abs();
-                assert!(e <= tol[c] * (1.0 + 1e-9), "case {case} column {c} sample {i}: {e}");
+                assert!(
+                    e <= tol[c] * (1.0 + 1e-9),
+                    "case {case} column {c} sample {i}: {e}"
+                );
             }
         }
         checked += 1;
@@ -63,7 +70,10 @@ fn keyframes_replace_no_sample_by_more_than_the_tolerance_and_drop_most_of_a_smo
     assert_eq!(checked, 200);
     // A smooth signal keeps a few samples in a hundred.
     let t: Vec<f64> = (0..50_001).map(|i| i as f64 * 1e-3).collect();
-    let v: Vec<f64> = t.iter().map(|s| 0.2 * (-s).exp() * (3.0 * s).cos()).collect();
+    let v: Vec<f64> = t
+        .iter()
+        .map(|s| 0.2 * (-s).exp() * (3.0 * s).cos())
+        .collect();
     let keep = keyframes(&t, &[&v], &[STATE_TOLERANCE]);
     println!(
         "200 random cases, every sample within its tolerance; {dropped} samples dropped; a \
@@ -81,7 +91,10 @@ fn slices_hold_each_slice_range_and_mean() {
     let s = Slices::new(&t, &v, 0.0, 0.3, 3);
     assert_eq!(s.lo, [-1.0, 3.0, 5.0]);
     assert_eq!(s.hi, [2.0, 4.0, 5.0]);
-    assert_eq!(s.mean, [2.0 / 3.0 * 1e6_f64, 3.5e6, 5e6].map(|m| m.round() / 1e6));
+    assert_eq!(
+        s.mean,
+        [2.0 / 3.0 * 1e6_f64, 3.5e6, 5e6].map(|m| m.round() / 1e6)
+    );
     // An empty slice repeats the one before it.
     let s = Slices::new(&[0.0, 0.95], &[1.0, 2.0], 0.0, 0.25, 4);
     assert_eq!(s.lo, [1.0, 1.0, 1.0, 2.0]);
@@ -104,7 +117,8 @@ fn numbers(v: &serde_json::Value) -> Vec<f64> {
 }
 
 #[test]
-fn run_view_writes_a_page_whose_states_are_the_traces_to_the_tolerance_and_whose_ticks_are_the_controllers() {
+fn run_view_writes_a_page_whose_states_are_the_traces_to_the_tolerance_and_whose_ticks_are_the_controllers()
+ {
     let dir = temp_dir("view", "run");
     let text = std::fs::read_to_string("configs/hardware.toml").expect("shipped");
     let text = edited(&text, "t_end = 50.0", "t_end = 3.0");
@@ -123,14 +137,22 @@ fn run_view_writes_a_page_whose_states_are_the_traces_to_the_tolerance_and_whose
     // The scenario's own robot (Table 1's r, l, d).
     assert_eq!(numbers(&sc["robot"]), [0.2032, 0.135, 0.6]);
     let runs = sc["runs"].as_array().expect("runs");
-    let names: Vec<&str> = runs.iter().map(|r| r["controller"].as_str().expect("name")).collect();
+    let names: Vec<&str> = runs
+        .iter()
+        .map(|r| r["controller"].as_str().expect("name"))
+        .collect();
     assert_eq!(names, ["ismc", "lqr", "state_feedback"]);
     for r in runs {
         let c = r["controller"].as_str().expect("name");
         let trace = Trace::read(&dir.join(format!("o/hardware/trace_{c}.csv"))).expect("trace");
         let t = trace.column("t").expect("t");
         let kt = numbers(&r["t"]);
-        assert!(kt.len() * 10 < t.len(), "{c}: {} of {} kept", kt.len(), t.len());
+        assert!(
+            kt.len() * 10 < t.len(),
+            "{c}: {} of {} kept",
+            kt.len(),
+            t.len()
+        );
         for x in ["x1", "x3", "x5"] {
             let kv = numbers(&r["states"][x]);
             let v = trace.column(x).expect("state");
@@ -144,7 +166,11 @@ fn run_view_writes_a_page_whose_states_are_the_traces_to_the_tolerance_and_whose
         // 250 Hz for 3 s: 751 ticks, 4 ms apart, and the commands the trace holds at them.
         let ticks = numbers(&r["ticks"]);
         assert_eq!(ticks.len(), 751, "{c}");
-        assert!(ticks.windows(2).all(|w| ((w[1] - w[0]) - 0.004).abs() < 1e-9));
+        assert!(
+            ticks
+                .windows(2)
+                .all(|w| ((w[1] - w[0]) - 0.004).abs() < 1e-9)
+        );
         let cmd = numbers(&r["at_ticks"]["cmd_l"]);
         let full = trace.column("cmd_l").expect("cmd");
         let row = (ticks[100] / 1e-3).round() as usize;
@@ -154,10 +180,17 @@ fn run_view_writes_a_page_whose_states_are_the_traces_to_the_tolerance_and_whose
         let u = &r["torques"]["u_l"];
         assert_eq!(numbers(&u["mean"]).len(), 1500);
         let hi = numbers(&u["hi"]).into_iter().fold(f64::MIN, f64::max);
-        let peak = trace.column("u_l").expect("u").iter().fold(f64::MIN, |m, &x| m.max(x));
+        let peak = trace
+            .column("u_l")
+            .expect("u")
+            .iter()
+            .fold(f64::MIN, |m, &x| m.max(x));
         assert!((hi - peak).abs() < 1e-6, "{c}: {hi} against {peak}");
     }
-    println!("twip run --view: {} bytes for 3 controllers × 3 s", html.len());
+    println!(
+        "twip run --view: {} bytes for 3 controllers × 3 s",
+        html.len()
+    );
 }
 
 /// A hand-written scenario folder: `rows` of (t, x1, x3, x5) and an `indices.csv` outcome.
@@ -208,7 +241,12 @@ fn a_fall_and_a_divergence_are_marked_where_they_happened() {
     };
     let falls = by_name("falls");
     assert_eq!(falls["runs"][0]["fell_at"], 1.0);
-    assert!(falls["runs"][0]["outcome"].as_str().expect("o").starts_with("fell at"));
+    assert!(
+        falls["runs"][0]["outcome"]
+            .as_str()
+            .expect("o")
+            .starts_with("fell at")
+    );
     assert_eq!(falls["robot_known"], false);
     let div = by_name("diverges");
     // Drawn to the last finite row, and said so.
@@ -226,7 +264,11 @@ fn bad_folders_and_outputs_are_refused_with_one_message_and_nothing_written() {
     let o = twip(&["view", "empty"], &dir);
     // Exit 65, bad data (docs/cli.md).
     assert_eq!(o.status.code(), Some(65), "{}", stderr(&o));
-    assert!(stderr(&o).contains("holds no trace_<controller>.csv"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("holds no trace_<controller>.csv"),
+        "{}",
+        stderr(&o)
+    );
     assert_eq!(stderr(&o).lines().count(), 1);
     assert!(!dir.join("empty/view.html").exists());
 
@@ -240,7 +282,13 @@ fn bad_folders_and_outputs_are_refused_with_one_message_and_nothing_written() {
     );
     assert!(!dir.join("nox3/view.html").exists());
 
-    folder(&dir, "ok", "t,x1,x3,x5", &["0,0,0.1,0", "1,0,0,0"], "completed");
+    folder(
+        &dir,
+        "ok",
+        "t,x1,x3,x5",
+        &["0,0,0.1,0", "1,0,0,0"],
+        "completed",
+    );
     let trace = dir.join("ok/trace_ismc.csv");
     let before = std::fs::read(&trace).expect("trace");
     let o = twip(&["view", "ok", "--out", "ok/trace_ismc.csv"], &dir);
@@ -268,8 +316,11 @@ fn a_controller_name_cannot_end_the_script_element() {
     let dir = temp_dir("view", "escape");
     let d = dir.join("s");
     std::fs::create_dir_all(&d).expect("dir");
-    std::fs::write(d.join("trace_a<!--<script>b.csv"), "t,x1,x3,x5\n0,0,0,0\n1,0,0,0\n")
-        .expect("trace");
+    std::fs::write(
+        d.join("trace_a<!--<script>b.csv"),
+        "t,x1,x3,x5\n0,0,0,0\n1,0,0,0\n",
+    )
+    .expect("trace");
     let o = twip(&["view", "s"], &dir);
     assert!(o.status.success(), "{}", stderr(&o));
     let html = std::fs::read_to_string(d.join("view.html")).expect("page");

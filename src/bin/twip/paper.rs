@@ -87,7 +87,10 @@ pub fn run(cmd: &PaperCmd) -> Result<Done> {
         written.extend(drawn.into_iter().map(|d| d.path));
         for s in &scenarios {
             let robot = s.plant.at(0.0);
-            written.push(write_scenario_page(&out.join(&s.name), Some(robot.params()))?);
+            written.push(write_scenario_page(
+                &out.join(&s.name),
+                Some(robot.params()),
+            )?);
         }
         written.push(report.write_report(out)?);
     }

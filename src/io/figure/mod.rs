@@ -169,7 +169,10 @@ pub type Rect = (i32, i32, i32, i32);
 /// An axis tick's label, as plotters writes it, except that a zero is `0`: the tick at zero is
 /// computed as a sum that may land at -1e-17 (`-0.0`) or print as `0.0`.
 fn tick_label(v: &f64) -> String {
-    let text = <plotters::coord::types::RangedCoordf64 as plotters::coord::ranged1d::ValueFormatter<f64>>::format(v);
+    let text =
+        <plotters::coord::types::RangedCoordf64 as plotters::coord::ranged1d::ValueFormatter<
+            f64,
+        >>::format(v);
     if text.chars().all(|c| matches!(c, '-' | '0' | '.')) {
         "0".to_string()
     } else {

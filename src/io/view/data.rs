@@ -235,7 +235,10 @@ impl ScenarioView {
                 })
                 .count();
             if rows == 0 {
-                return Err(Error::input(file(c), "has no row with a finite state to draw"));
+                return Err(Error::input(
+                    file(c),
+                    "has no row with a finite state to draw",
+                ));
             }
             finite.insert(c.clone(), rows);
         }
@@ -274,8 +277,10 @@ impl ScenarioView {
                     )),
                 }
             }
-            let tick_cols: Vec<(&str, &[f64])> =
-                TICKS.iter().filter_map(|n| col(n).map(|v| (*n, v))).collect();
+            let tick_cols: Vec<(&str, &[f64])> = TICKS
+                .iter()
+                .filter_map(|n| col(n).map(|v| (*n, v)))
+                .collect();
             let (ticks, at_ticks) = if tick_cols.is_empty() {
                 (None, BTreeMap::new())
             } else {

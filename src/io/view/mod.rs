@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 use crate::io::atomic::{check_output, write_text};
-use crate::io::read::read_scenario;
+use crate::io::read::{Trace, read_scenario};
 use crate::plant::params::Params;
 
 pub use data::{RunView, ScenarioView};
@@ -34,10 +34,11 @@ const SCRIPT: &str = include_str!("page.js");
 /// subfolders that do (as `twip run` and `twip paper` write them), by name.
 ///
 /// # Errors
-/// [`Error::Io`] when `dir` cannot be read; [`Error::InvalidInput`] when no folder holds a
+/// [`Error::Read`] when `dir` cannot be read; [`Error::InvalidInput`] when no folder holds a
 /// trace.
 pub fn scenario_dirs(dir: &Path) -> Result<Vec<PathBuf>> {
-    let io = |source| Error::Io {
+    // A folder that cannot be read is an input missing or unreadable, not a failed write.
+    let io = |source| Error::Read {
         path: dir.to_path_buf(),
         source,
     };
@@ -80,9 +81,10 @@ fn is_trace(name: &str) -> bool {
 /// As [`read_scenario`]; [`Error::InvalidInput`] naming the file for a trace without rows or
 /// without x1, x3 or x5.
 pub fn read_view(dir: &Path, robot: Option<&Params>) -> Result<ScenarioView> {
-    let name = dir
-        .file_name()
-        .map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into_owned());
+    let name = dir.file_name().map_or_else(
+        || dir.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
     let traces = read_scenario(dir)?;
     ScenarioView::new(&name, dir, &traces, robot)
 }
@@ -127,6 +129,20 @@ pub fn page(title: &str, scenarios: &[ScenarioView]) -> Result<String> {
 /// As [`page`]; [`Error::Io`].
 pub fn write_page(path: &Path, title: &str, scenarios: &[ScenarioView]) -> Result<()> {
     write_text(path, &page(title, scenarios)?)
+}
+
+/// The page of runs held in memory (`traces`, by controller) of scenario `name`, as text:
+/// what Python's `Run.view()` shows.
+///
+/// # Errors
+/// As [`ScenarioView::new`].
+pub fn traces_page(
+    name: &str,
+    traces: &std::collections::BTreeMap<String, Trace>,
+    robot: Option<&Params>,
+) -> Result<String> {
+    let view = ScenarioView::new(name, Path::new(name), traces, robot)?;
+    page(&format!("twip view: {name}"), std::slice::from_ref(&view))
 }
 
 /// Writes `dir/view.html`, the page of the scenario folder `dir`, drawn with `robot` (as

@@ -59,14 +59,16 @@ impl FreeKey {
         }
     }
 
-    /// The keys of `texts`, each once.
+    /// The keys of `texts`, each a key or a comma-separated list of them (blanks skipped),
+    /// each key once.
     ///
     /// # Errors
     /// As [`FreeKey::parse`]; a key named twice (in any spelling); no key at all.
     pub fn parse_all<S: AsRef<str>>(texts: &[S]) -> Result<Vec<FreeKey>> {
         let mut keys: Vec<FreeKey> = Vec::new();
-        for t in texts {
-            let k = FreeKey::parse(t.as_ref())?;
+        let items = texts.iter().flat_map(|t| t.as_ref().split(','));
+        for t in items.filter(|t| !t.trim().is_empty()) {
+            let k = FreeKey::parse(t)?;
             if keys.contains(&k) {
                 return Err(Error::input(
                     "--free",
