@@ -8,7 +8,7 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cd "$work"
 "$twip" paper --out paper >/dev/null
-"$twip" run "$root/configs/hardware.toml" --out hw >/dev/null
+"$twip" run "$root/configs/hardware.toml" --out hw --view >/dev/null
 # The six laws under the paper's continuous disturbance.
 sed 's/^controllers = .*/controllers = ["ismc", "state_feedback", "lqr", "smc", "super_twisting", "ismc_antiwindup"]/' \
   "$root/configs/continuous.toml" >family.toml
@@ -23,4 +23,12 @@ cp paper/fig7_continuous.svg paper/fig9_parameter.svg "$root/docs/figures/"
 cp hw/hardware/outputs.svg "$root/docs/figures/hardware_outputs.svg"
 cp fam/continuous/outputs.svg "$root/docs/figures/family_continuous.svg"
 cp lim/regulation/outputs.svg "$root/docs/figures/limit5_outputs.svg"
-echo "redrew docs/figures/{fig7_continuous,fig9_parameter,hardware_outputs,family_continuous,limit5_outputs}.svg"
+# The hardware scenario's page at t = 0.9 s, as headless Chromium shows it (when installed).
+if command -v chromium-headless-shell >/dev/null 2>&1; then
+  chromium-headless-shell --no-sandbox --disable-gpu --disable-background-networking \
+    --disable-component-update --disable-sync --no-first-run --hide-scrollbars \
+    --user-data-dir="$work/chromium" --window-size=1280,1240 --virtual-time-budget=2000 \
+    --screenshot="$root/docs/figures/view.png" "file://$work/hw/hardware/view.html#t=0.9&pause" \
+    2>/dev/null
+fi
+echo "redrew docs/figures/{fig7_continuous,fig9_parameter,hardware_outputs,family_continuous,limit5_outputs}.svg and view.png"

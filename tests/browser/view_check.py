@@ -216,6 +216,23 @@ def main():
         if not abs(got - want) <= 1e-6 + (end - start) * 1e-4:
             fail(f"the scrubber at 25 % sought t = {got}, not {want}")
         check_pitch(b, traces, "after the scrubber")
+        # The plots' moving windows, playing: 2 s, then 0.2 s (the ticks' scale).
+        for window in ("2", "0.2"):
+            b.evaluate(
+                "(() => { const s = document.getElementById('window'); s.value = '%s';"
+                "s.dispatchEvent(new Event('change'));"
+                "document.getElementById('play').click(); })()" % window
+            )
+            time.sleep(0.5)
+            b.evaluate("document.getElementById('play').click()")
+            errs = errors_of(b)
+            if errs:
+                fail(f"script errors in the {window} s window: " + "; ".join(map(str, errs)))
+            check_pitch(b, traces, f"in the {window} s window")
+        b.evaluate(
+            "(() => { const s = document.getElementById('window'); s.value = 'all';"
+            "s.dispatchEvent(new Event('change')); })()"
+        )
         b.evaluate("window.scrollTo(0, 0)")
         shot = base64.b64decode(b.call("Page.captureScreenshot", format="png")["data"])
         colours = png_colours(shot)

@@ -89,7 +89,11 @@
       const c = sw.getContext("2d");
       c.strokeStyle = run.color; c.lineWidth = 3; c.setLineDash(dashOf(run));
       c.beginPath(); c.moveTo(0, 4); c.lineTo(30, 4); c.stroke();
-      h2.append(sw, document.createTextNode(" " + run.label + " (" + run.controller + ")"));
+      const name = document.createElement("span");
+      name.className = "name";
+      name.textContent = run.label + " (" + run.controller + ")";
+      h2.append(sw, name);
+      h2.title = run.label + " (" + run.controller + ")";
       const canvas = document.createElement("canvas");
       const outcome = document.createElement("div");
       outcome.className = "outcome" + (run.fell_at !== null ? " bad" : "");
@@ -145,24 +149,30 @@
       ctx.beginPath(); ctx.moveTo(cx, cy);
       ctx.lineTo(cx + r * k * Math.cos(a), cy + r * k * Math.sin(a)); ctx.stroke();
     }
-    // The torques: a bar per wheel, the mean over this moment's slice, its range lighter.
+    // The torques: a bar per wheel, the mean over this moment's slice, its range lighter,
+    // full scale the largest torque of any run.
     const i = slice(sc, s.t);
-    let bx = 8;
+    const mid = (ground + 22) / 2, half = Math.min(52, mid - 22), scale = half / sc.torque_max;
+    let bx = 10;
     for (const u of ["u_l", "u_r"]) {
       const q = run.torques[u];
       if (!q) continue;
-      const mid = ground - 60, scale = 40 / sc.torque_max;
-      ctx.fillStyle = run.color + "44";
-      const lo = q.lo[i], hi = q.hi[i];
-      ctx.fillRect(bx, mid - hi * scale, 10, (hi - lo) * scale || 1);
+      ctx.strokeStyle = GRID; ctx.lineWidth = 1;
+      ctx.strokeRect(bx - 0.5, mid - half - 0.5, 15, 2 * half + 1);
+      const lo = q.lo[i], hi = q.hi[i], m = q.mean[i];
+      ctx.fillStyle = run.color + "55";
+      ctx.fillRect(bx, mid - hi * scale, 14, Math.max(1, (hi - lo) * scale));
       ctx.fillStyle = run.color;
-      const m = q.mean[i];
-      ctx.fillRect(bx + 2, Math.min(mid, mid - m * scale), 6, Math.abs(m * scale) || 1);
-      ctx.strokeStyle = AXIS; ctx.lineWidth = 1;
-      ctx.beginPath(); ctx.moveTo(bx - 2, mid); ctx.lineTo(bx + 12, mid); ctx.stroke();
+      ctx.fillRect(bx + 3, Math.min(mid, mid - m * scale), 8, Math.max(1, Math.abs(m * scale)));
+      ctx.strokeStyle = AXIS;
+      ctx.beginPath(); ctx.moveTo(bx - 3, mid); ctx.lineTo(bx + 17, mid); ctx.stroke();
       ctx.fillStyle = "#666";
-      ctx.fillText(u === "u_l" ? "L" : "R", bx + 1, mid + 54);
-      bx += 18;
+      ctx.fillText(u === "u_l" ? "L" : "R", bx + 4, mid + half + 12);
+      bx += 22;
+    }
+    if (bx > 10) {
+      ctx.fillStyle = "#888";
+      ctx.fillText("±" + fmt(sc.torque_max, 1) + " N·m", 6, mid - half - 4);
     }
     // Top view, the right 38 %: the heading x5 (counter-clockwise seen from above).
     const tx = sw + (w - sw) / 2, ty = h / 2, kt = (Math.min(w - sw, h) - 36) / (1.4 * d);
@@ -200,9 +210,8 @@
     card.div.dataset.pitch = s.x3.toFixed(6);
     card.div.dataset.x1 = s.x1.toFixed(6);
     card.div.dataset.x5 = s.x5.toFixed(6);
-    const ui = slice(sc, s.t);
     const tq = ["u_l", "u_r"].filter((u) => run.torques[u])
-      .map((u) => u + " " + fmt(run.torques[u].mean[ui], 2)).join(", ");
+      .map((u) => u + " " + fmt(run.torques[u].mean[i], 2)).join(", ");
     card.readout.textContent = "x1 = " + fmt(s.x1, 4) + " m, x3 = " + fmt(s.x3, 4) +
       " rad, x5 = " + fmt(s.x5, 4) + " rad" + (tq ? "; " + tq + " N·m" : "");
   }
@@ -405,8 +414,9 @@
       const x = c.X(state.t);
       ctx.strokeStyle = "#000"; ctx.lineWidth = 1;
       ctx.beginPath(); ctx.moveTo(x, TOP); ctx.lineTo(x, c.h - BOTTOM); ctx.stroke();
-      if (!still) cache = null;
     });
+    // A moving window is drawn afresh each frame.
+    if (!still) cache = null;
   }
 
   // ---- the loop ---------------------------------------------------------------------------
