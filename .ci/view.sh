@@ -23,3 +23,8 @@ python3 tests/browser/view_check.py "$out/hardware/view.html" "$out/hardware" \
 "$bin" paper --every 10 --out "$out/paper" >/dev/null
 "$bin" view "$out/paper" >/dev/null
 python3 tests/browser/view_check.py "$out/paper/view.html" "$out/paper/regulation"
+# A sweep's folder: the share held per controller over the torque limit.
+sed -e 's/^t_end = 50.0/t_end = 3.0/' configs/hardware.toml >"$out/hw3.toml"
+"$bin" sweep "$out/hw3.toml" --set actuator.torque_limit=2:10:5 --out "$out/sweep" >/dev/null || [ $? -eq 1 ]  # 1: not every run held
+"$bin" view "$out/sweep" >/dev/null
+python3 tests/browser/view_check.py "$out/sweep/view.html" "$out/sweep/hardware"

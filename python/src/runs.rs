@@ -151,7 +151,7 @@ pub fn view(folder: &Bound<'_, PyAny>, out: Option<&Bound<'_, PyAny>>) -> PyResu
     shield(|| {
         let out = given(out).map(|o| fspath(o, "out", "a path")).transpose()?;
         let folder = fspath(folder, "folder", "a path")?;
-        twip::io::view::view_dir(&folder, out.as_deref(), None).map_err(err)
+        twip::study::view::view_dir(&folder, out.as_deref(), None).map_err(err)
     })
 }
 

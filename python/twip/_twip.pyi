@@ -180,8 +180,10 @@ def view(folder: Union[str, os.PathLike[str]],
          out: Optional[Union[str, os.PathLike[str]]] = None) -> pathlib.Path:
     """Writes the animated page of the runs under `folder` (what ``twip run`` or ``twip paper``
     wrote: a scenario folder, or the folder above several) to `out` (default
-    ``folder/view.html``), atomically, as ``twip view`` does; returns its path. A folder without
-    traces raises ``twip.ScenarioError``; an `out` that is one of the traces, ``OutputError``."""
+    ``folder/view.html``), atomically, as ``twip view`` does; returns its path. A sweep's folder
+    gets each controller's share of runs held over the swept key. A folder without traces or a
+    sweep raises ``twip.ArgumentError`` (a ``ValueError``), a missing one ``MissingFileError``,
+    and an `out` that is one of the files read ``OutputError``."""
 
 def sweep(
     source: _Source,

@@ -1,7 +1,7 @@
 //! Studies built on the simulator: scenario files ([`scenario`]), batches of runs
 //! ([`batch`]), sweeps, Monte-Carlo and limit searches ([`sweep`]), stability
-//! margins ([`margins`]), designs tuned for the hardware ([`tune`]), and the paper's tables and
-//! claims ([`paper`]).
+//! margins ([`margins`]), designs tuned for the hardware ([`tune`]), the paper's tables and
+//! claims ([`paper`]), and an output folder's animated page ([`view`]).
 
 pub mod balance;
 pub mod batch;
@@ -14,3 +14,4 @@ pub mod paper;
 pub mod scenario;
 pub mod sweep;
 pub mod tune;
+pub mod view;

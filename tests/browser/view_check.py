@@ -141,6 +141,50 @@ def check_pitch(browser, traces, what):
     return rs
 
 
+def check_sweep(b, page, folder):
+    """A sweep's folder: its plot drawn, every controller named, a click on a point reading
+    out that point's counts, no script error."""
+    with open(folder / "sweep.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    controllers = sorted({r["controller"] for r in rows})
+    for domain in ("Runtime", "Log", "Page"):
+        b.call(f"{domain}.enable")
+    b.call("Page.navigate", url=page.as_uri() + "#scenario=" + folder.resolve().name)
+    b.wait_event("Page.loadEventFired")
+    deadline = time.monotonic() + 30
+    while b.evaluate("document.documentElement.dataset.ready") != "1":
+        if time.monotonic() > deadline:
+            fail("the page never drew its first frame")
+        time.sleep(0.05)
+    entries = b.evaluate("document.querySelectorAll('#sweep .legend span').length")
+    if entries != len(controllers):
+        fail(f"the sweep's legend has {entries} entries for {len(controllers)} controllers")
+    inked = b.evaluate(
+        "(() => { const c = document.querySelector('#sweep canvas'); if (!c) return 0;"
+        "const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data; let n = 0;"
+        "for (let i = 3; i < d.length; i += 4) if (d[i] > 0) n++; return n; })()"
+    )
+    if inked < 500:
+        fail(f"the sweep's plot is blank ({inked} pixels drawn)")
+    rect = b.evaluate(
+        "(() => { const r = document.querySelector('#sweep canvas').getBoundingClientRect();"
+        "return [r.left, r.top, r.width, r.height]; })()"
+    )
+    # The first key value's points sit 5 % in from the left; a click there names its counts.
+    x, y = rect[0] + 58 + 0.05 * (rect[2] - 68) / 1.1, rect[1] + rect[3] - 40
+    for kind in ("mousePressed", "mouseReleased"):
+        b.call("Input.dispatchMouseEvent", type=kind, x=x, y=y, button="left", clickCount=1)
+    readout = b.evaluate("document.querySelector('#sweep .readout').textContent")
+    if "runs held" not in readout:
+        fail(f"a click on the sweep's plot read out {readout!r}")
+    errs = errors_of(b)
+    if errs:
+        fail("script errors: " + "; ".join(map(str, errs)))
+    print(f"view_check: sweep of {len(rows)} rows, {len(controllers)} controllers; {inked} "
+          f"pixels drawn; a click read out: {readout}")
+    print(f"view_check: ok ({page.name}, {page.stat().st_size} bytes, a sweep)")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("page")
@@ -159,11 +203,15 @@ def main():
     traces = {}
     for f in sorted(Path(a.scenario_dir).glob("trace_*.csv")):
         traces[f.stem[len("trace_"):]] = read_trace(f)
-    if not traces:
-        fail(f"no trace in {a.scenario_dir}")
+    sweep = (Path(a.scenario_dir) / "sweep.csv").is_file()
+    if not traces and not sweep:
+        fail(f"no trace and no sweep in {a.scenario_dir}")
     binary = shutil.which(a.browser) or a.browser
     b = Browser(binary)
     try:
+        if not traces:
+            check_sweep(b, page, Path(a.scenario_dir))
+            return
         for domain in ("Runtime", "Log", "Page"):
             b.call(f"{domain}.enable")
         # The page opens on the scenario whose traces are compared.

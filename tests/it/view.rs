@@ -332,3 +332,80 @@ fn a_controller_name_cannot_end_the_script_element() {
         "a<!--<script>b"
     );
 }
+
+#[test]
+fn a_sweep_folder_gets_each_controllers_share_held_over_its_key_with_clopper_pearson_intervals() {
+    let dir = temp_dir("view", "sweep");
+    let d = dir.join("hw");
+    std::fs::create_dir_all(&d).expect("dir");
+    // Two keys: the torque limit (the x axis) and the period (one panel per value); two
+    // controllers, three samples a point.
+    let mut csv = String::from(
+        "point,actuator.torque_limit,sampling.period,sample,factor_l,controller,outcome,holds\n",
+    );
+    let mut point = 0;
+    for period in [0.004, 0.008] {
+        for limit in [2.0, 6.0, 10.0] {
+            for sample in 0..3 {
+                for c in ["ismc", "lqr"] {
+                    // ismc holds in `sample < limit / 4` of its runs; lqr in none at 2 N·m.
+                    let holds = if c == "ismc" {
+                        (sample as f64) < limit / 4.0
+                    } else {
+                        limit > 2.0 && sample == 0
+                    };
+                    csv.push_str(&format!(
+                        "{point},{limit},{period},{sample},1.0,{c},x,{holds}\n"
+                    ));
+                }
+            }
+            point += 1;
+        }
+    }
+    std::fs::write(d.join("sweep.csv"), csv).expect("csv");
+    std::fs::write(d.join("sweep.json"), r#"{"spec": {"confidence": 0.9}}"#).expect("json");
+    let o = twip(&["view", "hw"], &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let data = page_data(&d.join("view.html"));
+    let sc = &data["scenarios"][0];
+    assert_eq!(sc["runs"].as_array().expect("runs").len(), 0);
+    let sweep = &sc["sweep"];
+    assert_eq!(sweep["key"], "actuator.torque_limit");
+    assert_eq!(sweep["confidence"], 0.9);
+    let panels = sweep["panels"].as_array().expect("panels");
+    assert_eq!(panels.len(), 2);
+    assert_eq!(panels[0]["title"], "sampling.period = 0.004");
+    let ismc = &panels[0]["curves"][0];
+    assert_eq!(ismc["controller"], "ismc");
+    assert_eq!(numbers(&ismc["x"]), [2.0, 6.0, 10.0]);
+    // held: samples 0..3 below 0.5, 1.5, 2.5 → 1, 2, 3 of 3.
+    assert_eq!(numbers(&ismc["held"]), [1.0, 2.0, 3.0]);
+    assert_eq!(numbers(&ismc["runs"]), [3.0, 3.0, 3.0]);
+    let lqr = &panels[1]["curves"][1];
+    assert_eq!(numbers(&lqr["held"]), [0.0, 1.0, 1.0]);
+    // The intervals are Clopper–Pearson's at 90 %, which have closed forms here: 1 of 3 has
+    // the lower end p with 1 − (1 − p)³ = 0.05, 2 of 3 the upper end p with 1 − p³ = 0.05, and
+    // 3 of 3 the lower end p with p³ = 0.05.
+    let (lo, hi) = (numbers(&ismc["lo"]), numbers(&ismc["hi"]));
+    assert!(
+        (lo[0] - (1.0 - 0.95_f64.powf(1.0 / 3.0))).abs() < 1e-9,
+        "{lo:?}"
+    );
+    assert!((hi[1] - 0.95_f64.powf(1.0 / 3.0)).abs() < 1e-9, "{hi:?}");
+    assert!((lo[2] - 0.05_f64.powf(1.0 / 3.0)).abs() < 1e-9, "{lo:?}");
+    // 0 of 3 and 3 of 3 reach the ends.
+    assert_eq!(numbers(&lqr["lo"])[0], 0.0);
+    assert_eq!(numbers(&ismc["hi"])[2], 1.0);
+    // A bad cell is refused, naming the file and the line.
+    let bad = std::fs::read_to_string(d.join("sweep.csv"))
+        .expect("csv")
+        .replacen(",2,0.004,", ",two,0.004,", 1);
+    std::fs::write(d.join("sweep.csv"), bad).expect("csv");
+    let o = twip(&["view", "hw"], &dir);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("sweep.csv line 2") && stderr(&o).contains("`two`"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -8,9 +8,9 @@ use clap::ValueEnum;
 
 use twip::batch::scenario_files;
 use twip::io::atomic::check_output_dir;
-use twip::io::view::write_scenario_page;
 use twip::paper::load_dir;
 use twip::study::figures::plot_dir;
+use twip::study::view::write_scenario_page;
 use twip::{Error, Result};
 
 use crate::shared::{Done, options, progress_printer};

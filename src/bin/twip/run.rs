@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 use twip::Result;
 use twip::batch::{run_all_with_progress, scenario_files};
 use twip::io::atomic::check_output_dir;
-use twip::io::view::write_scenario_page;
 use twip::study::compare::index_table;
+use twip::study::view::write_scenario_page;
 
 use crate::shared::{Done, load_all, options, progress_printer};
 

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use twip::Result;
-use twip::io::view::view_dir;
+use twip::study::view::view_dir;
 
 use crate::shared::Done;
 

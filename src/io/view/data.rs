@@ -194,8 +194,53 @@ pub struct ScenarioView {
     pub robot: (f64, f64, f64),
     /// Whether `robot` is the scenario's own (else the paper's).
     pub robot_known: bool,
-    /// The runs, in the controllers' order in the folder.
+    /// The runs, in the controllers' order in the folder (none for a sweep's folder).
     pub runs: Vec<RunView>,
+    /// The folder's sweep, if it has one.
+    pub sweep: Option<SweepView>,
+}
+
+/// A sweep's share of runs that held, per controller, over its first key.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SweepView {
+    /// The first swept key (`None` for a Monte-Carlo sweep alone: one point).
+    pub key: Option<String>,
+    /// The intervals' confidence.
+    pub confidence: f64,
+    /// One panel per value of the other keys.
+    pub panels: Vec<SweepPanel>,
+}
+
+/// The curves of one value of a sweep's other keys.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SweepPanel {
+    /// The other keys' values (`k = v, …`; empty for a sweep of one key).
+    pub title: String,
+    /// One curve per controller.
+    pub curves: Vec<SweepCurve>,
+}
+
+/// One controller's share held over the first key, with its Clopper–Pearson interval.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SweepCurve {
+    /// The controller's name.
+    pub controller: String,
+    /// Its legend name.
+    pub label: String,
+    /// Its colour (`#rrggbb`).
+    pub color: String,
+    /// Its dashes; empty for solid.
+    pub dash: Vec<u32>,
+    /// The key's values, ascending.
+    pub x: Vec<f64>,
+    /// The runs at each value.
+    pub runs: Vec<usize>,
+    /// The runs that held.
+    pub held: Vec<usize>,
+    /// The interval's lower ends.
+    pub lo: Vec<f64>,
+    /// The interval's upper ends.
+    pub hi: Vec<f64>,
 }
 
 impl ScenarioView {
@@ -331,7 +376,24 @@ impl ScenarioView {
             robot: (p.r, p.l, p.d),
             robot_known: robot.is_some(),
             runs,
+            sweep: None,
         })
+    }
+
+    /// A folder without runs (a sweep's), named `name`.
+    #[must_use]
+    pub fn empty(name: &str) -> Self {
+        let p = Params::default();
+        ScenarioView {
+            name: name.to_string(),
+            t_end: 1.0,
+            slices: (0.0, 1.0),
+            torque_max: 1.0,
+            robot: (p.r, p.l, p.d),
+            robot_known: false,
+            runs: Vec::new(),
+            sweep: None,
+        }
     }
 }
 

@@ -10,18 +10,20 @@
 //! tolerance (1e-4), the torques as their range and mean over 1,500 slices of the run, the
 //! ticks whole. The script draws on canvases by hand (no plotting library, nothing to vendor
 //! or license) and writes the time it shows and each robot's drawn pitch into the page's
-//! attributes (`data-time`, `data-pitch`), which the browser test reads.
+//! attributes (`data-time`, `data-pitch`), which the browser test reads. A sweep's holding
+//! share over its key ([`SweepView`]) is drawn below, where the folder has one; finding the
+//! folders and summarising the sweep is `crate::study::view`'s.
 
 pub mod data;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use crate::error::{Error, Result};
-use crate::io::atomic::{check_output, write_text};
+use crate::io::atomic::write_text;
 use crate::io::read::{Trace, read_scenario};
 use crate::plant::params::Params;
 
-pub use data::{RunView, ScenarioView};
+pub use data::{RunView, ScenarioView, SweepView};
 
 /// The page's name in a folder when no other is given.
 pub const PAGE: &str = "view.html";
@@ -29,49 +31,6 @@ pub const PAGE: &str = "view.html";
 const TEMPLATE: &str = include_str!("page.html");
 const STYLE: &str = include_str!("page.css");
 const SCRIPT: &str = include_str!("page.js");
-
-/// The scenario folders under `dir`: `dir` itself when it holds `trace_*.csv`, else its
-/// subfolders that do (as `twip run` and `twip paper` write them), by name.
-///
-/// # Errors
-/// [`Error::Read`] when `dir` cannot be read; [`Error::InvalidInput`] when no folder holds a
-/// trace.
-pub fn scenario_dirs(dir: &Path) -> Result<Vec<PathBuf>> {
-    // A folder that cannot be read is an input missing or unreadable, not a failed write.
-    let io = |source| Error::Read {
-        path: dir.to_path_buf(),
-        source,
-    };
-    let holds_traces = |d: &Path| -> Result<bool> {
-        Ok(std::fs::read_dir(d)
-            .map_err(io)?
-            .flatten()
-            .any(|e| is_trace(&e.file_name().to_string_lossy())))
-    };
-    if holds_traces(dir)? {
-        return Ok(vec![dir.to_path_buf()]);
-    }
-    let mut found = Vec::new();
-    for e in std::fs::read_dir(dir).map_err(io)?.flatten() {
-        let p = e.path();
-        if p.is_dir() && holds_traces(&p)? {
-            found.push(p);
-        }
-    }
-    found.sort();
-    if found.is_empty() {
-        return Err(Error::input(
-            format!("folder {}", dir.display()),
-            "holds no trace_<controller>.csv, nor a scenario folder that does (run `twip run` \
-             or `twip paper` first; a sweep keeps no traces)",
-        ));
-    }
-    Ok(found)
-}
-
-fn is_trace(name: &str) -> bool {
-    name.starts_with("trace_") && name.ends_with(".csv")
-}
 
 /// Reads a scenario folder's traces and outcomes for the page. `robot` gives the drawing its
 /// wheel radius, body length and track; without it the paper's (Table 1) are drawn, and the
@@ -143,60 +102,6 @@ pub fn traces_page(
 ) -> Result<String> {
     let view = ScenarioView::new(name, Path::new(name), traces, robot)?;
     page(&format!("twip view: {name}"), std::slice::from_ref(&view))
-}
-
-/// Writes `dir/view.html`, the page of the scenario folder `dir`, drawn with `robot` (as
-/// `twip run --view` and `twip paper --plots` do with the scenario's plant). Returns its path.
-///
-/// # Errors
-/// As [`read_view`] and [`write_page`].
-pub fn write_scenario_page(dir: &Path, robot: Option<&Params>) -> Result<PathBuf> {
-    let view = read_view(dir, robot)?;
-    let path = dir.join(PAGE);
-    write_page(
-        &path,
-        &format!("twip view: {}", view.name),
-        std::slice::from_ref(&view),
-    )?;
-    Ok(path)
-}
-
-/// `twip view DIR`: the page of every scenario folder at or under `dir`, written to `out`
-/// (default `dir/view.html`), which may not be one of the traces read. Returns the path written.
-///
-/// # Errors
-/// As [`scenario_dirs`], [`read_view`] and [`write_page`]; [`Error::Output`] (`--out`) for an
-/// output that is a trace or whose folder does not exist.
-pub fn view_dir(dir: &Path, out: Option<&Path>, robot: Option<&Params>) -> Result<PathBuf> {
-    let dirs = scenario_dirs(dir)?;
-    let path = out.map_or_else(|| dir.join(PAGE), Path::to_path_buf);
-    let mut traces = Vec::new();
-    for d in &dirs {
-        for e in std::fs::read_dir(d)
-            .map_err(|source| Error::Io {
-                path: d.clone(),
-                source,
-            })?
-            .flatten()
-        {
-            if is_trace(&e.file_name().to_string_lossy()) || e.file_name() == "indices.csv" {
-                traces.push(e.path());
-            }
-        }
-    }
-    let inputs: Vec<&Path> = traces.iter().map(PathBuf::as_path).collect();
-    check_output(&path, "--out", &inputs)?;
-    let scenarios = dirs
-        .iter()
-        .map(|d| read_view(d, robot))
-        .collect::<Result<Vec<_>>>()?;
-    let title = scenarios
-        .iter()
-        .map(|s| s.name.as_str())
-        .collect::<Vec<_>>()
-        .join(", ");
-    write_page(&path, &format!("twip view: {title}"), &scenarios)?;
-    Ok(path)
 }
 
 /// `text` safe inside HTML text and attributes.

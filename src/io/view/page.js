@@ -13,7 +13,7 @@
   const $ = (id) => document.getElementById(id);
   const GRID = "#e4e4e4", AXIS = "#888", FELL = "#c0392b", TICK = "#999";
   const state = { sc: 0, t: 0, playing: true, speed: 1, win: "all", last: null };
-  let cards = [], panels = [], cache = null;
+  let cards = [], panels = [], cache = null, sweeps = [];
 
   // The largest i with a[i] <= x (0 below the first).
   function below(a, x) {
@@ -419,11 +419,119 @@
     if (!still) cache = null;
   }
 
+  // ---- a sweep ------------------------------------------------------------------------------
+  // The share of runs that held per controller over the first key, its interval as a bar.
+  function buildSweep(sc) {
+    const box = $("sweep");
+    box.textContent = "";
+    const sw = sc.sweep;
+    if (!sw) return;
+    sw.panels.forEach(function (panel) {
+      const h2 = document.createElement("h2");
+      h2.textContent = "Share of runs that held" + (sw.key ? " over " + sw.key : "") +
+        (panel.title ? " (" + panel.title + ")" : "") + ", with its " +
+        fmt(sw.confidence * 100, 0) + " % Clopper–Pearson interval";
+      const canvas = document.createElement("canvas");
+      canvas.setAttribute("aria-label", "sweep " + panel.title);
+      const readout = document.createElement("div");
+      readout.className = "readout";
+      readout.textContent = "Click a point for its counts.";
+      box.append(h2, canvas, readout);
+      const hits = [];
+      const draw = function () {
+        const { ctx, w, h } = fit(canvas);
+        hits.length = 0;
+        let x0 = Infinity, x1 = -Infinity;
+        for (const c of panel.curves) for (const x of c.x) { x0 = Math.min(x0, x); x1 = Math.max(x1, x); }
+        if (!(x1 > x0)) { x0 -= 1; x1 += 1; }
+        const pad = (x1 - x0) * 0.05;
+        x0 -= pad; x1 += pad;
+        const pw = w - LEFT - RIGHT, ph = h - TOP - BOTTOM - 6;
+        const X = (x) => LEFT + (x - x0) / (x1 - x0) * pw, Y = (v) => TOP + (1 - v) * ph;
+        ctx.clearRect(0, 0, w, h);
+        ctx.font = "11px system-ui, sans-serif";
+        ctx.strokeStyle = GRID; ctx.fillStyle = "#555"; ctx.lineWidth = 1;
+        for (const v of [0, 0.25, 0.5, 0.75, 1]) {
+          ctx.beginPath(); ctx.moveTo(LEFT, Y(v)); ctx.lineTo(LEFT + pw, Y(v)); ctx.stroke();
+          const s = fmt(v * 100, 0) + " %";
+          ctx.fillText(s, LEFT - 6 - ctx.measureText(s).width, Y(v) + 4);
+        }
+        if (sw.key) {
+          const xt = nice(x0, x1, 8);
+          for (const v of xt.ticks) {
+            const s = fmt(v, xt.digits);
+            ctx.fillText(s, X(v) - ctx.measureText(s).width / 2, h - 8);
+          }
+        }
+        ctx.strokeStyle = AXIS; ctx.strokeRect(LEFT, TOP, pw, ph);
+        panel.curves.forEach(function (c, k) {
+          const dodge = (k - (panel.curves.length - 1) / 2) * (sw.key ? 4 : 24);
+          ctx.strokeStyle = c.color; ctx.fillStyle = c.color; ctx.lineWidth = 1.5;
+          ctx.setLineDash(c.dash);
+          ctx.beginPath();
+          c.x.forEach(function (x, i) {
+            const share = c.held[i] / c.runs[i];
+            if (i === 0) ctx.moveTo(X(x) + dodge, Y(share)); else ctx.lineTo(X(x) + dodge, Y(share));
+          });
+          ctx.stroke();
+          ctx.setLineDash([]);
+          c.x.forEach(function (x, i) {
+            const px = X(x) + dodge, share = c.held[i] / c.runs[i];
+            ctx.beginPath();
+            ctx.moveTo(px, Y(c.lo[i])); ctx.lineTo(px, Y(c.hi[i]));
+            ctx.moveTo(px - 3, Y(c.lo[i])); ctx.lineTo(px + 3, Y(c.lo[i]));
+            ctx.moveTo(px - 3, Y(c.hi[i])); ctx.lineTo(px + 3, Y(c.hi[i]));
+            ctx.stroke();
+            ctx.beginPath(); ctx.arc(px, Y(share), 3.5, 0, 2 * Math.PI); ctx.fill();
+            hits.push({ px, py: Y(share), c, i });
+          });
+          if (!sw.key) ctx.fillText(c.label, X(0) + dodge - ctx.measureText(c.label).width / 2, h - 8);
+        });
+      };
+      canvas.addEventListener("click", function (e) {
+        const r = canvas.getBoundingClientRect(), x = e.clientX - r.left, y = e.clientY - r.top;
+        let best = null, d = Infinity;
+        for (const p of hits) {
+          const q = Math.hypot(p.px - x, p.py - y);
+          if (q < d) { d = q; best = p; }
+        }
+        if (!best) return;
+        const { c, i } = best;
+        readout.textContent = c.label + (sw.key ? " at " + sw.key + " = " + c.x[i] : "") + ": " +
+          c.held[i] + " of " + c.runs[i] + " runs held (" + fmt(100 * c.held[i] / c.runs[i], 1) +
+          " %, interval " + fmt(100 * c.lo[i], 1) + "–" + fmt(100 * c.hi[i], 1) + " %)." +
+          " A sweep keeps no traces: rerun that point with twip run to watch it.";
+      });
+      sweeps.push(draw);
+    });
+    const legend = document.createElement("div");
+    legend.className = "legend";
+    const seen = new Set();
+    for (const panel of sw.panels) {
+      for (const c of panel.curves) {
+        if (seen.has(c.controller)) continue;
+        seen.add(c.controller);
+        const item = document.createElement("span");
+        item.append(swatch(c), document.createTextNode(" " + c.label));
+        legend.append(item);
+      }
+    }
+    box.append(legend);
+  }
+  function swatch(run) {
+    const sw = document.createElement("canvas");
+    sw.width = 36; sw.height = 8; sw.style.width = "36px"; sw.style.height = "8px";
+    const c = sw.getContext("2d");
+    c.strokeStyle = run.color; c.lineWidth = 2; c.setLineDash(dashOf(run));
+    c.beginPath(); c.moveTo(0, 4); c.lineTo(36, 4); c.stroke();
+    return sw;
+  }
+
   // ---- the loop ---------------------------------------------------------------------------
   function render() {
     const sc = scenario();
     for (const card of cards) drawRobot(sc, card, state.t);
-    drawPlots(sc);
+    if (panels.length) drawPlots(sc);
     $("time").textContent = "t = " + state.t.toFixed(3) + " s of " + fmt(sc.t_end, 3);
     $("scrub").value = String(Math.round((state.t - sc.slices[0]) / (sc.t_end - sc.slices[0] || 1) * 10000));
     $("play").textContent = state.playing ? "pause" : "play";
@@ -450,18 +558,30 @@
     state.sc = i;
     const sc = scenario();
     state.t = Math.max(sc.slices[0], Math.min(state.t, sc.t_end));
+    const animated = sc.runs.length > 0;
+    for (const id of ["robots", "plots"]) $(id).classList.toggle("hidden", !animated);
+    for (const el of $("controls").children) {
+      if (el.id !== "scenario-box") el.classList.toggle("hidden", !animated);
+    }
     buildRobots(sc);
-    buildPlots(sc);
+    if (animated) buildPlots(sc); else { $("plots").textContent = ""; panels = []; }
+    sweeps = [];
+    buildSweep(sc);
+    for (const d of sweeps) d();
+    if (!animated) state.playing = false;
     const notes = $("notes");
     notes.textContent = "";
     const lines = [];
-    if (!sc.robot_known) {
+    if (animated && !sc.robot_known) {
       lines.push("Drawn with the paper's wheel radius, body and track (Table 1): the folder " +
         "does not say the robot's (twip run --view draws the scenario's own).");
     }
     for (const r of sc.runs) for (const n of r.notes) lines.push(n);
-    lines.push("States are drawn to within 1e-4 of the trace; torques as their range and mean " +
-      "over 1,500 slices of the run. " + DATA.generator + ".");
+    if (animated) {
+      lines.push("States are drawn to within 1e-4 of the trace; torques as their range and " +
+        "mean over 1,500 slices of the run.");
+    }
+    lines.push(DATA.generator + ".");
     for (const l of lines) { const p = document.createElement("p"); p.textContent = l; notes.append(p); }
     render();
   }
@@ -488,7 +608,7 @@
     window.addEventListener("keydown", function (e) {
       if (e.code === "Space" && e.target === document.body) { e.preventDefault(); $("play").click(); }
     });
-    window.addEventListener("resize", () => { cache = null; render(); });
+    window.addEventListener("resize", () => { cache = null; render(); for (const d of sweeps) d(); });
     // The address may ask for a moment: #t=2.5&pause&speed=2&window=2&scenario=NAME.
     const q = new URLSearchParams(location.hash.slice(1));
     let first = 0;
