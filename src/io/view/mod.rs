@@ -12,7 +12,7 @@
 //! or license) and writes the time it shows and each robot's drawn pitch into the page's
 //! attributes (`data-time`, `data-pitch`), which the browser test reads. A sweep's holding
 //! share over its key ([`SweepView`]) is drawn below, where the folder has one; finding the
-//! folders and summarising the sweep is `crate::study::view`'s.
+//! folders and summarising the sweep is the study layer's (its `view` module).
 
 pub mod data;
 
