@@ -409,3 +409,30 @@ fn a_sweep_folder_gets_each_controllers_share_held_over_its_key_with_clopper_pea
         stderr(&o)
     );
 }
+
+#[test]
+fn a_long_sampled_run_keeps_its_first_ticks_and_says_so() {
+    use twip::io::view::data::MAX_TICKS;
+    let dir = temp_dir("view", "ticks");
+    let n = MAX_TICKS + 10;
+    let rows: Vec<String> = (0..n)
+        .map(|i| format!("{},0,0,0,{}", i as f64 * 0.004, i % 7))
+        .collect();
+    let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
+    folder(&dir, "long", "t,x1,x3,x5,cmd_l", &refs, "completed");
+    let o = twip(&["view", "long"], &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let run = &page_data(&dir.join("long/view.html"))["scenarios"][0]["runs"][0];
+    assert_eq!(numbers(&run["ticks"]).len(), MAX_TICKS);
+    assert_eq!(numbers(&run["at_ticks"]["cmd_l"]).len(), MAX_TICKS);
+    let notes = run["notes"].to_string();
+    assert!(
+        notes.contains(&format!("first {MAX_TICKS} of {n} ticks")),
+        "{notes}"
+    );
+    // The states are still the whole run's.
+    assert_eq!(
+        *numbers(&run["t"]).last().expect("t"),
+        (n - 1) as f64 * 0.004
+    );
+}

@@ -7,8 +7,9 @@
 //!   interpolated) to that tolerance, plus the 5e-7 of printing six decimals.
 //! - **Torques** (u_l, u_r): their minimum, maximum and mean over [`SLICES`] equal slices of
 //!   the run ([`Slices`]): a chattering torque is drawn as the band it fills.
-//! - **Ticks** of a sampled run (the rows where a reading y1..y3 or a command changes): whole,
-//!   with the readings and the commands.
+//! - **Ticks** of a sampled run (the rows where a reading y1..y3 or a command changes), with
+//!   the readings and the commands: whole, up to [`MAX_TICKS`] (then the first ones, and the
+//!   page says so).
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -25,6 +26,10 @@ pub const STATE_TOLERANCE: f64 = 1e-4;
 
 /// The slices the torques are summarised over.
 pub const SLICES: usize = 1500;
+
+/// The ticks kept per run: 30,000 (two minutes at 250 Hz) of time, six readings and
+/// commands, about 1.3 MB of the page.
+pub const MAX_TICKS: usize = 30_000;
 
 /// The longest stretch of samples a straight line may replace.
 const MAX_SPAN: usize = 2000;
@@ -329,9 +334,20 @@ impl ScenarioView {
             let (ticks, at_ticks) = if tick_cols.is_empty() {
                 (None, BTreeMap::new())
             } else {
-                let rows: Vec<usize> = (0..t.len())
+                let mut rows: Vec<usize> = (0..t.len())
                     .filter(|&i| i == 0 || tick_cols.iter().any(|(_, v)| v[i] != v[i - 1]))
                     .collect();
+                if rows.len() > MAX_TICKS {
+                    notes.push(format!(
+                        "{}: the readings and commands are drawn for the first {} of {} ticks \
+                         (to t = {} s), which keeps the page small",
+                        file(c),
+                        MAX_TICKS,
+                        rows.len(),
+                        t[rows[MAX_TICKS - 1]]
+                    ));
+                    rows.truncate(MAX_TICKS);
+                }
                 let at = tick_cols
                     .iter()
                     .map(|(n, v)| ((*n).to_string(), short_all(rows.iter().map(|&i| v[i]))))
