@@ -8,7 +8,7 @@
 //! disk without a network. The traces are reduced to what a screen shows ([`data`]): the
 //! states kept where a straight line between kept samples leaves them by more than a
 //! tolerance (1e-4), the torques as their range and mean over 1,500 slices of the run, the
-//! ticks whole. The script draws on canvases by hand (no plotting library, nothing to vendor
+//! ticks whole up to [`data::MAX_TICKS`] a run. The script draws on canvases by hand (no plotting library, nothing to vendor
 //! or license) and writes the time it shows and each robot's drawn pitch into the page's
 //! attributes (`data-time`, `data-pitch`), which the browser test reads. A sweep's holding
 //! share over its key ([`SweepView`]) is drawn below, where the folder has one; finding the
