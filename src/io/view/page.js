@@ -34,13 +34,12 @@
     const i = below(t, x), f = (x - t[i]) / (t[i + 1] - t[i]);
     return v[i] + f * (v[i + 1] - v[i]);
   }
-  // A sampled value held from its tick.
-  function held(t, v, x) { return v[below(t, x)]; }
+  // The torque slice that holds time x.
   function slice(sc, x) {
-    const [t0, w] = sc.slices, n = SLICES(sc);
+    const [t0, w] = sc.slices, n = sliceCount(sc);
     return Math.max(0, Math.min(n - 1, Math.floor((x - t0) / w)));
   }
-  function SLICES(sc) {
+  function sliceCount(sc) {
     for (const r of sc.runs) for (const k in r.torques) return r.torques[k].mean.length;
     return 1;
   }
@@ -73,7 +72,6 @@
     ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
     return { ctx, w, h };
   }
-  function dashOf(run) { return run.dash.length ? run.dash : []; }
 
   // ---- robots -------------------------------------------------------------------------
   function buildRobots(sc) {
@@ -84,11 +82,7 @@
       div.className = "robot";
       div.dataset.controller = run.controller;
       const h2 = document.createElement("h2");
-      const sw = document.createElement("canvas");
-      sw.width = 30; sw.height = 8; sw.style.width = "30px"; sw.style.height = "8px";
-      const c = sw.getContext("2d");
-      c.strokeStyle = run.color; c.lineWidth = 3; c.setLineDash(dashOf(run));
-      c.beginPath(); c.moveTo(0, 4); c.lineTo(30, 4); c.stroke();
+      const sw = swatch(run, 30, 3);
       const name = document.createElement("span");
       name.className = "name";
       name.textContent = run.label + " (" + run.controller + ")";
@@ -246,12 +240,7 @@
     legend.className = "legend";
     for (const run of sc.runs) {
       const item = document.createElement("span");
-      const sw = document.createElement("canvas");
-      sw.width = 36; sw.height = 8; sw.style.width = "36px"; sw.style.height = "8px";
-      const c = sw.getContext("2d");
-      c.strokeStyle = run.color; c.lineWidth = 2; c.setLineDash(dashOf(run));
-      c.beginPath(); c.moveTo(0, 4); c.lineTo(36, 4); c.stroke();
-      item.append(sw, document.createTextNode(" " + run.label));
+      item.append(swatch(run), document.createTextNode(" " + run.label));
       legend.append(item);
     }
     if (sc.runs.some((r) => r.ticks)) {
@@ -364,7 +353,7 @@
         ctx.strokeStyle = run.color;
         ctx.globalAlpha = l.main ? 1 : 0.45;
         ctx.lineWidth = l.main ? 1.6 : 1;
-        ctx.setLineDash(l.main ? dashOf(run) : []);
+        ctx.setLineDash(l.main ? run.dash : []);
         ctx.beginPath();
         let prev = null;
         for (let i = a; i <= b; i++) {
@@ -518,12 +507,13 @@
     }
     box.append(legend);
   }
-  function swatch(run) {
+  // A legend's sample of a line in its colour and dashes.
+  function swatch(run, width = 36, lineWidth = 2) {
     const sw = document.createElement("canvas");
-    sw.width = 36; sw.height = 8; sw.style.width = "36px"; sw.style.height = "8px";
+    sw.width = width; sw.height = 8; sw.style.width = width + "px"; sw.style.height = "8px";
     const c = sw.getContext("2d");
-    c.strokeStyle = run.color; c.lineWidth = 2; c.setLineDash(dashOf(run));
-    c.beginPath(); c.moveTo(0, 4); c.lineTo(36, 4); c.stroke();
+    c.strokeStyle = run.color; c.lineWidth = lineWidth; c.setLineDash(run.dash);
+    c.beginPath(); c.moveTo(0, 4); c.lineTo(width, 4); c.stroke();
     return sw;
   }
 
