@@ -20,7 +20,7 @@ import zlib
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from cdp import Browser  # noqa: E402
+from cdp import FLAGS, Browser  # noqa: E402
 
 TOLERANCE = 1e-3  # rad
 
@@ -139,6 +139,38 @@ def check_pitch(browser, traces, what):
     print(f"view_check: {what}: {len(rs)} robots, each drawn pitch within {TOLERANCE} rad "
           f"of the trace's at t = {rs[0]['t']:.4f} s")
     return rs
+
+
+def check_virtual_time(binary, page, traces, scenario):
+    """The page under virtual time (`--virtual-time-budget`, `--dump-dom`): after 2 s of it
+    the animation shows about 2 s, and each robot's drawn pitch is the trace's there."""
+    import subprocess
+    import tempfile
+    with tempfile.TemporaryDirectory(prefix="twip-chromium-") as profile:
+        out = subprocess.run(
+            [binary, *[f for f in FLAGS if f != "--remote-debugging-pipe"],
+             f"--user-data-dir={profile}", "--virtual-time-budget=2000", "--dump-dom",
+             page.as_uri() + "#scenario=" + scenario],
+            capture_output=True, text=True, timeout=120, check=False)
+    dom = out.stdout
+    m = re.search(r'<html[^>]*data-time="([0-9.]+)"', dom)
+    if not m:
+        fail(f"--dump-dom: no data-time on the page (exit {out.returncode})")
+    t = float(m.group(1))
+    if not 1.0 <= t <= 3.0:
+        fail(f"after 2 s of virtual time the page shows t = {t}")
+    robots_seen = re.findall(
+        r'class="robot" data-controller="([^"]+)" data-t="([0-9.e-]+)" data-pitch="([0-9.e-]+)"',
+        dom)
+    if len(robots_seen) != len(traces):
+        fail(f"--dump-dom: {len(robots_seen)} robots drawn for {len(traces)} traces")
+    for c, rt, pitch in robots_seen:
+        tt, x3 = traces[c.replace("&lt;", "<").replace("&gt;", ">").replace("&amp;", "&")]
+        want = interpolate(tt, x3, float(rt))
+        if not abs(float(pitch) - want) <= TOLERANCE:
+            fail(f"--dump-dom: {c} drawn at pitch {pitch} at t = {rt}, the trace has {want}")
+    print(f"view_check: 2 s of virtual time (--dump-dom): t = {t:.3f} s, "
+          f"{len(robots_seen)} pitches within {TOLERANCE} rad of the trace's")
 
 
 def check_sweep(b, page, folder):
@@ -298,6 +330,7 @@ def main():
             fail("the page counted an uncaught error")
     finally:
         b.close()
+    check_virtual_time(binary, page, traces, Path(a.scenario_dir).resolve().name)
     print(f"view_check: ok ({page.name}, {size} bytes, {len(traces)} controllers)")
 
 

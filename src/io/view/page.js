@@ -534,7 +534,12 @@
     state.t = Math.max(sc.slices[0], Math.min(sc.t_end, t));
     render();
   }
-  function frame(now) {
+  // The clock: the time advances by the wall (or virtual) time since the last step, at the
+  // chosen speed. Frames drive it; where the browser draws none for a while (a page in the
+  // background, a headless browser's virtual time), a timer steps it every 100 ms.
+  let lastFrame = -Infinity;
+  function advance() {
+    const now = performance.now();
     if (state.playing) {
       if (state.last !== null) state.t += (now - state.last) / 1000 * state.speed;
       const sc = scenario();
@@ -542,7 +547,15 @@
       render();
     }
     state.last = now;
+  }
+  function frame() {
+    lastFrame = performance.now();
+    advance();
     requestAnimationFrame(frame);
+  }
+  function watchdog() {
+    if (performance.now() - lastFrame > 90) advance();
+    setTimeout(watchdog, 100);
   }
   function choose(i) {
     state.sc = i;
@@ -610,6 +623,7 @@
     sel.value = String(first);
     choose(first);
     requestAnimationFrame(frame);
+    setTimeout(watchdog, 100);
   }
   start();
 })();
