@@ -113,6 +113,7 @@ fn readme_is_a_front_door_and_its_links_resolve() {
         "docs/library.md",
         "docs/testing.md",
         "docs/performance.md",
+        "docs/view.md",
         "python/README.md",
         "firmware/README.md",
     ] {
