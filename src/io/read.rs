@@ -74,6 +74,12 @@ impl Trace {
     }
 }
 
+/// The controller whose trace a file named `name` is (`trace_<controller>.csv`), if it is one.
+#[must_use]
+pub fn trace_controller(name: &str) -> Option<&str> {
+    name.strip_prefix("trace_")?.strip_suffix(".csv")
+}
+
 /// The traces of a scenario folder, by controller name, with outcomes from `indices.csv`
 /// (read by its `controller` and `outcome` columns).
 ///
@@ -88,10 +94,7 @@ pub fn read_scenario(dir: &Path) -> Result<BTreeMap<String, Trace>> {
     })?;
     for e in entries.flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
-        if let Some(ctrl) = name
-            .strip_prefix("trace_")
-            .and_then(|n| n.strip_suffix(".csv"))
-        {
+        if let Some(ctrl) = trace_controller(&name) {
             traces.insert(ctrl.to_string(), Trace::read(&e.path())?);
         }
     }

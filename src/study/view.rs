@@ -8,9 +8,9 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 use crate::io::atomic::check_output;
-use crate::io::figure::{controller_label, controller_style};
-use crate::io::view::data::{SweepCurve, SweepPanel, SweepView};
-use crate::io::view::{PAGE, ScenarioView, read_view, write_page};
+use crate::io::read::trace_controller;
+use crate::io::view::data::{LineStyle, SweepCurve, SweepPanel, SweepView};
+use crate::io::view::{PAGE, ScenarioView, folder_name, read_view, write_page};
 use crate::plant::params::Params;
 use crate::study::sweep::clopper_pearson;
 
@@ -89,19 +89,13 @@ pub fn read_sweep(dir: &Path) -> Result<Option<SweepView>> {
             .entry(rest)
             .or_default()
             .entry(c.clone())
-            .or_insert_with(|| {
-                let (color, dash) = controller_style(&c);
-                SweepCurve {
-                    label: controller_label(&c).to_string(),
-                    color: format!("#{:02x}{:02x}{:02x}", color.0, color.1, color.2),
-                    dash: dash.map_or_else(Vec::new, |(on, off)| vec![on, off]),
-                    controller: c.clone(),
-                    x: Vec::new(),
-                    runs: Vec::new(),
-                    held: Vec::new(),
-                    lo: Vec::new(),
-                    hi: Vec::new(),
-                }
+            .or_insert_with(|| SweepCurve {
+                style: LineStyle::of(&c),
+                x: Vec::new(),
+                runs: Vec::new(),
+                held: Vec::new(),
+                lo: Vec::new(),
+                hi: Vec::new(),
             });
         curve.x.push(f64::from_bits(x));
         curve.runs.push(runs);
@@ -138,7 +132,7 @@ fn folders(dir: &Path) -> Result<Vec<PathBuf>> {
     let holds = |d: &Path| -> Result<bool> {
         Ok(std::fs::read_dir(d).map_err(io)?.flatten().any(|e| {
             let n = e.file_name().to_string_lossy().into_owned();
-            n == "sweep.csv" || (n.starts_with("trace_") && n.ends_with(".csv"))
+            n == "sweep.csv" || trace_controller(&n).is_some()
         }))
     };
     if holds(dir)? {
@@ -169,18 +163,13 @@ fn folders(dir: &Path) -> Result<Vec<PathBuf>> {
 pub fn folder_view(dir: &Path, robot: Option<&Params>) -> Result<ScenarioView> {
     let sweep = read_sweep(dir)?;
     let has_traces = std::fs::read_dir(dir).is_ok_and(|d| {
-        d.flatten().any(|e| {
-            let n = e.file_name().to_string_lossy().into_owned();
-            n.starts_with("trace_") && n.ends_with(".csv")
-        })
+        d.flatten()
+            .any(|e| trace_controller(&e.file_name().to_string_lossy()).is_some())
     });
     let mut view = if has_traces || sweep.is_none() {
         read_view(dir, robot)?
     } else {
-        ScenarioView::empty(&dir.file_name().map_or_else(
-            || dir.display().to_string(),
-            |n| n.to_string_lossy().into_owned(),
-        ))
+        ScenarioView::empty(&folder_name(dir))
     };
     view.sweep = sweep;
     Ok(view)

@@ -141,6 +141,20 @@ def check_pitch(browser, traces, what):
     return rs
 
 
+def open_page(b, page, folder):
+    """Loads `page` on the scenario of `folder` (its name in the address), with the domains
+    whose events report errors enabled first, and waits for its first frame."""
+    for domain in ("Runtime", "Log", "Page"):
+        b.call(f"{domain}.enable")
+    b.call("Page.navigate", url=page.as_uri() + "#scenario=" + folder.resolve().name)
+    b.wait_event("Page.loadEventFired")
+    deadline = time.monotonic() + 30
+    while b.evaluate("document.documentElement.dataset.ready") != "1":
+        if time.monotonic() > deadline:
+            fail("the page never drew its first frame")
+        time.sleep(0.05)
+
+
 def check_virtual_time(binary, page, traces, scenario):
     """The page under virtual time (`--virtual-time-budget`, `--dump-dom`): after 2 s of it
     the animation shows about 2 s, and each robot's drawn pitch is the trace's there."""
@@ -179,15 +193,7 @@ def check_sweep(b, page, folder):
     with open(folder / "sweep.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     controllers = sorted({r["controller"] for r in rows})
-    for domain in ("Runtime", "Log", "Page"):
-        b.call(f"{domain}.enable")
-    b.call("Page.navigate", url=page.as_uri() + "#scenario=" + folder.resolve().name)
-    b.wait_event("Page.loadEventFired")
-    deadline = time.monotonic() + 30
-    while b.evaluate("document.documentElement.dataset.ready") != "1":
-        if time.monotonic() > deadline:
-            fail("the page never drew its first frame")
-        time.sleep(0.05)
+    open_page(b, page, folder)
     entries = b.evaluate("document.querySelectorAll('#sweep .legend span').length")
     if entries != len(controllers):
         fail(f"the sweep's legend has {entries} entries for {len(controllers)} controllers")
@@ -244,16 +250,7 @@ def main():
         if not traces:
             check_sweep(b, page, Path(a.scenario_dir))
             return
-        for domain in ("Runtime", "Log", "Page"):
-            b.call(f"{domain}.enable")
-        # The page opens on the scenario whose traces are compared.
-        b.call("Page.navigate", url=page.as_uri() + "#scenario=" + Path(a.scenario_dir).resolve().name)
-        b.wait_event("Page.loadEventFired")
-        deadline = time.monotonic() + 30
-        while b.evaluate("document.documentElement.dataset.ready") != "1":
-            if time.monotonic() > deadline:
-                fail("the page never drew its first frame")
-            time.sleep(0.05)
+        open_page(b, page, Path(a.scenario_dir))
         body = b.evaluate("document.body.innerText")
         for c in traces:
             if c not in body:

@@ -152,9 +152,10 @@ impl Slices {
     }
 }
 
-/// One controller's run as the page draws it.
+/// How the page draws a controller: its legend name, colour and dashes (the figures' own,
+/// [`controller_style`] and [`controller_label`]).
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct RunView {
+pub struct LineStyle {
     /// The controller's name (`ismc`, …).
     pub controller: String,
     /// Its legend name.
@@ -163,6 +164,28 @@ pub struct RunView {
     pub color: String,
     /// Its dashes (drawn, gap) in px; empty for a solid line.
     pub dash: Vec<u32>,
+}
+
+impl LineStyle {
+    /// The style of controller `name`.
+    #[must_use]
+    pub fn of(name: &str) -> Self {
+        let (color, dash) = controller_style(name);
+        LineStyle {
+            controller: name.to_string(),
+            label: controller_label(name).to_string(),
+            color: format!("#{:02x}{:02x}{:02x}", color.0, color.1, color.2),
+            dash: dash.map_or_else(Vec::new, |(on, off)| vec![on, off]),
+        }
+    }
+}
+
+/// One controller's run as the page draws it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunView {
+    /// The controller and how it is drawn (flattened: `controller`, `label`, `color`, `dash`).
+    #[serde(flatten)]
+    pub style: LineStyle,
     /// The outcome as `indices.csv` gives it (`completed`, `fell at t = …`), or `unknown`.
     pub outcome: String,
     /// Where the run fell or diverged, if it did.
@@ -228,14 +251,9 @@ pub struct SweepPanel {
 /// One controller's share held over the first key, with its Clopper–Pearson interval.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SweepCurve {
-    /// The controller's name.
-    pub controller: String,
-    /// Its legend name.
-    pub label: String,
-    /// Its colour (`#rrggbb`).
-    pub color: String,
-    /// Its dashes; empty for solid.
-    pub dash: Vec<u32>,
+    /// The controller and how it is drawn (flattened, as in [`RunView`]).
+    #[serde(flatten)]
+    pub style: LineStyle,
     /// The key's values, ascending.
     pub x: Vec<f64>,
     /// The runs at each value.
@@ -362,12 +380,8 @@ impl ScenarioView {
                 ));
             }
             let fell_at = tr.fell_at().map(|_| t[rows - 1]);
-            let (color, dash) = controller_style(c);
             runs.push(RunView {
-                controller: c.clone(),
-                label: controller_label(c).to_string(),
-                color: format!("#{:02x}{:02x}{:02x}", color.0, color.1, color.2),
-                dash: dash.map_or_else(Vec::new, |(on, off)| vec![on, off]),
+                style: LineStyle::of(c),
                 outcome: tr.outcome.clone().unwrap_or_else(|| "unknown".to_string()),
                 fell_at,
                 end: t[rows - 1],

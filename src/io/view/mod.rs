@@ -40,12 +40,17 @@ const SCRIPT: &str = include_str!("page.js");
 /// As [`read_scenario`]; [`Error::InvalidInput`] naming the file for a trace without rows or
 /// without x1, x3 or x5.
 pub fn read_view(dir: &Path, robot: Option<&Params>) -> Result<ScenarioView> {
-    let name = dir.file_name().map_or_else(
+    let traces = read_scenario(dir)?;
+    ScenarioView::new(&folder_name(dir), dir, &traces, robot)
+}
+
+/// A folder's name as the page shows it (the scenario's): its last component.
+#[must_use]
+pub fn folder_name(dir: &Path) -> String {
+    dir.file_name().map_or_else(
         || dir.display().to_string(),
         |n| n.to_string_lossy().into_owned(),
-    );
-    let traces = read_scenario(dir)?;
-    ScenarioView::new(&name, dir, &traces, robot)
+    )
 }
 
 /// The page of `scenarios`, as text: the template with the style, the script and the data
