@@ -99,3 +99,48 @@ fn the_check_sees_a_backward_import() {
     assert!(found.contains(&("plant".into(), "sim".into())), "{found:?}");
     assert!(found.contains(&("sim".into(), "model".into())), "{found:?}");
 }
+
+/// A file's lines before its `#[cfg(test)]` module (the tests aside).
+fn code_lines(text: &str) -> usize {
+    text.lines().take_while(|l| l.trim() != "#[cfg(test)]").count()
+}
+
+/// (file, lines) for every `.rs` file under the folders whose code runs over `cap` lines.
+fn oversized(dirs: &[&str], cap: usize) -> Vec<(PathBuf, usize)> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files = Vec::new();
+    for d in dirs {
+        sources(&root.join(d), &mut files);
+    }
+    assert!(files.len() > 10, "too few sources found: {files:?}");
+    files
+        .into_iter()
+        .filter_map(|f| {
+            let n = code_lines(&std::fs::read_to_string(&f).expect("source is readable"));
+            (n > cap).then(|| (f.strip_prefix(root).unwrap_or(&f).to_path_buf(), n))
+        })
+        .collect()
+}
+
+#[test]
+fn no_source_file_is_over_550_lines_and_the_thin_layers_stay_thin() {
+    let big = oversized(&["src", "firmware/src", "python/src", "benches"], 550);
+    assert!(big.is_empty(), "over 550 lines outside tests: {big:?}");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let main = std::fs::read_to_string(root.join("src/bin/twip/main.rs")).expect("main.rs");
+    assert!(main.lines().count() <= 200, "main.rs dispatches only");
+    let mut binding = Vec::new();
+    sources(&root.join("python/src"), &mut binding);
+    let lines: usize = binding
+        .iter()
+        .map(|f| std::fs::read_to_string(f).expect("binding source").lines().count())
+        .sum();
+    assert!(lines <= 1_000, "python/src holds {lines} lines of Rust");
+}
+
+#[test]
+fn the_size_check_stops_at_the_tests() {
+    let body = "fn a() {}\n".repeat(3);
+    assert_eq!(code_lines(&format!("{body}#[cfg(test)]\nmod tests {{}}\n")), 3);
+    assert_eq!(code_lines(&body), 3);
+}
