@@ -102,7 +102,9 @@ fn the_check_sees_a_backward_import() {
 
 /// A file's lines before its `#[cfg(test)]` module (the tests aside).
 fn code_lines(text: &str) -> usize {
-    text.lines().take_while(|l| l.trim() != "#[cfg(test)]").count()
+    text.lines()
+        .take_while(|l| l.trim() != "#[cfg(test)]")
+        .count()
 }
 
 /// (file, lines) for every `.rs` file under the folders whose code runs over `cap` lines.
@@ -133,7 +135,12 @@ fn no_source_file_is_over_550_lines_and_the_thin_layers_stay_thin() {
     sources(&root.join("python/src"), &mut binding);
     let lines: usize = binding
         .iter()
-        .map(|f| std::fs::read_to_string(f).expect("binding source").lines().count())
+        .map(|f| {
+            std::fs::read_to_string(f)
+                .expect("binding source")
+                .lines()
+                .count()
+        })
         .sum();
     assert!(lines <= 1_000, "python/src holds {lines} lines of Rust");
 }
@@ -141,6 +148,9 @@ fn no_source_file_is_over_550_lines_and_the_thin_layers_stay_thin() {
 #[test]
 fn the_size_check_stops_at_the_tests() {
     let body = "fn a() {}\n".repeat(3);
-    assert_eq!(code_lines(&format!("{body}#[cfg(test)]\nmod tests {{}}\n")), 3);
+    assert_eq!(
+        code_lines(&format!("{body}#[cfg(test)]\nmod tests {{}}\n")),
+        3
+    );
     assert_eq!(code_lines(&body), 3);
 }
