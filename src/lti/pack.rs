@@ -41,10 +41,56 @@ pub trait Real:
     + Sub<f64, Output = Self>
     + Mul<f64, Output = Self>
 {
+    /// The constant `v` (in every lane).
+    fn splat(v: f64) -> Self;
+    /// |v|.
+    fn abs(self) -> Self;
+    /// `f64::max`: the larger, or the other where one is NaN.
+    fn max(self, other: Self) -> Self;
+    /// `f64::clamp`'s result, `low` where below it, `high` where above it, without its
+    /// check that `low ≤ high`.
+    fn clamp(self, low: Self, high: Self) -> Self;
 }
 
-impl Real for f64 {}
-impl Real for Pack {}
+impl Real for f64 {
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        v
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        f64::max(self, other)
+    }
+    #[inline(always)]
+    fn clamp(self, low: Self, high: Self) -> Self {
+        let v = if self < low { low } else { self };
+        if v > high { high } else { v }
+    }
+}
+
+impl Real for Pack {
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        Pack::splat(v)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        Pack::abs(self)
+    }
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        Pack::max(self, other)
+    }
+    #[inline(always)]
+    fn clamp(self, low: Self, high: Self) -> Self {
+        let v = self.lt(low).select(low, self);
+        v.gt(high).select(high, v)
+    }
+}
 
 /// The number of lanes of a [`Pack`].
 pub const PACK: usize = 8;

@@ -16,7 +16,10 @@
 //! radius; a positive yaw rate turns the right wheel faster, as b6 = −d/r in Eq. (12) implies).
 //! The envelope is the same in both directions, which is conservative when the motor brakes.
 
+use std::ops::Sub;
+
 use crate::error::{Error, Result};
+use crate::lti::pack::Real;
 use crate::plant::model::{Input, State, X2, X4, X6};
 use crate::plant::params::Params;
 
@@ -89,11 +92,7 @@ impl ActuatorSpec {
     #[inline]
     #[must_use]
     pub fn wheel_speeds(params: &Params, x: &State) -> [f64; 2] {
-        let turn = params.d * x[X6];
-        [
-            (x[X2] - turn) / params.r - x[X4],
-            (x[X2] + turn) / params.r - x[X4],
-        ]
+        wheel_speeds(params.d, params.r, [x[X2], x[X4], x[X6]])
     }
 
     /// The torque a wheel's motor delivers when asked for `u` at state x: `u` clipped to the
@@ -105,11 +104,28 @@ impl ActuatorSpec {
             return *u;
         };
         let w = Self::wheel_speeds(params, x);
-        Input::from_fn(|i, _| {
-            let cap = stall * (1.0 - w[i].abs() / free).max(0.0);
-            u[i].clamp(-cap, cap)
-        })
+        Input::from(within_envelope(stall, free, [u[0], u[1]], w))
     }
+}
+
+/// (ω_L, ω_R) from half the track d, the wheel radius r and the rates (x2, x4, x6), for one
+/// state or a pack of states (the lane engine, the identifier's finite differences).
+#[inline(always)]
+pub(crate) fn wheel_speeds<T: Real>(d: T, r: T, [x2, x4, x6]: [T; 3]) -> [T; 2] {
+    let turn = d * x6;
+    [(x2 - turn) / r - x4, (x2 + turn) / r - x4]
+}
+
+/// The torques `u` clipped to T_stall·max(0, 1 − |ω|/ω_free) at the wheel speeds ω, for one
+/// state or a pack of states.
+#[inline(always)]
+pub(crate) fn within_envelope<T: Real>(stall: T, free: T, u: [T; 2], w: [T; 2]) -> [T; 2]
+where
+    f64: Sub<T, Output = T>,
+{
+    let left = stall * (1.0 - w[0].abs() / free).max(T::splat(0.0));
+    let right = stall * (1.0 - w[1].abs() / free).max(T::splat(0.0));
+    [u[0].clamp(-left, left), u[1].clamp(-right, right)]
 }
 
 #[cfg(test)]

@@ -152,6 +152,27 @@ fn cos_kernel<T: Real>(r: T, tail: T, k: &Kernels<T>) -> T {
     one_minus + (((k.one - one_minus) - hz) + (z * p - r * tail))
 }
 
+/// (sin x, cos x) of one double ([`sincos`]) or of a pack ([`sincos_pack`], with the
+/// constants `k`), for code written once over both.
+pub trait SinCos: Real {
+    /// (sin x, cos x), equal bit for bit to `libm::sincos` in every lane.
+    fn sincos(self, k: &TrigPacks) -> (Self, Self);
+}
+
+impl SinCos for f64 {
+    #[inline(always)]
+    fn sincos(self, _: &TrigPacks) -> (f64, f64) {
+        sincos(self)
+    }
+}
+
+impl SinCos for Pack {
+    #[inline(always)]
+    fn sincos(self, k: &TrigPacks) -> (Pack, Pack) {
+        sincos_pack(self, k)
+    }
+}
+
 /// (sin x, cos x), equal bit for bit to `libm::sincos(x)`; inline for |x| ≲ π/4.
 #[inline(always)]
 #[must_use]

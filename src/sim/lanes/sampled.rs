@@ -20,6 +20,7 @@ use crate::error::Result;
 use crate::lti::pack::{Mask, PACK, Pack};
 use nalgebra::Vector2;
 
+use crate::plant::actuator::{wheel_speeds, within_envelope};
 use crate::plant::model::{Input, Output, STATE_NAMES, State};
 use crate::sim::indices::LaneIndices;
 use crate::sim::outcome::Outcome;
@@ -394,20 +395,12 @@ impl<'a> Batch<'a> {
             return self.command;
         }
         let x = self.plant.x();
-        let turn = self.track * x[5];
-        let speeds = [
-            (x[1] - turn) / self.radius - x[3],
-            (x[1] + turn) / self.radius - x[3],
-        ];
-        let mut torque = self.command;
-        for (u, w) in torque.iter_mut().zip(speeds) {
-            let cap = self.stall * (1.0 - w.abs() / self.free).max(Pack::default());
-            let low = -cap;
-            let clamped = u.lt(low).select(low, *u);
-            let clamped = clamped.gt(cap).select(cap, clamped);
-            *u = self.envelope.select(clamped, *u);
-        }
-        torque
+        let speeds = wheel_speeds(self.track, self.radius, [x[1], x[3], x[5]]);
+        let clamped = within_envelope(self.stall, self.free, self.command, speeds);
+        [
+            self.envelope.select(clamped[0], self.command[0]),
+            self.envelope.select(clamped[1], self.command[1]),
+        ]
     }
 
     /// `Tally::push` of the sample at (t, x) with the delivered torque u, in every lane.

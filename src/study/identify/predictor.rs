@@ -12,14 +12,22 @@
 //! last (a plain simulation of the unstable plant diverges within seconds; the filter does
 //! not). The filter's own uncertainty grows between ticks by the state-transition Jacobian
 //! (finite differences over the tick) and by an unknown torque of standard deviation
-//! [`Noise::torque`] on each wheel.
+//! [`Noise::torque`] on each wheel. The eight finite differences of a tick (six states, two
+//! wheel torques) run together, one lane each of a [`Pack`], through the same generic step
+//! as the scalar prediction, so they are the scalar steps bit for bit at about a quarter of
+//! their cost.
 
+use std::ops::{Div, Sub};
+
+use multiversion::multiversion;
 use nalgebra::{Matrix3, Matrix6, SMatrix, Vector3};
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::plant::actuator::ActuatorSpec;
-use crate::plant::model::{Input, OUTPUTS, Plant, State, Twip};
+use crate::lti::pack::{PACK, Pack, unrolled};
+use crate::plant::actuator::{ActuatorSpec, wheel_speeds, within_envelope};
+use crate::plant::model::{Input, OUTPUTS, State, Twip, accelerations};
+use crate::plant::trig::{SinCos, TrigPacks};
 use crate::study::identify::log::Log;
 
 /// A candidate robot as the predictor runs it.
@@ -37,6 +45,30 @@ pub(crate) struct Model {
     pub period_steps: usize,
     /// The delay from a tick to its command reaching the wheels, in steps of dt.
     pub delay_steps: usize,
+}
+
+/// The torque step of the Jacobian of a tick in the unknown wheel torques [N·m].
+const TORQUE_STEP: f64 = 1e-3;
+
+/// A [`Model`]'s numbers as one state's type T: f64, or a [`Pack`] of eight.
+struct Numbers<T> {
+    p: [T; 19],
+    b4: T,
+    /// Stall torque, free speed, half the track and the wheel radius, with an envelope.
+    envelope: Option<[T; 4]>,
+}
+
+impl<T: SinCos> Numbers<T>
+where
+    f64: Div<T, Output = T>,
+{
+    /// Eqs. (1)–(6): ẋ at state x with torques u (`Twip::deriv`'s operations).
+    #[inline(always)]
+    fn deriv(&self, trig: &TrigPacks, x: &[T; 6], u: [T; 2]) -> [T; 6] {
+        let [dv, dw, dr] =
+            accelerations(&self.p, self.b4, x[2].sincos(trig), [x[1], x[3], x[5]], u);
+        [x[1], dv, x[3], dw, x[5], dr]
+    }
 }
 
 /// The noise the filter assumes.
@@ -68,22 +100,67 @@ impl Model {
         self.actuator.clip_command(&Input::new(c[0], c[1]))
     }
 
-    /// The state at tick k + 1 from the state x at tick k, with torque `w` added at the wheels.
-    #[inline]
-    fn advance(&self, log: &Log, k: usize, x: &State, w: &Input) -> State {
+    /// dt/6, RK4's weight (outside the generic code, where `f64: Div<T>` would claim `/`).
+    fn sixth(&self) -> f64 {
+        self.dt / 6.0
+    }
+
+    /// The model's numbers as T: p1..p18, b4's sign and the envelope (stall torque, free
+    /// speed, half track, radius).
+    fn numbers<T: SinCos>(&self) -> Numbers<T> {
+        let params = self.twip.params();
+        Numbers {
+            p: self.twip.derived().p.map(T::splat),
+            b4: T::splat(self.twip.b4_sign().factor()),
+            envelope: match (self.actuator.stall_torque, self.actuator.free_speed) {
+                (Some(stall), Some(free)) => Some([stall, free, params.d, params.r].map(T::splat)),
+                _ => None,
+            },
+        }
+    }
+
+    /// The state at tick k + 1 from the state x at tick k, with torque `w` added at the
+    /// wheels: the command clipped and delivered at each step's starting state, then RK4 of
+    /// Eqs. (1)–(6) with it held. For one state (T = f64) or eight at once (T = [`Pack`], the
+    /// finite differences of a tick), the same operations in the same order either way, so
+    /// each lane is the scalar result bit for bit.
+    #[inline(always)]
+    fn advance_lanes<T: SinCos>(
+        &self,
+        numbers: &Numbers<T>,
+        trig: &TrigPacks,
+        log: &Log,
+        k: usize,
+        x: [T; 6],
+        w: [T; 2],
+    ) -> [T; 6]
+    where
+        f64: Div<T, Output = T> + Sub<T, Output = T>,
+    {
         let (n, dt) = (self.period_steps, self.dt);
-        let h = 0.5 * dt;
-        let mut x = *x;
+        let (h, sixth) = (0.5 * dt, self.sixth());
+        let mut x = x;
         for s in 0..n {
             let sent = self.command(log, k * n + s);
-            let u = self.actuator.deliver(self.twip.params(), &sent, &x) + w;
-            // (Calls, not a closure: a closure is a function of its own, which a build with
-            // many codegen units, as the test profile's, does not always inline.)
-            let k1 = self.twip.deriv(&x, &u);
-            let k2 = self.twip.deriv(&(x + k1 * h), &u);
-            let k3 = self.twip.deriv(&(x + k2 * h), &u);
-            let k4 = self.twip.deriv(&(x + k3 * dt), &u);
-            x += (k1 + (k2 + k3) * 2.0 + k4) * (dt / 6.0);
+            let sent = [T::splat(sent[0]), T::splat(sent[1])];
+            let delivered = match numbers.envelope {
+                Some([stall, free, d, r]) => {
+                    within_envelope(stall, free, sent, wheel_speeds(d, r, [x[1], x[3], x[5]]))
+                }
+                None => sent,
+            };
+            let u = [delivered[0] + w[0], delivered[1] + w[1]];
+            let mut y = x;
+            let k1 = numbers.deriv(trig, &x, u);
+            unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = x[i] + k1[i] * h; });
+            let k2 = numbers.deriv(trig, &y, u);
+            unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = x[i] + k2[i] * h; });
+            let k3 = numbers.deriv(trig, &y, u);
+            unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = x[i] + k3[i] * dt; });
+            let k4 = numbers.deriv(trig, &y, u);
+            unrolled!(i in [0, 1, 2, 3, 4, 5] {
+                x[i] = x[i] + (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * sixth;
+            });
         }
         x
     }
@@ -96,7 +173,11 @@ impl Model {
 
     /// The state `ticks` ticks after tick k, from x at tick k, with no correction.
     pub(crate) fn run(&self, log: &Log, k: usize, x: &State, ticks: usize) -> State {
-        (k..k + ticks).fold(*x, |x, i| self.advance(log, i, &x, &Input::zeros()))
+        let (numbers, trig) = (self.numbers::<f64>(), TrigPacks::new());
+        let x = (k..k + ticks).fold((*x).into(), |x, i| {
+            self.advance_lanes(&numbers, &trig, log, i, x, [0.0; 2])
+        });
+        State::from(x)
     }
 }
 
@@ -133,6 +214,8 @@ pub(crate) fn filter(
         0.25,
     ));
     let q_torque = noise.torque * noise.torque;
+    let (scalar, packed) = (model.numbers::<f64>(), model.numbers::<Pack>());
+    let trig = TrigPacks::new();
     for k in 0..ticks {
         // The update with the reading of tick k.
         let predicted = model.reading(&x);
@@ -165,25 +248,31 @@ pub(crate) fn filter(
         if k + 1 == ticks {
             break;
         }
-        // The prediction to tick k + 1, with its Jacobians by finite differences.
-        let next = model.advance(log, k, &x, &Input::zeros());
+        // The prediction to tick k + 1, and its Jacobians by finite differences: the six
+        // states' and the two wheels' steps, one lane each.
+        let next = model.advance_lanes(&scalar, &trig, log, k, x.into(), [0.0; 2]);
+        let next = State::from(next);
+        let steps: [f64; PACK] = std::array::from_fn(|i| {
+            if i < 6 {
+                1e-6 * (1.0 + x[i].abs())
+            } else {
+                TORQUE_STEP
+            }
+        });
+        let start: [Pack; 6] =
+            std::array::from_fn(|j| Pack::from_fn(|l| if l == j { x[j] + steps[j] } else { x[j] }));
+        let torque =
+            [0, 1].map(|wheel| Pack::from_fn(|l| if l == 6 + wheel { TORQUE_STEP } else { 0.0 }));
+        let moved = advance_packed(model, &packed, &trig, log, k, start, torque);
+        let column = |l: usize| (State::from_fn(|j, _| moved[j][l]) - next) / steps[l];
         let mut f = Matrix6::zeros();
         for i in 0..6 {
-            let h = 1e-6 * (1.0 + x[i].abs());
-            let mut xp = x;
-            xp[i] += h;
-            f.set_column(
-                i,
-                &((model.advance(log, k, &xp, &Input::zeros()) - next) / h),
-            );
+            f.set_column(i, &column(i));
         }
         let mut q = Matrix6::zeros();
         if q_torque > 0.0 {
-            let h = 1e-3;
             for wheel in 0..2 {
-                let mut w = Input::zeros();
-                w[wheel] = h;
-                let g = (model.advance(log, k, &x, &w) - next) / h;
+                let g = column(6 + wheel);
                 q += g * g.transpose() * q_torque;
             }
         }
@@ -191,6 +280,26 @@ pub(crate) fn filter(
         x = next;
     }
     Ok(out)
+}
+
+/// [`Model::advance_lanes`] of eight states at once, compiled for AVX-512, AVX2 + FMA and
+/// the baseline, the best the CPU has chosen when it runs (the numbers are the same: nothing
+/// is fused or reordered).
+#[cfg_attr(
+    not(twip_no_avx512),
+    multiversion(targets("x86_64+avx512f+avx512dq+avx512vl+avx2+fma", "x86_64+avx2+fma"))
+)]
+#[cfg_attr(twip_no_avx512, multiversion(targets("x86_64+avx2+fma")))]
+fn advance_packed(
+    model: &Model,
+    numbers: &Numbers<Pack>,
+    trig: &TrigPacks,
+    log: &Log,
+    k: usize,
+    x: [Pack; 6],
+    w: [Pack; 2],
+) -> [Pack; 6] {
+    model.advance_lanes(numbers, trig, log, k, x, w)
 }
 
 fn diverged(log: &Log, k: usize) -> Error {
@@ -232,4 +341,72 @@ pub(crate) fn nrmse_fit(measured: &[[f64; 3]], predicted: &[[f64; 3]]) -> [f64; 
             f64::NAN
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+    use crate::plant::model::B4Sign;
+    use crate::plant::params::Params;
+
+    #[test]
+    fn the_packed_finite_differences_are_the_scalar_advances_bit_for_bit() {
+        // Motors with an envelope that binds at these speeds, a delay of one step, and
+        // commands that change each tick.
+        let model = Model {
+            twip: Twip::new(Params::default(), B4Sign::Physical).expect("valid"),
+            actuator: ActuatorSpec {
+                torque_limit: Some(6.0),
+                stall_torque: Some(5.0),
+                free_speed: Some(30.0),
+            },
+            bias: [0.0; 3],
+            dt: 0.001,
+            period_steps: 4,
+            delay_steps: 1,
+        };
+        let rows: Vec<(usize, [f64; 6])> = (0..4)
+            .map(|i| {
+                (
+                    i + 2,
+                    [0.004 * i as f64, 0.0, 0.0, 0.0, 7.0 - 3.0 * i as f64, -2.5],
+                )
+            })
+            .collect();
+        let log = Log::from_rows(Path::new("log.csv"), &rows, 0.004).expect("log");
+        // Pitches from upright to past 3π/4 (each of sin and cos's paths), fast wheels.
+        let pitch = [0.0, 1e-9, 0.3, -0.9, 1.5, 2.2, -2.9, 4.0];
+        let x: [Pack; 6] = [
+            Pack::from_fn(|l| 0.1 * l as f64),
+            Pack::from_fn(|l| 2.0 - 0.7 * l as f64),
+            Pack(pitch),
+            Pack::from_fn(|l| 0.5 - 0.2 * l as f64),
+            Pack::splat(0.3),
+            Pack::from_fn(|l| 1.5 * l as f64 - 4.0),
+        ];
+        let w = [Pack::from_fn(|l| 0.01 * l as f64), Pack::splat(-1e-3)];
+        let trig = TrigPacks::new();
+        let (scalar, packed) = (model.numbers::<f64>(), model.numbers::<Pack>());
+        let mut compared = 0;
+        for k in 0..3 {
+            let lanes = advance_packed(&model, &packed, &trig, &log, k, x, w);
+            for l in 0..PACK {
+                let one = model.advance_lanes(
+                    &scalar,
+                    &trig,
+                    &log,
+                    k,
+                    x.map(|p| p[l]),
+                    [w[0][l], w[1][l]],
+                );
+                for (i, v) in one.iter().enumerate() {
+                    assert_eq!(v.to_bits(), lanes[i][l].to_bits(), "tick {k} lane {l} x{i}");
+                    compared += 1;
+                }
+            }
+        }
+        assert_eq!(compared, 3 * PACK * 6);
+    }
 }
