@@ -1,6 +1,7 @@
 //! Running a closed loop: [`Run`] steps it from the caller's code, [`simulate`] runs it to
 //! the end and accumulates the indices; [`SimConfig`] is the run's step, length and x(0).
 
+use multiversion::multiversion;
 use std::f64::consts::FRAC_PI_2;
 
 use crate::error::{Error, Result};
@@ -289,7 +290,7 @@ pub(crate) struct Reaching {
 
 impl Reaching {
     /// Takes s at time t.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn push(&mut self, t: f64, s: &nalgebra::Vector2<f64>) {
         let band = *self.band.get_or_insert(REACHING_FRACTION * s.amax());
         if self.at.is_none() && s.amax() <= band {
@@ -314,6 +315,16 @@ impl Reaching {
 ///
 /// # Errors
 /// Only what the recorder returns; a fall or divergence is an [`Outcome`], not an error.
+///
+/// Compiled for AVX-512, AVX2 + FMA and the baseline, the best the CPU has chosen when it
+/// runs: the stage's products over the eight rows of `kernel` are elementwise, so wider
+/// registers take them in fewer instructions, with the same bits (nothing is fused or
+/// reordered).
+#[cfg_attr(
+    not(twip_no_avx512),
+    multiversion(targets("x86_64+avx512f+avx512dq+avx512vl+avx2+fma", "x86_64+avx2+fma"))
+)]
+#[cfg_attr(twip_no_avx512, multiversion(targets("x86_64+avx2+fma")))]
 pub fn simulate<R: Recorder + ?Sized>(
     cl: &ClosedLoop,
     config: &SimConfig,
@@ -363,7 +374,7 @@ impl Tally {
     }
 
     /// Takes one sample; `Some(Outcome::Fell)` when the pendulum has fallen there.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn push(&mut self, sample: &Sample) -> Option<Outcome> {
         let t = sample.t;
         self.reaching.push(t, &sample.s);

@@ -109,6 +109,7 @@ struct ErrorAcc {
 }
 
 impl ErrorAcc {
+    #[inline(always)]
     fn push(&mut self, t: f64, e: f64, prev: Option<(f64, f64)>) {
         let a = e.abs();
         if let Some((t0, e0)) = prev {
@@ -186,14 +187,14 @@ impl<const P: usize> IndexAccumulator<P> {
     /// [`IndexAccumulator::push`] of the errors alone, for an accumulator whose control
     /// indices are not read (they stay as if every u were zero, but for the high-pass filter,
     /// which is not built). The error indices are the same bits either way.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn push_errors(&mut self, t: f64, e: &[f64; P]) {
         self.push_error_channels(t, e);
         self.prev = Some((t, *e, [0.0; 2]));
     }
 
     /// The error part of a sample, before `prev` moves on to it.
-    #[inline]
+    #[inline(always)]
     fn push_error_channels(&mut self, t: f64, e: &[f64; P]) {
         self.t_first.get_or_insert(t);
         for (i, acc) in self.errors.iter_mut().enumerate() {
@@ -202,6 +203,7 @@ impl<const P: usize> IndexAccumulator<P> {
     }
 
     /// Adds the sample at time t (strictly after the previous one) with errors e and control u.
+    #[inline(always)]
     pub fn push(&mut self, t: f64, e: &[f64; P], u: &[f64; 2]) {
         self.push_error_channels(t, e);
         let c = &mut self.control;
