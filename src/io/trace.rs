@@ -107,13 +107,23 @@ impl TraceWriter {
 const TRACE_CHUNK: usize = 1 << 20;
 
 impl TraceWriter {
-    /// Appends one row: the sample's columns and, when given, the tick's.
+    /// Appends one row, if it is an `every`-th one: the sample's columns and, when given, the
+    /// tick's.
+    #[inline(always)]
     fn push_row(&mut self, sample: &Sample, tick: Option<&TickInfo>) -> Result<()> {
         let keep = self.count.is_multiple_of(self.every);
         self.count += 1;
-        if !keep {
-            return Ok(());
+        if keep {
+            self.write_row(sample, tick)
+        } else {
+            Ok(())
         }
+    }
+
+    /// [`TraceWriter::push_row`]'s writing, out of the simulation loop that calls it (inlined,
+    /// its formatting took registers the loop's stages need).
+    #[inline(never)]
+    fn write_row(&mut self, sample: &Sample, tick: Option<&TickInfo>) -> Result<()> {
         let extra = tick.map(|k| [k.y[0], k.y[1], k.y[2], k.cmd[0], k.cmd[1]]);
         let row = trace_row(sample);
         let cells = row.iter().chain(extra.iter().flatten());
