@@ -154,3 +154,137 @@ fn the_size_check_stops_at_the_tests() {
     );
     assert_eq!(code_lines(&body), 3);
 }
+
+/// The module path of a source file under `src/` (`study/sweep/spec.rs` → `study::sweep::spec`,
+/// a `mod.rs` its folder's).
+fn module_of(src: &Path, file: &Path) -> String {
+    let rel = file.strip_prefix(src).unwrap_or(file).with_extension("");
+    let mut parts: Vec<String> = rel
+        .components()
+        .map(|c| c.as_os_str().to_string_lossy().into_owned())
+        .collect();
+    if parts.last().is_some_and(|p| p == "mod") {
+        parts.pop();
+    }
+    parts.join("::")
+}
+
+/// The leading path of `text` (`a::b::` of `a::b::{c, d}`).
+fn path_prefix(text: &str) -> &str {
+    let end = text
+        .find(|c: char| !(c.is_ascii_alphanumeric() || c == '_' || c == ':'))
+        .unwrap_or(text.len());
+    &text[..end]
+}
+
+/// The modules a file's text names, of those in `modules`: every `crate::…` and `super::…`
+/// path resolved to the longest module it starts with (ancestors and the file itself left out).
+fn imported_modules(module: &str, text: &str, modules: &[String]) -> Vec<String> {
+    let parent: Vec<&str> = module.split("::").collect();
+    let mut found = Vec::new();
+    for (prefix, base) in [
+        ("crate::", Vec::new()),
+        ("super::", parent[..parent.len().saturating_sub(1)].to_vec()),
+    ] {
+        for (i, m) in text.match_indices(prefix) {
+            if prefix == "super::" && i > 0 && text[..i].ends_with("::") {
+                continue;
+            }
+            let rest = &text[i + m.len()..];
+            let tail = path_prefix(rest);
+            let mut paths = vec![tail.to_string()];
+            // `use super::{a, b::C}`: each item of one group.
+            if let Some(group) = rest[tail.len()..].strip_prefix('{') {
+                let inner = &group[..group.find('}').unwrap_or(group.len())];
+                paths = inner
+                    .split(',')
+                    .map(|item| format!("{tail}{}", path_prefix(item.trim())))
+                    .collect();
+            }
+            for p in paths {
+                let mut path: Vec<String> = base.iter().map(|s| s.to_string()).collect();
+                path.extend(p.split("::").filter(|s| !s.is_empty()).map(String::from));
+                let best = (1..=path.len())
+                    .rev()
+                    .map(|n| path[..n].join("::"))
+                    .find(|p| modules.contains(p));
+                if let Some(b) = best
+                    && b != module
+                    && !module.starts_with(&format!("{b}::"))
+                    && !found.contains(&b)
+                {
+                    found.push(b);
+                }
+            }
+        }
+    }
+    found
+}
+
+/// Pairs of modules that import each other (issue 34 removed two: sweep `spec` ↔ `runner`,
+/// `sim::kernel` ↔ `closed_loop`).
+fn import_circles(src: &Path) -> Vec<(String, String)> {
+    let mut files = Vec::new();
+    sources(src, &mut files);
+    let modules: Vec<String> = files.iter().map(|f| module_of(src, f)).collect();
+    let edges: Vec<(String, Vec<String>)> = files
+        .iter()
+        .zip(&modules)
+        .map(|(f, m)| {
+            let text = std::fs::read_to_string(f).expect("source is readable");
+            // The code before the tests, without comments (a doc link is not an import).
+            let code: String = text[..text.find("#[cfg(test)]").unwrap_or(text.len())]
+                .lines()
+                .filter(|l| !l.trim_start().starts_with("//"))
+                .collect::<Vec<_>>()
+                .join("\n");
+            (m.clone(), imported_modules(m, &code, &modules))
+        })
+        .collect();
+    let mut circles = Vec::new();
+    for (a, uses) in &edges {
+        for b in uses {
+            let back = edges.iter().any(|(m, u)| m == b && u.contains(a));
+            if back && a < b {
+                circles.push((a.clone(), b.clone()));
+            }
+        }
+    }
+    circles
+}
+
+#[test]
+fn no_two_modules_import_each_other() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let circles = import_circles(&src);
+    assert!(
+        circles.is_empty(),
+        "modules that import each other: {circles:?}"
+    );
+}
+
+#[test]
+fn the_circle_check_sees_a_planted_circle() {
+    let dir = crate::common::temp_dir("layers", "circle");
+    std::fs::create_dir_all(dir.join("sim")).expect("dir");
+    std::fs::write(dir.join("sim/mod.rs"), "pub mod a;\npub mod b;\n").expect("write");
+    std::fs::write(dir.join("sim/a.rs"), "use super::b::Thing;\n").expect("write");
+    std::fs::write(dir.join("sim/b.rs"), "use crate::sim::a::Other;\n").expect("write");
+    // A grouped import is one; a doc link back is not.
+    let planted = [
+        ("c", "//! [`crate::sim::d`]\nuse super::{b, a::X};\n"),
+        ("d", "use crate::sim::{c::Y, b};\n"),
+        ("h", "use super::{g::V, x};\n"),
+        ("x", "use super::h::U;\n"),
+    ];
+    for (name, text) in planted {
+        std::fs::write(dir.join(format!("sim/{name}.rs")), text).expect("write");
+    }
+    assert_eq!(
+        import_circles(&dir),
+        vec![
+            ("sim::a".to_string(), "sim::b".to_string()),
+            ("sim::h".to_string(), "sim::x".to_string())
+        ]
+    );
+}
