@@ -4,7 +4,7 @@
 
 use std::f64::consts::FRAC_PI_2;
 
-use crate::lti::pack::{Mask, Pack};
+use crate::lti::pack::{Mask, Pack, Real};
 
 /// The reward's weights on x1² … x6²: position, speed, pitch (1/(π/2)², so a fall costs 1),
 /// pitch rate, yaw, yaw rate.
@@ -50,6 +50,5 @@ pub fn bounded(v: f64) -> f64 {
 pub fn bounded_lanes(v: Pack) -> Pack {
     let (low, high) = (Pack::splat(-BOUND), Pack::splat(BOUND));
     // `f64::clamp`, then NaN.
-    let clamped = v.lt(low).select(low, v.gt(high).select(high, v));
-    v.is_nan().select(high, clamped)
+    v.is_nan().select(high, Real::clamp(v, low, high))
 }
