@@ -191,16 +191,20 @@ pub fn run_all_with_progress(
         .flat_map(|(i, s)| s.controllers.iter().map(move |&k| (i, s, k)))
         .collect();
     let finished = std::sync::atomic::AtomicUsize::new(0);
-    let results: Vec<RunResult> = jobs
-        .par_iter()
-        .map(|&(i, s, k)| {
-            let folder = staged.get(i).map(StagedDir::path);
-            let r = run_one(s, k, folder, out.every, probe_times)?;
-            let n = finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            progress(n + 1, jobs.len(), &r);
-            Ok(r)
-        })
-        .collect::<Result<_>>()?;
+    let job = |&(i, s, k): &(usize, &Scenario, ControllerKind)| {
+        let folder = staged.get(i).map(StagedDir::path);
+        let r = run_one(s, k, folder, out.every, probe_times)?;
+        let n = finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        progress(n + 1, jobs.len(), &r);
+        Ok(r)
+    };
+    // A single run stays on this thread: starting rayon's pool for it (two threads, and the
+    // hand-over to one of them) costs more than nothing can gain.
+    let results: Vec<RunResult> = if jobs.len() == 1 {
+        jobs.iter().map(job).collect::<Result<_>>()?
+    } else {
+        jobs.par_iter().map(job).collect::<Result<_>>()?
+    };
     for (s, folder) in scenarios.iter().zip(&staged) {
         let rows: Vec<IndexRow> = results
             .iter()
