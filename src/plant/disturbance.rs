@@ -4,7 +4,9 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::lti::pack::Pack;
 use crate::plant::model::Input;
+use crate::plant::trig::{TrigPacks, sincos_pack_medium};
 
 /// The waveform of one disturbance term.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -181,6 +183,44 @@ impl Disturbance {
         Input::new(left, sum(&self.right))
     }
 
+    /// (d_L, d_R) at the eight times of `t`, each lane equal bit for bit to
+    /// [`Disturbance::at`] there: the same terms summed in the same order, sin and cos by
+    /// [`sincos_pack_medium`] (libm's bits, in lanes for ω·t + φ past 9π/4). A run evaluates
+    /// its disturbance ahead in eights of stage times this way (`sim::run`).
+    #[inline(always)]
+    #[must_use]
+    pub fn at_pack(&self, t: Pack, trig: &TrigPacks) -> [Pack; 2] {
+        let zero = Pack::splat(0.0);
+        // The last (ω, φ) and its sin and cos: terms with the same argument share them, as
+        // `at` shares them (which changes no value either way).
+        let mut last: Option<(u64, u64, (Pack, Pack))> = None;
+        // (A loop over the wheels, not a closure called twice: a closure is compiled out of
+        // line, without the instruction set of the function it is in.)
+        let mut sums = [zero; 2];
+        for (acc, terms) in sums.iter_mut().zip([&self.left, &self.right]) {
+            for term in terms {
+                let value = match term.waveform {
+                    Waveform::Constant => Pack::splat(term.amplitude),
+                    waveform => {
+                        let key = (term.frequency.to_bits(), term.phase.to_bits());
+                        let (sin, cos) = match last {
+                            Some((f, p, sc)) if (f, p) == key => sc,
+                            _ => {
+                                let sc = sincos_pack_medium(term.frequency * t + term.phase, trig);
+                                last = Some((key.0, key.1, sc));
+                                sc
+                            }
+                        };
+                        term.amplitude * if waveform == Waveform::Sine { sin } else { cos }
+                    }
+                };
+                let off = t.lt(Pack::splat(term.start)) | t.ge(Pack::splat(term.stop));
+                *acc += off.select(zero, value);
+            }
+        }
+        sums
+    }
+
     /// Validates every term.
     ///
     /// # Errors
@@ -216,6 +256,53 @@ mod tests {
             ],
             [0.0, 0.3, 0.3, 0.0]
         );
+    }
+
+    /// `at_pack` is `at` in every lane: the paper's sin/cos pair (one shared argument), a
+    /// windowed constant, a term with its own ω and φ, and a window that closes mid-run, at
+    /// the stage times of a 1 ms run over 120 s and at times straddling the windows' edges.
+    #[test]
+    fn at_pack_is_at_in_every_lane_bit_for_bit() {
+        let dist = Disturbance {
+            left: vec![
+                Term::sine(0.3, 1.0, 0.0),
+                Term::constant(-0.2, 10.0, 30.0),
+                Term {
+                    stop: 80.0,
+                    ..Term::cosine(0.05, 7.3, 0.4)
+                },
+            ],
+            right: vec![Term::cosine(0.3, 1.0, 0.0), Term::sine(-0.1, 2.5, -1.0)],
+        };
+        let trig = TrigPacks::new();
+        let (dt, h) = (1e-3, 0.5e-3);
+        let mut times: Vec<f64> = (0..120_000)
+            .flat_map(|k| [k as f64 * dt + h, (k + 1) as f64 * dt])
+            .collect();
+        for edge in [10.0_f64, 30.0, 80.0] {
+            for ulps in -3i64..=3 {
+                times.push(f64::from_bits((edge.to_bits() as i64 + ulps) as u64));
+            }
+        }
+        while !times.len().is_multiple_of(8) {
+            times.push(0.0);
+        }
+        let bits = |v: f64| v.to_bits();
+        let mut on = 0;
+        for chunk in times.chunks_exact(8) {
+            let t = Pack::from_fn(|l| chunk[l]);
+            let d = dist.at_pack(t, &trig);
+            for (l, &tl) in chunk.iter().enumerate() {
+                let want = dist.at(tl);
+                assert_eq!(
+                    (bits(d[0][l]), bits(d[1][l])),
+                    (bits(want[0]), bits(want[1])),
+                    "t = {tl:e}"
+                );
+                on += usize::from(want[0] != 0.0);
+            }
+        }
+        assert!(on > 200_000, "{on}");
     }
 
     #[test]

@@ -230,6 +230,68 @@ pub fn sincos_pack(x: Pack, k: &TrigPacks) -> (Pack, Pack) {
     (sin, cos)
 }
 
+/// 2/π to 53 bits, and 1.5·2⁵² (adding it rounds a double of magnitude below 2⁵¹ to an
+/// integer): libm's constants for n = rint(x·2/π).
+const INV_PIO2: f64 = f64::from_bits(0x3FE4_5F30_6DC9_C883);
+const TO_INT: f64 = 1.5 / f64::EPSILON;
+/// The upper 32 bits of |x| at or below which libm reduces by hand-written multiples of π/2
+/// (|x| ≲ 9π/4); the medium reduction covers the arguments above, up to [`LARGE`].
+const BY_HAND: u32 = 0x401c_463b;
+/// The upper 32 bits of |x| from which libm reduces with its large-argument algorithm
+/// (|x| ≳ 2²⁰·π/2).
+const LARGE: u32 = 0x4139_21fb;
+/// 2⁻¹⁶: libm's reduction needs a second round when x − n·π/2 lost more than 16 bits of
+/// exponent to cancellation.
+const CANCELLED: f64 = 1.0 / 65_536.0;
+
+/// (sin x, cos x) of every lane, each equal bit for bit to `libm::sincos`, for arguments
+/// anywhere: computed in lanes for 9π/4 ≲ |x| ≲ 2²⁰·π/2 (libm's "medium" reduction), every
+/// other lane by `libm::sincos` itself. Meant for ω·t + φ of a disturbance, which is in that
+/// range after the first seconds of a run; [`sincos_pack`] is the one for a pitch angle.
+///
+/// Each lane does libm's operations in libm's order: n = rint(x·2/π) by adding and
+/// subtracting 1.5·2⁵², r = x − n·(π/2)₁, w = n·(π/2)₁ₜ, y0 = r − w, y1 = (r − y0) − w, the
+/// kernels at (y0, y1), and the quadrant n mod 4 (the low bits of x·2/π + 1.5·2⁵²). A lane
+/// whose y0 lost more than 16 bits of exponent, where libm goes on to a second round, is
+/// recomputed by libm, as are the lanes out of range (NaN and ±∞ among them).
+#[inline(always)]
+#[must_use]
+pub fn sincos_pack_medium(x: Pack, k: &TrigPacks) -> (Pack, Pack) {
+    let kernels = &k.kernels;
+    let a = x.abs();
+    let in_range = a.ge(Pack::splat(bound(BY_HAND + 1))) & a.lt(Pack::splat(bound(LARGE)));
+    let to_int = Pack::splat(TO_INT);
+    let rounded = x * INV_PIO2 + to_int;
+    let f_n = rounded - to_int;
+    let r = x - f_n * PIO2_HI;
+    let w = f_n * PIO2_LO;
+    let y0 = r - w;
+    // ex − ey > 16 for the biased exponents of x and y0 ⇔ |y0| < 2^(exponent of x − 16).
+    let exponent = a.map(|v| f64::from_bits(v.to_bits() & 0x7ff0_0000_0000_0000));
+    let second_round = y0.abs().lt(exponent * CANCELLED);
+    let y1 = (r - y0) - w;
+    let (_, s) = sin_forms(y0, y1, kernels);
+    let c = cos_kernel(y0, y1, kernels);
+    // n mod 4 from the two low bits of the rounded sum, each as 0.0 or its value.
+    let bit = |b: u64| rounded.map(|v| f64::from_bits((v.to_bits() & b) | TO_INT_BITS) - TWO_52);
+    let odd = bit(1).gt(Pack::splat(0.5));
+    let upper = bit(2).gt(Pack::splat(1.0));
+    // n mod 4 = 0: (s, c); 1: (c, −s); 2: (−s, −c); 3: (−c, s).
+    let (sin_base, cos_base) = (odd.select(c, s), odd.select(s, c));
+    let cos_negated = (odd & !upper) | (!odd & upper);
+    let sin = upper.select(-sin_base, sin_base);
+    let cos = cos_negated.select(-cos_base, cos_base);
+    let outside = !in_range | second_round;
+    if outside.any() {
+        return fix_outside(x, outside, sin, cos);
+    }
+    (sin, cos)
+}
+
+/// 2⁵² and its bit pattern: `from_bits(TO_INT_BITS | b) − 2⁵²` is the small integer b.
+const TWO_52: f64 = 4_503_599_627_370_496.0;
+const TO_INT_BITS: u64 = 0x4330_0000_0000_0000;
+
 /// The upper 32 bits of |x| that starts near ±π/2 (libm's "medium" reduction).
 const PIO2_WORD: u32 = 0x3ff9_21fb;
 
@@ -254,24 +316,42 @@ fn fix_outside(x: Pack, outside: Mask, mut sin: Pack, mut cos: Pack) -> (Pack, P
 mod tests {
     use super::*;
 
+    /// The smallest and the largest double whose upper 32 bits are `word`: the edges of one of
+    /// libm's branches.
+    fn word_edges(word: u32) -> [f64; 2] {
+        [
+            bound(word),
+            f64::from_bits((u64::from(word) << 32) | 0xffff_ffff),
+        ]
+    }
+
+    /// `base` and the doubles up to `ulps` from it, each with its negative.
+    fn push_neighbours(xs: &mut Vec<f64>, base: f64, ulps: i64) {
+        for d in -ulps..=ulps {
+            let v = f64::from_bits((base.to_bits() as i64 + d) as u64);
+            xs.extend([v, -v]);
+        }
+    }
+
+    /// `n` pseudo-random doubles uniform on [−half_width, half_width), from `seed`.
+    fn push_spread(xs: &mut Vec<f64>, seed: u64, n: usize, half_width: f64) {
+        let mut z = seed;
+        for _ in 0..n {
+            z = z.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+            xs.push(((z >> 11) as f64 / (1u64 << 53) as f64) * (2.0 * half_width) - half_width);
+        }
+    }
+
     /// Arguments over the pitch range and beyond: a fine grid, the edges of each branch of
     /// libm, and a pseudo-random spread over [−4, 4].
     fn arguments() -> Vec<f64> {
         let mut xs: Vec<f64> = (-40_000..=40_000).map(|k| k as f64 * 1e-4).collect();
         for edge in [NO_REDUCTION, TINY, ONE_STEP, 0x3ff9_21fb] {
-            let at = f64::from_bits(u64::from(edge) << 32);
-            for ulps in -3i64..=3 {
-                for base in [at, f64::from_bits((u64::from(edge) << 32) | 0xffff_ffff)] {
-                    let v = f64::from_bits((base.to_bits() as i64 + ulps) as u64);
-                    xs.extend([v, -v]);
-                }
+            for base in word_edges(edge) {
+                push_neighbours(&mut xs, base, 3);
             }
         }
-        let mut z = 0x9E37_79B9_7F4A_7C15_u64;
-        for _ in 0..100_000 {
-            z = z.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
-            xs.push(((z >> 11) as f64 / (1u64 << 53) as f64) * 8.0 - 4.0);
-        }
+        push_spread(&mut xs, 0x9E37_79B9_7F4A_7C15, 100_000, 4.0);
         xs.extend([
             0.0,
             -0.0,
@@ -300,6 +380,49 @@ mod tests {
                 "x = {x:e}: {s:e} {c:e} vs {ls:e} {lc:e}"
             );
         }
+    }
+
+    /// Arguments of a disturbance's ω·t + φ: a grid over ±60, the doubles next to the
+    /// multiples of π/2 up to 10⁴ (where libm's reduction cancels and goes on to a second
+    /// round), the edges of the medium range, and a pseudo-random spread up to ±2²¹.
+    fn far_arguments() -> Vec<f64> {
+        let mut xs: Vec<f64> = (-600_000..=600_000).map(|k| k as f64 * 1e-4).collect();
+        for n in 1..6_400 {
+            push_neighbours(&mut xs, f64::from(n) * std::f64::consts::FRAC_PI_2, 2);
+        }
+        for edge in [BY_HAND, BY_HAND + 1, LARGE - 1, LARGE] {
+            for base in word_edges(edge) {
+                push_neighbours(&mut xs, base, 2);
+            }
+        }
+        push_spread(&mut xs, 0x2545_F491_4F6C_DD1D, 200_000, 2_097_152.0);
+        xs.extend([f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 0.0, -0.0, 1e300]);
+        while !xs.len().is_multiple_of(PACK) {
+            xs.push(7.5);
+        }
+        xs
+    }
+
+    #[test]
+    fn medium_lanes_equal_libm_bit_for_bit() {
+        let k = TrigPacks::new();
+        let (mut checked, mut medium) = (0, 0);
+        for chunk in far_arguments().chunks_exact(PACK) {
+            let lanes = Pack::from_fn(|l| chunk[l]);
+            let (s, c) = sincos_pack_medium(lanes, &k);
+            for (i, x) in lanes.0.iter().enumerate() {
+                let (ls, lc) = libm::sincos(*x);
+                assert!(same(s[i], ls) && same(c[i], lc), "x = {x:e}: lane {i}");
+                checked += 1;
+                let ix = high_word(*x);
+                medium += usize::from(ix > BY_HAND && ix < LARGE);
+            }
+        }
+        // Most lanes go through the packed reduction, not the fallback.
+        assert!(
+            checked > 1_400_000 && medium > 1_000_000,
+            "{checked} {medium}"
+        );
     }
 
     #[test]

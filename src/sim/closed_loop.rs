@@ -222,7 +222,15 @@ impl ClosedLoop {
     pub fn advance(&self, t: f64, state: &LoopState, dt: f64) -> (LoopState, Sample) {
         let w = self.kernel.kernel_state(state);
         let d = self.disturbance.at(t);
-        let (next, u, _) = self.step(t, t + dt, &w, dt, &d);
+        let (d_mid, d_end) = if self.disturbance.is_none() {
+            (Input::zeros(), Input::zeros())
+        } else {
+            (
+                self.disturbance.at(t + 0.5 * dt),
+                self.disturbance.at(t + dt),
+            )
+        };
+        let (next, u) = self.step(t, t + dt, &w, dt, [d, d_mid, d_end]);
         (self.kernel.loop_state(&next), self.sample(t, &w, u, d))
     }
 
@@ -240,7 +248,8 @@ impl ClosedLoop {
     }
 
     /// One RK4 step of W from t to t_next = t + dt (as the caller computes it from the step
-    /// index), with d(t) given: W(t_next), u(t) and d(t_next) for the next step.
+    /// index), with the disturbance `ds` at the stage times t, t + dt/2 and t_next given:
+    /// W(t_next) and u(t).
     #[inline(always)]
     pub(super) fn step(
         &self,
@@ -248,22 +257,14 @@ impl ClosedLoop {
         t_next: f64,
         w: &Lanes,
         dt: f64,
-        d_now: &Input,
-    ) -> (Lanes, Input, Input) {
-        let h = 0.5 * dt;
-        let (d_mid, d_end) = if self.disturbance.is_none() {
-            (Input::zeros(), Input::zeros())
-        } else {
-            (self.disturbance.at(t + h), self.disturbance.at(t_next))
-        };
-        let times = [t, t + h, t_next];
-        let ds = [*d_now, d_mid, d_end];
-        let (next, u) = match self.plant.settled_from(t) {
+        ds: [Input; 3],
+    ) -> (Lanes, Input) {
+        let times = [t, t + 0.5 * dt, t_next];
+        match self.plant.settled_from(t) {
             // The usual case, decided once a step: the plant no longer changes.
             Some(plant) => self.rk4(plant, w, dt, times, ds),
             None => self.rk4(&self.plant, w, dt, times, ds),
-        };
-        (next, u, d_end)
+        }
     }
 
     /// The RK4 step of W with the plant `plant`, at the stage times (t, t + dt/2, t + dt) and

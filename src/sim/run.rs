@@ -5,8 +5,11 @@ use multiversion::multiversion;
 use std::f64::consts::FRAC_PI_2;
 
 use crate::error::{Error, Result};
+use crate::lti::pack::{PACK, Pack};
+use crate::plant::disturbance::Disturbance;
 use crate::plant::model::{Input, State, X3};
-use crate::sim::indices::{ControlIndices, ErrorIndices, IndexAccumulator};
+use crate::plant::trig::TrigPacks;
+use crate::sim::indices::{ControlIndices, ErrorIndices, IndexAccumulator, LaneIndices};
 
 use super::closed_loop::{ClosedLoop, LoopState, Sample, measure};
 use super::kernel::{self, Lanes};
@@ -25,6 +28,39 @@ pub struct Run<'a> {
     dt: f64,
     /// d(t_k).
     d: Input,
+    /// The disturbance ahead, evaluated eight stage times at a time ([`Disturbance::at_pack`]):
+    /// d(t_j + dt/2) and d(t_(j+1)) for the steps j = `ahead_from`, …, `ahead_from` + 3,
+    /// when `ahead_full`.
+    ///
+    /// [`Disturbance::at_pack`]: crate::plant::disturbance::Disturbance::at_pack
+    ahead: [Input; PACK],
+    ahead_from: usize,
+    ahead_full: bool,
+    trig: TrigPacks,
+}
+
+/// The steps whose stage times one evaluation of the disturbance ahead covers.
+const AHEAD_STEPS: usize = PACK / 2;
+
+/// The disturbance at the later stage times of steps k, …, k + 3, the times computed as the
+/// step computes them (t_j + dt/2 with t_j = j·dt, and (j + 1)·dt), in lanes. Compiled for
+/// AVX-512, AVX2 + FMA and the baseline like the loop that calls it (the same bits).
+#[cfg_attr(
+    not(twip_no_avx512),
+    multiversion(targets("x86_64+avx512f+avx512dq+avx512vl+avx2+fma", "x86_64+avx2+fma"))
+)]
+#[cfg_attr(twip_no_avx512, multiversion(targets("x86_64+avx2+fma")))]
+fn disturbance_ahead(d: &Disturbance, k: usize, dt: f64, trig: &TrigPacks) -> [Pack; 2] {
+    let h = 0.5 * dt;
+    let t = Pack::from_fn(|l| {
+        let j = k + l / 2;
+        if l % 2 == 0 {
+            j as f64 * dt + h
+        } else {
+            (j + 1) as f64 * dt
+        }
+    });
+    d.at_pack(t, trig)
 }
 
 impl<'a> Run<'a> {
@@ -40,7 +76,38 @@ impl<'a> Run<'a> {
             k: 0,
             dt,
             d: cl.disturbance.at(0.0),
+            ahead: [Input::zeros(); PACK],
+            ahead_from: 0,
+            ahead_full: false,
+            trig: TrigPacks::new(),
         })
+    }
+
+    /// d(t_k + dt/2) and d(t_(k+1)), the disturbance at this step's later stages.
+    #[inline(always)]
+    fn stage_disturbances(&mut self) -> (Input, Input) {
+        if self.cl.disturbance.is_none() {
+            return (Input::zeros(), Input::zeros());
+        }
+        let mut j = self.k.wrapping_sub(self.ahead_from);
+        if !self.ahead_full || j >= AHEAD_STEPS {
+            self.fill_ahead();
+            j = 0;
+        }
+        (self.ahead[2 * j], self.ahead[2 * j + 1])
+    }
+
+    /// Evaluates the disturbance at the later stage times of steps k, …, k + 3
+    /// ([`disturbance_ahead`]).
+    #[inline(never)]
+    fn fill_ahead(&mut self) {
+        let k = self.k;
+        let d = disturbance_ahead(&self.cl.disturbance, k, self.dt, &self.trig);
+        for (l, a) in self.ahead.iter_mut().enumerate() {
+            *a = Input::new(d[0][l], d[1][l]);
+        }
+        self.ahead_from = k;
+        self.ahead_full = true;
     }
 
     /// The time t_k = k·dt of the current state \[s\].
@@ -87,7 +154,10 @@ impl<'a> Run<'a> {
         let t = self.t();
         // t_(k+1) from the index, not by accumulation; its d is the next step's first.
         let t_next = (self.k + 1) as f64 * self.dt;
-        let (next, u, d_next) = self.cl.step(t, t_next, &self.w, self.dt, &self.d);
+        let (d_mid, d_next) = self.stage_disturbances();
+        let (next, u) = self
+            .cl
+            .step(t, t_next, &self.w, self.dt, [self.d, d_mid, d_next]);
         let sample = self.cl.sample(t, &self.w, u, self.d);
         self.w = next;
         crate::lti::flush_tiny(&mut self.w);
@@ -353,11 +423,19 @@ pub fn simulate<R: Recorder + ?Sized>(
 
 /// The indices of a run, sample by sample: output and estimation errors, the control, the
 /// reaching time; and the fall check. Both loops (continuous and sampled) keep one.
+///
+/// The six error channels (the outputs' x1, x3, x5 and the estimate's x2, x4, x6) are the
+/// lanes of one pack, accumulated together by [`LaneIndices`], which does each lane's
+/// operations of the scalar [`IndexAccumulator`] in its order: the same bits as six scalar
+/// channels, in a fraction of the instructions and with no branch per channel.
 #[derive(Debug, Clone)]
 pub(crate) struct Tally {
-    outputs: IndexAccumulator<3>,
-    /// `None` for a run without estimation indices.
-    estimation: Option<IndexAccumulator<3>>,
+    /// Lanes 0..3 the errors of the outputs, 3..6 those of the estimate (zero when the run
+    /// does not tally them).
+    errors: LaneIndices<1>,
+    /// The control indices.
+    control: IndexAccumulator<0>,
+    estimating: bool,
     reaching: Reaching,
     t_last: f64,
 }
@@ -366,8 +444,9 @@ impl Tally {
     /// An empty tally for a run of `config`.
     pub(crate) fn new(config: &SimConfig) -> Self {
         Tally {
-            outputs: IndexAccumulator::new(),
-            estimation: config.estimation_indices.then(IndexAccumulator::new),
+            errors: LaneIndices::default(),
+            control: IndexAccumulator::new(),
+            estimating: config.estimation_indices,
             reaching: Reaching::default(),
             t_last: 0.0,
         }
@@ -379,13 +458,15 @@ impl Tally {
         let t = sample.t;
         self.reaching.push(t, &sample.s);
         let y = measure(&sample.x);
-        self.outputs
-            .push(t, &[-y[0], -y[1], -y[2]], &[sample.u[0], sample.u[1]]);
-        if let Some(estimation) = &mut self.estimation {
+        let mut e = Pack::default();
+        (e[0], e[1], e[2]) = (-y[0], -y[1], -y[2]);
+        if self.estimating {
             let err = sample.x - sample.xhat;
             // Only the error indices of the estimate are reported.
-            estimation.push_errors(t, &[err[1], err[3], err[5]]);
+            (e[3], e[4], e[5]) = (err[1], err[3], err[5]);
         }
+        self.errors.push(Pack::splat(t), &[e], None);
+        self.control.push(t, &[], &[sample.u[0], sample.u[1]]);
         self.t_last = t;
         (sample.x[X3].abs() >= FRAC_PI_2).then_some(Outcome::Fell {
             t,
@@ -393,32 +474,38 @@ impl Tally {
         })
     }
 
-    /// A tally from its parts (the lane engine keeps them lane by lane).
-    pub(crate) fn from_parts(
-        outputs: IndexAccumulator<3>,
-        estimation: Option<IndexAccumulator<3>>,
-        reaching: Reaching,
-        t_last: f64,
-    ) -> Self {
-        Tally {
-            outputs,
-            estimation,
-            reaching,
-            t_last,
-        }
-    }
-
     /// The run's summary with its outcome.
     pub(crate) fn finish(self, outcome: Outcome) -> RunSummary {
-        let (outputs, control) = self.outputs.finish();
-        let estimation = self.estimation.map(|e| e.finish().0);
+        let channel = |l: usize| self.errors.lane(l).finish().0[0];
         RunSummary {
             outcome,
-            outputs,
-            estimation,
-            control,
+            outputs: [channel(0), channel(1), channel(2)],
+            estimation: self
+                .estimating
+                .then(|| [channel(3), channel(4), channel(5)]),
+            control: self.control.finish().1,
             t_last: self.t_last,
             reaching_time: self.reaching.finish(),
         }
+    }
+}
+
+/// The summary of a run tallied in a lane engine's lanes: its accumulators as the scalar
+/// ones that took the same samples, its reaching search, its last sample time and outcome.
+pub(crate) fn lane_summary(
+    outputs: IndexAccumulator<3>,
+    estimation: Option<IndexAccumulator<3>>,
+    reaching: Reaching,
+    t_last: f64,
+    outcome: Outcome,
+) -> RunSummary {
+    let (outputs, control) = outputs.finish();
+    RunSummary {
+        outcome,
+        outputs,
+        estimation: estimation.map(|e| e.finish().0),
+        control,
+        t_last,
+        reaching_time: reaching.finish(),
     }
 }

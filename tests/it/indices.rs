@@ -94,3 +94,82 @@ fn accumulator_against_closed_forms_on_two_channels() {
     let e0: Vec<f64> = t.iter().map(|t| t.sin()).collect();
     assert_eq!(both[0], error_indices(&t, &e0));
 }
+
+/// A run's summary against the scalar accumulator fed the run's own samples: the run tallies
+/// its six error channels as the lanes of one pack (`sim::run::Tally`), and each must be the
+/// bits of `IndexAccumulator` on that channel alone, the control indices those of the
+/// outputs' accumulator; over a whole run of the continuous scenario (settling, peaks, the
+/// high-pass filter) and over a run that falls.
+#[test]
+fn a_runs_indices_are_the_scalar_accumulators_bit_for_bit() {
+    use std::path::Path;
+    use twip::ismc::ControllerKind;
+    use twip::scenario::Scenario;
+    use twip::sim::{Sample, SimConfig, simulate};
+    let text = twip::paper::EMBEDDED_DECOUPLED[1].1;
+    // Table 4's plant at 1.8 × its parameters: the state feedback lets it fall.
+    let fall = twip::paper::EMBEDDED_DECOUPLED[3]
+        .1
+        .replace("scale = 1.45", "scale = 1.8");
+    let mut fell = 0;
+    for (text, kind) in [
+        (text, ControllerKind::Ismc),
+        (text, ControllerKind::StateFeedback),
+        (fall.as_str(), ControllerKind::StateFeedback),
+    ] {
+        let s = Scenario::from_toml(text, Path::new("indices.toml")).expect("scenario");
+        let cl = s.closed_loop(kind).expect("loop");
+        let config = SimConfig::new(s.sim.dt, 20.0, s.sim.x0).expect("config");
+        let mut samples: Vec<Sample> = Vec::new();
+        let summary = simulate(&cl, &config, &mut samples).expect("run");
+        fell += usize::from(matches!(summary.outcome, twip::sim::Outcome::Fell { .. }));
+        let (mut outputs, mut estimation) =
+            (IndexAccumulator::<3>::new(), IndexAccumulator::<3>::new());
+        for p in &samples {
+            let (x, xhat) = (p.x, p.xhat);
+            outputs.push(p.t, &[-x[0], -x[2], -x[4]], &[p.u[0], p.u[1]]);
+            estimation.push(
+                p.t,
+                &[x[1] - xhat[1], x[3] - xhat[3], x[5] - xhat[5]],
+                &[0.0, 0.0],
+            );
+        }
+        let (want, control) = outputs.finish();
+        let bits = |e: &twip::indices::ErrorIndices| {
+            [
+                e.itse,
+                e.itae,
+                e.ise,
+                e.iae,
+                e.peak,
+                e.settling_time.unwrap_or(-1.0),
+            ]
+            .map(f64::to_bits)
+        };
+        for i in 0..3 {
+            assert_eq!(
+                bits(&summary.outputs[i]),
+                bits(&want[i]),
+                "{kind:?} output {i}"
+            );
+            let est = summary.estimation.expect("estimation indices");
+            assert_eq!(
+                bits(&est[i]),
+                bits(&estimation.finish().0[i]),
+                "{kind:?} estimate {i}"
+            );
+        }
+        let c = |c: &twip::indices::ControlIndices| {
+            [
+                c.peak_torque,
+                c.effort,
+                c.chattering,
+                c.hf_share.unwrap_or(-1.0),
+            ]
+            .map(f64::to_bits)
+        };
+        assert_eq!(c(&summary.control), c(&control), "{kind:?} control");
+        assert!(samples.len() > 100);
+    }
+    assert_eq!(fell, 1, "the third run falls");
+}

@@ -154,3 +154,33 @@ fn the_samples_estimate_is_the_observers_estimate_bit_for_bit() {
         assert_eq!(sample.xhat, expected, "step {k}");
     }
 }
+
+#[test]
+fn the_samples_disturbance_is_the_disturbance_bit_for_bit() {
+    // `Run` evaluates the disturbance ahead, eight stage times at once in lanes; each value
+    // must be the bits of `Disturbance::at` at its time: the continuous scenario's 0.3 sin t
+    // and 0.3 cos t (past 9π/4, where the lanes take over from libm, and on to 60 s), with a
+    // windowed constant added on the left wheel that switches on and off mid-block.
+    let s = scenario(
+        1,
+        &[(
+            "[[disturbance.right]]",
+            "[[disturbance.left]]\nkind = \"constant\"\namplitude = -0.1\nstart = 12.0005\nstop = 41.0\n\n[[disturbance.right]]",
+        )],
+    );
+    let cl = s.closed_loop(ControllerKind::Ismc).expect("loop");
+    let mut run = Run::new(&cl, 1e-3, &s.sim.x0).expect("run");
+    let mut windowed = 0;
+    for k in 0..60_000 {
+        let sample = run.step();
+        let expected = cl.disturbance().at(sample.t);
+        assert_eq!(
+            (sample.d[0].to_bits(), sample.d[1].to_bits()),
+            (expected[0].to_bits(), expected[1].to_bits()),
+            "step {k}, t = {}",
+            sample.t
+        );
+        windowed += usize::from((12.0005..41.0).contains(&sample.t));
+    }
+    assert_eq!(windowed, 28_999);
+}

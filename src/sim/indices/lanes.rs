@@ -21,16 +21,14 @@ fn merge(m: Mask, new: Pack, old: Pack) -> Pack {
     m.select(new, std::hint::black_box(old))
 }
 
-/// The channels of a [`LaneIndices`].
-const P: usize = 3;
-
 /// [`IndexAccumulator`] for [`PACK`] runs at once, lane by lane (for the lane engine
 /// `sim::lanes`). Each lane performs the operations of the scalar accumulator in the same
 /// order, so [`LaneIndices::lane`] gives the scalar accumulator's bits; the one rare branch
-/// (building the high-pass filter) is taken lane by lane. Three channels, as both
-/// accumulators of a run have.
-#[derive(Debug, Clone, Default)]
-pub(crate) struct LaneIndices {
+/// (building the high-pass filter) is taken lane by lane. `P` channels: three, as both
+/// accumulators of a run have, for the lane engine's runs in lanes; one for a single run's
+/// six error channels in lanes (`sim::run::Tally`).
+#[derive(Debug, Clone)]
+pub(crate) struct LaneIndices<const P: usize = 3> {
     itse: [Pack; P],
     itae: [Pack; P],
     ise: [Pack; P],
@@ -68,7 +66,44 @@ pub(crate) struct LaneIndices {
     hp_last: [Pack; 2],
 }
 
-impl LaneIndices {
+impl<const P: usize> Default for LaneIndices<P> {
+    fn default() -> Self {
+        let (zero, no) = ([Pack::default(); P], [Mask::default(); P]);
+        LaneIndices {
+            itse: zero,
+            itae: zero,
+            ise: zero,
+            iae: zero,
+            peak: zero,
+            last: no,
+            last_t: zero,
+            last_a: zero,
+            after: no,
+            after_t: zero,
+            after_a: zero,
+            pushed: Mask::default(),
+            t_first: Pack::default(),
+            prev_t: Pack::default(),
+            prev_e: zero,
+            prev_te2: zero,
+            prev_ta: zero,
+            prev_e2: zero,
+            prev_a: zero,
+            prev_u: [Pack::default(); 2],
+            peak_torque: Pack::default(),
+            effort: Pack::default(),
+            variation: Pack::default(),
+            hf_power: Pack::default(),
+            hp_ready: Mask::default(),
+            hp_b: [Pack::default(); 3],
+            hp_a: [Pack::default(); 2],
+            hp_state: [[Pack::default(); 4]; 2],
+            hp_last: [Pack::default(); 2],
+        }
+    }
+}
+
+impl<const P: usize> LaneIndices<P> {
     /// Which lanes have taken a sample.
     #[inline(always)]
     pub(crate) fn pushed(&self) -> Mask {
@@ -137,13 +172,13 @@ impl LaneIndices {
         // After a run's first sample every lane has a previous one, and the selects that
         // keep a lane's sums until then are left out.
         if on.all() {
-            unrolled!(i in [0, 1, 2] {
-                self.push_channel::<true>(i, t, e[i], on);
-            });
+            for (i, ei) in e.iter().enumerate() {
+                self.push_channel::<true>(i, t, *ei, on);
+            }
         } else {
-            unrolled!(i in [0, 1, 2] {
-                self.push_channel::<false>(i, t, e[i], on);
-            });
+            for (i, ei) in e.iter().enumerate() {
+                self.push_channel::<false>(i, t, *ei, on);
+            }
         }
         if let Some(u) = u {
             if (on & self.hp_ready).all() {

@@ -184,15 +184,6 @@ impl<const P: usize> IndexAccumulator<P> {
         Self::default()
     }
 
-    /// [`IndexAccumulator::push`] of the errors alone, for an accumulator whose control
-    /// indices are not read (they stay as if every u were zero, but for the high-pass filter,
-    /// which is not built). The error indices are the same bits either way.
-    #[inline(always)]
-    pub(crate) fn push_errors(&mut self, t: f64, e: &[f64; P]) {
-        self.push_error_channels(t, e);
-        self.prev = Some((t, *e, [0.0; 2]));
-    }
-
     /// The error part of a sample, before `prev` moves on to it.
     #[inline(always)]
     fn push_error_channels(&mut self, t: f64, e: &[f64; P]) {

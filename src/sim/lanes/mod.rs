@@ -38,7 +38,7 @@ use crate::sim::indices::LaneIndices;
 use super::closed_loop::ClosedLoop;
 use super::kernel::{ROWS, S_LANE, UC_ROW};
 use super::outcome::Outcome;
-use super::run::{REACHING_FRACTION, Reaching, RunSummary, SimConfig, Tally};
+use super::run::{REACHING_FRACTION, Reaching, RunSummary, SimConfig, lane_summary};
 
 mod law;
 mod plant;
@@ -461,6 +461,6 @@ impl<'a> Batch<'a> {
             self.reached.get(l).then_some(self.reached_at[l]),
         );
         let estimation = self.estimating.get(l).then(|| self.estimation.lane(l));
-        Tally::from_parts(self.outputs.lane(l), estimation, reaching, t).finish(outcome)
+        lane_summary(self.outputs.lane(l), estimation, reaching, t, outcome)
     }
 }

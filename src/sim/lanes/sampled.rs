@@ -24,7 +24,7 @@ use crate::plant::actuator::{wheel_speeds, within_envelope};
 use crate::plant::model::{Input, Output, STATE_NAMES, State};
 use crate::sim::indices::LaneIndices;
 use crate::sim::outcome::Outcome;
-use crate::sim::run::{REACHING_FRACTION, Reaching, RunSummary, SimConfig, Tally};
+use crate::sim::run::{REACHING_FRACTION, Reaching, RunSummary, SimConfig, lane_summary};
 use crate::sim::sampled::{SampledLoop, Station, non_finite_command};
 
 #[cfg(doc)]
@@ -427,7 +427,12 @@ impl<'a> Batch<'a> {
             self.reached.get(l).then_some(self.reached_at[l]),
         );
         let estimation = self.estimating.get(l).then(|| self.estimation.lane(l));
-        Tally::from_parts(self.outputs.lane(l), estimation, reaching, self.t_ended[l])
-            .finish(outcome)
+        lane_summary(
+            self.outputs.lane(l),
+            estimation,
+            reaching,
+            self.t_ended[l],
+            outcome,
+        )
     }
 }
