@@ -98,6 +98,7 @@ impl StagedDir {
             source,
         })?;
         register(&temp);
+        open_unsynced(&temp);
         Ok(StagedDir {
             target: real,
             temp,
@@ -140,8 +141,13 @@ impl StagedDir {
     /// the same moment is retried around (the last commit wins, each whole).
     ///
     /// # Errors
-    /// [`Error::Io`] when a rename fails for another reason than a concurrent commit.
+    /// [`Error::Io`] when a file committed into the folder cannot be synced (naming it), or a
+    /// rename fails for another reason than a concurrent commit.
     pub fn commit(mut self) -> Result<()> {
+        // The files committed into the folder reach the disk before the folder is in place.
+        for (path, file) in take_unsynced(&self.temp) {
+            file.sync_data().map_err(io_err(&path))?;
+        }
         self.keep_sweep_files();
         let mut asides = Vec::new();
         let mut last_err = None;
@@ -207,6 +213,7 @@ impl StagedDir {
 impl Drop for StagedDir {
     fn drop(&mut self) {
         if !self.committed {
+            drop(take_unsynced(&self.temp));
             let _ = std::fs::remove_dir_all(&self.temp);
             unregister(&self.temp);
         }

@@ -95,10 +95,15 @@ impl AtomicFile {
                 .map(drop)
                 .map_err(|e| io_err(&self.target)(e.into_error()));
         };
+        // Inside a staged folder, the folder's commit syncs the data (the folder is not in
+        // place before); elsewhere the file is synced before it is renamed into place.
         let flushed = w
             .into_inner()
             .map_err(|e| io_err(&temp)(e.into_error()))
-            .and_then(|file| file.sync_data().map_err(io_err(&temp)));
+            .and_then(|file| match defer_sync(&self.target, file) {
+                Some(file) => file.sync_data().map_err(io_err(&temp)),
+                None => Ok(()),
+            });
         let renamed = flushed
             .and_then(|()| std::fs::rename(&temp, &self.target).map_err(io_err(&self.target)));
         if renamed.is_err() {

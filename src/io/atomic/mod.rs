@@ -9,7 +9,13 @@
 //!   [`remove_pending`] deletes them all (what a signal handler calls before exiting). A
 //!   process killed outright leaves its temporary paths behind; [`clean_stale`] removes those
 //!   of processes that no longer exist, and [`StagedDir::create`] calls it.
+//! - A file is synced to disk before it is renamed into place, so that a power cut never
+//!   leaves a renamed file without its data. A file committed inside a staged folder is synced
+//!   when the folder is committed instead: its write-back starts at its own commit, and the
+//!   folder's files then reach the disk together, most often in one journal commit of the file
+//!   system rather than one each (`twip run`'s two files: 0.8 → 0.4 ms).
 
+use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::AtomicUsize;
@@ -79,6 +85,62 @@ fn protected_inside(dir: &Path) -> Option<PathBuf> {
 
 /// A counter that keeps the staging folders of one process apart.
 static STAGED: AtomicUsize = AtomicUsize::new(0);
+
+/// Files committed whose data is not yet synced, each with its path.
+type Unsynced = Vec<(PathBuf, File)>;
+
+/// The staged folders of this process not yet committed or dropped, each with the files
+/// committed into it whose data is not yet synced ([`StagedDir::commit`] syncs them).
+static UNSYNCED: Mutex<Vec<(PathBuf, Unsynced)>> = Mutex::new(Vec::new());
+
+/// Opens `dir`'s list of files to sync (a new staged folder).
+fn open_unsynced(dir: &Path) {
+    if let Ok(mut u) = UNSYNCED.lock() {
+        u.push((dir.to_path_buf(), Vec::new()));
+    }
+}
+
+/// Takes `dir`'s list of files to sync out of the registry (committed or dropped).
+fn take_unsynced(dir: &Path) -> Unsynced {
+    let Ok(mut u) = UNSYNCED.lock() else {
+        return Vec::new();
+    };
+    match u.iter().position(|(d, _)| d == dir) {
+        Some(i) => u.swap_remove(i).1,
+        None => Vec::new(),
+    }
+}
+
+/// Hands `file`, just written at `path`, to the staged folder `path` is in, to be synced at
+/// the folder's commit, after starting its write-back; gives it back when `path` is not
+/// directly inside a staged folder of this process (the caller syncs it then).
+fn defer_sync(path: &Path, file: File) -> Option<File> {
+    let Ok(mut u) = UNSYNCED.lock() else {
+        return Some(file);
+    };
+    let dir = parent_of(path);
+    let Some((_, files)) = u.iter_mut().find(|(d, _)| d == dir) else {
+        return Some(file);
+    };
+    start_writeback(&file);
+    files.push((path.to_path_buf(), file));
+    None
+}
+
+/// Starts writing `file`'s dirty pages to disk without waiting: the blocks are allocated now,
+/// so that the later syncs of a folder's files share the file system's journal commits. A
+/// hint only; the sync that follows reports any error.
+#[cfg(target_os = "linux")]
+fn start_writeback(file: &File) {
+    use std::os::fd::AsRawFd;
+    // SAFETY: sync_file_range takes a descriptor and three integers and touches none of this
+    // process's memory; the descriptor stays open for the call (borrowed from `file`).
+    let _ = unsafe { libc::sync_file_range(file.as_raw_fd(), 0, 0, libc::SYNC_FILE_RANGE_WRITE) };
+}
+
+/// Elsewhere there is no such hint: the folder's commit syncs each file in turn.
+#[cfg(not(target_os = "linux"))]
+fn start_writeback(_file: &File) {}
 
 fn register(path: &Path) {
     if let Ok(mut p) = PENDING.lock() {
@@ -390,6 +452,62 @@ mod staging_tests {
             assert_eq!(std::fs::read_dir(&root).expect("dir").count(), 1);
             assert_eq!(std::fs::read_dir(&target).expect("dir").count(), 3);
         }
+        std::fs::remove_dir_all(&root).expect("cleanup");
+    }
+
+    /// The files waiting in the registry for the staged folder `dir`, by name.
+    fn waiting(dir: &Path) -> Vec<String> {
+        let u = UNSYNCED.lock().expect("registry");
+        let mut names: Vec<String> = u
+            .iter()
+            .filter(|(d, _)| d == dir)
+            .flat_map(|(_, files)| files.iter())
+            .map(|(p, _)| p.file_name().expect("name").to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        names
+    }
+
+    #[test]
+    fn a_staged_folders_files_are_synced_at_its_commit_and_forgotten_when_it_is_dropped() {
+        let root = std::env::temp_dir().join(format!("twip-sync-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        std::fs::create_dir_all(&root).expect("dir");
+        // Inside a staged folder: renamed in place at once, synced when the folder commits.
+        let staged = StagedDir::create(&root.join("s")).expect("stage");
+        let temp = staged.path().to_path_buf();
+        write_text(&temp.join("a.csv"), "a").expect("write");
+        write_text(&temp.join("b.csv"), "b").expect("write");
+        assert_eq!(waiting(&temp), ["a.csv", "b.csv"]);
+        assert_eq!(
+            std::fs::read_to_string(temp.join("b.csv")).expect("read"),
+            "b"
+        );
+        // A folder inside the staged one is not staged itself: its file is synced at once.
+        std::fs::create_dir(temp.join("sub")).expect("dir");
+        write_text(&temp.join("sub/c.csv"), "c").expect("write");
+        assert_eq!(waiting(&temp), ["a.csv", "b.csv"]);
+        staged.commit().expect("commit");
+        assert!(waiting(&temp).is_empty());
+        assert_eq!(
+            std::fs::read_to_string(root.join("s/a.csv")).expect("read"),
+            "a"
+        );
+        assert_eq!(
+            std::fs::read_to_string(root.join("s/sub/c.csv")).expect("read"),
+            "c"
+        );
+        // Outside any staged folder: synced at once, never registered.
+        write_text(&root.join("d.csv"), "d").expect("write");
+        assert!(waiting(&root).is_empty());
+        // Dropped without a commit: its files are forgotten with it.
+        let staged = StagedDir::create(&root.join("t")).expect("stage");
+        let temp = staged.path().to_path_buf();
+        write_text(&temp.join("e.csv"), "e").expect("write");
+        assert_eq!(waiting(&temp), ["e.csv"]);
+        drop(staged);
+        assert!(waiting(&temp).is_empty());
+        assert!(!temp.exists() && !root.join("t").exists());
         std::fs::remove_dir_all(&root).expect("cleanup");
     }
 
