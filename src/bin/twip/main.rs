@@ -92,7 +92,9 @@ fn main() -> ExitCode {
     // outputs stay as they were.
     let _ = ctrlc::set_handler(|| {
         twip::io::atomic::remove_pending();
-        eprintln!("\ntwip: interrupted; unfinished outputs removed");
+        shared::say(format_args!(
+            "\ntwip: interrupted; unfinished outputs removed"
+        ));
         std::process::exit(i32::from(exit::INTERRUPTED));
     });
     let result = match &cli.command {
@@ -116,25 +118,27 @@ fn main() -> ExitCode {
             {
                 // A closed pipe (`twip paper | head`) is the reader's choice, not a failure.
                 Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
-                    eprintln!("twip: error: writing to standard output: {e}");
+                    shared::say(format_args!("twip: error: writing to standard output: {e}"));
                     ExitCode::from(exit::IO)
                 }
                 _ if done.status == exit::DIVERGED => {
-                    eprintln!("twip: a run diverged (non-finite state); see its outcome above");
+                    shared::say(format_args!(
+                        "twip: a run diverged (non-finite state); see its outcome above"
+                    ));
                     ExitCode::from(exit::DIVERGED)
                 }
                 _ if done.status == exit::NON_MONOTONE => {
-                    eprintln!(
+                    shared::say(format_args!(
                         "twip: holding is not monotone in the key (see NOT MONOTONE above): the \
                          limit is not an edge; --allow-non-monotone accepts it"
-                    );
+                    ));
                     ExitCode::from(exit::NON_MONOTONE)
                 }
                 _ => ExitCode::from(exit::OK),
             }
         }
         Err(e) => {
-            eprintln!("twip: error: {e}");
+            shared::say(format_args!("twip: error: {e}"));
             ExitCode::from(exit::status(&e))
         }
     }

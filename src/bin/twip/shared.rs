@@ -1,7 +1,7 @@
 //! What the verbs share: [`Done`] (what a command printed, and its status), the progress line
 //! of a batch, and the scenario files read and checked before anything runs.
 
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write as _};
 use std::path::{Path, PathBuf};
 
 use twip::Result;
@@ -74,6 +74,15 @@ pub fn progress_printer() -> impl Fn(usize, usize, &RunResult) + Sync {
     }
 }
 
+/// Writes `msg` and a newline to stderr in one write, so that the messages of processes
+/// sharing a terminal or a log (a sweep's shards, a cluster's job array) never interleave
+/// inside a line, as `eprintln!`'s piece-by-piece writes of unbuffered stderr can.
+pub fn say(msg: std::fmt::Arguments) {
+    let mut line = msg.to_string();
+    line.push('\n');
+    let _ = std::io::stderr().write_all(line.as_bytes());
+}
+
 /// The output options of `--out` and `--every`.
 pub fn options(out: &Path, every: u64) -> OutputOptions {
     OutputOptions {
@@ -104,12 +113,12 @@ pub fn load_all(files: &[PathBuf], max_steps: Option<u64>) -> Result<Vec<Scenari
     for (f, s) in files.iter().zip(&scenarios) {
         let stem = f.file_stem().and_then(|s| s.to_str()).unwrap_or("");
         if stem != s.name {
-            eprintln!(
+            say(format_args!(
                 "twip: note: {} has name = {:?}: its outputs go to <out>/{}/, not <out>/{stem}/",
                 f.display(),
                 s.name,
                 s.name
-            );
+            ));
         }
     }
     Ok(scenarios)

@@ -142,10 +142,10 @@ impl SweepCmd {
             Some("auto") => {
                 let (shard, source) =
                     Shard::from_env(&|name| std::env::var(name).ok(), self.shard_count)?;
-                eprintln!(
+                crate::shared::say(format_args!(
                     "twip: shard {} of {} from {source}",
                     shard.index, shard.count
-                );
+                ));
                 shard
             }
             Some(spec) => Shard::parse(spec)?,
