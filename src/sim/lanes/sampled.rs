@@ -77,9 +77,12 @@ fn drive<'a>(batch: &mut Batch<'a>, runs: &[SampledRun<'a>], out: &mut [Option<R
             next += 1;
         }
     }
-    // The ticks, with the laws that tick in lanes, compiled for this version's instruction set
-    // and kept out of line: they run every period, the plant every step.
-    #[multiversion::inherit_target]
+    // The ticks, with the laws that tick in lanes, kept out of line: they run every period,
+    // the plant every step. Compiled for AVX2 + FMA even in the AVX-512 version: there, the
+    // lane-by-lane moves between each lane's station and the packs become gathers and
+    // scatters, and the ticks took 2.8 times as long on a Zen 5 EPYC (a profile of
+    // `twip sweep configs/hardware.toml`), more than the plant's stages gained.
+    #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
     #[inline(never)]
     fn events(b: &mut Batch, due: Mask, t: Pack) {
         b.events(due, t);
