@@ -368,19 +368,26 @@ fn hardware(c: &mut Criterion) {
         })
         .collect();
     let torques = [Pack::splat(1.5), Pack::splat(-0.7)];
-    g.bench_function(
-        "1,024 envs in lanes: HeldPlant::steps × 128, 5 steps each",
-        |b| {
-            b.iter(|| {
-                for p in &mut envs {
-                    for l in 0..8 {
-                        p.set_state(l, &x0);
+    // From x0 every pitch stays below π/4, where sin and cos need no reduction; an agent's
+    // robots lean further before they fall, and a pack with one such lane takes the reduced
+    // path: the same robots from a pitch of 1 rad.
+    let mut leaning = x0;
+    leaning[2] = 1.0;
+    for (name, start) in [("", x0), (", pitch 1 rad", leaning)] {
+        g.bench_function(
+            format!("1,024 envs in lanes: HeldPlant::steps × 128, 5 steps each{name}"),
+            |b| {
+                b.iter(|| {
+                    for p in &mut envs {
+                        for l in 0..8 {
+                            p.set_state(l, &start);
+                        }
+                        black_box(p.steps(Pack::splat(0.0), Pack::splat(1e-3), &torques, 5));
                     }
-                    black_box(p.steps(Pack::splat(0.0), Pack::splat(1e-3), &torques, 5));
-                }
-            })
-        },
-    );
+                })
+            },
+        );
+    }
     g.finish();
     // The whole env step in Rust, without Python: the default robot of `twip/Balance-v0`
     // (Table 1, 200 Hz, no delay, 10 N·m), 1,024 robots, the state observed, fixed actions.
