@@ -386,15 +386,12 @@ impl Reaching {
 /// # Errors
 /// Only what the recorder returns; a fall or divergence is an [`Outcome`], not an error.
 ///
-/// Compiled for AVX-512, AVX2 + FMA and the baseline, the best the CPU has chosen when it
-/// runs: the stage's products over the eight rows of `kernel` are elementwise, so wider
-/// registers take them in fewer instructions, with the same bits (nothing is fused or
-/// reordered).
-#[cfg_attr(
-    not(twip_no_avx512),
-    multiversion(targets("x86_64+avx512f+avx512dq+avx512vl+avx2+fma", "x86_64+avx2+fma"))
-)]
-#[cfg_attr(twip_no_avx512, multiversion(targets("x86_64+avx2+fma")))]
+/// Compiled for AVX2 + FMA and the baseline, the former chosen when the CPU has it: the
+/// stage's products over the eight rows of `kernel` are elementwise, so ymm registers take
+/// them in fewer instructions, with the same bits (nothing is fused or reordered). No AVX-512
+/// version: on a Zen 5 EPYC it ran a 500 s run in 71.3 ms against 66.6 for the AVX2 one
+/// (minimums of 12 alternated processes, fat LTO; docs/performance.md).
+#[multiversion(targets("x86_64+avx2+fma"))]
 pub fn simulate<R: Recorder + ?Sized>(
     cl: &ClosedLoop,
     config: &SimConfig,
