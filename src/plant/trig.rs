@@ -274,8 +274,8 @@ pub fn sincos_pack_medium(x: Pack, k: &TrigPacks) -> (Pack, Pack) {
     let c = cos_kernel(y0, y1, kernels);
     // n mod 4 from the two low bits of the rounded sum, each as 0.0 or its value.
     let bit = |b: u64| rounded.map(|v| f64::from_bits((v.to_bits() & b) | TO_INT_BITS) - TWO_52);
-    let odd = bit(1).gt(Pack::splat(0.5));
-    let upper = bit(2).gt(Pack::splat(1.0));
+    let odd = bit(1).gt(kernels.half);
+    let upper = bit(2).gt(kernels.one);
     // n mod 4 = 0: (s, c); 1: (c, −s); 2: (−s, −c); 3: (−c, s).
     let (sin_base, cos_base) = (odd.select(c, s), odd.select(s, c));
     let cos_negated = (odd & !upper) | (!odd & upper);
