@@ -84,6 +84,9 @@ pub struct TrigPacks {
     small: Pack,
     one_step: Pack,
     near_pio2: [Pack; 2],
+    /// π/2 in two parts ([`PIO2_HI`], [`PIO2_LO`]), and −1: the one-step reduction's.
+    pio2: [Pack; 2],
+    minus_one: Pack,
 }
 
 impl Default for TrigPacks {
@@ -107,6 +110,8 @@ impl TrigPacks {
             small: Pack::splat(bound(NO_REDUCTION + 1)),
             one_step: Pack::splat(bound(ONE_STEP + 1)),
             near_pio2: [bound(PIO2_WORD), bound(PIO2_WORD + 1)].map(Pack::splat),
+            pio2: [PIO2_HI, PIO2_LO].map(Pack::splat),
+            minus_one: Pack::splat(-1.0),
         }
     }
 }
@@ -210,19 +215,19 @@ pub fn sincos_pack(x: Pack, k: &TrigPacks) -> (Pack, Pack) {
         let (s0, c0) = (sin_kernel(x, kernels), cos_kernel(x, zero, kernels));
         return (tiny.select(x, s0), tiny.select(kernels.one, c0));
     }
-    // n = ±1: r + tail = x ∓ π/2, sin x = ±cos r, cos x = ∓sin r. Each lane's kernels run
-    // once, at its own argument: x (tail 0) where no reduction is needed, r + tail elsewhere;
-    // the sine's polynomial is shared by its two final forms (plain and reduced).
-    let sign = x.lt(zero).select(-kernels.one, kernels.one);
-    let z = x - sign * PIO2_HI;
-    let r = z - sign * PIO2_LO;
-    let tail = (z - r) - sign * PIO2_LO;
-    let arg = small.select(x, r);
-    let t = small.select(zero, tail);
-    let (sin_plain, sin_red) = sin_forms(arg, t, kernels);
-    let cos_k = cos_kernel(arg, t, kernels);
-    let sin = tiny.select(x, small.select(sin_plain, sign * cos_k));
-    let cos = tiny.select(kernels.one, small.select(cos_k, -sign * sin_red));
+    // r + tail = x − n·π/2 with n = ±1 where a reduction is needed: sin x = ±cos r, cos x =
+    // ∓sin r. Elsewhere n = 0, and r = x, tail = 0 exactly (x is finite: the other lanes go
+    // to libm), so each lane's kernels run once, at its own argument, with no blend to choose
+    // it; the sine's polynomial is shared by its two final forms (plain and reduced).
+    let n = small.select(zero, x.lt(zero).select(k.minus_one, kernels.one));
+    let z = x - n * k.pio2[0];
+    let r = z - n * k.pio2[1];
+    let tail = (z - r) - n * k.pio2[1];
+    let (sin_plain, sin_red) = sin_forms(r, tail, kernels);
+    let cos_k = cos_kernel(r, tail, kernels);
+    // ±cos r and ∓sin r: a product with ±1 and a negation, both exact.
+    let sin = tiny.select(x, small.select(sin_plain, n * cos_k));
+    let cos = tiny.select(kernels.one, small.select(cos_k, -(n * sin_red)));
     let outside = !one_step | near_pio2;
     if outside.any() {
         return fix_outside(x, outside, sin, cos);
