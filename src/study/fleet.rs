@@ -28,6 +28,20 @@ struct Robot {
     delay: usize,
 }
 
+impl Robot {
+    /// The command at the motors at step k: the latest to have arrived, kept as `command`.
+    /// (Returned as the value, not read back from `command`: the store has not reached
+    /// memory yet, and loading half of it from there waits for it.)
+    #[inline(always)]
+    fn command_now(&mut self) -> Input {
+        if let Some(u) = self.in_flight.arrived(self.k) {
+            self.command = u;
+            return u;
+        }
+        self.command
+    }
+}
+
 /// One robot's episode: its state, its parameters' factors, its delay (in steps of dt) and
 /// its sensors' noise σ, and the stream of its sensor noise.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -395,10 +409,8 @@ impl Fleet {
                 for i in members.clone() {
                     let l = i - members.start;
                     let st = &mut self.robots[i];
-                    if let Some(u) = st.in_flight.arrived(st.k) {
-                        st.command = u;
-                    }
-                    (torque[0][l], torque[1][l]) = (st.command[0], st.command[1]);
+                    let u = st.command_now();
+                    (torque[0][l], torque[1][l]) = (u[0], u[1]);
                     k[l] = st.k as f64;
                     st.k += to - from;
                 }
@@ -416,13 +428,11 @@ impl Fleet {
                 for i in members.clone() {
                     let l = i - members.start;
                     let st = &mut self.robots[i];
-                    if let Some(u) = st.in_flight.arrived(st.k) {
-                        st.command = u;
-                    }
+                    let command = st.command_now();
                     let u = self
                         .hw
                         .actuator
-                        .deliver(&geometry, &st.command, &plant.state(l));
+                        .deliver(&geometry, &command, &plant.state(l));
                     (torque[0][l], torque[1][l]) = (u[0], u[1]);
                     t[l] = st.k as f64 * dt;
                     st.k += 1;

@@ -51,8 +51,8 @@ pub struct HeldPlant {
     disturbances: [Disturbance; PACK],
     /// The states x1..x6, a pack each.
     x: [Pack; 6],
-    /// sin and cos's constants.
-    trig: TrigPacks,
+    /// sin and cos's constants, shared by every `HeldPlant` (a fleet has one per batch).
+    trig: &'static TrigPacks,
 }
 
 impl Default for HeldPlant {
@@ -74,7 +74,7 @@ impl HeldPlant {
             disturbed: Mask::default(),
             disturbances: Default::default(),
             x: [zero; 6],
-            trig: TrigPacks::new(),
+            trig: TrigPacks::shared(),
         }
     }
 
@@ -192,7 +192,7 @@ impl HeldPlant {
         let [dv, dw, dr] = accelerations(
             &self.p,
             self.b4,
-            sincos_pack(x[2], &self.trig),
+            sincos_pack(x[2], self.trig),
             [x[1], x[3], x[5]],
             *u,
         );
