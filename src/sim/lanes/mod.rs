@@ -199,29 +199,25 @@ impl<'a> Batch<'a> {
         if self.disturbed.any() {
             self.disturbances(t_mid, t_next, &mut d_mid, &mut d_end);
         }
-        // RK4 in the order of `ClosedLoop::rk4`: k1 + 2·k2 + 2·k3 + k4, accumulated. W is
-        // read where it is until it is replaced, not copied out first (a copy of its eleven
-        // packs is a call to memcpy each step).
+        // RK4 in the order of `ClosedLoop::rk4`: k1 + 2·k2 + 2·k3 + k4, accumulated.
+        let w = self.w;
         let mut k = [Pack::default(); STATES];
         let mut y = [Pack::default(); STATES];
         let mut sum = [Pack::default(); STATES];
-        let u = stage(self, t, &self.w, &self.d, &mut k);
+        let u = stage(self, t, &w, &self.d, &mut k);
         unrolled!(i in [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10] {
             sum[i] = k[i];
-            y[i] = self.w[i] + k[i] * h;
-        });
-        // The sample at t_k, into the indices (`Tally::push`), and the pitch then.
-        self.tally(t, &u);
-        let pitch = self.w[2];
-        stage(self, t_mid, &y, &d_mid, &mut k);
-        unrolled!(i in [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10] {
-            sum[i] += k[i] * 2.0;
-            y[i] = self.w[i] + k[i] * h;
+            y[i] = w[i] + k[i] * h;
         });
         stage(self, t_mid, &y, &d_mid, &mut k);
         unrolled!(i in [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10] {
             sum[i] += k[i] * 2.0;
-            y[i] = self.w[i] + k[i] * self.dt;
+            y[i] = w[i] + k[i] * h;
+        });
+        stage(self, t_mid, &y, &d_mid, &mut k);
+        unrolled!(i in [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10] {
+            sum[i] += k[i] * 2.0;
+            y[i] = w[i] + k[i] * self.dt;
         });
         stage(self, t_next, &y, &d_end, &mut k);
         let sixth = self.dt / 6.0;
@@ -231,7 +227,7 @@ impl<'a> Batch<'a> {
         let mut total = Pack::default();
         unrolled!(i in [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10] {
             sum[i] += k[i] * 1.0;
-            let next = self.w[i] + sum[i] * sixth;
+            let next = w[i] + sum[i] * sixth;
             self.w[i] = next.abs().lt(tiny).select(Pack::default(), next);
             total += self.w[i];
         });
@@ -240,10 +236,12 @@ impl<'a> Batch<'a> {
         } else {
             all_finite(&self.w)
         };
+        // The sample at t_k, into the indices (`Tally::push`).
+        self.tally(t, &w, &u);
         self.d = d_end;
         // How a run ends, in the order of `simulate`: fallen at t_k, completed at its last
         // step, or its next state not finite.
-        let fell = pitch.abs().ge(Pack::splat(FRAC_PI_2));
+        let fell = w[2].abs().ge(Pack::splat(FRAC_PI_2));
         let done = self.k.ge(self.steps);
         let ending = (fell | done | !finite) & self.active;
         self.k = self.k + 1.0;
@@ -256,7 +254,7 @@ impl<'a> Batch<'a> {
             } else if fell.get(l) {
                 Some(Outcome::Fell {
                     t: t[l],
-                    pitch: pitch[l],
+                    pitch: w[2][l],
                 })
             } else if done.get(l) {
                 Some(Outcome::Completed)
@@ -413,10 +411,9 @@ impl<'a> Batch<'a> {
         }
     }
 
-    /// `Tally::push` of the sample at t (W now, the controller's u), in every lane.
+    /// `Tally::push` of the sample at (t, W) with the controller's u, in every lane.
     #[inline(always)]
-    fn tally(&mut self, t: Pack, u: &[Pack; 2]) {
-        let w = &self.w;
+    fn tally(&mut self, t: Pack, w: &Packs, u: &[Pack; 2]) {
         let amax = w[S_LANE].abs().max(w[S_LANE + 1].abs());
         let first = !self.outputs.pushed();
         self.band = first.select(REACHING_FRACTION * amax, self.band);
