@@ -11,8 +11,6 @@
 //! where libm switches to a more careful reduction, non-finite x) goes to `libm::sincos`
 //! itself, so no result changes anywhere: a test compares all three bit for bit.
 
-use std::sync::OnceLock;
-
 use crate::lti::pack::{Mask, PACK, Pack, Real};
 
 /// The coefficients of the sine kernel on [−π/4, π/4]: sin r ≈ r + r³·(S1 + r²·(S2 + …)),
@@ -98,15 +96,6 @@ impl Default for TrigPacks {
 }
 
 impl TrigPacks {
-    /// One copy of the constants for the whole process, for engines that exist by the hundred
-    /// (a fleet's batches): each of its own copy would be 1.4 kB more memory read per step.
-    /// Made at run time, so that the compiler still reads them as operands.
-    #[must_use]
-    pub fn shared() -> &'static TrigPacks {
-        static SHARED: OnceLock<TrigPacks> = OnceLock::new();
-        SHARED.get_or_init(TrigPacks::new)
-    }
-
     /// The constants.
     #[must_use]
     pub fn new() -> Self {

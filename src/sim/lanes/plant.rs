@@ -51,8 +51,8 @@ pub struct HeldPlant {
     disturbances: [Disturbance; PACK],
     /// The states x1..x6, a pack each.
     x: [Pack; 6],
-    /// sin and cos's constants, shared by every `HeldPlant` (a fleet has one per batch).
-    trig: &'static TrigPacks,
+    /// sin and cos's constants.
+    trig: TrigPacks,
 }
 
 impl Default for HeldPlant {
@@ -74,7 +74,7 @@ impl HeldPlant {
             disturbed: Mask::default(),
             disturbances: Default::default(),
             x: [zero; 6],
-            trig: TrigPacks::shared(),
+            trig: TrigPacks::new(),
         }
     }
 
@@ -140,15 +140,14 @@ impl HeldPlant {
             self.disturbances_at([t, t_mid, t_end], &mut d);
         }
         let applied = d.map(|di| [torque[0] + di[0], torque[1] + di[1]]);
-        // The state is read where it is, not copied out first: a copy of its six packs is a
-        // call to memcpy each step.
+        let x = self.x;
         let mut y = [Pack::default(); 6];
-        let k1 = self.deriv(t, &self.x, &applied[0]);
-        unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = self.x[i] + k1[i] * h; });
+        let k1 = self.deriv(t, &x, &applied[0]);
+        unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = x[i] + k1[i] * h; });
         let k2 = self.deriv(t_mid, &y, &applied[1]);
-        unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = self.x[i] + k2[i] * h; });
+        unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = x[i] + k2[i] * h; });
         let k3 = self.deriv(t_mid, &y, &applied[1]);
-        unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = self.x[i] + k3[i] * dt; });
+        unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = x[i] + k3[i] * dt; });
         let k4 = self.deriv(t_end, &y, &applied[2]);
         let sixth = dt / 6.0;
         let tiny = Pack::splat(FLUSH_BELOW);
@@ -157,7 +156,7 @@ impl HeldPlant {
         let mut total = Pack::default();
         unrolled!(i in [0, 1, 2, 3, 4, 5] {
             // `x + (k1 + (k2 + k3)·2 + k4)·(dt/6)`, as `rk4_step` adds them.
-            let next = self.x[i] + (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * sixth;
+            let next = x[i] + (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * sixth;
             self.x[i] = next.abs().lt(tiny).select(Pack::default(), next);
             total += self.x[i];
         });
@@ -192,7 +191,7 @@ impl HeldPlant {
         let [dv, dw, dr] = accelerations(
             &self.p,
             self.b4,
-            sincos_pack(x[2], self.trig),
+            sincos_pack(x[2], &self.trig),
             [x[1], x[3], x[5]],
             *u,
         );

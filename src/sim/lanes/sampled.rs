@@ -337,12 +337,10 @@ impl<'a> Batch<'a> {
             }
         }
         let torque = self.deliver();
-        // The sample at t_k and the pitch then, before the step replaces the state (the
-        // state itself is not copied: six packs would be a call to memcpy each step).
-        self.tally(t, &torque);
-        let pitch = self.plant.x()[2];
+        let x = *self.plant.x();
+        self.tally(t, &x, &torque);
         let finite = self.plant.step(t, self.dt, &torque);
-        let fell = pitch.abs().ge(Pack::splat(FRAC_PI_2));
+        let fell = x[2].abs().ge(Pack::splat(FRAC_PI_2));
         let done = self.k.ge(self.steps);
         let ending = (fell | done | !finite) & self.active;
         self.k = self.k + 1.0;
@@ -356,7 +354,7 @@ impl<'a> Batch<'a> {
             } else if fell.get(l) {
                 Some(Outcome::Fell {
                     t: t[l],
-                    pitch: pitch[l],
+                    pitch: x[2][l],
                 })
             } else if done.get(l) {
                 Some(Outcome::Completed)
@@ -408,11 +406,9 @@ impl<'a> Batch<'a> {
         ]
     }
 
-    /// `Tally::push` of the sample at t (the plant's state now, the delivered torque u), in
-    /// every lane.
+    /// `Tally::push` of the sample at (t, x) with the delivered torque u, in every lane.
     #[inline(always)]
-    fn tally(&mut self, t: Pack, u: &[Pack; 2]) {
-        let x = self.plant.x();
+    fn tally(&mut self, t: Pack, x: &[Pack; 6], u: &[Pack; 2]) {
         let amax = self.s[0].abs().max(self.s[1].abs());
         let first = !self.outputs.pushed();
         self.band = first.select(REACHING_FRACTION * amax, self.band);
