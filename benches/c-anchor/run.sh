@@ -29,16 +29,31 @@ if [ -n "$other" ]; then
         gcc -O3 -march=native -mprefer-vector-width=512 "$other/batch.c" -lm -o "$work/batch"
     fi
 fi
-# The median of 9 runs of the number next to `unit` in the program's last line (loop.c
-# prints `123.4 ns/iter`, other anchors may print `ns/iter 123.4`).
-median() {
+# 9 runs' numbers next to `unit` in the program's last line (loop.c prints `123.4 ns/iter`,
+# other anchors may print `ns/iter 123.4`), one a line.
+samples() {
     local unit=$1; shift
     for _ in 1 2 3 4 5 6 7 8 9; do
         "$@" | tail -1 | sed -E -e "s|.*$unit ([0-9]+\.?[0-9]*).*|\1|" -e "s|.*[^0-9.]([0-9]+\.?[0-9]*) $unit.*|\1|"
-    done | sort -g | sed -n 5p
+    done
 }
-c_plain=$(median ns/iter "$work/loop" seg 2000000)
-c_native=$(median ns/iter "$work/loop_native" seg 2000000)
+# The median of the numbers on standard input.
+med() { sort -g | awk '{ v[NR] = $1 } END { print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2 }'; }
+# The C programs are timed before twip's benchmarks and again after them, and each figure is
+# the median of the 18 runs: this machine's speed drifts over minutes (the same step.c took
+# 104 and 162 ns a step in two runs of this script an hour apart), and a ratio of two
+# numbers taken minutes apart carries the drift.
+c_runs() {
+    samples ns/iter "$work/loop" seg 2000000 >>"$work/c_plain"
+    samples ns/iter "$work/loop_native" seg 2000000 >>"$work/c_native"
+    if [ -n "$other" ]; then
+        samples ns/iter "$work/step" seg 2000000 >>"$work/c_other"
+        if [ -x "$work/batch" ]; then
+            samples ns/copy-step "$work/batch" seg 100000 >>"$work/c_batch"
+        fi
+    fi
+}
+c_runs
 bench=$(cd "$root" && cargo bench --bench twip -- "10 s segment/regulation|lanes/|sweep/" 2>/dev/null)
 # The criterion median of a benchmark, in ns.
 crit() {
@@ -51,6 +66,9 @@ twip_lanes=$(crit "lanes/simulate_lanes" | awk '{ print $1 / 640064 }')
 twip_quiet=$(crit "lanes/simulate_lanes, the same without" | awk '{ print $1 / 640064 }')
 twip_scalar=$(crit "lanes/simulate, the same" | awk '{ print $1 / 640064 }')
 twip_sweep=$(crit "sweep/run_sweep" | awk '{ print $1 / 10001000 }')
+c_runs
+c_plain=$(med <"$work/c_plain")
+c_native=$(med <"$work/c_native")
 ratio() { awk "BEGIN { print $1 / $2 }"; }
 flags=$(grep -o -w -E 'avx512f|avx2|fma' /proc/cpuinfo | sort -u | tr '\n' ' ')
 printf 'CPU flags: %s\n' "$flags"
@@ -58,11 +76,11 @@ printf '%-66s %10s\n' "closed-loop RK4 step, regulation, one core" "ns"
 printf '%-66s %10.1f\n' "C loop.c, gcc -O3 (x86-64 baseline)" "$c_plain"
 printf '%-66s %10.1f\n' "C loop.c, gcc -O3 -march=native" "$c_native"
 if [ -n "$other" ]; then
-    c_other=$(median ns/iter "$work/step" seg 2000000)
-    printf '%-66s %10.1f\n' "C $other/step.c, gcc -O3" "$c_other"
+    c_other=$(med <"$work/c_other")
+    printf '%-66s %10.1f  (before twip: %.1f, after: %.1f)\n' "C $other/step.c, gcc -O3" "$c_other" \
+        "$(head -9 "$work/c_other" | med)" "$(tail -9 "$work/c_other" | med)"
     if [ -x "$work/batch" ]; then
-        printf '%-66s %10.1f\n' "C $other/batch.c, 8 copies (per copy-step)" \
-            "$(median ns/copy-step "$work/batch" seg 100000)"
+        printf '%-66s %10.1f\n' "C $other/batch.c, 8 copies (per copy-step)" "$(med <"$work/c_batch")"
     fi
 fi
 printf '%-66s %10.1f  (%.2f × loop.c)\n' "twip Run::step, with its sample" "$twip_step" "$(ratio "$twip_step" "$c_plain")"
