@@ -28,20 +28,6 @@ struct Robot {
     delay: usize,
 }
 
-impl Robot {
-    /// The command at the motors at step k: the latest to have arrived, kept as `command`.
-    /// (Returned as the value, not read back from `command`: the store has not reached
-    /// memory yet, and loading half of it from there waits for it.)
-    #[inline(always)]
-    fn command_now(&mut self) -> Input {
-        if let Some(u) = self.in_flight.arrived(self.k) {
-            self.command = u;
-            return u;
-        }
-        self.command
-    }
-}
-
 /// One robot's episode: its state, its parameters' factors, its delay (in steps of dt) and
 /// its sensors' noise σ, and the stream of its sensor noise.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -409,7 +395,7 @@ impl Fleet {
                 for i in members.clone() {
                     let l = i - members.start;
                     let st = &mut self.robots[i];
-                    let u = st.command_now();
+                    let u = st.in_flight.command_at(st.k, &mut st.command);
                     (torque[0][l], torque[1][l]) = (u[0], u[1]);
                     k[l] = st.k as f64;
                     st.k += to - from;
@@ -428,7 +414,7 @@ impl Fleet {
                 for i in members.clone() {
                     let l = i - members.start;
                     let st = &mut self.robots[i];
-                    let command = st.command_now();
+                    let command = st.in_flight.command_at(st.k, &mut st.command);
                     let u = self
                         .hw
                         .actuator

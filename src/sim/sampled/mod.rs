@@ -283,6 +283,17 @@ impl InFlight {
         got
     }
 
+    /// The command at the motors at step j: the latest to have arrived by then, which
+    /// replaces `held`, or else `held`. Returned as the value, so that a caller need not load
+    /// `held` back just after this store (the load would wait for the store to reach memory).
+    #[inline]
+    pub fn command_at(&mut self, j: usize, held: &mut Input) -> Input {
+        if let Some(u) = self.arrived(j) {
+            *held = u;
+        }
+        *held
+    }
+
     /// The step at which the oldest command arrives, if one is on its way.
     #[inline]
     #[must_use]
@@ -468,9 +479,7 @@ pub fn simulate_with<R: Recorder + ?Sized, C: Controller + ?Sized>(
             in_flight.push(j + sl.delay_steps, u);
             tick = TickInfo { y, cmd: u };
         }
-        if let Some(u) = in_flight.arrived(j) {
-            command = u;
-        }
+        in_flight.command_at(j, &mut command);
         let torque = sl.actuator.deliver(&geometry, &command, &x);
         let sample = Sample {
             t,

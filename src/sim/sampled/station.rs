@@ -77,9 +77,7 @@ impl Station {
     /// Takes the command that has arrived by step j, if one has.
     #[inline]
     pub(crate) fn arrive(&mut self, j: usize) {
-        if let Some(u) = self.in_flight.arrived(j) {
-            self.command = u;
-        }
+        self.in_flight.command_at(j, &mut self.command);
     }
 
     /// Whether x̂ is the law's own (no separate copy estimates it).
