@@ -140,14 +140,15 @@ impl HeldPlant {
             self.disturbances_at([t, t_mid, t_end], &mut d);
         }
         let applied = d.map(|di| [torque[0] + di[0], torque[1] + di[1]]);
-        let x = self.x;
+        // The state is read in place, not copied out first: the AVX2 version made the copy
+        // (six packs, 384 bytes) a call to memcpy each step.
         let mut y = [Pack::default(); 6];
-        let k1 = self.deriv(t, &x, &applied[0]);
-        unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = x[i] + k1[i] * h; });
+        let k1 = self.deriv(t, &self.x, &applied[0]);
+        unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = self.x[i] + k1[i] * h; });
         let k2 = self.deriv(t_mid, &y, &applied[1]);
-        unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = x[i] + k2[i] * h; });
+        unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = self.x[i] + k2[i] * h; });
         let k3 = self.deriv(t_mid, &y, &applied[1]);
-        unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = x[i] + k3[i] * dt; });
+        unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = self.x[i] + k3[i] * dt; });
         let k4 = self.deriv(t_end, &y, &applied[2]);
         let sixth = dt / 6.0;
         let tiny = Pack::splat(FLUSH_BELOW);
@@ -156,7 +157,7 @@ impl HeldPlant {
         let mut total = Pack::default();
         unrolled!(i in [0, 1, 2, 3, 4, 5] {
             // `x + (k1 + (k2 + k3)·2 + k4)·(dt/6)`, as `rk4_step` adds them.
-            let next = x[i] + (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * sixth;
+            let next = self.x[i] + (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * sixth;
             self.x[i] = next.abs().lt(tiny).select(Pack::default(), next);
             total += self.x[i];
         });
