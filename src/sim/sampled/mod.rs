@@ -288,10 +288,13 @@ impl InFlight {
     /// `held` back just after this store (the load would wait for the store to reach memory).
     #[inline]
     pub fn command_at(&mut self, j: usize, held: &mut Input) -> Input {
-        if let Some(u) = self.arrived(j) {
-            *held = u;
+        match self.arrived(j) {
+            Some(u) => {
+                *held = u;
+                u
+            }
+            None => *held,
         }
-        *held
     }
 
     /// The step at which the oldest command arrives, if one is on its way.
