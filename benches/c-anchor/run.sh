@@ -91,3 +91,26 @@ printf '%-66s %10.1f  (%.2f × loop.c)\n' "twip run_sweep, 1,000 Monte-Carlo sam
 if [ -n "$other" ]; then
     printf '%-66s %10.2f\n' "twip run_sweep / $other/step.c" "$(ratio "$twip_sweep" "$c_other")"
 fi
+# Paired, the Monte-Carlo as a user runs it: `twip sweep` of 1,000 samples of regulation.toml
+# (50 s at dt = 1 ms: 50,001 sample-steps each; process, set-up and outputs included) on one
+# thread, then step.c, five times in turn. Each pair's ratio is taken from two runs seconds
+# apart, so the machine's drift over minutes stays out of it; the median of the five.
+if [ -n "$other" ]; then
+    (cd "$root" && cargo build --quiet --release --bin twip)
+    twip_bin="${CARGO_TARGET_DIR:-$root/target}/release/twip"
+    ratios=()
+    for _ in 1 2 3 4 5; do
+        start=$(date +%s%N)
+        RAYON_NUM_THREADS=1 "$twip_bin" sweep "$root/configs/regulation.toml" --monte-carlo 1000 \
+            --controllers ismc --out "$work/sweep" >/dev/null
+        stop=$(date +%s%N)
+        cli=$(awk "BEGIN { print ($stop - $start) / (1000 * 50001) }")
+        c=$("$work/step" seg 2000000 | tail -1 |
+            sed -E -e "s|.*ns/iter ([0-9]+\.?[0-9]*).*|\1|" -e "s|.*[^0-9.]([0-9]+\.?[0-9]*) ns/iter.*|\1|")
+        ratios+=("$(ratio "$cli" "$c")")
+        printf '%-66s %10.1f  against %.1f: %.2f\n' "twip sweep --monte-carlo 1000, one thread (pair)" "$cli" "$c" \
+            "$(ratio "$cli" "$c")"
+    done
+    printf '%-66s %10.2f\n' "twip sweep / $other/step.c, median of the pairs" \
+        "$(printf '%s\n' "${ratios[@]}" | med)"
+fi
