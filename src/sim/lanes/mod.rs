@@ -106,10 +106,13 @@ fn drive<'a>(
     fn stage(b: &Batch, t: Pack, w: &Packs, d: &[Pack; 2], k: &mut Packs) -> [Pack; 2] {
         b.stage(t, w, d, k)
     }
+    // The stages' derivative and argument, set up once: `stage` is a call, so arrays made in
+    // each step would be zeroed each step (two calls to memset in the AVX2 version).
+    let mut scratch = Scratch::default();
     while batch.slot.iter().any(Option::is_some) {
         // (A closure: a function with target features does not implement `Fn`.)
         #[allow(clippy::redundant_closure)]
-        let ended = batch.step(|b, t, w, d, k| stage(b, t, w, d, k));
+        let ended = batch.step(|b, t, w, d, k| stage(b, t, w, d, k), &mut scratch);
         if !ended {
             continue;
         }
@@ -126,6 +129,15 @@ fn drive<'a>(
             }
         }
     }
+}
+
+/// Where [`Batch::step`]'s stages put their derivative (`k`) and take their argument (`y`):
+/// every stage writes all of `k`, and `y` is written in full before each stage reads it, so
+/// what they held before does not matter.
+#[derive(Default)]
+struct Scratch {
+    k: Packs,
+    y: Packs,
 }
 
 /// The constants of each lane's loop and the state of each lane's run.
@@ -189,6 +201,7 @@ impl<'a> Batch<'a> {
     fn step(
         &mut self,
         stage: impl Fn(&Batch, Pack, &Packs, &[Pack; 2], &mut Packs) -> [Pack; 2],
+        scratch: &mut Scratch,
     ) -> bool {
         let t = self.k * self.dt;
         let t_next = (self.k + 1.0) * self.dt;
@@ -201,25 +214,24 @@ impl<'a> Batch<'a> {
         }
         // RK4 in the order of `ClosedLoop::rk4`: k1 + 2·k2 + 2·k3 + k4, accumulated.
         let w = self.w;
-        let mut k = [Pack::default(); STATES];
-        let mut y = [Pack::default(); STATES];
+        let Scratch { k, y } = scratch;
         let mut sum = [Pack::default(); STATES];
-        let u = stage(self, t, &w, &self.d, &mut k);
+        let u = stage(self, t, &w, &self.d, k);
         unrolled!(i in [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10] {
             sum[i] = k[i];
             y[i] = w[i] + k[i] * h;
         });
-        stage(self, t_mid, &y, &d_mid, &mut k);
+        stage(self, t_mid, y, &d_mid, k);
         unrolled!(i in [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10] {
             sum[i] += k[i] * 2.0;
             y[i] = w[i] + k[i] * h;
         });
-        stage(self, t_mid, &y, &d_mid, &mut k);
+        stage(self, t_mid, y, &d_mid, k);
         unrolled!(i in [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10] {
             sum[i] += k[i] * 2.0;
             y[i] = w[i] + k[i] * self.dt;
         });
-        stage(self, t_next, &y, &d_end, &mut k);
+        stage(self, t_next, y, &d_end, k);
         let sixth = self.dt / 6.0;
         let tiny = Pack::splat(FLUSH_BELOW);
         // The sum of the next states is finite when they all are, but for an overflow of the
