@@ -327,8 +327,9 @@ fn hardware(c: &mut Criterion) {
                         .stderr(std::process::Stdio::null())
                         .status()
                         .expect("twip runs");
-                    // No run settles under the sensors' noise, so the sweep exits 1 (not all held).
-                    assert!(status.code().is_some_and(|c| c <= 1), "{status}");
+                    // A run that falls is a result: the sweep exits 0 (3 would be a run that
+                    // diverged; docs/cli.md, "Exit status").
+                    assert!(status.success(), "{status}");
                 })
             },
         );
