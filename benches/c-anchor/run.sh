@@ -29,12 +29,16 @@ if [ -n "$other" ]; then
         gcc -O3 -march=native -mprefer-vector-width=512 "$other/batch.c" -lm -o "$work/batch"
     fi
 fi
-# 9 runs' numbers next to `unit` in the program's last line (loop.c prints `123.4 ns/iter`,
-# other anchors may print `ns/iter 123.4`), one a line.
-samples() {
+# One run's number next to `unit` in the program's last line (loop.c prints `123.4 ns/iter`,
+# other anchors may print `ns/iter 123.4`).
+number() {
     local unit=$1; shift
+    "$@" | tail -1 | sed -E -e "s|.*$unit ([0-9]+\.?[0-9]*).*|\1|" -e "s|.*[^0-9.]([0-9]+\.?[0-9]*) $unit.*|\1|"
+}
+# 9 runs' numbers, one a line.
+samples() {
     for _ in 1 2 3 4 5 6 7 8 9; do
-        "$@" | tail -1 | sed -E -e "s|.*$unit ([0-9]+\.?[0-9]*).*|\1|" -e "s|.*[^0-9.]([0-9]+\.?[0-9]*) $unit.*|\1|"
+        number "$@"
     done
 }
 # The median of the numbers on standard input.
@@ -105,8 +109,7 @@ if [ -n "$other" ]; then
             --controllers ismc --out "$work/sweep" >/dev/null
         stop=$(date +%s%N)
         cli=$(awk "BEGIN { print ($stop - $start) / (1000 * 50001) }")
-        c=$("$work/step" seg 2000000 | tail -1 |
-            sed -E -e "s|.*ns/iter ([0-9]+\.?[0-9]*).*|\1|" -e "s|.*[^0-9.]([0-9]+\.?[0-9]*) ns/iter.*|\1|")
+        c=$(number ns/iter "$work/step" seg 2000000)
         ratios+=("$(ratio "$cli" "$c")")
         printf '%-66s %10.1f  against %.1f: %.2f\n' "twip sweep --monte-carlo 1000, one thread (pair)" "$cli" "$c" \
             "$(ratio "$cli" "$c")"
