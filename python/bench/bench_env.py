@@ -52,15 +52,15 @@ def main(reps=9):
         cart = gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point")
         cart.reset(seed=0)
         pushes = rng.integers(0, 2, size=(64, n))
-        # The three in turn, `reps` times: each rep's ratios come from blocks a fraction of
-        # a second apart, so the machine's drift over minutes stays out of them; the table
-        # gives the median time of each and the median of the reps' ratios.
         # A block of each first, untimed: the first steps of an env are slow (its first
         # calls set things up), and counted in they made the python share at one env read
         # 90 % instead of about half.
         block(lambda k: venv.step(acts[k % 64]), n)
         block(numpy_step, n)
         block(lambda k: cart.step(pushes[k % 64]), n)
+        # The three in turn, `reps` times: each rep's ratios come from blocks a fraction of
+        # a second apart, so the machine's drift over minutes stays out of them; the table
+        # gives the median time of each and the median of the reps' ratios.
         ours, theirs, pole, busy_s, wall_s = [], [], [], 0.0, 0.0
         for _ in range(reps):
             busy, t0 = core.busy, time.perf_counter()
