@@ -38,23 +38,65 @@ pub(super) const ROWS: usize = 8;
 /// The row of u_c.
 pub(super) const UC_ROW: usize = 6;
 
-/// The constant matrices of a stage, column by column.
+/// The matrices a stage multiplies by, each entry an `E`: a number for one loop, a pack for
+/// the lane engine's loops (each lane its own).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Matrices<E> {
+    /// N, column-major: column j is the effect of (y, q̂)_j on the rows.
+    pub(super) n: [[E; ROWS]; 6],
+    /// G·Fy, column-major: the effect of ẏ on ṡ.
+    pub(super) n_dy: [[E; 2]; 3],
+    /// N_u, column-major: the effect of the observer's torque on ṡ and q̂'.
+    pub(super) n_u: [[E; 6]; 2],
+    /// (G·B)⁻¹·μ and (G·B)⁻¹·k, row-major.
+    pub(super) gamma_mu: [[E; 2]; 2],
+    pub(super) gamma_k: [[E; 2]; 2],
+    /// [Fy F1], column-major: x̂ = Fy·y + F1·q̂ (Eq. 65).
+    pub(super) estimator: [[E; 6]; 6],
+}
+
+impl<E> Matrices<E> {
+    /// Every entry, in one fixed order (the fields', each column by column).
+    pub(super) fn entries(&self) -> impl Iterator<Item = &E> {
+        let m = self;
+        (m.n.iter().flatten())
+            .chain(m.n_dy.iter().flatten())
+            .chain(m.n_u.iter().flatten())
+            .chain(m.gamma_mu.iter().flatten())
+            .chain(m.gamma_k.iter().flatten())
+            .chain(m.estimator.iter().flatten())
+    }
+
+    /// Every entry, in the order of [`Matrices::entries`].
+    pub(super) fn entries_mut(&mut self) -> impl Iterator<Item = &mut E> {
+        let m = self;
+        (m.n.iter_mut().flatten())
+            .chain(m.n_dy.iter_mut().flatten())
+            .chain(m.n_u.iter_mut().flatten())
+            .chain(m.gamma_mu.iter_mut().flatten())
+            .chain(m.gamma_k.iter_mut().flatten())
+            .chain(m.estimator.iter_mut().flatten())
+    }
+}
+
+impl Matrices<f64> {
+    /// Whether the two are the same bit for bit (so that products by either give the same
+    /// bits: unlike `==`, 0 and −0 differ here).
+    pub(super) fn same_bits(&self, other: &Self) -> bool {
+        self.entries()
+            .zip(other.entries())
+            .all(|(a, b)| a.to_bits() == b.to_bits())
+    }
+}
+
+/// The constants of a stage.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Kernel {
-    /// N, column-major: column j is the effect of (y, q̂)_j on the rows.
-    pub(super) n: [[f64; ROWS]; 6],
-    /// G·Fy, column-major: the effect of ẏ on ṡ.
-    pub(super) n_dy: [[f64; 2]; 3],
-    /// N_u, column-major: the effect of the observer's torque on ṡ and q̂'.
-    pub(super) n_u: [[f64; 6]; 2],
-    /// (G·B)⁻¹·μ and (G·B)⁻¹·k, row-major.
-    pub(super) gamma_mu: [[f64; 2]; 2],
-    pub(super) gamma_k: [[f64; 2]; 2],
+    /// The matrices of the stage's products.
+    pub(super) m: Matrices<f64>,
     /// G·Fy and G·F1, row-major: s = G·x̂ + z.
     pub(super) g_fy: [[f64; 3]; 2],
     pub(super) g_f1: [[f64; 3]; 2],
-    /// [Fy F1], column-major: x̂ = Fy·y + F1·q̂ (Eq. 65).
-    pub(super) estimator: [[f64; 6]; 6],
     pub(super) delta: f64,
     pub(super) switching: Switching,
     pub(super) sliding: bool,
@@ -91,14 +133,16 @@ impl Kernel {
             ]
         };
         Kernel {
-            n,
-            n_dy,
-            n_u,
-            gamma_mu: m2(c.gb_inv() * t.mu),
-            gamma_k: m2(c.gb_inv() * t.k),
+            m: Matrices {
+                n,
+                n_dy,
+                n_u,
+                gamma_mu: m2(c.gb_inv() * t.mu),
+                gamma_k: m2(c.gb_inv() * t.k),
+                estimator,
+            },
             g_fy: m23(g_fy),
             g_f1: m23(g_f1),
-            estimator,
             delta: t.delta,
             switching: t.switching,
             sliding: c.kind() == ControllerKind::Ismc,
@@ -134,7 +178,7 @@ impl Kernel {
     #[inline(always)]
     pub(crate) fn estimate(&self, w: &Lanes) -> State {
         let (y, q) = (output(w), observer_state(w));
-        let e = &self.estimator;
+        let e = &self.m.estimator;
         let mut from_y = [0.0; 6];
         let mut from_q = [0.0; 6];
         for i in 0..6 {
@@ -167,15 +211,16 @@ impl Kernel {
     ) -> (Lanes, Input) {
         let input = [w[0], w[2], w[4], w[Q_LANE], w[Q_LANE + 1], w[Q_LANE + 2]];
         let mut v = [0.0; ROWS];
-        for (vi, ni) in v.iter_mut().zip(&self.n[0]) {
+        let m = &self.m;
+        for (vi, ni) in v.iter_mut().zip(&m.n[0]) {
             *vi = ni * input[0];
         }
-        for (col, x) in self.n[1..].iter().zip(&input[1..]) {
+        for (col, x) in m.n[1..].iter().zip(&input[1..]) {
             for (vi, ni) in v.iter_mut().zip(col) {
                 *vi += ni * x;
             }
         }
-        for (col, dy) in self.n_dy.iter().zip([w[1], w[3], w[5]]) {
+        for (col, dy) in m.n_dy.iter().zip([w[1], w[3], w[5]]) {
             v[0] += col[0] * dy;
             v[1] += col[1] * dy;
         }
@@ -183,8 +228,8 @@ impl Kernel {
         let u = if self.sliding {
             let s = sliding_variable(w);
             let phi = s.map(|si| self.switching.apply(si, self.delta));
-            let g = &self.gamma_mu;
-            let k = &self.gamma_k;
+            let g = &m.gamma_mu;
+            let k = &m.gamma_k;
             [
                 uc[0] - (g[0][0] * phi[0] + g[0][1] * phi[1]) - (k[0][0] * s[0] + k[0][1] * s[1]),
                 uc[1] - (g[1][0] * phi[0] + g[1][1] * phi[1]) - (k[1][0] * s[0] + k[1][1] * s[1]),
@@ -198,7 +243,7 @@ impl Kernel {
         let mut k = [0.0; LANES];
         k[..6].copy_from_slice(dx.as_slice());
         for i in 0..6 {
-            k[S_LANE + i] = v[i] + self.n_u[0][i] * seen[0] + self.n_u[1][i] * seen[1];
+            k[S_LANE + i] = v[i] + m.n_u[0][i] * seen[0] + m.n_u[1][i] * seen[1];
         }
         (k, Input::new(u[0], u[1]))
     }

@@ -107,3 +107,9 @@ pub fn factors(seed: u64, spread: f64) -> [f64; 11] {
         1.0 + spread * (2.0 * ((z >> 11) as f64 / (1u64 << 53) as f64) - 1.0)
     })
 }
+
+/// Every bit of a summary, as text to compare (`{:?}` of an f64 round-trips and tells −0
+/// from +0, which `==` does not).
+pub fn bits(s: &twip::sim::RunSummary) -> String {
+    format!("{s:?}")
+}

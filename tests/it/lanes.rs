@@ -9,7 +9,7 @@ use twip::scenario::Scenario;
 use twip::sim::{ClosedLoop, RunSummary, SimConfig, simulate, simulate_lanes};
 use twip::variation::{PlantSchedule, Variation};
 
-use crate::common::{edited, factors};
+use crate::common::{bits, edited, factors};
 
 fn scenario(index: usize, edits: &[(&str, &str)]) -> Scenario {
     let mut text = twip::paper::EMBEDDED_DECOUPLED[index].1.to_string();
@@ -180,6 +180,33 @@ fn every_lane_gives_the_scalar_summary_bit_for_bit() {
     }
     // The mix must exercise lanes that end early and are refilled.
     assert!(fell >= 2, "only {fell} runs ended early");
+}
+
+#[test]
+fn a_monte_carlo_set_one_design_many_plants_gives_the_scalar_summaries_bit_for_bit() {
+    // Runs whose matrices are all the same (one design) share them in the batch, which then
+    // multiplies by numbers, not packs: the products must keep their bits.
+    let one_design = [
+        "regulation, sample",
+        "regulation, plant ×3",
+        "pitch 1.3 rad",
+        "x1(0) = 1e306",
+        "regulation, ramped variation",
+    ];
+    let cases: Vec<_> = cases()
+        .into_iter()
+        .filter(|(name, ..)| one_design.iter().any(|p| name.starts_with(p)))
+        .collect();
+    assert_eq!(cases.len(), 11 + 3 + 3);
+    let runs: Vec<(&ClosedLoop, &SimConfig)> = cases.iter().map(|(_, cl, c)| (cl, c)).collect();
+    let lanes = simulate_lanes(&runs);
+    let mut fell = 0;
+    for ((name, cl, config), lane) in cases.iter().zip(&lanes) {
+        let scalar = simulate(cl, config, &mut ()).expect("runs");
+        assert_eq!(bits(lane), bits(&scalar), "{name}");
+        fell += usize::from(!lane.outcome.completed());
+    }
+    assert!(fell >= 1, "no lane ended early and was refilled");
 }
 
 #[test]

@@ -13,7 +13,7 @@ use twip::sim::sampled::simulate_with;
 use twip::sim::{RunSummary, SampledLoop, SimConfig, simulate_sampled, simulate_sampled_lanes};
 use twip::variation::{PlantSchedule, Variation};
 
-use crate::common::{edited, factors, shipped};
+use crate::common::{bits, edited, factors, shipped};
 
 const LAWS: [ControllerKind; 6] = [
     ControllerKind::Ismc,
@@ -256,11 +256,6 @@ fn cases() -> Vec<Case> {
         2,
     );
     cases
-}
-
-/// Every bit of a summary (`{:?}` of an f64 round-trips and tells −0 from +0).
-fn bits(s: &RunSummary) -> String {
-    format!("{s:?}")
 }
 
 fn reference(c: &Case, config: &SimConfig) -> RunSummary {

@@ -25,6 +25,7 @@
 //! changes the speed, never the numbers (no operation is fused or reordered).
 
 use std::f64::consts::FRAC_PI_2;
+use std::ops::Mul;
 
 use multiversion::multiversion;
 
@@ -36,7 +37,7 @@ use crate::plant::trig::{TrigPacks, sincos_pack};
 use crate::sim::indices::LaneIndices;
 
 use super::closed_loop::ClosedLoop;
-use super::kernel::{ROWS, S_LANE, UC_ROW};
+use super::kernel::{Matrices, ROWS, S_LANE, UC_ROW};
 use super::outcome::Outcome;
 use super::run::{REACHING_FRACTION, Reaching, RunSummary, SimConfig, lane_summary};
 
@@ -69,8 +70,7 @@ pub(super) type Packs = [Pack; STATES];
 #[must_use]
 pub fn simulate_lanes(runs: &[(&ClosedLoop, &SimConfig)]) -> Vec<RunSummary> {
     let mut out: Vec<Option<RunSummary>> = vec![None; runs.len()];
-    if let Some(first) = runs.first() {
-        let mut batch = Batch::new(first.0);
+    if let Some(mut batch) = Batch::new(runs) {
         drive(&mut batch, runs, &mut out);
     }
     out.into_iter()
@@ -104,7 +104,13 @@ fn drive<'a>(
     #[multiversion::inherit_target]
     #[inline(never)]
     fn stage(b: &Batch, t: Pack, w: &Packs, d: &[Pack; 2], k: &mut Packs) -> [Pack; 2] {
-        b.stage(t, w, d, k)
+        b.stage(&b.m, t, w, d, k)
+    }
+    // The same with the matrices every lane shares.
+    #[multiversion::inherit_target]
+    #[inline(never)]
+    fn stage_alike(b: &Batch, t: Pack, w: &Packs, d: &[Pack; 2], k: &mut Packs) -> [Pack; 2] {
+        b.stage(&b.shared, t, w, d, k)
     }
     // The stages' derivative and argument, set up once: `stage` is a call, so arrays made in
     // each step would be zeroed each step (two calls to memset in the AVX2 version).
@@ -112,7 +118,11 @@ fn drive<'a>(
     while batch.slot.iter().any(Option::is_some) {
         // (A closure: a function with target features does not implement `Fn`.)
         #[allow(clippy::redundant_closure)]
-        let ended = batch.step(|b, t, w, d, k| stage(b, t, w, d, k), &mut scratch);
+        let ended = if batch.alike {
+            batch.step(|b, t, w, d, k| stage_alike(b, t, w, d, k), &mut scratch)
+        } else {
+            batch.step(|b, t, w, d, k| stage(b, t, w, d, k), &mut scratch)
+        };
         if !ended {
             continue;
         }
@@ -146,13 +156,13 @@ struct Batch<'a> {
     slot: [Option<usize>; PACK],
     /// The loops, for what is done lane by lane.
     loops: [Option<&'a ClosedLoop>; PACK],
-    // The kernel's matrices (`kernel::Kernel`), a pack per entry.
-    n: [[Pack; ROWS]; 6],
-    n_dy: [[Pack; 2]; 3],
-    n_u: [[Pack; 6]; 2],
-    gamma_mu: [[Pack; 2]; 2],
-    gamma_k: [[Pack; 2]; 2],
-    estimator: [[Pack; 6]; 6],
+    /// The kernel's matrices (`kernel::Kernel`), a pack per entry.
+    m: Matrices<Pack>,
+    /// Whether every run of the list has the same matrices, bit for bit (a Monte-Carlo set:
+    /// one design, many plants), and those matrices: the stage then multiplies by one number
+    /// per entry, which under AVX2 is one load where a pack is two (two registers there).
+    alike: bool,
+    shared: Matrices<f64>,
     /// The lanes whose observer has the TWIP's zeros, in its rows of N (q̂',
     /// [`OBSERVER_TERMS`]) and in its estimate of the rates ([`has_twip_estimator_zeros`]).
     twip_zeros: Mask,
@@ -296,8 +306,21 @@ impl<'a> Batch<'a> {
 
     /// The derivative `k` of every lane's W at its stage time t under disturbance d, and
     /// the controller's u (`Kernel::stage`, operation for operation).
+    ///
+    /// `m` is the batch's matrices, a pack per entry, or the ones every lane shares (`shared`,
+    /// where `alike`): a number times a pack is the pack times the number, bit for bit.
     #[inline(always)]
-    fn stage(&self, t: Pack, w: &Packs, d: &[Pack; 2], k: &mut Packs) -> [Pack; 2] {
+    fn stage<E>(
+        &self,
+        m: &Matrices<E>,
+        t: Pack,
+        w: &Packs,
+        d: &[Pack; 2],
+        k: &mut Packs,
+    ) -> [Pack; 2]
+    where
+        E: Copy + Mul<Pack, Output = Pack>,
+    {
         let input = y_and_qhat(w);
         // Rows 0..5 of N·(y, q̂) are ṡ and q̂', rows 6 and 7 are u_c; row 5 (the scalar
         // kernel's unused lane) is zero and skipped. The rows of u_c come first: the torque
@@ -305,9 +328,9 @@ impl<'a> Batch<'a> {
         // it, fewer spills).
         let mut v = [Pack::default(); ROWS];
         unrolled!(r in [6, 7] {
-            v[r] = self.n[0][r] * input[0];
+            v[r] = m.n[0][r] * input[0];
             unrolled!(j in [1, 2, 3, 4, 5] {
-                v[r] += self.n[j][r] * input[j];
+                v[r] += m.n[j][r] * input[j];
             });
         });
         let s = [w[S_LANE], w[S_LANE + 1]];
@@ -328,7 +351,7 @@ impl<'a> Batch<'a> {
         if self.scalar_phi.any() {
             self.scalar_switching(&s, &mut phi);
         }
-        let (g, kk) = (&self.gamma_mu, &self.gamma_k);
+        let (g, kk) = (&m.gamma_mu, &m.gamma_k);
         let mut u = [Pack::default(); 2];
         for (i, ui) in u.iter_mut().enumerate() {
             let uc = v[UC_ROW + i];
@@ -344,9 +367,9 @@ impl<'a> Batch<'a> {
         let dx = self.plant(t, w, &applied);
         unrolled!(i in [0, 1, 2, 3, 4, 5] { k[i] = dx[i]; });
         unrolled!(r in [0, 1] {
-            v[r] = self.n[0][r] * input[0];
+            v[r] = m.n[0][r] * input[0];
             unrolled!(j in [1, 2, 3, 4, 5] {
-                v[r] += self.n[j][r] * input[j];
+                v[r] += m.n[j][r] * input[j];
             });
         });
         // The observer's rows q̂' = Lq·y + Aq·q̂ (+ Bq·u below). Where every lane has the
@@ -354,25 +377,25 @@ impl<'a> Batch<'a> {
         // ±0 and adding it changes no non-zero sum (at most the sign of an exact zero, which
         // no index sees). A non-finite input would make 0·v NaN, so it takes the full rows.
         if self.twip_zeros.all() && sum_is_finite(&input) {
-            let n = &self.n;
+            let n = &m.n;
             v[2] = n[0][2] * input[0] + n[1][2] * input[1] + n[3][2] * input[3];
             v[3] = n[1][3] * input[1] + n[4][3] * input[4];
             v[4] = n[2][4] * input[2] + n[5][4] * input[5];
         } else {
             unrolled!(r in [2, 3, 4] {
-                v[r] = self.n[0][r] * input[0];
+                v[r] = m.n[0][r] * input[0];
                 unrolled!(j in [1, 2, 3, 4, 5] {
-                    v[r] += self.n[j][r] * input[j];
+                    v[r] += m.n[j][r] * input[j];
                 });
             });
         }
-        for (col, dy) in self.n_dy.iter().zip([w[1], w[3], w[5]]) {
+        for (col, dy) in m.n_dy.iter().zip([w[1], w[3], w[5]]) {
             v[0] += col[0] * dy;
             v[1] += col[1] * dy;
         }
         // Rows 0..5 of N are ṡ and q̂' (row 5 is the scalar kernel's unused lane).
         for (i, ki) in k[S_LANE..].iter_mut().enumerate() {
-            *ki = v[i] + self.n_u[0][i] * seen[0] + self.n_u[1][i] * seen[1];
+            *ki = v[i] + m.n_u[0][i] * seen[0] + m.n_u[1][i] * seen[1];
         }
         u
     }
@@ -447,7 +470,7 @@ impl<'a> Batch<'a> {
     /// term plus its q̂'s: the other four are 0·v and add nothing (as in the stage).
     #[inline(always)]
     fn rate_estimates(&self, w: &Packs) -> [Pack; 3] {
-        let e = &self.estimator;
+        let e = &self.m.estimator;
         let input = y_and_qhat(w);
         let (y, q) = (&input[..3], &input[3..]);
         let mut xhat = [Pack::default(); 3];

@@ -4,19 +4,25 @@
 use super::*;
 
 impl<'a> Batch<'a> {
-    /// A batch with every lane idle, its constants those of `template` (so that an idle lane,
-    /// at rest at the origin, stays exactly there).
-    pub(super) fn new(template: &'a ClosedLoop) -> Self {
+    /// A batch for `runs` with every lane idle, its constants those of the first run (so that
+    /// an idle lane, at rest at the origin, stays exactly there); `None` for no runs.
+    pub(super) fn new(runs: &[(&'a ClosedLoop, &SimConfig)]) -> Option<Self> {
+        let template = runs.first()?.0;
+        let shared = template.kernel.m;
         let zero = Pack::default();
         let mut b = Batch {
             slot: [None; PACK],
             loops: [None; PACK],
-            n: [[zero; ROWS]; 6],
-            n_dy: [[zero; 2]; 3],
-            n_u: [[zero; 6]; 2],
-            gamma_mu: [[zero; 2]; 2],
-            gamma_k: [[zero; 2]; 2],
-            estimator: [[zero; 6]; 6],
+            m: Matrices {
+                n: [[zero; ROWS]; 6],
+                n_dy: [[zero; 2]; 3],
+                n_u: [[zero; 6]; 2],
+                gamma_mu: [[zero; 2]; 2],
+                gamma_k: [[zero; 2]; 2],
+                estimator: [[zero; 6]; 6],
+            },
+            alike: runs.iter().all(|(cl, _)| cl.kernel.m.same_bits(&shared)),
+            shared,
             twip_zeros: Mask::default(),
             delta: Pack::splat(1.0),
             sign: Mask::default(),
@@ -48,30 +54,18 @@ impl<'a> Batch<'a> {
             b.set_constants(l, template);
             b.park(l);
         }
-        b
+        Some(b)
     }
 
     /// Copies the constants of `cl` into lane `l`.
     pub(super) fn set_constants(&mut self, l: usize, cl: &ClosedLoop) {
         let kn = &cl.kernel;
-        fn columns<const R: usize, const C: usize>(
-            dst: &mut [[Pack; R]; C],
-            src: &[[f64; R]; C],
-            l: usize,
-        ) {
-            for (d, s) in dst.iter_mut().flatten().zip(src.iter().flatten()) {
-                d[l] = *s;
-            }
+        for (d, s) in self.m.entries_mut().zip(kn.m.entries()) {
+            d[l] = *s;
         }
-        columns(&mut self.n, &kn.n, l);
-        columns(&mut self.n_dy, &kn.n_dy, l);
-        columns(&mut self.n_u, &kn.n_u, l);
-        columns(&mut self.gamma_mu, &kn.gamma_mu, l);
-        columns(&mut self.gamma_k, &kn.gamma_k, l);
-        columns(&mut self.estimator, &kn.estimator, l);
         self.twip_zeros.set(
             l,
-            has_twip_observer_zeros(&kn.n) && has_twip_estimator_zeros(&kn.estimator),
+            has_twip_observer_zeros(&kn.m.n) && has_twip_estimator_zeros(&kn.m.estimator),
         );
         self.delta[l] = kn.delta;
         // The packs compute the boundary layer, and sign where `sign` is set; every other φ
@@ -134,5 +128,71 @@ impl<'a> Batch<'a> {
         self.steps[l] = f64::INFINITY;
         self.active.set(l, false);
         self.estimating.set(l, false);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+    use crate::control::ismc::ControllerKind;
+    use crate::plant::variation::{PlantSchedule, Variation};
+    use crate::study::scenario::Scenario;
+
+    /// The paper's regulation scenario's ISMC loop with the switching gain `mu`, its plant's
+    /// body mass scaled by `m_b` (the design stays nominal, as in a Monte-Carlo sample).
+    fn sample(mu: f64, m_b: f64) -> ClosedLoop {
+        let text = crate::paper::EMBEDDED_DECOUPLED[0].1;
+        assert!(text.contains("mu = 2.0"));
+        let text = text.replace("mu = 2.0", &format!("mu = {mu:?}"));
+        let s = Scenario::from_toml(&text, Path::new("r.toml")).expect("scenario");
+        let cl = s.closed_loop(ControllerKind::Ismc).expect("loop");
+        let mut v = Variation::none();
+        v.factors[1] = m_b;
+        let plant =
+            PlantSchedule::new(s.design.spec.params, s.design.spec.b4_sign, v).expect("plant");
+        ClosedLoop::new(
+            plant,
+            *cl.observer(),
+            *cl.controller(),
+            cl.disturbance().clone(),
+            cl.observer_input(),
+        )
+    }
+
+    fn alike(loops: &[ClosedLoop]) -> bool {
+        let config = SimConfig::new(1e-3, 1.0, State::zeros()).expect("config");
+        let runs: Vec<_> = loops.iter().map(|cl| (cl, &config)).collect();
+        Batch::new(&runs).expect("runs").alike
+    }
+
+    #[test]
+    fn runs_share_the_matrices_only_when_every_entry_has_the_same_bits() {
+        let one_design: Vec<ClosedLoop> = [1.0, 0.8, 1.3].map(|m| sample(2.0, m)).into();
+        assert!(
+            alike(&one_design),
+            "a Monte-Carlo set: one design, three plants"
+        );
+        assert!(alike(&one_design[..1]));
+        let mut two_designs = one_design.clone();
+        two_designs.push(sample(2.5, 1.0));
+        assert!(
+            !alike(&two_designs),
+            "another switching gain: (G·B)⁻¹·μ differs"
+        );
+        // An entry of N that is 0 in one loop and −0 in another: equal as numbers, but a
+        // product by it can differ in the sign of a zero, so they do not share.
+        let mut signed = one_design.clone();
+        let zero = &mut signed[2].kernel.m.n[0][3];
+        assert_eq!(
+            zero.to_bits(),
+            0,
+            "the entry is +0 in the TWIP's observer row"
+        );
+        *zero = -0.0;
+        assert!(signed[2].kernel.m == one_design[0].kernel.m);
+        assert!(!alike(&signed));
+        assert!(Batch::new(&[]).is_none());
     }
 }

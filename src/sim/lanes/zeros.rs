@@ -73,8 +73,8 @@ mod tests {
         let d = Design::new(spec).expect("design");
         let k = Kernel::new(&d.observer, &d.ismc, ObserverInput::Applied);
         let (rows, estimate) = (
-            has_twip_observer_zeros(&k.n),
-            has_twip_estimator_zeros(&k.estimator),
+            has_twip_observer_zeros(&k.m.n),
+            has_twip_estimator_zeros(&k.m.estimator),
         );
         assert_eq!(rows, estimate, "the two patterns come from the same L1");
         rows
