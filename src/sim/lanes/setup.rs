@@ -133,31 +133,33 @@ impl<'a> Batch<'a> {
 
 #[cfg(test)]
 mod tests {
-    use std::path::Path;
-
     use super::*;
-    use crate::control::ismc::ControllerKind;
+    use crate::control::design::{Design, DesignSpec};
+    use crate::control::ismc::IsmcTuning;
+    use crate::plant::disturbance::Disturbance;
     use crate::plant::variation::{PlantSchedule, Variation};
-    use crate::study::scenario::Scenario;
+    use crate::sim::closed_loop::ObserverInput;
 
-    /// The paper's regulation scenario's ISMC loop with the switching gain `mu`, its plant's
-    /// body mass scaled by `m_b` (the design stays nominal, as in a Monte-Carlo sample).
+    /// The default design's ISMC loop with the switching gain `mu`, its plant's body mass
+    /// scaled by `m_b` (the design stays nominal, as in a Monte-Carlo sample).
     fn sample(mu: f64, m_b: f64) -> ClosedLoop {
-        let text = crate::paper::EMBEDDED_DECOUPLED[0].1;
-        assert!(text.contains("mu = 2.0"));
-        let text = text.replace("mu = 2.0", &format!("mu = {mu:?}"));
-        let s = Scenario::from_toml(&text, Path::new("r.toml")).expect("scenario");
-        let cl = s.closed_loop(ControllerKind::Ismc).expect("loop");
+        let spec = DesignSpec {
+            tuning: IsmcTuning {
+                mu,
+                ..IsmcTuning::default()
+            },
+            ..DesignSpec::default()
+        };
+        let d = Design::new(spec).expect("design");
         let mut v = Variation::none();
         v.factors[1] = m_b;
-        let plant =
-            PlantSchedule::new(s.design.spec.params, s.design.spec.b4_sign, v).expect("plant");
+        let plant = PlantSchedule::new(d.spec.params, d.spec.b4_sign, v).expect("plant");
         ClosedLoop::new(
             plant,
-            *cl.observer(),
-            *cl.controller(),
-            cl.disturbance().clone(),
-            cl.observer_input(),
+            d.observer,
+            d.ismc,
+            Disturbance::none(),
+            ObserverInput::Applied,
         )
     }
 
