@@ -10,7 +10,9 @@
 //! difference that changes no result: where every lane's observer has the TWIP's zeros
 //! (`OBSERVER_TERMS`: 11 of the 18 terms of q̂' are zero, and 4 of the 6 of each rate's x̂),
 //! those terms are not added (adding 0·v = ±0 leaves a non-zero sum as it is; a non-finite v
-//! takes the full rows).
+//! takes the full rows). Another: where every run of the list has the same matrices, bit for
+//! bit (a Monte-Carlo set: one design, many plants), the stage multiplies by them as numbers
+//! rather than as packs of equal lanes (`Batch::shared`).
 //! What does not vectorise is done lane by lane where it occurs: the disturbance torques, a
 //! plant whose parameters are still ramping, a switching function the packs do not compute
 //! (any but the boundary layer and sign, today `tanh`: [`Switching::apply`] in its lanes), a
