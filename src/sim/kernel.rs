@@ -55,27 +55,28 @@ pub(crate) struct Matrices<E> {
     pub(super) estimator: [[E; 6]; 6],
 }
 
+/// The entries of every field of a [`Matrices`], column by column, one field after another,
+/// through `iter` or `iter_mut`: the one place that lists the fields for the iterators.
+macro_rules! entries_of {
+    ($m:expr, $iter:ident) => {
+        ($m.n.$iter().flatten())
+            .chain($m.n_dy.$iter().flatten())
+            .chain($m.n_u.$iter().flatten())
+            .chain($m.gamma_mu.$iter().flatten())
+            .chain($m.gamma_k.$iter().flatten())
+            .chain($m.estimator.$iter().flatten())
+    };
+}
+
 impl<E> Matrices<E> {
     /// Every entry, in one fixed order (the fields', each column by column).
     pub(super) fn entries(&self) -> impl Iterator<Item = &E> {
-        let m = self;
-        (m.n.iter().flatten())
-            .chain(m.n_dy.iter().flatten())
-            .chain(m.n_u.iter().flatten())
-            .chain(m.gamma_mu.iter().flatten())
-            .chain(m.gamma_k.iter().flatten())
-            .chain(m.estimator.iter().flatten())
+        entries_of!(self, iter)
     }
 
     /// Every entry, in the order of [`Matrices::entries`].
     pub(super) fn entries_mut(&mut self) -> impl Iterator<Item = &mut E> {
-        let m = self;
-        (m.n.iter_mut().flatten())
-            .chain(m.n_dy.iter_mut().flatten())
-            .chain(m.n_u.iter_mut().flatten())
-            .chain(m.gamma_mu.iter_mut().flatten())
-            .chain(m.gamma_k.iter_mut().flatten())
-            .chain(m.estimator.iter_mut().flatten())
+        entries_of!(self, iter_mut)
     }
 }
 
