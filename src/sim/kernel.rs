@@ -40,7 +40,7 @@ pub(super) const UC_ROW: usize = 6;
 
 /// The matrices a stage multiplies by, each entry an `E`: a number for one loop, a pack for
 /// the lane engine's loops (each lane its own).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub(crate) struct Matrices<E> {
     /// N, column-major: column j is the effect of (y, q̂)_j on the rows.
     pub(super) n: [[E; ROWS]; 6],

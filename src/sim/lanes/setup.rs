@@ -13,14 +13,8 @@ impl<'a> Batch<'a> {
         let mut b = Batch {
             slot: [None; PACK],
             loops: [None; PACK],
-            m: Matrices {
-                n: [[zero; ROWS]; 6],
-                n_dy: [[zero; 2]; 3],
-                n_u: [[zero; 6]; 2],
-                gamma_mu: [[zero; 2]; 2],
-                gamma_k: [[zero; 2]; 2],
-                estimator: [[zero; 6]; 6],
-            },
+            // (Every lane's matrices are the template's below.)
+            m: Matrices::default(),
             alike: runs.iter().all(|(cl, _)| cl.kernel.m.same_bits(&shared)),
             shared,
             twip_zeros: Mask::default(),
