@@ -193,6 +193,7 @@ fn _twip(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(tune::tune, m)?)?;
     m.add_function(wrap_pyfunction!(from_toml, m)?)?;
     m.add("DEFAULT_ROBOT", twip::study::balance::DEFAULT_ROBOT)?;
+    m.add("LANE_ISA", twip::lti::pack::lane_isa())?;
     m.add_class::<ScenarioText>()?;
     m.add_class::<runs::Run>()?;
     m.add_class::<fleet::Robots>()?;

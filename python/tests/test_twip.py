@@ -26,6 +26,15 @@ def twip_cli(*args: str) -> None:
     subprocess.run(cmd + list(args), cwd=ROOT, check=True, capture_output=True)
 
 
+def test_lane_isa_is_what_the_cli_reports():
+    binary = os.environ.get("TWIP_BIN")
+    cmd = [binary] if binary else ["cargo", "run", "--quiet", "--release", "--"]
+    line = subprocess.run(cmd + ["--version"], cwd=ROOT, check=True, capture_output=True,
+                          text=True).stdout.strip()
+    assert twip.LANE_ISA in ("AVX-512", "AVX2 + FMA", "baseline")
+    assert line.endswith(f"(lanes: {twip.LANE_ISA})"), line
+
+
 @pytest.mark.parametrize("name", ["regulation", "hardware"])
 def test_run_scenario_equals_the_cli_bit_for_bit(tmp_path, name):
     twip_cli("run", str(CONFIGS / f"{name}.toml"), "--out", str(tmp_path))

@@ -24,15 +24,18 @@ Errors raise the classes of ``twip.errors``, each a ``twip.Error`` carrying the 
 message and also the built-in exception of its kind (``ScenarioError`` is a ``ValueError``,
 ``MissingFileError`` a ``FileNotFoundError``, ``ArgumentTypeError`` a ``TypeError``, ...);
 they pickle, so they cross process boundaries with their message.
+
+``LANE_ISA`` names the instruction set the lane engines run on this CPU ("AVX-512",
+"AVX2 + FMA" or "baseline"): quote it beside any speed figure.
 """
 
-from twip._twip import (Balance, Robots, Run, ScenarioText, design, from_toml, identify,
-                        run_scenario, sweep, tune, view)
+from twip._twip import (LANE_ISA, Balance, Robots, Run, ScenarioText, design, from_toml,
+                        identify, run_scenario, sweep, tune, view)
 from twip.page import Page
 from twip.errors import (ArgumentError, ArgumentTypeError, Error, FileError, LogError,
                          MissingFileError, NumericalError, OutputError, ScenarioError)
 
-__all__ = ["ArgumentError", "ArgumentTypeError", "Balance", "Error", "FileError", "LogError",
+__all__ = ["LANE_ISA", "ArgumentError", "ArgumentTypeError", "Balance", "Error", "FileError", "LogError",
            "MissingFileError", "NumericalError", "OutputError", "Page", "Robots", "Run",
            "ScenarioError", "ScenarioText", "design", "from_toml", "identify", "run_scenario",
            "sweep", "tune", "view"]

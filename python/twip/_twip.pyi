@@ -2,7 +2,7 @@
 ``help()`` at run time gives each item's first line)."""
 
 __all__ = [
-    "DEFAULT_ROBOT", "Balance", "Robots", "Run", "ScenarioText", "design", "from_toml", "identify",
+    "DEFAULT_ROBOT", "LANE_ISA", "Balance", "Robots", "Run", "ScenarioText", "design", "from_toml", "identify",
     "run_scenario", "sweep", "tune", "view",
 ]
 
@@ -27,6 +27,10 @@ class ScenarioText:
 DEFAULT_ROBOT: str
 """The balancing task's default robot as scenario text: the paper's plant (Table 1), 200 Hz, no
 delay, motors limited to ±10 N·m."""
+
+LANE_ISA: str
+"""The instruction set this CPU runs the lane engines (the env's robots, sweeps) with:
+"AVX-512", "AVX2 + FMA" or "baseline", as ``twip --version`` prints it."""
 
 def from_toml(text: str, name: str = "<text>") -> ScenarioText:
     """The scenario of TOML `text` (as a scenario file holds it), checked as a file would be;

@@ -92,6 +92,32 @@ impl Real for Pack {
     }
 }
 
+/// The instruction set this CPU runs the lane engines' code with, as the engines'
+/// dispatchers choose it: `"AVX-512"` (8 doubles a register), `"AVX2 + FMA"` (two registers a
+/// pack) or `"baseline"` (the portable code: SSE2 on x86-64, or another architecture).
+///
+/// The function is versioned for the same targets as the lane engines (`sim::lanes`), so it
+/// answers with their dispatch. `multiversion` widens the AVX-512 target to Ice Lake's whole
+/// AVX-512 set, so Skylake-X and Cascade Lake Xeons, whose `avx512f` is set, answer
+/// `"AVX2 + FMA"`; a build with `--cfg twip_no_avx512` never answers `"AVX-512"`. Benchmark
+/// figures are worth little without it (`twip --version` prints it).
+#[cfg_attr(
+    not(twip_no_avx512),
+    multiversion::multiversion(targets(
+        "x86_64+avx512f+avx512dq+avx512vl+avx2+fma",
+        "x86_64+avx2+fma"
+    ))
+)]
+#[cfg_attr(twip_no_avx512, multiversion::multiversion(targets("x86_64+avx2+fma")))]
+#[must_use]
+pub fn lane_isa() -> &'static str {
+    multiversion::target::match_target! {
+        "x86_64+avx512f" => "AVX-512",
+        "x86_64+avx2+fma" => "AVX2 + FMA",
+        _ => "baseline",
+    }
+}
+
 /// The number of lanes of a [`Pack`].
 pub const PACK: usize = 8;
 
@@ -368,6 +394,41 @@ impl Not for Mask {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The answer against std's own detection of this CPU: AVX-512 only with Ice Lake's whole
+    /// set (what `multiversion` asks for) and without `--cfg twip_no_avx512`.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn lane_isa_names_the_code_this_cpu_runs() {
+        use std::arch::is_x86_feature_detected as has;
+        let avx2 = has!("avx2") && has!("fma");
+        let icelake = [
+            has!("avx512f"),
+            has!("avx512dq"),
+            has!("avx512vl"),
+            has!("avx512bw"),
+            has!("avx512cd"),
+            has!("avx512ifma"),
+            has!("avx512vbmi"),
+            has!("avx512vbmi2"),
+            has!("avx512vnni"),
+            has!("avx512bitalg"),
+            has!("avx512vpopcntdq"),
+            has!("gfni"),
+            has!("vaes"),
+            has!("vpclmulqdq"),
+        ]
+        .iter()
+        .all(|&f| f);
+        let expected = if avx2 && icelake && !cfg!(twip_no_avx512) {
+            "AVX-512"
+        } else if avx2 {
+            "AVX2 + FMA"
+        } else {
+            "baseline"
+        };
+        assert_eq!(lane_isa(), expected);
+    }
 
     #[test]
     fn each_lane_is_the_scalar_operation() {

@@ -21,10 +21,23 @@ mod sweep;
 mod tune;
 mod view;
 
+/// `twip --version`'s line: the crate's version and the instruction set the lane engines run
+/// with on this CPU ([`twip::lti::pack::lane_isa`]), which every speed figure depends on.
+fn version() -> &'static str {
+    static LINE: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    LINE.get_or_init(|| {
+        format!(
+            "{} (lanes: {})",
+            env!("CARGO_PKG_VERSION"),
+            twip::lti::pack::lane_isa()
+        )
+    })
+}
+
 /// Simulate the observer-based ISMC of a two-wheeled inverted pendulum and reproduce the
 /// paper's tables.
 #[derive(Parser)]
-#[command(name = "twip", version, about, long_about = None)]
+#[command(name = "twip", version = version(), about, long_about = None)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
