@@ -10,4 +10,4 @@ trap 'rm -rf "$work"' EXIT
 [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
 "$venv/bin/pip" install -q control numpy scipy
 cargo build --release --manifest-path "$root/Cargo.toml" -q
-"$venv/bin/python" "$root/benches/peer/peer.py" "$root/target/release/twip" "$root/configs/continuous.toml" "$work"
+"$venv/bin/python" "$root/benches/peer/peer.py" "${CARGO_TARGET_DIR:-$root/target}/release/twip" "$root/configs/continuous.toml" "$work"

@@ -18,7 +18,7 @@ import time
 import gymnasium as gym
 import numpy as np
 
-import twip  # noqa: F401  (registers twip/Balance-v0)
+import twip  # registers twip/Balance-v0
 
 sys.path.insert(0, os.path.dirname(__file__))
 from numpy_env import NumpyRobots  # noqa: E402
@@ -34,6 +34,7 @@ def block(step, n, steps=200):
 
 def main(reps=9):
     rng = np.random.default_rng(0)
+    print(f"twip lanes: {twip.LANE_ISA}; numpy {np.__version__}, gymnasium {gym.__version__}")
     print(f"{'envs':>6} {'twip ns/env-step':>18} {'python share':>13} {'numpy ns/env-step':>18} "
           f"{'ratio':>7} {'CartPole ns/env-step':>21} {'twip/CartPole':>14}")
     for n in (1, 64, 1024):
