@@ -3,11 +3,10 @@
 //! `balance` (`Balance`, the Gymnasium environments' core, the library's `BalanceTask`),
 //! `identify` and `tune`.
 //!
-//! Errors raise the classes of `twip.errors` (all `twip.Error`), chosen by the library
-//! error's [`twip::ErrorKind`], with the library's message; arguments are checked here,
-//! naming them, before anything is allocated. Every entry point runs under [`shield`], so
-//! that no Rust panic reaches Python as a `PanicException`. The GIL is released while Rust
-//! simulates.
+//! Errors raise the classes of `twip.errors` (all `twip.Error`), chosen by the library error's
+//! [`twip::ErrorKind`], with the library's message; arguments are checked here, naming them,
+//! before anything is allocated. Every entry point runs under [`shield`], so that no Rust panic
+//! reaches Python as a `PanicException`. The GIL is released while Rust simulates.
 
 use std::path::PathBuf;
 
