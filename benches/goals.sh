@@ -56,13 +56,14 @@ venv="$root/target/goals-venv-$path"
 (cd "$work" && RAYON_NUM_THREADS=1 OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 \
     "$venv/bin/python" "$root/python/bench/bench_env.py") | tee "$work/env"
 
-# The criterion median of a benchmark in ms.
+# The criterion median of a benchmark in ms (0 when the output lacks it: the table says "?").
 median_ms() {
-    grep -A2 -F "$1" "$work/hardware" | grep "time:" | head -1 |
-        sed -E 's/.*\[[0-9.]+ [^ ]+ ([0-9.]+) ([^ ]+) .*/\1 \2/' |
+    local line
+    line=$(grep -A2 -F "$1" "$work/hardware" | grep -m1 "time:") || { echo 0; return; }
+    echo "$line" | sed -E 's/.*\[[0-9.]+ [^ ]+ ([0-9.]+) ([^ ]+) .*/\1 \2/' |
         awk '{ s = $1; if ($2 == "s") s *= 1e3; else if ($2 == "µs" || $2 == "us") s /= 1e3; print s }'
 }
-last() { grep -F "$1" "$2" | tail -1 | awk '{ print $NF }'; }
+last() { { grep -F "$1" "$2" || true; } | tail -1 | awk '{ print $NF }'; }
 hw_lib=$(median_ms "run_sweep, hardware,")
 reg_lib=$(median_ms "run_sweep, regulation,")
 hw_cli=$(median_ms "twip sweep hardware.toml")
