@@ -291,6 +291,50 @@ fn the_fast_scalar_loop_and_every_lane_give_the_reference_summary_bit_for_bit() 
 }
 
 #[test]
+fn a_monte_carlo_set_one_law_many_plants_gives_the_reference_summaries_bit_for_bit() {
+    // A sweep's Monte-Carlo set as the lanes get it: one design (every lane's law has the
+    // same constants), many plants and noise streams. Each law that ticks in lanes, 17 plants
+    // (two refills of the batch), one of them from a pitch that falls.
+    let hw = hardware(&[], "");
+    let mut compared = 0;
+    for kind in [
+        ControllerKind::Ismc,
+        ControllerKind::IsmcAntiwindup,
+        ControllerKind::Smc,
+        ControllerKind::StateFeedback,
+    ] {
+        let mut configs = vec![SimConfig::new(hw.sim.dt, 3.0, hw.sim.x0).expect("ok"); 17];
+        let mut tipped = hw.sim.x0;
+        tipped[2] = 1.3;
+        configs[5] = SimConfig::new(hw.sim.dt, 3.0, tipped).expect("ok");
+        let loops: Vec<SampledLoop> = (0..17)
+            .map(|i| sampled(&hw, kind, factors(100 + i, 0.15), None))
+            .collect();
+        let runs: Vec<_> = loops
+            .iter()
+            .zip(&configs)
+            .zip(100u64..)
+            .map(|((sl, config), stream)| (sl, config, stream))
+            .collect();
+        let lanes = simulate_sampled_lanes(&runs).expect("runs");
+        let mut fell = 0;
+        for (i, ((sl, config, stream), lane)) in runs.iter().zip(&lanes).enumerate() {
+            let mut law = *sl.controller();
+            let want = simulate_with(sl, &mut law, config, &mut (), *stream).expect("runs");
+            assert_eq!(bits(lane), bits(&want), "{}, plant {i}", kind.name());
+            fell += usize::from(!lane.outcome.completed());
+            compared += 1;
+        }
+        assert!(
+            fell >= 1,
+            "{}: no lane ended early and was refilled",
+            kind.name()
+        );
+    }
+    assert_eq!(compared, 4 * 17);
+}
+
+#[test]
 fn lanes_do_not_depend_on_order_batch_or_estimation_indices() {
     let cases = cases();
     let runs: Vec<_> = cases.iter().map(|c| (&c.sl, &c.config, c.stream)).collect();
