@@ -12,8 +12,9 @@
 #                                        AVX2 + FMA code, on this CPU
 #
 # ANCHOR_DIR holds the C anchor `step.c` (benches/c-anchor/run.sh says what it must print).
-# Needs gcc, python3 with venv, and the crates.io and PyPI registries; 20-30 minutes on two
-# cores. CI does not run it: its figures are the machine's, not the code's.
+# Needs gcc, python3 with venv, and the crates.io and PyPI registries; 12 minutes (16 with
+# --avx2, whose builds start cold) on a 2-vCPU Zen 5 EPYC. CI does not run it: its figures
+# are the machine's, not the code's.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 path=default
@@ -40,16 +41,16 @@ cpu() { grep -m1 "^$1" /proc/cpuinfo | sed 's/.*: //'; }
 } | tee "$work/machine"
 
 # The Monte-Carlo against the C step (the pairs of `twip sweep` and step.c).
-echo "== benches/c-anchor/run.sh (about 10 minutes)"
+echo "== benches/c-anchor/run.sh (about 4 minutes)"
 bash "$root/benches/c-anchor/run.sh" "$anchor" | tee "$work/anchor"
 # The hardware Monte-Carlo against the continuous one, library and CLI (criterion medians).
-echo "== criterion: hardware Monte-Carlo (about 5 minutes)"
+echo "== criterion: hardware Monte-Carlo (about 2 minutes)"
 (cd "$root" && cargo bench --quiet --bench twip -- "hardware Monte-Carlo/" 2>/dev/null) | tee "$work/hardware"
 # `twip run` against python-control.
-echo "== benches/peer/run.sh (about 2 minutes)"
+echo "== benches/peer/run.sh (about 1 minute)"
 bash "$root/benches/peer/run.sh" | tee "$work/peer"
 # The vector env against numpy and CartPole: the package built from this tree, same flags.
-echo "== python/bench/bench_env.py (about 5 minutes with the build)"
+echo "== python/bench/bench_env.py (about 4 minutes with the build)"
 venv="$root/target/goals-venv-$path"
 [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
 "$venv/bin/pip" install -q "$root/python" gymnasium numpy

@@ -19,18 +19,16 @@ ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = ROOT / "configs"
 
 
-def twip_cli(*args: str) -> None:
-    """Runs the CLI (`TWIP_BIN`, or `cargo run --release` from the repository)."""
+def twip_cli(*args: str) -> str:
+    """Runs the CLI (`TWIP_BIN`, or `cargo run --release` from the repository); its stdout."""
     binary = os.environ.get("TWIP_BIN")
     cmd = [binary] if binary else ["cargo", "run", "--quiet", "--release", "--"]
-    subprocess.run(cmd + list(args), cwd=ROOT, check=True, capture_output=True)
+    return subprocess.run(cmd + list(args), cwd=ROOT, check=True, capture_output=True,
+                          encoding="utf-8").stdout
 
 
 def test_lane_isa_is_what_the_cli_reports():
-    binary = os.environ.get("TWIP_BIN")
-    cmd = [binary] if binary else ["cargo", "run", "--quiet", "--release", "--"]
-    line = subprocess.run(cmd + ["--version"], cwd=ROOT, check=True, capture_output=True,
-                          text=True).stdout.strip()
+    line = twip_cli("--version").strip()
     assert twip.LANE_ISA in ("AVX-512", "AVX2 + FMA", "baseline")
     assert line.endswith(f"(lanes: {twip.LANE_ISA})"), line
 

@@ -35,8 +35,8 @@ from twip.page import Page
 from twip.errors import (ArgumentError, ArgumentTypeError, Error, FileError, LogError,
                          MissingFileError, NumericalError, OutputError, ScenarioError)
 
-__all__ = ["LANE_ISA", "ArgumentError", "ArgumentTypeError", "Balance", "Error", "FileError", "LogError",
-           "MissingFileError", "NumericalError", "OutputError", "Page", "Robots", "Run",
+__all__ = ["ArgumentError", "ArgumentTypeError", "Balance", "Error", "FileError", "LANE_ISA",
+           "LogError", "MissingFileError", "NumericalError", "OutputError", "Page", "Robots", "Run",
            "ScenarioError", "ScenarioText", "design", "from_toml", "identify", "run_scenario",
            "sweep", "tune", "view"]
 

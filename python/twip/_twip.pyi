@@ -2,8 +2,8 @@
 ``help()`` at run time gives each item's first line)."""
 
 __all__ = [
-    "DEFAULT_ROBOT", "LANE_ISA", "Balance", "Robots", "Run", "ScenarioText", "design", "from_toml", "identify",
-    "run_scenario", "sweep", "tune", "view",
+    "DEFAULT_ROBOT", "LANE_ISA", "Balance", "Robots", "Run", "ScenarioText", "design", "from_toml",
+    "identify", "run_scenario", "sweep", "tune", "view",
 ]
 
 import os

@@ -303,25 +303,22 @@ fn a_monte_carlo_set_one_law_many_plants_gives_the_reference_summaries_bit_for_b
         ControllerKind::Smc,
         ControllerKind::StateFeedback,
     ] {
-        let mut configs = vec![SimConfig::new(hw.sim.dt, 3.0, hw.sim.x0).expect("ok"); 17];
         let mut tipped = hw.sim.x0;
         tipped[2] = 1.3;
-        configs[5] = SimConfig::new(hw.sim.dt, 3.0, tipped).expect("ok");
-        let loops: Vec<SampledLoop> = (0..17)
-            .map(|i| sampled(&hw, kind, factors(100 + i, 0.15), None))
+        let cases: Vec<Case> = (0..17u64)
+            .map(|i| Case {
+                name: format!("{}, plant {i}", kind.name()),
+                sl: sampled(&hw, kind, factors(100 + i, 0.15), None),
+                config: SimConfig::new(hw.sim.dt, 3.0, if i == 5 { tipped } else { hw.sim.x0 })
+                    .expect("ok"),
+                stream: 100 + i,
+            })
             .collect();
-        let runs: Vec<_> = loops
-            .iter()
-            .zip(&configs)
-            .zip(100u64..)
-            .map(|((sl, config), stream)| (sl, config, stream))
-            .collect();
+        let runs: Vec<_> = cases.iter().map(|c| (&c.sl, &c.config, c.stream)).collect();
         let lanes = simulate_sampled_lanes(&runs).expect("runs");
         let mut fell = 0;
-        for (i, ((sl, config, stream), lane)) in runs.iter().zip(&lanes).enumerate() {
-            let mut law = *sl.controller();
-            let want = simulate_with(sl, &mut law, config, &mut (), *stream).expect("runs");
-            assert_eq!(bits(lane), bits(&want), "{}, plant {i}", kind.name());
+        for (c, lane) in cases.iter().zip(&lanes) {
+            assert_eq!(bits(lane), bits(&reference(c, &c.config)), "{}", c.name);
             fell += usize::from(!lane.outcome.completed());
             compared += 1;
         }
