@@ -15,6 +15,15 @@ pub enum Error {
         /// One message per bad field, naming the field and its value.
         problems: Vec<String>,
     },
+    /// A study's spec ([`crate::study::tune::TuneSpec`], …) with fields that cannot be right:
+    /// every problem at once, each naming the field (`spread`, `max_hf`), never a CLI flag.
+    #[error("invalid {spec}: {}", .problems.iter().map(|(f, w)| format!("{f}: {w}")).collect::<Vec<_>>().join("; "))]
+    Spec {
+        /// Which spec (`tune spec`).
+        spec: String,
+        /// Each bad field's name and why its value was refused.
+        problems: Vec<(String, String)>,
+    },
     /// A value passed to a library function is out of its domain.
     #[error("invalid {what}: {why}")]
     InvalidInput {
@@ -153,7 +162,7 @@ pub enum ErrorKind {
     Argument,
     /// A numerical computation that failed.
     Numerical,
-    /// A robot's log that cannot be right.
+    /// A robot's log, or another input file's content (a ragged CSV), that cannot be right.
     Log,
     /// An input that is not there.
     Missing,
@@ -179,7 +188,7 @@ impl Error {
             | Error::ScenarioKey { .. }
             | Error::Override { .. }
             | Error::Placement(_) => ErrorKind::Scenario,
-            Error::InvalidInput { .. } => ErrorKind::Argument,
+            Error::InvalidInput { .. } | Error::Spec { .. } => ErrorKind::Argument,
             Error::Shape(_) | Error::Numerical(_) => ErrorKind::Numerical,
             Error::Log { .. } => ErrorKind::Log,
             Error::Read { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
@@ -189,6 +198,9 @@ impl Error {
             Error::Read { .. } => ErrorKind::Unreadable,
             Error::Output { .. } => ErrorKind::Output,
             Error::Create { .. } => ErrorKind::Create,
+            // A CSV that does not parse (ragged rows, not UTF-8) is bad data, not a failed
+            // write; only the CSV layer's own I/O failures are.
+            Error::Csv { source, .. } if !source.is_io_error() => ErrorKind::Log,
             Error::Io { .. } | Error::Csv { .. } => ErrorKind::Write,
             Error::Figure { .. } | Error::Json(_) => ErrorKind::Internal,
         }
@@ -242,6 +254,22 @@ impl Error {
                 value,
                 why,
                 path,
+            },
+            other => other,
+        }
+    }
+
+    /// A [`Error::Spec`] with each field named as `name_of` says (the CLI's flags); any other
+    /// error as it is.
+    #[must_use]
+    pub fn with_field_names(self, name_of: impl Fn(&str) -> String) -> Self {
+        match self {
+            Error::Spec { spec, problems } => Error::Spec {
+                spec,
+                problems: problems
+                    .into_iter()
+                    .map(|(f, w)| (name_of(&f), w))
+                    .collect(),
             },
             other => other,
         }

@@ -116,12 +116,12 @@ pub fn read_scenario(dir: &Path) -> Result<BTreeMap<String, Trace>> {
 }
 
 /// A CSV file opened for reading, and its column names.
-fn open(path: &Path) -> Result<(csv::Reader<std::fs::File>, Vec<String>)> {
+fn open(path: &Path) -> Result<(csv::Reader<crate::io::input::InputFile>, Vec<String>)> {
     let csv_err = |source| Error::Csv {
         path: path.to_path_buf(),
         source,
     };
-    let mut r = csv::Reader::from_path(path).map_err(csv_err)?;
+    let mut r = csv::Reader::from_reader(crate::io::input::open(path)?);
     let names = r
         .headers()
         .map_err(csv_err)?

@@ -33,6 +33,7 @@ pub struct Drawn {
 /// # Errors
 /// [`Error::InvalidInput`] when `dir` holds no traces; I/O and CSV errors.
 pub fn plot_dir(dir: &Path) -> Result<Vec<Drawn>> {
+    let _inputs = crate::io::atomic::InputScope::open();
     let mut scenarios: BTreeMap<String, BTreeMap<String, Trace>> = BTreeMap::new();
     let entries = std::fs::read_dir(dir).map_err(|source| Error::Io {
         path: dir.to_path_buf(),
@@ -52,10 +53,11 @@ pub fn plot_dir(dir: &Path) -> Result<Vec<Drawn>> {
             "holds no <scenario>/trace_<controller>.csv to plot (run `twip run` or `twip paper` first)",
         ));
     }
-    let mut drawn = Vec::new();
+    // Every figure is made, and every path checked against the traces read, before the
+    // first is written: an SVG that is a link to a trace is refused with nothing written.
+    let mut figures: Vec<(PathBuf, Figure)> = Vec::new();
     let mut draw = |path: PathBuf, fig: Figure| -> Result<()> {
-        let layout = write_figure(&path, &fig)?;
-        drawn.push(Drawn { path, layout });
+        figures.push((path, fig));
         Ok(())
     };
     for (name, traces) in &scenarios {
@@ -106,6 +108,14 @@ pub fn plot_dir(dir: &Path) -> Result<Vec<Drawn>> {
         if let Some(f) = fig.draw(traces)? {
             draw(dir.join(fig.file()), f)?;
         }
+    }
+    for (path, _) in &figures {
+        crate::io::atomic::refuse_input(path, "figure")?;
+    }
+    let mut drawn = Vec::new();
+    for (path, fig) in figures {
+        let layout = write_figure(&path, &fig)?;
+        drawn.push(Drawn { path, layout });
     }
     Ok(drawn)
 }

@@ -28,12 +28,12 @@ pub fn read_sweep(dir: &Path) -> Result<Option<SweepView>> {
         path: path.clone(),
         source,
     };
-    let confidence = std::fs::read_to_string(dir.join("sweep.json"))
+    let confidence = crate::io::input::read_text(&dir.join("sweep.json"))
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
         .and_then(|j| j["spec"]["confidence"].as_f64())
         .unwrap_or(0.95);
-    let mut r = csv::Reader::from_path(&path).map_err(csv_err)?;
+    let mut r = csv::Reader::from_reader(crate::io::input::open(&path)?);
     let names: Vec<String> = r
         .headers()
         .map_err(csv_err)?
@@ -182,6 +182,7 @@ pub fn folder_view(dir: &Path, robot: Option<&Params>) -> Result<ScenarioView> {
 /// # Errors
 /// As [`folder_view`] and [`write_page`].
 pub fn write_scenario_page(dir: &Path, robot: Option<&Params>) -> Result<PathBuf> {
+    let _inputs = crate::io::atomic::InputScope::open();
     let view = folder_view(dir, robot)?;
     let path = dir.join(PAGE);
     write_page(
@@ -201,6 +202,7 @@ pub fn write_scenario_page(dir: &Path, robot: Option<&Params>) -> Result<PathBuf
 /// or a sweep; [`Error::Output`] (`--out`) for an output that is an input or whose folder does
 /// not exist.
 pub fn view_dir(dir: &Path, out: Option<&Path>, robot: Option<&Params>) -> Result<PathBuf> {
+    let _inputs = crate::io::atomic::InputScope::open();
     let dirs = folders(dir)?;
     let path = out.map_or_else(|| dir.join(PAGE), Path::to_path_buf);
     let mut inputs = Vec::new();

@@ -110,6 +110,9 @@ fn main() -> ExitCode {
         ));
         std::process::exit(i32::from(exit::INTERRUPTED));
     });
+    // Every file the command reads is protected from its outputs for the whole process
+    // (io::atomic::InputScope): no output replaces an input, through any link.
+    let _inputs = twip::io::atomic::InputScope::open();
     let result = match &cli.command {
         Command::Run(cmd) => run::run(cmd),
         Command::Paper(cmd) => paper::run(cmd),

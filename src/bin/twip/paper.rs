@@ -74,6 +74,14 @@ pub fn run(cmd: &PaperCmd) -> Result<Done> {
             (d.scenarios()?, d.label().to_string())
         }
     };
+    // The folder the scenarios came from is an input as a whole, and no scenario's output
+    // folder may be it or hold it (replaced, it would take the user's files with it).
+    if let Some(dir) = configs {
+        twip::io::atomic::protect_input(dir);
+    }
+    for s in &scenarios {
+        twip::io::atomic::refuse_holding_input(&out.join(&s.name), "--out")?;
+    }
     let opts = options(out, every);
     std::fs::create_dir_all(out).map_err(|source| Error::Io {
         path: out.to_path_buf(),

@@ -89,9 +89,10 @@ pub struct TuneCmd {
 }
 
 impl TuneCmd {
-    /// The library's spec of these flags.
+    /// The library's spec of these flags, validated: each field's problem is reported under
+    /// its flag (`max_hf` → `--max-hf`).
     fn spec(&self, controller: ControllerKind) -> Result<TuneSpec> {
-        Ok(TuneSpec {
+        let spec = TuneSpec {
             controller,
             objective: self.objective.0,
             samples: self.samples,
@@ -107,7 +108,10 @@ impl TuneCmd {
                 min_disk: self.min_disk,
                 min_delay: self.min_delay,
             },
-        })
+        };
+        spec.validate()
+            .map_err(|e| e.with_field_names(|f| format!("--{}", f.replace('_', "-"))))?;
+        Ok(spec)
     }
 }
 

@@ -64,17 +64,7 @@ impl StagedDir {
     /// [`Error::Create`] when the folder cannot be created.
     pub fn create(target: &Path) -> Result<Self> {
         let real = resolve(target)?;
-        if let Some(input) = protected_inside(&real) {
-            return Err(Error::output(
-                "--out",
-                target,
-                format!(
-                    "holds the input {}: the folder is replaced as a whole, which would delete \
-                     it; choose another --out",
-                    input.display()
-                ),
-            ));
-        }
+        refuse_holding_input(target, "--out")?;
         // One look at the path: between two (`exists`, then `is_dir`), another commit into
         // the same place may move the folder aside, and a folder would pass for a file.
         if std::fs::metadata(&real).is_ok_and(|m| !m.is_dir()) {

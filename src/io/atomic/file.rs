@@ -38,17 +38,8 @@ impl AtomicFile {
             path: target.to_path_buf(),
             source,
         };
+        refuse_input(target, "output")?;
         let meta = std::fs::metadata(target).ok();
-        if let Some(input) = meta.as_ref().and_then(protected_file) {
-            return Err(Error::output(
-                "output",
-                target,
-                format!(
-                    "is the input {}: twip never writes over its inputs",
-                    input.display()
-                ),
-            ));
-        }
         // A special file is opened by the path given (`/dev/stdout` leads to a pipe that has
         // no path of its own); a regular file through its links' real path.
         match meta {

@@ -18,7 +18,7 @@
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
-use std::sync::atomic::AtomicUsize;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use crate::error::{Error, Result};
 
@@ -31,20 +31,118 @@ pub use file::*;
 static PENDING: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
 /// The inputs of this process that no output may replace: each one's real path, device and
-/// inode ([`protect_input`]).
-static INPUTS: Mutex<Vec<(PathBuf, u64, u64)>> = Mutex::new(Vec::new());
+/// inode, and the [`InputScope`] it was read in ([`protect_input`]).
+static INPUTS: Mutex<Vec<Protected>> = Mutex::new(Vec::new());
 
-/// Marks `path` as an input of this process: from now on an [`AtomicFile`] refuses to replace
-/// it (through a link or another spelling too), and a [`StagedDir`] refuses to replace a
-/// folder that holds it. The CLI marks every file it reads; a path that cannot be read is
-/// left out (nothing to protect).
+/// One protected input: its real path, device, inode and scope.
+type Protected = (PathBuf, u64, u64, u64);
+
+/// The scopes open now, innermost last.
+static SCOPES: Mutex<Vec<u64>> = Mutex::new(Vec::new());
+
+/// The number the next [`InputScope`] takes (0 is never a scope's).
+static NEXT_SCOPE: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+
+/// The span of one command, in which every file read is protected from the command's outputs.
+///
+/// While a scope is open, [`protect_input`] (called by every reader, [`crate::io::input`])
+/// records the file, and [`AtomicFile`] and [`StagedDir`] refuse to replace it; when the scope
+/// is dropped its inputs are free again, so a long-lived process (Python) that reads a trace
+/// may later run again into the same folder. The CLI opens one scope for the whole process;
+/// each library function that reads and then writes (figures, pages, merges) opens its own.
+/// Outside any scope nothing is recorded. Scopes nest; a file read on another thread while a
+/// scope is open is recorded in the innermost one open.
+#[derive(Debug)]
+pub struct InputScope {
+    id: u64,
+}
+
+impl InputScope {
+    /// Opens a scope.
+    #[must_use = "the scope ends when this value is dropped"]
+    pub fn open() -> Self {
+        let id = NEXT_SCOPE.fetch_add(1, Ordering::Relaxed);
+        if let Ok(mut s) = SCOPES.lock() {
+            s.push(id);
+        }
+        InputScope { id }
+    }
+}
+
+impl Drop for InputScope {
+    fn drop(&mut self) {
+        if let Ok(mut s) = SCOPES.lock() {
+            s.retain(|&i| i != self.id);
+        }
+        if let Ok(mut inputs) = INPUTS.lock() {
+            inputs.retain(|e| e.3 != self.id);
+        }
+    }
+}
+
+/// Marks `path` as an input of the innermost open [`InputScope`]: until it ends, an
+/// [`AtomicFile`] refuses to replace it (through a link or another spelling too), and a
+/// [`StagedDir`] refuses to replace a folder that holds it. A folder may be marked too (the
+/// folder a command reads its files from): no staged folder that holds it is replaced. A path
+/// that cannot be read is left out (nothing to protect), and so is every path outside a scope.
 pub fn protect_input(path: &Path) {
+    let Some(scope) = SCOPES.lock().ok().and_then(|s| s.last().copied()) else {
+        return;
+    };
     if let (Ok(real), Some((dev, ino))) = (
         std::fs::canonicalize(path),
         std::fs::metadata(path).ok().as_ref().and_then(file_id),
     ) && let Ok(mut inputs) = INPUTS.lock()
+        && !inputs
+            .iter()
+            .any(|e| (e.1, e.2, e.3) == (dev, ino, scope) && e.0 == real)
     {
-        inputs.push((real, dev, ino));
+        inputs.push((real, dev, ino, scope));
+    }
+}
+
+/// Refuses `path` as an output when it is an input of the open [`InputScope`]s (through a
+/// link, a hard link or another spelling): a command that writes several files checks them all
+/// with this before it writes the first.
+///
+/// # Errors
+/// [`Error::Output`] naming `what` (the output's name or flag), the path and the input.
+pub fn refuse_input(path: &Path, what: &str) -> Result<()> {
+    match std::fs::metadata(path)
+        .ok()
+        .as_ref()
+        .and_then(protected_file)
+    {
+        Some(input) => Err(Error::output(
+            what,
+            path,
+            format!(
+                "is the input {}: twip never writes over its inputs",
+                input.display()
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// Refuses `dir` as a folder to replace when it is, or holds, an input of the open
+/// [`InputScope`]s (links resolved): a command that replaces folders checks each before it
+/// runs anything, and [`StagedDir::create`] again before it stages one.
+///
+/// # Errors
+/// [`Error::Output`] naming `flag`, the folder and the input.
+pub fn refuse_holding_input(dir: &Path, flag: &str) -> Result<()> {
+    match protected_inside(dir) {
+        Some(input) => Err(Error::output(
+            flag,
+            dir,
+            format!(
+                "holds the input {}: the folder is replaced as a whole, which would delete \
+                 it; choose another {flag}",
+                input.display()
+            ),
+        )),
+        None => Ok(()),
     }
 }
 
@@ -69,7 +167,7 @@ fn protected_file(meta: &std::fs::Metadata) -> Option<PathBuf> {
     let inputs = INPUTS.lock().ok()?;
     inputs
         .iter()
-        .find(|(_, dev, ino)| (*dev, *ino) == id)
+        .find(|(_, dev, ino, _)| (*dev, *ino) == id)
         .map(|(p, ..)| p.clone())
 }
 

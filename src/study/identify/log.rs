@@ -46,10 +46,7 @@ impl Log {
     /// [`Error::Read`] when the file cannot be read; [`Error::Log`] naming the line or the
     /// column for everything [`Log::from_rows`] refuses, and for a line that is not CSV.
     pub fn read(path: &Path, period: f64) -> Result<Log> {
-        let file = std::fs::File::open(path).map_err(|source| Error::Read {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let file = crate::io::input::open(path)?;
         let mut reader = csv::ReaderBuilder::new().flexible(false).from_reader(file);
         let header = reader
             .headers()

@@ -11,6 +11,7 @@ use crate::plant::params::{PARAM_NAMES, Params};
 use crate::sim::sampled::Hardware;
 use crate::study::identify::FreeKey;
 use crate::study::scenario::Scenario;
+use crate::study::scenario::written::{comment_path, scenario_text};
 
 /// A combination of free parameters that the log determines, where one alone is not.
 #[derive(Debug, Clone, PartialEq)]
@@ -227,7 +228,7 @@ impl Identified {
             s,
             "fit {:.3} s ahead on {}: y1 {:.1} %, y2 {:.1} %, y3 {:.1} % (residual variance {:.3})",
             self.horizon,
-            self.fit_log.display(),
+            comment_path(&self.fit_log),
             self.fit[0],
             self.fit[1],
             self.fit[2],
@@ -286,23 +287,22 @@ impl Identified {
                 table.insert(name.into(), toml::Value::Table(t));
             }
         }
-        let body = toml::to_string(&table).map_err(|e| bad(format!("cannot be written: {e}")))?;
         let mut head = format!(
             "# Identified by `twip identify` (twip {}) from the log {} ({} ticks)\n\
              # on the robot of {}; free: {}.\n\
              # fit {:.3} s ahead on {}: y1 {:.1} %, y2 {:.1} %, y3 {:.1} %.\n\
              # key: fitted (95 % interval), initial\n",
             env!("CARGO_PKG_VERSION"),
-            self.log.display(),
+            comment_path(&self.log),
             self.ticks,
-            base.origin.display(),
+            comment_path(&base.origin),
             self.free
                 .iter()
                 .map(|k| k.canonical())
                 .collect::<Vec<_>>()
                 .join(", "),
             self.horizon,
-            self.fit_log.display(),
+            comment_path(&self.fit_log),
             self.fit[0],
             self.fit[1],
             self.fit[2],
@@ -330,7 +330,7 @@ impl Identified {
             head.push('\n');
         }
         head.push('\n');
-        Ok(head + &body)
+        scenario_text(&head, &table, &base.origin)
     }
 
     /// The measured and predicted readings, one panel per output.

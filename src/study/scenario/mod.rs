@@ -7,6 +7,7 @@
 mod build;
 pub mod file;
 pub mod overrides;
+pub mod written;
 
 use std::path::{Path, PathBuf};
 
@@ -89,10 +90,7 @@ impl Scenario {
     /// # Errors
     /// [`Error::Read`] when the file cannot be read; otherwise as [`Scenario::from_toml`].
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Read {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = crate::io::input::read_text(path)?;
         Self::from_toml(&text, path)
     }
 

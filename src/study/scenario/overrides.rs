@@ -304,10 +304,7 @@ impl Scenario {
     /// [`Error::Read`] when the file cannot be read; otherwise as
     /// [`Scenario::from_toml_with`].
     pub fn load_with(path: &Path, overrides: &[(String, f64)]) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Read {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = crate::io::input::read_text(path)?;
         Self::from_toml_with(&text, path, overrides)
     }
 }

@@ -78,10 +78,7 @@ fn manifests_in(dir: &Path) -> Result<Vec<(PathBuf, Manifest)>> {
         let name = e.file_name().to_string_lossy().into_owned();
         if name.starts_with("sweep") && name.ends_with(".json") {
             let path = e.path();
-            let text = std::fs::read_to_string(&path).map_err(|source| Error::Read {
-                path: path.clone(),
-                source,
-            })?;
+            let text = crate::io::input::read_text(&path)?;
             let value: serde_json::Value =
                 serde_json::from_str(&text).map_err(|e| Error::Scenario {
                     path: path.clone(),
@@ -207,6 +204,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<SweepReport> {
 /// a shard that is not there; [`Error::Read`] for a file that cannot be read (a rows file that
 /// is gone); [`Error::InvalidInput`] (`--verify`) when a rerun point differs.
 pub fn merge_verified(dirs: &[PathBuf], out: &Path, verify: Option<Verify>) -> Result<SweepReport> {
+    let _inputs = crate::io::atomic::InputScope::open();
     let bad = |why: String| Error::input("sweep merge", why);
     let mut shards = Vec::new();
     for d in dirs {
@@ -350,10 +348,7 @@ pub fn merge_verified(dirs: &[PathBuf], out: &Path, verify: Option<Verify>) -> R
                 m.rows_sha256
             )));
         }
-        let file = std::fs::File::open(&path).map_err(|source| Error::Read {
-            path: path.clone(),
-            source,
-        })?;
+        let file = crate::io::input::open(&path)?;
         let mut r = csv::Reader::from_reader(file);
         let h = r.headers().map_err(|source| Error::Csv {
             path: path.clone(),

@@ -13,6 +13,7 @@ use super::design::apply;
 use super::evaluate::{Judged, base_table, judge};
 use super::{TuneSpec, held_out_seed};
 use crate::study::scenario::Scenario;
+use crate::study::scenario::written::{comment_path, comment_text, scenario_text};
 use std::path::Path;
 
 use plotters::prelude::*;
@@ -347,10 +348,7 @@ pub struct FrontRow {
 /// unknown controller) or a row it does not have.
 pub fn read_row(path: &Path, row: usize) -> Result<FrontRow> {
     let bad = |m: String| Error::input("--from-front", format!("{}: {m}", path.display()));
-    let text = std::fs::read_to_string(path).map_err(|source| Error::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = crate::io::input::read_text(path)?;
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(true)
         .from_reader(text.as_bytes());
@@ -467,9 +465,10 @@ pub fn from_front(
     k: usize,
     spec: &TuneSpec,
 ) -> Result<FromFront> {
+    spec.validate()?;
     if row.kind != spec.controller {
         return Err(Error::input(
-            "--controller",
+            "controller",
             format!(
                 "`{}`, but the front {} is of `{}`",
                 spec.controller.name(),
@@ -482,7 +481,15 @@ pub fn from_front(
     let chosen = apply(&table, row.kind, &row.values);
     let text = toml::to_string(&chosen)
         .map_err(|e| Error::Numerical(format!("the scenario as TOML: {e}")))?;
-    let scenario = Scenario::from_toml(&text, &base.origin)?;
+    let scenario = Scenario::from_toml(&text, &base.origin).map_err(|e| {
+        Error::input(
+            format!("row {k} of {}", path.display()),
+            format!(
+                "its design does not make a valid scenario of {}: {e}",
+                base.origin.display()
+            ),
+        )
+    })?;
     let held = |s: &Scenario| {
         judge(
             s,
@@ -498,7 +505,7 @@ pub fn from_front(
         .measures
         .iter()
         .filter(|(c, _)| c != "row" && c != "controller")
-        .map(|(c, v)| format!("{c} {v}"))
+        .map(|(c, v)| format!("{c} {}", comment_text(v)))
         .collect();
     let header = format!(
         "# Row {k} of the front {} (`twip tune --from-front`, twip {}), for `{}` from {}.\n\
@@ -507,10 +514,10 @@ pub fn from_front(
          # {}\n\
          # {}\n\
          # The [design] below is the one design of this file: every controller listed runs it.\n\n",
-        path.display(),
+        comment_path(path),
         env!("CARGO_PKG_VERSION"),
         row.kind.name(),
-        base.origin.display(),
+        comment_path(&base.origin),
         measures.join(", "),
         spec.held_out,
         spec.spread,
@@ -519,7 +526,7 @@ pub fn from_front(
         held_untuned.line("untuned"),
     );
     Ok(FromFront {
-        text: header + &text,
+        text: scenario_text(&header, &chosen, &base.origin)?,
         held: judged,
         held_untuned,
     })

@@ -189,6 +189,121 @@ impl TuneSpec {
     pub fn training_spread(&self) -> f64 {
         self.train_spread.unwrap_or(TRAIN_WIDER * self.spread)
     }
+
+    /// Checks every field, the same for a search ([`tune`]) and a front's row
+    /// ([`from_front`]): a controller the tuner tunes, sample counts of at least 1 and at
+    /// most the tuner's caps, spreads in (0, 1), a budget of two rounds of a swarm of at
+    /// least 2, and goals that make sense (and only with the default objective).
+    ///
+    /// # Errors
+    /// [`Error::Spec`] with every problem at once, each naming its field.
+    pub fn validate(&self) -> Result<()> {
+        let mut problems: Vec<(String, String)> = Vec::new();
+        let mut bad = |field: &str, why: String| problems.push((field.to_string(), why));
+        match self.controller {
+            ControllerKind::StateFeedback
+            | ControllerKind::Lqr
+            | ControllerKind::Ismc
+            | ControllerKind::IsmcAntiwindup => {}
+            other => bad(
+                "controller",
+                format!(
+                    "`{}`: the tuner tunes state_feedback, lqr, ismc and ismc_antiwindup",
+                    other.name()
+                ),
+            ),
+        }
+        for (field, value, cap) in [
+            ("samples", self.samples, MAX_SAMPLES),
+            ("held_out", self.held_out, MAX_SAMPLES),
+            ("particles", self.particles, MAX_PARTICLES),
+            ("budget", self.budget, MAX_BUDGET),
+        ] {
+            if value > cap {
+                bad(
+                    field,
+                    format!("{value} is more than the tuner takes ({cap})"),
+                );
+            }
+        }
+        for (field, value) in [("samples", self.samples), ("held_out", self.held_out)] {
+            if value == 0 {
+                bad(field, "must be at least 1".into());
+            }
+        }
+        if self.particles < 2 {
+            bad(
+                "particles",
+                format!("{} must be at least 2 (a swarm)", self.particles),
+            );
+        } else if self.budget < 2 * self.particles {
+            bad(
+                "budget",
+                format!(
+                    "{} evaluations is less than two rounds of the swarm of {}",
+                    self.budget, self.particles
+                ),
+            );
+        }
+        for (field, w) in [
+            ("spread", Some(self.spread)),
+            ("train_spread", self.train_spread),
+        ] {
+            if let Some(w) = w
+                && !(w > 0.0 && w < 1.0)
+            {
+                bad(field, format!("{w} must lie in (0, 1)"));
+            }
+        }
+        let g = self.goals;
+        if let Some(v) = g.max_variation
+            && !(v > 0.0 && v.is_finite())
+        {
+            bad(
+                "max_variation",
+                format!("{v} must be a positive number of N·m/s"),
+            );
+        }
+        if let Some(h) = g.max_hf
+            && !(h > 0.0 && h <= 1.0)
+        {
+            bad("max_hf", format!("{h} must lie in (0, 1]"));
+        }
+        // A balanced disk margin lies in [0, 2): a goal of 2 or more no loop can meet.
+        if !(g.min_disk >= 0.0 && g.min_disk < 2.0) {
+            bad(
+                "min_disk",
+                format!(
+                    "{} must lie in [0, 2) (no loop has a disk margin of 2)",
+                    g.min_disk
+                ),
+            );
+        }
+        if !(g.min_delay >= 0.0 && g.min_delay.is_finite()) {
+            bad(
+                "min_delay",
+                format!("{} must be a non-negative number of seconds", g.min_delay),
+            );
+        }
+        if self.objective != Objective::Itse && g != Goals::default() {
+            bad(
+                "objective",
+                format!(
+                    "the hard goals (max_variation, max_hf, min_disk, min_delay) are the \
+                     default objective's (itse), not `{}`'s",
+                    self.objective.name()
+                ),
+            );
+        }
+        if problems.is_empty() {
+            Ok(())
+        } else {
+            Err(Error::Spec {
+                spec: "tune spec".into(),
+                problems,
+            })
+        }
+    }
 }
 
 /// The held-out check's samples by default.

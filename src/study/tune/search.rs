@@ -12,13 +12,14 @@ use rand_xoshiro::rand_core::SeedableRng;
 use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
 use crate::study::scenario::Scenario;
+use crate::study::scenario::written::{comment_path, scenario_text};
 
 use super::design::{Family, apply};
 use super::evaluate::{
     Evaluation, INFEASIBLE, Judged, Problem, base_table, judge, loop_margins, scenario_of,
 };
 use super::front::{self, Front, Point};
-use super::{Goals, Limits, Objective, TORQUE_GOAL_SHARE, TuneSpec, held_out_seed};
+use super::{Limits, Objective, TORQUE_GOAL_SHARE, TuneSpec, held_out_seed};
 
 /// The tuner's result.
 #[derive(Debug, Clone, PartialEq)]
@@ -113,82 +114,7 @@ pub fn search<'a>(
             ));
         }
     }
-    if spec.samples == 0 {
-        return Err(Error::input("--samples", "must be at least 1"));
-    }
-    let g = spec.goals;
-    if let Some(v) = g.max_variation
-        && !(v > 0.0 && v.is_finite())
-    {
-        return Err(Error::input(
-            "--max-variation",
-            format!("{v} must be a positive number of N·m/s"),
-        ));
-    }
-    if let Some(h) = g.max_hf
-        && !(h > 0.0 && h <= 1.0)
-    {
-        return Err(Error::input("--max-hf", format!("{h} must lie in (0, 1]")));
-    }
-    // A balanced disk margin lies in [0, 2): a goal of 2 or more no loop can meet.
-    if !(g.min_disk >= 0.0 && g.min_disk < 2.0) {
-        return Err(Error::input(
-            "--min-disk",
-            format!(
-                "{} must lie in [0, 2) (no loop has a disk margin of 2)",
-                g.min_disk
-            ),
-        ));
-    }
-    if !(g.min_delay >= 0.0 && g.min_delay.is_finite()) {
-        return Err(Error::input(
-            "--min-delay",
-            format!("{} must be a non-negative number of seconds", g.min_delay),
-        ));
-    }
-    if spec.objective != Objective::Itse && g != Goals::default() {
-        return Err(Error::input(
-            "--objective",
-            format!(
-                "the hard goals (--max-variation, --max-hf, --min-disk, --min-delay) are the \
-                 default objective's (itse), not `{}`'s",
-                spec.objective.name()
-            ),
-        ));
-    }
-    if spec.held_out == 0 {
-        return Err(Error::input("--held-out", "must be at least 1"));
-    }
-    for (flag, value, cap) in [
-        ("--samples", spec.samples, MAX_SAMPLES),
-        ("--held-out", spec.held_out, MAX_SAMPLES),
-        ("--particles", spec.particles, MAX_PARTICLES),
-        ("--budget", spec.budget, MAX_BUDGET),
-    ] {
-        if value > cap {
-            return Err(Error::input(
-                flag,
-                format!("{value} is more than the tuner takes ({cap})"),
-            ));
-        }
-    }
-    for (flag, w) in [
-        ("--spread", spec.spread),
-        ("--train-spread", spec.training_spread()),
-    ] {
-        if !(w > 0.0 && w < 1.0) {
-            return Err(Error::input(flag, format!("{w} must lie in (0, 1)")));
-        }
-    }
-    if spec.particles < 2 || spec.budget < 2 * spec.particles {
-        return Err(Error::input(
-            "--budget",
-            format!(
-                "{} evaluations is less than two rounds of the swarm of {}",
-                spec.budget, spec.particles
-            ),
-        ));
-    }
+    spec.validate()?;
     let count = AtomicUsize::new(0);
     let met = Mutex::new(Vec::new());
     let table = base_table(base)?;
@@ -441,7 +367,7 @@ impl Search<'_> {
          # {}\n\
          # The [design] below is the one design of this file: every controller listed runs it.\n\n",
             spec.controller.name(),
-            base.origin.display(),
+            comment_path(&base.origin),
             env!("CARGO_PKG_VERSION"),
             spec.objective.describe(),
             spec.samples,
@@ -499,10 +425,8 @@ impl Search<'_> {
             held_tuned.line("tuned"),
             held_untuned.line("untuned"),
         );
-        let body = toml::to_string(&tuned)
-            .map_err(|e| Error::Numerical(format!("the tuned scenario as TOML: {e}")))?;
         Ok(Tuned {
-            text: header + &body,
+            text: scenario_text(&header, &tuned, &base.origin)?,
             unit,
             best: eval,
             untuned,
