@@ -131,8 +131,9 @@ pub enum Invalid {
     Law = 2,
     /// `switching` is not one of [`Switching::ALL`]'s codes.
     Switching = 3,
-    /// A value is NaN or infinite (only `torque_limit` may be +∞), the period is not > 0, or
-    /// the torque limit or `flush_below` is negative.
+    /// A value is NaN or infinite (only `torque_limit` may be +∞), the period is not > 0, the
+    /// torque limit or `flush_below` is negative, or δ is not > 0 for a law that switches
+    /// with the boundary layer or tanh.
     Value = 4,
 }
 
@@ -159,7 +160,8 @@ impl Invalid {
 
 impl<T: crate::Float> Constants<T> {
     /// Checks the values a law divides by or compares with: every value finite but the torque
-    /// limit (which may be +∞), the period > 0, the limit and `flush_below` ≥ 0.
+    /// limit (which may be +∞), the period > 0, the limit and `flush_below` ≥ 0, and δ > 0
+    /// where φ divides by it (a switching law with the boundary layer or tanh).
     ///
     /// # Errors
     /// [`Invalid::Value`] otherwise.
@@ -172,6 +174,13 @@ impl<T: crate::Float> Constants<T> {
             }
         });
         ok &= self.period > T::ZERO && self.torque_limit >= T::ZERO && self.flush_below >= T::ZERO;
+        // φ divides by δ (s/(|s| + δ), tanh(s/δ)) in every law that switches: δ ≤ 0 would
+        // send NaN (s = 0) or a switching of the wrong sign.
+        let switches = !matches!(self.law, Law::StateFeedback);
+        let divides = matches!(self.switching, Switching::BoundaryLayer | Switching::Tanh);
+        if switches && divides {
+            ok &= self.delta > T::ZERO;
+        }
         if ok {
             Ok(())
         } else {

@@ -391,6 +391,20 @@ mod tests {
         c.torque_limit = -1.0;
         assert_eq!(c.validate(), Err(Invalid::Value));
         assert_eq!(good.to::<f32>().validate(), Ok(()));
+        // φ divides by δ: 0 and a negative δ are refused where a law switches with it, and
+        // not for the sign function or state feedback, which never read it.
+        for delta in [0.0, -0.1, -0.0] {
+            let mut c = good;
+            c.delta = delta;
+            assert_eq!(c.validate(), Err(Invalid::Value), "delta {delta}");
+            c.switching = Switching::Tanh;
+            assert_eq!(c.validate(), Err(Invalid::Value), "tanh, delta {delta}");
+            c.switching = Switching::Sign;
+            assert_eq!(c.validate(), Ok(()), "sign, delta {delta}");
+            c.switching = Switching::BoundaryLayer;
+            c.law = Law::StateFeedback;
+            assert_eq!(c.validate(), Ok(()), "state feedback, delta {delta}");
+        }
     }
 
     #[test]

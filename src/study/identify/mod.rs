@@ -59,6 +59,12 @@ pub const IDENTIFIABLE_SHRINK: f64 = 0.1;
 const BURN_IN: f64 = 0.2;
 /// The fewest ticks a fit takes per unknown (each free key and the six initial states).
 pub const TICKS_PER_UNKNOWN: usize = 100;
+/// The farthest the fit moves u from the guess, in prior σ units of a Table 1 parameter (a
+/// factor of e⁵ ≈ 150) or in bias units (0.05 m or rad).
+const U_MAX: f64 = 5.0;
+/// A command more than this many times the actuator's torque limit is no robot's: the log is
+/// refused at its line.
+const COMMAND_SANITY: f64 = 100.0;
 /// The z-value of a two-sided 95 % interval.
 const Z95: f64 = 1.959_963_984_540_054;
 
@@ -232,7 +238,9 @@ impl levenberg_marquardt::LeastSquaresProblem<f64, lm::Dyn, lm::Dyn> for Problem
     type ParameterStorage = lm::VecStorage<f64, lm::Dyn, lm::U1>;
 
     fn set_params(&mut self, u: &lm::DVector<f64>) {
-        self.u.copy_from(u);
+        // A step past U_MAX (a factor of e^U_MAX on a parameter, U_MAX bias units) is held
+        // there: a key the log does not see cannot wander to 1e11 and take the filter with it.
+        self.u.copy_from(&u.map(|v| v.clamp(-U_MAX, U_MAX)));
         self.evaluate();
     }
 
@@ -352,6 +360,22 @@ pub fn identify(
             TICKS_PER_UNKNOWN
         )));
     }
+    check_informative(log, hardware.actuator.torque_limit)?;
+    if let Some(v) = &spec.validate {
+        check_informative(v, hardware.actuator.torque_limit)?;
+    }
+    let shown_len = spec.validate.as_ref().unwrap_or(log).len();
+    if burn.max(ahead) + TICKS_PER_UNKNOWN > shown_len {
+        return Err(Error::input(
+            "horizon",
+            format!(
+                "{:?} s ({ahead} ticks) with {BURN_IN} s to settle leaves fewer than \
+                 {TICKS_PER_UNKNOWN} of the {shown_len} ticks of {} to report the fit on",
+                spec.horizon,
+                spec.validate.as_ref().unwrap_or(log).origin.display()
+            ),
+        ));
+    }
     for (name, v) in [
         ("process_torque", spec.process_torque),
         ("horizon", spec.horizon),
@@ -413,47 +437,46 @@ pub fn identify(
         }
     }
     // The uncertainty at the optimum.
-    let r = ctx.residuals(&u, delay)?;
-    let n_data = r.len() - p;
-    let sigma2 = data_cost(&r, p) / (n_data.saturating_sub(p).max(1)) as f64;
-    let (cov, fisher) = if p > 0 {
-        let j = ctx.jacobian(&u, delay)?;
-        let jd = j.rows(0, n_data);
-        let fisher = (jd.transpose() * jd) / sigma2;
-        let prior = DMatrix::from_fn(
-            p,
-            p,
-            |a, b| {
-                if a == b { ctx.prior(a).powi(-2) } else { 0.0 }
-            },
-        );
-        let cov = (&fisher + prior)
-            .try_inverse()
-            .ok_or_else(|| Error::Numerical("the fit's information matrix is singular".into()))?;
-        (cov, fisher)
-    } else {
-        (DMatrix::zeros(0, 0), DMatrix::zeros(0, 0))
-    };
-    let mut estimates: Vec<Estimate> = (0..p)
-        .map(|i| {
-            let sd = cov[(i, i)].max(0.0).sqrt();
-            let (value, low, high) = (
-                ctx.value(i, u[i]),
-                ctx.value(i, u[i] - Z95 * sd),
-                ctx.value(i, u[i] + Z95 * sd),
-            );
-            Estimate {
-                key: ctx.keys[i].canonical(),
-                initial: ctx.value(i, 0.0),
-                value,
-                low,
-                high,
-                identifiable: sd < IDENTIFIABLE_SHRINK * ctx.prior(i),
-                combination: None,
-            }
-        })
-        .collect();
+    let (sigma2, cov, fisher) = uncertainty(&ctx, &u, delay)?;
+    let mut estimates = estimates_of(&ctx, &u, &cov);
     name_combinations(&ctx, &u, &fisher, &cov, &mut estimates);
+    // A key the log does not see stays at its guess (its interval the prior's), and the keys
+    // it sees are fitted again with those held there.
+    let seen: Vec<usize> = (0..p).filter(|&i| estimates[i].identifiable).collect();
+    let mut sigma2 = sigma2;
+    if seen.len() < p {
+        let sub = Context {
+            keys: seen.iter().map(|&i| ctx.keys[i]).collect(),
+            ..ctx
+        };
+        let start: Vec<f64> = seen.iter().map(|&i| u[i]).collect();
+        let refit = fit_at(&sub, delay, &start, spec.max_evaluations)?;
+        let (s2, sub_cov, _) = uncertainty(&sub, &refit, delay)?;
+        sigma2 = s2;
+        let refitted = estimates_of(&sub, &refit, &sub_cov);
+        for (e, &i) in refitted.into_iter().zip(&seen) {
+            estimates[i] = Estimate {
+                combination: estimates[i].combination.take(),
+                ..e
+            };
+        }
+        for (i, e) in estimates
+            .iter_mut()
+            .enumerate()
+            .filter(|(_, e)| !e.identifiable)
+        {
+            let sd = ctx.prior(i);
+            (e.value, e.low, e.high) = (
+                ctx.value(i, 0.0),
+                ctx.value(i, -Z95 * sd),
+                ctx.value(i, Z95 * sd),
+            );
+        }
+        u = vec![0.0; p];
+        for (&i, v) in seen.iter().zip(refit) {
+            u[i] = v;
+        }
+    }
     if search_delay {
         estimates.push(report::delay_estimate(&scan, delay, dt, base_delay, sigma2));
     }
@@ -484,6 +507,96 @@ pub fn identify(
         measured: measured.to_vec(),
         predicted,
     })
+}
+
+/// The residual variance σ̂² (at least 1), the covariance of u and the log's Fisher
+/// information at (u, delay) (see the module docs).
+///
+/// # Errors
+/// [`Error::Numerical`] when the information matrix is singular; as the filter.
+fn uncertainty(
+    ctx: &Context,
+    u: &[f64],
+    delay: usize,
+) -> Result<(f64, DMatrix<f64>, DMatrix<f64>)> {
+    let p = u.len();
+    let r = ctx.residuals(u, delay)?;
+    let n_data = r.len() - p;
+    // The whitened innovations' variance, never below 1 (the noise the filter was told of):
+    // residuals smaller than the sensors' own noise (a log of zeros) do not make the
+    // intervals narrower than the sensors allow.
+    let sigma2 = (data_cost(&r, p) / (n_data.saturating_sub(p).max(1)) as f64).max(1.0);
+    if p == 0 {
+        return Ok((sigma2, DMatrix::zeros(0, 0), DMatrix::zeros(0, 0)));
+    }
+    let j = ctx.jacobian(u, delay)?;
+    let jd = j.rows(0, n_data);
+    let fisher = (jd.transpose() * jd) / sigma2;
+    let prior = DMatrix::from_fn(
+        p,
+        p,
+        |a, b| {
+            if a == b { ctx.prior(a).powi(-2) } else { 0.0 }
+        },
+    );
+    let cov = (&fisher + prior)
+        .try_inverse()
+        .ok_or_else(|| Error::Numerical("the fit's information matrix is singular".into()))?;
+    Ok((sigma2, cov, fisher))
+}
+
+/// Each key's estimate at u with the covariance `cov`: its value, 95 % interval and whether
+/// the log shrinks its prior σ tenfold ([`IDENTIFIABLE_SHRINK`]).
+fn estimates_of(ctx: &Context, u: &[f64], cov: &DMatrix<f64>) -> Vec<Estimate> {
+    (0..u.len())
+        .map(|i| {
+            let sd = cov[(i, i)].max(0.0).sqrt();
+            Estimate {
+                key: ctx.keys[i].canonical(),
+                initial: ctx.value(i, 0.0),
+                value: ctx.value(i, u[i]),
+                low: ctx.value(i, u[i] - Z95 * sd),
+                high: ctx.value(i, u[i] + Z95 * sd),
+                identifiable: sd < IDENTIFIABLE_SHRINK * ctx.prior(i),
+                combination: None,
+            }
+        })
+        .collect()
+}
+
+/// Refuses a log without information: every reading and every command the same on all ticks
+/// (a robot that was never moved, a log of zeros), or a command beyond any robot's reach
+/// ([`COMMAND_SANITY`] × the torque limit).
+///
+/// # Errors
+/// [`Error::Log`] naming the log (and the line of an absurd command).
+fn check_informative(log: &Log, torque_limit: Option<f64>) -> Result<()> {
+    if let Some(limit) = torque_limit {
+        let cap = COMMAND_SANITY * limit;
+        if let Some((k, c)) = log
+            .cmd
+            .iter()
+            .enumerate()
+            .find(|(_, c)| c.iter().any(|v| v.abs() > cap))
+        {
+            return Err(log.error(format!(
+                "tick {k} (t = {:?}): the command ({:?}, {:?}) is more than {COMMAND_SANITY} × \
+                 the actuator's torque limit of {limit} N·m: not a command this robot was sent",
+                log.t[k], c[0], c[1]
+            )));
+        }
+    }
+    let constant = |f: &dyn Fn(usize) -> f64| (1..log.len()).all(|k| f(k) == f(0));
+    let readings_still = (0..3).all(|i| constant(&|k| log.y[k][i]));
+    let commands_still = (0..2).all(|i| constant(&|k| log.cmd[k][i]));
+    if readings_still && commands_still {
+        return Err(log.error(
+            "has no excitation: every reading and every command is the same on every tick, so \
+             the log holds no information on any parameter; record the robot balancing, with \
+             an excitation ([excitation]) or a push",
+        ));
+    }
+    Ok(())
 }
 
 /// `horizon` in whole ticks of `period` (at least one).

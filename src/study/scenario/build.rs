@@ -438,7 +438,6 @@ impl ScenarioFile {
 
     fn build_unnamed(&self, default_name: &str, origin: &Path) -> Result<Scenario> {
         let controllers = controllers(&self.controllers)?;
-        let name = name(self.name.as_deref().unwrap_or(default_name))?;
         plant(&self.plant)?;
         let design = design(self)?;
         let sim = simulation(&self.simulation)?;
@@ -447,6 +446,8 @@ impl ScenarioFile {
         let plant = PlantSchedule::new(self.plant, self.design.b4_sign, variation)
             .map_err(|e| Error::key("variation", format!("the varied plant is invalid: {e}")))?;
         let hardware = hardware(self, sim.dt)?;
+        // The name last: a text's own errors come before a name it was only given by default.
+        let name = name(self.name.as_deref().unwrap_or(default_name))?;
         let scenario = Scenario {
             name,
             description: self.description.clone().unwrap_or_default(),

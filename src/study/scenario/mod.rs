@@ -80,7 +80,10 @@ impl Scenario {
             .file_stem()
             .and_then(|s| s.to_str())
             .unwrap_or("scenario")
-            .trim_start_matches("<embedded:")
+            // `<embedded:NAME>` (a built-in scenario) and `<text>` (Python's `from_toml`)
+            // name no file: the name is what the brackets hold.
+            .trim_start_matches('<')
+            .trim_start_matches("embedded:")
             .trim_end_matches('>');
         file.build(stem, origin)
     }
