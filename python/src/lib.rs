@@ -1,9 +1,6 @@
-//! `twip._twip`: the Python binding of `twip`, a layer of conversions over the library:
-//! `runs` (`run_scenario`, `design`, `sweep`), `fleet` (`Robots`, the library's `Fleet`),
-//! `balance` (`Balance`, the Gymnasium environments' core, the library's `BalanceTask`),
-//! `identify` and `tune`.
-//!
-//! Errors raise the classes of `twip.errors` (all `twip.Error`), chosen by the library error's
+//! `twip._twip`: the Python binding of `twip`, conversions over the library: `runs`
+//! (`run_scenario`, `design`, `sweep`), `fleet` (`Robots`), `balance` (`Balance`, the
+//! Gymnasium environments' core), `identify` and `tune`. Errors raise the classes of `twip.errors` (all `twip.Error`), chosen by the library error's
 //! [`twip::ErrorKind`], with the library's message; arguments are checked here, naming them,
 //! before anything is allocated. Every entry point runs under [`shield`], so that no Rust panic
 //! reaches Python as a `PanicException`. The GIL is released while Rust simulates.
@@ -184,6 +181,8 @@ pub(crate) fn scenario(source: &Bound<'_, PyAny>) -> PyResult<Scenario> {
 /// The module `twip._twip`.
 #[pymodule]
 fn _twip(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // numpy's C API loaded at import, not by a first call a Ctrl-C can turn into a panic.
+    let _ = numpy::PyArray1::<f64>::zeros(m.py(), 0, false);
     m.add_function(wrap_pyfunction!(runs::run_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(runs::design, m)?)?;
     m.add_function(wrap_pyfunction!(runs::sweep, m)?)?;

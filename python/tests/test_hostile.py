@@ -301,3 +301,25 @@ def test_regression_gymnasiums_async_vector_env_gets_the_error_back_not_a_hang()
             envs.reset(seed=1, options={"bogus": 1})
     finally:
         envs.close(terminate=True)
+
+
+# --- Issue 51: from_toml, logs without information, endless files ---------------------------
+
+
+def test_regression_from_toml_without_a_name_builds_and_reports_the_texts_own_error():
+    text = (CONFIGS / "regulation.toml").read_text()
+    unnamed = "\n".join(l for l in text.splitlines() if not l.lstrip().startswith("name"))
+    assert twip.from_toml(unnamed).name == "text"
+    with pytest.raises(twip.ScenarioError, match="simulation.dt") as caught:
+        twip.from_toml(unnamed.replace("dt = 0.001", "dt = -1.0", 1))
+    assert "names a folder" not in str(caught.value)
+
+
+def test_regression_identify_refuses_a_log_of_zeros_and_a_special_file():
+    n = 3000
+    zeros = {name: np.zeros(n) for name in ("y1", "y2", "y3", "cmd_l", "cmd_r")}
+    zeros["t"] = np.arange(n) * 0.004
+    with pytest.raises(twip.LogError, match="no excitation"):
+        twip.identify(zeros, CONFIGS / "hardware.toml", free=["l"])
+    with pytest.raises(twip.FileError, match="not a file"):
+        twip.identify("/dev/zero", CONFIGS / "hardware.toml", free=["l"])

@@ -83,5 +83,7 @@ def test_tune_refuses_bad_options_by_name(short):
         twip.tune(short, controller=3)
     with pytest.raises(twip.ArgumentError, match="super_twisting|tunes"):
         twip.tune(short, controller="super_twisting", **OPTIONS)
-    with pytest.raises(twip.ArgumentError, match="--max-hf"):
+    # The library names the keyword, never the CLI's flag.
+    with pytest.raises(twip.ArgumentError, match="max_hf: 1.5 must lie in") as caught:
         twip.tune(short, max_hf=1.5, **OPTIONS)
+    assert "--" not in str(caught.value)

@@ -14,6 +14,7 @@ mod export;
 mod firmware;
 mod fleet;
 mod hardware;
+mod hostile;
 mod identify;
 mod indices;
 mod lanes;

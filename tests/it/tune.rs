@@ -270,7 +270,10 @@ fn the_held_out_check_runs_both_designs_on_samples_the_search_never_saw() {
         &|_| {},
     )
     .unwrap_err();
-    assert!(e.to_string().contains("--held-out"), "{e}");
+    assert!(
+        e.to_string().contains("held_out: must be at least 1"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -387,7 +390,15 @@ fn goals_no_design_can_meet_or_that_make_no_sense_are_refused_naming_the_flag() 
     for (goals, objective, flag, why) in cases {
         let m = with(goals, objective);
         println!("{m}");
-        assert!(m.contains(flag) && m.contains(why), "{flag}: {m}");
+        // A spec refused by TuneSpec::validate names its field, not the CLI's flag; a
+        // search's verdict (no design meets the goals) still speaks of the flags.
+        let field = format!("{}:", flag.trim_start_matches("--").replace('-', "_"));
+        let named = if m.starts_with("invalid tune spec") {
+            m.contains(&field) && !m.contains("--")
+        } else {
+            m.contains(flag)
+        };
+        assert!(named && m.contains(why), "{field} {m}");
     }
 }
 
@@ -508,7 +519,7 @@ fn the_front_is_non_dominated_true_to_its_designs_and_each_row_can_be_written() 
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("--controller") && e.contains("ismc_antiwindup"),
+        e.contains("invalid controller") && e.contains("ismc_antiwindup"),
         "{e}"
     );
 }
@@ -698,4 +709,57 @@ fn the_cli_writes_the_front_and_a_row_of_it_and_refuses_bad_outputs_before_the_s
         "{e}"
     );
     assert!(!dir.join("r2.toml").exists());
+    // Issue 51: a cell with a newline (a spreadsheet's Alt+Enter note) and a front whose file
+    // name holds one cannot put live keys into the written scenario: the robot written is
+    // the base's, not one of 90 kg.
+    let mut lines: Vec<String> = csv.lines().map(String::from).collect();
+    let mut cells: Vec<String> = lines[1].split(',').map(String::from).collect();
+    cells[3] = format!("\"{}\n[plant]\nm_b = 90.0\"", cells[3]);
+    lines[1] = cells.join(",");
+    let sneaky = "f\nm_b = 90.0\n.csv";
+    std::fs::write(dir.join(sneaky), lines.join("\n") + "\n").unwrap();
+    let base = twip::scenario::Scenario::load(&dir.join("h5.toml")).unwrap();
+    let o = twip(
+        &[
+            "tune",
+            "h5.toml",
+            "--from-front",
+            sneaky,
+            "--row",
+            "1",
+            "--out",
+            "r3.toml",
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r3 = std::fs::read_to_string(dir.join("r3.toml")).unwrap();
+    assert!(
+        r3.lines().all(|l| !l.trim_start().starts_with("m_b")),
+        "a key escaped the comment block:\n{r3}"
+    );
+    let written = twip::scenario::Scenario::load(&dir.join("r3.toml")).unwrap();
+    assert_eq!(
+        written.plant.at(0.0).params().m_b,
+        base.plant.at(0.0).params().m_b
+    );
+    // The spread a search refuses, a row refuses too, naming the flag, writing nothing.
+    let o = twip(
+        &[
+            "tune",
+            "h5.toml",
+            "--from-front",
+            "f.csv",
+            "--row",
+            "1",
+            "--spread=-1",
+            "--out",
+            "r4.toml",
+        ],
+        &dir,
+    );
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(65), "{e}");
+    assert!(e.contains("--spread") && e.contains("(0, 1)"), "{e}");
+    assert!(!dir.join("r4.toml").exists());
 }

@@ -30,6 +30,10 @@ pub struct Log {
     pub cmd: Vec<[f64; 2]>,
 }
 
+/// A command more than this many times the actuator's torque limit is no robot's: the log is
+/// refused at its tick.
+const COMMAND_SANITY: f64 = 100.0;
+
 /// The error of a log, at `line` when one line is at fault.
 fn log_error(origin: &Path, line: Option<usize>, why: impl Into<String>) -> Error {
     Error::Log {
@@ -230,6 +234,42 @@ impl Log {
     /// The error of this log (for the checks made after reading it).
     pub(crate) fn error(&self, why: impl Into<String>) -> Error {
         log_error(&self.origin, None, why)
+    }
+
+    /// Refuses a log without information: every reading and every command the same on all ticks
+    /// (a robot that was never moved, a log of zeros), or a command beyond any robot's reach
+    /// ([`COMMAND_SANITY`] × the torque limit).
+    ///
+    /// # Errors
+    /// [`Error::Log`] naming the log (and the line of an absurd command).
+    pub(crate) fn check_informative(&self, torque_limit: Option<f64>) -> Result<()> {
+        let log = self;
+        if let Some(limit) = torque_limit {
+            let cap = COMMAND_SANITY * limit;
+            if let Some((k, c)) = log
+                .cmd
+                .iter()
+                .enumerate()
+                .find(|(_, c)| c.iter().any(|v| v.abs() > cap))
+            {
+                return Err(log.error(format!(
+                    "tick {k} (t = {:?}): the command ({:?}, {:?}) is more than {COMMAND_SANITY} × \
+                     the actuator's torque limit of {limit} N·m: not a command this robot was sent",
+                    log.t[k], c[0], c[1]
+                )));
+            }
+        }
+        let constant = |f: &dyn Fn(usize) -> f64| (1..log.len()).all(|k| f(k) == f(0));
+        let readings_still = (0..3).all(|i| constant(&|k| log.y[k][i]));
+        let commands_still = (0..2).all(|i| constant(&|k| log.cmd[k][i]));
+        if readings_still && commands_still {
+            return Err(log.error(
+                "has no excitation: every reading and every command is the same on every tick, so \
+                 the log holds no information on any parameter; record the robot balancing, with \
+                 an excitation ([excitation]) or a push",
+            ));
+        }
+        Ok(())
     }
 }
 

@@ -27,9 +27,11 @@ mod keys;
 pub mod log;
 pub(crate) mod predictor;
 mod report;
+mod uncertainty;
 
 use combinations::name_combinations;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use uncertainty::{estimates_of, uncertainty};
 
 use nalgebra::DMatrix;
 use nalgebra_lm as lm;
@@ -62,9 +64,6 @@ pub const TICKS_PER_UNKNOWN: usize = 100;
 /// The farthest the fit moves u from the guess, in prior σ units of a Table 1 parameter (a
 /// factor of e⁵ ≈ 150) or in bias units (0.05 m or rad).
 const U_MAX: f64 = 5.0;
-/// A command more than this many times the actuator's torque limit is no robot's: the log is
-/// refused at its line.
-const COMMAND_SANITY: f64 = 100.0;
 /// The z-value of a two-sided 95 % interval.
 const Z95: f64 = 1.959_963_984_540_054;
 
@@ -360,9 +359,9 @@ pub fn identify(
             TICKS_PER_UNKNOWN
         )));
     }
-    check_informative(log, hardware.actuator.torque_limit)?;
+    log.check_informative(hardware.actuator.torque_limit)?;
     if let Some(v) = &spec.validate {
-        check_informative(v, hardware.actuator.torque_limit)?;
+        v.check_informative(hardware.actuator.torque_limit)?;
     }
     let shown_len = spec.validate.as_ref().unwrap_or(log).len();
     if burn.max(ahead) + TICKS_PER_UNKNOWN > shown_len {
@@ -507,96 +506,6 @@ pub fn identify(
         measured: measured.to_vec(),
         predicted,
     })
-}
-
-/// The residual variance σ̂² (at least 1), the covariance of u and the log's Fisher
-/// information at (u, delay) (see the module docs).
-///
-/// # Errors
-/// [`Error::Numerical`] when the information matrix is singular; as the filter.
-fn uncertainty(
-    ctx: &Context,
-    u: &[f64],
-    delay: usize,
-) -> Result<(f64, DMatrix<f64>, DMatrix<f64>)> {
-    let p = u.len();
-    let r = ctx.residuals(u, delay)?;
-    let n_data = r.len() - p;
-    // The whitened innovations' variance, never below 1 (the noise the filter was told of):
-    // residuals smaller than the sensors' own noise (a log of zeros) do not make the
-    // intervals narrower than the sensors allow.
-    let sigma2 = (data_cost(&r, p) / (n_data.saturating_sub(p).max(1)) as f64).max(1.0);
-    if p == 0 {
-        return Ok((sigma2, DMatrix::zeros(0, 0), DMatrix::zeros(0, 0)));
-    }
-    let j = ctx.jacobian(u, delay)?;
-    let jd = j.rows(0, n_data);
-    let fisher = (jd.transpose() * jd) / sigma2;
-    let prior = DMatrix::from_fn(
-        p,
-        p,
-        |a, b| {
-            if a == b { ctx.prior(a).powi(-2) } else { 0.0 }
-        },
-    );
-    let cov = (&fisher + prior)
-        .try_inverse()
-        .ok_or_else(|| Error::Numerical("the fit's information matrix is singular".into()))?;
-    Ok((sigma2, cov, fisher))
-}
-
-/// Each key's estimate at u with the covariance `cov`: its value, 95 % interval and whether
-/// the log shrinks its prior σ tenfold ([`IDENTIFIABLE_SHRINK`]).
-fn estimates_of(ctx: &Context, u: &[f64], cov: &DMatrix<f64>) -> Vec<Estimate> {
-    (0..u.len())
-        .map(|i| {
-            let sd = cov[(i, i)].max(0.0).sqrt();
-            Estimate {
-                key: ctx.keys[i].canonical(),
-                initial: ctx.value(i, 0.0),
-                value: ctx.value(i, u[i]),
-                low: ctx.value(i, u[i] - Z95 * sd),
-                high: ctx.value(i, u[i] + Z95 * sd),
-                identifiable: sd < IDENTIFIABLE_SHRINK * ctx.prior(i),
-                combination: None,
-            }
-        })
-        .collect()
-}
-
-/// Refuses a log without information: every reading and every command the same on all ticks
-/// (a robot that was never moved, a log of zeros), or a command beyond any robot's reach
-/// ([`COMMAND_SANITY`] × the torque limit).
-///
-/// # Errors
-/// [`Error::Log`] naming the log (and the line of an absurd command).
-fn check_informative(log: &Log, torque_limit: Option<f64>) -> Result<()> {
-    if let Some(limit) = torque_limit {
-        let cap = COMMAND_SANITY * limit;
-        if let Some((k, c)) = log
-            .cmd
-            .iter()
-            .enumerate()
-            .find(|(_, c)| c.iter().any(|v| v.abs() > cap))
-        {
-            return Err(log.error(format!(
-                "tick {k} (t = {:?}): the command ({:?}, {:?}) is more than {COMMAND_SANITY} × \
-                 the actuator's torque limit of {limit} N·m: not a command this robot was sent",
-                log.t[k], c[0], c[1]
-            )));
-        }
-    }
-    let constant = |f: &dyn Fn(usize) -> f64| (1..log.len()).all(|k| f(k) == f(0));
-    let readings_still = (0..3).all(|i| constant(&|k| log.y[k][i]));
-    let commands_still = (0..2).all(|i| constant(&|k| log.cmd[k][i]));
-    if readings_still && commands_still {
-        return Err(log.error(
-            "has no excitation: every reading and every command is the same on every tick, so \
-             the log holds no information on any parameter; record the robot balancing, with \
-             an excitation ([excitation]) or a push",
-        ));
-    }
-    Ok(())
 }
 
 /// `horizon` in whole ticks of `period` (at least one).

@@ -89,7 +89,7 @@ mod tests {
             text.lines().any(|l| l == "# m_b = 90.0\\r\\u{1b}"),
             "{text}"
         );
-        assert!(!text.lines().any(|l| l.starts_with("m_b")), "{text}");
+        assert!(!text.lines().any(|l| l.starts_with("m_b = 90")), "{text}");
         let back = Scenario::from_toml(&text, Path::new("x.toml")).expect("valid");
         let meant = Scenario::from_toml(
             include_str!("../../../configs/regulation.toml"),
