@@ -24,6 +24,9 @@ pub enum Error {
         /// Each bad field's name and why its value was refused.
         problems: Vec<(String, String)>,
     },
+    /// A study stopped early at a request ([`crate::study::interrupt`]); nothing was written.
+    #[error("{0}: interrupted")]
+    Interrupted(String),
     /// A value passed to a library function is out of its domain.
     #[error("invalid {what}: {why}")]
     InvalidInput {
@@ -176,6 +179,8 @@ pub enum ErrorKind {
     Write,
     /// A failure inside twip (a figure that cannot be drawn, JSON output).
     Internal,
+    /// A study stopped at a request ([`crate::study::interrupt`]).
+    Interrupted,
 }
 
 impl Error {
@@ -203,6 +208,7 @@ impl Error {
             Error::Csv { source, .. } if !source.is_io_error() => ErrorKind::Log,
             Error::Io { .. } | Error::Csv { .. } => ErrorKind::Write,
             Error::Figure { .. } | Error::Json(_) => ErrorKind::Internal,
+            Error::Interrupted(_) => ErrorKind::Interrupted,
         }
     }
 }

@@ -60,7 +60,7 @@ pub fn identify<'py>(
             spec.process_torque = float_of(q, "process_noise")?;
         }
         spec.validate = given(validate).map(|v| log_of(v, "validate", period)).transpose()?;
-        let found = py.detach(|| fit(&base, &log, &spec, &|_| {})).map_err(err)?;
+        let found = crate::interruptible(py, || fit(&base, &log, &spec, &|_| {}))?;
         let mut report = found.to_json();
         report["robot"] = found.robot_toml(&base).map_err(err)?.into();
         py.import("json")?.call_method1("loads", (report.to_string(),))

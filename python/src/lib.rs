@@ -1,8 +1,8 @@
 //! `twip._twip`: the Python binding of `twip`, conversions over the library: `runs`
 //! (`run_scenario`, `design`, `sweep`), `fleet` (`Robots`), `balance` (`Balance`, the
-//! Gymnasium environments' core), `identify` and `tune`. Errors raise the classes of `twip.errors` (all `twip.Error`), chosen by the library error's
-//! [`twip::ErrorKind`], with the library's message; arguments are checked here, naming them,
-//! before anything is allocated. Every entry point runs under [`shield`], so that no Rust panic
+//! Gymnasium environments' core), `identify` and `tune`. Errors raise the classes of
+//! `twip.errors` (all `twip.Error`), chosen by the library error's [`twip::ErrorKind`], with the
+//! library's message; arguments are checked here, naming them, before anything is allocated. Every entry point runs under [`shield`], so that no Rust panic
 //! reaches Python as a `PanicException`. The GIL is released while Rust simulates.
 
 use std::path::PathBuf;
@@ -30,7 +30,7 @@ fn class_of(e: &twip::Error) -> &'static str {
         K::Missing => "MissingFileError",
         K::Unreadable | K::Create | K::Write => "FileError",
         K::Output => "OutputError",
-        K::Internal => "Error",
+        K::Internal | K::Interrupted => "Error",
     }
 }
 
@@ -70,6 +70,19 @@ pub(crate) fn shield<T>(f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
         let message = format!("internal error in twip (a bug; please report it): {what}");
         Err(raise("Error", message))
     })
+}
+
+/// The library's `work`, the GIL released, with Python's signals looked at every 50 ms
+/// (`twip::study::interrupt::watched`): a Ctrl-C stops the study and raises its
+/// `KeyboardInterrupt` within a block of runs.
+pub(crate) fn interruptible<T: Send>(
+    py: Python<'_>,
+    work: impl FnOnce() -> twip::Result<T> + Send,
+) -> PyResult<T> {
+    let mut caught = None;
+    let mut signalled = || Python::attach(|py| py.check_signals().map_err(|e| caught = Some(e)));
+    let done = py.detach(|| twip::study::interrupt::watched(work, || signalled().is_err()));
+    caught.map_or_else(|| done.map_err(err), Err)
 }
 
 /// `repr(ob)`, for messages (`?` where it cannot be had).

@@ -222,7 +222,7 @@ pub fn sweep<'py>(
         let row_bytes = std::mem::size_of::<twip::sweep::SweepRow>() as u128
             + header.len() as u128 * SWEEP_CELL_BYTES;
         fits("monte_carlo", runs.saturating_mul(row_bytes))?;
-        let rows = py.detach(|| run_sweep(&base, &spec, &|_, _| {})).map_err(err)?;
+        let rows = crate::interruptible(py, || run_sweep(&base, &spec, &|_, _| {}))?;
         let records: Vec<Vec<String>> = rows.iter().map(|r| csv_record(&spec, r)).collect();
         let out = PyDict::new(py);
         let numpy = py.import("numpy")?;

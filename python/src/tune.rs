@@ -74,7 +74,7 @@ pub fn tune<'py>(
         let kind = ControllerKind::from_name(&name).map_err(err)?;
         let spec = spec_of(kind, options)?;
         let base = crate::scenario(scenario)?;
-        let tuned = py.detach(|| search(&base, &spec, &|_| {})).map_err(err)?;
+        let tuned = crate::interruptible(py, || search(&base, &spec, &|_| {}))?;
         let column = |(name, c): (&'static str, Vec<f64>)| (name, array(py, c));
         let design = Family::columns(kind).into_iter().zip(tuned.values.iter().copied());
         let (a, b) = (tuned.held_tuned.fields(), tuned.held_untuned.fields());

@@ -323,3 +323,25 @@ def test_regression_identify_refuses_a_log_of_zeros_and_a_special_file():
         twip.identify(zeros, CONFIGS / "hardware.toml", free=["l"])
     with pytest.raises(twip.FileError, match="not a file"):
         twip.identify("/dev/zero", CONFIGS / "hardware.toml", free=["l"])
+
+
+def test_regression_ctrl_c_stops_a_long_sweep_within_a_second_and_leaves_no_panic():
+    import os
+    import signal
+    import threading
+    import time
+
+    # Hundreds of thousands of runs: minutes of work, were it not stopped.
+    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
+    start = time.monotonic()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            twip.sweep(CONFIGS / "hardware.toml", monte_carlo=400_000)
+    finally:
+        timer.cancel()
+    took = time.monotonic() - start
+    assert took < 2.0, f"KeyboardInterrupt after {took:.2f} s"
+    # The request is withdrawn: the next study runs to its end.
+    rows = twip.sweep(CONFIGS / "regulation.toml", set=["plant.m_b=40,45"])
+    assert len(rows["point"]) == 4

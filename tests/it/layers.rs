@@ -142,7 +142,10 @@ fn no_source_file_is_over_550_lines_and_the_thin_layers_stay_thin() {
                 .count()
         })
         .sum();
-    assert!(lines <= 1_000, "python/src holds {lines} lines of Rust");
+    // 1,000 lines until issue 51's Ctrl-C watcher (its loop is the library's,
+    // `study::interrupt::watched`; the binding's glue is 12 lines); issue 55 replaces this
+    // budget with rules on what the binding may import.
+    assert!(lines <= 1_025, "python/src holds {lines} lines of Rust");
 }
 
 #[test]

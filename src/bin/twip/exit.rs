@@ -32,5 +32,6 @@ pub fn status(e: &Error) -> u8 {
         ErrorKind::Output | ErrorKind::Create => CANT_CREATE,
         ErrorKind::Write => IO,
         ErrorKind::Internal => SOFTWARE,
+        ErrorKind::Interrupted => INTERRUPTED,
     }
 }

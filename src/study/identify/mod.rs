@@ -163,6 +163,7 @@ impl Context<'_> {
 
     /// One pass of the filter over the log at (u, delay).
     fn pass(&self, u: &[f64], delay: usize, keep: bool) -> Result<Filtered> {
+        crate::study::interrupt::check("the fit")?;
         let out = filter(
             &self.model(u, delay)?,
             &self.noise,

@@ -238,6 +238,7 @@ impl<'a> Setup<'a> {
         let done = std::sync::atomic::AtomicUsize::new(0);
         let mut written = 0;
         loop {
+            crate::study::interrupt::check("the sweep")?;
             let block: Vec<usize> = (&mut *points).take(BLOCK).collect();
             if block.is_empty() {
                 break;
@@ -343,17 +344,23 @@ impl<'a> Setup<'a> {
                 let before = done.fetch_add(n, std::sync::atomic::Ordering::Relaxed);
                 progress(before + n, total);
             };
+            // A stop request is seen before each chunk of lanes, a fraction of a second apart.
             let summaries: Vec<RunSummary> = continuous
                 .par_chunks(LANE_CHUNK)
-                .flat_map_iter(|chunk| {
+                .map(|chunk| {
+                    crate::study::interrupt::check("the sweep")?;
                     let out = simulate_lanes(chunk);
                     report(out.len());
-                    out
+                    Ok(out)
                 })
+                .collect::<Result<Vec<_>>>()?
+                .into_iter()
+                .flatten()
                 .collect();
             let sampled_summaries: Vec<RunSummary> = sampled
                 .par_chunks(LANE_CHUNK)
                 .map(|chunk| {
+                    crate::study::interrupt::check("the sweep")?;
                     let out = simulate_sampled_lanes(chunk)?;
                     report(out.len());
                     Ok(out)
