@@ -10,12 +10,12 @@ static void hex(char *out, uint32_t v) {
 }
 int main(void) {
     static twip_controller_f32 ctl;
-    if (twip_controller_f32_init(&ctl, &TWIP_CONSTANTS_F32) != TWIP_OK) return 1;
+    if (twip_controller_f32_init(&ctl, &TWIP_CONSTANTS_F32, TWIP_ABI) != TWIP_OK) return 1;
     char line[19] = {0};
     for (int k = 0; k < 1000; k++) {
         float a = 1.0f - (float)k / 1000.0f;
         float y[3] = {0.1f * a, 0.2f * a * a - 0.05f, 0.3f * a * a * a}, seen[2] = {0.0f, 0.0f}, u[2];
-        twip_controller_f32_update(&ctl, y, seen, u);
+        if (twip_controller_f32_update(&ctl, y, seen, u) != TWIP_OK) return 2;
         uint32_t b[2]; memcpy(b, u, 8);
         hex(line, b[0]); line[8] = ' '; hex(line + 9, b[1]); line[17] = '\n';
         semihost_puts(line);

@@ -1,217 +1,718 @@
-//! C-ABI entry points (feature `capi`), for C firmware that links this crate's static library.
-//! The layouts of [`Constants`] and [`Controller`] are `#[repr(C)]`; `twip export --format c`
-//! writes the matching header (`twip_constants`, `twip_controller` and their `_f32` twins,
-//! with `_Static_assert`s on their sizes) with the constants filled in.
+//! The C API, described once: each entry point is written in [`c_api!`]'s one list, which
+//! defines the `extern "C"` function (feature `capi`) and its entry of [`FUNCTIONS`]; each
+//! `#[repr(C)]` type has its table of fields with their offsets ([`STRUCTS`], from
+//! `offset_of!`). The simulator's `twip export --format c` and the committed
+//! `firmware/include/twip_firmware.h` are generated from these tables (a test keeps the two
+//! equal), with a `_Static_assert` of every size and offset.
 //!
 //! ```c
 //! static twip_controller ctl;
-//! if (twip_controller_init(&ctl, &TWIP_CONSTANTS) != TWIP_OK) { /* refuse to run */ }
-//! /* every period (the first call starts the law on its reading): */
-//! twip_controller_update(&ctl, y, seen_disturbance, u);
+//! if (twip_controller_init(&ctl, &TWIP_CONSTANTS, TWIP_ABI) != TWIP_OK) { /* refuse to run */ }
+//! /* every period (the first update starts the law on its reading): */
+//! if (twip_controller_update(&ctl, y, seen_disturbance, u) != TWIP_OK) { /* keep the last u */ }
 //! ```
 //!
-//! `law` and `switching` are read from C memory as `uint32_t` and checked before the
-//! constants are taken, so a value out of range is an error code, not undefined behaviour.
+//! **Every entry point returns a status** ([`TWIP_OK`] or an [`Invalid`] code) and checks
+//! everything it reads before it changes anything: a null pointer, a header of another build
+//! (`abi` ≠ [`ABI`]), a controller or excitation used before its init (its first word is not
+//! [`READY`]), a law or switching code out of range (read as `uint32_t`), a NaN or infinite
+//! constant or reading, an amplitude below 0, a hold of 0 ticks. A refused call leaves the
+//! controller's state and the outputs as they were.
 
-use crate::{Constants, Controller, Excitation, ExcitationSpec, Float, Invalid, Law, Switching};
+use crate::{Constants, Controller, Excitation, ExcitationSpec, Law, Switching};
+#[cfg(feature = "capi")]
+use crate::{Float, Invalid, READY};
 
-// The C header reads `law` and `switching` as the two leading `uint32_t`s.
+/// Success.
+pub const TWIP_OK: i32 = 0;
+
+// The C header reads `law` and `switching` as the two leading `uint32_t`s of the constants,
+// and `ready` as a controller's first word.
 const _: () = assert!(core::mem::offset_of!(Constants<f64>, law) == 0);
 const _: () = assert!(core::mem::offset_of!(Constants<f64>, switching) == 4);
 const _: () = assert!(core::mem::offset_of!(Constants<f32>, law) == 0);
 const _: () = assert!(core::mem::offset_of!(Constants<f32>, switching) == 4);
 const _: () = assert!(core::mem::size_of::<Law>() == 4 && core::mem::size_of::<Switching>() == 4);
+const _: () = assert!(core::mem::offset_of!(Controller<f64>, ready) == 0);
+const _: () = assert!(core::mem::offset_of!(Controller<f32>, ready) == 0);
 
-/// Success.
-pub const TWIP_OK: i32 = 0;
+/// A parameter's C type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CType {
+    /// A value of the named C type.
+    Value(&'static str),
+    /// A pointer to the named C type: `const` or not, to one value (`len` 0: `T *p`) or to an
+    /// array of `len` (`T p[len]`).
+    Pointer {
+        /// The C type pointed to.
+        to: &'static str,
+        /// Whether it is `const`.
+        constant: bool,
+        /// The array's length; 0 for a pointer to one value.
+        len: usize,
+    },
+}
+
+/// The C type of a Rust parameter type of the C API. Each type an entry point takes has its
+/// impl here: a parameter of another type does not compile.
+pub trait CArg {
+    /// Its C type.
+    const C: CType;
+}
+
+macro_rules! c_args {
+    ($( $t:ty => $c:expr, )*) => { $( impl CArg for $t { const C: CType = $c; } )* };
+}
+
+const fn to(to: &'static str, len: usize) -> CType {
+    CType::Pointer {
+        to,
+        constant: true,
+        len,
+    }
+}
+
+const fn out(to: &'static str, len: usize) -> CType {
+    CType::Pointer {
+        to,
+        constant: false,
+        len,
+    }
+}
+
+c_args! {
+    u32 => CType::Value("uint32_t"),
+    *mut Controller<f64> => out("twip_controller", 0),
+    *mut Controller<f32> => out("twip_controller_f32", 0),
+    *const Constants<f64> => to("twip_constants", 0),
+    *const Constants<f32> => to("twip_constants_f32", 0),
+    *mut Excitation<f64> => out("twip_excitation", 0),
+    *mut Excitation<f32> => out("twip_excitation_f32", 0),
+    *const ExcitationSpec<f64> => to("twip_excitation_spec", 0),
+    *const ExcitationSpec<f32> => to("twip_excitation_spec_f32", 0),
+    *const [f64; 3] => to("double", 3),
+    *const [f32; 3] => to("float", 3),
+    *const [f64; 2] => to("double", 2),
+    *const [f32; 2] => to("float", 2),
+    *mut [f64; 2] => out("double", 2),
+    *mut [f32; 2] => out("float", 2),
+}
+
+/// One entry point: its name, its doc (the header's comment) and its parameters. Every entry
+/// point returns an `int32_t` status.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CFunction {
+    /// The C name.
+    pub name: &'static str,
+    /// What it does (the doc comment's first paragraph).
+    pub doc: &'static str,
+    /// Each parameter's name and C type.
+    pub params: &'static [(&'static str, CType)],
+}
+
+/// One field of a C struct: its name, C type, array length (0 for one value) and offset.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CField {
+    /// The name.
+    pub name: &'static str,
+    /// The C type of one element.
+    pub ty: &'static str,
+    /// The array's length, 0 for a single value.
+    pub len: usize,
+    /// The offset in the struct \[bytes\] (from `offset_of!`).
+    pub offset: usize,
+}
+
+impl CField {
+    /// A field.
+    #[must_use]
+    pub const fn new(name: &'static str, ty: &'static str, len: usize, offset: usize) -> Self {
+        CField {
+            name,
+            ty,
+            len,
+            offset,
+        }
+    }
+}
+
+/// A `#[repr(C)]` struct as C declares it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CStruct {
+    /// The C name.
+    pub name: &'static str,
+    /// What it is.
+    pub doc: &'static str,
+    /// `sizeof` \[bytes\].
+    pub size: usize,
+    /// Its fields in memory order.
+    pub fields: &'static [CField],
+}
+
+macro_rules! controller_table {
+    ($t:ty, $name:literal, $constants:literal, $float:literal) => {
+        CStruct {
+            name: $name,
+            doc: "twip_firmware::Controller: the constants, (q, z), super-twisting's w, \
+                  started (opaque; made by init).",
+            size: core::mem::size_of::<Controller<$t>>(),
+            fields: &[
+                CField::new(
+                    "ready",
+                    "uint32_t",
+                    0,
+                    core::mem::offset_of!(Controller<$t>, ready),
+                ),
+                CField::new("c", $constants, 0, core::mem::offset_of!(Controller<$t>, c)),
+                CField::new(
+                    "state",
+                    $float,
+                    5,
+                    core::mem::offset_of!(Controller<$t>, state),
+                ),
+                CField::new(
+                    "twist",
+                    $float,
+                    2,
+                    core::mem::offset_of!(Controller<$t>, twist),
+                ),
+                CField::new(
+                    "started",
+                    "bool",
+                    0,
+                    core::mem::offset_of!(Controller<$t>, started),
+                ),
+            ],
+        }
+    };
+}
+
+/// The structs after the constants (whose fields are [`Constants::FIELDS`]), in the header's
+/// order.
+pub const STRUCTS: [CStruct; 6] = {
+    let [spec, spec32, ex, ex32] = crate::excitation::C_STRUCTS;
+    [
+        controller_table!(f64, "twip_controller", "twip_constants", "double"),
+        controller_table!(f32, "twip_controller_f32", "twip_constants_f32", "float"),
+        spec,
+        spec32,
+        ex,
+        ex32,
+    ]
+};
+
+/// FNV-1a of `bytes`, continuing from `h`.
+const fn fnv(mut h: u32, bytes: &[u8]) -> u32 {
+    let mut i = 0;
+    while i < bytes.len() {
+        h ^= bytes[i] as u32;
+        h = h.wrapping_mul(0x0100_0193);
+        i += 1;
+    }
+    h
+}
+
+/// `n`'s bytes hashed on.
+const fn fnv_n(h: u32, n: usize) -> u32 {
+    fnv(h, &(n as u64).to_le_bytes())
+}
+
+/// The ABI of this build: a hash of the crate's version, every struct's name, size and
+/// fields' names and offsets, the constants' fields, and every entry point's name and
+/// parameters. The header defines `TWIP_ABI` as this number and every init takes it: a header
+/// of another build (another version, another layout) gets `TWIP_ERROR_ABI`.
+pub const ABI: u32 = {
+    let mut h = fnv(0x811c_9dc5, env!("CARGO_PKG_VERSION").as_bytes());
+    let mut i = 0;
+    while i < STRUCTS.len() {
+        let s = &STRUCTS[i];
+        h = fnv_n(fnv(h, s.name.as_bytes()), s.size);
+        let mut j = 0;
+        while j < s.fields.len() {
+            let f = &s.fields[j];
+            h = fnv_n(fnv(fnv(h, f.name.as_bytes()), f.ty.as_bytes()), f.offset);
+            j += 1;
+        }
+        i += 1;
+    }
+    let fields = Constants::<f64>::FIELDS;
+    let mut k = 0;
+    while k < fields.len() {
+        let f = &fields[k];
+        h = fnv_n(fnv_n(fnv(h, f.name.as_bytes()), f.offset_f64), f.offset_f32);
+        k += 1;
+    }
+    let mut n = 0;
+    while n < FUNCTIONS.len() {
+        let f = &FUNCTIONS[n];
+        h = fnv(h, f.name.as_bytes());
+        let mut p = 0;
+        while p < f.params.len() {
+            h = fnv(h, f.params[p].0.as_bytes());
+            h = match f.params[p].1 {
+                CType::Value(t) => fnv(h, t.as_bytes()),
+                CType::Pointer { to, constant, len } => {
+                    fnv_n(fnv(fnv(h, to.as_bytes()), &[constant as u8]), len)
+                }
+            };
+            p += 1;
+        }
+        n += 1;
+    }
+    h
+};
+
+/// Defines each entry point (with feature `capi`) and its entry of [`FUNCTIONS`], from one
+/// text. The doc's first line is the header's comment; every function returns a status.
+macro_rules! c_api {
+    ($(
+        #[doc = $summary:literal]
+        $(#[doc = $doc:literal])*
+        fn $name:ident($($p:ident: $t:ty),* $(,)?) $body:block
+    )*) => {
+        $(
+            #[doc = $summary]
+            $(#[doc = $doc])*
+            #[cfg(feature = "capi")]
+            #[no_mangle]
+            pub unsafe extern "C" fn $name($($p: $t),*) -> i32 $body
+        )*
+
+        /// Every entry point of the C API, in the header's order.
+        pub const FUNCTIONS: &[CFunction] = &[$(
+            CFunction {
+                name: stringify!($name),
+                doc: $summary,
+                params: &[$((stringify!($p), <$t as CArg>::C)),*],
+            },
+        )*];
+    };
+}
+
+/// The status of a refusal.
+#[cfg(feature = "capi")]
+const fn code(e: Invalid) -> i32 {
+    e as i32
+}
+
+/// Refuses `abi` when it is not this build's.
+#[cfg(feature = "capi")]
+fn check_abi(abi: u32) -> Result<(), i32> {
+    if abi == ABI {
+        Ok(())
+    } else {
+        Err(code(Invalid::Abi))
+    }
+}
+
+/// The object behind `p` if `p` is not null and its first word is [`READY`] (made by init).
+///
+/// # Safety
+/// `p` is null or points to storage of a `T` whose first field is a `u32` (a controller or an
+/// excitation): initialised by init, or holding any bytes at all (then refused here, before a
+/// reference to it is made).
+#[cfg(feature = "capi")]
+unsafe fn ready<'a, T>(p: *mut T) -> Result<&'a mut T, i32> {
+    if p.is_null() {
+        return Err(code(Invalid::Null));
+    }
+    // SAFETY: `p` points to storage whose first 4 bytes can be read as a u32 (any bits).
+    if unsafe { p.cast::<u32>().read_unaligned() } != READY {
+        return Err(code(Invalid::NotReady));
+    }
+    // SAFETY: made by init (its first word says so), so a valid T.
+    Ok(unsafe { &mut *p })
+}
+
+/// The values behind `p`, all finite.
+///
+/// # Safety
+/// `p` is null or points to `N` readable values.
+#[cfg(feature = "capi")]
+unsafe fn finite<T: Float, const N: usize>(p: *const [T; N]) -> Result<[T; N], i32> {
+    // SAFETY: null or valid, as documented.
+    let v = unsafe { p.as_ref() }.ok_or(code(Invalid::Null))?;
+    if v.iter().all(|x| x.to_f64().is_finite()) {
+        Ok(*v)
+    } else {
+        Err(code(Invalid::Value))
+    }
+}
 
 /// Checks `*constants` and writes a controller with them to `*ctl`; writes nothing on error.
 ///
 /// # Safety
 /// Each pointer is null or valid: `ctl` for a write of a `Controller<T>`, `constants` for a
 /// read of a `Constants<T>`'s bytes.
-unsafe fn init<T: Float>(ctl: *mut Controller<T>, constants: *const Constants<T>) -> i32 {
+#[cfg(feature = "capi")]
+unsafe fn init<T: Float>(
+    ctl: *mut Controller<T>,
+    constants: *const Constants<T>,
+    abi: u32,
+) -> Result<(), i32> {
+    check_abi(abi)?;
     if ctl.is_null() || constants.is_null() {
-        return Invalid::Null as i32;
+        return Err(code(Invalid::Null));
     }
     // SAFETY: `constants` points to a `Constants<T>`'s bytes, whose first two words are the
-    // law's and the switching function's codes (checked above in `const` asserts).
+    // law's and the switching function's codes (checked in `const` asserts above).
     let codes = unsafe {
         let words = constants.cast::<u32>();
         (words.read_unaligned(), words.add(1).read_unaligned())
     };
     if Law::from_code(codes.0).is_none() {
-        return Invalid::Law as i32;
+        return Err(code(Invalid::Law));
     }
     if Switching::from_code(codes.1).is_none() {
-        return Invalid::Switching as i32;
+        return Err(code(Invalid::Switching));
     }
     // SAFETY: both codes are valid discriminants, so the bytes are a valid `Constants<T>`.
     let c = unsafe { constants.read_unaligned() };
-    if let Err(e) = c.validate() {
-        return e as i32;
-    }
+    c.validate().map_err(code)?;
     // SAFETY: `ctl` is valid for a write, as documented.
     unsafe { ctl.write_unaligned(Controller::new(c)) };
-    TWIP_OK
+    Ok(())
 }
 
-/// Sets `*ctl` to a controller with the constants `*constants`, its states zero. Returns
-/// `TWIP_OK` (0), or on invalid input, writing nothing: `TWIP_ERROR_NULL` (1) for a null
-/// pointer, `TWIP_ERROR_LAW` (2) or `TWIP_ERROR_SWITCHING` (3) for a code out of range,
-/// `TWIP_ERROR_VALUE` (4) for a NaN or an infinity (but a `torque_limit` of `INFINITY`), a
-/// period that is not > 0, or a negative limit.
+/// One update, with the excitation `e` (null: none); every input checked before the state
+/// changes.
 ///
 /// # Safety
-/// `ctl` is null or points to writable storage of a `twip_controller`; `constants` is null or
-/// points to a `twip_constants`.
-#[no_mangle]
-pub unsafe extern "C" fn twip_controller_init(
-    ctl: *mut Controller<f64>,
-    constants: *const Constants<f64>,
-) -> i32 {
-    // SAFETY: as documented.
-    unsafe { init(ctl, constants) }
-}
-
-/// [`Controller::start`] for the first reading `y0` (3 values: x1, x3, x5). Optional: the
-/// first [`twip_controller_update`] starts the law on its own reading. Null pointers are
-/// ignored.
-///
-/// # Safety
-/// `ctl` is null or points to a controller `twip_controller_init` set; `y0` is null or points
-/// to 3 doubles.
-#[no_mangle]
-pub unsafe extern "C" fn twip_controller_start(ctl: *mut Controller<f64>, y0: *const [f64; 3]) {
-    // SAFETY: as documented.
-    unsafe { start(ctl, y0) }
-}
-
-/// [`Controller::update`]: writes the torques [T_L, T_R] for reading `y` to `u`, starting the
-/// law on `y` at the first call. Does nothing when a pointer is null.
-///
-/// # Safety
-/// `ctl` is null or points to a controller `twip_controller_init` set; `y` null or 3 doubles,
-/// `seen` null or 2, `u` null or 2 writable doubles.
-#[no_mangle]
-pub unsafe extern "C" fn twip_controller_update(
-    ctl: *mut Controller<f64>,
-    y: *const [f64; 3],
-    seen: *const [f64; 2],
-    u: *mut [f64; 2],
-) {
-    // SAFETY: as documented.
-    unsafe { update(ctl, y, seen, u) }
-}
-
-/// [`twip_controller_init`] in single precision (a Cortex-M4F's FPU), for a
-/// `twip_constants_f32`.
-///
-/// # Safety
-/// As [`twip_controller_init`], for a `twip_controller_f32` and a `twip_constants_f32`.
-#[no_mangle]
-pub unsafe extern "C" fn twip_controller_f32_init(
-    ctl: *mut Controller<f32>,
-    constants: *const Constants<f32>,
-) -> i32 {
-    // SAFETY: as documented.
-    unsafe { init(ctl, constants) }
-}
-
-/// [`twip_controller_start`] in single precision.
-///
-/// # Safety
-/// As [`twip_controller_start`], for a `twip_controller_f32` and 3 floats.
-#[no_mangle]
-pub unsafe extern "C" fn twip_controller_f32_start(ctl: *mut Controller<f32>, y0: *const [f32; 3]) {
-    // SAFETY: as documented.
-    unsafe { start(ctl, y0) }
-}
-
-/// [`twip_controller_update`] in single precision.
-///
-/// # Safety
-/// As [`twip_controller_update`], for a `twip_controller_f32` and floats.
-#[no_mangle]
-pub unsafe extern "C" fn twip_controller_f32_update(
-    ctl: *mut Controller<f32>,
-    y: *const [f32; 3],
-    seen: *const [f32; 2],
-    u: *mut [f32; 2],
-) {
-    // SAFETY: as documented.
-    unsafe { update(ctl, y, seen, u) }
-}
-
-/// # Safety
-/// As [`twip_controller_start`].
-unsafe fn start<T: Float>(ctl: *mut Controller<T>, y0: *const [T; 3]) {
-    // SAFETY: null or valid, as documented.
-    if let (Some(ctl), Some(y0)) = unsafe { (ctl.as_mut(), y0.as_ref()) } {
-        ctl.start(*y0);
-    }
-}
-
-/// # Safety
-/// As [`twip_controller_update`].
+/// As the entry points that call it.
+#[cfg(feature = "capi")]
 unsafe fn update<T: Float>(
     ctl: *mut Controller<T>,
     y: *const [T; 3],
     seen: *const [T; 2],
+    e: Option<*const [T; 2]>,
     u: *mut [T; 2],
-) {
+) -> Result<(), i32> {
+    // SAFETY: as documented.
+    let ctl = unsafe { ready(ctl) }?;
+    let (y, seen) = unsafe { (finite(y)?, finite(seen)?) };
+    let e = match e {
+        Some(e) => Some(unsafe { finite(e) }?),
+        None => None,
+    };
+    let u = unsafe { u.as_mut() }.ok_or(code(Invalid::Null))?;
+    if !ctl.is_started() {
+        ctl.start(y);
+    }
+    *u = ctl.tick_with(y, seen, e).u;
+    Ok(())
+}
+
+/// Checks `*spec` and writes its generator to `*ex`.
+///
+/// # Safety
+/// Each pointer is null or valid.
+#[cfg(feature = "capi")]
+unsafe fn excitation_init<T: Float>(
+    ex: *mut Excitation<T>,
+    spec: *const ExcitationSpec<T>,
+    abi: u32,
+) -> Result<(), i32> {
+    check_abi(abi)?;
     // SAFETY: null or valid, as documented.
-    if let (Some(ctl), Some(y), Some(seen), Some(u)) =
-        unsafe { (ctl.as_mut(), y.as_ref(), seen.as_ref(), u.as_mut()) }
-    {
-        *u = ctl.update(*y, *seen);
+    let spec = unsafe { spec.as_ref() }.ok_or(code(Invalid::Null))?;
+    if ex.is_null() {
+        return Err(code(Invalid::Null));
+    }
+    if !spec.is_valid() {
+        return Err(code(Invalid::Value));
+    }
+    // SAFETY: valid for a write.
+    unsafe { ex.write_unaligned(Excitation::new(*spec)) };
+    Ok(())
+}
+
+/// The status of a result.
+#[cfg(feature = "capi")]
+fn status(r: Result<(), i32>) -> i32 {
+    r.map_or_else(|e| e, |()| TWIP_OK)
+}
+
+c_api! {
+    /// Sets *ctl to a controller with *constants, its states zero (abi: TWIP_ABI).
+    ///
+    /// Returns `TWIP_OK`, or writes nothing and returns `TWIP_ERROR_ABI` for a header of
+    /// another build, `TWIP_ERROR_NULL`, `TWIP_ERROR_LAW` / `TWIP_ERROR_SWITCHING` for a code
+    /// out of range, `TWIP_ERROR_VALUE` for a NaN or an infinity (but a `torque_limit` of
+    /// `INFINITY`), a period that is not > 0, a negative limit, or δ ≤ 0 where φ divides by it.
+    ///
+    /// # Safety
+    /// `ctl` is null or points to writable storage of a `twip_controller`; `constants` is null
+    /// or points to a `twip_constants`.
+    fn twip_controller_init(
+        ctl: *mut Controller<f64>,
+        constants: *const Constants<f64>,
+        abi: u32,
+    ) {
+        status(unsafe { init(ctl, constants, abi) })
+    }
+
+    /// Starts the law on the reading y0 (x1, x3, x5) instead of the first update's.
+    ///
+    /// # Safety
+    /// `ctl` is null or points to storage of a `twip_controller`; `y0` null or 3 doubles.
+    fn twip_controller_start(ctl: *mut Controller<f64>, y0: *const [f64; 3]) {
+        status((|| {
+            let ctl = unsafe { ready(ctl) }?;
+            ctl.start(unsafe { finite(y0) }?);
+            Ok(())
+        })())
+    }
+
+    /// Forgets the law's states: the next update starts it again on its reading.
+    ///
+    /// # Safety
+    /// `ctl` is null or points to storage of a `twip_controller`.
+    fn twip_controller_reset(ctl: *mut Controller<f64>) {
+        status(unsafe { ready(ctl) }.map(|c| *c = Controller::new(*c.constants())))
+    }
+
+    /// Writes the torques [T_L, T_R] for reading y to u; the first update starts the law.
+    ///
+    /// A reading or `seen` that is not finite is refused (`TWIP_ERROR_VALUE`), the state and
+    /// `u` as they were.
+    ///
+    /// # Safety
+    /// `ctl` is null or points to storage of a `twip_controller`; `y` null or 3 doubles,
+    /// `seen` null or 2, `u` null or 2 writable doubles.
+    fn twip_controller_update(
+        ctl: *mut Controller<f64>,
+        y: *const [f64; 3],
+        seen: *const [f64; 2],
+        u: *mut [f64; 2],
+    ) {
+        status(unsafe { update(ctl, y, seen, None, u) })
+    }
+
+    /// As twip_controller_update, with this tick's excitation added before the limit.
+    ///
+    /// The law is told of the excitation (`twip_excitation_next`'s torques): the observer sees
+    /// the command sent and the integral's nominal torque includes it, as in the simulated
+    /// experiment.
+    ///
+    /// # Safety
+    /// As `twip_controller_update`; `excitation` null or 2 doubles.
+    fn twip_controller_update_with(
+        ctl: *mut Controller<f64>,
+        y: *const [f64; 3],
+        seen: *const [f64; 2],
+        excitation: *const [f64; 2],
+        u: *mut [f64; 2],
+    ) {
+        status(unsafe { update(ctl, y, seen, Some(excitation), u) })
+    }
+
+    /// twip_controller_init in single precision (a Cortex-M4F's FPU).
+    ///
+    /// # Safety
+    /// As `twip_controller_init`, for a `twip_controller_f32` and a `twip_constants_f32`.
+    fn twip_controller_f32_init(
+        ctl: *mut Controller<f32>,
+        constants: *const Constants<f32>,
+        abi: u32,
+    ) {
+        status(unsafe { init(ctl, constants, abi) })
+    }
+
+    /// twip_controller_start in single precision.
+    ///
+    /// # Safety
+    /// As `twip_controller_start`, for a `twip_controller_f32` and 3 floats.
+    fn twip_controller_f32_start(ctl: *mut Controller<f32>, y0: *const [f32; 3]) {
+        status((|| {
+            let ctl = unsafe { ready(ctl) }?;
+            ctl.start(unsafe { finite(y0) }?);
+            Ok(())
+        })())
+    }
+
+    /// twip_controller_reset in single precision.
+    ///
+    /// # Safety
+    /// As `twip_controller_reset`, for a `twip_controller_f32`.
+    fn twip_controller_f32_reset(ctl: *mut Controller<f32>) {
+        status(unsafe { ready(ctl) }.map(|c| *c = Controller::new(*c.constants())))
+    }
+
+    /// twip_controller_update in single precision.
+    ///
+    /// # Safety
+    /// As `twip_controller_update`, for a `twip_controller_f32` and floats.
+    fn twip_controller_f32_update(
+        ctl: *mut Controller<f32>,
+        y: *const [f32; 3],
+        seen: *const [f32; 2],
+        u: *mut [f32; 2],
+    ) {
+        status(unsafe { update(ctl, y, seen, None, u) })
+    }
+
+    /// twip_controller_update_with in single precision.
+    ///
+    /// # Safety
+    /// As `twip_controller_update_with`, for a `twip_controller_f32` and floats.
+    fn twip_controller_f32_update_with(
+        ctl: *mut Controller<f32>,
+        y: *const [f32; 3],
+        seen: *const [f32; 2],
+        excitation: *const [f32; 2],
+        u: *mut [f32; 2],
+    ) {
+        status(unsafe { update(ctl, y, seen, Some(excitation), u) })
+    }
+
+    /// Sets *ex to the excitation of *spec, before its first tick (abi: TWIP_ABI).
+    ///
+    /// An amplitude that is negative or not finite, or a hold of 0 ticks, is refused
+    /// (`TWIP_ERROR_VALUE`), nothing written.
+    ///
+    /// # Safety
+    /// `ex` is null or points to writable storage of a `twip_excitation`; `spec` null or a
+    /// `twip_excitation_spec`.
+    fn twip_excitation_init(
+        ex: *mut Excitation<f64>,
+        spec: *const ExcitationSpec<f64>,
+        abi: u32,
+    ) {
+        status(unsafe { excitation_init(ex, spec, abi) })
+    }
+
+    /// Writes this tick's excitation torques [T_L, T_R] to u (for update_with).
+    ///
+    /// # Safety
+    /// `ex` is null or points to storage of a `twip_excitation`; `u` null or 2 writable
+    /// doubles.
+    fn twip_excitation_next(ex: *mut Excitation<f64>, u: *mut [f64; 2]) {
+        status((|| {
+            let ex = unsafe { ready(ex) }?;
+            let u = unsafe { u.as_mut() }.ok_or(code(Invalid::Null))?;
+            *u = ex.tick();
+            Ok(())
+        })())
+    }
+
+    /// Restarts the excitation's sequence from its seed.
+    ///
+    /// # Safety
+    /// `ex` is null or points to storage of a `twip_excitation`.
+    fn twip_excitation_reset(ex: *mut Excitation<f64>) {
+        status(unsafe { ready(ex) }.map(|e| e.reset()))
+    }
+
+    /// twip_excitation_init in single precision.
+    ///
+    /// # Safety
+    /// As `twip_excitation_init`, for a `twip_excitation_f32`.
+    fn twip_excitation_f32_init(
+        ex: *mut Excitation<f32>,
+        spec: *const ExcitationSpec<f32>,
+        abi: u32,
+    ) {
+        status(unsafe { excitation_init(ex, spec, abi) })
+    }
+
+    /// twip_excitation_next in single precision.
+    ///
+    /// # Safety
+    /// As `twip_excitation_next`, for a `twip_excitation_f32` and 2 floats.
+    fn twip_excitation_f32_next(ex: *mut Excitation<f32>, u: *mut [f32; 2]) {
+        status((|| {
+            let ex = unsafe { ready(ex) }?;
+            let u = unsafe { u.as_mut() }.ok_or(code(Invalid::Null))?;
+            *u = ex.tick();
+            Ok(())
+        })())
+    }
+
+    /// twip_excitation_reset in single precision.
+    ///
+    /// # Safety
+    /// As `twip_excitation_reset`, for a `twip_excitation_f32`.
+    fn twip_excitation_f32_reset(ex: *mut Excitation<f32>) {
+        status(unsafe { ready(ex) }.map(|e| e.reset()))
     }
 }
 
-/// Sets `*ex` to the excitation generator of `*spec` (f64 torques), before its first tick.
-///
-/// # Safety
-/// `ex` must point to writable storage of a `twip_excitation`, `spec` to a valid
-/// `twip_excitation_spec`.
-#[no_mangle]
-pub unsafe extern "C" fn twip_excitation_init(
-    ex: *mut Excitation<f64>,
-    spec: *const ExcitationSpec<f64>,
-) {
-    // SAFETY: the caller gives valid, aligned pointers.
-    unsafe { ex.write(Excitation::new(*spec)) }
-}
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use std::vec::Vec;
 
-/// [`Excitation::tick`]: writes this tick's torques [T_L, T_R] to `u`, to add to the law's
-/// command before the torque limit.
-///
-/// # Safety
-/// `ex` must point to an initialised generator and `u` to 2 writable doubles.
-#[no_mangle]
-pub unsafe extern "C" fn twip_excitation_tick(ex: *mut Excitation<f64>, u: *mut [f64; 2]) {
-    // SAFETY: as documented.
-    unsafe { u.write((*ex).tick()) }
-}
+    /// The size of one element of C type `ty` (the types the tables use).
+    fn c_size(ty: &str) -> usize {
+        match ty {
+            "double" | "uint64_t" => 8,
+            "float" | "uint32_t" => 4,
+            "bool" => 1,
+            "twip_constants" => core::mem::size_of::<Constants<f64>>(),
+            "twip_constants_f32" => core::mem::size_of::<Constants<f32>>(),
+            "twip_excitation_spec" => core::mem::size_of::<ExcitationSpec<f64>>(),
+            "twip_excitation_spec_f32" => core::mem::size_of::<ExcitationSpec<f32>>(),
+            other => panic!("no size for {other}"),
+        }
+    }
 
-/// [`twip_excitation_init`] in single precision.
-///
-/// # Safety
-/// As [`twip_excitation_init`], for a `twip_excitation_f32`.
-#[no_mangle]
-pub unsafe extern "C" fn twip_excitation_f32_init(
-    ex: *mut Excitation<f32>,
-    spec: *const ExcitationSpec<f32>,
-) {
-    // SAFETY: the caller gives valid, aligned pointers.
-    unsafe { ex.write(Excitation::new(*spec)) }
-}
+    #[test]
+    fn each_struct_table_covers_its_struct_in_order_without_overlap() {
+        let mut checked = 0;
+        for s in STRUCTS {
+            let mut end = 0;
+            for f in s.fields {
+                assert!(
+                    f.offset >= end,
+                    "{}.{} overlaps the field before",
+                    s.name,
+                    f.name
+                );
+                // Padding before a field is less than its alignment (at most 8 here).
+                assert!(
+                    f.offset - end < 8,
+                    "{}.{}: a gap of {}",
+                    s.name,
+                    f.name,
+                    f.offset - end
+                );
+                end = f.offset + c_size(f.ty) * f.len.max(1);
+                checked += 1;
+            }
+            assert!(
+                end <= s.size && s.size - end < 8,
+                "{}: {end} of {}",
+                s.name,
+                s.size
+            );
+        }
+        assert_eq!(checked, 2 * 5 + 2 * 4 + 2 * 5);
+    }
 
-/// [`twip_excitation_tick`] in single precision.
-///
-/// # Safety
-/// `ex` must point to an initialised generator and `u` to 2 writable floats.
-#[no_mangle]
-pub unsafe extern "C" fn twip_excitation_f32_tick(ex: *mut Excitation<f32>, u: *mut [f32; 2]) {
-    // SAFETY: as documented.
-    unsafe { u.write((*ex).tick()) }
+    #[test]
+    fn every_entry_point_is_in_the_table_once() {
+        let names: [&str; 16] = [
+            "twip_controller_init",
+            "twip_controller_start",
+            "twip_controller_reset",
+            "twip_controller_update",
+            "twip_controller_update_with",
+            "twip_controller_f32_init",
+            "twip_controller_f32_start",
+            "twip_controller_f32_reset",
+            "twip_controller_f32_update",
+            "twip_controller_f32_update_with",
+            "twip_excitation_init",
+            "twip_excitation_next",
+            "twip_excitation_reset",
+            "twip_excitation_f32_init",
+            "twip_excitation_f32_next",
+            "twip_excitation_f32_reset",
+        ];
+        let table: Vec<&str> = FUNCTIONS.iter().map(|f| f.name).collect();
+        assert_eq!(table, names);
+        // ABI moves with any layout: a different constant's offset is a different hash.
+        assert_ne!(ABI, 0);
+    }
 }

@@ -17,6 +17,10 @@ pub struct Field {
     pub cols: usize,
     /// Whether it is a matrix (`[[T; cols]; rows]`) rather than a scalar `T`.
     pub matrix: bool,
+    /// Its offset in `Constants<f64>` \[bytes\] (the C header asserts it).
+    pub offset_f64: usize,
+    /// Its offset in `Constants<f32>` \[bytes\].
+    pub offset_f32: usize,
 }
 
 macro_rules! constants_table {
@@ -40,8 +44,16 @@ macro_rules! constants_table {
         impl<T> Constants<T> {
             /// The fields after `law` and `switching`, in the struct's order.
             pub const FIELDS: &'static [Field] = &[
-                $( Field { name: stringify!($m), rows: $r, cols: $c, matrix: true }, )*
-                $( Field { name: stringify!($s), rows: 1, cols: 1, matrix: false }, )*
+                $( Field {
+                    name: stringify!($m), rows: $r, cols: $c, matrix: true,
+                    offset_f64: core::mem::offset_of!(Constants<f64>, $m),
+                    offset_f32: core::mem::offset_of!(Constants<f32>, $m),
+                }, )*
+                $( Field {
+                    name: stringify!($s), rows: 1, cols: 1, matrix: false,
+                    offset_f64: core::mem::offset_of!(Constants<f64>, $s),
+                    offset_f32: core::mem::offset_of!(Constants<f32>, $s),
+                }, )*
             ];
 
             /// Calls `f` with each field of [`Constants::FIELDS`] and its values, row-major.
@@ -121,7 +133,7 @@ constants_table! {
     }
 }
 
-/// Why a set of constants cannot run (the C API's `twip_controller_init` returns its code).
+/// Why a call of the C API was refused (every entry point returns its code; 0 is success).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(i32)]
 pub enum Invalid {
@@ -133,17 +145,25 @@ pub enum Invalid {
     Switching = 3,
     /// A value is NaN or infinite (only `torque_limit` may be +∞), the period is not > 0, the
     /// torque limit or `flush_below` is negative, or δ is not > 0 for a law that switches
-    /// with the boundary layer or tanh.
+    /// with the boundary layer or tanh; at an update, a reading that is not finite; for an
+    /// excitation, an amplitude that is negative or not finite, or a hold of 0 ticks.
     Value = 4,
+    /// The caller's header is not this library's (its `TWIP_ABI` differs from [`crate::ABI`]):
+    /// the layouts may differ, so nothing is read.
+    Abi = 5,
+    /// A controller or an excitation used before its init succeeded.
+    NotReady = 6,
 }
 
 impl Invalid {
     /// Every reason, in the order of their codes.
-    pub const ALL: [Invalid; 4] = [
+    pub const ALL: [Invalid; 6] = [
         Invalid::Null,
         Invalid::Law,
         Invalid::Switching,
         Invalid::Value,
+        Invalid::Abi,
+        Invalid::NotReady,
     ];
 
     /// The C API's name of the code (`TWIP_ERROR_LAW`, …).
@@ -154,6 +174,8 @@ impl Invalid {
             Invalid::Law => "TWIP_ERROR_LAW",
             Invalid::Switching => "TWIP_ERROR_SWITCHING",
             Invalid::Value => "TWIP_ERROR_VALUE",
+            Invalid::Abi => "TWIP_ERROR_ABI",
+            Invalid::NotReady => "TWIP_ERROR_NOT_READY",
         }
     }
 }

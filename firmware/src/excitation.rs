@@ -26,6 +26,15 @@ pub struct ExcitationSpec<T> {
     pub seed: u64,
 }
 
+impl<T: Float> ExcitationSpec<T> {
+    /// Whether the spec can run: amplitudes finite and ≥ 0, a hold of at least one tick.
+    #[must_use]
+    pub fn is_valid(&self) -> bool {
+        let ok = |a: T| a.to_f64().is_finite() && a >= T::ZERO;
+        ok(self.sum) && ok(self.difference) && self.hold_ticks >= 1
+    }
+}
+
 impl ExcitationSpec<f64> {
     /// The spec in another precision (the amplitudes rounded once).
     #[must_use]
@@ -43,6 +52,8 @@ impl ExcitationSpec<f64> {
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Excitation<T> {
+    /// [`crate::READY`] once made by [`Excitation::new`] (the C API checks it first).
+    ready: u32,
     spec: ExcitationSpec<T>,
     /// The xorshift64 state (never zero).
     state: u64,
@@ -66,6 +77,7 @@ impl<T: Float> Excitation<T> {
     pub fn new(spec: ExcitationSpec<T>) -> Self {
         let s = splitmix64(spec.seed);
         Excitation {
+            ready: crate::READY,
             spec: ExcitationSpec {
                 hold_ticks: spec.hold_ticks.max(1),
                 ..spec
@@ -87,6 +99,11 @@ impl<T: Float> Excitation<T> {
         x
     }
 
+    /// Back to the start of the sequence of its spec (as made by [`Excitation::new`]).
+    pub fn reset(&mut self) {
+        *self = Excitation::new(self.spec);
+    }
+
     /// This tick's torques [T_L, T_R] to add to the law's command.
     pub fn tick(&mut self) -> [T; 2] {
         if self.left == 0 {
@@ -101,6 +118,65 @@ impl<T: Float> Excitation<T> {
         self.value
     }
 }
+
+/// The C layouts of the excitation's types (the generated header asserts every offset).
+pub(crate) const C_STRUCTS: [crate::capi::CStruct; 4] = {
+    use crate::capi::{CField, CStruct};
+    use core::mem::{offset_of, size_of};
+    macro_rules! spec_table {
+        ($t:ty, $name:literal, $float:literal) => {
+            CStruct {
+                name: $name,
+                doc: "twip_firmware::ExcitationSpec: an identification experiment's PRBS, \
+                      [excitation] of the scenario (hold_ticks = hold / period).",
+                size: size_of::<ExcitationSpec<$t>>(),
+                fields: &[
+                    CField::new("sum", $float, 0, offset_of!(ExcitationSpec<$t>, sum)),
+                    CField::new(
+                        "difference",
+                        $float,
+                        0,
+                        offset_of!(ExcitationSpec<$t>, difference),
+                    ),
+                    CField::new(
+                        "hold_ticks",
+                        "uint32_t",
+                        0,
+                        offset_of!(ExcitationSpec<$t>, hold_ticks),
+                    ),
+                    CField::new("seed", "uint64_t", 0, offset_of!(ExcitationSpec<$t>, seed)),
+                ],
+            }
+        };
+    }
+    macro_rules! generator_table {
+        ($t:ty, $name:literal, $spec:literal, $float:literal) => {
+            CStruct {
+                name: $name,
+                doc: "twip_firmware::Excitation: the generator's state (opaque; made by init).",
+                size: size_of::<Excitation<$t>>(),
+                fields: &[
+                    CField::new("ready", "uint32_t", 0, offset_of!(Excitation<$t>, ready)),
+                    CField::new("spec", $spec, 0, offset_of!(Excitation<$t>, spec)),
+                    CField::new("state", "uint64_t", 0, offset_of!(Excitation<$t>, state)),
+                    CField::new("left", "uint32_t", 0, offset_of!(Excitation<$t>, left)),
+                    CField::new("value", $float, 2, offset_of!(Excitation<$t>, value)),
+                ],
+            }
+        };
+    }
+    [
+        spec_table!(f64, "twip_excitation_spec", "double"),
+        spec_table!(f32, "twip_excitation_spec_f32", "float"),
+        generator_table!(f64, "twip_excitation", "twip_excitation_spec", "double"),
+        generator_table!(
+            f32,
+            "twip_excitation_f32",
+            "twip_excitation_spec_f32",
+            "float"
+        ),
+    ]
+};
 
 #[cfg(test)]
 mod tests {

@@ -3,7 +3,6 @@
 #![cfg_attr(not(all(feature = "capi", not(target_os = "none"))), no_std)]
 #![deny(missing_docs)]
 
-#[cfg(feature = "capi")]
 pub mod capi;
 mod constants;
 mod excitation;
@@ -23,6 +22,11 @@ fn panic(_: &core::panic::PanicInfo) -> ! {
 }
 
 pub use float::Float;
+
+/// The word a made [`Controller`] and [`Excitation`] hold first ("twip" in ASCII).
+pub const READY: u32 = 0x7477_6970;
+
+pub use capi::{ABI, TWIP_OK};
 
 /// What one tick computed.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -44,6 +48,9 @@ pub struct Tick<T> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[repr(C)]
 pub struct Controller<T> {
+    /// [`READY`] once made by [`Controller::new`]: the C API reads it before anything else, to
+    /// refuse a controller that was never initialised.
+    ready: u32,
     c: Constants<T>,
     /// (q̂, z).
     state: [T; 5],
@@ -90,6 +97,7 @@ impl<T: Float> Controller<T> {
     #[must_use]
     pub const fn new(constants: Constants<T>) -> Self {
         Controller {
+            ready: READY,
             c: constants,
             state: [T::ZERO; 5],
             twist: [T::ZERO; 2],

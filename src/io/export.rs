@@ -5,7 +5,7 @@
 
 use std::fmt::Write as _;
 
-use twip_firmware::{Constants, Controller, Field, Invalid, Law, Switching};
+use twip_firmware::{Constants, Field};
 
 use crate::error::{Error, Result};
 
@@ -114,152 +114,6 @@ fn field_values<T: Copy>(
     out
 }
 
-/// The C declaration of `twip_constants` (`scalar` = `double`) or `twip_constants_f32`,
-/// from [`Constants::FIELDS`].
-fn c_struct(scalar: &str, name: &str) -> String {
-    let mut out = String::from(
-        "typedef struct {\n    uint32_t law;       /* TWIP_LAW_* */\n    uint32_t switching; /* TWIP_SWITCHING_* */\n",
-    );
-    for f in Constants::<f64>::FIELDS {
-        if f.matrix {
-            let _ = writeln!(out, "    {scalar} {}[{}][{}];", f.name, f.rows, f.cols);
-        } else {
-            let _ = writeln!(out, "    {scalar} {};", f.name);
-        }
-    }
-    let _ = writeln!(out, "}} {name};");
-    out
-}
-
-/// The C declarations of the firmware crate's `#[repr(C)]` types and its C API, the codes
-/// from [`Law::ALL`], [`Switching::ALL`] and [`Invalid::ALL`], the sizes from this build's
-/// layout (the same on x86-64 and on a Cortex-M, where a double is 8-aligned).
-fn c_types() -> String {
-    let mut out = String::new();
-    let codes = |items: Vec<(String, u32)>| {
-        let lines: Vec<String> = items
-            .iter()
-            .map(|(n, v)| format!("    {n} = {v}"))
-            .collect();
-        lines.join(",\n")
-    };
-    let _ = writeln!(
-        out,
-        "/* twip_firmware::Law: the code in twip_constants.law. */\ntypedef enum {{\n{}\n}} twip_law;\n",
-        codes(
-            Law::ALL
-                .map(|l| (format!("TWIP_LAW_{}", upper(l.name())), l as u32))
-                .to_vec()
-        )
-    );
-    let _ = writeln!(
-        out,
-        "/* twip_firmware::Switching: the code in twip_constants.switching. */\ntypedef enum {{\n{}\n}} twip_switching;\n",
-        codes(
-            Switching::ALL
-                .map(|s| (format!("TWIP_SWITCHING_{}", upper(s.name())), s as u32))
-                .to_vec()
-        )
-    );
-    let mut status = vec![("TWIP_OK".to_string(), 0)];
-    status.extend(Invalid::ALL.map(|e| (e.c_name().to_string(), e as u32)));
-    let _ = writeln!(
-        out,
-        "/* What twip_controller_init and twip_controller_f32_init return. */\nenum {{\n{}\n}};\n",
-        codes(status)
-    );
-    out.push_str("/* twip_firmware::Constants<f64>: matrices row-major. */\n");
-    out.push_str(&c_struct("double", "twip_constants"));
-    out.push_str("\n/* twip_firmware::Constants<f32>: the same in single precision. */\n");
-    out.push_str(&c_struct("float", "twip_constants_f32"));
-    out.push_str(C_CONTROLLERS);
-    let sizes = [
-        ("twip_constants", size_of::<Constants<f64>>()),
-        ("twip_constants_f32", size_of::<Constants<f32>>()),
-        ("twip_controller", size_of::<Controller<f64>>()),
-        ("twip_controller_f32", size_of::<Controller<f32>>()),
-    ];
-    out.push_str("\n/* The layouts of twip-firmware's #[repr(C)] types. */\n");
-    for (name, size) in sizes {
-        let _ = writeln!(
-            out,
-            "_Static_assert(sizeof({name}) == {size}, \"{name} is not twip-firmware's layout\");"
-        );
-    }
-    out.push_str(C_API);
-    out
-}
-
-/// The controllers' C structs (opaque: their fields are the law's).
-const C_CONTROLLERS: &str = "
-/* twip_firmware::Controller<f64>: the constants, (q, z), super-twisting's w, started. */
-typedef struct {
-    twip_constants c;
-    double state[5];
-    double twist[2];
-    bool started;
-} twip_controller;
-
-/* twip_firmware::Controller<f32>. */
-typedef struct {
-    twip_constants_f32 c;
-    float state[5];
-    float twist[2];
-    bool started;
-} twip_controller_f32;
-";
-
-/// The C API's prototypes and the excitation's types.
-const C_API: &str = "
-/* The C API of twip-firmware (feature `capi`; link its static library). init checks the
-   constants and returns TWIP_OK, or a TWIP_ERROR_* code and writes nothing. The first update
-   starts the law on its reading (start is only needed to start it on another). Null
-   pointers are refused (init) or ignored (start, update). */
-int twip_controller_init(twip_controller *ctl, const twip_constants *constants);
-void twip_controller_start(twip_controller *ctl, const double y0[3]);
-void twip_controller_update(twip_controller *ctl, const double y[3], const double seen[2],
-                            double u[2]);
-int twip_controller_f32_init(twip_controller_f32 *ctl, const twip_constants_f32 *constants);
-void twip_controller_f32_start(twip_controller_f32 *ctl, const float y0[3]);
-void twip_controller_f32_update(twip_controller_f32 *ctl, const float y[3], const float seen[2],
-                                float u[2]);
-
-/* twip_firmware::ExcitationSpec: an identification experiment's PRBS, [excitation] of the
-   scenario (hold_ticks = hold / period). Add each tick's torques to the law's command
-   before the torque limit. */
-typedef struct {
-    double sum, difference;
-    uint32_t hold_ticks;
-    uint64_t seed;
-} twip_excitation_spec;
-
-typedef struct {
-    float sum, difference;
-    uint32_t hold_ticks;
-    uint64_t seed;
-} twip_excitation_spec_f32;
-
-/* twip_firmware::Excitation: the generator's state (opaque). */
-typedef struct {
-    twip_excitation_spec spec;
-    uint64_t state;
-    uint32_t left;
-    double value[2];
-} twip_excitation;
-
-typedef struct {
-    twip_excitation_spec_f32 spec;
-    uint64_t state;
-    uint32_t left;
-    float value[2];
-} twip_excitation_f32;
-
-void twip_excitation_init(twip_excitation *ex, const twip_excitation_spec *spec);
-void twip_excitation_tick(twip_excitation *ex, double u[2]);
-void twip_excitation_f32_init(twip_excitation_f32 *ex, const twip_excitation_spec_f32 *spec);
-void twip_excitation_f32_tick(twip_excitation_f32 *ex, float u[2]);
-";
-
 /// The constants `c` as a file of `format`; `about` is a line saying where they come from
 /// (scenario, controller, period), written as a comment (a `"source"` key in JSON).
 #[must_use]
@@ -291,7 +145,7 @@ pub fn export_text(c: &Constants<f64>, format: ExportFormat, about: &str) -> Str
                 out,
                 "#include <math.h>\n#include <stdbool.h>\n#include <stdint.h>\n"
             );
-            out.push_str(&c_types());
+            out.push_str(&crate::io::c_header::api_header());
             let head = format!(
                 "    TWIP_LAW_{},\n    TWIP_SWITCHING_{},\n",
                 upper(c.law.name()),

@@ -146,16 +146,16 @@ static uint32_t bits32(float v) { uint32_t b; memcpy(&b, &v, 4); return b; }
 int main(void) {
     twip_controller ctl;
     twip_controller_f32 ctl32;
-    if (twip_controller_init(&ctl, &TWIP_CONSTANTS) != TWIP_OK) return 2;
-    if (twip_controller_f32_init(&ctl32, &TWIP_CONSTANTS_F32) != TWIP_OK) return 3;
+    if (twip_controller_init(&ctl, &TWIP_CONSTANTS, TWIP_ABI) != TWIP_OK) return 2;
+    if (twip_controller_f32_init(&ctl32, &TWIP_CONSTANTS_F32, TWIP_ABI) != TWIP_OK) return 3;
     for (int k = 0; k < 1000; k++) {
         double a = 1.0 - (double)k / 1000.0;
         double y[3] = {0.1 * a, 0.2 * a * a - 0.05, 0.3 * a * a * a};
         float y32[3] = {(float)y[0], (float)y[1], (float)y[2]};
         double seen[2] = {0.0, 0.0}, u[2];
         float seen32[2] = {0.0f, 0.0f}, u32[2];
-        twip_controller_update(&ctl, y, seen, u);
-        twip_controller_f32_update(&ctl32, y32, seen32, u32);
+        if (twip_controller_update(&ctl, y, seen, u) != TWIP_OK) return 4;
+        if (twip_controller_f32_update(&ctl32, y32, seen32, u32) != TWIP_OK) return 5;
         printf("%016llx %016llx %08lx %08lx\n", (unsigned long long)bits(u[0]),
                (unsigned long long)bits(u[1]), (unsigned long)bits32(u32[0]),
                (unsigned long)bits32(u32[1]));
@@ -245,55 +245,65 @@ fn the_c_header_and_the_static_library_give_the_simulators_commands() {
 }
 
 #[test]
-fn the_c_api_refuses_invalid_constants_with_a_code_and_ignores_null_pointers() {
-    let dir = temp_dir("c-misuse");
+fn every_entry_point_of_the_c_api_refuses_bad_calls_with_a_status_under_asan_and_ubsan() {
+    // firmware/c/api_test.c: every prototype of the header with NULL, NaN, infinite and
+    // out-of-range arguments, use before init and another build's TWIP_ABI, each status and
+    // output checked, compiled with AddressSanitizer and UndefinedBehaviorSanitizer.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = temp_dir("c-api");
     std::fs::write(dir.join("h.toml"), shipped("hardware.toml")).expect("write");
     let lib = static_library();
     let o = export(&dir, "ismc", "c", "twip_constants.h");
     assert!(o.status.success(), "{}", stderr(&o));
-    let program = r#"#include <math.h>
-#include <stdio.h>
-#include "twip_constants.h"
-int main(void) {
-    twip_controller ctl;
-    twip_constants c = TWIP_CONSTANTS;
-    twip_constants_f32 c32 = TWIP_CONSTANTS_F32;
-    double y[3] = {0.1, 0.2, 0.3}, seen[2] = {0.0, 0.0}, u[2] = {7.0, 7.0};
-    printf("ok %d\n", twip_controller_init(&ctl, &c));
-    printf("null %d %d\n", twip_controller_init(NULL, &c), twip_controller_init(&ctl, NULL));
-    c.law = 99u;
-    printf("law %d\n", twip_controller_init(&ctl, &c));
-    c = TWIP_CONSTANTS;
-    c.switching = 3u;
-    printf("switching %d\n", twip_controller_init(&ctl, &c));
-    c = TWIP_CONSTANTS;
-    c.k[1][4] = NAN;
-    printf("nan %d\n", twip_controller_init(&ctl, &c));
-    c = TWIP_CONSTANTS;
-    c.period = 0.0;
-    printf("period %d\n", twip_controller_init(&ctl, &c));
-    c = TWIP_CONSTANTS;
-    c.torque_limit = INFINITY;
-    printf("no limit %d\n", twip_controller_init(&ctl, &c));
-    c32.law = 5u;
-    twip_controller_f32 ctl32;
-    printf("f32 law %d\n", twip_controller_f32_init(&ctl32, &c32));
-    twip_controller_update(NULL, y, seen, u);
-    twip_controller_update(&ctl, y, seen, NULL);
-    twip_controller_start(&ctl, NULL);
-    printf("untouched %g %g\n", u[0], u[1]);
-    twip_controller_update(&ctl, y, seen, u);
-    printf("finite %d\n", isfinite(u[0]) && isfinite(u[1]));
-    return 0;
-}
-"#;
-    let exe = compile(&dir, program, &lib, "misuse");
+    let test = std::fs::read_to_string(root.join("firmware/c/api_test.c")).expect("api_test.c");
+    // A prototype without its case fails here, before anything is compiled.
+    let header = twip::io::c_header::api_header();
+    let prototypes: Vec<&str> = header
+        .lines()
+        .filter_map(|l| l.strip_prefix("int32_t "))
+        .filter_map(|l| l.split('(').next())
+        .collect();
+    assert_eq!(prototypes.len(), twip_firmware::capi::FUNCTIONS.len());
+    let missing: Vec<&&str> = prototypes
+        .iter()
+        .filter(|p| !test.contains(&format!("CASE({p})")))
+        .collect();
+    assert!(missing.is_empty(), "api_test.c has no CASE for {missing:?}");
+    let exe = dir.join("api_test");
+    let gcc = Command::new("gcc")
+        .args([
+            "-O1",
+            "-g",
+            "-Wall",
+            "-Werror",
+            "-std=c11",
+            "-fsanitize=address,undefined",
+            "-fno-sanitize-recover=all",
+            "-I",
+        ])
+        .arg(&*dir)
+        .arg(root.join("firmware/c/api_test.c"))
+        .arg(&lib)
+        .args(["-lpthread", "-ldl", "-lm", "-o"])
+        .arg(&exe)
+        .output()
+        .expect("gcc runs");
+    assert!(
+        gcc.status.success(),
+        "{}",
+        String::from_utf8_lossy(&gcc.stderr)
+    );
     let run = Command::new(&exe).output().expect("runs");
-    assert!(run.status.success(), "{run:?}");
     let out = String::from_utf8_lossy(&run.stdout);
-    let want = "ok 0\nnull 1 1\nlaw 2\nswitching 3\nnan 4\nperiod 4\nno limit 0\nf32 law 2\n\
-                untouched 7 7\nfinite 1\n";
-    assert_eq!(out, want);
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success() && err.is_empty(), "{out}\n{err}");
+    for p in &prototypes {
+        assert!(
+            out.contains(&format!("case {p}\n")),
+            "{p} not reached:\n{out}"
+        );
+    }
+    assert!(out.ends_with("passed: 0 failures\n"), "{out}");
 }
 
 #[test]
@@ -312,13 +322,13 @@ int main(void) {
     twip_excitation_spec_f32 spec32 = {1.0f, 0.5f, 25, 5};
     twip_excitation ex;
     twip_excitation_f32 ex32;
-    twip_excitation_init(&ex, &spec);
-    twip_excitation_f32_init(&ex32, &spec32);
+    if (twip_excitation_init(&ex, &spec, TWIP_ABI) != TWIP_OK) return 2;
+    if (twip_excitation_f32_init(&ex32, &spec32, TWIP_ABI) != TWIP_OK) return 3;
     for (int k = 0; k < 500; k++) {
         double u[2];
         float v[2];
-        twip_excitation_tick(&ex, u);
-        twip_excitation_f32_tick(&ex32, v);
+        if (twip_excitation_next(&ex, u) != TWIP_OK) return 4;
+        if (twip_excitation_f32_next(&ex32, v) != TWIP_OK) return 5;
         printf("%g %g %g %g\n", u[0], u[1], (double)v[0], (double)v[1]);
     }
     return 0;
@@ -382,4 +392,32 @@ fn the_firmware_examples_constants_are_a_fresh_export() {
         "firmware/examples/balance/hardware_constants.rs is stale: rerun `twip export configs/hardware.toml \
          --controller ismc_antiwindup --format rust --out firmware/examples/balance/hardware_constants.rs`"
     );
+}
+
+/// The committed C header is the one the firmware crate's tables give (`twip_firmware::capi`):
+/// a prototype, a struct or a field added in Rust and not regenerated fails here. Regenerate
+/// with `cargo test --test it export::write_the_c_header -- --ignored`.
+#[test]
+fn the_committed_c_header_is_the_generated_one() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let committed = std::fs::read_to_string(root.join(twip::io::c_header::COMMITTED))
+        .expect("the committed header");
+    assert!(
+        committed == twip::io::c_header::api_header(),
+        "{} differs from the generated header: run \
+         `cargo test --test it export::write_the_c_header -- --ignored`",
+        twip::io::c_header::COMMITTED
+    );
+}
+
+/// Writes the committed C header from the tables (run by hand after a change of the C API).
+#[test]
+#[ignore = "writes firmware/include/twip_firmware.h"]
+fn write_the_c_header() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    std::fs::write(
+        root.join(twip::io::c_header::COMMITTED),
+        twip::io::c_header::api_header(),
+    )
+    .expect("written");
 }
