@@ -27,8 +27,7 @@ echo "chain.sh: in $work"
 "$twip" tune identified.toml --controller ismc_antiwindup --budget 300 --out tuned.toml
 # 4. The law's constants for the firmware.
 "$twip" export tuned.toml --controller ismc_antiwindup --format c --out twip_law.h
-# 5. The tuned law on the emulated Cortex-M4F, tick for tick against the simulated loop: the
-#    f64 law bit for bit. This design's f32 build drifts from the f64 law (its slow observer
-#    lets single-precision rounding accumulate; README): reported, not failed.
-bash "$root/firmware/qemu/replay.sh" tuned.toml ismc_antiwindup --f32-advisory | tail -n 1
+# 5. The tuned law on the emulated Cortex-M4F, each precision tick for tick against its own
+#    simulated closed loop (bit for bit), and the f32 loop's departure from the f64 one.
+bash "$root/firmware/qemu/replay.sh" tuned.toml ismc_antiwindup | tail -n 2
 echo "chain.sh: passed"

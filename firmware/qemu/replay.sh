@@ -1,27 +1,27 @@
 #!/usr/bin/env bash
 # The law you simulate is the law you flash: a twip run's readings replayed through the
-# firmware crate on an emulated Cortex-M4F.
+# firmware crate on an emulated Cortex-M4F, each law on its own closed loop.
 #
 #   bash firmware/qemu/replay.sh SCENARIO CONTROLLER
 #
-# Runs `twip run SCENARIO` (that controller alone), builds firmware/qemu/replay for
-# thumbv7em-none-eabihf with the law's constants (`twip export --format rust`) and that run's
-# readings (trace columns y1..y3, and what the observer was told of the disturbance) compiled
-# in, runs it in `qemu-system-arm -machine mps2-an386` with semihosting, and prints one line
-# per tick, `f64 K CMD_L CMD_R` from the f64 law, then `f32 K CMD_L CMD_R` from the f32 law fed
-# the readings rounded to f32 (numbers in shortest round-trip form), and last `elf PATH`. It
-# then checks the lines against the trace's commands (cmd_l, cmd_r): f64 bit for bit at every
-# tick, f32 within 1e-3 N·m, and exits 1 otherwise (the check's verdict goes to stderr).
-# With --f32-advisory as a third argument, an f32 law beyond 1e-3 N·m is reported (do not
-# flash that design's f32 build) but does not fail the replay; the f64 check still does.
+# Runs SCENARIO (that controller alone) twice: with `[sampling] precision = "f64"` and with
+# `precision = "f32"`. Builds firmware/qemu/replay for thumbv7em-none-eabihf with the law's
+# constants (`twip export --format rust`), the scenario's [excitation] if it has one, and both
+# runs' readings compiled in (trace columns y1..y3, and what the observer was told of the
+# disturbance), runs it in `qemu-system-arm -machine mps2-an386` with semihosting, and prints
+# one line per tick, `f64 K CMD_L CMD_R` from the f64 law fed the f64 run's readings, then
+# `f32 K CMD_L CMD_R` from the f32 law fed the f32 run's (numbers in shortest round-trip
+# form), and last `elf PATH`. It checks each law's commands against its own run's (cmd_l,
+# cmd_r) bit for bit at every tick, and exits 1 otherwise: the simulator runs the firmware
+# crate's own code in either precision, so any difference is a defect. It then reports how
+# far the f32 closed loop departs from the f64 one over the whole run (the largest pitch,
+# position and command differences): what a builder choosing the f32 build needs.
 #
 # Toolchain (Debian's packages): rustc-web, cargo-web, rust-web-src (Rust 1.85 with core's
 # source, for -Zbuild-std=core under RUSTC_BOOTSTRAP=1), qemu-system-arm; the linker is the
 # rust-lld of the rustup toolchain.
 set -euo pipefail
-[ $# -eq 2 ] || { [ $# -eq 3 ] && [ "$3" = --f32-advisory ]; } ||
-  { echo "usage: $0 SCENARIO CONTROLLER [--f32-advisory]" >&2; exit 2; }
-advisory=${3:+1}
+[ $# -eq 2 ] || { echo "usage: $0 SCENARIO CONTROLLER" >&2; exit 2; }
 root=$(cd "$(dirname "$0")/../.." && pwd)
 scenario=$(cd "$(dirname "$1")" && pwd)/$(basename "$1")
 controller=$2
@@ -36,37 +36,71 @@ done
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
-# The run, with this controller alone.
-sed -e "s/^controllers = .*/controllers = [\"$controller\"]/" "$scenario" >"$work/$(basename "$scenario")"
-"$twip" run "$work/$(basename "$scenario")" --out "$work/run" >/dev/null
-trace=$(ls "$work"/run/*/trace_"$controller".csv)
-"$twip" export "$work/$(basename "$scenario")" --controller "$controller" --format rust --out "$work/constants.rs" >/dev/null
+# The two runs, with this controller alone: in f64 and in f32.
+python3 - "$scenario" "$controller" "$work" <<'PY'
+import os, re, sys
+scenario, controller, work = sys.argv[1:]
+text = open(scenario).read()
+text = re.sub(r"(?m)^controllers\s*=.*$", f'controllers = ["{controller}"]', text)
+if not re.search(r"(?m)^\[sampling\]", text):
+    sys.exit("replay.sh: the scenario has no [sampling]: nothing to flash")
+# Each precision's file: the [sampling] table's own precision line replaced.
+text = re.sub(r"(?m)^precision\s*=.*$\n?", "", text)
+# (Each in a folder of its own, under the scenario's own file name.)
+name = scenario.rsplit("/", 1)[-1]
+for p in ("f64", "f32"):
+    out = re.sub(r"(?m)^\[sampling\]\s*$", f'[sampling]\nprecision = "{p}"', text, count=1)
+    os.makedirs(f"{work}/{p}", exist_ok=True)
+    open(f"{work}/{p}/{name}", "w").write(out)
+PY
+for p in f64 f32; do
+  "$twip" run "$work/$p/$(basename "$scenario")" --out "$work/run-$p" >/dev/null
+done
+trace64=$(ls "$work"/run-f64/*/trace_"$controller".csv)
+trace32=$(ls "$work"/run-f32/*/trace_"$controller".csv)
+"$twip" export "$work/f64/$(basename "$scenario")" --controller "$controller" --format rust --out "$work/constants.rs" >/dev/null
 applied=$(grep -Eq '^\s*observer_input\s*=\s*"commanded"' "$scenario" && echo 0 || echo 1)
 
-# The data file: the constants, the readings at each tick, what the observer was told.
-python3 - "$trace" "$work/constants.rs" "$applied" "$work" <<'PY'
-import csv, sys
-trace, constants, applied, work = sys.argv[1], sys.argv[2], sys.argv[3] == "1", sys.argv[4]
+# The data file: the constants, the excitation, each run's readings at each tick and what its
+# observer was told.
+python3 - "$trace64" "$trace32" "$work/constants.rs" "$applied" "$work" "$scenario" <<'PY'
+import csv, sys, tomllib
+trace64, trace32, constants, applied, work, scenario = sys.argv[1:]
+applied = applied == "1"
 text = open(constants).read()
 period = float(text.split("period: ")[1].split(",")[0])
-rows = list(csv.DictReader(open(trace)))
-dt = float(rows[1]["t"]) - float(rows[0]["t"])
-every = round(period / dt)
-ticks = rows[::every]
+def ticks(trace):
+    rows = list(csv.DictReader(open(trace)))
+    dt = float(rows[1]["t"]) - float(rows[0]["t"])
+    return rows[::round(period / dt)]
 def arr(values):
     return "[" + ", ".join(repr(float(v)) for v in values) + "]"
-readings = [arr([r["y1"], r["y2"], r["y3"]]) for r in ticks]
-seen = [arr([r["d_l"], r["d_r"]]) if applied else "[0.0, 0.0]" for r in ticks]
-cmds = [(r["cmd_l"], r["cmd_r"]) for r in ticks]
-for name, items in (("replay_data.rs", None), ("size_data.rs", 1)):
-    n = len(readings) if items is None else items
-    with open(f"{work}/{name}", "w") as f:
+ex = tomllib.load(open(scenario, "rb")).get("excitation")
+if ex is None:
+    excitation = "None"
+else:
+    hold = round(ex["hold"] / period)
+    excitation = (f"Some(twip_firmware::ExcitationSpec {{ sum: {float(ex['sum'])!r}, "
+                  f"difference: {float(ex['difference'])!r}, hold_ticks: {hold}, "
+                  f"seed: {int(ex.get('seed', 1))} }})")
+data = {}
+for name, trace in (("", trace64), ("_F32", trace32)):
+    t = ticks(trace)
+    data[name] = ([arr([r["y1"], r["y2"], r["y3"]]) for r in t],
+                  [arr([r["d_l"], r["d_r"]]) if applied else "[0.0, 0.0]" for r in t],
+                  [(r["cmd_l"], r["cmd_r"]) for r in t])
+for file, n in (("replay_data.rs", None), ("size_data.rs", 1)):
+    with open(f"{work}/{file}", "w") as f:
         f.write(text.replace("pub const CONSTANTS", "const CONSTANTS"))
-        f.write(f"static READINGS: [[f64; 3]; {n}] = [{', '.join(readings[:n])}];\n")
-        f.write(f"static SEEN: [[f64; 2]; {n}] = [{', '.join(seen[:n])}];\n")
-with open(f"{work}/cmds.txt", "w") as f:
-    for a, b in cmds:
-        f.write(f"{a} {b}\n")
+        f.write(f"const EXCITATION: Option<twip_firmware::ExcitationSpec<f64>> = {excitation};\n")
+        for name, (readings, seen, _) in data.items():
+            k = len(readings) if n is None else n
+            f.write(f"static READINGS{name}: [[f64; 3]; {k}] = [{', '.join(readings[:k])}];\n")
+            f.write(f"static SEEN{name}: [[f64; 2]; {k}] = [{', '.join(seen[:k])}];\n")
+for name, suffix in (("", "64"), ("_F32", "32")):
+    with open(f"{work}/cmds{suffix}.txt", "w") as f:
+        for a, b in data[name][2]:
+            f.write(f"{a} {b}\n")
 PY
 
 build() { # build DATA_FILE TARGET_DIR: the replay's ELF
@@ -93,24 +127,38 @@ awk '/^# systick/ { printf "replay.sh: instructions per update (QEMU -icount, Sy
 size=$(command -v llvm-size || command -v size)
 "$size" "$root/target/replay-size/twip-replay-law-only.elf" | awk 'NR == 2 { printf "replay.sh: the program with the law alone (one reading): text %d B, data %d B, bss %d B\n", $1, $2, $3 }' >&2
 
-python3 - "$work/qemu.out" "$work/cmds.txt" "$controller" "${advisory:-0}" <<'PY' >&2
-import sys
-out, cmds, controller = open(sys.argv[1]).read().split("\n"), sys.argv[2], sys.argv[3]
-advisory = sys.argv[4] == "1"
-want = [tuple(float(v) for v in l.split()) for l in open(cmds) if l.strip()]
-f64 = [l.split() for l in out if l.startswith("f64 ")]
-f32 = [l.split() for l in out if l.startswith("f32 ")]
-bad = [k for k, (l, w) in enumerate(zip(f64, want)) if (float(l[2]), float(l[3])) != w]
-worst = max(abs(float(l[i]) - w[i - 2]) for l, w in zip(f32, want) for i in (2, 3))
-f64_ok = len(f64) == len(want) == len(f32) and not bad
-f32_ok = worst <= 1e-3
-ok = f64_ok and (f32_ok or advisory)
-print(f"replay.sh: {controller}: {len(want)} ticks; f64 bit for bit at {len(want) - len(bad)} of "
-      f"{len(f64)}; f32 within {worst:.3e} N·m (≤ 1e-3){'' if ok else ' — FAILED'}")
-if f64_ok and not f32_ok and advisory:
-    print(f"replay.sh: {controller}: the f32 law departs {worst:.3e} N·m from the f64 law on "
-          "this design: flash its f64 build, not its f32 one")
-if bad:
-    print(f"replay.sh: first f64 mismatch at tick {bad[0]}: {f64[bad[0]]} vs {want[bad[0]]}")
-sys.exit(0 if ok else 1)
+python3 - "$work/qemu.out" "$work/cmds64.txt" "$work/cmds32.txt" "$controller" "$trace64" "$trace32" <<'PY' >&2
+import csv, struct, sys
+out, cmds64, cmds32, controller, trace64, trace32 = sys.argv[1:]
+out = open(out).read().split("\n")
+def want(path):
+    return [tuple(float(v) for v in l.split()) for l in open(path) if l.strip()]
+def f32(v):  # the f32 nearest v, as a Python float
+    return struct.unpack("f", struct.pack("f", v))[0]
+def check(tag, expected):
+    got = [l.split() for l in out if l.startswith(tag + " ")]
+    # An f32 is printed in f32's shortest form; the trace holds it widened to f64 exactly.
+    same = (lambda a, w: f32(a) == w) if tag == "f32" else (lambda a, w: a == w)
+    bad = [k for k, (l, w) in enumerate(zip(got, expected))
+           if not (same(float(l[2]), w[0]) and same(float(l[3]), w[1]))]
+    return len(got) == len(expected) and not bad, got, bad
+ok64, got64, bad64 = check("f64", want(cmds64))
+ok32, got32, bad32 = check("f32", want(cmds32))
+n = len(want(cmds64))
+print(f"replay.sh: {controller}: {n} ticks; f64 law on the f64 run bit for bit at "
+      f"{len(got64) - len(bad64)} of {n}; f32 law on the f32 run bit for bit at "
+      f"{len(got32) - len(bad32)} of {len(want(cmds32))}{'' if ok64 and ok32 else ' — FAILED'}")
+for tag, bad, got, w in (("f64", bad64, got64, want(cmds64)), ("f32", bad32, got32, want(cmds32))):
+    if bad:
+        print(f"replay.sh: first {tag} mismatch at tick {bad[0]}: {got[bad[0]]} vs {w[bad[0]]}")
+# The f32 closed loop against the f64 one, over every step of the two runs.
+a, b = list(csv.DictReader(open(trace64))), list(csv.DictReader(open(trace32)))
+def worst(cols):
+    return max(abs(float(r[c]) - float(s[c])) for r, s in zip(a, b) for c in cols)
+same_length = len(a) == len(b)
+print(f"replay.sh: {controller}: the f32 closed loop against the f64 one over {min(len(a), len(b))} "
+      f"steps: pitch within {worst(['x3']):.3e} rad, position within {worst(['x1']):.3e} m, "
+      f"command within {worst(['cmd_l', 'cmd_r']):.3e}"
+      + ("" if same_length else f" (the runs ended at different steps: {len(a)} and {len(b)} rows)"))
+sys.exit(0 if ok64 and ok32 else 1)
 PY

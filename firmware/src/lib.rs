@@ -61,21 +61,58 @@ pub struct Controller<T> {
 }
 
 /// Σ_j m_j·v_j, summed left to right from the first term (as nalgebra's products do).
+///
+/// Straight-line code for the lengths the laws use: a firmware build is optimised for size
+/// (`opt-level = "s"`), where a loop is not unrolled and its counter and branch cost more than
+/// its multiply and add. The order of the operations is the loop's, so the bits are too.
 #[inline(always)]
 fn dot<T: Float, const N: usize>(m: &[T; N], v: &[T; N]) -> T {
-    let mut acc = m[0] * v[0];
-    for j in 1..N {
-        acc = acc + m[j] * v[j];
+    // (As slices, so that the arms of the other lengths compile; the length is a constant, so
+    // the checks and the other arms fold away.)
+    let (m, v): (&[T], &[T]) = (m, v);
+    macro_rules! chain {
+        ($($j:literal)*) => {{
+            let mut acc = m[0] * v[0];
+            $( acc = acc + m[$j] * v[$j]; )*
+            acc
+        }};
     }
-    acc
+    match N {
+        2 => chain!(1),
+        3 => chain!(1 2),
+        5 => chain!(1 2 3 4),
+        6 => chain!(1 2 3 4 5),
+        7 => chain!(1 2 3 4 5 6),
+        _ => {
+            let mut acc = m[0] * v[0];
+            for j in 1..N {
+                acc = acc + m[j] * v[j];
+            }
+            acc
+        }
+    }
 }
 
-/// M·v for an R×N matrix.
+/// M·v for an R×N matrix, its rows straight-line as [`dot`]'s terms.
 #[inline(always)]
 fn mul<T: Float, const R: usize, const N: usize>(m: &[[T; N]; R], v: &[T; N]) -> [T; R] {
     let mut out = [T::ZERO; R];
-    for (o, row) in out.iter_mut().zip(m) {
-        *o = dot(row, v);
+    {
+        let (o, rows): (&mut [T], &[[T; N]]) = (&mut out, m);
+        macro_rules! rows {
+            ($($i:literal)*) => {{ $( o[$i] = dot(&rows[$i], v); )* }};
+        }
+        match R {
+            2 => rows!(0 1),
+            3 => rows!(0 1 2),
+            5 => rows!(0 1 2 3 4),
+            6 => rows!(0 1 2 3 4 5),
+            _ => {
+                for (o, row) in o.iter_mut().zip(rows) {
+                    *o = dot(row, v);
+                }
+            }
+        }
     }
     out
 }
