@@ -170,9 +170,10 @@ pub fn run(cmd: &TuneCmd) -> Result<Done> {
     // The front is written before the result is judged: a refused result still shows it.
     let mut wrote = String::new();
     let title = format!(
-        "the trade-off front of `{}` tuned for {}",
+        "the trade-off front of `{}` tuned for {} ({})",
         spec.controller.name(),
-        cmd.file.display()
+        cmd.file.display(),
+        twip::study::tune::precision_note(&base)
     );
     if let Some(path) = &cmd.front {
         found.front.write_csv(path)?;
@@ -210,12 +211,13 @@ pub fn run(cmd: &TuneCmd) -> Result<Done> {
         )
     };
     Ok(Done::text(format!(
-        "tuned `{}` for {} ({} candidates; objective: {})\n{}{}\
+        "tuned `{}` for {} ({} candidates; {}; objective: {})\n{}{}\
          held out: {} samples the search never saw (seed {}), nominal margins:\n{}\n{}\n\
          {wrote}wrote {}\n",
         spec.controller.name(),
         cmd.file.display(),
         tuned.evaluations,
+        twip::study::tune::precision_note(&base),
         spec.objective.describe(),
         line("untuned", &tuned.untuned),
         line("tuned", &tuned.best)

@@ -25,6 +25,7 @@ mod search;
 
 use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
+use crate::study::scenario::Scenario;
 pub use evaluate::{Evaluation, Judged, judge};
 pub use front::{FromFront, from_front};
 pub use search::{MAX_BUDGET, MAX_PARTICLES, MAX_SAMPLES, Search, Tuned, search, tune};
@@ -303,6 +304,19 @@ impl TuneSpec {
                 problems,
             })
         }
+    }
+}
+
+/// How the law a tune judges computes, for its summaries: every sample of the search and of
+/// the held-out check runs the scenario's own law, so with `[sampling] precision = "f32"` the
+/// f32 law a microcontroller would run.
+#[must_use]
+pub fn precision_note(base: &Scenario) -> &'static str {
+    match base.hardware.map(|h| h.sampling.precision) {
+        Some(crate::control::sampled::Precision::F32) => {
+            "every sample runs the f32 law ([sampling] precision = \"f32\")"
+        }
+        _ => "every sample runs the f64 law",
     }
 }
 

@@ -358,6 +358,7 @@ impl Search<'_> {
         let header = format!(
             "# Tuned by `twip tune --controller {}` from {} (twip {}).\n\
          # objective: {} (trained on M = {} samples, parameters × (1 ± {}) uniform but g, seed {}).\n\
+         # {}.\n\
          # budget: {} evaluations (particle swarm of {}, seed {}); {} made.\n\
          # tuned:   {} of {} upright, mean ITSE x1 {:.5}, x3 {:.5}, x5 {:.5}{}.\n\
          # untuned: {} of {} upright, mean ITSE x1 {:.5}, x3 {:.5}, x5 {:.5}{}.\n\
@@ -373,6 +374,7 @@ impl Search<'_> {
             spec.samples,
             (spec.training_spread() * 1e9).round() / 1e9,
             spec.seed,
+            super::precision_note(base),
             spec.budget,
             spec.particles,
             spec.seed,
