@@ -2,7 +2,7 @@
 # The firmware crate on its target: builds twip-firmware for thumbv7em-none-eabihf (no_std,
 # Debian's Rust) and replays configs/hardware.toml through it on an emulated Cortex-M4F
 # (firmware/qemu/replay.sh) for the ISMC and the anti-windup ISMC, each checked against the
-# simulator's trace (f64 bit for bit, f32 within 1e-3 N·m); builds the C example
+# simulator's closed loop in its precision (f64 and f32, each bit for bit); builds the C example
 # (firmware/c) with arm-none-eabi-gcc and runs it there. Installs what is missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."

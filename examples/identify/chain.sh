@@ -29,5 +29,5 @@ echo "chain.sh: in $work"
 "$twip" export tuned.toml --controller ismc_antiwindup --format c --out twip_law.h
 # 5. The tuned law on the emulated Cortex-M4F, each precision tick for tick against its own
 #    simulated closed loop (bit for bit), and the f32 loop's departure from the f64 one.
-bash "$root/firmware/qemu/replay.sh" tuned.toml ismc_antiwindup | tail -n 2
+bash "$root/firmware/qemu/replay.sh" tuned.toml ismc_antiwindup >/dev/null
 echo "chain.sh: passed"

@@ -54,11 +54,14 @@ for p in ("f64", "f32"):
     open(f"{work}/{p}/{name}", "w").write(out)
 PY
 for p in f64 f32; do
-  "$twip" run "$work/$p/$(basename "$scenario")" --out "$work/run-$p" >/dev/null
+  # (Its notes, the file's name against the scenario's, are kept back unless it fails.)
+  "$twip" run "$work/$p/$(basename "$scenario")" --out "$work/run-$p" >/dev/null 2>"$work/run.err" ||
+    { cat "$work/run.err" >&2; exit 1; }
 done
 trace64=$(ls "$work"/run-f64/*/trace_"$controller".csv)
 trace32=$(ls "$work"/run-f32/*/trace_"$controller".csv)
-"$twip" export "$work/f64/$(basename "$scenario")" --controller "$controller" --format rust --out "$work/constants.rs" >/dev/null
+"$twip" export "$work/f64/$(basename "$scenario")" --controller "$controller" --format rust \
+  --out "$work/constants.rs" >/dev/null 2>"$work/run.err" || { cat "$work/run.err" >&2; exit 1; }
 applied=$(grep -Eq '^\s*observer_input\s*=\s*"commanded"' "$scenario" && echo 0 || echo 1)
 
 # The data file: the constants, the excitation, each run's readings at each tick and what its

@@ -345,3 +345,25 @@ def test_regression_ctrl_c_stops_a_long_sweep_within_a_second_and_leaves_no_pani
     # The request is withdrawn: the next study runs to its end.
     rows = twip.sweep(CONFIGS / "regulation.toml", set=["plant.m_b=40,45"])
     assert len(rows["point"]) == 4
+
+
+def test_regression_two_threads_stepping_one_vector_env_take_turns():
+    import threading
+
+    envs = BalanceVectorEnv(num_envs=64)
+    envs.reset(seed=3)
+    errors: list[BaseException] = []
+
+    def run() -> None:
+        try:
+            for _ in range(200):
+                envs.step(np.zeros((64, 2)))
+        except BaseException as e:  # noqa: BLE001 - the test reports whatever escaped
+            errors.append(e)
+
+    threads = [threading.Thread(target=run) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == []

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 from typing import Any
 
 import gymnasium as gym
@@ -187,6 +188,8 @@ class BalanceEnv(gym.Env):
         if render_mode not in (None, "rgb_array"):
             raise ArgumentError(f"render_mode: {render_mode!r}; expected None or 'rgb_array'")
         self._core = _core(scenario, 1, randomize, observe, dtype, None, "none")
+        # One env stepped from two threads takes turns (the core is not reentrant).
+        self._lock = threading.Lock()
         self.render_mode = render_mode
         self.torque_limit = self._core.torque_limit
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self._core.period)}
@@ -204,13 +207,15 @@ class BalanceEnv(gym.Env):
             # vector env's sub-env i seeded seed + i is this env seeded so.
             self._core.seed([seed if seed is not None else int(self.np_random.integers(2**63))])
             self._seeded = True
-        obs, info = self._core.reset(0, params)
+        with self._lock:
+            obs, info = self._core.reset(0, params)
         self._t = 0.0
         info["t"] = 0.0
         return obs, info
 
     def step(self, action):
-        obs, reward, terminated, _, _ = self._core.step(_actions(action, 1))
+        with self._lock:
+            obs, reward, terminated, _, _ = self._core.step(_actions(action, 1))
         self._t += self._core.period
         return obs[0], float(reward[0]), bool(terminated[0]), False, {"t": self._t}
 
@@ -240,6 +245,8 @@ class BalanceVectorEnv(VectorEnv):
         self._core = _core(scenario, num_envs, randomize, observe, dtype, max_episode_steps,
                            "next_step" if self.autoreset_mode == AutoresetMode.NEXT_STEP else "same_step")
         self.num_envs = self._core.num_envs
+        # One env stepped from two threads takes turns (the core is not reentrant).
+        self._lock = threading.Lock()
         self.max_episode_steps = int(max_episode_steps)
         self.render_mode = render_mode
         self.torque_limit = self._core.torque_limit
@@ -266,10 +273,13 @@ class BalanceVectorEnv(VectorEnv):
             self._core.seed([int(s) for s in entropy])
             self._seeded = True
         # info: each env's factors, delay and noise, with their masks (gymnasium's layout).
-        return self._core.reset_all(params)
+        with self._lock:
+            return self._core.reset_all(params)
 
     def step(self, actions):
-        obs, reward, terminated, truncated, final = self._core.step(_actions(actions, self.num_envs))
+        with self._lock:
+            obs, reward, terminated, truncated, final = self._core.step(
+                _actions(actions, self.num_envs))
         info: dict[str, Any] = {}
         if final is not None:
             final_obs, ended = final
