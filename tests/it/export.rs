@@ -421,3 +421,90 @@ fn write_the_c_header() {
     )
     .expect("written");
 }
+
+/// The C program of the experiment: the f64 law with the excitation fed through it
+/// (`update_with`), on readings from stdin (`y1 y2 y3` a line), each command's bits printed.
+const EXPERIMENT_PROGRAM: &str = r#"#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+#include "twip_constants.h"
+int main(void) {
+    static twip_controller ctl;
+    static twip_excitation ex;
+    twip_excitation_spec spec = {1.0, 0.5, 25, 5};
+    if (twip_controller_init(&ctl, &TWIP_CONSTANTS, TWIP_ABI) != TWIP_OK) return 2;
+    if (twip_excitation_init(&ex, &spec, TWIP_ABI) != TWIP_OK) return 3;
+    double y[3], seen[2] = {0.0, 0.0}, e[2], u[2];
+    while (scanf("%lf %lf %lf", &y[0], &y[1], &y[2]) == 3) {
+        if (twip_excitation_next(&ex, e) != TWIP_OK) return 4;
+        if (twip_controller_update_with(&ctl, y, seen, e, u) != TWIP_OK) return 5;
+        uint64_t a, b;
+        memcpy(&a, &u[0], 8);
+        memcpy(&b, &u[1], 8);
+        printf("%016llx %016llx\n", (unsigned long long)a, (unsigned long long)b);
+    }
+    return 0;
+}
+"#;
+
+#[test]
+fn the_c_api_runs_the_simulated_experiment_tick_for_tick() {
+    // Issue 51: through C, the excitation could only be added after the limit, with the
+    // integral never told of it, and the experiment matched at 1 of 15,001 ticks. With
+    // `update_with`, every tick of the docs' experiment (examples/identify/robot.toml, its
+    // PRBS of ±1 and ±0.5 N·m held 0.1 s, seed 5) is the simulator's command, bit for bit.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = temp_dir("experiment");
+    let robot = std::fs::read_to_string(root.join("examples/identify/robot.toml")).unwrap();
+    let text = crate::common::edited(&robot, "t_end = 60.0", "t_end = 10.0");
+    std::fs::write(dir.join("h.toml"), text).expect("write");
+    let o = twip(&["run", "h.toml", "--out", "o"], &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = export(&dir, "ismc", "c", "twip_constants.h");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let trace = twip::io::read::Trace::read(&dir.join("o/robot/trace_ismc.csv")).expect("trace");
+    let col = |n: &str| trace.column(n).expect("column").to_vec();
+    let (y1, y2, y3, cl, cr) = (col("y1"), col("y2"), col("y3"), col("cmd_l"), col("cmd_r"));
+    // A tick every 4 steps (period 4 ms, dt 1 ms), from the first row.
+    let ticks: Vec<usize> = (0..y1.len()).step_by(4).collect();
+    let input: String = ticks
+        .iter()
+        .map(|&k| format!("{:?} {:?} {:?}\n", y1[k], y2[k], y3[k]))
+        .collect();
+    let exe = compile(&dir, EXPERIMENT_PROGRAM, &static_library(), "experiment");
+    let mut child = Command::new(&exe)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("runs");
+    {
+        use std::io::Write as _;
+        child
+            .stdin
+            .take()
+            .expect("stdin")
+            .write_all(input.as_bytes())
+            .expect("fed");
+    }
+    let out = child.wait_with_output().expect("ran");
+    assert!(out.status.success(), "{out:?}");
+    let lines: Vec<String> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(String::from)
+        .collect();
+    assert_eq!(lines.len(), ticks.len());
+    let same = ticks
+        .iter()
+        .zip(&lines)
+        .filter(|(k, line)| {
+            **line == format!("{:016x} {:016x}", cl[**k].to_bits(), cr[**k].to_bits())
+        })
+        .count();
+    assert_eq!(
+        same,
+        ticks.len(),
+        "C matched the experiment at {same} of {} ticks",
+        ticks.len()
+    );
+    assert_eq!(ticks.len(), 2501);
+}

@@ -763,3 +763,43 @@ fn the_cli_writes_the_front_and_a_row_of_it_and_refuses_bad_outputs_before_the_s
     assert!(e.contains("--spread") && e.contains("(0, 1)"), "{e}");
     assert!(!dir.join("r4.toml").exists());
 }
+
+#[test]
+fn a_tune_judges_the_scenarios_own_precision_and_says_so() {
+    // With `precision = "f32"` every sample runs the f32 law: the untuned design's mean ITSE
+    // is not the f64 law's to the bit, and the written scenario and the summary say which.
+    let f64_text = edited(&shipped("hardware.toml"), "t_end = 50.0", "t_end = 3.0");
+    let f32_text = edited(&f64_text, "[sampling]", "[sampling]\nprecision = \"f32\"");
+    let origin = std::path::Path::new("configs/hardware.toml");
+    let (s64, s32) = (
+        Scenario::from_toml(&f64_text, origin).unwrap(),
+        Scenario::from_toml(&f32_text, origin).unwrap(),
+    );
+    let spec = TuneSpec {
+        budget: 20,
+        ..spec(ControllerKind::IsmcAntiwindup)
+    };
+    let (a, b) = (
+        tune(&s64, &spec, &|_| {}).unwrap(),
+        tune(&s32, &spec, &|_| {}).unwrap(),
+    );
+    assert_ne!(
+        a.untuned.itse.map(f64::to_bits),
+        b.untuned.itse.map(f64::to_bits),
+        "the f32 samples ran the f64 law"
+    );
+    // Close, as the f32 law is to the f64 one in closed loop.
+    for (x, y) in a.untuned.itse.iter().zip(&b.untuned.itse) {
+        assert!((x - y).abs() <= 1e-3 * x.abs().max(1e-6), "{x} {y}");
+    }
+    assert!(
+        b.text.contains("every sample runs the f32 law"),
+        "{}",
+        &b.text[..600]
+    );
+    assert!(
+        a.text.contains("every sample runs the f64 law"),
+        "{}",
+        &a.text[..600]
+    );
+}
