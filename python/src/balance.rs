@@ -3,7 +3,7 @@
 
 use std::time::{Duration, Instant};
 
-use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2};
+use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyDictMethods};
 
@@ -85,23 +85,8 @@ impl Balance {
 
     /// The actions (N, 2), of either float dtype (float32 read as is), as pairs.
     fn actions(&self, actions: &Bound<'_, PyAny>) -> PyResult<Vec<[f64; 2]>> {
-        let n = self.fleet().len();
-        let wrong = |what: String| arg_err(format!("actions: {what}, expected ({n}, 2) floats"));
-        // A float64 array as it is (no call into Python); anything else through numpy.asarray.
-        let cast = || actions.py().import("numpy")?.call_method1("asarray", (actions, "float64"));
-        let a: PyReadonlyArray2<'_, f64> = match actions.extract() {
-            Ok(a) => a,
-            Err(_) => {
-                let a = cast().map_err(|_| wrong("not an array".into()))?;
-                let shape = a.getattr("shape").map_or_else(|_| "?".into(), |s| crate::repr(&s));
-                a.extract().map_err(|_| wrong(format!("shape {shape}")))?
-            }
-        };
-        let v = a.as_array();
-        if v.shape() != [n, 2] {
-            return Err(wrong(format!("shape {:?}", v.shape())));
-        }
-        Ok((0..n).map(|i| [v[[i, 0]], v[[i, 1]]]).collect())
+        let v = crate::floats(actions, "actions", &[self.fleet().len(), 2])?;
+        Ok(v.chunks_exact(2).map(|a| [a[0], a[1]]).collect())
     }
 }
 

@@ -1,7 +1,7 @@
 //! `Robots`, the Python face of the library's [`Fleet`] (the low-level API: states in,
 //! torques in, states and readings out), and the fleet the Gymnasium environments step.
 
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 
 pub use twip::study::fleet::Fleet;
@@ -69,8 +69,8 @@ impl Robots {
         &mut self,
         py: Python<'py>,
         i: &Bound<'py, PyAny>,
-        x0: PyReadonlyArray1<'py, f64>,
-        factors: Option<PyReadonlyArray1<'py, f64>>,
+        x0: &Bound<'py, PyAny>,
+        factors: Option<&Bound<'py, PyAny>>,
         stream: Option<&Bound<'py, PyAny>>,
         delay: Option<&Bound<'py, PyAny>>,
         noise: Option<[f64; 3]>,
@@ -79,10 +79,11 @@ impl Robots {
             let i = count(i, "i", 0, self.fleet.len() as u64 - 1)?;
             let stream = stream.map(|s| seed_of(s, "stream")).transpose()?;
             let delay = delay.map(|d| float_of(d, "delay")).transpose()?;
-            let factors = factors.as_ref().map(|f| f.as_slice()).transpose()?;
+            let x0 = crate::floats(x0, "x0", &[6])?;
+            let factors = factors.map(|f| crate::floats(f, "factors", &[11])).transpose()?;
             let start = self
                 .fleet
-                .start_of(x0.as_slice()?, factors, stream.unwrap_or(0), delay, noise)
+                .start_of(&x0, factors.as_deref(), stream.unwrap_or(0), delay, noise)
                 .map_err(err)?;
             let y = self.fleet.reset(i, &start).map_err(err)?;
             Ok(PyArray1::from_slice(py, y.as_slice()))
@@ -94,17 +95,12 @@ impl Robots {
     fn step<'py>(
         &mut self,
         py: Python<'py>,
-        torques: PyReadonlyArray2<'py, f64>,
+        torques: &Bound<'py, PyAny>,
         read: bool,
     ) -> PyResult<Stepped<'py>> {
         shield(|| {
             let n = self.fleet.len();
-            let shape = torques.as_array().shape().to_vec();
-            if shape != [n, 2] {
-                let why = format!("torques: shape {shape:?}, expected ({n}, 2)");
-                return Err(crate::arg_err(why));
-            }
-            let torques: Vec<f64> = torques.as_array().iter().copied().collect();
+            let torques = crate::floats(torques, "torques", &[n, 2])?;
             let fleet = &mut self.fleet;
             let s = py.detach(|| fleet.step(&torques, read)).map_err(err)?;
             Ok((

@@ -135,6 +135,30 @@ pub(crate) fn float_of(ob: &Bound<'_, PyAny>, what: &str) -> PyResult<f64> {
         .ok_or_else(|| type_err(format!("{what}: expected a number, got {}", repr(ob))))
 }
 
+/// The floats of argument `what` in `shape`, row-major: a float64 array as it is, anything
+/// else through `numpy.asarray`. A complex array, something numpy cannot make floats of, or
+/// another shape raise `twip.ArgumentTypeError` / `twip.ArgumentError` naming the argument.
+pub(crate) fn floats(ob: &Bound<'_, PyAny>, what: &str, shape: &[usize]) -> PyResult<Vec<f64>> {
+    let wrong =
+        || type_err(format!("{what}: expected floats of shape {shape:?}, got {}", repr(ob)));
+    let a: numpy::PyReadonlyArrayDyn<'_, f64> = match ob.extract() {
+        Ok(a) => a,
+        Err(_) => {
+            let np = ob.py().import("numpy")?;
+            if np.call_method1("iscomplexobj", (ob,))?.is_truthy()? {
+                return Err(type_err(format!("{what}: complex numbers; expected real floats")));
+            }
+            let a = np.call_method1("asarray", (ob, "float64")).map_err(|_| wrong())?;
+            a.extract().map_err(|_| wrong())?
+        }
+    };
+    let a = a.as_array();
+    if a.shape() != shape {
+        return Err(arg_err(format!("{what}: shape {:?}, expected {shape:?}", a.shape())));
+    }
+    Ok(a.iter().copied().collect())
+}
+
 /// The path of `ob` through `os.fspath` (an `os.PathLike`, or `str`); a `TypeError` that
 /// says what `what` expected otherwise.
 pub(crate) fn fspath(ob: &Bound<'_, PyAny>, what: &str, expected: &str) -> PyResult<PathBuf> {

@@ -367,3 +367,22 @@ def test_regression_two_threads_stepping_one_vector_env_take_turns():
     for t in threads:
         t.join()
     assert errors == []
+
+
+def test_regression_arrays_from_lists_work_and_bad_ones_name_the_argument():
+    robots = twip.Robots(CONFIGS / "hardware.toml", 2)
+    y = robots.reset(0, [0.0, 0.0, 0.05, 0.0, 0.0, 0.0])
+    assert y.shape == (3,)
+    robots.reset(1, (0.0,) * 6, factors=[1.0] * 11)
+    x, *_ = robots.step([[0.1, 0.1], [0.0, 0.0]])
+    assert x.shape == (2, 6)
+    with pytest.raises(twip.ArgumentError, match=r"torques: shape \(3, 2\)"):
+        robots.step(np.zeros((3, 2)))
+    with pytest.raises(twip.ArgumentTypeError, match="x0"):
+        robots.reset(0, ["a"] * 6)
+    with pytest.raises(twip.ArgumentTypeError, match="torques: complex"):
+        robots.step(np.zeros((2, 2), dtype=complex))
+    env = BalanceEnv()
+    env.reset(seed=1)
+    with pytest.raises(twip.ArgumentTypeError, match="actions: complex"):
+        env.step(np.array([0.1 + 1j, 0.0]))

@@ -154,8 +154,8 @@ class Robots:
     def reset(
         self,
         i: int,
-        x0: npt.NDArray[np.float64],
-        factors: Optional[npt.NDArray[np.float64]] = None,
+        x0: npt.ArrayLike,
+        factors: Optional[npt.ArrayLike] = None,
         stream: Optional[int] = None,
         delay: Optional[float] = None,
         noise: Optional[Sequence[float]] = None,
@@ -167,7 +167,7 @@ class Robots:
         [m, rad, rad] its sensors' standard deviations. Returns the sensors' first reading y
         (3 values)."""
     def step(
-        self, torques: npt.NDArray[np.float64], read: bool = True
+        self, torques: npt.ArrayLike, read: bool = True
     ) -> tuple[
         npt.NDArray[np.float64],
         npt.NDArray[np.float64],

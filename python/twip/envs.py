@@ -89,6 +89,8 @@ def _actions(actions: Any, n: int) -> np.ndarray:
     """The actions as an (n, 2) float array (float32 and float64 pass through untouched).
     Only (n, 2) is taken, and (2,) for one env: an array of another shape with 2·n entries
     (a (2, n) array, say) is refused, never reshaped into torques for the wrong robots."""
+    if np.iscomplexobj(actions):
+        raise ArgumentTypeError(f"actions: complex numbers; expected ({n}, 2) real floats")
     try:
         a = actions if isinstance(actions, np.ndarray) else np.asarray(actions, dtype=np.float64)
         if a.dtype != np.float32 and a.dtype != np.float64:

@@ -310,3 +310,43 @@ fn no_verb_that_writes_changes_a_file_it_read_whichever_way_the_output_leads_the
         "cases that reached the assertion"
     );
 }
+
+#[test]
+fn regression_weak_messages_name_what_is_wrong() {
+    let dir = temp_dir("hostile", "messages");
+    std::fs::write(dir.join("in.toml"), shipped("hardware.toml")).expect("write");
+    std::fs::write(dir.join("file"), "mine").expect("write");
+    // An output under a file: the file is named as a file, not as a missing folder.
+    let o = twip(
+        &[
+            "export",
+            "in.toml",
+            "--controller",
+            "ismc",
+            "--out",
+            "file/x",
+        ],
+        &dir,
+    );
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(73), "{e}");
+    assert!(e.contains("file is a file, not a folder"), "{e}");
+    assert_eq!(std::fs::read_to_string(dir.join("file")).unwrap(), "mine");
+    // `--particles 0` is a swarm that cannot be, not a budget too small for it.
+    let o = twip(
+        &[
+            "tune",
+            "in.toml",
+            "--controller",
+            "ismc",
+            "--particles",
+            "0",
+            "--out",
+            "t.toml",
+        ],
+        &dir,
+    );
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(65), "{e}");
+    assert!(e.contains("--particles") && !e.contains("--budget"), "{e}");
+}

@@ -381,11 +381,12 @@ pub fn check_output(path: &Path, flag: &str, inputs: &[&Path]) -> Result<()> {
         .map_err(|_| Error::output(flag, path, "is a symbolic link that leads nowhere"))?;
     let folder = parent_of(&real);
     if !folder.is_dir() {
-        return Err(Error::output(
-            flag,
-            path,
-            format!("the folder {} does not exist", folder.display()),
-        ));
+        let why = if folder.exists() {
+            format!("{} is a file, not a folder", folder.display())
+        } else {
+            format!("the folder {} does not exist", folder.display())
+        };
+        return Err(Error::output(flag, path, why));
     }
     if let Ok(meta) = std::fs::metadata(&real) {
         if meta.is_dir() {
