@@ -350,3 +350,36 @@ fn regression_weak_messages_name_what_is_wrong() {
     assert_eq!(o.status.code(), Some(65), "{e}");
     assert!(e.contains("--particles") && !e.contains("--budget"), "{e}");
 }
+
+#[test]
+fn regression_a_log_too_long_to_fit_is_refused_with_its_size_before_the_fit() {
+    let dir = temp_dir("hostile", "long-log");
+    std::fs::write(dir.join("h.toml"), shipped("hardware.toml")).expect("write");
+    let rows = twip::study::identify::log::MAX_ROWS + 1;
+    let mut text = String::with_capacity(14 * rows + 32);
+    text.push_str("t,y1,y2,y3,cmd_l,cmd_r\n");
+    for _ in 0..rows {
+        text.push_str("0,0,0,0,0,0\n");
+    }
+    std::fs::write(dir.join("long.csv"), text).expect("write");
+    let o = twip(
+        &[
+            "identify",
+            "long.csv",
+            "--scenario",
+            "h.toml",
+            "--free",
+            "l",
+            "--out",
+            "f.toml",
+        ],
+        &dir,
+    );
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(65), "{e}");
+    assert!(
+        e.contains("more than 2000000 rows") && e.contains("MB on disk"),
+        "{e}"
+    );
+    assert!(!dir.join("f.toml").exists());
+}

@@ -30,6 +30,10 @@ pub struct Log {
     pub cmd: Vec<[f64; 2]>,
 }
 
+/// The most rows a log may have: 2.2 hours at 250 Hz, read before anything else is built
+/// (a fit's memory and time grow with the rows: a 10-minute log takes seconds).
+pub const MAX_ROWS: usize = 2_000_000;
+
 /// A command more than this many times the actuator's torque limit is no robot's: the log is
 /// refused at its tick.
 const COMMAND_SANITY: f64 = 100.0;
@@ -79,6 +83,20 @@ impl Log {
         let mut rows = Vec::new();
         for (i, record) in reader.records().enumerate() {
             let line = i + 2;
+            if i == MAX_ROWS {
+                return Err(log_error(
+                    path,
+                    Some(line),
+                    format!(
+                        "the log has more than {MAX_ROWS} rows ({} on disk): a fit reads at \
+                         most that many (2.2 hours at 250 Hz); fit a part of it, or split it \
+                         into several logs",
+                        crate::io::memory::human(u128::from(
+                            std::fs::metadata(path).map_or(0, |m| m.len())
+                        ))
+                    ),
+                ));
+            }
             let record =
                 record.map_err(|e| log_error(path, Some(line), format!("not a CSV row: {e}")))?;
             let mut row = [0.0; 6];
@@ -104,6 +122,13 @@ impl Log {
     /// [`Log::from_rows`] (the "line" is the row's index + 2, as if a header came first).
     pub fn from_columns(columns: &[(&str, &[f64])], period: f64) -> Result<Log> {
         let origin = Path::new("<columns>");
+        if let Some((_, c)) = columns.iter().find(|(_, c)| c.len() > MAX_ROWS) {
+            return Err(log_error(
+                origin,
+                None,
+                format!("{} rows, more than a fit reads ({MAX_ROWS})", c.len()),
+            ));
+        }
         let mut found: [&[f64]; 6] = [&[]; 6];
         for (slot, name) in found.iter_mut().zip(LOG_COLUMNS) {
             *slot = columns
