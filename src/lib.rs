@@ -105,4 +105,9 @@ pub use sim::{indices, rk4};
 pub use study::{batch, paper, scenario, sweep};
 
 pub use error::{Error, ErrorKind, Result};
+
+/// docs/library.md, whose examples `cargo test` runs as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../docs/library.md")]
+mod library_md {}
 pub use nalgebra::Complex;
