@@ -139,8 +139,13 @@ pub(crate) fn float_of(ob: &Bound<'_, PyAny>, what: &str) -> PyResult<f64> {
 /// else through `numpy.asarray`. A complex array, something numpy cannot make floats of, or
 /// another shape raise `twip.ArgumentTypeError` / `twip.ArgumentError` naming the argument.
 pub(crate) fn floats(ob: &Bound<'_, PyAny>, what: &str, shape: &[usize]) -> PyResult<Vec<f64>> {
+    // A shape as numpy prints it: (3, 2), (6,).
+    let tuple = |s: &[usize]| match s {
+        [n] => format!("({n},)"),
+        _ => format!("({})", s.iter().map(usize::to_string).collect::<Vec<_>>().join(", ")),
+    };
     let wrong =
-        || type_err(format!("{what}: expected floats of shape {shape:?}, got {}", repr(ob)));
+        || type_err(format!("{what}: expected floats of shape {}, got {}", tuple(shape), repr(ob)));
     let a: numpy::PyReadonlyArrayDyn<'_, f64> = match ob.extract() {
         Ok(a) => a,
         Err(_) => {
@@ -154,7 +159,8 @@ pub(crate) fn floats(ob: &Bound<'_, PyAny>, what: &str, shape: &[usize]) -> PyRe
     };
     let a = a.as_array();
     if a.shape() != shape {
-        return Err(arg_err(format!("{what}: shape {:?}, expected {shape:?}", a.shape())));
+        let (got, want) = (tuple(a.shape()), tuple(shape));
+        return Err(arg_err(format!("{what}: shape {got}, expected {want}")));
     }
     Ok(a.iter().copied().collect())
 }

@@ -3,7 +3,6 @@
 
 use crate::error::{Error, Result};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::Ordering;
 
 use super::*;
 
@@ -77,13 +76,7 @@ impl StagedDir {
         }
         let parent = parent_of(&real);
         clean_stale(parent);
-        let name = real
-            .file_name()
-            .and_then(|n| n.to_str())
-            .unwrap_or("output");
-        let n = STAGED.fetch_add(1, Ordering::Relaxed);
-        let temp = parent.join(format!(".twip-{name}.{}.{n}.tmp", std::process::id()));
-        std::fs::create_dir(&temp).map_err(|source| Error::Create {
+        let temp = TempName::dir(&real).map_err(|source| Error::Create {
             path: target.to_path_buf(),
             source,
         })?;

@@ -58,12 +58,7 @@ impl AtomicFile {
             _ => {}
         }
         let real = resolve(target)?;
-        let name = real
-            .file_name()
-            .and_then(|n| n.to_str())
-            .unwrap_or("output");
-        let temp = real.with_file_name(format!(".{name}.tmp{}", std::process::id()));
-        let file = File::create(&temp).map_err(cannot)?;
+        let (temp, file) = TempName::file(&real).map_err(cannot)?;
         register(&temp);
         Ok(AtomicFile {
             target: real,

@@ -18,7 +18,7 @@
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::Ordering;
 
 use crate::error::{Error, Result};
 
@@ -181,9 +181,6 @@ fn protected_inside(dir: &Path) -> Option<PathBuf> {
         .map(|(p, ..)| p.clone())
 }
 
-/// A counter that keeps the staging folders of one process apart.
-static STAGED: AtomicUsize = AtomicUsize::new(0);
-
 /// Files committed whose data is not yet synced, each with its path.
 type Unsynced = Vec<(PathBuf, File)>;
 
@@ -268,8 +265,60 @@ pub fn remove_pending() {
     }
 }
 
+/// The temporary names of this module, made and read in this one place: a file or a folder
+/// `.twip-NAME.PID.RANDOM.tmp` beside its target, created exclusively (`O_EXCL`, a fresh
+/// random part on a collision) by `tempfile`; a folder moved aside at a commit adds
+/// `.oldN` in place of `.tmp`. [`temp_owner`] reads the process id back, for [`clean_stale`].
+struct TempName;
+
+impl TempName {
+    /// The builder for a temporary named after `prefix`, with the permissions a plain
+    /// `File::create` / `create_dir` gives (`mode`, less the umask), not `tempfile`'s private
+    /// 0600 / 0700: an output renamed into place is as readable as any file the user writes.
+    fn builder(prefix: &str, mode: u32) -> tempfile::Builder<'_, '_> {
+        let mut b = tempfile::Builder::new();
+        b.prefix(prefix).suffix(".tmp").rand_bytes(8);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            b.permissions(std::fs::Permissions::from_mode(mode));
+        }
+        #[cfg(not(unix))]
+        let _ = mode;
+        b
+    }
+
+    /// The prefix of `target`'s temporaries.
+    fn prefix(target: &Path) -> String {
+        let name = target
+            .file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or("output");
+        format!(".twip-{name}.{}.", std::process::id())
+    }
+
+    /// A new temporary file beside `target`, open for writing.
+    fn file(target: &Path) -> std::io::Result<(PathBuf, File)> {
+        let prefix = Self::prefix(target);
+        let (file, path) = Self::builder(&prefix, 0o666)
+            .tempfile_in(parent_of(target))?
+            .keep()
+            .map_err(|e| e.error)?;
+        Ok((path, file))
+    }
+
+    /// A new temporary folder beside `target`.
+    fn dir(target: &Path) -> std::io::Result<PathBuf> {
+        let prefix = Self::prefix(target);
+        Ok(Self::builder(&prefix, 0o777)
+            .tempdir_in(parent_of(target))?
+            .keep())
+    }
+}
+
 /// The process id in a temporary name written by this module, if it is one:
-/// `.NAME.tmpPID` (a file) or `.twip-NAME.PID.N.tmp` / `.twip-NAME.PID.N.old` (a folder).
+/// `.twip-NAME.PID.RANDOM.tmp` / `.twip-NAME.PID.RANDOM.oldN` ([`TempName`]), and the names
+/// of earlier versions, `.NAME.tmpPID` and `.twip-NAME.PID.N.tmp`.
 fn temp_owner(name: &str) -> Option<u32> {
     if !name.starts_with('.') {
         return None;
@@ -280,7 +329,10 @@ fn temp_owner(name: &str) -> Option<u32> {
         if ext != "tmp" && !ext.starts_with("old") {
             return None;
         }
-        parts.next()?.parse::<usize>().ok()?;
+        let random = parts.next()?;
+        if random.is_empty() || !random.chars().all(|c| c.is_ascii_alphanumeric()) {
+            return None;
+        }
         return parts.next()?.parse().ok();
     }
     let i = name.rfind(".tmp")?;
@@ -489,6 +541,31 @@ mod staging_tests {
         assert_eq!(temp_owner(".twip-my.scenario.v2.17.0.old"), Some(17));
         assert_eq!(temp_owner("constant"), None);
         assert_eq!(temp_owner(".twip-constant.tmp"), None);
+        // The names TempName makes carry this process.
+        let dir = std::env::temp_dir().join(format!("twip-tempname-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let target = dir.join("trace_ismc.csv");
+        let (a, _) = TempName::file(&target).expect("file");
+        let (b, _) = TempName::file(&target).expect("file");
+        let d = TempName::dir(&dir.join("regulation")).expect("dir");
+        assert_ne!(a, b, "two temporaries of one target are two files");
+        for p in [&a, &b, &d] {
+            let name = p.file_name().and_then(|n| n.to_str()).expect("name");
+            assert_eq!(temp_owner(name), Some(std::process::id()), "{name}");
+            assert_eq!(p.parent(), Some(dir.as_path()));
+        }
+        // As readable as a plain File::create / create_dir would make them (the umask aside).
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let mode = |p: &Path| std::fs::metadata(p).expect("meta").permissions().mode();
+            let plain = dir.join("plain");
+            std::fs::write(&plain, "").expect("plain");
+            std::fs::create_dir(dir.join("plain-dir")).expect("plain dir");
+            assert_eq!(mode(&a) & 0o777, mode(&plain) & 0o777);
+            assert_eq!(mode(&d) & 0o777, mode(&dir.join("plain-dir")) & 0o777);
+        }
+        std::fs::remove_dir_all(&dir).expect("clean");
         assert_eq!(temp_owner(".hidden"), None);
     }
 
