@@ -92,6 +92,7 @@ pub mod control;
 pub mod error;
 pub mod io;
 pub mod lti;
+pub mod names;
 pub mod plant;
 pub mod sim;
 pub mod study;

@@ -51,6 +51,8 @@ pub enum ControllerKind {
     Custom(&'static str),
 }
 
+crate::names::closed_set!(ControllerKind, "controller");
+
 impl ControllerKind {
     /// Every built-in law.
     pub const ALL: [ControllerKind; 6] = [
@@ -82,26 +84,6 @@ impl ControllerKind {
             self,
             ControllerKind::StateFeedback | ControllerKind::Lqr | ControllerKind::Custom(_)
         )
-    }
-
-    /// The law called `name` in scenario files.
-    ///
-    /// # Errors
-    /// [`Error::InvalidInput`] (`what` = "controller") naming the known ones.
-    pub fn from_name(name: &str) -> Result<Self> {
-        let name = name.trim();
-        Self::ALL
-            .into_iter()
-            .find(|k| k.name() == name)
-            .ok_or_else(|| {
-                Error::input(
-                    "controller",
-                    format!(
-                        "unknown controller `{name}`; expected one of {}",
-                        Self::ALL.map(ControllerKind::name).join(", ")
-                    ),
-                )
-            })
     }
 
     /// The name used in scenario files and CSV (`ismc`, `state_feedback`).

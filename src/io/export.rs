@@ -7,8 +7,6 @@ use std::fmt::Write as _;
 
 use twip_firmware::{Constants, Field};
 
-use crate::error::{Error, Result};
-
 /// The file format of an export.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ExportFormat {
@@ -19,6 +17,8 @@ pub enum ExportFormat {
     /// A JSON object with the same fields.
     Json,
 }
+
+crate::names::closed_set!(ExportFormat, "format");
 
 impl ExportFormat {
     /// Every format.
@@ -32,26 +32,6 @@ impl ExportFormat {
             ExportFormat::C => "c",
             ExportFormat::Json => "json",
         }
-    }
-
-    /// The format called `name` (one of [`ExportFormat::ALL`]'s).
-    ///
-    /// # Errors
-    /// [`Error::InvalidInput`] (`--format`) for another name.
-    pub fn from_name(name: &str) -> Result<Self> {
-        let name = name.trim();
-        Self::ALL
-            .into_iter()
-            .find(|f| f.name() == name)
-            .ok_or_else(|| {
-                Error::input(
-                    "--format",
-                    format!(
-                        "unknown format `{name}`; expected one of {}",
-                        Self::ALL.map(ExportFormat::name).join(", ")
-                    ),
-                )
-            })
     }
 }
 

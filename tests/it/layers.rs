@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 const ORDER: [&str; 6] = ["lti", "plant", "control", "sim", "io", "study"];
 
 /// Modules every layer may use.
-const SHARED: [&str; 1] = ["error"];
+const SHARED: [&str; 2] = ["error", "names"];
 
 fn sources(dir: &Path, out: &mut Vec<PathBuf>) {
     for e in std::fs::read_dir(dir).expect("src/ is readable") {

@@ -23,6 +23,7 @@ mod lqr;
 mod margins;
 mod memory;
 mod model;
+mod names;
 mod paper;
 mod place;
 mod plot;

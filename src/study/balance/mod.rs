@@ -60,6 +60,18 @@ pub enum Autoreset {
     SameStep,
 }
 
+impl crate::names::ClosedSet for Autoreset {
+    const WHAT: &'static str = "autoreset_mode";
+
+    fn all() -> &'static [Self] {
+        &Autoreset::ALL
+    }
+
+    fn name_of(self) -> &'static str {
+        self.name()
+    }
+}
+
 impl Autoreset {
     /// Every mode.
     pub const ALL: [Autoreset; 3] = [Autoreset::None, Autoreset::NextStep, Autoreset::SameStep];
@@ -77,20 +89,12 @@ impl Autoreset {
     /// The mode called `name` (or Gymnasium's `NextStep` and `SameStep`).
     ///
     /// # Errors
-    /// [`Error::InvalidInput`] (`autoreset_mode`) for another name.
+    /// [`Error::InvalidInput`] (`autoreset_mode`) for another name, naming every mode.
     pub fn from_name(name: &str) -> Result<Self> {
         match name {
             "NextStep" => Ok(Autoreset::NextStep),
             "SameStep" => Ok(Autoreset::SameStep),
-            _ => Self::ALL
-                .into_iter()
-                .find(|a| a.name() == name)
-                .ok_or_else(|| {
-                    Error::input(
-                        "autoreset_mode",
-                        format!("{name:?}; expected next_step or same_step"),
-                    )
-                }),
+            _ => <Self as crate::names::ClosedSet>::parse(name),
         }
     }
 }
@@ -104,6 +108,8 @@ pub enum Observe {
     Sensors,
 }
 
+crate::names::closed_set!(Observe, "observe");
+
 impl Observe {
     /// Every choice.
     pub const ALL: [Observe; 2] = [Observe::State, Observe::Sensors];
@@ -115,22 +121,6 @@ impl Observe {
             Observe::State => "state",
             Observe::Sensors => "sensors",
         }
-    }
-
-    /// The choice called `name`.
-    ///
-    /// # Errors
-    /// [`Error::InvalidInput`] (`observe`) for another name.
-    pub fn from_name(name: &str) -> Result<Self> {
-        Self::ALL
-            .into_iter()
-            .find(|o| o.name() == name)
-            .ok_or_else(|| {
-                Error::input(
-                    "observe",
-                    format!("{name:?}; expected 'state' or 'sensors'"),
-                )
-            })
     }
 
     /// The observation's width.

@@ -2,7 +2,7 @@
 //! [`holds`]).
 
 use crate::control::ismc::ControllerKind;
-use crate::error::{Error, Result};
+
 use crate::sim::run::RunSummary;
 
 /// One run of a sweep.
@@ -43,6 +43,8 @@ pub enum Criterion {
     Upright,
 }
 
+crate::names::closed_set!(Criterion, "criterion");
+
 impl Criterion {
     /// Every criterion.
     pub const ALL: [Criterion; 2] = [Criterion::Settles, Criterion::Upright];
@@ -63,26 +65,6 @@ impl Criterion {
             Criterion::Settles => "settles",
             Criterion::Upright => "upright",
         }
-    }
-
-    /// The criterion called `name` (one of [`Criterion::ALL`]'s).
-    ///
-    /// # Errors
-    /// [`Error::InvalidInput`] (`--criterion`) for another name.
-    pub fn from_name(name: &str) -> Result<Self> {
-        let name = name.trim();
-        Self::ALL
-            .into_iter()
-            .find(|c| c.name() == name)
-            .ok_or_else(|| {
-                Error::input(
-                    "--criterion",
-                    format!(
-                        "unknown criterion `{name}`; expected one of {}",
-                        Self::ALL.map(Criterion::name).join(", ")
-                    ),
-                )
-            })
     }
 }
 

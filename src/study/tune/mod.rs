@@ -49,6 +49,8 @@ pub enum Objective {
 /// The weight of position and yaw beside the pitch in the default objective.
 pub const POSITION_WEIGHT: f64 = 5e-3;
 
+crate::names::closed_set!(Objective, "objective");
+
 impl Objective {
     /// Every objective.
     pub const ALL: [Objective; 4] = [
@@ -58,26 +60,7 @@ impl Objective {
         Objective::Disk,
     ];
 
-    /// Parses one of [`Objective::ALL`]'s names (`itse`, `torque`, `period`, `disk`).
-    ///
-    /// # Errors
-    /// [`Error::InvalidInput`] for another name.
-    pub fn from_name(name: &str) -> Result<Self> {
-        Self::ALL
-            .into_iter()
-            .find(|o| o.name() == name)
-            .ok_or_else(|| {
-                Error::input(
-                    "--objective",
-                    format!(
-                        "`{name}`: expected one of {}",
-                        Self::ALL.map(Objective::name).join(", ")
-                    ),
-                )
-            })
-    }
-
-    /// The name `--objective` takes.
+    /// The objective's name (`itse`, `torque`, `period`, `disk`).
     #[must_use]
     pub fn name(self) -> &'static str {
         match self {
