@@ -25,7 +25,7 @@ use twip::study::balance::{
     Autoreset, BalanceTask, DEFAULT_ROBOT, Observe, Randomize, StepBuffers,
 };
 use twip::study::fleet::Fleet;
-use twip::sweep::{MonteCarlo, Shard, Spread, SweepSpec, run_sweep};
+use twip::sweep::{Spread, SweepSpec, run_sweep};
 use twip::variation::{PlantSchedule, Variation};
 
 /// The repository's root (this package is its `benches/` folder).
@@ -52,19 +52,8 @@ fn twip_bin() -> std::path::PathBuf {
 
 /// A Monte-Carlo sweep of `samples` samples (±10 %, seed 1) of the ISMC alone.
 fn monte_carlo(samples: usize) -> SweepSpec {
-    SweepSpec {
-        axes: vec![],
-        monte_carlo: Some(MonteCarlo {
-            samples,
-            spread: Spread::Uniform(0.1),
-            seed: 1,
-            parameters: twip::params::ParamMask::all_but_g(),
-        }),
-        shard: Shard::all(),
-        controllers: Some(vec![ControllerKind::Ismc]),
-        perturb_keys: vec![],
-        custom: vec![],
-    }
+    SweepSpec::monte_carlo(samples, Spread::Uniform(0.1), 1)
+        .with_controllers(vec![ControllerKind::Ismc])
 }
 
 fn continuous() -> Scenario {

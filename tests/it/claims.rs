@@ -9,13 +9,13 @@ use std::path::{Path, PathBuf};
 use std::process::Output;
 
 use sha2::{Digest, Sha256};
+use twip::Error;
 use twip::ismc::ControllerKind;
 use twip::scenario::Scenario;
 use twip::sweep::{
-    Axis, Criterion, MonteCarlo, Shard, Spread, SweepSpec, Verify, find_limit_by, merge,
-    merge_verified, run_points, run_sweep,
+    Axis, Criterion, Shard, Spread, SweepSpec, Verify, find_limit_by, merge, merge_verified,
+    run_points, run_sweep,
 };
-use twip::{Error, params::ParamMask};
 
 use crate::common::{edited, shipped, stderr, stdout, twip};
 
@@ -360,14 +360,8 @@ fn a_controller_or_a_key_given_twice_is_refused() {
     assert!(!dir.join("o").exists(), "nothing was written");
     // The library refuses both too.
     let base = Scenario::load(&dir.join("p.toml")).expect("scenario");
-    let mut spec = SweepSpec {
-        axes: Vec::new(),
-        monte_carlo: None,
-        shard: Shard::all(),
-        controllers: Some(vec![ControllerKind::Ismc, ControllerKind::Ismc]),
-        perturb_keys: Vec::new(),
-        custom: Vec::new(),
-    };
+    let mut spec =
+        SweepSpec::default().with_controllers(vec![ControllerKind::Ismc, ControllerKind::Ismc]);
     assert!(run_sweep(&base, &spec, &|_, _| {}).is_err());
     spec.controllers = None;
     spec.axes = vec![
@@ -608,14 +602,8 @@ fn a_diverged_sweep_counts_divergence_apart_and_exits_3() {
     assert_eq!(seen, 2);
     // The library's summary.
     let base = Scenario::load(&dir.join("p.toml")).expect("scenario");
-    let spec = SweepSpec {
-        axes: vec![Axis::parse("simulation.x0[0]=1e306").expect("axis")],
-        monte_carlo: None,
-        shard: Shard::all(),
-        controllers: None,
-        perturb_keys: Vec::new(),
-        custom: Vec::new(),
-    };
+    let spec =
+        SweepSpec::default().with_axes(vec![Axis::parse("simulation.x0[0]=1e306").expect("axis")]);
     let rows = run_sweep(&base, &spec, &|_, _| {}).expect("runs");
     let s = twip::sweep::summarize(&rows);
     assert!(s.iter().all(|s| s.diverged == 1 && s.fell == 0), "{s:?}");
@@ -812,19 +800,9 @@ fn a_limit_whose_holding_is_not_monotone_says_so() {
 fn any_point_rerun_alone_gives_the_sweeps_row() {
     let dir = temp_dir("points");
     let base = Scenario::load(&short_parameter(&dir)).expect("scenario");
-    let spec = SweepSpec {
-        axes: vec![Axis::parse("variation.scale=1.0,1.3").expect("axis")],
-        monte_carlo: Some(MonteCarlo {
-            samples: 5,
-            spread: Spread::Uniform(0.3),
-            seed: 42,
-            parameters: ParamMask::all_but_g(),
-        }),
-        shard: Shard::all(),
-        controllers: Some(vec![ControllerKind::Ismc, ControllerKind::StateFeedback]),
-        perturb_keys: Vec::new(),
-        custom: Vec::new(),
-    };
+    let spec = SweepSpec::monte_carlo(5, Spread::Uniform(0.3), 42)
+        .with_axes(vec![Axis::parse("variation.scale=1.0,1.3").expect("axis")])
+        .with_controllers(vec![ControllerKind::Ismc, ControllerKind::StateFeedback]);
     let all = run_sweep(&base, &spec, &|_, _| {}).expect("sweep");
     let picked = run_points(&base, &spec, &[7, 2]).expect("points");
     assert_eq!(picked.len(), 4);

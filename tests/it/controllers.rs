@@ -12,7 +12,7 @@ use twip::ismc::ControllerKind;
 use twip::model::Input;
 use twip::scenario::Scenario;
 use twip::sim::Sample;
-use twip::sweep::{CustomLaw, Shard, SweepSpec, run_sweep};
+use twip::sweep::{CustomLaw, SweepSpec, run_sweep};
 
 use crate::common::edited;
 
@@ -178,22 +178,15 @@ fn anti_windup_survives_the_limit_that_fells_the_ismc_and_is_the_ismc_below_it()
 fn a_users_law_runs_in_sweeps_and_monte_carlo_from_rust() {
     let base = regulation(4.0, "");
     let k = base.design.feedback.k;
-    let spec = SweepSpec {
-        axes: vec![twip::sweep::Axis::parse("design.mu=2.0").expect("axis")],
-        monte_carlo: Some(twip::sweep::MonteCarlo {
-            samples: 4,
-            spread: twip::sweep::Spread::Uniform(0.1),
-            seed: 3,
-            parameters: twip::params::ParamMask::all_but_g(),
-        }),
-        shard: Shard::all(),
-        controllers: Some(vec![ControllerKind::StateFeedback]),
-        perturb_keys: vec![],
-        custom: vec![CustomLaw {
+    let spec = SweepSpec::monte_carlo(4, twip::sweep::Spread::Uniform(0.1), 3)
+        .with_axes(vec![
+            twip::sweep::Axis::parse("design.mu=2.0").expect("axis"),
+        ])
+        .with_controllers(vec![ControllerKind::StateFeedback])
+        .with_custom(vec![CustomLaw {
             name: "user_sf",
             make: Arc::new(move || Box::new(UserStateFeedback { k }) as Box<dyn Controller>),
-        }],
-    };
+        }]);
     let rows = run_sweep(&base, &spec, &|_, _| {}).expect("runs");
     let names: Vec<&str> = rows.iter().map(|r| r.controller.name()).collect();
     println!("{names:?}");

@@ -291,3 +291,29 @@ fn the_circle_check_sees_a_planted_circle() {
         ]
     );
 }
+
+#[test]
+fn no_sweep_spec_is_built_field_by_field_outside_its_module() {
+    // A SweepSpec is made by its constructors (`default`, `grid`, `monte_carlo`, `with_…`):
+    // a field added to it then reaches every caller through one place.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files = Vec::new();
+    for d in ["src", "tests", "benches", "python/src", "examples"] {
+        sources(&root.join(d), &mut files);
+    }
+    let own = root.join("src/study/sweep");
+    let mut literals = Vec::new();
+    for f in files.iter().filter(|f| !f.starts_with(&own)) {
+        let text = std::fs::read_to_string(f).expect("source");
+        for (n, line) in text.lines().enumerate() {
+            if line.contains("SweepSpec {") && !line.contains("-> ") && !line.contains("impl ") {
+                literals.push(format!("{}:{}", f.display(), n + 1));
+            }
+        }
+    }
+    assert!(files.len() > 50, "too few sources: {}", files.len());
+    assert!(
+        literals.is_empty(),
+        "SweepSpec literals outside src/study/sweep: {literals:?}"
+    );
+}

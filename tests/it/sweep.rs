@@ -77,14 +77,8 @@ fn overrides_are_validated_like_a_file() {
 #[test]
 fn a_grid_runs_each_point_for_each_controller() {
     let base = short(&parameter(), 10.0);
-    let spec = SweepSpec {
-        axes: vec![Axis::parse("variation.scale=1.0,1.6").expect("axis")],
-        monte_carlo: None,
-        shard: Shard::all(),
-        controllers: None,
-        perturb_keys: vec![],
-        custom: vec![],
-    };
+    let spec =
+        SweepSpec::default().with_axes(vec![Axis::parse("variation.scale=1.0,1.6").expect("axis")]);
     let rows = run_sweep(&base, &spec, &|_, _| {}).expect("runs");
     assert_eq!(rows.len(), 4);
     // At nominal parameters both hold; at +60 % both fall.
@@ -114,13 +108,11 @@ fn monte_carlo_samples_rerun_alone_and_shards_add_up() {
         seed: 99,
         parameters: twip::params::ParamMask::all_but_g(),
     };
-    let spec = |shard| SweepSpec {
-        axes: vec![],
-        monte_carlo: Some(mc),
-        shard,
-        controllers: Some(vec![ControllerKind::StateFeedback]),
-        perturb_keys: vec![],
-        custom: vec![],
+    let spec = |shard| {
+        SweepSpec::default()
+            .with_monte_carlo(mc)
+            .with_shard(shard)
+            .with_controllers(vec![ControllerKind::StateFeedback])
     };
     let all = run_sweep(&base, &spec(Shard::all()), &|_, _| {}).expect("runs");
     let mut parts = Vec::new();
@@ -163,14 +155,9 @@ fn monte_carlo_rows_from_the_lane_engine_are_the_scalar_runs() {
         seed: 5,
         parameters: twip::params::ParamMask::all_but_g(),
     };
-    let spec = SweepSpec {
-        axes: vec![],
-        monte_carlo: Some(mc),
-        shard: Shard::all(),
-        controllers: Some(vec![ControllerKind::Ismc, ControllerKind::StateFeedback]),
-        perturb_keys: vec![],
-        custom: vec![],
-    };
+    let spec = SweepSpec::default()
+        .with_monte_carlo(mc)
+        .with_controllers(vec![ControllerKind::Ismc, ControllerKind::StateFeedback]);
     let rows = run_sweep(&base, &spec, &|_, _| {}).expect("runs");
     assert_eq!(rows.len(), 2 * 19);
     let mut fell = 0;

@@ -80,19 +80,11 @@ fn the_written_scenario_reruns_to_what_the_tuner_reports() {
         assert_eq!(tuned.controllers, vec![kind]);
         // The same samples of the file give the numbers of the report, bit for bit: trained
         // on TRAIN_WIDER × the judged spread of 0.1.
-        let sweep = twip::sweep::SweepSpec {
-            axes: Vec::new(),
-            monte_carlo: Some(twip::sweep::MonteCarlo {
-                samples: 6,
-                spread: twip::sweep::Spread::Uniform(twip::study::tune::TRAIN_WIDER * 0.1),
-                seed: 5,
-                parameters: twip::params::ParamMask::all_but_g(),
-            }),
-            shard: twip::sweep::Shard::all(),
-            controllers: None,
-            perturb_keys: Vec::new(),
-            custom: Vec::new(),
-        };
+        let sweep = twip::sweep::SweepSpec::monte_carlo(
+            6,
+            twip::sweep::Spread::Uniform(twip::study::tune::TRAIN_WIDER * 0.1),
+            5,
+        );
         let rows = twip::sweep::run_sweep(&tuned, &sweep, &|_, _| {}).unwrap();
         let upright = rows
             .iter()
@@ -176,18 +168,9 @@ fn the_held_out_check_runs_both_designs_on_samples_the_search_never_saw() {
     let tuned = Scenario::from_toml(&t.text, std::path::Path::new("tuned.toml")).unwrap();
     let seed = held_out_seed(5);
     assert_ne!(seed, 5);
-    let sweep = |seed: u64| twip::sweep::SweepSpec {
-        axes: Vec::new(),
-        monte_carlo: Some(twip::sweep::MonteCarlo {
-            samples: 8,
-            spread: twip::sweep::Spread::Uniform(0.1),
-            seed,
-            parameters: twip::params::ParamMask::all_but_g(),
-        }),
-        shard: twip::sweep::Shard::all(),
-        controllers: Some(vec![ControllerKind::StateFeedback]),
-        perturb_keys: Vec::new(),
-        custom: Vec::new(),
+    let sweep = |seed: u64| {
+        twip::sweep::SweepSpec::monte_carlo(8, twip::sweep::Spread::Uniform(0.1), seed)
+            .with_controllers(vec![ControllerKind::StateFeedback])
     };
     // The held-out samples are not the search's: no factor vector in common.
     let factors = |seed: u64| -> Vec<[f64; 11]> {
@@ -404,19 +387,11 @@ fn goals_no_design_can_meet_or_that_make_no_sense_are_refused_naming_the_flag() 
 
 /// The training samples of `spec` as a sweep (the tuner's own, built here independently).
 fn training_sweep(spec: &TuneSpec) -> twip::sweep::SweepSpec {
-    twip::sweep::SweepSpec {
-        axes: Vec::new(),
-        monte_carlo: Some(twip::sweep::MonteCarlo {
-            samples: spec.samples,
-            spread: twip::sweep::Spread::Uniform(spec.training_spread()),
-            seed: spec.seed,
-            parameters: twip::params::ParamMask::all_but_g(),
-        }),
-        shard: twip::sweep::Shard::all(),
-        controllers: None,
-        perturb_keys: Vec::new(),
-        custom: Vec::new(),
-    }
+    twip::sweep::SweepSpec::monte_carlo(
+        spec.samples,
+        twip::sweep::Spread::Uniform(spec.training_spread()),
+        spec.seed,
+    )
 }
 
 #[test]

@@ -276,6 +276,88 @@ fn first_duplicate<T: PartialEq>(items: &[T]) -> Option<&T> {
         .map(|(_, x)| x)
 }
 
+impl Default for SweepSpec {
+    /// One grid point, no Monte-Carlo samples, the whole sweep, the scenario's controllers.
+    fn default() -> Self {
+        SweepSpec {
+            axes: Vec::new(),
+            monte_carlo: None,
+            shard: Shard::all(),
+            controllers: None,
+            perturb_keys: Vec::new(),
+            custom: Vec::new(),
+        }
+    }
+}
+
+impl SweepSpec {
+    /// A grid over `axes` (their Cartesian product), the scenario's controllers.
+    #[must_use]
+    pub fn grid(axes: Vec<Axis>) -> Self {
+        SweepSpec {
+            axes,
+            ..SweepSpec::default()
+        }
+    }
+
+    /// A Monte-Carlo set: `samples` draws of every Table 1 parameter but g from `spread`,
+    /// from `seed`, at one grid point.
+    #[must_use]
+    pub fn monte_carlo(samples: usize, spread: Spread, seed: u64) -> Self {
+        SweepSpec::default().with_monte_carlo(MonteCarlo {
+            samples,
+            spread,
+            seed,
+            parameters: ParamMask::all_but_g(),
+        })
+    }
+
+    /// The spec with these grid axes.
+    #[must_use]
+    pub fn with_axes(self, axes: Vec<Axis>) -> Self {
+        SweepSpec { axes, ..self }
+    }
+
+    /// The spec with these Monte-Carlo samples at each grid point.
+    #[must_use]
+    pub fn with_monte_carlo(self, monte_carlo: MonteCarlo) -> Self {
+        SweepSpec {
+            monte_carlo: Some(monte_carlo),
+            ..self
+        }
+    }
+
+    /// The spec running these controllers (not the scenario's list).
+    #[must_use]
+    pub fn with_controllers(self, controllers: Vec<ControllerKind>) -> Self {
+        SweepSpec {
+            controllers: Some(controllers),
+            ..self
+        }
+    }
+
+    /// The spec's part `shard` of the sweep.
+    #[must_use]
+    pub fn with_shard(self, shard: Shard) -> Self {
+        SweepSpec { shard, ..self }
+    }
+
+    /// The spec with each Monte-Carlo sample also scaling these scenario keys.
+    #[must_use]
+    pub fn with_perturb_keys(self, perturb_keys: Vec<String>) -> Self {
+        SweepSpec {
+            perturb_keys,
+            ..self
+        }
+    }
+
+    /// The spec running these laws of your own beside the built-in ones.
+    #[must_use]
+    pub fn with_custom(self, custom: Vec<CustomLaw>) -> Self {
+        SweepSpec { custom, ..self }
+    }
+}
+
 impl SweepSpec {
     /// Checks what would be counted twice or ignored: a controller listed twice (every point
     /// would run it twice and the intervals count twice the runs), an axis key given twice

@@ -8,10 +8,9 @@ use argmin::core::CostFunction;
 
 use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
-use crate::plant::params::ParamMask;
 use crate::study::margins::{ControllerMargins, margins};
 use crate::study::scenario::Scenario;
-use crate::study::sweep::{MonteCarlo, Shard, Spread, SweepSpec, run_sweep};
+use crate::study::sweep::{Spread, SweepSpec, run_sweep};
 
 use super::design::{Family, apply};
 use super::{Limits, MISSED_GOAL, Objective, POSITION_WEIGHT, TuneSpec};
@@ -278,19 +277,7 @@ pub(super) fn samples_spec(
     spread: f64,
     seed: u64,
 ) -> SweepSpec {
-    SweepSpec {
-        axes: Vec::new(),
-        monte_carlo: Some(MonteCarlo {
-            samples,
-            spread: Spread::Uniform(spread),
-            seed,
-            parameters: ParamMask::all_but_g(),
-        }),
-        shard: Shard::all(),
-        controllers: Some(vec![kind]),
-        perturb_keys: Vec::new(),
-        custom: Vec::new(),
-    }
+    SweepSpec::monte_carlo(samples, Spread::Uniform(spread), seed).with_controllers(vec![kind])
 }
 
 /// The disk and delay margins of `kind`'s nominal loop in `s`, each the least over both
