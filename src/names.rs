@@ -1,6 +1,6 @@
 //! Closed sets of named values (the controllers, the objectives, the export formats, the
 //! sweep criteria, the env's observations and autoreset modes): each set's `ALL` and `name()`
-//! are written once, beside the type, and [`closed_set!`] gives it, from those two, the parse
+//! are written once, beside the type, and `closed_set!` gives it, from those two, the parse
 //! by name and the "expected one of …" text, the same for every set and every caller (the CLI's
 //! value enums, the Python binding, the scenario files). `tests/it/names.rs` checks that the
 //! Python stubs' `Literal`s are the sets' names.
