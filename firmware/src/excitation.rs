@@ -52,15 +52,16 @@ impl ExcitationSpec<f64> {
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Excitation<T> {
+    // (The fields are the crate's, for the C API's layout table: `capi::STRUCTS`.)
     /// [`crate::READY`] once made by [`Excitation::new`] (the C API checks it first).
-    ready: u32,
-    spec: ExcitationSpec<T>,
+    pub(crate) ready: u32,
+    pub(crate) spec: ExcitationSpec<T>,
     /// The xorshift64 state (never zero).
-    state: u64,
+    pub(crate) state: u64,
     /// Ticks left of the current hold.
-    left: u32,
+    pub(crate) left: u32,
     /// The torques of the current hold [T_L, T_R].
-    value: [T; 2],
+    pub(crate) value: [T; 2],
 }
 
 /// splitmix64's output for `x`: a seed spread over all 64 bits.
@@ -118,65 +119,6 @@ impl<T: Float> Excitation<T> {
         self.value
     }
 }
-
-/// The C layouts of the excitation's types (the generated header asserts every offset).
-pub(crate) const C_STRUCTS: [crate::capi::CStruct; 4] = {
-    use crate::capi::{CField, CStruct};
-    use core::mem::{offset_of, size_of};
-    macro_rules! spec_table {
-        ($t:ty, $name:literal, $float:literal) => {
-            CStruct {
-                name: $name,
-                doc: "twip_firmware::ExcitationSpec: an identification experiment's PRBS, \
-                      [excitation] of the scenario (hold_ticks = hold / period).",
-                size: size_of::<ExcitationSpec<$t>>(),
-                fields: &[
-                    CField::new("sum", $float, 0, offset_of!(ExcitationSpec<$t>, sum)),
-                    CField::new(
-                        "difference",
-                        $float,
-                        0,
-                        offset_of!(ExcitationSpec<$t>, difference),
-                    ),
-                    CField::new(
-                        "hold_ticks",
-                        "uint32_t",
-                        0,
-                        offset_of!(ExcitationSpec<$t>, hold_ticks),
-                    ),
-                    CField::new("seed", "uint64_t", 0, offset_of!(ExcitationSpec<$t>, seed)),
-                ],
-            }
-        };
-    }
-    macro_rules! generator_table {
-        ($t:ty, $name:literal, $spec:literal, $float:literal) => {
-            CStruct {
-                name: $name,
-                doc: "twip_firmware::Excitation: the generator's state (opaque; made by init).",
-                size: size_of::<Excitation<$t>>(),
-                fields: &[
-                    CField::new("ready", "uint32_t", 0, offset_of!(Excitation<$t>, ready)),
-                    CField::new("spec", $spec, 0, offset_of!(Excitation<$t>, spec)),
-                    CField::new("state", "uint64_t", 0, offset_of!(Excitation<$t>, state)),
-                    CField::new("left", "uint32_t", 0, offset_of!(Excitation<$t>, left)),
-                    CField::new("value", $float, 2, offset_of!(Excitation<$t>, value)),
-                ],
-            }
-        };
-    }
-    [
-        spec_table!(f64, "twip_excitation_spec", "double"),
-        spec_table!(f32, "twip_excitation_spec_f32", "float"),
-        generator_table!(f64, "twip_excitation", "twip_excitation_spec", "double"),
-        generator_table!(
-            f32,
-            "twip_excitation_f32",
-            "twip_excitation_spec_f32",
-            "float"
-        ),
-    ]
-};
 
 #[cfg(test)]
 mod tests {

@@ -160,7 +160,7 @@ macro_rules! controller_table {
 /// The structs after the constants (whose fields are [`Constants::FIELDS`]), in the header's
 /// order.
 pub const STRUCTS: [CStruct; 6] = {
-    let [spec, spec32, ex, ex32] = crate::excitation::C_STRUCTS;
+    let [spec, spec32, ex, ex32] = EXCITATION_STRUCTS;
     [
         controller_table!(f64, "twip_controller", "twip_constants", "double"),
         controller_table!(f32, "twip_controller_f32", "twip_constants_f32", "float"),
@@ -230,4 +230,62 @@ pub const ABI: u32 = {
         n += 1;
     }
     h
+};
+
+/// The C layouts of the excitation's types (the generated header asserts every offset).
+const EXCITATION_STRUCTS: [CStruct; 4] = {
+    use core::mem::{offset_of, size_of};
+    macro_rules! spec_table {
+        ($t:ty, $name:literal, $float:literal) => {
+            CStruct {
+                name: $name,
+                doc: "twip_firmware::ExcitationSpec: an identification experiment's PRBS, \
+                      [excitation] of the scenario (hold_ticks = hold / period).",
+                size: size_of::<ExcitationSpec<$t>>(),
+                fields: &[
+                    CField::new("sum", $float, 0, offset_of!(ExcitationSpec<$t>, sum)),
+                    CField::new(
+                        "difference",
+                        $float,
+                        0,
+                        offset_of!(ExcitationSpec<$t>, difference),
+                    ),
+                    CField::new(
+                        "hold_ticks",
+                        "uint32_t",
+                        0,
+                        offset_of!(ExcitationSpec<$t>, hold_ticks),
+                    ),
+                    CField::new("seed", "uint64_t", 0, offset_of!(ExcitationSpec<$t>, seed)),
+                ],
+            }
+        };
+    }
+    macro_rules! generator_table {
+        ($t:ty, $name:literal, $spec:literal, $float:literal) => {
+            CStruct {
+                name: $name,
+                doc: "twip_firmware::Excitation: the generator's state (opaque; made by init).",
+                size: size_of::<Excitation<$t>>(),
+                fields: &[
+                    CField::new("ready", "uint32_t", 0, offset_of!(Excitation<$t>, ready)),
+                    CField::new("spec", $spec, 0, offset_of!(Excitation<$t>, spec)),
+                    CField::new("state", "uint64_t", 0, offset_of!(Excitation<$t>, state)),
+                    CField::new("left", "uint32_t", 0, offset_of!(Excitation<$t>, left)),
+                    CField::new("value", $float, 2, offset_of!(Excitation<$t>, value)),
+                ],
+            }
+        };
+    }
+    [
+        spec_table!(f64, "twip_excitation_spec", "double"),
+        spec_table!(f32, "twip_excitation_spec_f32", "float"),
+        generator_table!(f64, "twip_excitation", "twip_excitation_spec", "double"),
+        generator_table!(
+            f32,
+            "twip_excitation_f32",
+            "twip_excitation_spec_f32",
+            "float"
+        ),
+    ]
 };
