@@ -38,18 +38,26 @@ trap 'rm -rf "$work"' EXIT
 
 # The two runs, with this controller alone: in f64 and in f32.
 python3 - "$scenario" "$controller" "$work" <<'PY'
-import os, re, sys
+import os, re, sys, tomllib
 scenario, controller, work = sys.argv[1:]
 text = open(scenario).read()
-text = re.sub(r"(?m)^controllers\s*=.*$", f'controllers = ["{controller}"]', text)
-if not re.search(r"(?m)^\[sampling\]", text):
+# The controllers list, on one line or several.
+text = re.sub(r"(?ms)^controllers\s*=\s*\[.*?\]", f'controllers = ["{controller}"]', text,
+              count=1)
+header = re.search(r"(?m)^\[sampling\][^\n]*$", text)
+dotted = re.search(r"(?m)^sampling\.", text)
+if not header and not dotted:
     sys.exit("replay.sh: the scenario has no [sampling]: nothing to flash")
-# Each precision's file: the [sampling] table's own precision line replaced.
-text = re.sub(r"(?m)^precision\s*=.*$\n?", "", text)
+# Each precision's file: the scenario's own precision key replaced.
+text = re.sub(r"(?m)^(sampling\.)?precision\s*=.*$\n?", "", text)
 # (Each in a folder of its own, under the scenario's own file name.)
 name = scenario.rsplit("/", 1)[-1]
 for p in ("f64", "f32"):
-    out = re.sub(r"(?m)^\[sampling\]\s*$", f'[sampling]\nprecision = "{p}"', text, count=1)
+    if header:
+        out = re.sub(r"(?m)^(\[sampling\][^\n]*)$", rf'\1\nprecision = "{p}"', text, count=1)
+    else:  # dotted keys: a top-level key, before any table
+        out = f'sampling.precision = "{p}"\n' + text
+    tomllib.loads(out)  # a file that does not parse is this script's fault: stop here
     os.makedirs(f"{work}/{p}", exist_ok=True)
     open(f"{work}/{p}/{name}", "w").write(out)
 PY
