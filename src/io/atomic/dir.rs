@@ -158,8 +158,18 @@ impl StagedDir {
                     last_err = None;
                     break;
                 }
-                // Another commit put its folder there in between: move it aside and retry.
-                Err(e) if self.target.exists() => last_err = Some(e),
+                // Another commit put its folder there in between (it may be gone again by
+                // now, moved aside by a third): move it aside and retry.
+                Err(e)
+                    if self.target.exists()
+                        || matches!(
+                            e.kind(),
+                            std::io::ErrorKind::DirectoryNotEmpty
+                                | std::io::ErrorKind::AlreadyExists
+                        ) =>
+                {
+                    last_err = Some(e);
+                }
                 Err(source) => {
                     last_err = Some(source);
                     break;
