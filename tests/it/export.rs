@@ -116,11 +116,18 @@ fn static_library() -> std::path::PathBuf {
 /// include path) and linked against the static library `lib`, to `dir/NAME`.
 fn compile(dir: &Path, program: &str, lib: &Path, name: &str) -> std::path::PathBuf {
     std::fs::write(dir.join("main.c"), program).expect("write");
+    gcc(dir, &dir.join("main.c"), &["-O2"], lib, name)
+}
+
+/// The C file `source` compiled with gcc and `flags` (warnings as errors, C11, `dir` on the
+/// include path) and linked against the static library `lib`, to `dir/NAME`.
+fn gcc(dir: &Path, source: &Path, flags: &[&str], lib: &Path, name: &str) -> std::path::PathBuf {
     let exe = dir.join(name);
     let gcc = Command::new("gcc")
-        .args(["-O2", "-Wall", "-Werror", "-std=c11", "-I"])
+        .args(flags)
+        .args(["-Wall", "-Werror", "-std=c11", "-I"])
         .arg(dir)
-        .arg(dir.join("main.c"))
+        .arg(source)
         .arg(lib)
         .args(["-lpthread", "-ldl", "-lm", "-o"])
         .arg(&exe)
@@ -269,30 +276,14 @@ fn every_entry_point_of_the_c_api_refuses_bad_calls_with_a_status_under_asan_and
         .filter(|p| !test.contains(&format!("CASE({p})")))
         .collect();
     assert!(missing.is_empty(), "api_test.c has no CASE for {missing:?}");
-    let exe = dir.join("api_test");
-    let gcc = Command::new("gcc")
-        .args([
-            "-O1",
-            "-g",
-            "-Wall",
-            "-Werror",
-            "-std=c11",
-            "-fsanitize=address,undefined",
-            "-fno-sanitize-recover=all",
-            "-I",
-        ])
-        .arg(&*dir)
-        .arg(root.join("firmware/c/api_test.c"))
-        .arg(&lib)
-        .args(["-lpthread", "-ldl", "-lm", "-o"])
-        .arg(&exe)
-        .output()
-        .expect("gcc runs");
-    assert!(
-        gcc.status.success(),
-        "{}",
-        String::from_utf8_lossy(&gcc.stderr)
-    );
+    let sanitized = [
+        "-O1",
+        "-g",
+        "-fsanitize=address,undefined",
+        "-fno-sanitize-recover=all",
+    ];
+    let source = root.join("firmware/c/api_test.c");
+    let exe = gcc(&dir, &source, &sanitized, &lib, "api_test");
     let run = Command::new(&exe).output().expect("runs");
     let out = String::from_utf8_lossy(&run.stdout);
     let err = String::from_utf8_lossy(&run.stderr);
