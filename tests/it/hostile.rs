@@ -144,32 +144,35 @@ fn log(path: &Path, n: usize, period: f64, row: impl Fn(usize) -> [f64; 5]) {
     std::fs::write(path, text).expect("write");
 }
 
+/// `twip identify LOG --scenario h.toml --free FREE --out f.toml` in `dir` is refused as bad
+/// data (65), its message holding each of `needles`, and nothing is written.
+fn identify_refused(dir: &Path, log: &str, free: &str, needles: &[&str]) {
+    let args = [
+        "identify",
+        log,
+        "--scenario",
+        "h.toml",
+        "--free",
+        free,
+        "--out",
+        "f.toml",
+    ];
+    let o = twip(&args, dir);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(65), "{e}");
+    for n in needles {
+        assert!(e.contains(n), "no `{n}` in: {e}");
+    }
+    assert!(!dir.join("f.toml").exists());
+}
+
 #[test]
 fn regression_identify_refuses_a_log_without_information() {
     let dir = temp_dir("hostile", "no-info");
     std::fs::write(dir.join("h.toml"), shipped("hardware.toml")).expect("write");
     let period = 0.004;
     log(&dir.join("zeros.csv"), 3000, period, |_| [0.0; 5]);
-    let o = twip(
-        &[
-            "identify",
-            "zeros.csv",
-            "--scenario",
-            "h.toml",
-            "--free",
-            "l,i2",
-            "--out",
-            "f.toml",
-        ],
-        &dir,
-    );
-    let e = stderr(&o);
-    assert_eq!(o.status.code(), Some(65), "{e}");
-    assert!(
-        e.contains("zeros.csv") && e.contains("no excitation"),
-        "{e}"
-    );
-    assert!(!dir.join("f.toml").exists());
+    identify_refused(&dir, "zeros.csv", "l,i2", &["zeros.csv", "no excitation"]);
     // A command no robot was sent (1e308 N·m against hardware.toml's limit).
     log(&dir.join("huge.csv"), 3000, period, |k| {
         let c = if k == 7 {
@@ -179,23 +182,7 @@ fn regression_identify_refuses_a_log_without_information() {
         };
         [0.0, 0.0, 0.0, c, c]
     });
-    let o = twip(
-        &[
-            "identify",
-            "huge.csv",
-            "--scenario",
-            "h.toml",
-            "--free",
-            "l",
-            "--out",
-            "f.toml",
-        ],
-        &dir,
-    );
-    let e = stderr(&o);
-    assert_eq!(o.status.code(), Some(65), "{e}");
-    assert!(e.contains("tick 7") && e.contains("torque limit"), "{e}");
-    assert!(!dir.join("f.toml").exists());
+    identify_refused(&dir, "huge.csv", "l", &["tick 7", "torque limit"]);
 }
 
 #[test]
@@ -362,24 +349,10 @@ fn regression_a_log_too_long_to_fit_is_refused_with_its_size_before_the_fit() {
         text.push_str("0,0,0,0,0,0\n");
     }
     std::fs::write(dir.join("long.csv"), text).expect("write");
-    let o = twip(
-        &[
-            "identify",
-            "long.csv",
-            "--scenario",
-            "h.toml",
-            "--free",
-            "l",
-            "--out",
-            "f.toml",
-        ],
+    identify_refused(
         &dir,
+        "long.csv",
+        "l",
+        &["more than 2000000 rows", "MB on disk"],
     );
-    let e = stderr(&o);
-    assert_eq!(o.status.code(), Some(65), "{e}");
-    assert!(
-        e.contains("more than 2000000 rows") && e.contains("MB on disk"),
-        "{e}"
-    );
-    assert!(!dir.join("f.toml").exists());
 }
