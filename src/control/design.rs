@@ -15,7 +15,8 @@ use crate::error::{Error, Result};
 use crate::lti::eigenvalues;
 use crate::lti::lqr::Lqr;
 use crate::lti::place::{check_poles, place_single_input, pole_mismatch};
-use crate::plant::linearize::LinearTwip;
+use crate::plant::actuator::Drive;
+use crate::plant::linearize::{LinearTwip, at_command};
 use crate::plant::model::{B4Sign, Twip, X1, X5};
 use crate::plant::params::Params;
 
@@ -217,6 +218,11 @@ pub struct DesignSpec {
     /// Accept requested poles (controller or observer) with Re ≥ 0, which make the loop
     /// unstable by design. Off by default: such a pole is refused, naming it.
     pub allow_unstable: bool,
+    /// The actuator the law commands: with a DC motor or a speed loop, the linear model's A
+    /// holds the back-EMF or the loop and the frictions, B is in the command's unit, and so
+    /// are K, μ, k and the law's output ([`crate::plant::linearize::at_command`]; the
+    /// Coulomb friction is left out, as a disturbance). [`Drive::PLAIN`] for the paper's.
+    pub drive: Drive,
 }
 
 /// The paper's controller poles (Section 5).
@@ -262,6 +268,7 @@ impl Default for DesignSpec {
             tuning: IsmcTuning::default(),
             lqr: None,
             allow_unstable: false,
+            drive: Drive::PLAIN,
         }
     }
 }
@@ -312,8 +319,8 @@ impl Design {
                 }
             }
         }
-        let twip = Twip::new(spec.params, spec.b4_sign)?;
-        let linear = LinearTwip::at_upright(&twip);
+        let twip = Twip::new(spec.params, spec.b4_sign)?.with_drive(spec.drive)?;
+        let linear = at_command(&twip.driven_by(spec.drive.without_coulomb()))?;
         let feedback = state_feedback(&linear, &spec.poles, &spec.method)?;
         let (observer, observer_design) =
             TwipObserver::design_with(&linear, &spec.observer_poles, spec.observer_gain)?;

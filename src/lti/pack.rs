@@ -50,6 +50,8 @@ pub trait Real:
     /// `f64::clamp`'s result, `low` where below it, `high` where above it, without its
     /// check that `low ≤ high`.
     fn clamp(self, low: Self, high: Self) -> Self;
+    /// tanh(v), by `f64::tanh` in every lane (so a lane's value is the scalar one).
+    fn tanh(self) -> Self;
 }
 
 impl Real for f64 {
@@ -70,6 +72,10 @@ impl Real for f64 {
         let v = if self < low { low } else { self };
         if v > high { high } else { v }
     }
+    #[inline(always)]
+    fn tanh(self) -> Self {
+        f64::tanh(self)
+    }
 }
 
 impl Real for Pack {
@@ -89,6 +95,14 @@ impl Real for Pack {
     fn clamp(self, low: Self, high: Self) -> Self {
         let v = self.lt(low).select(low, self);
         v.gt(high).select(high, v)
+    }
+    #[inline]
+    fn tanh(self) -> Self {
+        let mut out = self;
+        for l in 0..PACK {
+            out[l] = f64::tanh(self[l]);
+        }
+        out
     }
 }
 

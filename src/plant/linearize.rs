@@ -138,3 +138,32 @@ pub fn numeric_linearisation(twip: &Twip, h: f64) -> Result<LinearTwip> {
         c: output_matrix(),
     })
 }
+
+/// The linearisation of a driven TWIP at the upright equilibrium, in its command's unit:
+/// the central-difference Jacobian of [`Twip::deriv`] with the command held (with a plain
+/// drive, [`LinearTwip::at_upright`], the analytic one).
+///
+/// # Errors
+/// As [`numeric_jacobian`].
+pub fn at_command(twip: &Twip) -> Result<LinearTwip> {
+    if twip.driven_terms().is_none() {
+        return Ok(LinearTwip::at_upright(twip));
+    }
+    numeric_linearisation(twip, 1e-6)
+}
+
+/// The fastest time constant of a driven TWIP's linearisation [s]: 1/max|λ| over its
+/// eigenvalues λ with Re λ < 0, the stiffest motion an explicit integrator must follow
+/// (∞ when there is none).
+///
+/// # Errors
+/// As [`at_command`] and [`crate::lti::analysis::eigenvalues`].
+pub fn fastest_time_constant(twip: &Twip) -> Result<f64> {
+    let linear = at_command(twip)?;
+    let fastest = crate::lti::analysis::eigenvalues(&linear.a_dyn())?
+        .into_iter()
+        .filter(|l| l.re < 0.0)
+        .map(|l| l.norm())
+        .fold(0.0, f64::max);
+    Ok(1.0 / fastest)
+}

@@ -5,8 +5,9 @@ use serde::{Deserialize, Serialize};
 
 use std::ops::Div;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::lti::pack::Real;
+use crate::plant::actuator::{Drive, motor_torque};
 use crate::plant::params::{Derived, Params};
 
 /// The plant state x = (x1..x6) = (position \[m\], velocity [m/s], pitch θ \[rad\], pitch rate
@@ -66,12 +67,16 @@ impl B4Sign {
 
 /// The nonlinear two-wheeled inverted pendulum, Eqs. (1)–(14).
 ///
-/// The constants p1..p18 are computed once, at construction.
+/// The constants p1..p18 are computed once, at construction. With a [`Drive`] that is not
+/// plain (a voltage or speed command, a rotor, frictions), the input is the actuator's command
+/// and the accelerations come from the mass matrix ([`DrivenTerms`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Twip {
     params: Params,
     derived: Derived,
     b4_sign: B4Sign,
+    /// The actuator's dynamics, when they are not plain.
+    driven: Option<DrivenTerms<f64>>,
 }
 
 impl Twip {
@@ -85,6 +90,7 @@ impl Twip {
             params,
             derived: params.derived(),
             b4_sign,
+            driven: None,
         })
     }
 
@@ -94,6 +100,64 @@ impl Twip {
             params,
             derived: params.derived(),
             b4_sign,
+            driven: None,
+        }
+    }
+
+    /// This TWIP driven by `drive`: its input becomes the actuator's command, and the rotor,
+    /// the frictions and the drive's torque law enter its derivative. A plain drive leaves
+    /// the plant as it is.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] (`design.b4_sign`) for a drive that is not plain on the
+    /// printed sign of b4, which no mass matrix gives.
+    pub fn with_drive(self, drive: Drive) -> Result<Self> {
+        if !drive.is_plain() && self.b4_sign == B4Sign::AsPrinted {
+            return Err(Error::input(
+                "design.b4_sign",
+                "as_printed is the paper's sign of b4, which no mechanics gives; a motor \
+                 model (kind, rotor_inertia, frictions) needs b4_sign = \"physical\"",
+            ));
+        }
+        Ok(self.driven_by(drive))
+    }
+
+    /// [`Twip::with_drive`] for a drive already checked against the sign of b4.
+    pub(crate) fn driven_by(mut self, drive: Drive) -> Self {
+        self.driven = (!drive.is_plain()).then(|| DrivenTerms::new(&self.params, &drive));
+        self
+    }
+
+    /// The actuator's dynamics ([`Drive::PLAIN`] for the paper's wheels).
+    #[must_use]
+    pub fn drive(&self) -> Drive {
+        self.driven.map_or(Drive::PLAIN, |t| t.drive)
+    }
+
+    /// The terms of the driven accelerations, when the drive is not plain.
+    pub(crate) fn driven_terms(&self) -> Option<&DrivenTerms<f64>> {
+        self.driven.as_ref()
+    }
+
+    /// ẋ with the input `held` held at the wheels and the disturbance torque `d` added to the
+    /// wheels': for the paper's wheels `deriv(x, held + d)`; with a drive, its torque law,
+    /// rotor and frictions at this state.
+    #[inline(always)]
+    #[must_use]
+    pub fn deriv_held(&self, x: &State, held: &Input, d: &Input) -> State {
+        match &self.driven {
+            None => self.deriv(x, &(held + d)),
+            Some(terms) => {
+                let [dv, dw, dr] = driven_accelerations(
+                    terms,
+                    crate::plant::trig::sincos(x[X3]),
+                    [x[X2], x[X4], x[X6]],
+                    [held[0], held[1]],
+                    [d[0], d[1]],
+                    terms.drive.coulomb != 0.0,
+                );
+                State::new(x[X2], dv, x[X4], dw, x[X6], dr)
+            }
         }
     }
 
@@ -184,10 +248,181 @@ where
     ]
 }
 
+/// The constants of the driven plant's accelerations, for one plant or a pack of plants
+/// (each lane its own): the mass matrix of (x, θ) with the rotors' inertia, the yaw inertia,
+/// and the drive's numbers.
+///
+/// The rotors' kinetic energy ½·J_r·(ω_L² + ω_R²), J_r = J_m·n², with ω = φ̇ − θ̇, adds
+/// 2·J_r/r² to M11, −2·J_r/r to M12, 2·J_r to M22 and 2·J_r·d²/r² to the yaw inertia, all
+/// constant, so it brings no Coriolis terms (docs/actuators.md).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct DrivenTerms<T> {
+    /// M11 = m_B + 2·m_W + 2·J/r² + 2·J_r/r².
+    pub(crate) m11: T,
+    /// m_B·l (M12 = m_B·l·cos θ − 2·J_r/r).
+    pub(crate) mbl: T,
+    /// 2·J_r/r.
+    pub(crate) rotor_coupling: T,
+    /// M22 = I2 + m_B·l² + 2·J_r.
+    pub(crate) m22: T,
+    /// m_B·g·l.
+    pub(crate) mbgl: T,
+    /// p4 = I1 + m_B·l² − I3 (η2 = p3 + 2·J_r·d²/r² + p4·sin²θ).
+    pub(crate) p4: T,
+    /// p3 + 2·J_r·d²/r².
+    pub(crate) yaw: T,
+    /// d and r.
+    pub(crate) d: T,
+    pub(crate) r: T,
+    /// The drive: gain, back, limit, b_m, b_w, c_f, 1/ω_c.
+    pub(crate) gain: T,
+    pub(crate) back: T,
+    pub(crate) limit: T,
+    pub(crate) viscous: T,
+    pub(crate) floor: T,
+    pub(crate) coulomb: T,
+    pub(crate) inv_coulomb_speed: T,
+    /// The drive these came from.
+    pub(crate) drive: Drive,
+}
+
+impl<T: Copy> DrivenTerms<T> {
+    /// The numbers, in declaration order (the one list of them, with
+    /// [`DrivenTerms::from_numbers`]).
+    pub(crate) fn numbers_mut(&mut self) -> [&mut T; 16] {
+        [
+            &mut self.m11,
+            &mut self.mbl,
+            &mut self.rotor_coupling,
+            &mut self.m22,
+            &mut self.mbgl,
+            &mut self.p4,
+            &mut self.yaw,
+            &mut self.d,
+            &mut self.r,
+            &mut self.gain,
+            &mut self.back,
+            &mut self.limit,
+            &mut self.viscous,
+            &mut self.floor,
+            &mut self.coulomb,
+            &mut self.inv_coulomb_speed,
+        ]
+    }
+
+    /// Terms with every number `v` and the drive `drive`, for [`DrivenTerms::numbers_mut`]
+    /// to fill.
+    pub(crate) fn filled(v: T, drive: Drive) -> Self {
+        DrivenTerms {
+            m11: v,
+            mbl: v,
+            rotor_coupling: v,
+            m22: v,
+            mbgl: v,
+            p4: v,
+            yaw: v,
+            d: v,
+            r: v,
+            gain: v,
+            back: v,
+            limit: v,
+            viscous: v,
+            floor: v,
+            coulomb: v,
+            inv_coulomb_speed: v,
+            drive,
+        }
+    }
+}
+
+impl DrivenTerms<f64> {
+    pub(crate) fn new(q: &Params, drive: &Drive) -> Self {
+        let derived = q.derived();
+        let jr = drive.rotor;
+        let r2 = q.r * q.r;
+        DrivenTerms {
+            m11: derived.mass + 2.0 * jr / r2,
+            mbl: q.m_b * q.l,
+            rotor_coupling: 2.0 * jr / q.r,
+            m22: derived.pitch_inertia + 2.0 * jr,
+            mbgl: q.m_b * q.g * q.l,
+            p4: derived.p[4],
+            yaw: derived.p[3] + 2.0 * jr * q.d * q.d / r2,
+            d: q.d,
+            r: q.r,
+            gain: drive.gain,
+            back: drive.back,
+            limit: drive.limit,
+            viscous: drive.viscous,
+            floor: drive.floor,
+            coulomb: drive.coulomb,
+            inv_coulomb_speed: 1.0 / drive.coulomb_speed,
+            drive: *drive,
+        }
+    }
+}
+
+/// The accelerations (ẋ2, ẋ4, ẋ6) of the driven plant, for one state or a pack of states,
+/// from the Lagrange equations of the paper's model (docs/reproduction.md §1) with the
+/// generalised forces of the wheels' torques:
+///
+/// M·(ẍ, θ̈) = (Q_x + m_B·l·sin θ·(θ̇² + ψ̇²), Q_θ + m_B·g·l·sin θ + p4·sin θ·cos θ·ψ̇²),
+/// η2·ψ̈ = Q_ψ − (2·p4·cos θ·θ̇ + m_B·l·ẋ)·sin θ·ψ̇,
+///
+/// Q_x = (T_L + T_R + F_L + F_R)/r, Q_θ = −(T_L + T_R), Q_ψ = d·(T_R − T_L + F_R − F_L)/r, with
+/// T = τ − b_m·ω − c_f·tanh(ω/ω_c) + disturbance on each wheel and F = −b_w·φ̇. With a plain
+/// drive these are Eqs. (2), (4), (6) (a test compares them). `coulomb` says whether any
+/// plant has a Coulomb friction (its tanh is skipped otherwise).
+#[inline(always)]
+pub(crate) fn driven_accelerations<T: Real>(
+    k: &DrivenTerms<T>,
+    (s, c): (T, T),
+    [v, w, yaw_rate]: [T; 3],
+    held: [T; 2],
+    dist: [T; 2],
+    coulomb: bool,
+) -> [T; 3]
+where
+    f64: Div<T, Output = T>,
+{
+    let turn = k.d * yaw_rate;
+    let spin = [(v - turn) / k.r, (v + turn) / k.r];
+    let rel = [spin[0] - w, spin[1] - w];
+    let mut wheel = [T::splat(0.0); 2];
+    for i in 0..2 {
+        let tau = motor_torque(k.gain, k.back, k.limit, held[i], rel[i]);
+        let mut t = tau - k.viscous * rel[i] + dist[i];
+        if coulomb {
+            t = t - k.coulomb * (rel[i] * k.inv_coulomb_speed).tanh();
+        }
+        wheel[i] = t;
+    }
+    let floor = [-(k.floor * spin[0]), -(k.floor * spin[1])];
+    let sum = wheel[0] + wheel[1];
+    let q_x = (sum + (floor[0] + floor[1])) / k.r;
+    let q_theta = -sum;
+    let q_psi = k.d * ((wheel[1] - wheel[0]) + (floor[1] - floor[0])) / k.r;
+    let yaw2 = yaw_rate * yaw_rate;
+    let rhs_x = q_x + k.mbl * s * (w * w + yaw2);
+    let rhs_theta = q_theta + k.mbgl * s + k.p4 * s * c * yaw2;
+    let rhs_psi = q_psi - (k.p4 * 2.0 * c * w + k.mbl * v) * s * yaw_rate;
+    let m12 = k.mbl * c - k.rotor_coupling;
+    let inv_det = 1.0 / (k.m11 * k.m22 - m12 * m12);
+    let eta2 = k.yaw + k.p4 * s * s;
+    [
+        (k.m22 * rhs_x - m12 * rhs_theta) * inv_det,
+        (k.m11 * rhs_theta - m12 * rhs_x) * inv_det,
+        rhs_psi / eta2,
+    ]
+}
+
 impl Plant<6, 2> for Twip {
-    /// Eqs. (1)–(6).
+    /// Eqs. (1)–(6); with a drive, the command held and no disturbance.
     #[inline(always)]
     fn deriv(&self, x: &State, u: &Input) -> State {
+        if self.driven.is_some() {
+            return self.deriv_held(x, u, &Input::zeros());
+        }
         let [dv, dw, dr] = self.accelerations(x, u);
         State::new(x[X2], dv, x[X4], dw, x[X6], dr)
     }
@@ -214,6 +449,181 @@ mod tests {
         let printed = Twip::new(Params::default(), B4Sign::AsPrinted).expect("valid");
         let g = printed.deriv(&State::zeros(), &Input::new(1.0, 1.0));
         assert!(g[X4] > 0.0 && (g[X4] + f[X4]).abs() < 1e-12);
+    }
+
+    /// A drive with every term: gear 30, a rotor, the three frictions and a DC motor.
+    fn motor() -> crate::plant::actuator::ActuatorSpec {
+        crate::plant::actuator::ActuatorSpec {
+            kind: crate::plant::actuator::ActuatorKind::DcMotor,
+            gear: Some(30.0),
+            rotor_inertia: Some(2e-5),
+            viscous_friction: Some(0.05),
+            floor_friction: Some(0.02),
+            coulomb_friction: Some(0.3),
+            supply: Some(12.0),
+            back_emf: Some(0.02),
+            resistance: Some(2.0),
+            ..Default::default()
+        }
+    }
+
+    /// Some states and inputs well away from the upright, all rates non-zero.
+    fn cases() -> Vec<(State, Input)> {
+        let mut out = Vec::new();
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for _ in 0..200 {
+            let x = State::from_fn(|i, _| next() * [1.0, 2.0, 1.2, 3.0, 3.0, 2.0][i]);
+            out.push((x, Input::new(5.0 * next(), 5.0 * next())));
+        }
+        out
+    }
+
+    #[test]
+    fn the_mass_matrix_form_with_a_plain_drive_is_the_papers_equations() {
+        let plant = twip();
+        let terms = DrivenTerms::new(plant.params(), &Drive::PLAIN);
+        let mut checked = 0;
+        for (x, u) in cases() {
+            let paper = plant.deriv(&x, &u);
+            let [dv, dw, dr] = driven_accelerations(
+                &terms,
+                crate::plant::trig::sincos(x[X3]),
+                [x[X2], x[X4], x[X6]],
+                [u[0], u[1]],
+                [0.0, 0.0],
+                false,
+            );
+            for (a, b) in [(paper[X2], dv), (paper[X4], dw), (paper[X6], dr)] {
+                assert!(
+                    (a - b).abs() <= 1e-12 * a.abs().max(1.0),
+                    "{a} vs {b} at {x}"
+                );
+            }
+            checked += 1;
+        }
+        assert_eq!(checked, 200);
+    }
+
+    /// The energy of the paper's model plus the rotors' ½·J_r·(ω_L² + ω_R²), written from
+    /// the kinetic energy, not from the code's mass matrix.
+    fn energy_with_rotors(plant: &Twip, jr: f64, x: &State) -> f64 {
+        let q = plant.params();
+        let wl = (x[X2] - q.d * x[X6]) / q.r - x[X4];
+        let wr = (x[X2] + q.d * x[X6]) / q.r - x[X4];
+        plant.energy(x) + 0.5 * jr * (wl * wl + wr * wr)
+    }
+
+    #[test]
+    fn the_power_of_the_wheel_torques_is_the_rate_of_the_energy() {
+        // dE/dt along the motion equals Σ T·ω + F·φ̇: the drive's and frictions' torques
+        // times the speeds they act on (T on ω, F on the wheel's spin), for every state.
+        let spec = motor();
+        let drive = spec.drive();
+        let plant = twip().with_drive(drive).expect("physical sign");
+        let q = *plant.params();
+        let mut checked = 0;
+        for (x, c) in cases() {
+            let dx = plant.deriv(&x, &c);
+            let h = 1e-6;
+            let grad = State::from_fn(|i, _| {
+                let (mut xp, mut xm) = (x, x);
+                xp[i] += h;
+                xm[i] -= h;
+                (energy_with_rotors(&plant, drive.rotor, &xp)
+                    - energy_with_rotors(&plant, drive.rotor, &xm))
+                    / (2.0 * h)
+            });
+            let rate = grad.dot(&dx);
+            let spin = [(x[X2] - q.d * x[X6]) / q.r, (x[X2] + q.d * x[X6]) / q.r];
+            let mut power = 0.0;
+            for i in 0..2 {
+                let w = spin[i] - x[X4];
+                let tau = drive.gain * c[i] - drive.back * w;
+                let t = tau - drive.viscous * w - drive.coulomb * (w / drive.coulomb_speed).tanh();
+                power += t * w - drive.floor * spin[i] * spin[i];
+            }
+            assert!(
+                (rate - power).abs() <= 1e-6 * power.abs().max(1.0),
+                "dE/dt {rate} vs power {power} at {x}"
+            );
+            checked += 1;
+        }
+        assert_eq!(checked, 200);
+    }
+
+    #[test]
+    fn a_dc_motor_spins_the_robot_to_its_no_load_speed_from_its_stall_torque() {
+        // +V on the right wheel, −V on the left: the robot turns on the spot (x2 and θ stay
+        // 0), and without friction each wheel's motor runs up to its no-load speed V/(n·k_e)
+        // (ω = ±d·ψ̇/r), from the datasheet's stall torque n·k_t·V/R at rest.
+        let spec = crate::plant::actuator::ActuatorSpec {
+            kind: crate::plant::actuator::ActuatorKind::DcMotor,
+            gear: Some(30.0),
+            rotor_inertia: Some(2e-5),
+            supply: Some(12.0),
+            back_emf: Some(0.02),
+            torque_constant: Some(0.025),
+            resistance: Some(2.0),
+            ..Default::default()
+        };
+        spec.validate().expect("valid");
+        let plant = twip().with_drive(spec.drive()).expect("physical");
+        let q = *plant.params();
+        let (v, n, ke, kt, r_m) = (6.0, 30.0, 0.02, 0.025, 2.0);
+        let c = Input::new(-v, v);
+        // At rest: the yaw inertia with the rotors, 2·J_m·n²·d²/r² more than p3.
+        let eta2 = plant.derived().p[3] + 2.0 * 2e-5 * n * n * q.d * q.d / (q.r * q.r);
+        let stall = n * kt * v / r_m;
+        let f = plant.deriv(&State::zeros(), &c);
+        let expected = q.d * 2.0 * stall / (q.r * eta2);
+        assert!(
+            (f[X6] - expected).abs() < 1e-12 * expected,
+            "{} vs {expected}",
+            f[X6]
+        );
+        let mut x = State::zeros();
+        let dt = 1e-3;
+        for _ in 0..60_000 {
+            let mut g = |_t: f64, x: &State| plant.deriv(x, &c);
+            x = crate::sim::rk4::rk4_step(&mut g, 0.0, &x, dt);
+        }
+        let no_load = v / (n * ke);
+        let wheel = q.d * x[X6] / q.r;
+        assert!(
+            (wheel - no_load).abs() < 1e-9 * no_load,
+            "{wheel} vs {no_load}"
+        );
+        assert!(x[X2].abs() < 1e-12 && x[X3].abs() < 1e-12, "{x}");
+    }
+
+    #[test]
+    fn rotors_keep_the_energy_when_nothing_drives_or_brakes() {
+        let spec = crate::plant::actuator::ActuatorSpec {
+            gear: Some(30.0),
+            rotor_inertia: Some(5e-5),
+            ..Default::default()
+        };
+        let drive = spec.drive();
+        let plant = twip().with_drive(drive).expect("physical");
+        let mut x = State::new(0.0, 0.4, 0.3, -0.5, 0.0, 0.8);
+        let e0 = energy_with_rotors(&plant, drive.rotor, &x);
+        for _ in 0..1000 {
+            let mut g = |_t: f64, x: &State| plant.deriv(x, &Input::zeros());
+            x = crate::sim::rk4::rk4_step(&mut g, 0.0, &x, 1e-4);
+        }
+        let e1 = energy_with_rotors(&plant, drive.rotor, &x);
+        assert!((e1 - e0).abs() < 1e-9 * e0.abs(), "{e0} -> {e1}");
+        // The rotors matter: the paper's energy alone is not kept.
+        assert!(
+            (plant.energy(&x) - twip().energy(&State::new(0.0, 0.4, 0.3, -0.5, 0.0, 0.8))).abs()
+                > 1e-6
+        );
     }
 
     #[test]

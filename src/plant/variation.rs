@@ -1,6 +1,7 @@
 //! Parameter variation: the plant's parameters differ from the design's (the paper's Table 4).
 
 use crate::error::{Error, Result};
+use crate::plant::actuator::Drive;
 use crate::plant::model::{B4Sign, Input, Plant, State, Twip};
 use crate::plant::params::{PARAM_NAMES, ParamMask, Params};
 
@@ -100,6 +101,8 @@ pub struct PlantSchedule {
     nominal: Params,
     b4_sign: B4Sign,
     variation: Variation,
+    /// The actuator's dynamics, the same throughout.
+    drive: Drive,
     /// The plant once the variation is complete.
     end: Twip,
 }
@@ -118,8 +121,25 @@ impl PlantSchedule {
             nominal,
             b4_sign,
             variation,
+            drive: Drive::PLAIN,
             end,
         })
+    }
+
+    /// This schedule with its plant driven by `drive` throughout ([`Twip::with_drive`]).
+    ///
+    /// # Errors
+    /// As [`Twip::with_drive`].
+    pub fn with_drive(mut self, drive: Drive) -> Result<Self> {
+        self.end = self.end.with_drive(drive)?;
+        self.drive = drive;
+        Ok(self)
+    }
+
+    /// The actuator's dynamics.
+    #[must_use]
+    pub fn drive(&self) -> &Drive {
+        &self.drive
     }
 
     /// A plant that does not vary.
@@ -140,7 +160,26 @@ impl PlantSchedule {
             self.end
         } else {
             Twip::from_valid(self.variation.apply(&self.nominal, rho), self.b4_sign)
+                .driven_by(self.drive)
         }
+    }
+
+    /// ẋ at time t with the input `held` at the wheels and the disturbance torque `d`
+    /// ([`Twip::deriv_held`]).
+    #[inline(always)]
+    #[must_use]
+    pub fn deriv_held(&self, t: f64, x: &State, held: &Input, d: &Input) -> State {
+        match self.settled_from(t) {
+            Some(plant) => plant.deriv_held(x, held, d),
+            None => self.deriv_held_ramping(t, x, held, d),
+        }
+    }
+
+    /// [`PlantSchedule::deriv_held`] while the parameters are still moving.
+    #[cold]
+    #[inline(never)]
+    fn deriv_held_ramping(&self, t: f64, x: &State, held: &Input, d: &Input) -> State {
+        self.at(t).deriv_held(x, held, d)
     }
 
     /// ẋ = f(x, u) of the plant in force at time t (without copying it when it is fixed).

@@ -202,7 +202,8 @@ impl Fleet {
         for (v, f) in variation.factors.iter_mut().zip(s.factors) {
             *v *= f;
         }
-        let plant = PlantSchedule::new(spec.params, spec.b4_sign, variation)?;
+        let plant =
+            PlantSchedule::new(spec.params, spec.b4_sign, variation)?.with_drive(spec.drive)?;
         let sensors = SensorSpec {
             noise: s.noise,
             ..self.hw.sensor

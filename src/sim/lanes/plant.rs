@@ -8,7 +8,7 @@ use multiversion::multiversion;
 use crate::lti::numeric::FLUSH_BELOW;
 use crate::lti::pack::{Mask, PACK, Pack, unrolled};
 use crate::plant::disturbance::Disturbance;
-use crate::plant::model::{Input, State, accelerations};
+use crate::plant::model::{DrivenTerms, Input, State, accelerations, driven_accelerations};
 use crate::plant::trig::{TrigPacks, sincos_pack};
 use crate::plant::variation::PlantSchedule;
 
@@ -53,6 +53,13 @@ pub struct HeldPlant {
     x: [Pack; 6],
     /// sin and cos's constants.
     trig: TrigPacks,
+    /// The lanes whose plant is driven (a motor model that is not plain), each lane's terms,
+    /// and whether any has a Coulomb friction.
+    driven: Mask,
+    terms: DrivenTerms<Pack>,
+    coulomb: bool,
+    /// The lanes whose command is not a torque (their motor torque depends on the state).
+    commanded: Mask,
 }
 
 impl Default for HeldPlant {
@@ -75,6 +82,10 @@ impl HeldPlant {
             disturbances: Default::default(),
             x: [zero; 6],
             trig: TrigPacks::new(),
+            driven: Mask::default(),
+            terms: neutral_terms(),
+            coulomb: false,
+            commanded: Mask::default(),
         }
     }
 
@@ -86,6 +97,7 @@ impl HeldPlant {
             d[l] = v;
         }
         self.b4[l] = settled.b4_sign().factor();
+        self.set_terms(l, settled.driven_terms());
         self.ramp[l] = plant.variation().ramp.unwrap_or(f64::NEG_INFINITY);
         self.schedules[l] = Some(*plant);
         self.disturbed.set(l, !disturbance.is_none());
@@ -93,8 +105,40 @@ impl HeldPlant {
         self.set_state(l, x0);
     }
 
+    /// Lane `l`'s drive: `terms`, or none (the paper's wheels).
+    fn set_terms(&mut self, l: usize, terms: Option<&DrivenTerms<f64>>) {
+        self.driven.set(l, terms.is_some());
+        self.commanded
+            .set(l, terms.is_some_and(|t| !t.drive.torque));
+        let mut t = terms.copied().unwrap_or_else(neutral_terms_scalar);
+        for (pack, v) in self.terms.numbers_mut().into_iter().zip(t.numbers_mut()) {
+            pack[l] = *v;
+        }
+        self.coulomb = (0..PACK).any(|i| self.driven.get(i) && self.terms.coulomb[i] != 0.0);
+    }
+
+    /// The motors' torques for the held input `held` at the lanes' states: the held torque
+    /// where the command is a torque, the drive's clip(gain·c − back·ω) elsewhere (as
+    /// `Drive::motor_torques`).
+    #[must_use]
+    pub fn motor_torques(&self, held: &[Pack; 2]) -> [Pack; 2] {
+        if !self.commanded.any() {
+            return *held;
+        }
+        let k = &self.terms;
+        let x = &self.x;
+        let w = crate::plant::actuator::wheel_speeds(k.d, k.r, [x[1], x[3], x[5]]);
+        let m = [0, 1]
+            .map(|i| crate::plant::actuator::motor_torque(k.gain, k.back, k.limit, held[i], w[i]));
+        [
+            self.commanded.select(m[0], held[0]),
+            self.commanded.select(m[1], held[1]),
+        ]
+    }
+
     /// Idles lane `l`: at the origin, settled, undisturbed.
     pub fn park(&mut self, l: usize) {
+        self.set_terms(l, None);
         self.ramp[l] = f64::NEG_INFINITY;
         self.schedules[l] = None;
         self.disturbed.set(l, false);
@@ -139,17 +183,16 @@ impl HeldPlant {
         if self.disturbed.any() {
             self.disturbances_at([t, t_mid, t_end], &mut d);
         }
-        let applied = d.map(|di| [torque[0] + di[0], torque[1] + di[1]]);
         // The state is read in place, not copied out first: the AVX2 version made the copy
         // (six packs, 384 bytes) a call to memcpy each step.
         let mut y = [Pack::default(); 6];
-        let k1 = self.deriv(t, &self.x, &applied[0]);
+        let k1 = self.deriv(t, &self.x, torque, &d[0]);
         unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = self.x[i] + k1[i] * h; });
-        let k2 = self.deriv(t_mid, &y, &applied[1]);
+        let k2 = self.deriv(t_mid, &y, torque, &d[1]);
         unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = self.x[i] + k2[i] * h; });
-        let k3 = self.deriv(t_mid, &y, &applied[1]);
+        let k3 = self.deriv(t_mid, &y, torque, &d[1]);
         unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = self.x[i] + k3[i] * dt; });
-        let k4 = self.deriv(t_end, &y, &applied[2]);
+        let k4 = self.deriv(t_end, &y, torque, &d[2]);
         let sixth = dt / 6.0;
         let tiny = Pack::splat(FLUSH_BELOW);
         // The sum of the new states is finite when they all are, but for an overflow of the
@@ -185,20 +228,27 @@ impl HeldPlant {
         }
     }
 
-    /// ẋ of every lane at its stage time t, state x and torque u (the accelerations of
-    /// `Twip::deriv`, the same generic code), lanes still ramping redone by their schedule.
+    /// ẋ of every lane at its stage time t, state x, held input `held` and disturbance `d`
+    /// (the accelerations of `Twip::deriv_held`, the same generic code), lanes still ramping
+    /// redone by their schedule.
     #[inline(always)]
-    fn deriv(&self, t: Pack, x: &[Pack; 6], u: &[Pack; 2]) -> [Pack; 6] {
-        let [dv, dw, dr] = accelerations(
-            &self.p,
-            self.b4,
-            sincos_pack(x[2], &self.trig),
-            [x[1], x[3], x[5]],
-            *u,
-        );
+    fn deriv(&self, t: Pack, x: &[Pack; 6], held: &[Pack; 2], d: &[Pack; 2]) -> [Pack; 6] {
+        let sc = sincos_pack(x[2], &self.trig);
+        let [mut dv, mut dw, mut dr] = [Pack::default(); 3];
+        if !self.driven.all() {
+            let u = [held[0] + d[0], held[1] + d[1]];
+            [dv, dw, dr] = accelerations(&self.p, self.b4, sc, [x[1], x[3], x[5]], u);
+        }
+        if self.driven.any() {
+            let f =
+                driven_accelerations(&self.terms, sc, [x[1], x[3], x[5]], *held, *d, self.coulomb);
+            dv = self.driven.select(f[0], dv);
+            dw = self.driven.select(f[1], dw);
+            dr = self.driven.select(f[2], dr);
+        }
         let mut dx = [x[1], dv, x[3], dw, x[5], dr];
         if t.lt(self.ramp).any() {
-            self.deriv_ramping(t, x, u, &mut dx);
+            self.deriv_ramping(t, x, held, d, &mut dx);
         }
         dx
     }
@@ -206,15 +256,45 @@ impl HeldPlant {
     /// ẋ of the lanes whose plant is still changing at their t, by the plant's schedule.
     #[cold]
     #[inline(never)]
-    fn deriv_ramping(&self, t: Pack, x: &[Pack; 6], u: &[Pack; 2], dx: &mut [Pack; 6]) {
+    fn deriv_ramping(
+        &self,
+        t: Pack,
+        x: &[Pack; 6],
+        held: &[Pack; 2],
+        d: &[Pack; 2],
+        dx: &mut [Pack; 6],
+    ) {
         for l in 0..PACK {
             if let (true, Some(plant)) = (t[l] < self.ramp[l], &self.schedules[l]) {
                 let xl = State::from_fn(|i, _| x[i][l]);
-                let f = plant.deriv(t[l], &xl, &Input::new(u[0][l], u[1][l]));
+                let f = plant.deriv_held(
+                    t[l],
+                    &xl,
+                    &Input::new(held[0][l], held[1][l]),
+                    &Input::new(d[0][l], d[1][l]),
+                );
                 for (i, d) in dx.iter_mut().enumerate() {
                     d[l] = f[i];
                 }
             }
         }
     }
+}
+
+/// The terms of a lane without a drive: finite numbers whose results are not used.
+fn neutral_terms_scalar() -> DrivenTerms<f64> {
+    DrivenTerms::new(
+        &crate::plant::params::Params::default(),
+        &crate::plant::actuator::Drive::PLAIN,
+    )
+}
+
+/// [`neutral_terms_scalar`] in every lane.
+fn neutral_terms() -> DrivenTerms<Pack> {
+    let mut t = neutral_terms_scalar();
+    let mut packs = DrivenTerms::filled(Pack::default(), t.drive);
+    for (pack, v) in packs.numbers_mut().into_iter().zip(t.numbers_mut()) {
+        *pack = Pack::splat(*v);
+    }
+    packs
 }

@@ -338,7 +338,7 @@ impl<'a> Batch<'a> {
         }
         let torque = self.deliver();
         let x = *self.plant.x();
-        self.tally(t, &x, &torque);
+        self.tally(t, &x, &self.plant.motor_torques(&torque));
         let finite = self.plant.step(t, self.dt, &torque);
         let fell = x[2].abs().ge(Pack::splat(FRAC_PI_2));
         let done = self.k.ge(self.steps);

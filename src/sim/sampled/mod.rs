@@ -162,13 +162,15 @@ impl SampledLoop {
             (&design.linear.a, &design.linear.b),
             period_steps as f64 * dt,
             hardware.sampling.discretization,
-            hardware.actuator.torque_limit,
+            hardware.actuator.command_limit(),
         )?
         .with_precision(hardware.sampling.precision)
         .with_excitation(hardware.excitation);
         if hardware.sampling.precision == Precision::F32 {
             controller.check_f32()?;
         }
+        let plant = plant.with_drive(hardware.actuator.drive())?;
+        hardware.actuator.check_step(plant.final_plant(), dt)?;
         Ok(SampledLoop {
             plant,
             disturbance,
@@ -327,6 +329,7 @@ pub fn simulate_sampled<R: Recorder + ?Sized>(
     let mut x: State = config.x0;
     let mut station = Station::new(sl, stream);
     let geometry = *sl.plant.final_plant().params();
+    let drive = *sl.plant.drive();
     let mut tally = Tally::new(config);
     for j in 0..=config.steps {
         let t = j as f64 * dt;
@@ -342,7 +345,7 @@ pub fn simulate_sampled<R: Recorder + ?Sized>(
             t,
             x,
             xhat: station.xhat,
-            u: torque,
+            u: drive.motor_torques(geometry.d, geometry.r, &torque, &x),
             d,
             s: station.s,
         };
@@ -396,7 +399,7 @@ pub(crate) fn held_rk4(
 ) -> State {
     let h = 0.5 * dt;
     let (d_mid, d_end) = (disturbance.at(t + h), disturbance.at(t + dt));
-    let f = |tau: f64, x: &State, d: &Input| plant.deriv(tau, x, &(torque + d));
+    let f = |tau: f64, x: &State, d: &Input| plant.deriv_held(tau, x, torque, d);
     let k1 = f(t, x, d0);
     let k2 = f(t + h, &(x + k1 * h), &d_mid);
     let k3 = f(t + h, &(x + k2 * h), &d_mid);
@@ -428,6 +431,7 @@ pub fn simulate_with<R: Recorder + ?Sized, C: Controller + ?Sized>(
     let mut observer = sl.controller;
     let mut sensor = sl.sensor.sensor(stream);
     let geometry = *sl.plant.final_plant().params();
+    let drive = *sl.plant.drive();
     let mut in_flight = InFlight::default();
     let mut command = Input::zeros();
     let mut xhat = State::zeros();
@@ -488,7 +492,7 @@ pub fn simulate_with<R: Recorder + ?Sized, C: Controller + ?Sized>(
             t,
             x,
             xhat,
-            u: torque,
+            u: drive.motor_torques(geometry.d, geometry.r, &torque, &x),
             d: sl.disturbance.at(t),
             s,
         };
@@ -499,8 +503,10 @@ pub fn simulate_with<R: Recorder + ?Sized, C: Controller + ?Sized>(
         if j == config.steps {
             break;
         }
-        let mut f =
-            |tau: f64, x: &State| sl.plant.deriv(tau, x, &(torque + sl.disturbance.at(tau)));
+        let mut f = |tau: f64, x: &State| {
+            sl.plant
+                .deriv_held(tau, x, &torque, &sl.disturbance.at(tau))
+        };
         x = rk4_step(&mut f, t, &x, dt);
         // States too small to matter are flushed to zero, so a loop at rest stays fast.
         flush_tiny(x.as_mut_slice());

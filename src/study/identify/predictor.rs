@@ -361,6 +361,7 @@ mod tests {
                 torque_limit: Some(6.0),
                 stall_torque: Some(5.0),
                 free_speed: Some(30.0),
+                ..ActuatorSpec::default()
             },
             bias: [0.0; 3],
             dt: 0.001,

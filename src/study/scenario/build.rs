@@ -8,9 +8,10 @@ use nalgebra::{Complex, Matrix2x6, SMatrix};
 use crate::control::design::{Design, DesignSpec, GainMethod};
 use crate::control::ismc::{ControllerKind, IsmcTuning};
 use crate::error::{Error, Result};
-use crate::plant::actuator::ActuatorSpec;
+use crate::plant::actuator::Drive;
 use crate::plant::disturbance::{Disturbance, Term, Waveform};
 use crate::plant::model::State;
+use crate::plant::model::Twip;
 use crate::plant::params::{ParamMask, Params};
 use crate::plant::sensor::SensorSpec;
 use crate::plant::variation::{PlantSchedule, Variation};
@@ -204,7 +205,7 @@ fn gain_method(d: &DesignFile) -> Result<GainMethod> {
 }
 
 /// `[design]` (and `[lqr]`): the design spec, computed.
-fn design(file: &ScenarioFile) -> Result<Design> {
+fn design(file: &ScenarioFile, drive: Drive) -> Result<Design> {
     let d = &file.design;
     let pole_set = pole_count("design.poles", poles("design.poles", &d.poles)?, 6)?;
     let observer_poles = pole_count(
@@ -239,6 +240,7 @@ fn design(file: &ScenarioFile) -> Result<Design> {
         tuning,
         lqr,
         allow_unstable: d.allow_unstable,
+        drive,
     };
     Design::new(spec).map_err(|e| under("design", e))
 }
@@ -339,6 +341,19 @@ fn three(key: &str, v: &[f64]) -> Result<[f64; 3]> {
     Ok(a)
 }
 
+/// `[actuator]`, checked: its keys, and a drive RK4 can integrate at `dt`; the drive the
+/// design linearises and the plant carries.
+fn actuator(file: &ScenarioFile, dt: f64) -> Result<Drive> {
+    let a = file.actuator.unwrap_or_default();
+    a.validate().map_err(|e| under("actuator", e))?;
+    let drive = a.drive();
+    if !drive.is_plain() {
+        let twip = Twip::new(file.plant, file.design.b4_sign)?.with_drive(drive)?;
+        a.check_step(&twip, dt).map_err(|e| under("actuator", e))?;
+    }
+    Ok(drive)
+}
+
 /// `[sampling]`, `[actuator]`, `[sensor]`: the hardware layer, when any of them is given (a
 /// missing `[sampling]` means the controller ticks every step, without delay).
 fn hardware(file: &ScenarioFile, dt: f64) -> Result<Option<Hardware>> {
@@ -361,12 +376,7 @@ fn hardware(file: &ScenarioFile, dt: f64) -> Result<Option<Hardware>> {
         },
     };
     sampling.steps(dt).map_err(|e| under("sampling", e))?;
-    let a = file.actuator.clone().unwrap_or_default();
-    let actuator = ActuatorSpec {
-        torque_limit: a.torque_limit,
-        stall_torque: a.stall_torque,
-        free_speed: a.free_speed,
-    };
+    let actuator = file.actuator.unwrap_or_default();
     actuator.validate().map_err(|e| under("actuator", e))?;
     let s = file.sensor.clone().unwrap_or_default();
     let sensor = SensorSpec {
@@ -439,8 +449,9 @@ impl ScenarioFile {
     fn build_unnamed(&self, default_name: &str, origin: &Path) -> Result<Scenario> {
         let controllers = controllers(&self.controllers)?;
         plant(&self.plant)?;
-        let design = design(self)?;
         let sim = simulation(&self.simulation)?;
+        let drive = actuator(self, sim.dt)?;
+        let design = design(self, drive)?;
         let disturbance = disturbance(&self.disturbance)?;
         let variation = variation(self.variation.as_ref())?;
         let plant = PlantSchedule::new(self.plant, self.design.b4_sign, variation)

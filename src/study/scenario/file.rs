@@ -254,18 +254,6 @@ pub struct SamplingFile {
     pub precision: Precision,
 }
 
-/// The `[actuator]` table: the wheel motors' limits.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ActuatorFile {
-    /// The most torque the controller may command on a wheel [N·m].
-    pub torque_limit: Option<f64>,
-    /// A DC motor's torque at zero speed [N·m] (with `free_speed`).
-    pub stall_torque: Option<f64>,
-    /// A DC motor's speed at zero torque [rad/s] (with `stall_torque`).
-    pub free_speed: Option<f64>,
-}
-
 /// The `[sensor]` table: the sensors of x1, x3, x5.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -347,8 +335,8 @@ pub struct ScenarioFile {
     pub lqr: Option<LqrFile>,
     /// The sampled controller (with `[actuator]` and `[sensor]`, the hardware layer).
     pub sampling: Option<SamplingFile>,
-    /// The wheel motors' limits.
-    pub actuator: Option<ActuatorFile>,
+    /// The wheel motors (docs/actuators.md).
+    pub actuator: Option<crate::plant::actuator::ActuatorSpec>,
     /// The sensors.
     pub sensor: Option<SensorFile>,
     /// An identification experiment's excitation (needs `[sampling]`).

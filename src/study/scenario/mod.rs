@@ -12,8 +12,8 @@ pub mod written;
 use std::path::{Path, PathBuf};
 
 pub use file::{
-    ActuatorFile, DesignFile, DisturbanceFile, LqrFile, PlacementKind, PoleSpec, SamplingFile,
-    ScenarioFile, SensorFile, SimulationFile, TermFile, VariationFile, WeightSpec,
+    DesignFile, DisturbanceFile, LqrFile, PlacementKind, PoleSpec, SamplingFile, ScenarioFile,
+    SensorFile, SimulationFile, TermFile, VariationFile, WeightSpec,
 };
 pub use overrides::{override_text, with_overrides};
 
