@@ -15,7 +15,7 @@ use crate::error::{Error, Result};
 use crate::lti::eigenvalues;
 use crate::lti::lqr::Lqr;
 use crate::lti::place::{check_poles, place_single_input, pole_mismatch};
-use crate::plant::actuator::Drive;
+use crate::plant::drive::Drive;
 use crate::plant::linearize::{LinearTwip, at_command};
 use crate::plant::model::{B4Sign, Twip, X1, X5};
 use crate::plant::params::Params;

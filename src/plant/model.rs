@@ -7,7 +7,7 @@ use std::ops::Div;
 
 use crate::error::{Error, Result};
 use crate::lti::pack::Real;
-use crate::plant::actuator::{Drive, motor_torque};
+use crate::plant::drive::{Drive, motor_torque};
 use crate::plant::params::{Derived, Params};
 
 /// The plant state x = (x1..x6) = (position \[m\], velocity [m/s], pitch θ \[rad\], pitch rate
@@ -451,19 +451,29 @@ mod tests {
         assert!(g[X4] > 0.0 && (g[X4] + f[X4]).abs() < 1e-12);
     }
 
-    /// A drive with every term: gear 30, a rotor, the three frictions and a DC motor.
-    fn motor() -> crate::plant::actuator::ActuatorSpec {
-        crate::plant::actuator::ActuatorSpec {
-            kind: crate::plant::actuator::ActuatorKind::DcMotor,
-            gear: Some(30.0),
-            rotor_inertia: Some(2e-5),
-            viscous_friction: Some(0.05),
-            floor_friction: Some(0.02),
-            coulomb_friction: Some(0.3),
-            supply: Some(12.0),
-            back_emf: Some(0.02),
-            resistance: Some(2.0),
-            ..Default::default()
+    /// One classical RK4 step of ẋ = g(x) (the plant layer's own, for its tests).
+    fn rk4(g: &mut impl FnMut(&State) -> State, x: &State, h: f64) -> State {
+        let k1 = g(x);
+        let k2 = g(&(x + k1 * (h / 2.0)));
+        let k3 = g(&(x + k2 * (h / 2.0)));
+        let k4 = g(&(x + k3 * h));
+        x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
+    }
+
+    /// A drive with every term: gear 30, a rotor, the three frictions and a DC motor of
+    /// k_e = k_t = 0.02, R = 2 Ω (gain n·k_t/R, back n²·k_t·k_e/R, by hand).
+    fn motor() -> Drive {
+        let n = 30.0;
+        Drive {
+            torque: false,
+            gain: n * 0.02 / 2.0,
+            back: n * n * 0.02 * 0.02 / 2.0,
+            limit: f64::INFINITY,
+            viscous: 0.05,
+            floor: 0.02,
+            coulomb: 0.3,
+            coulomb_speed: 0.5,
+            rotor: 2e-5 * n * n,
         }
     }
 
@@ -523,8 +533,7 @@ mod tests {
     fn the_power_of_the_wheel_torques_is_the_rate_of_the_energy() {
         // dE/dt along the motion equals Σ T·ω + F·φ̇: the drive's and frictions' torques
         // times the speeds they act on (T on ω, F on the wheel's spin), for every state.
-        let spec = motor();
-        let drive = spec.drive();
+        let drive = motor();
         let plant = twip().with_drive(drive).expect("physical sign");
         let q = *plant.params();
         let mut checked = 0;
@@ -562,20 +571,16 @@ mod tests {
         // +V on the right wheel, −V on the left: the robot turns on the spot (x2 and θ stay
         // 0), and without friction each wheel's motor runs up to its no-load speed V/(n·k_e)
         // (ω = ±d·ψ̇/r), from the datasheet's stall torque n·k_t·V/R at rest.
-        let spec = crate::plant::actuator::ActuatorSpec {
-            kind: crate::plant::actuator::ActuatorKind::DcMotor,
-            gear: Some(30.0),
-            rotor_inertia: Some(2e-5),
-            supply: Some(12.0),
-            back_emf: Some(0.02),
-            torque_constant: Some(0.025),
-            resistance: Some(2.0),
-            ..Default::default()
-        };
-        spec.validate().expect("valid");
-        let plant = twip().with_drive(spec.drive()).expect("physical");
-        let q = *plant.params();
         let (v, n, ke, kt, r_m) = (6.0, 30.0, 0.02, 0.025, 2.0);
+        let drive = Drive {
+            gain: n * kt / r_m,
+            back: n * kt * n * ke / r_m,
+            torque: false,
+            rotor: 2e-5 * n * n,
+            ..Drive::PLAIN
+        };
+        let plant = twip().with_drive(drive).expect("physical");
+        let q = *plant.params();
         let c = Input::new(-v, v);
         // At rest: the yaw inertia with the rotors, 2·J_m·n²·d²/r² more than p3.
         let eta2 = plant.derived().p[3] + 2.0 * 2e-5 * n * n * q.d * q.d / (q.r * q.r);
@@ -590,8 +595,8 @@ mod tests {
         let mut x = State::zeros();
         let dt = 1e-3;
         for _ in 0..60_000 {
-            let mut g = |_t: f64, x: &State| plant.deriv(x, &c);
-            x = crate::sim::rk4::rk4_step(&mut g, 0.0, &x, dt);
+            let mut g = |x: &State| plant.deriv(x, &c);
+            x = rk4(&mut g, &x, dt);
         }
         let no_load = v / (n * ke);
         let wheel = q.d * x[X6] / q.r;
@@ -604,18 +609,16 @@ mod tests {
 
     #[test]
     fn rotors_keep_the_energy_when_nothing_drives_or_brakes() {
-        let spec = crate::plant::actuator::ActuatorSpec {
-            gear: Some(30.0),
-            rotor_inertia: Some(5e-5),
-            ..Default::default()
+        let drive = Drive {
+            rotor: 5e-5 * 30.0 * 30.0,
+            ..Drive::PLAIN
         };
-        let drive = spec.drive();
         let plant = twip().with_drive(drive).expect("physical");
         let mut x = State::new(0.0, 0.4, 0.3, -0.5, 0.0, 0.8);
         let e0 = energy_with_rotors(&plant, drive.rotor, &x);
         for _ in 0..1000 {
-            let mut g = |_t: f64, x: &State| plant.deriv(x, &Input::zeros());
-            x = crate::sim::rk4::rk4_step(&mut g, 0.0, &x, 1e-4);
+            let mut g = |x: &State| plant.deriv(x, &Input::zeros());
+            x = rk4(&mut g, &x, 1e-4);
         }
         let e1 = energy_with_rotors(&plant, drive.rotor, &x);
         assert!((e1 - e0).abs() < 1e-9 * e0.abs(), "{e0} -> {e1}");

@@ -196,7 +196,7 @@ impl Params {
     }
 
     /// Checks that every parameter is finite and physical: masses, lengths, radius and
-    /// inertias strictly positive, g non-negative. Reports every bad field at once.
+    /// inertias strictly positive, g and J_v non-negative. Reports every bad field at once.
     ///
     /// # Errors
     /// [`Error::InvalidParameters`] listing each offending field with its value.
@@ -205,9 +205,11 @@ impl Params {
         for (name, value) in self.fields() {
             if !value.is_finite() {
                 problems.push(format!("{name} = {value:?} is not finite"));
-            } else if name == "g" {
+            } else if name == "g" || name == "j_v" {
+                // No gravity, or wheels whose inertia about the vertical is left out (as
+                // Yamamoto's NXTway-GS model leaves it), are still a plant.
                 if value < 0.0 {
-                    problems.push(format!("g = {value:?} must be >= 0"));
+                    problems.push(format!("{name} = {value:?} must be >= 0"));
                 }
             } else if value <= 0.0 {
                 problems.push(format!("{name} = {value:?} must be > 0"));
@@ -292,7 +294,7 @@ mod tests {
         let q = Params {
             m_b: -1.0,
             r: f64::NAN,
-            j_v: 0.0,
+            j_v: -1.0,
             g: f64::INFINITY,
             ..Params::default()
         };

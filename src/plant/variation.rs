@@ -1,7 +1,7 @@
 //! Parameter variation: the plant's parameters differ from the design's (the paper's Table 4).
 
 use crate::error::{Error, Result};
-use crate::plant::actuator::Drive;
+use crate::plant::drive::Drive;
 use crate::plant::model::{B4Sign, Input, Plant, State, Twip};
 use crate::plant::params::{PARAM_NAMES, ParamMask, Params};
 

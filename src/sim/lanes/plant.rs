@@ -127,9 +127,9 @@ impl HeldPlant {
         }
         let k = &self.terms;
         let x = &self.x;
-        let w = crate::plant::actuator::wheel_speeds(k.d, k.r, [x[1], x[3], x[5]]);
+        let w = crate::plant::drive::wheel_speeds(k.d, k.r, [x[1], x[3], x[5]]);
         let m = [0, 1]
-            .map(|i| crate::plant::actuator::motor_torque(k.gain, k.back, k.limit, held[i], w[i]));
+            .map(|i| crate::plant::drive::motor_torque(k.gain, k.back, k.limit, held[i], w[i]));
         [
             self.commanded.select(m[0], held[0]),
             self.commanded.select(m[1], held[1]),
@@ -285,7 +285,7 @@ impl HeldPlant {
 fn neutral_terms_scalar() -> DrivenTerms<f64> {
     DrivenTerms::new(
         &crate::plant::params::Params::default(),
-        &crate::plant::actuator::Drive::PLAIN,
+        &crate::plant::drive::Drive::PLAIN,
     )
 }
 

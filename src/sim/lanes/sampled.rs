@@ -20,7 +20,8 @@ use crate::error::Result;
 use crate::lti::pack::{Mask, PACK, Pack};
 use nalgebra::Vector2;
 
-use crate::plant::actuator::{wheel_speeds, within_envelope};
+use crate::plant::actuator::within_envelope;
+use crate::plant::drive::wheel_speeds;
 use crate::plant::model::{Input, Output, STATE_NAMES, State};
 use crate::sim::indices::LaneIndices;
 use crate::sim::outcome::Outcome;

@@ -25,7 +25,8 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::lti::pack::{PACK, Pack, unrolled};
-use crate::plant::actuator::{ActuatorSpec, wheel_speeds, within_envelope};
+use crate::plant::actuator::{ActuatorSpec, within_envelope};
+use crate::plant::drive::wheel_speeds;
 use crate::plant::model::{Input, OUTPUTS, State, Twip, accelerations};
 use crate::plant::trig::{SinCos, TrigPacks};
 use crate::study::identify::log::Log;

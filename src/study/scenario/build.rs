@@ -8,7 +8,7 @@ use nalgebra::{Complex, Matrix2x6, SMatrix};
 use crate::control::design::{Design, DesignSpec, GainMethod};
 use crate::control::ismc::{ControllerKind, IsmcTuning};
 use crate::error::{Error, Result};
-use crate::plant::actuator::Drive;
+use crate::plant::drive::Drive;
 use crate::plant::disturbance::{Disturbance, Term, Waveform};
 use crate::plant::model::State;
 use crate::plant::model::Twip;
