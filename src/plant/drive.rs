@@ -81,7 +81,13 @@ impl Drive {
     /// The motors' torques τ (before the frictions) for the held input `held` at state x of
     /// a plant with half-track d and radius r: the trace's `u_l, u_r`.
     #[must_use]
-    pub fn motor_torques(&self, d: f64, r: f64, held: &Vector2<f64>, x: &Vector6<f64>) -> Vector2<f64> {
+    pub fn motor_torques(
+        &self,
+        d: f64,
+        r: f64,
+        held: &Vector2<f64>,
+        x: &Vector6<f64>,
+    ) -> Vector2<f64> {
         if self.torque {
             return *held;
         }
@@ -106,4 +112,3 @@ pub(crate) fn wheel_speeds<T: Real>(d: T, r: T, [x2, x4, x6]: [T; 3]) -> [T; 2] 
     let turn = d * x6;
     [(x2 - turn) / r - x4, (x2 + turn) / r - x4]
 }
-

@@ -15,8 +15,8 @@ pub mod trig;
 pub mod variation;
 
 pub use actuator::{ActuatorKind, ActuatorSpec};
-pub use drive::Drive;
 pub use disturbance::{Disturbance, Term, Waveform};
+pub use drive::Drive;
 pub use linearize::{LinearTwip, output_matrix};
 pub use model::{B4Sign, Input, Output, Plant, State, Twip};
 pub use params::{ParamMask, Params};

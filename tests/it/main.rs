@@ -1,6 +1,7 @@
 //! The integration tests, one binary (one link at opt-level 3 instead of fifteen): each module
 //! is one kind of check. Run one with `cargo test --test it MODULE::`.
 
+mod actuators;
 mod alloc;
 mod balance;
 mod c_anchor;

@@ -239,6 +239,55 @@ fn cases() -> Vec<Case> {
         short(&ideal, 4.0),
         0,
     );
+    // The actuator kinds (docs/actuators.md): a 30:1 DC gearmotor with a rotor, the three
+    // frictions and a supply the law reaches, the velocity preset's speed loop at its torque
+    // limit, and the NXTway-GS; in one batch with the torque kinds, so that packs mix them.
+    let dc = hardware(
+        &[
+            ("torque_limit = 10.0 ", "# "),
+            ("stall_torque = 12.0 ", "# "),
+            ("free_speed = 40.0 ", "# "),
+            (
+                "[actuator]",
+                "[actuator]\nkind = \"dc_motor\"\nsupply = 5.0\nback_emf = 0.05\n\
+                 resistance = 0.5\ngear = 30.0\nrotor_inertia = 2e-5\nviscous_friction = 0.1\n\
+                 floor_friction = 0.05\ncoulomb_friction = 0.3",
+            ),
+        ],
+        "",
+    );
+    for kind in [
+        ControllerKind::Ismc,
+        ControllerKind::IsmcAntiwindup,
+        ControllerKind::StateFeedback,
+    ] {
+        add(
+            format!("dc_motor 30:1, {}", kind.name()),
+            sampled(&dc, kind, factors(12, 0.1), None),
+            short(&dc, 3.0),
+            5,
+        );
+    }
+    add(
+        "dc_motor 30:1, ramped, ismc".into(),
+        sampled(&dc, ControllerKind::Ismc, factors(13, 0.2), Some(1.0)),
+        short(&dc, 2.0),
+        6,
+    );
+    for (file, kind) in [
+        ("velocity.toml", ControllerKind::Ismc),
+        ("velocity.toml", ControllerKind::Smc),
+        ("nxtway_gs.toml", ControllerKind::Ismc),
+        ("nxtway_gs.toml", ControllerKind::StateFeedback),
+    ] {
+        let s = Scenario::from_toml(&shipped(file), Path::new(file)).expect("preset");
+        add(
+            format!("{file}, {}", kind.name()),
+            sampled(&s, kind, factors(14, 0.1), None),
+            short(&s, 2.0),
+            7,
+        );
+    }
     // Far from upright (sin and cos reduced by π/2), and a start that overflows at once.
     let from = |x0: [f64; 6], t_end: f64| {
         SimConfig::new(1e-3, t_end, twip::model::State::from(x0)).expect("valid")

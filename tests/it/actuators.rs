@@ -1,0 +1,259 @@
+//! The actuator kinds (docs/actuators.md): the NXTway-GS design against Yamamoto's published
+//! linear model, the presets balancing, and the bad tables refused naming their key.
+
+use nalgebra::{Matrix2, Matrix4};
+
+use crate::common::{shipped, stderr, temp_dir, twip};
+
+/// Yamamoto's NXTway-GS linear model (NXTway-GS Model-Based Design, 2008, §3.2), from his
+/// equations, not from twip's: E·q̈ + F·q̇ + G·q = H·v for q = (θ, ψ) (the wheels' mean angle
+/// and the pitch), v = (v_l, v_r), and I·φ̈ + J·φ̇ = K·(v_r − v_l) for the yaw φ. Returns the
+/// 4×4 A and 4×1 B (per volt on both wheels) on (θ, ψ, θ̇, ψ̇), and the yaw's (−J/I, K/I).
+fn yamamoto() -> (Matrix4<f64>, [f64; 4], (f64, f64)) {
+    let (g, m, r, jw, big_m, w, d, h) = (
+        9.81,
+        0.03,
+        0.04,
+        0.03 * 0.04 * 0.04 / 2.0,
+        0.6,
+        0.14,
+        0.04,
+        0.144,
+    );
+    let l = h / 2.0;
+    let j_psi = big_m * l * l / 3.0;
+    let j_phi = big_m * (w * w + d * d) / 12.0;
+    let (jm, rm, kb, kt, n, fm, fw) = (1e-5, 6.69, 0.468, 0.317, 1.0, 0.0022, 0.0);
+    let alpha = n * kt / rm;
+    let beta = n * kt * kb / rm + fm;
+    let e = Matrix2::new(
+        (2.0 * m + big_m) * r * r + 2.0 * jw + 2.0 * n * n * jm,
+        big_m * l * r - 2.0 * n * n * jm,
+        big_m * l * r - 2.0 * n * n * jm,
+        big_m * l * l + j_psi + 2.0 * n * n * jm,
+    );
+    let f = Matrix2::new(2.0 * (beta + fw), -2.0 * beta, -2.0 * beta, 2.0 * beta);
+    let gm = Matrix2::new(0.0, 0.0, 0.0, -big_m * g * l);
+    let e_inv = e.try_inverse().expect("invertible");
+    let (ag, af) = (-(e_inv * gm), -(e_inv * f));
+    let hv = e_inv * nalgebra::Vector2::new(alpha, -alpha);
+    let mut a = Matrix4::zeros();
+    a[(0, 2)] = 1.0;
+    a[(1, 3)] = 1.0;
+    for i in 0..2 {
+        for j in 0..2 {
+            a[(2 + i, j)] = ag[(i, j)];
+            a[(2 + i, 2 + j)] = af[(i, j)];
+        }
+    }
+    let i_yaw = 0.5 * m * w * w + j_phi + w * w / (2.0 * r * r) * (jw + n * n * jm);
+    let j_yaw = w * w / (2.0 * r * r) * (beta + fw);
+    let k_yaw = w / (2.0 * r) * alpha;
+    (a, [0.0, 0.0, hv[0], hv[1]], (-j_yaw / i_yaw, k_yaw / i_yaw))
+}
+
+fn design_json(file: &str) -> serde_json::Value {
+    let dir = temp_dir("actuators", "design");
+    std::fs::write(dir.join("s.toml"), shipped(file)).expect("write");
+    let o = twip(&["design", "s.toml", "--json"], &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    serde_json::from_slice(&o.stdout).expect("json")
+}
+
+fn matrix(v: &serde_json::Value) -> Vec<Vec<f64>> {
+    v.as_array()
+        .expect("rows")
+        .iter()
+        .map(|r| {
+            r.as_array()
+                .expect("row")
+                .iter()
+                .map(|x| x.as_f64().expect("number"))
+                .collect()
+        })
+        .collect()
+}
+
+fn close(a: f64, b: f64, rtol: f64, what: &str) {
+    assert!(
+        (a - b).abs() <= rtol * a.abs().max(b.abs()).max(1e-9),
+        "{what}: twip {a} vs Yamamoto {b}"
+    );
+}
+
+#[test]
+fn the_nxtway_gs_design_is_yamamotos_linear_model_in_volts() {
+    let j = design_json("nxtway_gs.toml");
+    let (a, b) = (matrix(&j["a"]), matrix(&j["b"]));
+    let (ay, by, (yaw_a, yaw_b)) = yamamoto();
+    // Ours is (x, ẋ, θ, θ̇, ψ, ψ̇) with x = R·θ_Y: row and column i of Yamamoto's
+    // (θ, ψ, θ̇, ψ̇) is ours [0, 2, 1, 3][i], scaled by R on the wheel's rows and columns.
+    let r = 0.04;
+    let ours = [0, 2, 1, 3];
+    let scale = [r, 1.0, r, 1.0];
+    let mut compared = 0;
+    for i in 0..4 {
+        for k in 0..4 {
+            let want = ay[(i, k)] * scale[i] / scale[k];
+            close(a[ours[i]][ours[k]], want, 1e-6, &format!("A[{i}][{k}]"));
+            compared += 1;
+        }
+        for (wheel, v) in b[ours[i]].iter().enumerate() {
+            close(*v, by[i] * scale[i], 1e-6, &format!("B[{i}][{wheel}]"));
+        }
+    }
+    close(a[5][5], yaw_a, 1e-6, "yaw A");
+    close(b[5][1], yaw_b, 1e-6, "yaw B (right wheel)");
+    close(b[5][0], -yaw_b, 1e-6, "yaw B (left wheel)");
+    assert_eq!(compared, 16);
+    // The eigenvalues: 0 (position), 0 (yaw angle), −J/I (yaw rate) and eig(A_Y).
+    let mut want: Vec<f64> = nalgebra::DMatrix::from_iterator(4, 4, ay.iter().copied())
+        .complex_eigenvalues()
+        .iter()
+        .map(|c| c.re)
+        .chain([0.0, yaw_a])
+        .collect();
+    let mut got: Vec<f64> = j["eigenvalues"]
+        .as_array()
+        .expect("eigenvalues")
+        .iter()
+        .map(|p| p[0].as_f64().expect("re"))
+        .collect();
+    want.sort_by(f64::total_cmp);
+    got.sort_by(f64::total_cmp);
+    for (g, w) in got.iter().zip(&want) {
+        assert!(
+            (g - w).abs() <= 1e-4 * w.abs().max(1e-3),
+            "eig {got:?} vs {want:?}"
+        );
+    }
+    // One unstable pole (the pendulum), the back-EMF's fast one near −241 1/s.
+    assert!(
+        want.iter().filter(|l| **l > 1.0).count() == 1 && want[0] < -200.0,
+        "{want:?}"
+    );
+}
+
+/// The trace's last row, by column name.
+fn last_row(path: &std::path::Path) -> std::collections::HashMap<String, f64> {
+    let text = std::fs::read_to_string(path).expect("trace");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let last = lines.last().expect("rows");
+    header
+        .iter()
+        .zip(last.split(','))
+        .map(|(h, v)| (h.to_string(), v.parse().expect("number")))
+        .collect()
+}
+
+#[test]
+fn each_actuator_preset_balances() {
+    for (file, name, unit) in [
+        ("nxtway_gs.toml", "nxtway_gs", 8.0),
+        ("velocity.toml", "velocity", 30.0),
+    ] {
+        let dir = temp_dir("actuators", name);
+        std::fs::write(dir.join("s.toml"), shipped(file)).expect("write");
+        let o = twip(&["run", "s.toml", "--out", "out"], &dir);
+        assert!(o.status.success(), "{file}: {}", stderr(&o));
+        for law in ["ismc", "state_feedback"] {
+            let row = last_row(&dir.join(format!("out/{name}/trace_{law}.csv")));
+            assert!(
+                row["x3"].abs() < 5e-3 && row["x4"].abs() < 0.05,
+                "{file} {law}: {row:?}"
+            );
+            assert!(
+                row["cmd_l"].abs() <= unit && row["cmd_r"].abs() <= unit,
+                "{row:?}"
+            );
+        }
+        let indices =
+            std::fs::read_to_string(dir.join(format!("out/{name}/indices.csv"))).expect("indices");
+        // Three outputs a law, two laws.
+        assert_eq!(
+            indices.matches(",completed,").count(),
+            6,
+            "{file}: {indices}"
+        );
+    }
+}
+
+#[test]
+fn bad_actuator_tables_are_refused_naming_the_key_and_nothing_is_written() {
+    let base = shipped("nxtway_gs.toml");
+    let cases = [
+        ("kind = \"dc_motor\"", "kind = \"stepper\"", "stepper"),
+        ("resistance = 6.69 ", "# ", "actuator.resistance"),
+        ("supply = 8.0 ", "supply = 0.0 ", "actuator.supply"),
+        ("gear = 1.0 ", "gear = -1.0 ", "actuator.gear"),
+        (
+            "supply = 8.0 ",
+            "speed_gain = 1.0\nsupply = 8.0 ",
+            "actuator.speed_gain",
+        ),
+        ("coulomb_speed", "coulomb_speed", "coulomb_speed"),
+    ];
+    let mut refused = 0;
+    for (from, to, key) in cases {
+        let text = if from == "coulomb_speed" {
+            format!("{base}coulomb_friction = 0.1\ncoulomb_speed = 0.0005\n")
+        } else {
+            crate::common::edited(&base, from, to)
+        };
+        let dir = temp_dir("actuators", "bad");
+        std::fs::write(dir.join("s.toml"), &text).expect("write");
+        let o = twip(&["run", "s.toml", "--out", "out"], &dir);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(65), "{key}: {err}");
+        assert!(err.contains(key), "{key}: {err}");
+        assert!(!dir.join("out").exists(), "{key}: something was written");
+        refused += 1;
+    }
+    assert_eq!(refused, 6);
+}
+
+#[test]
+fn a_speed_loop_too_stiff_for_dt_is_refused_with_the_dt_that_works() {
+    let text = crate::common::edited(
+        &crate::common::edited(
+            &shipped("velocity.toml"),
+            "speed_gain = 3.0 ",
+            "speed_gain = 400.0 ",
+        ),
+        "rotor_inertia = 0.002 ",
+        "rotor_inertia = 0.0 ",
+    );
+    let dir = temp_dir("actuators", "stiff");
+    std::fs::write(dir.join("s.toml"), &text).expect("write");
+    let o = twip(&["run", "s.toml", "--out", "out"], &dir);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(65), "{err}");
+    assert!(
+        err.contains("actuator.speed_gain") && err.contains("simulation.dt <="),
+        "{err}"
+    );
+    // The dt it suggests runs.
+    let dt: f64 = err
+        .split("simulation.dt <= ")
+        .nth(1)
+        .and_then(|s| s.split_whitespace().next())
+        .and_then(|s| s.parse().ok())
+        .expect("a dt in the message");
+    let period = 0.004;
+    let steps = (period / dt).ceil();
+    let fine = crate::common::edited(
+        &text,
+        "dt = 0.001\n",
+        &format!("dt = {:?}\n", period / steps),
+    );
+    let fine = crate::common::edited(&fine, "t_end = 20.0", "t_end = 0.5");
+    std::fs::write(dir.join("s.toml"), &fine).expect("write");
+    let o = twip(&["run", "s.toml", "--out", "out"], &dir);
+    assert!(
+        o.status.success(),
+        "dt = {}: {}",
+        period / steps,
+        stderr(&o)
+    );
+}
