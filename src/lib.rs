@@ -101,7 +101,7 @@ pub mod study;
 pub use control::{design, ismc, observer};
 
 pub use lti::{lqr, place};
-pub use plant::{disturbance, linearize, model, params, variation};
+pub use plant::{actuator, disturbance, drive, linearize, model, params, variation};
 pub use sim::{indices, rk4};
 pub use study::{batch, paper, scenario, sweep};
 

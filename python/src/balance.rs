@@ -24,8 +24,15 @@ pub struct Balance {
     num_envs: usize,
     #[pyo3(get)]
     period: f64,
+    /// The command's limit in its unit (`command_unit`); `torque_limit` is its old name.
+    #[pyo3(get, name = "torque_limit")]
+    command_limit_alias: f64,
     #[pyo3(get)]
-    torque_limit: f64,
+    command_limit: f64,
+    #[pyo3(get)]
+    command_unit: &'static str,
+    #[pyo3(get)]
+    action_bound: f64,
     #[pyo3(get)]
     params: Vec<(&'static str, f64)>,
 }
@@ -133,14 +140,18 @@ impl Balance {
             let autoreset = Autoreset::from_name(autoreset).map_err(err)?;
             let (num_envs, period, params) = (fleet.len(), fleet.period(), fleet.named_params());
             let task = BalanceTask::new(fleet, r, observe, max_episode_steps, autoreset);
-            let torque_limit = task.torque_limit();
+            let (command_limit, command_unit, action_bound) =
+                (task.command_limit(), task.command_unit(), task.action_bound());
             Ok(Balance {
                 task,
                 float32,
                 busy: Duration::ZERO,
                 num_envs,
                 period,
-                torque_limit,
+                command_limit_alias: command_limit,
+                command_limit,
+                command_unit,
+                action_bound,
                 params,
             })
         })

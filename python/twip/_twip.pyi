@@ -132,7 +132,9 @@ class Robots:
     with no episodes, rewards or resets of its own.
 
     `period` is the control period [s], `dt` the plant's step [s], `noise` the scenario's
-    sensor noise σ [m, rad, rad], `torque_limit` the motors' limit [N·m] (None for none), and
+    sensor noise σ [m, rad, rad], `torque_limit` the torque kind's limit [N·m] (None for none,
+    and for the other kinds), `command_limit` the command's limit in `command_unit` (``"N·m"``,
+    ``"V"`` or ``"rad/s"``, the unit `step` takes), and
     `params` the scenario's Table 1 parameters ``[(name, value)]`` in SI units (d, m_b, m_w,
     l, r, i1, i2, i3, j, j_v, g): what `reset`'s factors scale."""
 
@@ -147,6 +149,10 @@ class Robots:
     def dt(self) -> float: ...
     @property
     def torque_limit(self) -> Optional[float]: ...
+    @property
+    def command_limit(self) -> Optional[float]: ...
+    @property
+    def command_unit(self) -> str: ...
     @property
     def params(self) -> list[tuple[str, float]]: ...
     @property
@@ -258,8 +264,11 @@ class Balance:
     actions to torques, the robots' period, observations, rewards, terminated and truncated,
     the autoresets with their episodes drawn in Rust — in one call.
 
-    `period` is the env step (the scenario's control period [s]), `torque_limit` the torque
-    [N·m] an action of 1 commands (the motors' limit, 10 N·m without one), `params` the
+    `period` is the env step (the scenario's control period [s]), `command_limit` the
+    command's limit in `command_unit` (the motors' limit, 10 without one; `torque_limit` is
+    its old name), `action_bound` the bound of an action (1 for the torque kind, whose action
+    of 1 commands `command_limit`; `command_limit` for a DC motor or a speed loop, whose
+    action is the command itself), `params` the
     scenario's Table 1 parameters, and `busy` the seconds `step` has spent in Rust, from the
     actions read to the results built as arrays (the rest of a step's time is Python's)."""
 
@@ -301,8 +310,9 @@ class Balance:
         npt.NDArray[np.bool_],
         Optional[tuple[npt.NDArray[np.floating[Any]], npt.NDArray[np.bool_]]],
     ]:
-        """One env step of every robot, robot i taking ``actions[i]`` in [−1, 1]² (clipped),
-        scaled to ±torque_limit and held over the period. Returns ``(obs, reward,
+        """One env step of every robot, robot i taking ``actions[i]`` within ±action_bound
+        (clipped), scaled to the command (×command_limit for the torque kind) and held over
+        the period. Returns ``(obs, reward,
         terminated, truncated, final)``, `final` being ``(final_obs, mask)`` when same-step
         autoresets restarted episodes at this step and None otherwise. Refused before every
         robot has been reset once."""
@@ -314,6 +324,12 @@ class Balance:
     def period(self) -> float: ...
     @property
     def torque_limit(self) -> float: ...
+    @property
+    def command_limit(self) -> float: ...
+    @property
+    def command_unit(self) -> str: ...
+    @property
+    def action_bound(self) -> float: ...
     @property
     def params(self) -> list[tuple[str, float]]: ...
     @property

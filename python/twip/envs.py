@@ -8,15 +8,20 @@ instead: its plant, disturbances, ``[sampling]`` (period, delay), ``[actuator]``
 torque–speed envelope) and ``[sensor]`` (noise, bias, quantisation) apply, and the env step is
 its period.
 
-- Action: the two wheel torques in [−1, 1]², scaled to ±``torque_limit`` N·m (the scenario's
-  limit, 10 N·m by default) and held over the step.
+- Action: the two wheels' commands, held over the step. For the torque kind (the default)
+  the torques in [−1, 1]², scaled to ±``torque_limit`` N·m (the scenario's limit, 10 N·m by
+  default). For a scenario whose ``[actuator] kind`` is ``"dc_motor"`` or ``"velocity"`` the
+  command itself, in its unit (``command_unit``: ``"V"`` or ``"rad/s"``), within
+  ±``command_limit`` (the supply, or the speed limit): the action space is in volts or rad/s
+  (docs/actuators.md). An agent that wants [−1, 1] wraps it in
+  ``gymnasium.wrappers.RescaleAction(env, -1.0, 1.0)``.
 - Observation: the state (x1 position [m], x2 speed [m/s], x3 pitch [rad], x4 pitch rate
   [rad/s], x5 yaw [rad], x6 yaw rate [rad/s]), float64 or float32 (``dtype=``); with
   ``observe="sensors"`` the three readings (x1, x3, x5) through the sensor model instead.
 - Reset: x1, x3, x5 drawn uniformly within ±(0.1 m, 0.2 rad, 0.3 rad), the paper's x0, the
   rates zero.
 - Reward, in [0, 1]: 1 − min(1, (x3/(π/2))² + 0.1·x1² + 0.1·x5² + 0.01·(x2² + x4² + x6²)
-  + 0.001·|a|²), a the action in [−1, 1]²; 0 on the step that ends the episode by a fall.
+  + 0.001·|a|²), a the action as a share of its bound (the action itself for the torque kind); 0 on the step that ends the episode by a fall.
 - Termination: |pitch| ≥ π/2 or a state that is no longer finite. Truncation at
   ``max_episode_steps`` (2000 = 10 s at 200 Hz).
 - ``randomize={"m_b": 0.1, ...}`` scales each named Table 1 parameter by a factor drawn
@@ -194,8 +199,11 @@ class BalanceEnv(gym.Env):
         self._lock = threading.Lock()
         self.render_mode = render_mode
         self.torque_limit = self._core.torque_limit
+        self.command_limit = self._core.command_limit
+        self.command_unit = self._core.command_unit
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self._core.period)}
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        bound = self._core.action_bound
+        self.action_space = spaces.Box(-bound, bound, shape=(2,), dtype=np.float32)
         size = 6 if observe == "state" else 3
         self.observation_space = spaces.Box(-BOUND, BOUND, shape=(size,), dtype=np.dtype(dtype))
         self._seeded = False
@@ -252,8 +260,11 @@ class BalanceVectorEnv(VectorEnv):
         self.max_episode_steps = int(max_episode_steps)
         self.render_mode = render_mode
         self.torque_limit = self._core.torque_limit
+        self.command_limit = self._core.command_limit
+        self.command_unit = self._core.command_unit
         size = 6 if observe == "state" else 3
-        self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        bound = self._core.action_bound
+        self.single_action_space = spaces.Box(-bound, bound, shape=(2,), dtype=np.float32)
         self.single_observation_space = spaces.Box(-BOUND, BOUND, shape=(size,),
                                                    dtype=np.dtype(dtype))
         self.action_space = batch_space(self.single_action_space, self.num_envs)

@@ -140,6 +140,25 @@ pub struct ActuatorSpec {
     pub speed_limit: Option<f64>,
 }
 
+/// The `[actuator]` table's numeric keys, in order (`kind` aside).
+pub const ACTUATOR_KEYS: [&str; 15] = [
+    "torque_limit",
+    "stall_torque",
+    "free_speed",
+    "gear",
+    "rotor_inertia",
+    "viscous_friction",
+    "floor_friction",
+    "coulomb_friction",
+    "coulomb_speed",
+    "supply",
+    "back_emf",
+    "torque_constant",
+    "resistance",
+    "speed_gain",
+    "speed_limit",
+];
+
 fn is_torque(kind: &ActuatorKind) -> bool {
     *kind == ActuatorKind::Torque
 }
@@ -155,26 +174,59 @@ pub fn clip(u: &Input, limit: Option<f64>) -> Input {
 }
 
 impl ActuatorSpec {
-    /// Every key with its value, in the table's order (`kind` aside).
+    /// The numeric keys' values, in the order of [`ACTUATOR_KEYS`]: the one list of them.
+    pub fn slots_mut(&mut self) -> [&mut Option<f64>; 15] {
+        [
+            &mut self.torque_limit,
+            &mut self.stall_torque,
+            &mut self.free_speed,
+            &mut self.gear,
+            &mut self.rotor_inertia,
+            &mut self.viscous_friction,
+            &mut self.floor_friction,
+            &mut self.coulomb_friction,
+            &mut self.coulomb_speed,
+            &mut self.supply,
+            &mut self.back_emf,
+            &mut self.torque_constant,
+            &mut self.resistance,
+            &mut self.speed_gain,
+            &mut self.speed_limit,
+        ]
+    }
+
+    /// Every numeric key with its value, in the order of [`ACTUATOR_KEYS`].
     #[must_use]
     pub fn keys(&self) -> [(&'static str, Option<f64>); 15] {
-        [
-            ("torque_limit", self.torque_limit),
-            ("stall_torque", self.stall_torque),
-            ("free_speed", self.free_speed),
-            ("gear", self.gear),
-            ("rotor_inertia", self.rotor_inertia),
-            ("viscous_friction", self.viscous_friction),
-            ("floor_friction", self.floor_friction),
-            ("coulomb_friction", self.coulomb_friction),
-            ("coulomb_speed", self.coulomb_speed),
-            ("supply", self.supply),
-            ("back_emf", self.back_emf),
-            ("torque_constant", self.torque_constant),
-            ("resistance", self.resistance),
-            ("speed_gain", self.speed_gain),
-            ("speed_limit", self.speed_limit),
-        ]
+        let mut copy = *self;
+        let values = copy.slots_mut().map(|v| *v);
+        std::array::from_fn(|i| (ACTUATOR_KEYS[i], values[i]))
+    }
+
+    /// The value key `name` takes in the model: as given, or its default (`gear` 1,
+    /// `coulomb_speed` 0.5, `torque_constant` the back-EMF constant, the inertia and the
+    /// frictions 0); `None` for a limit or constant not given.
+    #[must_use]
+    pub fn value_of(&self, name: &str) -> Option<f64> {
+        let given = self.keys().into_iter().find(|(k, _)| *k == name)?.1;
+        given.or(match name {
+            "gear" => Some(1.0),
+            "coulomb_speed" => Some(COULOMB_SPEED),
+            "torque_constant" => self.back_emf,
+            "rotor_inertia" | "viscous_friction" | "floor_friction" | "coulomb_friction" => {
+                Some(0.0)
+            }
+            _ => None,
+        })
+    }
+
+    /// This actuator with key `name` (one of [`ACTUATOR_KEYS`]) set to `v`.
+    #[must_use]
+    pub fn with(mut self, name: &str, v: f64) -> Self {
+        if let Some(i) = ACTUATOR_KEYS.iter().position(|k| *k == name) {
+            *self.slots_mut()[i] = Some(v);
+        }
+        self
     }
 
     /// Checks the table: every value finite; gains, limits and constants > 0; inertia and

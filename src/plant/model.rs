@@ -336,6 +336,16 @@ impl<T: Copy> DrivenTerms<T> {
 }
 
 impl DrivenTerms<f64> {
+    /// These terms as T: every number in every lane of a pack, or as it is.
+    pub(crate) fn splat<T: Real>(&self) -> DrivenTerms<T> {
+        let mut from = *self;
+        let mut out = DrivenTerms::filled(T::splat(0.0), self.drive);
+        for (o, v) in out.numbers_mut().into_iter().zip(from.numbers_mut()) {
+            *o = T::splat(*v);
+        }
+        out
+    }
+
     pub(crate) fn new(q: &Params, drive: &Drive) -> Self {
         let derived = q.derived();
         let jr = drive.rotor;

@@ -148,10 +148,16 @@ impl Fleet {
         self.hw.sensor.noise
     }
 
-    /// The motors' torque limit \[N·m\], if any.
+    /// The limit on the motors' command, in its unit ([`Fleet::command_unit`]), if any.
     #[must_use]
-    pub fn torque_limit(&self) -> Option<f64> {
-        self.hw.actuator.torque_limit
+    pub fn command_limit(&self) -> Option<f64> {
+        self.hw.actuator.command_limit()
+    }
+
+    /// What the motors' command is: a torque, a voltage or a wheel speed.
+    #[must_use]
+    pub fn actuator_kind(&self) -> crate::plant::actuator::ActuatorKind {
+        self.hw.actuator.kind
     }
 
     /// The scenario's Table 1 parameters in [`PARAM_NAMES`] order.

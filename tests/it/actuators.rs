@@ -257,3 +257,120 @@ fn a_speed_loop_too_stiff_for_dt_is_refused_with_the_dt_that_works() {
         stderr(&o)
     );
 }
+
+/// A 30:1 DC gearmotor on the paper's robot: the truth that runs the experiment.
+const DC_TRUTH: &str = r#"name = "dc_truth"
+controllers = ["ismc"]
+[simulation]
+dt = 0.001
+t_end = 30.0
+x0 = [0.0, 0.0, 0.02, 0.0, 0.0, 0.0]
+observer_input = "commanded"
+[sampling]
+period = 0.004
+delay = 0.004
+[actuator]
+kind = "dc_motor"
+supply = 12.0
+back_emf = 0.05
+resistance = 0.5
+gear = 30.0
+rotor_inertia = 2e-5
+viscous_friction = 0.1
+floor_friction = 0.05
+[sensor]
+noise = [0.0, 0.001, 0.0005]
+quantum = [3.117e-4, 0.0, 0.0]
+seed = 3
+[excitation]
+sum = 1.0
+difference = 0.5
+hold = 0.1
+seed = 5
+"#;
+
+#[test]
+fn identify_fits_a_dc_motors_back_emf_and_friction_from_its_log() {
+    let dir = temp_dir("actuators", "identify");
+    std::fs::write(dir.join("truth.toml"), DC_TRUTH).expect("write");
+    let guess = DC_TRUTH
+        .replace("back_emf = 0.05", "back_emf = 0.04")
+        .replace("viscous_friction = 0.1", "viscous_friction = 0.15");
+    let guess = guess
+        .split("[excitation]")
+        .next()
+        .expect("head")
+        .to_string();
+    std::fs::write(dir.join("guess.toml"), &guess).expect("write");
+    let o = twip(&["run", "truth.toml", "--out", "o"], &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = twip(
+        &[
+            "identify",
+            "o/dc_truth/trace_ismc.csv",
+            "--scenario",
+            "guess.toml",
+            "--free",
+            "actuator.back_emf,actuator.viscous_friction",
+            "--out",
+            "fitted.toml",
+            "--json",
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    for (key, truth, within) in [
+        ("actuator.back_emf", 0.05, 0.01),
+        ("actuator.viscous_friction", 0.1, 0.1),
+    ] {
+        let p = &report["parameters"][key];
+        let value = p["value"].as_f64().expect("value");
+        assert!((value - truth).abs() <= within * truth, "{key}: {p}");
+        assert_eq!(
+            p["identifiable"],
+            serde_json::Value::Bool(true),
+            "{key}: {p}"
+        );
+    }
+    // The written robot carries them in its [actuator] table, and runs.
+    let text = std::fs::read_to_string(dir.join("fitted.toml")).expect("fitted");
+    let table: toml::Table = text.parse().expect("toml");
+    let fitted = table["actuator"]["back_emf"].as_float().expect("back_emf");
+    assert!((fitted - 0.05).abs() < 5e-4, "{fitted}");
+    assert_eq!(table["actuator"]["kind"].as_str(), Some("dc_motor"));
+    let o = twip(&["run", "fitted.toml", "--out", "run"], &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn identify_refuses_an_actuator_key_without_a_guess() {
+    let dir = temp_dir("actuators", "no-guess");
+    std::fs::write(
+        dir.join("truth.toml"),
+        DC_TRUTH.replace("t_end = 30.0", "t_end = 12.0"),
+    )
+    .expect("write");
+    let o = twip(&["run", "truth.toml", "--out", "o"], &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = twip(
+        &[
+            "identify",
+            "o/dc_truth/trace_ismc.csv",
+            "--scenario",
+            "truth.toml",
+            "--free",
+            "actuator.coulomb_friction",
+            "--out",
+            "f.toml",
+        ],
+        &dir,
+    );
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(65), "{err}");
+    assert!(
+        err.contains("actuator.coulomb_friction") && err.contains("guess"),
+        "{err}"
+    );
+    assert!(!dir.join("f.toml").exists());
+}

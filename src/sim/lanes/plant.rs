@@ -291,10 +291,5 @@ fn neutral_terms_scalar() -> DrivenTerms<f64> {
 
 /// [`neutral_terms_scalar`] in every lane.
 fn neutral_terms() -> DrivenTerms<Pack> {
-    let mut t = neutral_terms_scalar();
-    let mut packs = DrivenTerms::filled(Pack::default(), t.drive);
-    for (pack, v) in packs.numbers_mut().into_iter().zip(t.numbers_mut()) {
-        *pack = Pack::splat(*v);
-    }
-    packs
+    neutral_terms_scalar().splat()
 }

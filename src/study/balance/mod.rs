@@ -1,5 +1,6 @@
 //! The balancing task for learning agents: N robots of a [`Fleet`] with their episodes — an
-//! action in [−1, 1]² per robot scaled to the torque limit, the observation (the state or the
+//! action per robot (for the torque kind in [−1, 1]² scaled to the torque limit; for a DC
+//! motor or a speed loop the command itself, in volts or rad/s within ±its limit), the observation (the state or the
 //! sensors' reading), a bounded reward, terminated (a fall, or a state no longer finite) and
 //! truncated (the episode's length), and Gymnasium's autoreset modes. The Python binding's
 //! `Balance` (and so `twip/Balance-v0`) is this type with numpy around it; a Rust agent can
@@ -45,7 +46,8 @@ delay = 0.0
 torque_limit = 10.0
 "#;
 
-/// The torque an action of 1 commands when the scenario's motors have no limit \[N·m\].
+/// The command an action of 1 (torque kind) or the action space's bound (the others) is when
+/// the scenario's motors have no limit, in the command's unit.
 pub const DEFAULT_LIMIT: f64 = 10.0;
 
 /// What happens after an episode ends (Gymnasium's autoreset modes; `None` for the single
@@ -257,7 +259,10 @@ pub struct BalanceTask {
     observe: Observe,
     max_steps: u64,
     autoreset: Autoreset,
-    limit: f64,
+    /// The bound of an action (1 for the torque kind, the command's limit for the others)
+    /// and the factor from an action to the command (the limit, or 1).
+    bound: f64,
+    scale: f64,
     /// The clipped actions of the step.
     actions: Vec<[f64; 2]>,
 }
@@ -273,8 +278,12 @@ impl BalanceTask {
         autoreset: Autoreset,
     ) -> Self {
         let n = fleet.len();
+        let limit = fleet.command_limit().unwrap_or(DEFAULT_LIMIT);
+        let torque = fleet.actuator_kind() == crate::plant::actuator::ActuatorKind::Torque;
+        let (bound, scale) = if torque { (1.0, limit) } else { (limit, 1.0) };
         BalanceTask {
-            limit: fleet.torque_limit().unwrap_or(DEFAULT_LIMIT),
+            bound,
+            scale,
             fleet,
             rngs: (0..n as u64).map(ChaCha8Rng::seed_from_u64).collect(),
             steps: vec![0; n],
@@ -300,10 +309,25 @@ impl BalanceTask {
         self.observe.width()
     }
 
-    /// The torque \[N·m\] an action of 1 commands: the motors' limit, [`DEFAULT_LIMIT`] without.
+    /// The command's limit in its unit ([`BalanceTask::command_unit`]): the motors' limit,
+    /// [`DEFAULT_LIMIT`] without one. For the torque kind an action of 1 commands it; for the
+    /// others the action is the command, within ± this.
     #[must_use]
-    pub fn torque_limit(&self) -> f64 {
-        self.limit
+    pub fn command_limit(&self) -> f64 {
+        self.bound * self.scale
+    }
+
+    /// The bound of the action space: each action entry is within ± this (1 for the torque
+    /// kind, the command's limit for a DC motor or a speed loop).
+    #[must_use]
+    pub fn action_bound(&self) -> f64 {
+        self.bound
+    }
+
+    /// The command's unit: `N·m`, `V` or `rad/s`.
+    #[must_use]
+    pub fn command_unit(&self) -> &'static str {
+        self.fleet.actuator_kind().command_unit()
     }
 
     /// Seeds robot i's episode generator with `seeds[i]`.
@@ -396,7 +420,8 @@ impl BalanceTask {
         Ok(start)
     }
 
-    /// Takes robot i's action `action(i)` in [−1, 1]² (clipped) for the next step.
+    /// Takes robot i's action `action(i)`, clipped to ±[`BalanceTask::action_bound`], for the
+    /// next step.
     ///
     /// # Errors
     /// [`Error::InvalidInput`] before every robot has been reset once, or for an action that
@@ -416,7 +441,8 @@ impl BalanceTask {
                     format!("{a:?} is not finite"),
                 ));
             }
-            *slot = a.map(|v| v.clamp(-1.0, 1.0));
+            let bound = self.bound;
+            *slot = a.map(|v| v.clamp(-bound, bound));
         }
         Ok(())
     }
@@ -439,9 +465,9 @@ impl BalanceTask {
         out.truncated.resize(n, false);
         out.finals = None;
         for c in 0..self.fleet.batches() {
-            let (actions, limit) = (&self.actions, self.limit);
+            let (actions, scale) = (&self.actions, self.scale);
             self.fleet.advance_batch(c, |i| {
-                Input::new(actions[i][0] * limit, actions[i][1] * limit)
+                Input::new(actions[i][0] * scale, actions[i][1] * scale)
             });
             // The batch's rewards, falls and bounded states in lanes; then robot by robot.
             let members = self.fleet.members(c);
@@ -450,7 +476,9 @@ impl BalanceTask {
             let mut broken = Mask::splat(false);
             for i in members.clone() {
                 let l = i - members.start;
-                (a[0][l], a[1][l]) = (self.actions[i][0], self.actions[i][1]);
+                // The reward weighs the action as a share of its bound.
+                let b = self.bound;
+                (a[0][l], a[1][l]) = (self.actions[i][0] / b, self.actions[i][1] / b);
                 broken.set(l, !self.fleet.finite(i));
             }
             // (A NaN pitch is a fall too.)

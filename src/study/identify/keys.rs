@@ -2,6 +2,7 @@
 //! delay, in the sweep's key syntax.
 
 use crate::error::{Error, Result};
+use crate::plant::actuator::ACTUATOR_KEYS;
 use crate::plant::params::PARAM_NAMES;
 
 /// A key `twip identify` fits.
@@ -11,14 +12,16 @@ pub enum FreeKey {
     Plant(usize),
     /// The bias of output i (`sensor.bias[1]`: the pitch reading's).
     Bias(usize),
+    /// An `[actuator]` key, by its index in [`ACTUATOR_KEYS`] (`actuator.back_emf`).
+    Actuator(usize),
     /// The delay from a tick to its command at the wheels (`sampling.delay`), in whole steps
     /// of dt.
     Delay,
 }
 
 impl FreeKey {
-    /// The key of `text`: a Table 1 name (`l`), `plant.NAME`, `sensor.bias[I]` or
-    /// `sampling.delay`.
+    /// The key of `text`: a Table 1 name (`l`), `plant.NAME`, `actuator.NAME`,
+    /// `sensor.bias[I]` or `sampling.delay`.
     ///
     /// # Errors
     /// [`Error::InvalidInput`] (`--free`) for anything else, naming what is accepted.
@@ -32,6 +35,12 @@ impl FreeKey {
             return Ok(FreeKey::Delay);
         }
         if let Some(i) = t
+            .strip_prefix("actuator.")
+            .and_then(|n| ACTUATOR_KEYS.iter().position(|k| *k == n))
+        {
+            return Ok(FreeKey::Actuator(i));
+        }
+        if let Some(i) = t
             .strip_prefix("sensor.bias[")
             .and_then(|r| r.strip_suffix(']'))
             .and_then(|i| i.trim().parse::<usize>().ok())
@@ -43,8 +52,9 @@ impl FreeKey {
             "--free",
             format!(
                 "`{t}` is not a key identify fits: a Table 1 parameter ({} or plant.NAME), \
-                 sensor.bias[0..2] or sampling.delay",
-                PARAM_NAMES.join(", ")
+                 actuator.NAME ({}), sensor.bias[0..2] or sampling.delay",
+                PARAM_NAMES.join(", "),
+                ACTUATOR_KEYS.join(", ")
             ),
         ))
     }
@@ -55,6 +65,7 @@ impl FreeKey {
         match self {
             FreeKey::Plant(i) => format!("plant.{}", PARAM_NAMES[i]),
             FreeKey::Bias(i) => format!("sensor.bias[{i}]"),
+            FreeKey::Actuator(i) => format!("actuator.{}", ACTUATOR_KEYS[i]),
             FreeKey::Delay => "sampling.delay".into(),
         }
     }

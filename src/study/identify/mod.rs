@@ -38,6 +38,7 @@ use nalgebra_lm as lm;
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
+use crate::plant::actuator::ACTUATOR_KEYS;
 use crate::plant::model::Twip;
 use crate::plant::params::Params;
 use crate::sim::sampled::{Hardware, MAX_DELAY_PERIODS};
@@ -118,6 +119,10 @@ impl Context<'_> {
     fn value(&self, i: usize, u: f64) -> f64 {
         match self.keys[i] {
             FreeKey::Plant(p) => self.base.to_array()[p] * u.exp(),
+            FreeKey::Actuator(a) => {
+                let guess = self.hardware.actuator.value_of(ACTUATOR_KEYS[a]);
+                guess.unwrap_or(f64::NAN) * u.exp()
+            }
             FreeKey::Bias(b) => self.hardware.sensor.bias[b] + BIAS_UNIT * u,
             FreeKey::Delay => f64::NAN,
         }
@@ -126,7 +131,7 @@ impl Context<'_> {
     /// dθ/du of key i at u (the scale of u in the key's units).
     fn slope(&self, i: usize, u: f64) -> f64 {
         match self.keys[i] {
-            FreeKey::Plant(_) => self.value(i, u),
+            FreeKey::Plant(_) | FreeKey::Actuator(_) => self.value(i, u),
             FreeKey::Bias(_) => BIAS_UNIT,
             FreeKey::Delay => f64::NAN,
         }
@@ -144,16 +149,20 @@ impl Context<'_> {
     fn model(&self, u: &[f64], delay: usize) -> Result<Model> {
         let mut params = self.base.to_array();
         let mut bias = self.hardware.sensor.bias;
+        let mut actuator = self.hardware.actuator;
         for (i, &ui) in u.iter().enumerate() {
             match self.keys[i] {
                 FreeKey::Plant(p) => params[p] = self.value(i, ui),
+                FreeKey::Actuator(a) => {
+                    actuator = actuator.with(ACTUATOR_KEYS[a], self.value(i, ui))
+                }
                 FreeKey::Bias(b) => bias[b] = self.value(i, ui),
                 FreeKey::Delay => {}
             }
         }
         Ok(Model {
-            twip: Twip::new(Params::from_array(params), self.b4)?,
-            actuator: self.hardware.actuator,
+            twip: Twip::new(Params::from_array(params), self.b4)?.with_drive(actuator.drive())?,
+            actuator,
             bias,
             dt: self.dt,
             period_steps: self.period_steps,
@@ -346,6 +355,23 @@ pub fn identify(
         .filter(|k| *k != FreeKey::Delay)
         .collect();
     let search_delay = spec.free.contains(&FreeKey::Delay);
+    for key in &keys {
+        if let FreeKey::Actuator(a) = *key {
+            let name = ACTUATOR_KEYS[a];
+            let guess = hardware.actuator.value_of(name);
+            if !guess.is_some_and(|g| g > 0.0 && g.is_finite()) {
+                return Err(Error::input(
+                    "--free",
+                    format!(
+                        "{} has no guess to start from ({}): give it a value > 0 in the \
+                         scenario's [actuator] table (the fit scales it)",
+                        key.canonical(),
+                        guess.map_or("not given".to_string(), |g| format!("{g:?}"))
+                    ),
+                ));
+            }
+        }
+    }
     let burn = (BURN_IN / period).ceil() as usize;
     let needed = burn + TICKS_PER_UNKNOWN * (spec.free.len() + 6);
     if log.len() < needed {
@@ -360,9 +386,13 @@ pub fn identify(
             TICKS_PER_UNKNOWN
         )));
     }
-    log.check_informative(hardware.actuator.torque_limit)?;
+    let limit = hardware
+        .actuator
+        .command_limit()
+        .map(|l| (l, hardware.actuator.kind.command_unit()));
+    log.check_informative(limit)?;
     if let Some(v) = &spec.validate {
-        v.check_informative(hardware.actuator.torque_limit)?;
+        v.check_informative(limit)?;
     }
     let shown_len = spec.validate.as_ref().unwrap_or(log).len();
     if burn.max(ahead) + TICKS_PER_UNKNOWN > shown_len {
@@ -489,6 +519,7 @@ pub fn identify(
     let measured = &shown.y[from.min(shown.len())..];
     let fit = nrmse_fit(measured, &predicted);
     let mut fitted = hardware;
+    fitted.actuator = model.actuator;
     fitted.sensor.bias = model.bias;
     fitted.sampling.delay = delay as f64 * dt;
     Ok(Identified {

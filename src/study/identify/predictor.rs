@@ -27,7 +27,9 @@ use crate::error::{Error, Result};
 use crate::lti::pack::{PACK, Pack, unrolled};
 use crate::plant::actuator::{ActuatorSpec, within_envelope};
 use crate::plant::drive::wheel_speeds;
-use crate::plant::model::{Input, OUTPUTS, State, Twip, accelerations};
+use crate::plant::model::{
+    DrivenTerms, Input, OUTPUTS, State, Twip, accelerations, driven_accelerations,
+};
 use crate::plant::trig::{SinCos, TrigPacks};
 use crate::study::identify::log::Log;
 
@@ -57,17 +59,31 @@ struct Numbers<T> {
     b4: T,
     /// Stall torque, free speed, half the track and the wheel radius, with an envelope.
     envelope: Option<[T; 4]>,
+    /// The drive's terms, when the motors are more than a torque (`Twip::deriv_held`), and
+    /// whether it has a Coulomb friction.
+    driven: Option<DrivenTerms<T>>,
+    coulomb: bool,
 }
 
 impl<T: SinCos> Numbers<T>
 where
     f64: Div<T, Output = T>,
 {
-    /// Eqs. (1)–(6): ẋ at state x with torques u (`Twip::deriv`'s operations).
+    /// ẋ at state x with `held` at the wheels and the unknown torque w added to theirs
+    /// (`Twip::deriv_held`'s operations: Eqs. (1)–(6) with held + w, or the driven plant's).
     #[inline(always)]
-    fn deriv(&self, trig: &TrigPacks, x: &[T; 6], u: [T; 2]) -> [T; 6] {
-        let [dv, dw, dr] =
-            accelerations(&self.p, self.b4, x[2].sincos(trig), [x[1], x[3], x[5]], u);
+    fn deriv(&self, trig: &TrigPacks, x: &[T; 6], held: [T; 2], w: [T; 2]) -> [T; 6] {
+        let (sc, rates) = (x[2].sincos(trig), [x[1], x[3], x[5]]);
+        let [dv, dw, dr] = match &self.driven {
+            None => accelerations(
+                &self.p,
+                self.b4,
+                sc,
+                rates,
+                [held[0] + w[0], held[1] + w[1]],
+            ),
+            Some(terms) => driven_accelerations(terms, sc, rates, held, w, self.coulomb),
+        };
         [x[1], dv, x[3], dw, x[5], dr]
     }
 }
@@ -117,6 +133,8 @@ impl Model {
                 (Some(stall), Some(free)) => Some([stall, free, params.d, params.r].map(T::splat)),
                 _ => None,
             },
+            driven: self.twip.driven_terms().map(DrivenTerms::splat),
+            coulomb: self.twip.drive().coulomb != 0.0,
         }
     }
 
@@ -150,15 +168,14 @@ impl Model {
                 }
                 None => sent,
             };
-            let u = [delivered[0] + w[0], delivered[1] + w[1]];
             let mut y = x;
-            let k1 = numbers.deriv(trig, &x, u);
+            let k1 = numbers.deriv(trig, &x, delivered, w);
             unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = x[i] + k1[i] * h; });
-            let k2 = numbers.deriv(trig, &y, u);
+            let k2 = numbers.deriv(trig, &y, delivered, w);
             unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = x[i] + k2[i] * h; });
-            let k3 = numbers.deriv(trig, &y, u);
+            let k3 = numbers.deriv(trig, &y, delivered, w);
             unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = x[i] + k3[i] * dt; });
-            let k4 = numbers.deriv(trig, &y, u);
+            let k4 = numbers.deriv(trig, &y, delivered, w);
             unrolled!(i in [0, 1, 2, 3, 4, 5] {
                 x[i] = x[i] + (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * sixth;
             });

@@ -102,6 +102,7 @@ pub(crate) fn short_name(k: FreeKey) -> String {
     match k {
         FreeKey::Plant(i) => PARAM_NAMES[i].to_string(),
         FreeKey::Bias(i) => format!("bias[{i}]"),
+        FreeKey::Actuator(i) => crate::plant::actuator::ACTUATOR_KEYS[i].to_string(),
         FreeKey::Delay => "delay".into(),
     }
 }
@@ -194,14 +195,20 @@ impl Identified {
     /// The table the CLI prints.
     #[must_use]
     pub fn table(&self) -> String {
+        // The key column fits the longest key (`actuator.viscous_friction`), 16 at least.
+        let w = self
+            .estimates
+            .iter()
+            .map(|e| e.key.len())
+            .fold(16, usize::max);
         let mut s = format!(
-            "{:<16} {:>12} {:>12} {:>12} {:>12}  identifiable\n",
+            "{:<w$} {:>12} {:>12} {:>12} {:>12}  identifiable\n",
             "key", "initial", "fitted", "95% low", "95% high"
         );
         for e in &self.estimates {
             let _ = writeln!(
                 s,
-                "{:<16} {:>12.6} {:>12.6} {:>12.6} {:>12.6}  {}",
+                "{:<w$} {:>12.6} {:>12.6} {:>12.6} {:>12.6}  {}",
                 e.key,
                 e.initial,
                 e.value,
@@ -260,11 +267,18 @@ impl Identified {
         let mut plant = section(&mut table, "plant")?;
         let mut sensor = section(&mut table, "sensor")?;
         let mut sampling = section(&mut table, "sampling")?;
+        let mut actuator = section(&mut table, "actuator")?;
         let fitted = self.params.to_array();
         for key in &self.free {
             match *key {
                 FreeKey::Plant(i) => {
                     plant.insert(PARAM_NAMES[i].into(), toml::Value::Float(six(fitted[i])));
+                }
+                FreeKey::Actuator(i) => {
+                    let name = crate::plant::actuator::ACTUATOR_KEYS[i];
+                    if let Some(v) = self.hardware.actuator.value_of(name) {
+                        actuator.insert(name.into(), toml::Value::Float(six(v)));
+                    }
                 }
                 FreeKey::Bias(_) => {
                     let bias = self
@@ -282,7 +296,12 @@ impl Identified {
                 }
             }
         }
-        for (name, t) in [("plant", plant), ("sensor", sensor), ("sampling", sampling)] {
+        for (name, t) in [
+            ("plant", plant),
+            ("actuator", actuator),
+            ("sensor", sensor),
+            ("sampling", sampling),
+        ] {
             if !t.is_empty() {
                 table.insert(name.into(), toml::Value::Table(t));
             }
