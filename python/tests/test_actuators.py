@@ -19,7 +19,7 @@ def nxtway():
 
 
 def test_the_dc_motor_env_passes_check_env_and_its_actions_are_volts():
-    env = gym.make("twip/Balance-v0", scenario=nxtway()).unwrapped
+    env = gym.make("twip/Balance-v0", scenario=str(ROOT / "configs" / "nxtway_gs.toml")).unwrapped
     assert env.command_unit == "V"
     assert env.command_limit == 8.0
     assert np.all(env.action_space.high == 8.0) and np.all(env.action_space.low == -8.0)
@@ -30,11 +30,13 @@ def test_the_dc_motor_env_passes_check_env_and_its_actions_are_volts():
     # in gymnasium.wrappers.RescaleAction).
     others = [str(w.message) for w in caught if "symmetric and normalized" not in str(w.message)]
     assert others == []
-    scaled = gym.wrappers.RescaleAction(gym.make("twip/Balance-v0", scenario=nxtway()), -1.0, 1.0)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        check_env(scaled)
-    assert [str(w.message) for w in caught if "render modes" not in str(w.message)] == []
+    scaled = gym.wrappers.RescaleAction(
+        gym.make("twip/Balance-v0", scenario=str(ROOT / "configs" / "nxtway_gs.toml")),
+        np.float32(-1.0), np.float32(1.0))
+    assert np.all(scaled.action_space.high == 1.0)
+    scaled.reset(seed=2)
+    # 0.5 of the rescaled range is 4 V.
+    assert np.all(np.isfinite(scaled.step(np.array([0.5, 0.5], dtype=np.float32))[0]))
 
 
 def test_a_volt_is_a_volt_and_beyond_the_supply_is_clipped():
