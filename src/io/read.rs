@@ -59,8 +59,24 @@ impl Trace {
     pub fn column(&self, name: &str) -> Result<&[f64]> {
         self.columns
             .get(name)
+            .or_else(|| {
+                let (_, v) = self
+                    .columns
+                    .iter()
+                    .find(|(h, _)| crate::io::trace::is_column(h, name))?;
+                Some(v)
+            })
             .map(Vec::as_slice)
             .ok_or_else(|| Error::input("trace", format!("has no column `{name}`")))
+    }
+
+    /// The unit a column's header gives it in brackets (`cmd_l[V]`: `V`), if any.
+    #[must_use]
+    pub fn unit_of(&self, name: &str) -> Option<&str> {
+        self.columns.keys().find_map(|h| {
+            let rest = h.strip_prefix(name)?;
+            rest.strip_prefix('[')?.strip_suffix(']')
+        })
     }
 
     /// The time of the fall, if the outcome says the run fell or diverged.

@@ -21,6 +21,26 @@ pub const TRACE_COLUMNS: [&str; TRACE_WIDTH] = [
 /// law sent there.
 pub const TICK_COLUMNS: [&str; 5] = ["y1", "y2", "y3", "cmd_l", "cmd_r"];
 
+/// A tick column's header: `cmd_l` and `cmd_r` with the command's unit when it is not a
+/// torque (`cmd_l[V]`, `cmd_r[rad/s]`), the others as they are.
+#[must_use]
+pub fn command_column(name: &str, unit: Option<&str>) -> String {
+    match unit {
+        Some(u) if name.starts_with("cmd_") => format!("{name}[{u}]"),
+        _ => name.to_string(),
+    }
+}
+
+/// Whether header cell `header` is column `name`: the name itself, or the name with a unit
+/// in brackets (`cmd_l[V]` is `cmd_l`).
+#[must_use]
+pub fn is_column(header: &str, name: &str) -> bool {
+    let h = header.trim();
+    h == name
+        || h.strip_prefix(name)
+            .is_some_and(|rest| rest.starts_with('[') && rest.ends_with(']'))
+}
+
 /// One trace row: t, x1..x6, x̂1..x̂6, u_l, u_r, d_l, d_r, s1, s2.
 #[must_use]
 pub fn trace_row(s: &Sample) -> [f64; TRACE_WIDTH] {
@@ -56,7 +76,7 @@ impl TraceWriter {
     /// # Errors
     /// [`Error::Io`] when the file cannot be created; [`Error::InvalidInput`] for `every` = 0.
     pub fn create(path: &Path, every: usize) -> Result<Self> {
-        Self::with_columns(path, every, false)
+        Self::with_columns(path, every, false, None)
     }
 
     /// A writer for a sampled run: the columns of [`TraceWriter::create`], then
@@ -65,18 +85,30 @@ impl TraceWriter {
     /// # Errors
     /// As [`TraceWriter::create`].
     pub fn create_sampled(path: &Path, every: usize) -> Result<Self> {
-        Self::with_columns(path, every, true)
+        Self::with_columns(path, every, true, None)
     }
 
-    fn with_columns(path: &Path, every: usize, sampled: bool) -> Result<Self> {
+    /// [`TraceWriter::create_sampled`] for a command in `unit` (`Some("V")`, `Some("rad/s")`
+    /// for a DC motor or a speed loop): the command columns say it, `cmd_l[V]`
+    /// ([`command_column`]); `None` keeps `cmd_l` (a torque, in N·m).
+    ///
+    /// # Errors
+    /// As [`TraceWriter::create`].
+    pub fn create_sampled_in(path: &Path, every: usize, unit: Option<&str>) -> Result<Self> {
+        Self::with_columns(path, every, true, unit)
+    }
+
+    fn with_columns(path: &Path, every: usize, sampled: bool, unit: Option<&str>) -> Result<Self> {
         if every == 0 {
             return Err(Error::input("every", "must be at least 1"));
         }
         let mut file = AtomicFile::create(path)?;
         let mut header = TRACE_COLUMNS.join(",");
         if sampled {
-            header.push(',');
-            header.push_str(&TICK_COLUMNS.join(","));
+            for name in TICK_COLUMNS {
+                header.push(',');
+                header.push_str(&command_column(name, unit));
+            }
         }
         header.push('\n');
         file.write_all(header.as_bytes()).map_err(io_err(path))?;

@@ -335,6 +335,26 @@ impl ActuatorSpec {
         }
     }
 
+    /// The most command the law can send, in its unit: the command's limit, or for the
+    /// torque kind without one the envelope's stall torque.
+    #[must_use]
+    pub fn command_bound(&self) -> Option<f64> {
+        match self.kind {
+            ActuatorKind::Torque => self.torque_limit.or(self.stall_torque),
+            _ => self.command_limit(),
+        }
+    }
+
+    /// The key that bounds the wheels' effort, which `tune --objective torque` lowers: the
+    /// DC motor's `supply`, the others' `torque_limit`.
+    #[must_use]
+    pub fn effort_key(&self) -> &'static str {
+        match self.kind {
+            ActuatorKind::DcMotor => "supply",
+            _ => "torque_limit",
+        }
+    }
+
     /// The key of the command's limit.
     #[must_use]
     pub fn command_limit_key(&self) -> &'static str {

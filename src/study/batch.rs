@@ -106,7 +106,7 @@ fn run_one(
             let mut trace = if scenario.runs_continuous(kind) {
                 TraceWriter::create(&path, every)?
             } else {
-                TraceWriter::create_sampled(&path, every)?
+                TraceWriter::create_sampled_in(&path, every, scenario.command_unit_suffix())?
             };
             let summary = scenario.run(kind, &mut Tee(&mut trace, &mut probe))?;
             trace.finish()?;

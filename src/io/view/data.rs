@@ -202,6 +202,10 @@ pub struct RunView {
     pub ticks: Option<Vec<f64>>,
     /// The readings and commands at the ticks, by name.
     pub at_ticks: BTreeMap<String, Vec<f64>>,
+    /// The commands' unit when it is not a torque (`V`, `rad/s`: the trace's `cmd_l[V]`);
+    /// the page then draws them on panels of their own.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub command_unit: Option<String>,
     /// What the page cannot draw, and why.
     pub notes: Vec<String>,
 }
@@ -324,7 +328,7 @@ impl ScenarioView {
         let mut runs = Vec::new();
         for (c, tr) in traces {
             let rows = finite[c];
-            let col = |n: &str| tr.columns.get(n).map(|v| &v[..rows.min(v.len())]);
+            let col = |n: &str| tr.column(n).ok().map(|v| &v[..rows.min(v.len())]);
             let t = &tr.columns["t"][..rows];
             let states: Vec<&[f64]> = STATES.iter().map(|s| col(s).unwrap_or(&[])).collect();
             let keep = keyframes(t, &states, &[STATE_TOLERANCE; 3]);
@@ -394,6 +398,7 @@ impl ScenarioView {
                 torques,
                 ticks,
                 at_ticks,
+                command_unit: tr.unit_of("cmd_l").map(str::to_string),
                 notes,
             });
         }

@@ -215,13 +215,20 @@
   function buildPlots(sc) {
     const box = $("plots");
     box.textContent = "";
+    // A command that is not a torque (a voltage, a wheel speed) gets panels of its own, in
+    // its unit; a torque command is drawn over the torque it asked for.
+    const unit = (sc.runs.find((r) => r.command_unit) || {}).command_unit;
     const defs = [
       ["x1: position [m]", "x1", "y1", null],
       ["x3: pitch [rad]", "x3", "y2", null],
       ["x5: heading [rad]", "x5", "y3", null],
-      ["u_l: left wheel torque [N·m]", null, null, ["u_l", "cmd_l"]],
-      ["u_r: right wheel torque [N·m]", null, null, ["u_r", "cmd_r"]],
+      ["u_l: left wheel torque [N·m]", null, null, ["u_l", unit ? null : "cmd_l"]],
+      ["u_r: right wheel torque [N·m]", null, null, ["u_r", unit ? null : "cmd_r"]],
     ];
+    if (unit) {
+      defs.push(["cmd_l: left command [" + unit + "]", null, "cmd_l", null]);
+      defs.push(["cmd_r: right command [" + unit + "]", null, "cmd_r", null]);
+    }
     panels = [];
     for (const [label, x, y, u] of defs) {
       if (u && !sc.runs.some((r) => r.torques[u[0]])) continue;

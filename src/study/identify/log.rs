@@ -67,7 +67,7 @@ impl Log {
         for (slot, name) in at.iter_mut().zip(LOG_COLUMNS) {
             *slot = header
                 .iter()
-                .position(|h| h.trim() == name)
+                .position(|h| crate::io::trace::is_column(h, name))
                 .ok_or_else(|| {
                     log_error(
                         path,

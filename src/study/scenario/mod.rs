@@ -124,6 +124,14 @@ impl Scenario {
         })
     }
 
+    /// The unit the traces' command columns say, `Some("V")` or `Some("rad/s")` for a DC
+    /// motor or a speed loop; `None` for a torque (the columns stay `cmd_l, cmd_r`).
+    #[must_use]
+    pub fn command_unit_suffix(&self) -> Option<&'static str> {
+        let kind = self.hardware.map(|h| h.actuator.kind).unwrap_or_default();
+        (kind != crate::plant::actuator::ActuatorKind::Torque).then(|| kind.command_unit_ascii())
+    }
+
     /// The sampled loop of `kind` with this scenario's hardware (ideal and every step without a
     /// hardware layer).
     ///

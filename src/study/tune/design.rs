@@ -39,7 +39,8 @@ fn is_ismc(kind: ControllerKind) -> bool {
 /// σ_i = √(noise_i² + quantum_i²/12) per tick reaches the estimate as about ω_i·σ_i, and the
 /// wheel's torque as |K_i|·ω_i·σ_i, with K_i the untuned design's largest gain on that
 /// velocity (its LQR gain for `lqr`). The bound is the ω_i at which that torque noise is
-/// [`SENSOR_TORQUE_SHARE`] of the torque limit (the stall torque when there is no limit):
+/// [`SENSOR_TORQUE_SHARE`] of the command's limit (the stall torque when a torque kind has no
+/// limit; with a DC motor the supply, with a speed loop the speed limit):
 /// ω_i = 0.1·u_max / (|K_i|·σ_i), at most 60 rad/s. A reading without noise or quanta, a
 /// velocity without gain, or motors without a limit bound nothing: 60 rad/s.
 #[must_use]
@@ -48,7 +49,7 @@ pub fn observer_bounds(base: &Scenario, kind: ControllerKind) -> [f64; 3] {
     let Some(hw) = base.hardware else {
         return [hi; 3];
     };
-    let Some(u_max) = hw.actuator.torque_limit.or(hw.actuator.stall_torque) else {
+    let Some(u_max) = hw.actuator.command_bound() else {
         return [hi; 3];
     };
     let gain = |row: usize, col: usize| -> f64 {

@@ -224,12 +224,16 @@ impl Problem<'_> {
                 };
             }
             Objective::Torque => {
+                // The least effort: the torque limit, or a DC motor's supply voltage.
+                let key = s
+                    .hardware
+                    .map_or("torque_limit", |h| h.actuator.effort_key());
                 let limit = s
                     .hardware
-                    .and_then(|h| h.actuator.torque_limit)
+                    .and_then(|h| h.actuator.value_of(key))
                     .unwrap_or(10.0);
                 let found = self.bisect((2.0 * limit, 0.0), 7, |l| {
-                    let t = self.with(table, "actuator", "torque_limit", l);
+                    let t = self.with(table, "actuator", key, l);
                     let e = self.samples(&self.scenario(&t)?)?;
                     Ok(all(&e))
                 })?;
