@@ -374,3 +374,187 @@ fn identify_refuses_an_actuator_key_without_a_guess() {
     );
     assert!(!dir.join("f.toml").exists());
 }
+
+/// The driven TWIP of docs/actuators.md written again from that page, apart from the crate's
+/// code: the mass matrix solved by nalgebra, ẋ for the command c held on each wheel.
+struct Replay {
+    m_b: f64,
+    m_w: f64,
+    l: f64,
+    r: f64,
+    d: f64,
+    i1: f64,
+    i2: f64,
+    i3: f64,
+    j: f64,
+    j_v: f64,
+    g: f64,
+    /// n, J_m, b_m, b_w, c_f, ω_c.
+    n: f64,
+    jm: f64,
+    bm: f64,
+    bw: f64,
+    cf: f64,
+    wc: f64,
+    /// The motor's torque from (c, ω).
+    tau: Box<dyn Fn(f64, f64) -> f64>,
+}
+
+impl Replay {
+    fn deriv(&self, x: &[f64; 6], c: [f64; 2]) -> [f64; 6] {
+        let (th, v, w, psi_dot) = (x[2], x[1], x[3], x[5]);
+        let (s, co) = th.sin_cos();
+        let jr = self.jm * self.n * self.n;
+        let spin = [
+            (v - self.d * psi_dot) / self.r,
+            (v + self.d * psi_dot) / self.r,
+        ];
+        let mut t = [0.0; 2];
+        let mut f = [0.0; 2];
+        for i in 0..2 {
+            let om = spin[i] - w;
+            t[i] = (self.tau)(c[i], om) - self.bm * om - self.cf * (om / self.wc).tanh();
+            f[i] = -self.bw * spin[i];
+        }
+        let qx = (t[0] + t[1] + f[0] + f[1]) / self.r;
+        let qth = -(t[0] + t[1]);
+        let qpsi = self.d * (t[1] - t[0] + f[1] - f[0]) / self.r;
+        let mass = self.m_b + 2.0 * self.m_w + 2.0 * self.j / (self.r * self.r);
+        let m = Matrix2::new(
+            mass + 2.0 * jr / (self.r * self.r),
+            self.m_b * self.l * co - 2.0 * jr / self.r,
+            self.m_b * self.l * co - 2.0 * jr / self.r,
+            self.i2 + self.m_b * self.l * self.l + 2.0 * jr,
+        );
+        let p4 = self.i1 + self.m_b * self.l * self.l - self.i3;
+        let rhs = nalgebra::Vector2::new(
+            qx + self.m_b * self.l * s * (w * w + psi_dot * psi_dot),
+            qth + self.m_b * self.g * self.l * s + p4 * s * co * psi_dot * psi_dot,
+        );
+        let acc = m.lu().solve(&rhs).expect("regular");
+        let eta2 = self.i3
+            + 2.0 * self.j_v
+            + 2.0 * (self.m_w + self.j / (self.r * self.r)) * self.d * self.d
+            + 2.0 * jr * self.d * self.d / (self.r * self.r)
+            + p4 * s * s;
+        let psi_dd =
+            (qpsi - 2.0 * p4 * s * co * w * psi_dot - self.m_b * self.l * s * v * psi_dot) / eta2;
+        [v, acc[0], w, acc[1], psi_dot, psi_dd]
+    }
+
+    fn rk4(&self, x: &[f64; 6], c: [f64; 2], h: f64) -> [f64; 6] {
+        let add = |a: &[f64; 6], k: &[f64; 6], s: f64| std::array::from_fn(|i| a[i] + s * k[i]);
+        let k1 = self.deriv(x, c);
+        let k2 = self.deriv(&add(x, &k1, h / 2.0), c);
+        let k3 = self.deriv(&add(x, &k2, h / 2.0), c);
+        let k4 = self.deriv(&add(x, &k3, h), c);
+        std::array::from_fn(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+    }
+}
+
+/// The paper's robot (Table 1) behind `kind`'s motors, geared 30:1 with a rotor and every
+/// friction, its limit reached in the first second.
+fn geared(kind_table: &str) -> String {
+    format!(
+        "name = \"geared\"\ncontrollers = [\"ismc\"]\n[simulation]\ndt = 0.001\nt_end = 3.0\n\
+         x0 = [0.1, 0.0, 0.2, 0.0, 0.3, 0.0]\nobserver_input = \"commanded\"\n[sampling]\n\
+         period = 0.004\n[actuator]\n{kind_table}gear = 30.0\nrotor_inertia = 2e-5\n\
+         viscous_friction = 0.1\nfloor_friction = 0.05\ncoulomb_friction = 0.3\n"
+    )
+}
+
+#[test]
+fn an_independent_simulator_replays_the_commands_of_dc_motor_and_speed_loop_traces() {
+    let (ke, res, n, supply) = (0.05, 0.5, 30.0, 5.0);
+    let (kv, limit) = (3.0, 12.0);
+    let cases: [(&str, String, Box<dyn Fn(f64, f64) -> f64>, &str); 2] = [
+        (
+            "dc_motor",
+            geared(&format!(
+                "kind = \"dc_motor\"\nsupply = {supply:?}\nback_emf = {ke:?}\nresistance = {res:?}\n"
+            )),
+            Box::new(move |c: f64, w: f64| n * ke * (c - n * ke * w) / res),
+            "cmd_l[V]",
+        ),
+        (
+            "velocity",
+            geared(&format!(
+                "kind = \"velocity\"\nspeed_gain = {kv:?}\ntorque_limit = {limit:?}\nspeed_limit = 20.0\n"
+            )),
+            Box::new(move |c: f64, w: f64| (kv * (c - w)).clamp(-limit, limit)),
+            "cmd_l[rad/s]",
+        ),
+    ];
+    let p = twip::params::Params::default();
+    for (name, text, tau, column) in cases {
+        let dir = temp_dir("actuators", name);
+        std::fs::write(dir.join("s.toml"), &text).expect("write");
+        let o = twip(&["run", "s.toml", "--out", "o"], &dir);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        let trace = std::fs::read_to_string(dir.join("o/geared/trace_ismc.csv")).expect("trace");
+        let mut lines = trace.lines();
+        let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+        let at = |h: &str| {
+            header
+                .iter()
+                .position(|c| *c == h)
+                .unwrap_or_else(|| panic!("{h} in {header:?}"))
+        };
+        let (cl, cr) = (at(column), at(&column.replace("cmd_l", "cmd_r")));
+        let xs: Vec<usize> = ["x1", "x2", "x3", "x4", "x5", "x6"]
+            .iter()
+            .map(|h| at(h))
+            .collect();
+        let rows: Vec<Vec<f64>> = lines
+            .map(|l| l.split(',').map(|v| v.parse().expect("number")).collect())
+            .collect();
+        let sim = Replay {
+            m_b: p.m_b,
+            m_w: p.m_w,
+            l: p.l,
+            r: p.r,
+            d: p.d,
+            i1: p.i1,
+            i2: p.i2,
+            i3: p.i3,
+            j: p.j,
+            j_v: p.j_v,
+            g: p.g,
+            n,
+            jm: 2e-5,
+            bm: 0.1,
+            bw: 0.05,
+            cf: 0.3,
+            wc: 0.5,
+            tau,
+        };
+        // The limit is reached: the commands touch the supply or the torque the speed loop gives.
+        let peak = rows.iter().map(|r| r[cl].abs()).fold(0.0, f64::max);
+        if name == "dc_motor" {
+            assert_eq!(peak, supply, "the supply is reached");
+        } else {
+            let u_peak = rows.iter().map(|r| r[at("u_l")].abs()).fold(0.0, f64::max);
+            assert_eq!(u_peak, limit, "the speed loop's torque limit is reached");
+        }
+        let mut windows = 0;
+        for start in (0..rows.len() - 500).step_by(500) {
+            let mut x: [f64; 6] = std::array::from_fn(|i| rows[start][xs[i]]);
+            for j in start..start + 500 {
+                x = sim.rk4(&x, [rows[j][cl], rows[j][cr]], 1e-3);
+            }
+            let want = &rows[start + 500];
+            for (i, &c) in xs.iter().enumerate() {
+                let scale = want[c].abs().max(1e-3);
+                assert!(
+                    (x[i] - want[c]).abs() <= 1e-8 * scale,
+                    "{name}: window at row {start}, x{} = {} vs the trace's {}",
+                    i + 1,
+                    x[i],
+                    want[c]
+                );
+            }
+            windows += 1;
+        }
+        assert_eq!(windows, 6, "{name}");
+    }
+}
