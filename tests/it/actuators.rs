@@ -143,7 +143,13 @@ fn last_row(path: &std::path::Path) -> std::collections::HashMap<String, f64> {
     header
         .iter()
         .zip(last.split(','))
-        .map(|(h, v)| (h.to_string(), v.parse().expect("number")))
+        // `cmd_l[V]` is `cmd_l`.
+        .map(|(h, v)| {
+            (
+                h.split('[').next().unwrap_or(h).to_string(),
+                v.parse().expect("number"),
+            )
+        })
         .collect()
 }
 
@@ -158,6 +164,17 @@ fn each_actuator_preset_balances() {
         let o = twip(&["run", "s.toml", "--out", "out"], &dir);
         assert!(o.status.success(), "{file}: {}", stderr(&o));
         for law in ["ismc", "state_feedback"] {
+            let header = std::fs::read_to_string(dir.join(format!("out/{name}/trace_{law}.csv")))
+                .expect("trace");
+            let unit = if name == "velocity" {
+                "cmd_l[rad/s]"
+            } else {
+                "cmd_l[V]"
+            };
+            assert!(
+                header.lines().next().is_some_and(|h| h.contains(unit)),
+                "{file}: the header says {unit}"
+            );
             let row = last_row(&dir.join(format!("out/{name}/trace_{law}.csv")));
             assert!(
                 row["x3"].abs() < 5e-3 && row["x4"].abs() < 0.05,
