@@ -166,14 +166,14 @@ fn each_actuator_preset_balances() {
         for law in ["ismc", "state_feedback"] {
             let header = std::fs::read_to_string(dir.join(format!("out/{name}/trace_{law}.csv")))
                 .expect("trace");
-            let unit = if name == "velocity" {
+            let column = if name == "velocity" {
                 "cmd_l[rad/s]"
             } else {
                 "cmd_l[V]"
             };
             assert!(
-                header.lines().next().is_some_and(|h| h.contains(unit)),
-                "{file}: the header says {unit}"
+                header.lines().next().is_some_and(|h| h.contains(column)),
+                "{file}: the header says {column}"
             );
             let row = last_row(&dir.join(format!("out/{name}/trace_{law}.csv")));
             assert!(
