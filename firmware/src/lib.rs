@@ -8,11 +8,13 @@ mod constants;
 mod excitation;
 mod float;
 mod law;
+mod pwm;
 
 pub use constants::{Constants, Field, Invalid};
 pub use excitation::{Excitation, ExcitationSpec};
 use law::sign;
 pub use law::{Law, Switching};
+pub use pwm::duty_for_voltage;
 
 /// A bare-metal static library needs a panic handler; the laws never panic on finite input.
 #[cfg(all(feature = "capi", target_os = "none"))]
