@@ -16,7 +16,7 @@ use crate::lti::eigenvalues;
 use crate::lti::lqr::Lqr;
 use crate::lti::place::{check_poles, place_single_input, pole_mismatch};
 use crate::plant::drive::Drive;
-use crate::plant::linearize::{LinearTwip, at_command};
+use crate::plant::linearize::{LinearTwip, for_design};
 use crate::plant::model::{B4Sign, Twip, X1, X5};
 use crate::plant::params::Params;
 
@@ -320,7 +320,7 @@ impl Design {
             }
         }
         let twip = Twip::new(spec.params, spec.b4_sign)?.with_drive(spec.drive)?;
-        let linear = at_command(&twip.driven_by(spec.drive.without_coulomb()))?;
+        let linear = for_design(&twip)?;
         let feedback = state_feedback(&linear, &spec.poles, &spec.method)?;
         let (observer, observer_design) =
             TwipObserver::design_with(&linear, &spec.observer_poles, spec.observer_gain)?;

@@ -39,6 +39,10 @@ pub struct DesignSummary {
     /// eig(A − B·K_lqr) as [re, im], when the design has LQR weights.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lqr_poles: Option<Vec<[f64; 2]>>,
+    /// The unit of the input u (B's columns, K's rows) when it is not a torque: `V` for a DC
+    /// motor, `rad/s` for a speed loop (docs/actuators.md).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub command_unit: Option<&'static str>,
 }
 
 fn rows<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::RawStorage<f64, R, C>>(
@@ -78,6 +82,7 @@ impl Design {
             g: rows(self.ismc.g()),
             k_lqr: self.lqr.as_ref().map(|l| rows(&l.k)),
             lqr_poles: self.lqr.as_ref().map(|l| pairs(&l.closed_loop_poles)),
+            command_unit: (!self.spec.drive.torque).then_some(self.spec.drive.command_unit),
         })
     }
 }
@@ -135,6 +140,12 @@ impl DesignSummary {
                 .collect();
             let _ = writeln!(s, "{name} = {}", cells.join(", "));
         };
+        if let Some(u) = self.command_unit {
+            let _ = writeln!(
+                s,
+                "u is the motors' command in {u}: A holds their drive and frictions, B is per {u}"
+            );
+        }
         mat(&mut s, "A", &self.a);
         mat(&mut s, "B", &self.b);
         poles(&mut s, "eig(A)", &self.eigenvalues);

@@ -95,14 +95,34 @@ fn field_values<T: Copy>(
 }
 
 /// The constants `c` as a file of `format`; `about` is a line saying where they come from
-/// (scenario, controller, period), written as a comment (a `"source"` key in JSON).
+/// (scenario, controller, period), written as a comment (a `"source"` key in JSON). A law
+/// whose command is not a torque says its unit (`unit`: `V`, `rad/s`) in a comment after it
+/// (a `"command_unit"` key in JSON); a torque law's file is as it always was.
 #[must_use]
-pub fn export_text(c: &Constants<f64>, format: ExportFormat, about: &str) -> String {
+pub fn export_text(
+    c: &Constants<f64>,
+    format: ExportFormat,
+    about: &str,
+    unit: Option<&str>,
+) -> String {
     let mut out = String::new();
+    let unit_note = unit.map(|u| {
+        let helper = if u == "V" {
+            "; twip_firmware::duty_for_voltage turns volts into a PWM duty"
+        } else {
+            ""
+        };
+        format!(
+            "The law's command u and torque_limit are in {u}, not N·m (docs/actuators.md){helper}."
+        )
+    });
     let fields = field_values(c, format, |v| number(v, format));
     match format {
         ExportFormat::Rust => {
             let _ = writeln!(out, "// Written by `twip export`: {about}.");
+            if let Some(n) = &unit_note {
+                let _ = writeln!(out, "// {n}");
+            }
             let _ = writeln!(
                 out,
                 "pub const CONSTANTS: twip_firmware::Constants<f64> = twip_firmware::Constants {{"
@@ -120,6 +140,9 @@ pub fn export_text(c: &Constants<f64>, format: ExportFormat, about: &str) -> Str
         }
         ExportFormat::C => {
             let _ = writeln!(out, "/* Written by `twip export`: {about}. */");
+            if let Some(n) = &unit_note {
+                let _ = writeln!(out, "/* {n} */");
+            }
             let _ = writeln!(out, "#ifndef TWIP_CONSTANTS_H\n#define TWIP_CONSTANTS_H\n");
             let _ = writeln!(
                 out,
@@ -151,11 +174,17 @@ pub fn export_text(c: &Constants<f64>, format: ExportFormat, about: &str) -> Str
             );
         }
         ExportFormat::Json => {
-            let mut items = vec![
-                format!("  \"source\": {}", serde_json::Value::from(about)),
+            let mut items = vec![format!("  \"source\": {}", serde_json::Value::from(about))];
+            if let Some(u) = unit {
+                items.push(format!(
+                    "  \"command_unit\": {}",
+                    serde_json::Value::from(u)
+                ));
+            }
+            items.extend([
                 format!("  \"law\": \"{:?}\"", c.law),
                 format!("  \"switching\": \"{:?}\"", c.switching),
-            ];
+            ]);
             for (name, v) in &fields {
                 items.push(format!("  \"{name}\": {v}"));
             }

@@ -479,6 +479,7 @@ impl ActuatorSpec {
         };
         Drive {
             torque: self.kind == ActuatorKind::Torque,
+            command_unit: self.kind.command_unit(),
             gain,
             back,
             limit,

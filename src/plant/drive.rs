@@ -21,6 +21,8 @@ pub const COULOMB_SPEED: f64 = 0.5;
 pub struct Drive {
     /// Whether the command is the torque (`kind = "torque"`).
     pub torque: bool,
+    /// The command's unit: `N·m`, `V` or `rad/s`.
+    pub command_unit: &'static str,
     /// Torque per unit of command [N·m per unit].
     pub gain: f64,
     /// Torque per rad/s of ω from the drive: back-EMF, or the speed loop [N·m·s/rad].
@@ -49,6 +51,7 @@ impl Drive {
     /// The paper's wheels: the command is the torque, nothing added.
     pub const PLAIN: Drive = Drive {
         torque: true,
+        command_unit: "N·m",
         gain: 1.0,
         back: 0.0,
         limit: f64::INFINITY,

@@ -152,6 +152,16 @@ pub fn at_command(twip: &Twip) -> Result<LinearTwip> {
     numeric_linearisation(twip, 1e-6)
 }
 
+/// The linear model a design (and its margins) works on: [`at_command`] of the TWIP with its
+/// drive's Coulomb friction left out (the slope of its smoothed tanh at ω = 0 is no damping at
+/// speed; the law meets the friction as a disturbance, docs/actuators.md).
+///
+/// # Errors
+/// As [`at_command`].
+pub fn for_design(twip: &Twip) -> Result<LinearTwip> {
+    at_command(&twip.driven_by(twip.drive().without_coulomb()))
+}
+
 /// The fastest time constant of a driven TWIP's linearisation [s]: 1/max|λ| over its
 /// eigenvalues λ with Re λ < 0, the stiffest motion an explicit integrator must follow
 /// (∞ when there is none).

@@ -476,6 +476,7 @@ mod tests {
         let n = 30.0;
         Drive {
             torque: false,
+            command_unit: "V",
             gain: n * 0.02 / 2.0,
             back: n * n * 0.02 * 0.02 / 2.0,
             limit: f64::INFINITY,
@@ -586,6 +587,7 @@ mod tests {
             gain: n * kt / r_m,
             back: n * kt * n * ke / r_m,
             torque: false,
+            command_unit: "V",
             rotor: 2e-5 * n * n,
             ..Drive::PLAIN
         };

@@ -235,7 +235,9 @@ pub fn broken_loop(s: &Scenario, kind: ControllerKind, wheel: Wheel) -> Result<L
     if let Err(why) = applicability(s, kind)? {
         return Err(Error::input(kind.name(), why));
     }
-    let lin = LinearTwip::at_upright(s.plant.final_plant());
+    // The plant at the motors' command, their drive included (the paper's at_upright for
+    // plain motors, bit for bit).
+    let lin = crate::plant::linearize::for_design(s.plant.final_plant())?;
     let (j, other) = (wheel.index(), 1 - wheel.index());
     let applied = s.observer_input == ObserverInput::Applied;
     let ej = DMatrix::from_fn(2, 1, |i, _| if i == j { 1.0 } else { 0.0 });

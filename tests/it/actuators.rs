@@ -575,3 +575,22 @@ fn an_independent_simulator_replays_the_commands_of_dc_motor_and_speed_loop_trac
         assert_eq!(windows, 6, "{name}");
     }
 }
+
+#[test]
+fn margins_break_the_loop_at_the_motors_command() {
+    // The plant the margins see is the driven one: on the paper's torque model the NXTway-GS
+    // law in volts would be unstable (no margins at all).
+    for file in ["nxtway_gs.toml", "velocity.toml"] {
+        let dir = temp_dir("actuators", "margins");
+        std::fs::write(dir.join("s.toml"), shipped(file)).expect("write");
+        let o = twip(&["margins", "s.toml"], &dir);
+        let out = crate::common::stdout(&o);
+        assert!(o.status.success(), "{file}: {}", stderr(&o));
+        assert!(!out.contains("unstable"), "{file}: {out}");
+        let disk_rows = out
+            .lines()
+            .filter(|l| l.starts_with("state_feedback"))
+            .count();
+        assert_eq!(disk_rows, 2, "{file}: {out}");
+    }
+}

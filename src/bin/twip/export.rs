@@ -48,6 +48,7 @@ pub fn run(cmd: &ExportCmd) -> Result<Done> {
             ""
         }
     );
-    twip::io::atomic::write_text(out, &twip::io::export::export_text(c, format, &about))?;
+    let text = twip::io::export::export_text(c, format, &about, scenario.command_unit_suffix());
+    twip::io::atomic::write_text(out, &text)?;
     Ok(Done::text(format!("wrote {}\n", out.display())))
 }

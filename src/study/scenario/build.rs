@@ -455,7 +455,8 @@ impl ScenarioFile {
         let disturbance = disturbance(&self.disturbance)?;
         let variation = variation(self.variation.as_ref())?;
         let plant = PlantSchedule::new(self.plant, self.design.b4_sign, variation)
-            .map_err(|e| Error::key("variation", format!("the varied plant is invalid: {e}")))?;
+            .map_err(|e| Error::key("variation", format!("the varied plant is invalid: {e}")))?
+            .with_drive(drive)?;
         let hardware = hardware(self, sim.dt)?;
         // The name last: a text's own errors come before a name it was only given by default.
         let name = name(self.name.as_deref().unwrap_or(default_name))?;
