@@ -24,9 +24,6 @@ pub struct Balance {
     num_envs: usize,
     #[pyo3(get)]
     period: f64,
-    /// The command's limit in its unit (`command_unit`); `torque_limit` is its old name.
-    #[pyo3(get, name = "torque_limit")]
-    command_limit_alias: f64,
     #[pyo3(get)]
     command_limit: f64,
     #[pyo3(get)]
@@ -148,7 +145,6 @@ impl Balance {
                 busy: Duration::ZERO,
                 num_envs,
                 period,
-                command_limit_alias: command_limit,
                 command_limit,
                 command_unit,
                 action_bound,

@@ -37,10 +37,8 @@ pub struct Robots {
     dt: f64,
     #[pyo3(get)]
     noise: [f64; 3],
-    /// The torque kind's limit [N·m] (None for none, and for the other kinds).
     #[pyo3(get)]
     torque_limit: Option<f64>,
-    /// The limit on the command in its unit (`command_unit`), None for none.
     #[pyo3(get)]
     command_limit: Option<f64>,
     #[pyo3(get)]
@@ -61,9 +59,7 @@ impl Robots {
                 period: fleet.period(),
                 dt: fleet.dt,
                 noise: fleet.noise(),
-                torque_limit: (fleet.actuator_kind() == twip::actuator::ActuatorKind::Torque)
-                    .then(|| fleet.command_limit())
-                    .flatten(),
+                torque_limit: fleet.torque_limit(),
                 command_limit: fleet.command_limit(),
                 command_unit: fleet.actuator_kind().command_unit(),
                 params: fleet.named_params(),

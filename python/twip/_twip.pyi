@@ -265,8 +265,8 @@ class Balance:
     the autoresets with their episodes drawn in Rust — in one call.
 
     `period` is the env step (the scenario's control period [s]), `command_limit` the
-    command's limit in `command_unit` (the motors' limit, 10 without one; `torque_limit` is
-    its old name), `action_bound` the bound of an action (1 for the torque kind, whose action
+    command's limit in `command_unit` (the motors' limit, 10 without one; the envs' own
+    `torque_limit` attribute is it), `action_bound` the bound of an action (1 for the torque kind, whose action
     of 1 commands `command_limit`; `command_limit` for a DC motor or a speed loop, whose
     action is the command itself), `params` the
     scenario's Table 1 parameters, and `busy` the seconds `step` has spent in Rust, from the
@@ -322,8 +322,6 @@ class Balance:
     def num_envs(self) -> int: ...
     @property
     def period(self) -> float: ...
-    @property
-    def torque_limit(self) -> float: ...
     @property
     def command_limit(self) -> float: ...
     @property

@@ -198,7 +198,7 @@ class BalanceEnv(gym.Env):
         # One env stepped from two threads takes turns (the core is not reentrant).
         self._lock = threading.Lock()
         self.render_mode = render_mode
-        self.torque_limit = self._core.torque_limit
+        self.torque_limit = self._core.command_limit
         self.command_limit = self._core.command_limit
         self.command_unit = self._core.command_unit
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self._core.period)}
@@ -259,7 +259,7 @@ class BalanceVectorEnv(VectorEnv):
         self._lock = threading.Lock()
         self.max_episode_steps = int(max_episode_steps)
         self.render_mode = render_mode
-        self.torque_limit = self._core.torque_limit
+        self.torque_limit = self._core.command_limit
         self.command_limit = self._core.command_limit
         self.command_unit = self._core.command_unit
         size = 6 if observe == "state" else 3

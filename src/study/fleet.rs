@@ -154,6 +154,14 @@ impl Fleet {
         self.hw.actuator.command_limit()
     }
 
+    /// The torque kind's limit \[N·m\], if any (`None` too for a DC motor or a speed loop,
+    /// whose limit is not a torque: [`Fleet::command_limit`]).
+    #[must_use]
+    pub fn torque_limit(&self) -> Option<f64> {
+        let torque = self.hw.actuator.kind == crate::plant::actuator::ActuatorKind::Torque;
+        self.hw.actuator.command_limit().filter(|_| torque)
+    }
+
     /// What the motors' command is: a torque, a voltage or a wheel speed.
     #[must_use]
     pub fn actuator_kind(&self) -> crate::plant::actuator::ActuatorKind {

@@ -144,8 +144,10 @@ fn no_source_file_is_over_550_lines_and_the_thin_layers_stay_thin() {
         .sum();
     // 1,000 lines until issue 51's Ctrl-C watcher (its loop is the library's,
     // `study::interrupt::watched`; the binding's glue is 12 lines); issue 55 replaces this
-    // budget with rules on what the binding may import.
-    assert!(lines <= 1_025, "python/src holds {lines} lines of Rust");
+    // budget with rules on what the binding may import. 1,040 since issue 53: the env's
+    // command limit, unit and action bound for DC-motor and speed-loop robots (13 lines of
+    // getters; the logic is `Fleet` and `BalanceTask`'s).
+    assert!(lines <= 1_040, "python/src holds {lines} lines of Rust");
 }
 
 #[test]

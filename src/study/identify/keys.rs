@@ -2,7 +2,7 @@
 //! delay, in the sweep's key syntax.
 
 use crate::error::{Error, Result};
-use crate::plant::actuator::ACTUATOR_KEYS;
+use crate::plant::actuator::{ACTUATOR_KEYS, ActuatorSpec};
 use crate::plant::params::PARAM_NAMES;
 
 /// A key `twip identify` fits.
@@ -55,6 +55,30 @@ impl FreeKey {
                  actuator.NAME ({}), sensor.bias[0..2] or sampling.delay",
                 PARAM_NAMES.join(", "),
                 ACTUATOR_KEYS.join(", ")
+            ),
+        ))
+    }
+
+    /// Refuses an actuator key without a guess > 0 in `actuator` to start its fit from (the
+    /// fit scales the guess); every other key passes.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] (`--free`) naming the key.
+    pub fn check_guess(self, actuator: &ActuatorSpec) -> Result<()> {
+        let FreeKey::Actuator(a) = self else {
+            return Ok(());
+        };
+        let guess = actuator.value_of(ACTUATOR_KEYS[a]);
+        if guess.is_some_and(|g| g > 0.0 && g.is_finite()) {
+            return Ok(());
+        }
+        Err(Error::input(
+            "--free",
+            format!(
+                "{} has no guess to start from ({}): give it a value > 0 in the scenario's \
+                 [actuator] table (the fit scales it)",
+                self.canonical(),
+                guess.map_or("not given".to_string(), |g| format!("{g:?}"))
             ),
         ))
     }

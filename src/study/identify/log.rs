@@ -267,9 +267,9 @@ impl Log {
     ///
     /// # Errors
     /// [`Error::Log`] naming the log (and the line of an absurd command).
-    pub(crate) fn check_informative(&self, command_limit: Option<(f64, &str)>) -> Result<()> {
+    pub(crate) fn check_informative(&self, command_limit: Option<(f64, String)>) -> Result<()> {
         let log = self;
-        if let Some((limit, unit)) = command_limit {
+        if let Some((limit, what)) = command_limit {
             let cap = COMMAND_SANITY * limit;
             if let Some((k, c)) = log
                 .cmd
@@ -279,7 +279,7 @@ impl Log {
             {
                 return Err(log.error(format!(
                     "tick {k} (t = {:?}): the command ({:?}, {:?}) is more than {COMMAND_SANITY} × \
-                     the actuator's limit of {limit} {unit}: not a command this robot was sent",
+                     the actuator's {what}: not a command this robot was sent",
                     log.t[k], c[0], c[1]
                 )));
             }

@@ -356,21 +356,7 @@ pub fn identify(
         .collect();
     let search_delay = spec.free.contains(&FreeKey::Delay);
     for key in &keys {
-        if let FreeKey::Actuator(a) = *key {
-            let name = ACTUATOR_KEYS[a];
-            let guess = hardware.actuator.value_of(name);
-            if !guess.is_some_and(|g| g > 0.0 && g.is_finite()) {
-                return Err(Error::input(
-                    "--free",
-                    format!(
-                        "{} has no guess to start from ({}): give it a value > 0 in the \
-                         scenario's [actuator] table (the fit scales it)",
-                        key.canonical(),
-                        guess.map_or("not given".to_string(), |g| format!("{g:?}"))
-                    ),
-                ));
-            }
-        }
+        key.check_guess(&hardware.actuator)?;
     }
     let burn = (BURN_IN / period).ceil() as usize;
     let needed = burn + TICKS_PER_UNKNOWN * (spec.free.len() + 6);
@@ -386,11 +372,12 @@ pub fn identify(
             TICKS_PER_UNKNOWN
         )));
     }
-    let limit = hardware
-        .actuator
-        .command_limit()
-        .map(|l| (l, hardware.actuator.kind.command_unit()));
-    log.check_informative(limit)?;
+    let a = &hardware.actuator;
+    let limit = a.command_limit().map(|l| {
+        let what = a.command_limit_key().replace('_', " ");
+        (l, format!("{what} of {l} {}", a.kind.command_unit()))
+    });
+    log.check_informative(limit.clone())?;
     if let Some(v) = &spec.validate {
         v.check_informative(limit)?;
     }
