@@ -66,6 +66,7 @@ median_ms() {
 }
 last() { { grep -F "$1" "$2" || true; } | tail -1 | awk '{ print $NF }'; }
 hw_lib=$(median_ms "run_sweep, hardware,")
+dc_lib=$(median_ms "run_sweep, hardware dc_motor,")
 reg_lib=$(median_ms "run_sweep, regulation,")
 hw_cli=$(median_ms "twip sweep hardware.toml")
 reg_cli=$(median_ms "twip sweep regulation.toml")
@@ -80,6 +81,8 @@ printf '%-58s %-34s %s\n' "Monte-Carlo: criterion run_sweep against step.c" \
     "$(last "twip run_sweep / " "$work/anchor") ×" ""
 printf '%-58s %-34s %s\n' "hardware MC against continuous MC (run_sweep)" \
     "$hw_lib / $reg_lib ms = $(ratio "$hw_lib" "$reg_lib") ×" "≤ 1.0 ×"
+printf '%-58s %-34s %s\n' "DC-motor hardware MC against torque hardware MC (run_sweep)" \
+    "$dc_lib / $hw_lib ms = $(ratio "$dc_lib" "$hw_lib") ×" "≤ 1.1 ×"
 printf '%-58s %-34s %s\n' "hardware MC against continuous MC (twip sweep)" \
     "$hw_cli / $reg_cli ms = $(ratio "$hw_cli" "$reg_cli") ×" ""
 printf '%-58s %-34s %s\n' "twip run against python-control, RK45 default" \

@@ -205,6 +205,25 @@ fn spread(i: usize) -> Variation {
     v
 }
 
+/// configs/hardware.toml with its motors swapped for 30:1 DC gearmotors on 24 V (the same
+/// sampling, delay and sensors; the design in volts).
+fn dc_motor(root: &Path) -> Scenario {
+    let mut text = std::fs::read_to_string(root.join("configs/hardware.toml")).expect("config");
+    for key in [
+        "torque_limit = 10.0",
+        "stall_torque = 12.0",
+        "free_speed = 40.0",
+    ] {
+        assert!(text.contains(key), "hardware.toml changed: {key}");
+        text = text.replacen(key, &format!("# {key}"), 1);
+    }
+    let motor = "[actuator]\nkind = \"dc_motor\"\nsupply = 24.0\nback_emf = 0.05\n\
+                 resistance = 0.5\ngear = 30.0\nrotor_inertia = 2e-5\nviscous_friction = 0.1\n\
+                 floor_friction = 0.05\n";
+    let text = text.replacen("[actuator]\n", motor, 1);
+    Scenario::from_toml(&text, Path::new("hardware_dc.toml")).expect("the DC-motor hardware")
+}
+
 /// The hardware loop (configs/hardware.toml: 250 Hz, one period of delay, motors, sensors),
 /// scalar and in lanes, beside the continuous lanes in the same sitting; the Monte-Carlo
 /// sweeps of both through `run_sweep` and the CLI; and the plant alone with the torque held,
@@ -287,7 +306,14 @@ fn hardware(c: &mut Criterion) {
         .num_threads(1)
         .build()
         .expect("pool");
-    for (name, s) in [("hardware", &hw), ("regulation", &reg)] {
+    // The same hardware on 30:1 DC gearmotors in volts (rotor, viscous and floor friction):
+    // the driven plant's cost per sample-step against the torque kind's (goal ≤ 1.1 ×).
+    let dc = dc_motor(&root);
+    for (name, s) in [
+        ("hardware", &hw),
+        ("regulation", &reg),
+        ("hardware dc_motor", &dc),
+    ] {
         g.bench_function(
             format!("run_sweep, {name}, 200 samples × 50 s, one thread"),
             |b| b.iter(|| one.install(|| run_sweep(s, &spec, &|_, _| {}).expect("runs"))),

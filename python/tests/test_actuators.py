@@ -5,6 +5,7 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+import pytest
 from gymnasium.utils.env_checker import check_env
 
 import twip
@@ -65,3 +66,24 @@ def test_the_vector_env_takes_volts_too():
     venv.reset(seed=1)
     obs = venv.step(np.full((3, 2), 2.0))[0]
     assert obs.shape == (3, 6) and np.all(np.isfinite(obs))
+
+
+def test_params_and_randomize_take_the_drive_keys():
+    def episode(**kwargs):
+        options = kwargs.pop("options", None)
+        env = BalanceEnv(scenario=nxtway(), **kwargs)
+        env.reset(seed=3, options=options)
+        return np.array([env.step(np.array([2.0, 2.0], dtype=np.float32))[0] for _ in range(30)])
+    base = episode()
+    # The same episode with the motor's back-EMF constant set, and scaled at random.
+    weaker = episode(options={"params": {"actuator.back_emf": 0.3}})
+    shaken = episode(randomize={"actuator.back_emf": 0.3, "actuator.resistance": 0.2})
+    assert not np.array_equal(base, weaker) and not np.array_equal(base, shaken)
+    # A lower k_e: the same volts drive the wheels faster (less back-EMF).
+    assert weaker[-1][1] > base[-1][1]
+    # An env that randomises nothing of the drive draws as it did: the same episode.
+    assert np.array_equal(base, episode(randomize={"m_b": 0.0}))
+    with pytest.raises(ValueError, match="actuator.supply"):
+        BalanceEnv(scenario=nxtway(), randomize={"actuator.supply": 0.1})
+    with pytest.raises(ValueError, match="no actuator.floor_friction to scale"):
+        BalanceEnv(scenario=nxtway(), randomize={"actuator.floor_friction": 0.1})

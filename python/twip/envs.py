@@ -27,7 +27,10 @@ its period.
 - ``randomize={"m_b": 0.1, ...}`` scales each named Table 1 parameter by a factor drawn
   uniformly in [1 − w, 1 + w] per episode, from the episode's seed; ``"delay": D`` draws the
   delay uniformly over the whole steps of dt in [0, D] seconds (at most ten periods);
-  ``"noise": w`` scales the scenario's sensor noise σ by 1 + w·U(−1, 1).
+  ``"noise": w`` scales the scenario's sensor noise σ by 1 + w·U(−1, 1); ``"actuator.NAME": w``
+  scales a drive key of the scenario's ``[actuator]`` (``back_emf``, ``resistance``, ``gear``,
+  ``rotor_inertia``, the frictions, ``speed_gain``; not its limits), drawn after the rest so an
+  env that randomises none of them draws as before.
   ``reset(options={"params": {"m_b": 50.0, "delay": 0.004, "noise": [0, 1e-3, 5e-4]}})``
   sets exact values for one episode. ``info`` of ``reset`` reports the episode's factors, delay
   [s] and noise σ. The sensor noise of an episode comes from its own stream, drawn from the

@@ -42,6 +42,9 @@ pub struct Start {
     pub delay: usize,
     /// The sensors' σ \[m, rad, rad\].
     pub noise: [f64; 3],
+    /// The episode's motors, when they are not the scenario's (a drive key scaled or set:
+    /// its limits stay the scenario's).
+    pub actuator: Option<crate::plant::actuator::ActuatorSpec>,
 }
 
 /// The robots after [`Fleet::step`], robot by robot.
@@ -162,6 +165,12 @@ impl Fleet {
         self.hw.actuator.command_limit().filter(|_| torque)
     }
 
+    /// The scenario's motors.
+    #[must_use]
+    pub fn actuator(&self) -> crate::plant::actuator::ActuatorSpec {
+        self.hw.actuator
+    }
+
     /// What the motors' command is: a torque, a voltage or a wheel speed.
     #[must_use]
     pub fn actuator_kind(&self) -> crate::plant::actuator::ActuatorKind {
@@ -216,8 +225,8 @@ impl Fleet {
         for (v, f) in variation.factors.iter_mut().zip(s.factors) {
             *v *= f;
         }
-        let plant =
-            PlantSchedule::new(spec.params, spec.b4_sign, variation)?.with_drive(spec.drive)?;
+        let drive = s.actuator.map_or(spec.drive, |a| a.drive());
+        let plant = PlantSchedule::new(spec.params, spec.b4_sign, variation)?.with_drive(drive)?;
         let sensors = SensorSpec {
             noise: s.noise,
             ..self.hw.sensor
@@ -277,6 +286,7 @@ impl Fleet {
             stream,
             delay,
             noise,
+            actuator: None,
         })
     }
 

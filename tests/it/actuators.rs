@@ -594,3 +594,58 @@ fn margins_break_the_loop_at_the_motors_command() {
         assert_eq!(disk_rows, 2, "{file}: {out}");
     }
 }
+
+#[test]
+fn a_monte_carlo_sample_of_a_perturbed_motor_runs_the_nominal_law_on_that_motor() {
+    use twip::ismc::ControllerKind;
+    use twip::scenario::Scenario;
+    use twip::sim::{SampledLoop, simulate_sampled};
+    use twip::sweep::{MonteCarlo, Spread, SweepSpec, run_sweep};
+    let s = Scenario::from_toml(&shipped("nxtway_gs.toml"), std::path::Path::new("n.toml"))
+        .expect("preset");
+    let spec = SweepSpec::default()
+        .with_monte_carlo(MonteCarlo {
+            samples: 4,
+            spread: Spread::Uniform(0.3),
+            seed: 4,
+            parameters: twip::params::ParamMask::NONE,
+        })
+        .with_perturb_keys(vec!["actuator.back_emf".into()])
+        .with_controllers(vec![ControllerKind::Ismc]);
+    let rows = run_sweep(&s, &spec, &|_, _| {}).expect("sweep");
+    assert_eq!(rows.len(), 4);
+    let hw = s.hardware.expect("hardware");
+    let mut moved = 0;
+    for row in &rows {
+        let f = row.key_factors[0];
+        moved += usize::from((f - 1.0).abs() > 0.01);
+        // The robot's motor has k_e × f; its law is the one designed for k_e.
+        let motor = hw.actuator.with("back_emf", 0.468 * f);
+        let robot = twip::sim::Hardware {
+            actuator: motor,
+            ..hw
+        };
+        let plant =
+            twip::variation::PlantSchedule::fixed(s.design.spec.params, s.design.spec.b4_sign)
+                .expect("plant");
+        let sl = SampledLoop::from_design(
+            &s.design,
+            ControllerKind::Ismc,
+            plant,
+            s.disturbance.clone(),
+            s.observer_input,
+            &robot,
+            s.sim.dt,
+        )
+        .expect("loop");
+        let stream = row.sample.map_or(0, |(i, _)| i as u64);
+        let want = simulate_sampled(&sl, &s.sim.without_estimation_indices(), &mut (), stream)
+            .expect("runs");
+        assert_eq!(
+            crate::common::bits(&row.summary),
+            crate::common::bits(&want),
+            "factor {f}"
+        );
+    }
+    assert!(moved >= 3, "the samples move k_e");
+}

@@ -19,10 +19,11 @@ use rand_chacha::ChaCha8Rng;
 use crate::error::{Error, Result};
 use crate::lti::pack::{Mask, Pack};
 use crate::plant::model::Input;
-use crate::plant::params::PARAM_NAMES;
 use crate::study::fleet::{Fleet, Start};
 
+mod episode;
 mod reward;
+pub use episode::{DRIVE_KEYS, Exact, Randomize};
 pub use reward::{ACTION_WEIGHT, BOUND, WEIGHTS, bounded, bounded_lanes, reward, rewards};
 
 /// The largest |x1|, |x3|, |x5| of a reset state: the paper's x0 (the rates start at zero).
@@ -131,99 +132,6 @@ impl Observe {
         match self {
             Observe::State => 6,
             Observe::Sensors => 3,
-        }
-    }
-}
-
-/// Per-episode randomisation: spreads of the parameters' factors (1 + w·U(−1, 1)), the
-/// largest delay (in steps of dt; uniform over 0..=max) and the noise's spread.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct Randomize {
-    /// The spread of each Table 1 factor, in [`PARAM_NAMES`] order.
-    pub spreads: [f64; 11],
-    /// The largest delay, in steps of dt.
-    pub delay: Option<usize>,
-    /// The spread of the sensors' σ (a factor 1 + w·U(−1, 1) on all three).
-    pub noise: Option<f64>,
-}
-
-impl Randomize {
-    /// Sets `name` (a Table 1 name, `delay` \[s\] or `noise`) to `w` for `fleet`.
-    ///
-    /// # Errors
-    /// [`Error::InvalidInput`] (`randomize`) for an unknown name, a spread outside [0, 1) or a
-    /// delay the fleet's sampling refuses.
-    pub fn set(&mut self, fleet: &Fleet, name: &str, w: f64) -> Result<()> {
-        let bad = |why: String| Error::input("randomize", format!("{name} = {w}: {why}"));
-        if name == "delay" {
-            if w.is_nan() || w < 0.0 {
-                return Err(bad("the largest delay [s] must be >= 0".into()));
-            }
-            self.delay = Some(fleet.delay_steps_of(w).map_err(|e| bad(e.to_string()))?);
-            return Ok(());
-        }
-        if !(0.0..1.0).contains(&w) {
-            return Err(bad("the spread must be in [0, 1)".into()));
-        }
-        if name == "noise" {
-            self.noise = Some(w);
-            return Ok(());
-        }
-        let j = PARAM_NAMES.iter().position(|p| *p == name).ok_or_else(|| {
-            Error::input(
-                "randomize",
-                format!(
-                    "unknown parameter {name:?}; expected one of {PARAM_NAMES:?}, delay or noise"
-                ),
-            )
-        })?;
-        self.spreads[j] = w;
-        Ok(())
-    }
-}
-
-/// An exact value for an episode's start (`reset(options={"params": …})`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Exact {
-    /// A Table 1 parameter's value (by its index in [`PARAM_NAMES`]), finite and positive.
-    Param(usize, f64),
-    /// The delay \[s\].
-    Delay(f64),
-    /// The sensors' σ \[m, rad, rad\].
-    Noise([f64; 3]),
-}
-
-impl Exact {
-    /// The exact value of `name` (a Table 1 name, `delay` or `noise`) from `values` (one
-    /// number, or three for `noise`).
-    ///
-    /// # Errors
-    /// [`Error::InvalidInput`] (`params: NAME`) for an unknown name or a value of the wrong
-    /// size or sign.
-    pub fn of(name: &str, values: &[f64]) -> Result<Self> {
-        let bad = |why: String| Error::input(format!("params: {name}"), why);
-        let one = || match values {
-            [v] => Ok(*v),
-            _ => Err(bad(format!("expected one number, got {values:?}"))),
-        };
-        match name {
-            "delay" => Ok(Exact::Delay(one()?)),
-            "noise" => values
-                .try_into()
-                .map(Exact::Noise)
-                .map_err(|_| bad("expected three σ [m, rad, rad]".into())),
-            _ => {
-                let j = PARAM_NAMES.iter().position(|p| *p == name).ok_or_else(|| {
-                    bad(format!(
-                        "unknown; expected one of {PARAM_NAMES:?}, delay or noise"
-                    ))
-                })?;
-                let v = one()?;
-                if !(v.is_finite() && v > 0.0) {
-                    return Err(bad(format!("{v} must be a finite positive value")));
-                }
-                Ok(Exact::Param(j, v))
-            }
         }
     }
 }
@@ -357,7 +265,18 @@ impl BalanceTask {
         }
         let stream = rng.next_u64() >> 1;
         let r = &self.randomize;
+        // The drive's keys draw after the rest, one uniform each that is randomised, so that
+        // an env without them draws as it always did.
+        let base = self.fleet.actuator();
+        let mut actuator = None;
+        for (k, w) in r.actuator.iter().enumerate().filter(|(_, w)| **w > 0.0) {
+            let name = DRIVE_KEYS[k];
+            let v =
+                base.value_of(name).unwrap_or(0.0) * (1.0 + w * (2.0 * rng.random::<f64>() - 1.0));
+            actuator = Some(actuator.unwrap_or(base).with(name, v));
+        }
         Start {
+            actuator,
             x0: std::array::from_fn(|j| RESET_BOUND[j] * u[j]),
             factors: std::array::from_fn(|j| 1.0 + r.spreads[j] * u[6 + j]),
             stream,
@@ -414,6 +333,10 @@ impl BalanceTask {
                         .map_err(|e| Error::input("params: delay", e.to_string()))?;
                 }
                 Exact::Noise(n) => start.noise = n,
+                Exact::Actuator(k, v) => {
+                    let base = start.actuator.unwrap_or(self.fleet.actuator());
+                    start.actuator = Some(base.with(DRIVE_KEYS[k], v));
+                }
             }
         }
         self.restart(i, &start, obs)?;

@@ -272,6 +272,8 @@ impl<'a> Setup<'a> {
                         None => (None, None, Vec::new()),
                         Some(mc) => {
                             let (f, kf) = mc.draw(sample, spec.perturb_keys.len())?;
+                            // The robot's own parameters (a perturbed `plant.…` key among them).
+                            let mut robot = scenario.design.spec.params;
                             let mut s = if kf.is_empty() {
                                 scenario.clone()
                             } else {
@@ -285,15 +287,23 @@ impl<'a> Setup<'a> {
                                         .map_or(*nominal, |(_, v)| *v);
                                     overrides.push((k.clone(), at * fk));
                                 }
-                                with_overrides(base, &overrides)
-                                    .map_err(|e| blame_perturbation(e, spec, sample, &kf))?
+                                let mut s = with_overrides(base, &overrides)
+                                    .map_err(|e| blame_perturbation(e, spec, sample, &kf))?;
+                                // A perturbed robot runs the point's law: its design stays
+                                // the nominal one (an actuator key enters the design's
+                                // model), unless a design key is what is perturbed.
+                                robot = s.design.spec.params;
+                                if !spec.perturb_keys.iter().any(|k| is_design_key(k)) {
+                                    s.design = scenario.design.clone();
+                                }
+                                s
                             };
                             let mut v = *s.plant.variation();
                             for (vi, fi) in v.factors.iter_mut().zip(f) {
                                 *vi *= fi;
                             }
-                            s.plant =
-                                PlantSchedule::new(s.design.spec.params, s.design.spec.b4_sign, v)?;
+                            s.plant = PlantSchedule::new(robot, s.design.spec.b4_sign, v)?
+                                .with_drive(*s.plant.drive())?;
                             (Some(s), Some((sample, f)), kf)
                         }
                     };
@@ -454,4 +464,10 @@ impl RowOf {
             summary,
         }
     }
+}
+
+/// Whether a perturbed key path is the design's (`design.…`, `lqr.…`): perturbing it changes
+/// the law; any other key changes the robot and leaves the law as designed.
+fn is_design_key(path: &str) -> bool {
+    path.starts_with("design.") || path.starts_with("lqr.")
 }
