@@ -7,7 +7,7 @@ use std::ops::Div;
 
 use crate::error::{Error, Result};
 use crate::lti::pack::Real;
-use crate::plant::drive::{Drive, motor_torque};
+use crate::plant::drive::Drive;
 use crate::plant::params::{Derived, Params};
 
 /// The plant state x = (x1..x6) = (position \[m\], velocity [m/s], pitch θ \[rad\], pitch rate
@@ -154,7 +154,7 @@ impl Twip {
                     [x[X2], x[X4], x[X6]],
                     [held[0], held[1]],
                     [d[0], d[1]],
-                    terms.drive.coulomb != 0.0,
+                    Terms::of(&terms.drive),
                 );
                 State::new(x[X2], dv, x[X4], dw, x[X6], dr)
             }
@@ -250,7 +250,8 @@ where
 
 /// The constants of the driven plant's accelerations, for one plant or a pack of plants
 /// (each lane its own): the mass matrix of (x, θ) with the rotors' inertia, the yaw inertia,
-/// and the drive's numbers.
+/// and the drive's numbers, folded where the algebra allows (the stage's operations are the
+/// driven plant's cost: `benches/goals.sh` holds it to 1.1 × the paper's wheels).
 ///
 /// The rotors' kinetic energy ½·J_r·(ω_L² + ω_R²), J_r = J_m·n², with ω = φ̇ − θ̇, adds
 /// 2·J_r/r² to M11, −2·J_r/r to M12, 2·J_r to M22 and 2·J_r·d²/r² to the yaw inertia, all
@@ -265,46 +266,95 @@ pub(crate) struct DrivenTerms<T> {
     pub(crate) rotor_coupling: T,
     /// M22 = I2 + m_B·l² + 2·J_r.
     pub(crate) m22: T,
+    /// M11·M22 (det M = M11·M22 − M12²).
+    pub(crate) m11_m22: T,
     /// m_B·g·l.
     pub(crate) mbgl: T,
-    /// p4 = I1 + m_B·l² − I3 (η2 = p3 + 2·J_r·d²/r² + p4·sin²θ).
+    /// p4 = I1 + m_B·l² − I3 (η2 = p3 + 2·J_r·d²/r² + p4·sin²θ), and 2·p4.
     pub(crate) p4: T,
+    pub(crate) two_p4: T,
     /// p3 + 2·J_r·d²/r².
     pub(crate) yaw: T,
-    /// d and r.
+    /// d, r, 1/r and d/r (the stage multiplies by 1/r: its divisions are its cost).
     pub(crate) d: T,
     pub(crate) r: T,
-    /// The drive: gain, back, limit, b_m, b_w, c_f, 1/ω_c.
+    pub(crate) inv_r: T,
+    pub(crate) d_over_r: T,
+    /// The drive's gain, back and limit (its torque clip(gain·c − back·ω, ±limit), the
+    /// trace's torque).
     pub(crate) gain: T,
     pub(crate) back: T,
     pub(crate) limit: T,
-    pub(crate) viscous: T,
-    pub(crate) floor: T,
+    /// In the stage, T = clip(gain·c − back_total·ω, ±limit) − viscous_out·ω: without a
+    /// limit the viscous friction folds into back (back_total = back + b_m, viscous_out 0).
+    pub(crate) back_total: T,
+    pub(crate) viscous_out: T,
+    /// The floor friction's generalised forces −b_w·φ̇, summed over the wheels: −floor_x·ẋ
+    /// on x (floor_x = 2·b_w/r²) and −floor_psi·ψ̇ on ψ (floor_psi = 2·b_w·d²/r²).
+    pub(crate) floor_x: T,
+    pub(crate) floor_psi: T,
+    /// c_f and 1/ω_c.
     pub(crate) coulomb: T,
     pub(crate) inv_coulomb_speed: T,
     /// The drive these came from.
     pub(crate) drive: Drive,
 }
 
+/// Which of the driven stage's optional terms to compute: a limit on the drive's torque, a
+/// floor friction, a Coulomb friction. For one plant, whether it has them; for a pack,
+/// whether any lane has them (a lane without a term computes it as an exact zero).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub(crate) struct Terms {
+    pub(crate) clipped: bool,
+    pub(crate) floor: bool,
+    pub(crate) coulomb: bool,
+}
+
+impl Terms {
+    /// The terms of one plant's drive.
+    pub(crate) fn of(drive: &Drive) -> Self {
+        Terms {
+            clipped: drive.limit.is_finite(),
+            floor: drive.floor != 0.0,
+            coulomb: drive.coulomb != 0.0,
+        }
+    }
+
+    /// The terms either has.
+    pub(crate) fn or(self, other: Terms) -> Self {
+        Terms {
+            clipped: self.clipped || other.clipped,
+            floor: self.floor || other.floor,
+            coulomb: self.coulomb || other.coulomb,
+        }
+    }
+}
+
 impl<T: Copy> DrivenTerms<T> {
     /// The numbers, in declaration order (the one list of them, with
-    /// [`DrivenTerms::from_numbers`]).
-    pub(crate) fn numbers_mut(&mut self) -> [&mut T; 16] {
+    /// [`DrivenTerms::filled`]).
+    pub(crate) fn numbers_mut(&mut self) -> [&mut T; 22] {
         [
             &mut self.m11,
             &mut self.mbl,
             &mut self.rotor_coupling,
             &mut self.m22,
+            &mut self.m11_m22,
             &mut self.mbgl,
             &mut self.p4,
+            &mut self.two_p4,
             &mut self.yaw,
             &mut self.d,
             &mut self.r,
+            &mut self.inv_r,
+            &mut self.d_over_r,
             &mut self.gain,
             &mut self.back,
             &mut self.limit,
-            &mut self.viscous,
-            &mut self.floor,
+            &mut self.back_total,
+            &mut self.viscous_out,
+            &mut self.floor_x,
+            &mut self.floor_psi,
             &mut self.coulomb,
             &mut self.inv_coulomb_speed,
         ]
@@ -318,16 +368,22 @@ impl<T: Copy> DrivenTerms<T> {
             mbl: v,
             rotor_coupling: v,
             m22: v,
+            m11_m22: v,
             mbgl: v,
             p4: v,
+            two_p4: v,
             yaw: v,
             d: v,
             r: v,
+            inv_r: v,
+            d_over_r: v,
             gain: v,
             back: v,
             limit: v,
-            viscous: v,
-            floor: v,
+            back_total: v,
+            viscous_out: v,
+            floor_x: v,
+            floor_psi: v,
             coulomb: v,
             inv_coulomb_speed: v,
             drive,
@@ -346,25 +402,41 @@ impl DrivenTerms<f64> {
         out
     }
 
+    /// The terms of the plant `q` driven by `drive`.
     pub(crate) fn new(q: &Params, drive: &Drive) -> Self {
         let derived = q.derived();
         let jr = drive.rotor;
         let r2 = q.r * q.r;
+        let (m11, m22) = (
+            derived.mass + 2.0 * jr / r2,
+            derived.pitch_inertia + 2.0 * jr,
+        );
+        let clipped = drive.limit.is_finite();
         DrivenTerms {
-            m11: derived.mass + 2.0 * jr / r2,
+            m11,
             mbl: q.m_b * q.l,
             rotor_coupling: 2.0 * jr / q.r,
-            m22: derived.pitch_inertia + 2.0 * jr,
+            m22,
+            m11_m22: m11 * m22,
             mbgl: q.m_b * q.g * q.l,
             p4: derived.p[4],
+            two_p4: 2.0 * derived.p[4],
             yaw: derived.p[3] + 2.0 * jr * q.d * q.d / r2,
             d: q.d,
             r: q.r,
+            inv_r: 1.0 / q.r,
+            d_over_r: q.d / q.r,
             gain: drive.gain,
             back: drive.back,
             limit: drive.limit,
-            viscous: drive.viscous,
-            floor: drive.floor,
+            back_total: if clipped {
+                drive.back
+            } else {
+                drive.back + drive.viscous
+            },
+            viscous_out: if clipped { drive.viscous } else { 0.0 },
+            floor_x: 2.0 * drive.floor / r2,
+            floor_psi: 2.0 * drive.floor * q.d * q.d / r2,
             coulomb: drive.coulomb,
             inv_coulomb_speed: 1.0 / drive.coulomb_speed,
             drive: *drive,
@@ -380,9 +452,9 @@ impl DrivenTerms<f64> {
 /// η2·ψ̈ = Q_ψ − (2·p4·cos θ·θ̇ + m_B·l·ẋ)·sin θ·ψ̇,
 ///
 /// Q_x = (T_L + T_R + F_L + F_R)/r, Q_θ = −(T_L + T_R), Q_ψ = d·(T_R − T_L + F_R − F_L)/r, with
-/// T = τ − b_m·ω − c_f·tanh(ω/ω_c) + disturbance on each wheel and F = −b_w·φ̇. With a plain
-/// drive these are Eqs. (2), (4), (6) (a test compares them). `coulomb` says whether any
-/// plant has a Coulomb friction (its tanh is skipped otherwise).
+/// T = τ − b_m·ω − c_f·tanh(ω/ω_c) + disturbance on each wheel and F = −b_w·φ̇ (summed over
+/// the wheels, −2·b_w/r²·ẋ on x and −2·b_w·d²/r²·ψ̇ on ψ). With a plain drive these are
+/// Eqs. (2), (4), (6) (a test compares them). `terms` says which optional terms to compute.
 #[inline(always)]
 pub(crate) fn driven_accelerations<T: Real>(
     k: &DrivenTerms<T>,
@@ -390,34 +462,38 @@ pub(crate) fn driven_accelerations<T: Real>(
     [v, w, yaw_rate]: [T; 3],
     held: [T; 2],
     dist: [T; 2],
-    coulomb: bool,
+    terms: Terms,
 ) -> [T; 3]
 where
     f64: Div<T, Output = T>,
 {
     let turn = k.d * yaw_rate;
-    let spin = [(v - turn) / k.r, (v + turn) / k.r];
-    let rel = [spin[0] - w, spin[1] - w];
+    let rel = [(v - turn) * k.inv_r - w, (v + turn) * k.inv_r - w];
     let mut wheel = [T::splat(0.0); 2];
     for i in 0..2 {
-        let tau = motor_torque(k.gain, k.back, k.limit, held[i], rel[i]);
-        let mut t = tau - k.viscous * rel[i] + dist[i];
-        if coulomb {
+        let mut t = k.gain * held[i] - k.back_total * rel[i];
+        if terms.clipped {
+            t = t.clamp(-k.limit, k.limit) - k.viscous_out * rel[i];
+        }
+        t = t + dist[i];
+        if terms.coulomb {
             t = t - k.coulomb * (rel[i] * k.inv_coulomb_speed).tanh();
         }
         wheel[i] = t;
     }
-    let floor = [-(k.floor * spin[0]), -(k.floor * spin[1])];
     let sum = wheel[0] + wheel[1];
-    let q_x = (sum + (floor[0] + floor[1])) / k.r;
-    let q_theta = -sum;
-    let q_psi = k.d * ((wheel[1] - wheel[0]) + (floor[1] - floor[0])) / k.r;
+    let mut q_x = sum * k.inv_r;
+    let mut q_psi = k.d_over_r * (wheel[1] - wheel[0]);
+    if terms.floor {
+        q_x = q_x - k.floor_x * v;
+        q_psi = q_psi - k.floor_psi * yaw_rate;
+    }
     let yaw2 = yaw_rate * yaw_rate;
     let rhs_x = q_x + k.mbl * s * (w * w + yaw2);
-    let rhs_theta = q_theta + k.mbgl * s + k.p4 * s * c * yaw2;
-    let rhs_psi = q_psi - (k.p4 * 2.0 * c * w + k.mbl * v) * s * yaw_rate;
+    let rhs_theta = (k.mbgl * s + k.p4 * s * c * yaw2) - sum;
+    let rhs_psi = q_psi - (k.two_p4 * c * w + k.mbl * v) * s * yaw_rate;
     let m12 = k.mbl * c - k.rotor_coupling;
-    let inv_det = 1.0 / (k.m11 * k.m22 - m12 * m12);
+    let inv_det = 1.0 / (k.m11_m22 - m12 * m12);
     let eta2 = k.yaw + k.p4 * s * s;
     [
         (k.m22 * rhs_x - m12 * rhs_theta) * inv_det,
@@ -425,7 +501,6 @@ where
         rhs_psi / eta2,
     ]
 }
-
 impl Plant<6, 2> for Twip {
     /// Eqs. (1)–(6); with a drive, the command held and no disturbance.
     #[inline(always)]
@@ -518,7 +593,7 @@ mod tests {
                 [x[X2], x[X4], x[X6]],
                 [u[0], u[1]],
                 [0.0, 0.0],
-                false,
+                Terms::default(),
             );
             for (a, b) in [(paper[X2], dv), (paper[X4], dw), (paper[X6], dr)] {
                 assert!(

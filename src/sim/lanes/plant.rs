@@ -8,7 +8,7 @@ use multiversion::multiversion;
 use crate::lti::numeric::FLUSH_BELOW;
 use crate::lti::pack::{Mask, PACK, Pack, unrolled};
 use crate::plant::disturbance::Disturbance;
-use crate::plant::model::{DrivenTerms, Input, State, accelerations, driven_accelerations};
+use crate::plant::model::{DrivenTerms, Input, State, Terms, accelerations, driven_accelerations};
 use crate::plant::trig::{TrigPacks, sincos_pack};
 use crate::plant::variation::PlantSchedule;
 
@@ -57,7 +57,8 @@ pub struct HeldPlant {
     /// and whether any has a Coulomb friction.
     driven: Mask,
     terms: DrivenTerms<Pack>,
-    coulomb: bool,
+    optional: Terms,
+    lane_optional: [Terms; PACK],
     /// The lanes whose command is not a torque (their motor torque depends on the state).
     commanded: Mask,
 }
@@ -84,7 +85,8 @@ impl HeldPlant {
             trig: TrigPacks::new(),
             driven: Mask::default(),
             terms: neutral_terms(),
-            coulomb: false,
+            optional: Terms::default(),
+            lane_optional: [Terms::default(); PACK],
             commanded: Mask::default(),
         }
     }
@@ -114,13 +116,18 @@ impl HeldPlant {
         for (pack, v) in self.terms.numbers_mut().into_iter().zip(t.numbers_mut()) {
             pack[l] = *v;
         }
-        self.coulomb = (0..PACK).any(|i| self.driven.get(i) && self.terms.coulomb[i] != 0.0);
+        self.lane_optional[l] = terms.map_or(Terms::default(), |t| Terms::of(&t.drive));
+        self.optional = self
+            .lane_optional
+            .iter()
+            .fold(Terms::default(), |a, b| a.or(*b));
     }
 
     /// The motors' torques for the held input `held` at the lanes' states: the held torque
     /// where the command is a torque, the drive's clip(gain·c − back·ω) elsewhere (as
     /// `Drive::motor_torques`).
     #[must_use]
+    #[inline(always)]
     pub fn motor_torques(&self, held: &[Pack; 2]) -> [Pack; 2] {
         if !self.commanded.any() {
             return *held;
@@ -128,8 +135,10 @@ impl HeldPlant {
         let k = &self.terms;
         let x = &self.x;
         let w = crate::plant::drive::wheel_speeds(k.d, k.r, [x[1], x[3], x[5]]);
-        let m = [0, 1]
-            .map(|i| crate::plant::drive::motor_torque(k.gain, k.back, k.limit, held[i], w[i]));
+        // Written out: `[0, 1].map(…)` stayed a call in the AVX2 build (3 % of a DC-motor sweep).
+        let torque =
+            |i: usize| crate::plant::drive::motor_torque(k.gain, k.back, k.limit, held[i], w[i]);
+        let m = [torque(0), torque(1)];
         [
             self.commanded.select(m[0], held[0]),
             self.commanded.select(m[1], held[1]),
@@ -177,6 +186,18 @@ impl HeldPlant {
     /// the scalar loop does. Returns the lanes whose new state is finite.
     #[inline(always)]
     pub fn step(&mut self, t: Pack, dt: Pack, torque: &[Pack; 2]) -> Mask {
+        // Two copies of the step: the paper's wheels alone compile to the code they always
+        // had, with nothing of the drive in their way.
+        if self.driven.any() {
+            self.step_of::<true>(t, dt, torque)
+        } else {
+            self.step_of::<false>(t, dt, torque)
+        }
+    }
+
+    /// [`HeldPlant::step`], with (`DRIVEN`) or without any lane's drive.
+    #[inline(always)]
+    fn step_of<const DRIVEN: bool>(&mut self, t: Pack, dt: Pack, torque: &[Pack; 2]) -> Mask {
         let h = 0.5 * dt;
         let (t_mid, t_end) = (t + h, t + dt);
         let mut d = [[Pack::default(); 2]; 3];
@@ -186,13 +207,13 @@ impl HeldPlant {
         // The state is read in place, not copied out first: the AVX2 version made the copy
         // (six packs, 384 bytes) a call to memcpy each step.
         let mut y = [Pack::default(); 6];
-        let k1 = self.deriv(t, &self.x, torque, &d[0]);
+        let k1 = self.deriv::<DRIVEN>(t, &self.x, torque, &d[0]);
         unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = self.x[i] + k1[i] * h; });
-        let k2 = self.deriv(t_mid, &y, torque, &d[1]);
+        let k2 = self.deriv::<DRIVEN>(t_mid, &y, torque, &d[1]);
         unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = self.x[i] + k2[i] * h; });
-        let k3 = self.deriv(t_mid, &y, torque, &d[1]);
+        let k3 = self.deriv::<DRIVEN>(t_mid, &y, torque, &d[1]);
         unrolled!(i in [0, 1, 2, 3, 4, 5] { y[i] = self.x[i] + k3[i] * dt; });
-        let k4 = self.deriv(t_end, &y, torque, &d[2]);
+        let k4 = self.deriv::<DRIVEN>(t_end, &y, torque, &d[2]);
         let sixth = dt / 6.0;
         let tiny = Pack::splat(FLUSH_BELOW);
         // The sum of the new states is finite when they all are, but for an overflow of the
@@ -232,16 +253,28 @@ impl HeldPlant {
     /// (the accelerations of `Twip::deriv_held`, the same generic code), lanes still ramping
     /// redone by their schedule.
     #[inline(always)]
-    fn deriv(&self, t: Pack, x: &[Pack; 6], held: &[Pack; 2], d: &[Pack; 2]) -> [Pack; 6] {
+    fn deriv<const DRIVEN: bool>(
+        &self,
+        t: Pack,
+        x: &[Pack; 6],
+        held: &[Pack; 2],
+        d: &[Pack; 2],
+    ) -> [Pack; 6] {
         let sc = sincos_pack(x[2], &self.trig);
         let [mut dv, mut dw, mut dr] = [Pack::default(); 3];
-        if !self.driven.all() {
+        if !DRIVEN || !self.driven.all() {
             let u = [held[0] + d[0], held[1] + d[1]];
             [dv, dw, dr] = accelerations(&self.p, self.b4, sc, [x[1], x[3], x[5]], u);
         }
-        if self.driven.any() {
-            let f =
-                driven_accelerations(&self.terms, sc, [x[1], x[3], x[5]], *held, *d, self.coulomb);
+        if DRIVEN {
+            let f = driven_accelerations(
+                &self.terms,
+                sc,
+                [x[1], x[3], x[5]],
+                *held,
+                *d,
+                self.optional,
+            );
             dv = self.driven.select(f[0], dv);
             dw = self.driven.select(f[1], dw);
             dr = self.driven.select(f[2], dr);

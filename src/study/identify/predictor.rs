@@ -28,7 +28,7 @@ use crate::lti::pack::{PACK, Pack, unrolled};
 use crate::plant::actuator::{ActuatorSpec, within_envelope};
 use crate::plant::drive::wheel_speeds;
 use crate::plant::model::{
-    DrivenTerms, Input, OUTPUTS, State, Twip, accelerations, driven_accelerations,
+    DrivenTerms, Input, OUTPUTS, State, Terms, Twip, accelerations, driven_accelerations,
 };
 use crate::plant::trig::{SinCos, TrigPacks};
 use crate::study::identify::log::Log;
@@ -60,9 +60,9 @@ struct Numbers<T> {
     /// Stall torque, free speed, half the track and the wheel radius, with an envelope.
     envelope: Option<[T; 4]>,
     /// The drive's terms, when the motors are more than a torque (`Twip::deriv_held`), and
-    /// whether it has a Coulomb friction.
+    /// which of its optional terms it has.
     driven: Option<DrivenTerms<T>>,
-    coulomb: bool,
+    terms: Terms,
 }
 
 impl<T: SinCos> Numbers<T>
@@ -82,7 +82,7 @@ where
                 rates,
                 [held[0] + w[0], held[1] + w[1]],
             ),
-            Some(terms) => driven_accelerations(terms, sc, rates, held, w, self.coulomb),
+            Some(k) => driven_accelerations(k, sc, rates, held, w, self.terms),
         };
         [x[1], dv, x[3], dw, x[5], dr]
     }
@@ -134,7 +134,7 @@ impl Model {
                 _ => None,
             },
             driven: self.twip.driven_terms().map(DrivenTerms::splat),
-            coulomb: self.twip.drive().coulomb != 0.0,
+            terms: Terms::of(&self.twip.drive()),
         }
     }
 
