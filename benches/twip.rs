@@ -308,7 +308,7 @@ fn hardware(c: &mut Criterion) {
         .expect("pool");
     // The same hardware on 30:1 DC gearmotors in volts (rotor, viscous and floor friction):
     // the driven plant's cost per sample-step against the torque kind's (goal ≤ 1.1 ×).
-    let dc = dc_motor(&root);
+    let dc = dc_motor(root);
     for (name, s) in [
         ("hardware", &hw),
         ("regulation", &reg),

@@ -480,11 +480,14 @@ fn geared(kind_table: &str) -> String {
     )
 }
 
+/// A drive's torque at the wheel from the command and the shaft's speed, by hand.
+type Torque = Box<dyn Fn(f64, f64) -> f64>;
+
 #[test]
 fn an_independent_simulator_replays_the_commands_of_dc_motor_and_speed_loop_traces() {
     let (ke, res, n, supply) = (0.05, 0.5, 30.0, 5.0);
     let (kv, limit) = (3.0, 12.0);
-    let cases: [(&str, String, Box<dyn Fn(f64, f64) -> f64>, &str); 2] = [
+    let cases: [(&str, String, Torque, &str); 2] = [
         (
             "dc_motor",
             geared(&format!(
@@ -556,8 +559,8 @@ fn an_independent_simulator_replays_the_commands_of_dc_motor_and_speed_loop_trac
         let mut windows = 0;
         for start in (0..rows.len() - 500).step_by(500) {
             let mut x: [f64; 6] = std::array::from_fn(|i| rows[start][xs[i]]);
-            for j in start..start + 500 {
-                x = sim.rk4(&x, [rows[j][cl], rows[j][cr]], 1e-3);
+            for row in &rows[start..start + 500] {
+                x = sim.rk4(&x, [row[cl], row[cr]], 1e-3);
             }
             let want = &rows[start + 500];
             for (i, &c) in xs.iter().enumerate() {
