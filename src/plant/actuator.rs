@@ -5,7 +5,7 @@
 //! - `torque`: the wheel takes the torque asked for, c [N·m], clipped to ±`torque_limit` and,
 //!   with `stall_torque` and `free_speed`, to a DC motor's torque–speed envelope
 //!   |T| ≤ T_stall · max(0, 1 − |ω| / ω_free), taken at the step's starting state;
-//! - `dc_motor`: c is a voltage [V] clipped to ±`supply`, and the motor gives
+//! - `dc_motor`: c is a voltage \[V\] clipped to ±`supply`, and the motor gives
 //!   τ = n·k_t·(c − n·k_e·ω)/R (the inductance neglected);
 //! - `velocity`: c is a wheel speed relative to the body [rad/s] clipped to ±`speed_limit`,
 //!   and a speed loop gives τ = clip(k_v·(c − ω), ±`torque_limit`).
@@ -42,7 +42,7 @@ pub enum ActuatorKind {
     /// The command is the wheel torque [N·m] (the paper's robot). The default.
     #[default]
     Torque,
-    /// The command is a DC motor's voltage [V].
+    /// The command is a DC motor's voltage \[V\].
     DcMotor,
     /// The command is the wheel's speed relative to the body [rad/s], held by a speed loop.
     Velocity,
@@ -125,14 +125,14 @@ pub struct ActuatorSpec {
     pub coulomb_friction: Option<f64>,
     /// ω_c: the speed over which the Coulomb friction's tanh rises [rad/s]; default 0.5.
     pub coulomb_speed: Option<f64>,
-    /// `dc_motor`: the bridge's supply voltage: the command is clipped to ±supply [V].
+    /// `dc_motor`: the bridge's supply voltage: the command is clipped to ±supply \[V\].
     pub supply: Option<f64>,
     /// `dc_motor`: k_e, the back-EMF constant [V·s/rad, motor side].
     pub back_emf: Option<f64>,
     /// `dc_motor`: k_t, the torque constant [N·m/A, motor side]; default `back_emf` (in SI
     /// units the two are one constant).
     pub torque_constant: Option<f64>,
-    /// `dc_motor`: R, the winding's resistance [Ω].
+    /// `dc_motor`: R, the winding's resistance \[Ω\].
     pub resistance: Option<f64>,
     /// `velocity`: k_v, the speed loop's gain [N·m·s/rad, at the wheel].
     pub speed_gain: Option<f64>,
@@ -324,7 +324,7 @@ impl ActuatorSpec {
             && self.drive().is_plain()
     }
 
-    /// The limit on the command, in its unit: `torque_limit` [N·m], `supply` [V] or
+    /// The limit on the command, in its unit: `torque_limit` [N·m], `supply` \[V\] or
     /// `speed_limit` [rad/s].
     #[must_use]
     pub fn command_limit(&self) -> Option<f64> {

@@ -162,7 +162,7 @@ pub fn for_design(twip: &Twip) -> Result<LinearTwip> {
     at_command(&twip.driven_by(twip.drive().without_coulomb()))
 }
 
-/// The fastest time constant of a driven TWIP's linearisation [s]: 1/max|λ| over its
+/// The fastest time constant of a driven TWIP's linearisation \[s\]: 1/max|λ| over its
 /// eigenvalues λ with Re λ < 0, the stiffest motion an explicit integrator must follow
 /// (∞ when there is none).
 ///

@@ -69,7 +69,7 @@ impl B4Sign {
 ///
 /// The constants p1..p18 are computed once, at construction. With a [`Drive`] that is not
 /// plain (a voltage or speed command, a rotor, frictions), the input is the actuator's command
-/// and the accelerations come from the mass matrix ([`DrivenTerms`]).
+/// and the accelerations come from the mass matrix (`DrivenTerms`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Twip {
     params: Params,

@@ -151,7 +151,7 @@ impl Fleet {
         self.hw.sensor.noise
     }
 
-    /// The limit on the motors' command, in its unit ([`Fleet::command_unit`]), if any.
+    /// The limit on the motors' command, in its unit (`Fleet::actuator_kind`'s `command_unit`), if any.
     #[must_use]
     pub fn command_limit(&self) -> Option<f64> {
         self.hw.actuator.command_limit()
