@@ -490,7 +490,7 @@ fn identify(c: &mut Criterion) {
         let base = Scenario::load(&root.join("guess.toml")).expect("guess");
         let free = FreeKey::parse_all(&["l", "i2", "j", "i3", "sensor.bias[1]"]).expect("keys");
         let spec = IdentifySpec::new(free);
-        b.iter(|| identify(&base, &log, &spec, &|_| {}).expect("fit"));
+        b.iter(|| identify(&base, std::slice::from_ref(&log), &spec, &|_| {}).expect("fit"));
         let _ = std::fs::remove_dir_all(&dir);
     });
     g.finish();

@@ -59,8 +59,12 @@ pub fn identify<'py>(
         if let Some(q) = given(process_noise) {
             spec.process_torque = float_of(q, "process_noise")?;
         }
-        spec.validate = given(validate).map(|v| log_of(v, "validate", period)).transpose()?;
-        let found = crate::interruptible(py, || fit(&base, &log, &spec, &|_| {}))?;
+        spec.validate = given(validate)
+            .map(|v| log_of(v, "validate", period))
+            .transpose()?
+            .into_iter()
+            .collect();
+        let found = crate::interruptible(py, || fit(&base, std::slice::from_ref(&log), &spec, &|_| {}))?;
         let mut report = found.to_json();
         report["robot"] = found.robot_toml(&base).map_err(err)?.into();
         py.import("json")?.call_method1("loads", (report.to_string(),))

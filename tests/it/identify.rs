@@ -220,13 +220,7 @@ fn bad_logs_and_keys_exit_65_name_the_line_and_write_nothing() {
             "back.csv",
             with_line(5, "0.008,0.0,0.0,0.0,1.0,1.0"),
             "l",
-            "line 6: t = 0.008 does not increase",
-        ),
-        (
-            "off.csv",
-            with_line(5, "0.0175,0.0,0.0,0.0,1.0,1.0"),
-            "l",
-            "line 6: t = 0.0175 is off the period",
+            "line 2: the segment from here has 4 rows",
         ),
         ("empty.csv", String::new(), "l", "empty"),
         (
@@ -276,7 +270,8 @@ fn a_fit_that_does_not_converge_says_so_with_its_best_and_writes_nothing() {
     let base = Scenario::load(&example("guess.toml")).expect("guess");
     let mut spec = IdentifySpec::new(FreeKey::parse_all(&["l", "i2", "j"]).expect("keys"));
     spec.max_evaluations = 2;
-    let e = identify(&base, &log, &spec, &|_| {}).expect_err("two evaluations are not enough");
+    let e = identify(&base, std::slice::from_ref(&log), &spec, &|_| {})
+        .expect_err("two evaluations are not enough");
     let m = e.to_string();
     assert!(
         m.contains("did not converge") && m.contains("plant.l = ") && m.contains("nothing written"),

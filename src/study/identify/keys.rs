@@ -12,6 +12,8 @@ pub enum FreeKey {
     Plant(usize),
     /// The bias of output i (`sensor.bias[1]`: the pitch reading's).
     Bias(usize),
+    /// A gyro's bias on the pitch rate (`sensor.pitch_rate_bias`) \[rad/s\].
+    RateBias,
     /// An `[actuator]` key, by its index in [`ACTUATOR_KEYS`] (`actuator.back_emf`).
     Actuator(usize),
     /// The delay from a tick to its command at the wheels (`sampling.delay`), in whole steps
@@ -34,6 +36,9 @@ impl FreeKey {
         if t == "sampling.delay" {
             return Ok(FreeKey::Delay);
         }
+        if t == "sensor.pitch_rate_bias" {
+            return Ok(FreeKey::RateBias);
+        }
         if let Some(i) = t
             .strip_prefix("actuator.")
             .and_then(|n| ACTUATOR_KEYS.iter().position(|k| *k == n))
@@ -52,7 +57,7 @@ impl FreeKey {
             "--free",
             format!(
                 "`{t}` is not a key identify fits: a Table 1 parameter ({} or plant.NAME), \
-                 actuator.NAME ({}), sensor.bias[0..2] or sampling.delay",
+                 actuator.NAME ({}), sensor.bias[0..2], sensor.pitch_rate_bias or sampling.delay",
                 PARAM_NAMES.join(", "),
                 ACTUATOR_KEYS.join(", ")
             ),
@@ -89,6 +94,7 @@ impl FreeKey {
         match self {
             FreeKey::Plant(i) => format!("plant.{}", PARAM_NAMES[i]),
             FreeKey::Bias(i) => format!("sensor.bias[{i}]"),
+            FreeKey::RateBias => "sensor.pitch_rate_bias".into(),
             FreeKey::Actuator(i) => format!("actuator.{}", ACTUATOR_KEYS[i]),
             FreeKey::Delay => "sampling.delay".into(),
         }
@@ -117,4 +123,62 @@ impl FreeKey {
         }
         Ok(keys)
     }
+
+    /// The bounds of `text`: `KEY=LOW:HIGH,…` (either end may be left out: `plant.l=0.01:`),
+    /// each key one of `free`, each in the key's units.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] (`--bounds`) naming the entry: not KEY=LOW:HIGH, a key that is
+    /// not free (or the delay), a bound that is not a number, LOW ≥ HIGH, a key bounded twice.
+    pub fn parse_bounds(text: &str, free: &[FreeKey]) -> Result<Vec<Bound>> {
+        let bad = |why: String| Error::input("--bounds", why);
+        let mut out: Vec<Bound> = Vec::new();
+        for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+            let (key, range) = item
+                .split_once('=')
+                .and_then(|(k, r)| r.split_once(':').map(|(lo, hi)| (k, (lo, hi))))
+                .ok_or_else(|| bad(format!("`{item}` is not KEY=LOW:HIGH")))?;
+            let key =
+                FreeKey::parse(key).map_err(|_| bad(format!("`{item}`: `{key}` is not a key")))?;
+            if !free.contains(&key) || key == FreeKey::Delay {
+                return Err(bad(format!(
+                    "`{item}`: {} is not a continuous key freed by --free",
+                    key.canonical()
+                )));
+            }
+            let end = |s: &str, none: f64| -> Result<f64> {
+                let s = s.trim();
+                if s.is_empty() {
+                    return Ok(none);
+                }
+                s.parse::<f64>()
+                    .ok()
+                    .filter(|v| !v.is_nan())
+                    .ok_or_else(|| bad(format!("`{item}`: `{s}` is not a number")))
+            };
+            let (low, high) = (
+                end(range.0, f64::NEG_INFINITY)?,
+                end(range.1, f64::INFINITY)?,
+            );
+            if low >= high {
+                return Err(bad(format!("`{item}`: the low end must be below the high")));
+            }
+            if out.iter().any(|b| b.key == key) {
+                return Err(bad(format!("{} is bounded twice", key.canonical())));
+            }
+            out.push(Bound { key, low, high });
+        }
+        Ok(out)
+    }
+}
+
+/// A free key's bounds (`--bounds`), in its units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bound {
+    /// The key.
+    pub key: FreeKey,
+    /// The least value.
+    pub low: f64,
+    /// The greatest value.
+    pub high: f64,
 }

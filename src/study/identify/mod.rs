@@ -23,32 +23,32 @@
 //! with it), e.g. `i3 + 2·j_v` for the yaw inertia of a balancing log.
 
 mod combinations;
+mod fit;
 mod keys;
 pub mod log;
 pub(crate) mod predictor;
+pub mod reading;
 mod report;
 mod uncertainty;
+pub mod validation;
 
 use combinations::name_combinations;
+use fit::{Context, data_cost, fit_at};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use uncertainty::{estimates_of, uncertainty};
 
-use nalgebra::DMatrix;
-use nalgebra_lm as lm;
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::plant::actuator::ACTUATOR_KEYS;
-use crate::plant::model::Twip;
-use crate::plant::params::Params;
-use crate::sim::sampled::{Hardware, MAX_DELAY_PERIODS};
+use crate::sim::sampled::MAX_DELAY_PERIODS;
 use crate::study::scenario::Scenario;
 
-pub use keys::FreeKey;
-pub use log::{LOG_COLUMNS, Log, TICK_TOLERANCE};
-pub use report::{Combination, Estimate, Identified};
+pub use keys::{Bound, FreeKey};
+pub use log::{ColumnMap, LOG_COLUMNS, Log, LogOptions, TICK_TOLERANCE};
+pub use report::{Combination, Estimate, Identified, NoiseSource};
+pub use validation::{HORIZONS, Validation};
 
-use predictor::{Filtered, Model, Noise, filter, nrmse_fit, predict_ahead};
+use predictor::{Noise, filter, nrmse_fit, predict_ahead};
 
 /// A bias is fitted in units of this \[m or rad\].
 const BIAS_UNIT: f64 = 0.01;
@@ -73,265 +73,133 @@ const Z95: f64 = 1.959_963_984_540_054;
 pub struct IdentifySpec {
     /// The keys to fit.
     pub free: Vec<FreeKey>,
-    /// A second log to report the fit on (`--validate`); `None`: the fitting log.
-    pub validate: Option<Log>,
+    /// Logs to report the fit on (`--validate`); none: the fitting logs.
+    pub validate: Vec<Log>,
     /// How far ahead the reported fit predicts \[s\] (a whole number of periods, at least one).
     pub horizon: f64,
+    /// The validation's horizons \[s\] (`--horizons`).
+    pub horizons: Vec<f64>,
     /// The standard deviation of the unknown torque the filter allows for on each wheel [N·m].
     pub process_torque: f64,
     /// The most Levenberg–Marquardt evaluations of the residuals.
     pub max_evaluations: usize,
+    /// Readings' noise σ by name (`--noise`), in the model's units.
+    pub noise: Vec<(String, f64)>,
+    /// The free keys' bounds (`--bounds`).
+    pub bounds: Vec<Bound>,
 }
 
 impl IdentifySpec {
     /// The spec for `free`, with the defaults: fit reported on the fitting log 0.2 s ahead,
-    /// an unknown torque of 0.02 N·m per wheel, at most 200 evaluations.
+    /// validated at [`HORIZONS`], an unknown torque of 0.02 N·m per wheel, at most 200
+    /// evaluations, no bounds but the search's own.
     #[must_use]
     pub fn new(free: Vec<FreeKey>) -> Self {
         IdentifySpec {
             free,
-            validate: None,
+            validate: Vec::new(),
             horizon: 0.2,
+            horizons: HORIZONS.to_vec(),
             process_torque: 0.02,
             max_evaluations: 200,
+            noise: Vec::new(),
+            bounds: Vec::new(),
         }
     }
 }
 
-/// The fixed part of a fit: the base robot, the log, the keys.
-struct Context<'a> {
-    base: Params,
-    b4: crate::plant::model::B4Sign,
-    hardware: Hardware,
-    dt: f64,
-    period_steps: usize,
-    log: &'a Log,
-    /// The continuous free keys, in the order of u.
-    keys: Vec<FreeKey>,
-    burn: usize,
-    noise: Noise,
-    passes: &'a AtomicUsize,
-    progress: &'a (dyn Fn(usize) + Sync),
-}
-
-impl Context<'_> {
-    /// The parameter of key i at u.
-    fn value(&self, i: usize, u: f64) -> f64 {
-        match self.keys[i] {
-            FreeKey::Plant(p) => self.base.to_array()[p] * u.exp(),
-            FreeKey::Actuator(a) => {
-                let guess = self.hardware.actuator.value_of(ACTUATOR_KEYS[a]);
-                guess.unwrap_or(f64::NAN) * u.exp()
-            }
-            FreeKey::Bias(b) => self.hardware.sensor.bias[b] + BIAS_UNIT * u,
-            FreeKey::Delay => f64::NAN,
+/// Each reading's noise variance and where it came from: `--noise`, else `[sensor]` (always
+/// for a trace's columns, as before), else estimated from the logs' second differences
+/// (var(Δ²y)/6: white noise's, the signal's curvature taken as noise too), refined after a
+/// first fit.
+fn noise_of(
+    logs: &[&Log],
+    sensor: &crate::plant::sensor::SensorSpec,
+    given: &[(String, f64)],
+    trace: bool,
+) -> Result<Vec<NoiseSource>> {
+    let first = logs[0];
+    for (name, sigma) in given {
+        if !first.channels.iter().any(|c| c.quantity.name() == *name) {
+            return Err(Error::input(
+                "--noise",
+                format!(
+                    "{name} is not a reading of the logs (they have {})",
+                    names(first)
+                ),
+            ));
+        }
+        if !(sigma.is_finite() && *sigma > 0.0) {
+            return Err(Error::input(
+                "--noise",
+                format!("{name} = {sigma:?} must be > 0"),
+            ));
         }
     }
-
-    /// dθ/du of key i at u (the scale of u in the key's units).
-    fn slope(&self, i: usize, u: f64) -> f64 {
-        match self.keys[i] {
-            FreeKey::Plant(_) | FreeKey::Actuator(_) => self.value(i, u),
-            FreeKey::Bias(_) => BIAS_UNIT,
-            FreeKey::Delay => f64::NAN,
-        }
-    }
-
-    /// The prior σ of u for key i.
-    fn prior(&self, i: usize) -> f64 {
-        match self.keys[i] {
-            FreeKey::Bias(_) => PRIOR_BIAS_SIGMA / BIAS_UNIT,
-            _ => PRIOR_LOG_SIGMA,
-        }
-    }
-
-    /// The candidate robot at u with the delay of `delay` steps.
-    fn model(&self, u: &[f64], delay: usize) -> Result<Model> {
-        let mut params = self.base.to_array();
-        let mut bias = self.hardware.sensor.bias;
-        let mut actuator = self.hardware.actuator;
-        for (i, &ui) in u.iter().enumerate() {
-            match self.keys[i] {
-                FreeKey::Plant(p) => params[p] = self.value(i, ui),
-                FreeKey::Actuator(a) => {
-                    actuator = actuator.with(ACTUATOR_KEYS[a], self.value(i, ui))
-                }
-                FreeKey::Bias(b) => bias[b] = self.value(i, ui),
-                FreeKey::Delay => {}
-            }
-        }
-        Ok(Model {
-            twip: Twip::new(Params::from_array(params), self.b4)?.with_drive(actuator.drive())?,
-            actuator,
-            bias,
-            dt: self.dt,
-            period_steps: self.period_steps,
-            delay_steps: delay,
-        })
-    }
-
-    /// One pass of the filter over the log at (u, delay).
-    fn pass(&self, u: &[f64], delay: usize, keep: bool) -> Result<Filtered> {
-        crate::study::interrupt::check("the fit")?;
-        let out = filter(
-            &self.model(u, delay)?,
-            &self.noise,
-            self.log,
-            self.burn,
-            keep,
-        );
-        (self.progress)(self.passes.fetch_add(1, Ordering::Relaxed) + 1);
-        out
-    }
-
-    /// The residuals at (u, delay): the log's whitened innovations, then the prior's terms.
-    fn residuals(&self, u: &[f64], delay: usize) -> Result<Vec<f64>> {
-        let mut r = self.pass(u, delay, false)?.residuals;
-        r.extend(u.iter().enumerate().map(|(i, ui)| ui / self.prior(i)));
-        Ok(r)
-    }
-
-    /// The Jacobian of [`Context::residuals`] by central differences, column by column in
-    /// parallel.
-    fn jacobian(&self, u: &[f64], delay: usize) -> Result<DMatrix<f64>> {
-        const H: f64 = 1e-5;
-        let columns: Vec<Result<Vec<f64>>> = (0..u.len())
-            .into_par_iter()
-            .map(|i| {
-                let at = |s: f64| {
-                    let mut v = u.to_vec();
-                    v[i] += s * H;
-                    self.residuals(&v, delay)
-                };
-                let (plus, minus) = rayon::join(|| at(1.0), || at(-1.0));
-                let (plus, minus) = (plus?, minus?);
-                Ok(plus
-                    .iter()
-                    .zip(&minus)
-                    .map(|(a, b)| (a - b) / (2.0 * H))
-                    .collect())
-            })
-            .collect();
-        let columns = columns.into_iter().collect::<Result<Vec<_>>>()?;
-        let rows = columns.first().map_or(0, Vec::len);
-        Ok(DMatrix::from_fn(rows, u.len(), |r, c| columns[c][r]))
-    }
-}
-
-/// The least-squares problem as the `levenberg-marquardt` crate takes it (nalgebra 0.34's
-/// types: u and the residuals cross as slices).
-struct Problem<'a, 'b> {
-    ctx: &'a Context<'b>,
-    delay: usize,
-    u: lm::DVector<f64>,
-    residuals: Option<Vec<f64>>,
-    /// The first error a pass met (a candidate the plant refuses, a filter that diverged).
-    failure: Option<Error>,
-}
-
-impl Problem<'_, '_> {
-    fn evaluate(&mut self) {
-        match self.ctx.residuals(self.u.as_slice(), self.delay) {
-            Ok(r) => self.residuals = Some(r),
-            Err(e) => {
-                self.residuals = None;
-                self.failure.get_or_insert(e);
-            }
-        }
-    }
-}
-
-impl levenberg_marquardt::LeastSquaresProblem<f64, lm::Dyn, lm::Dyn> for Problem<'_, '_> {
-    type ResidualStorage = lm::VecStorage<f64, lm::Dyn, lm::U1>;
-    type JacobianStorage = lm::VecStorage<f64, lm::Dyn, lm::Dyn>;
-    type ParameterStorage = lm::VecStorage<f64, lm::Dyn, lm::U1>;
-
-    fn set_params(&mut self, u: &lm::DVector<f64>) {
-        // A step past U_MAX (a factor of e^U_MAX on a parameter, U_MAX bias units) is held
-        // there: a key the log does not see cannot wander to 1e11 and take the filter with it.
-        self.u.copy_from(&u.map(|v| v.clamp(-U_MAX, U_MAX)));
-        self.evaluate();
-    }
-
-    fn params(&self) -> lm::DVector<f64> {
-        self.u.clone()
-    }
-
-    fn residuals(&self) -> Option<lm::DVector<f64>> {
-        self.residuals.clone().map(lm::DVector::from_vec)
-    }
-
-    fn jacobian(&self) -> Option<lm::DMatrix<f64>> {
-        let j = self.ctx.jacobian(self.u.as_slice(), self.delay).ok()?;
-        Some(lm::DMatrix::from_column_slice(
-            j.nrows(),
-            j.ncols(),
-            j.as_slice(),
-        ))
-    }
-}
-
-/// The sum of squares of the log's part of the residuals (the prior's terms left out).
-fn data_cost(r: &[f64], free: usize) -> f64 {
-    r[..r.len() - free].iter().map(|v| v * v).sum()
-}
-
-/// Fits u at a fixed delay from `start`.
-///
-/// # Errors
-/// [`Error::Numerical`] when the search does not converge, with its best fit.
-fn fit_at(ctx: &Context, delay: usize, start: &[f64], max_evaluations: usize) -> Result<Vec<f64>> {
-    let p = start.len();
-    if p == 0 {
-        return Ok(Vec::new());
-    }
-    let mut problem = Problem {
-        ctx,
-        delay,
-        u: lm::DVector::from_column_slice(start),
-        residuals: None,
-        failure: None,
-    };
-    problem.evaluate();
-    if let Some(e) = problem.failure.take() {
-        return Err(e);
-    }
-    let patience = max_evaluations.div_ceil(p + 1).max(1);
-    let (problem, report) = levenberg_marquardt::LevenbergMarquardt::new()
-        .with_patience(patience)
-        .with_ftol(1e-10)
-        .with_xtol(1e-8)
-        .minimize(problem);
-    let u: Vec<f64> = problem.u.as_slice().to_vec();
-    if report.termination.was_successful() {
-        return Ok(u);
-    }
-    let best: Vec<String> = u
+    Ok(first
+        .channels
         .iter()
         .enumerate()
-        .map(|(i, &ui)| format!("{} = {:.6}", ctx.keys[i].canonical(), ctx.value(i, ui)))
-        .collect();
-    Err(Error::Numerical(format!(
-        "the fit did not converge ({:?}, {} evaluations): its best has a residual sum of \
-         squares {:.6e} at {}; nothing written — check the base scenario's guesses, the \
-         period and the delay, or free fewer keys",
-        report.termination,
-        report.number_of_evaluations,
-        2.0 * report.objective_function,
-        best.join(", ")
-    )))
+        .map(|(j, c)| {
+            let name = c.quantity.name();
+            if let Some((_, s)) = given.iter().find(|(n, _)| *n == name) {
+                return NoiseSource {
+                    name,
+                    variance: s * s,
+                    source: "--noise",
+                };
+            }
+            if let Some(i) = c.quantity.sensor_index()
+                && (trace || sensor.noise[i] > 0.0 || sensor.quantum[i] > 0.0)
+            {
+                let v = sensor.noise[i].powi(2) + sensor.quantum[i].powi(2) / 12.0;
+                // A perfect sensor is still read in floating point: a floor keeps S invertible.
+                return NoiseSource {
+                    name,
+                    variance: v.max(1e-12),
+                    source: "[sensor]",
+                };
+            }
+            let (mut sum, mut n) = (0.0, 0usize);
+            for log in logs {
+                let v = &log.channels[j].values;
+                for s in &log.segments {
+                    for k in s.rows.start + 2..s.rows.end {
+                        sum += (v[k] - 2.0 * v[k - 1] + v[k - 2]).powi(2);
+                        n += 1;
+                    }
+                }
+            }
+            let variance = (sum / (6.0 * n.max(1) as f64)).max(1e-12);
+            NoiseSource {
+                name,
+                variance,
+                source: "estimated",
+            }
+        })
+        .collect())
 }
 
-/// Fits the free keys of `spec` to `log` for the robot of `base` (see the module docs),
+/// The readings of a log, by name.
+fn names(log: &Log) -> String {
+    log.channels
+        .iter()
+        .map(|c| c.quantity.name())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Fits the free keys of `spec` to `logs` for the robot of `base` (see the module docs),
 /// calling `progress(passes)` as filter passes finish.
 ///
 /// # Errors
-/// [`Error::InvalidInput`] for a scenario without `[sampling]` or a bad horizon;
-/// [`Error::Log`] for a log too short for the free keys; [`Error::Numerical`] when the fit does
-/// not converge (with its best fit) or the filter diverges at the base's guesses.
+/// [`Error::InvalidInput`] for a scenario without `[sampling]`, a bad horizon, noise or bound;
+/// [`Error::Log`] for logs too short for the free keys or with other readings than the first;
+/// [`Error::Numerical`] when the fit does not converge (with its best fit) or the filter
+/// diverges at the base's guesses.
 pub fn identify(
     base: &Scenario,
-    log: &Log,
+    logs: &[Log],
     spec: &IdentifySpec,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<Identified> {
@@ -344,10 +212,13 @@ pub fn identify(
             ),
         )
     })?;
+    let Some(first) = logs.first() else {
+        return Err(Error::input("LOG", "no log to fit"));
+    };
     let dt = base.sim.dt;
     let (period_steps, base_delay) = hardware.sampling.steps(dt)?;
     let period = period_steps as f64 * dt;
-    let ahead = whole_ticks(spec.horizon, period)?;
+    let ahead_ticks = whole_ticks(spec.horizon, period)?;
     let keys: Vec<FreeKey> = spec
         .free
         .iter()
@@ -358,38 +229,37 @@ pub fn identify(
     for key in &keys {
         key.check_guess(&hardware.actuator)?;
     }
-    let burn = (BURN_IN / period).ceil() as usize;
-    let needed = burn + TICKS_PER_UNKNOWN * (spec.free.len() + 6);
-    if log.len() < needed {
-        return Err(log.error(format!(
-            "{} ticks ({:.2} s) is too short to fit {} key(s): identify needs at least {needed} \
-             ({:.1} s at this period: {} per unknown, the six initial states included, and \
-             {BURN_IN} s to settle)",
-            log.len(),
-            log.len() as f64 * period,
-            spec.free.len(),
-            needed as f64 * period,
-            TICKS_PER_UNKNOWN
-        )));
+    for log in logs.iter().chain(&spec.validate) {
+        if log.quantities() != first.quantities() {
+            return Err(log.error(format!(
+                "has the readings {}, the first log {}: every log of a fit maps the same",
+                names(log),
+                names(first)
+            )));
+        }
     }
+    let row_period = first.row_period().max(period);
+    let burn = (BURN_IN / row_period).ceil() as usize;
+    check_lengths(logs, burn, spec.free.len(), row_period)?;
     let a = &hardware.actuator;
     let limit = a.command_limit().map(|l| {
         let what = a.command_limit_key().replace('_', " ");
         (l, format!("{what} of {l} {}", a.kind.command_unit()))
     });
-    log.check_informative(limit.clone())?;
-    if let Some(v) = &spec.validate {
-        v.check_informative(limit)?;
+    for log in logs.iter().chain(&spec.validate) {
+        log.check_informative(limit.clone())?;
     }
-    let shown_len = spec.validate.as_ref().unwrap_or(log).len();
-    if burn.max(ahead) + TICKS_PER_UNKNOWN > shown_len {
+    let shown = spec.validate.first().unwrap_or(first);
+    let ahead = ((ahead_ticks as f64 * period / shown.row_period()).round() as usize).max(1);
+    if burn.max(ahead) + TICKS_PER_UNKNOWN > shown.len() {
         return Err(Error::input(
             "horizon",
             format!(
-                "{:?} s ({ahead} ticks) with {BURN_IN} s to settle leaves fewer than \
-                 {TICKS_PER_UNKNOWN} of the {shown_len} ticks of {} to report the fit on",
+                "{:?} s ({ahead} rows) with {BURN_IN} s to settle leaves fewer than \
+                 {TICKS_PER_UNKNOWN} of the {} rows of {} to report the fit on",
                 spec.horizon,
-                spec.validate.as_ref().unwrap_or(log).origin.display()
+                shown.len(),
+                shown.origin.display()
             ),
         ));
     }
@@ -401,32 +271,81 @@ pub fn identify(
             return Err(Error::input(name, format!("{v:?} must be finite and >= 0")));
         }
     }
-    let s = &hardware.sensor;
-    let variance = std::array::from_fn(|i| {
-        let v = s.noise[i].powi(2) + s.quantum[i].powi(2) / 12.0;
-        // A perfect sensor is still read in floating point: a floor keeps S invertible.
-        v.max(1e-12)
-    });
+    if let Some(h) = spec.horizons.iter().find(|h| !(h.is_finite() && **h > 0.0)) {
+        return Err(Error::input("--horizons", format!("{h:?} must be > 0")));
+    }
+    let fitted_logs: Vec<&Log> = logs.iter().collect();
+    let trace = first
+        .channels
+        .iter()
+        .all(|c| c.quantity.sensor_index().is_some())
+        && first.channels.len() == 3;
+    let mut sources = noise_of(&fitted_logs, &hardware.sensor, &spec.noise, trace)?;
     let passes = AtomicUsize::new(0);
-    let ctx = Context {
+    let mut ctx = Context {
         base: *base.plant.at(0.0).params(),
         b4: base.plant.at(0.0).b4_sign(),
         hardware,
-        dt,
-        period_steps,
-        log,
+        rate_bias: 0.0,
+        runs: logs
+            .iter()
+            .map(|l| (l, l.timing(dt, period_steps)))
+            .collect(),
         keys,
+        bounds: Vec::new(),
         burn,
         noise: Noise {
-            variance,
+            variance: sources.iter().map(|s| s.variance).collect(),
             torque: spec.process_torque,
         },
         passes: &passes,
         progress,
     };
+    ctx.bounds = (0..ctx.keys.len())
+        .map(
+            |i| match spec.bounds.iter().find(|b| b.key == ctx.keys[i]) {
+                Some(b) => (
+                    ctx.u_of(i, b.low).max(-U_MAX),
+                    ctx.u_of(i, b.high).min(U_MAX),
+                ),
+                None => (-U_MAX, U_MAX),
+            },
+        )
+        .collect();
+    if let Some(i) =
+        (0..ctx.keys.len()).find(|&i| !(ctx.bounds[i].0 <= 0.0 && 0.0 <= ctx.bounds[i].1))
+    {
+        return Err(Error::input(
+            "--bounds",
+            format!(
+                "{}'s guess {:?} lies outside its bounds",
+                ctx.keys[i].canonical(),
+                ctx.value(i, 0.0)
+            ),
+        ));
+    }
     let p = ctx.keys.len();
     let mut delay = base_delay;
     let mut u = fit_at(&ctx, delay, &vec![0.0; p], spec.max_evaluations)?;
+    if sources.iter().any(|s| s.source == "estimated") {
+        // The estimated noise again, from the fitted robot's one-step residuals, and the fit
+        // from there.
+        let passes = ctx.pass(&u, delay, true)?;
+        let m = sources.len();
+        for (j, s) in sources
+            .iter_mut()
+            .enumerate()
+            .filter(|(_, s)| s.source == "estimated")
+        {
+            let (sum, n) = passes
+                .iter()
+                .flat_map(|f| f.normalised.iter().skip(j).step_by(m))
+                .fold((0.0, 0usize), |(a, n), v| (a + v * v, n + 1));
+            s.variance = (s.variance * sum / n.max(1) as f64).max(1e-12);
+            ctx.noise.variance[j] = s.variance;
+        }
+        u = fit_at(&ctx, delay, &u, spec.max_evaluations)?;
+    }
     let mut scan = Vec::new();
     if search_delay {
         // Coordinate search: the delay that fits best at u, then u at that delay, until the
@@ -464,6 +383,9 @@ pub fn identify(
     if seen.len() < p {
         let sub = Context {
             keys: seen.iter().map(|&i| ctx.keys[i]).collect(),
+            bounds: seen.iter().map(|&i| ctx.bounds[i]).collect(),
+            runs: ctx.runs.clone(),
+            noise: ctx.noise.clone(),
             ..ctx
         };
         let start: Vec<f64> = seen.iter().map(|&i| u[i]).collect();
@@ -494,37 +416,152 @@ pub fn identify(
             u[i] = v;
         }
     }
+    for (i, e) in estimates.iter_mut().enumerate() {
+        e.at_bound = ctx.on_bound(i, u[i]);
+    }
     if search_delay {
         estimates.push(report::delay_estimate(&scan, delay, dt, base_delay, sigma2));
     }
-    // The fit in percent, on the validation log when there is one.
-    let shown = spec.validate.as_ref().unwrap_or(log);
+    // The fit in percent, on the first validation log when there is one.
     let model = ctx.model(&u, delay)?;
-    let states = filter(&model, &ctx.noise, shown, burn.min(shown.len()), true)?.states;
+    let timing = shown.timing(dt, period_steps);
+    let states = filter(
+        &model,
+        &ctx.noise,
+        (shown, &timing),
+        burn.min(shown.len()),
+        true,
+    )?
+    .states;
     let from = burn.max(ahead);
-    let predicted = predict_ahead(&model, shown, &states, from, ahead);
-    let measured = &shown.y[from.min(shown.len())..];
-    let fit = nrmse_fit(measured, &predicted);
+    let predicted = predict_ahead(&model, (shown, &timing), &states, from, ahead, 1);
+    let measured: Vec<Vec<f64>> = predicted
+        .iter()
+        .map(|(k, _)| shown.channels.iter().map(|c| c.values[*k]).collect())
+        .collect();
+    let predicted: Vec<Vec<f64>> = predicted.into_iter().map(|(_, y)| y).collect();
+    let fit = nrmse_fit(&measured, &predicted);
+    // The validation, of the fitted robot and of the scenario as given.
+    let (checked, in_sample): (Vec<&Log>, bool) = if spec.validate.is_empty() {
+        (fitted_logs.clone(), true)
+    } else {
+        (spec.validate.iter().collect(), false)
+    };
+    let runs: Vec<(&Log, log::Timing)> = checked
+        .iter()
+        .map(|l| (*l, l.timing(dt, period_steps)))
+        .collect();
+    let validation =
+        validation::validate(&model, &ctx.noise, &runs, burn, &spec.horizons, in_sample)?;
+    let prior = ctx
+        .model(&vec![0.0; p], base_delay)
+        .and_then(|m| validation::validate(&m, &ctx.noise, &runs, burn, &spec.horizons, in_sample))
+        .ok();
     let mut fitted = hardware;
     fitted.actuator = model.actuator;
     fitted.sensor.bias = model.bias;
     fitted.sampling.delay = delay as f64 * dt;
     Ok(Identified {
         estimates,
-        fit,
-        horizon: ahead as f64 * period,
+        fit: shown
+            .channels
+            .iter()
+            .map(|c| c.label.clone())
+            .zip(fit)
+            .collect(),
+        horizon: ahead_ticks as f64 * period,
         fit_log: shown.origin.clone(),
-        log: log.origin.clone(),
-        ticks: log.len(),
+        log: first.origin.clone(),
+        logs: logs
+            .iter()
+            .map(|l| (l.origin.clone(), l.describe()))
+            .collect(),
+        ticks: first.len(),
         residual_variance: sigma2,
         passes: passes.load(Ordering::Relaxed),
         params: *model.twip.params(),
         hardware: fitted,
+        rate_bias: model.rate_bias,
         free: spec.free.clone(),
-        shown_t: shown.t[from.min(shown.len())..].to_vec(),
-        measured: measured.to_vec(),
+        noise: sources,
+        shown_t: states_times(shown, &measured, from, ahead),
+        labels: shown
+            .channels
+            .iter()
+            .map(|c| (c.label.clone(), c.quantity.unit()))
+            .collect(),
+        measured,
         predicted,
+        validation,
+        validation_prior: prior,
     })
+}
+
+/// The times of the fit's predictions: the rows of `shown` from `from` on in each segment.
+fn states_times(shown: &Log, measured: &[Vec<f64>], from: usize, ahead: usize) -> Vec<f64> {
+    let t: Vec<f64> = shown
+        .segments
+        .iter()
+        .flat_map(|s| (s.rows.start + from.max(ahead)..s.rows.end).map(|k| shown.t[k]))
+        .collect();
+    debug_assert_eq!(t.len(), measured.len());
+    t
+}
+
+/// Refuses logs too short for the fit: a segment that cannot settle its filter and leave rows
+/// to fit, or all of them fewer rows than [`TICKS_PER_UNKNOWN`] per unknown (each free key and
+/// each segment's six initial states).
+fn check_lengths(logs: &[Log], burn: usize, free: usize, row_period: f64) -> Result<()> {
+    let segments: usize = logs.iter().map(|l| l.segments.len()).sum();
+    let needed = TICKS_PER_UNKNOWN * (free + 6);
+    for log in logs {
+        for (i, s) in log.segments.iter().enumerate() {
+            if s.rows.len() < burn + TICKS_PER_UNKNOWN {
+                // Why it is short: why it starts, or else why the next one does.
+                let why = s
+                    .why
+                    .as_deref()
+                    .map(|w| format!(" — it starts because {w}"))
+                    .or_else(|| {
+                        let next = log.segments.get(i + 1)?;
+                        let w = next.why.as_deref()?;
+                        Some(format!(" — it ends at line {} because {w}", next.line))
+                    })
+                    .unwrap_or_default();
+                return Err(crate::study::identify::log::log_error(
+                    &log.origin,
+                    Some(s.line),
+                    format!(
+                        "the segment from here has {} rows ({:.2} s), shorter than the fit \
+                         needs: {burn} to settle its filter and {TICKS_PER_UNKNOWN} to fit \
+                         its own six initial states; drop it, or join it to its neighbour \
+                         (--max-gap){why}",
+                        s.rows.len(),
+                        s.rows.len() as f64 * row_period,
+                    ),
+                ));
+            }
+        }
+    }
+    let usable: usize = logs
+        .iter()
+        .flat_map(|l| l.segments.iter().map(|s| s.rows.len() - burn))
+        .sum();
+    let want = needed + TICKS_PER_UNKNOWN * 6 * (segments - 1);
+    if usable < want || (logs.len() == 1 && logs[0].len() < burn + needed) {
+        let log = &logs[0];
+        let needed = burn + want;
+        return Err(log.error(format!(
+            "{} ticks ({:.2} s) is too short to fit {free} key(s): identify needs at least {needed} \
+             ({:.1} s at this period: {} per unknown, the six initial states included, and \
+             {BURN_IN} s to settle)",
+            logs.iter().map(Log::len).sum::<usize>(),
+            logs.iter().map(Log::len).sum::<usize>() as f64 * row_period,
+            needed as f64 * row_period,
+            TICKS_PER_UNKNOWN
+        )));
+    }
+    Ok(())
 }
 
 /// `horizon` in whole ticks of `period` (at least one).

@@ -20,7 +20,7 @@
 use std::ops::{Div, Sub};
 
 use multiversion::multiversion;
-use nalgebra::{Matrix3, Matrix6, SMatrix, Vector3};
+use nalgebra::{Matrix6, SMatrix, SVector};
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
@@ -28,10 +28,11 @@ use crate::lti::pack::{PACK, Pack, unrolled};
 use crate::plant::actuator::{ActuatorSpec, within_envelope};
 use crate::plant::drive::wheel_speeds;
 use crate::plant::model::{
-    DrivenTerms, Input, OUTPUTS, State, Terms, Twip, accelerations, driven_accelerations,
+    DrivenTerms, Input, State, Terms, Twip, accelerations, driven_accelerations,
 };
 use crate::plant::trig::{SinCos, TrigPacks};
-use crate::study::identify::log::Log;
+use crate::study::identify::log::{Log, Timing};
+use crate::study::identify::reading::Quantity;
 
 /// A candidate robot as the predictor runs it.
 #[derive(Debug, Clone, Copy)]
@@ -42,10 +43,8 @@ pub(crate) struct Model {
     pub actuator: ActuatorSpec,
     /// The sensors' biases [m, rad, rad].
     pub bias: [f64; 3],
-    /// The RK4 step \[s\].
-    pub dt: f64,
-    /// The period, in steps of dt.
-    pub period_steps: usize,
+    /// A gyro's bias on the pitch rate \[rad/s\] (`sensor.pitch_rate_bias`).
+    pub rate_bias: f64,
     /// The delay from a tick to its command reaching the wheels, in steps of dt.
     pub delay_steps: usize,
 }
@@ -89,10 +88,10 @@ where
 }
 
 /// The noise the filter assumes.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub(crate) struct Noise {
-    /// The readings' variances (y1, y2, y3).
-    pub variance: [f64; 3],
+    /// The readings' variances, in the logs' order of their channels.
+    pub variance: Vec<f64>,
     /// The standard deviation of an unknown torque on each wheel, held over a tick [N·m].
     pub torque: f64,
 }
@@ -102,24 +101,29 @@ pub(crate) struct Noise {
 pub(crate) struct Filtered {
     /// The whitened innovations, three per tick from the burn-in on.
     pub residuals: Vec<f64>,
-    /// The filtered state x̂(k|k) at every tick (kept on request).
+    /// The filtered state x̂(k|k) at every row (kept on request).
     pub states: Vec<State>,
+    /// Each reading's one-step innovation over the square root of its variance in S, row by
+    /// row from each segment's burn-in on (kept on request; M per row).
+    pub normalised: Vec<f64>,
 }
 
 impl Model {
-    /// The command at the motors during step j, clipped to the torque limit.
+    /// The command at the motors during step j of the segment whose row k that step follows
+    /// (steps counted from the segment's first row): the latest row's whose step is at least
+    /// the delay before, clipped to the actuator's limit; zero before the segment's first
+    /// command arrives.
     #[inline]
-    fn command(&self, log: &Log, j: usize) -> Input {
-        if j < self.delay_steps {
-            return Input::zeros();
+    fn command(&self, log: &Log, timing: &Timing, first: usize, k: usize, j: usize) -> Input {
+        let mut r = k;
+        while timing.at[r] + self.delay_steps > j {
+            if r == first {
+                return Input::zeros();
+            }
+            r -= 1;
         }
-        let c = log.cmd[(j - self.delay_steps) / self.period_steps];
+        let c = log.cmd[r];
         self.actuator.clip_command(&Input::new(c[0], c[1]))
-    }
-
-    /// dt/6, RK4's weight (outside the generic code, where `f64: Div<T>` would claim `/`).
-    fn sixth(&self) -> f64 {
-        self.dt / 6.0
     }
 
     /// The model's numbers as T: p1..p18, b4's sign and the envelope (stall torque, free
@@ -138,17 +142,19 @@ impl Model {
         }
     }
 
-    /// The state at tick k + 1 from the state x at tick k, with torque `w` added at the
-    /// wheels: the command clipped and delivered at each step's starting state, then RK4 of
-    /// Eqs. (1)–(6) with it held. For one state (T = f64) or eight at once (T = [`Pack`], the
-    /// finite differences of a tick), the same operations in the same order either way, so
-    /// each lane is the scalar result bit for bit.
+    /// The state at row k + 1 from the state x at row k of the segment starting at row
+    /// `first`, with torque `w` added at the wheels: the command clipped and delivered at each
+    /// step's starting state, then RK4 of Eqs. (1)–(6) with it held, over the interval's
+    /// steps of [`Timing`]. For one state (T = f64) or eight at once (T = [`Pack`], the finite
+    /// differences of a row), the same operations in the same order either way, so each lane
+    /// is the scalar result bit for bit.
+    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn advance_lanes<T: SinCos>(
         &self,
         numbers: &Numbers<T>,
         trig: &TrigPacks,
-        log: &Log,
+        (log, timing, first): (&Log, &Timing, usize),
         k: usize,
         x: [T; 6],
         w: [T; 2],
@@ -156,11 +162,12 @@ impl Model {
     where
         f64: Div<T, Output = T> + Sub<T, Output = T>,
     {
-        let (n, dt) = (self.period_steps, self.dt);
-        let (h, sixth) = (0.5 * dt, self.sixth());
+        let (from, to) = (timing.at[k], timing.at[k + 1]);
+        let dt = timing.h[k];
+        let (h, sixth) = (0.5 * dt, sixth(dt));
         let mut x = x;
-        for s in 0..n {
-            let sent = self.command(log, k * n + s);
+        for j in from..to {
+            let sent = self.command(log, timing, first, k, j);
             let sent = [T::splat(sent[0]), T::splat(sent[1])];
             let delivered = match numbers.envelope {
                 Some([stall, free, d, r]) => {
@@ -183,119 +190,226 @@ impl Model {
         x
     }
 
-    /// The reading the model predicts at state x.
-    #[inline]
-    pub(crate) fn reading(&self, x: &State) -> [f64; 3] {
-        std::array::from_fn(|i| x[OUTPUTS[i]] + self.bias[i])
+    /// The bias of a reading of `q` (`sensor.bias[i]`, `sensor.pitch_rate_bias`, or none).
+    fn bias_of(&self, q: Quantity) -> f64 {
+        match (q.sensor_index(), q) {
+            (Some(i), _) => self.bias[i],
+            (None, Quantity::PitchRate) => self.rate_bias,
+            _ => 0.0,
+        }
     }
 
-    /// The state `ticks` ticks after tick k, from x at tick k, with no correction.
-    pub(crate) fn run(&self, log: &Log, k: usize, x: &State, ticks: usize) -> State {
+    /// The readings of `log` as this robot makes them: each one's row h and bias.
+    pub(crate) fn sensors(&self, log: &Log) -> Sensors {
+        let p = self.twip.params();
+        Sensors(
+            log.channels
+                .iter()
+                .map(|c| (c.quantity.row(p.d, p.r), self.bias_of(c.quantity)))
+                .collect(),
+        )
+    }
+
+    /// The state `rows` rows after row k of the segment from row `first`, from x at row k,
+    /// with no correction.
+    pub(crate) fn run(
+        &self,
+        at: (&Log, &Timing, usize),
+        k: usize,
+        x: &State,
+        rows: usize,
+    ) -> State {
         let (numbers, trig) = (self.numbers::<f64>(), TrigPacks::new());
-        let x = (k..k + ticks).fold((*x).into(), |x, i| {
-            self.advance_lanes(&numbers, &trig, log, i, x, [0.0; 2])
+        let x = (k..k + rows).fold((*x).into(), |x, i| {
+            self.advance_lanes(&numbers, &trig, at, i, x, [0.0; 2])
         });
         State::from(x)
     }
 }
 
-/// The filter's pass over `log`, its residuals from tick `burn` on.
+/// dt/6, RK4's weight (outside the generic code, where `f64: Div<T>` would claim `/`).
+fn sixth(dt: f64) -> f64 {
+    dt / 6.0
+}
+
+/// The readings of a log as a robot makes them: y_j = h_j·x + b_j ([`Quantity::row`]).
+#[derive(Debug, Clone)]
+pub(crate) struct Sensors(pub Vec<([f64; 6], f64)>);
+
+impl Sensors {
+    /// Reading j at state x: h_j·x + b_j over h's nonzero entries (a plain copy is x_i + b
+    /// exactly).
+    #[inline]
+    pub(crate) fn reading(&self, j: usize, x: &State) -> f64 {
+        let (h, b) = &self.0[j];
+        dot(h, |i| x[i]) + b
+    }
+}
+
+/// Σ h_i·v(i) over h's nonzero entries, from the first (no 0 + … in front).
+#[inline]
+fn dot(h: &[f64; 6], v: impl Fn(usize) -> f64) -> f64 {
+    let mut sum: Option<f64> = None;
+    for (i, c) in h.iter().enumerate() {
+        if *c != 0.0 {
+            let term = v(i) * c;
+            sum = Some(sum.map_or(term, |s| s + term));
+        }
+    }
+    sum.unwrap_or(0.0)
+}
+
+/// The prior variance of a position state no reading copies (x1, ψ: they do not enter the
+/// dynamics, so the readings alone set them) [m², rad²].
+const UNSEEN_POSITION: f64 = 1e4;
+/// The prior variance of a pitch no reading copies [rad²].
+const UNSEEN_PITCH: f64 = 0.01;
+/// The prior variance of a rate at a segment's start [(m/s)², (rad/s)²].
+const RATE_PRIOR: f64 = 0.25;
+
+/// The filter's pass over `log`, its residuals from each segment's row `burn` on.
 ///
 /// # Errors
 /// [`Error::Numerical`] naming the time when the filter's state or covariance stops being
-/// finite (a candidate robot far from the log's).
+/// finite (a candidate robot far from the log's), or a log with more readings than the
+/// filter takes ([`MAX_READINGS`]).
 pub(crate) fn filter(
     model: &Model,
     noise: &Noise,
-    log: &Log,
+    run: (&Log, &Timing),
     burn: usize,
     keep_states: bool,
 ) -> Result<Filtered> {
-    let ticks = log.len();
-    let mut out = Filtered {
-        residuals: Vec::with_capacity(3 * ticks.saturating_sub(burn)),
-        states: Vec::with_capacity(if keep_states { ticks } else { 0 }),
-    };
-    let r = Matrix3::from_diagonal(&Vector3::from(noise.variance));
-    // The first reading sets the position, pitch and yaw, the rates start unknown.
-    let y0 = log.y[0];
-    let mut x = State::zeros();
-    for (i, &o) in OUTPUTS.iter().enumerate() {
-        x[o] = y0[i] - model.bias[i];
+    let m = run.0.channels.len();
+    macro_rules! readings {
+        ($($n:literal)*) => {
+            match m {
+                $($n => filter_of::<$n>(model, noise, run, burn, keep_states),)*
+                _ => Err(Error::Numerical(format!(
+                    "{} has {m} readings: the filter takes 1 to {MAX_READINGS}",
+                    run.0.origin.display()
+                ))),
+            }
+        };
     }
-    let mut p = Matrix6::from_diagonal(&State::new(
-        noise.variance[0],
-        0.25,
-        noise.variance[1],
-        0.25,
-        noise.variance[2],
-        0.25,
-    ));
+    readings!(1 2 3 4 5 6 7 8 9)
+}
+
+/// The most readings a log may map (one of each quantity).
+pub const MAX_READINGS: usize = 9;
+
+/// [`filter`] with M readings.
+fn filter_of<const M: usize>(
+    model: &Model,
+    noise: &Noise,
+    (log, timing): (&Log, &Timing),
+    burn: usize,
+    keep_states: bool,
+) -> Result<Filtered> {
+    let rows = log.len();
+    let mut out = Filtered {
+        residuals: Vec::with_capacity(M * rows),
+        states: Vec::with_capacity(if keep_states { rows } else { 0 }),
+        normalised: Vec::new(),
+    };
+    let sensors = model.sensors(log);
+    let r =
+        SMatrix::<f64, M, M>::from_diagonal(&SVector::<f64, M>::from_fn(|i, _| noise.variance[i]));
     let q_torque = noise.torque * noise.torque;
     let (scalar, packed) = (model.numbers::<f64>(), model.numbers::<Pack>());
     let trig = TrigPacks::new();
-    for k in 0..ticks {
-        // The update with the reading of tick k.
-        let predicted = model.reading(&x);
-        let e = Vector3::from_fn(|i, _| log.y[k][i] - predicted[i]);
-        let ph: SMatrix<f64, 6, 3> = SMatrix::from_fn(|i, j| p[(i, OUTPUTS[j])]);
-        let s = Matrix3::from_fn(|i, j| ph[(OUTPUTS[i], j)]) + r;
-        let Some(chol) = s.cholesky() else {
-            return Err(diverged(log, k));
-        };
-        if k >= burn {
-            let w = chol.l().solve_lower_triangular(&e).unwrap_or(e);
-            out.residuals.extend_from_slice(w.as_slice());
+    for seg in &log.segments {
+        let first = seg.rows.start;
+        // The readings that copy a state set it, the rates start unknown.
+        let mut x = State::zeros();
+        let mut p0 = State::new(
+            UNSEEN_POSITION,
+            RATE_PRIOR,
+            UNSEEN_PITCH,
+            RATE_PRIOR,
+            UNSEEN_POSITION,
+            RATE_PRIOR,
+        );
+        for (j, c) in log.channels.iter().enumerate() {
+            if let Some(o) = c.quantity.copies() {
+                x[o] = c.values[first] - sensors.0[j].1;
+                p0[o] = noise.variance[j];
+            }
         }
-        let gain = ph * chol.inverse();
-        x += gain * e;
-        // Joseph's form keeps P symmetric and positive.
-        let mut a = Matrix6::<f64>::identity();
-        for j in 0..3 {
+        let mut p = Matrix6::from_diagonal(&p0);
+        for k in seg.rows.clone() {
+            // The update with the readings of row k.
+            let e = SVector::<f64, M>::from_fn(|j, _| {
+                log.channels[j].values[k] - sensors.reading(j, &x)
+            });
+            let ph: SMatrix<f64, 6, M> =
+                SMatrix::from_fn(|i, j| dot(&sensors.0[j].0, |c| p[(i, c)]));
+            let s = SMatrix::<f64, M, M>::from_fn(|i, j| dot(&sensors.0[i].0, |c| ph[(c, j)])) + r;
+            let Some(chol) = s.cholesky() else {
+                return Err(diverged(log, k));
+            };
+            if k - first >= burn {
+                let w = chol.l().solve_lower_triangular(&e).unwrap_or(e);
+                out.residuals.extend_from_slice(w.as_slice());
+                if keep_states {
+                    out.normalised
+                        .extend((0..M).map(|j| e[j] / s[(j, j)].max(f64::MIN_POSITIVE).sqrt()));
+                }
+            }
+            let gain = ph * chol.inverse();
+            x += gain * e;
+            // Joseph's form keeps P symmetric and positive.
+            let mut a = Matrix6::<f64>::identity();
+            for (j, (h, _)) in sensors.0.iter().enumerate() {
+                for (c, hc) in h.iter().enumerate().filter(|(_, hc)| **hc != 0.0) {
+                    for i in 0..6 {
+                        a[(i, c)] -= gain[(i, j)] * hc;
+                    }
+                }
+            }
+            p = a * p * a.transpose() + gain * r * gain.transpose();
+            if !(x.iter().all(|v| v.is_finite()) && p.iter().all(|v| v.is_finite())) {
+                return Err(diverged(log, k));
+            }
+            if keep_states {
+                out.states.push(x);
+            }
+            if k + 1 == seg.rows.end {
+                break;
+            }
+            // The prediction to row k + 1, and its Jacobians by finite differences: the six
+            // states' and the two wheels' steps, one lane each.
+            let at = (log, timing, first);
+            let next = model.advance_lanes(&scalar, &trig, at, k, x.into(), [0.0; 2]);
+            let next = State::from(next);
+            let steps: [f64; PACK] = std::array::from_fn(|i| {
+                if i < 6 {
+                    1e-6 * (1.0 + x[i].abs())
+                } else {
+                    TORQUE_STEP
+                }
+            });
+            let start: [Pack; 6] = std::array::from_fn(|j| {
+                Pack::from_fn(|l| if l == j { x[j] + steps[j] } else { x[j] })
+            });
+            let torque = [0, 1]
+                .map(|wheel| Pack::from_fn(|l| if l == 6 + wheel { TORQUE_STEP } else { 0.0 }));
+            let moved = advance_packed(model, &packed, &trig, at, k, start, torque);
+            let column = |l: usize| (State::from_fn(|j, _| moved[j][l]) - next) / steps[l];
+            let mut f = Matrix6::zeros();
             for i in 0..6 {
-                a[(i, OUTPUTS[j])] -= gain[(i, j)];
+                f.set_column(i, &column(i));
             }
-        }
-        p = a * p * a.transpose() + gain * r * gain.transpose();
-        if !(x.iter().all(|v| v.is_finite()) && p.iter().all(|v| v.is_finite())) {
-            return Err(diverged(log, k));
-        }
-        if keep_states {
-            out.states.push(x);
-        }
-        if k + 1 == ticks {
-            break;
-        }
-        // The prediction to tick k + 1, and its Jacobians by finite differences: the six
-        // states' and the two wheels' steps, one lane each.
-        let next = model.advance_lanes(&scalar, &trig, log, k, x.into(), [0.0; 2]);
-        let next = State::from(next);
-        let steps: [f64; PACK] = std::array::from_fn(|i| {
-            if i < 6 {
-                1e-6 * (1.0 + x[i].abs())
-            } else {
-                TORQUE_STEP
+            let mut q = Matrix6::zeros();
+            if q_torque > 0.0 {
+                for wheel in 0..2 {
+                    let g = column(6 + wheel);
+                    q += g * g.transpose() * q_torque;
+                }
             }
-        });
-        let start: [Pack; 6] =
-            std::array::from_fn(|j| Pack::from_fn(|l| if l == j { x[j] + steps[j] } else { x[j] }));
-        let torque =
-            [0, 1].map(|wheel| Pack::from_fn(|l| if l == 6 + wheel { TORQUE_STEP } else { 0.0 }));
-        let moved = advance_packed(model, &packed, &trig, log, k, start, torque);
-        let column = |l: usize| (State::from_fn(|j, _| moved[j][l]) - next) / steps[l];
-        let mut f = Matrix6::zeros();
-        for i in 0..6 {
-            f.set_column(i, &column(i));
+            p = f * p * f.transpose() + q;
+            x = next;
         }
-        let mut q = Matrix6::zeros();
-        if q_torque > 0.0 {
-            for wheel in 0..2 {
-                let g = column(6 + wheel);
-                q += g * g.transpose() * q_torque;
-            }
-        }
-        p = f * p * f.transpose() + q;
-        x = next;
     }
     Ok(out)
 }
@@ -312,12 +426,12 @@ fn advance_packed(
     model: &Model,
     numbers: &Numbers<Pack>,
     trig: &TrigPacks,
-    log: &Log,
+    at: (&Log, &Timing, usize),
     k: usize,
     x: [Pack; 6],
     w: [Pack; 2],
 ) -> [Pack; 6] {
-    model.advance_lanes(numbers, trig, log, k, x, w)
+    model.advance_lanes(numbers, trig, at, k, x, w)
 }
 
 fn diverged(log: &Log, k: usize) -> Error {
@@ -328,37 +442,59 @@ fn diverged(log: &Log, k: usize) -> Error {
     ))
 }
 
-/// The readings predicted `ahead` ticks before, from the filtered states: for each tick k
-/// from `from` on, the model run from x̂(k − ahead | k − ahead) through the logged commands.
+/// The readings predicted `ahead` rows before, from the filtered states: for each row k of
+/// each segment from its row `from` on (every `stride`-th), the model run from
+/// x̂(k − ahead | k − ahead) through the logged commands. Returns (row, readings) pairs, M
+/// readings each.
 pub(crate) fn predict_ahead(
     model: &Model,
-    log: &Log,
+    (log, timing): (&Log, &Timing),
     states: &[State],
     from: usize,
     ahead: usize,
-) -> Vec<[f64; 3]> {
-    (from.max(ahead)..log.len())
+    stride: usize,
+) -> Vec<(usize, Vec<f64>)> {
+    let sensors = model.sensors(log);
+    let m = log.channels.len();
+    let starts: Vec<(usize, usize)> = log
+        .segments
+        .iter()
+        .flat_map(|s| {
+            let first = s.rows.start;
+            (first + from.max(ahead)..s.rows.end)
+                .step_by(stride.max(1))
+                .map(move |k| (first, k))
+        })
+        .collect();
+    starts
         .into_par_iter()
-        .map(|k| model.reading(&model.run(log, k - ahead, &states[k - ahead], ahead)))
+        .map(|(first, k)| {
+            let x = model.run((log, timing, first), k - ahead, &states[k - ahead], ahead);
+            (k, (0..m).map(|j| sensors.reading(j, &x)).collect())
+        })
         .collect()
 }
 
-/// MATLAB's `compare` fit in percent: 100·(1 − ‖y − ŷ‖ / ‖y − mean(y)‖), per output.
-pub(crate) fn nrmse_fit(measured: &[[f64; 3]], predicted: &[[f64; 3]]) -> [f64; 3] {
-    std::array::from_fn(|i| {
-        let n = measured.len().max(1) as f64;
-        let mean = measured.iter().map(|y| y[i]).sum::<f64>() / n;
-        let (mut err, mut spread) = (0.0, 0.0);
-        for (y, p) in measured.iter().zip(predicted) {
-            err += (y[i] - p[i]).powi(2);
-            spread += (y[i] - mean).powi(2);
-        }
-        if spread > 0.0 {
-            100.0 * (1.0 - (err / spread).sqrt())
-        } else {
-            f64::NAN
-        }
-    })
+/// MATLAB's `compare` fit in percent: 100·(1 − ‖y − ŷ‖ / ‖y − mean(y)‖), per reading (each
+/// row of `measured` and `predicted` holds one value per reading).
+pub(crate) fn nrmse_fit(measured: &[Vec<f64>], predicted: &[Vec<f64>]) -> Vec<f64> {
+    let m = measured.first().map_or(0, Vec::len);
+    (0..m)
+        .map(|i| {
+            let n = measured.len().max(1) as f64;
+            let mean = measured.iter().map(|y| y[i]).sum::<f64>() / n;
+            let (mut err, mut spread) = (0.0, 0.0);
+            for (y, p) in measured.iter().zip(predicted) {
+                err += (y[i] - p[i]).powi(2);
+                spread += (y[i] - mean).powi(2);
+            }
+            if spread > 0.0 {
+                100.0 * (1.0 - (err / spread).sqrt())
+            } else {
+                f64::NAN
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -382,8 +518,7 @@ mod tests {
                 ..ActuatorSpec::default()
             },
             bias: [0.0; 3],
-            dt: 0.001,
-            period_steps: 4,
+            rate_bias: 0.0,
             delay_steps: 1,
         };
         let rows: Vec<(usize, [f64; 6])> = (0..4)
@@ -395,6 +530,8 @@ mod tests {
             })
             .collect();
         let log = Log::from_rows(Path::new("log.csv"), &rows, 0.004).expect("log");
+        let timing = log.timing(0.001, 4);
+        let at = (&log, &timing, 0);
         // Pitches from upright to past 3π/4 (each of sin and cos's paths), fast wheels.
         let pitch = [0.0, 1e-9, 0.3, -0.9, 1.5, 2.2, -2.9, 4.0];
         let x: [Pack; 6] = [
@@ -410,16 +547,10 @@ mod tests {
         let (scalar, packed) = (model.numbers::<f64>(), model.numbers::<Pack>());
         let mut compared = 0;
         for k in 0..3 {
-            let lanes = advance_packed(&model, &packed, &trig, &log, k, x, w);
+            let lanes = advance_packed(&model, &packed, &trig, at, k, x, w);
             for l in 0..PACK {
-                let one = model.advance_lanes(
-                    &scalar,
-                    &trig,
-                    &log,
-                    k,
-                    x.map(|p| p[l]),
-                    [w[0][l], w[1][l]],
-                );
+                let one =
+                    model.advance_lanes(&scalar, &trig, at, k, x.map(|p| p[l]), [w[0][l], w[1][l]]);
                 for (i, v) in one.iter().enumerate() {
                     assert_eq!(v.to_bits(), lanes[i][l].to_bits(), "tick {k} lane {l} x{i}");
                     compared += 1;

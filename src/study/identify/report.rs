@@ -10,6 +10,7 @@ use crate::io::figure::{Figure, Panel, Series};
 use crate::plant::params::{PARAM_NAMES, Params};
 use crate::sim::sampled::Hardware;
 use crate::study::identify::FreeKey;
+use crate::study::identify::validation::Validation;
 use crate::study::scenario::Scenario;
 use crate::study::scenario::written::{comment_path, scenario_text};
 
@@ -61,6 +62,19 @@ pub struct Estimate {
     pub identifiable: bool,
     /// For a key the log does not determine, the combination it does, if any.
     pub combination: Option<Combination>,
+    /// `Some("low")` or `Some("high")` when the fit ends on a bound of `--bounds`.
+    pub at_bound: Option<&'static str>,
+}
+
+/// A reading's noise, as the filter assumed it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NoiseSource {
+    /// The reading's name.
+    pub name: String,
+    /// Its variance, in the model's unit squared.
+    pub variance: f64,
+    /// `[sensor]`, `--noise` or `estimated` (from the logs, refined from the fit's residuals).
+    pub source: &'static str,
 }
 
 /// The result of `twip identify`.
@@ -68,16 +82,18 @@ pub struct Estimate {
 pub struct Identified {
     /// The fitted keys, in the order given (the delay last).
     pub estimates: Vec<Estimate>,
-    /// The fit in percent per output (MATLAB's `compare`, NRMSE) of the predictions
-    /// [`Identified::horizon`] ahead.
-    pub fit: [f64; 3],
+    /// The fit in percent per reading, by its column's name (MATLAB's `compare`, NRMSE), of
+    /// the predictions [`Identified::horizon`] ahead.
+    pub fit: Vec<(String, f64)>,
     /// How far ahead the fit's predictions are made \[s\].
     pub horizon: f64,
     /// The log the fit is reported on (the validation log when one was given).
     pub fit_log: PathBuf,
-    /// The fitting log.
+    /// The first fitting log.
     pub log: PathBuf,
-    /// Its ticks.
+    /// Every fitting log, with what its reading found ([`crate::study::identify::Log::describe`]).
+    pub logs: Vec<(PathBuf, String)>,
+    /// The first log's rows.
     pub ticks: usize,
     /// The mean square of the whitened innovations (1 when the noise is as the sensors say).
     pub residual_variance: f64,
@@ -87,14 +103,25 @@ pub struct Identified {
     pub params: Params,
     /// The identified hardware (biases and delay fitted).
     pub hardware: Hardware,
+    /// A gyro's bias on the pitch rate \[rad/s\].
+    pub rate_bias: f64,
+    /// Each reading's noise and its source.
+    pub noise: Vec<NoiseSource>,
     /// The keys freed, in the order given.
     pub free: Vec<FreeKey>,
     /// The times of the reported predictions \[s\].
     pub shown_t: Vec<f64>,
-    /// The readings there.
-    pub measured: Vec<[f64; 3]>,
+    /// Each reading's column name and unit.
+    pub labels: Vec<(String, &'static str)>,
+    /// The readings there, one value per reading in each row.
+    pub measured: Vec<Vec<f64>>,
     /// Their predictions.
-    pub predicted: Vec<[f64; 3]>,
+    pub predicted: Vec<Vec<f64>>,
+    /// The fitted robot's validation.
+    pub validation: Validation,
+    /// The scenario's robot as given, validated the same way (`None` where its filter
+    /// diverges on the logs).
+    pub validation_prior: Option<Validation>,
 }
 
 /// The name of a key inside a combination (`j_v`, `bias[1]`).
@@ -102,6 +129,7 @@ pub(crate) fn short_name(k: FreeKey) -> String {
     match k {
         FreeKey::Plant(i) => PARAM_NAMES[i].to_string(),
         FreeKey::Bias(i) => format!("bias[{i}]"),
+        FreeKey::RateBias => "pitch_rate_bias".into(),
         FreeKey::Actuator(i) => crate::plant::actuator::ACTUATOR_KEYS[i].to_string(),
         FreeKey::Delay => "delay".into(),
     }
@@ -133,6 +161,7 @@ pub(crate) fn delay_estimate(
         high: high as f64 * dt,
         identifiable: low == high,
         combination: None,
+        at_bound: None,
     }
 }
 
@@ -169,6 +198,9 @@ impl Identified {
                 "identifiable": e.identifiable,
                 "initial": e.initial,
             });
+            if let Some(b) = e.at_bound {
+                v["at_bound"] = json!(b);
+            }
             if let Some(c) = &e.combination {
                 v["determined"] = json!({
                     "combination": c.text(),
@@ -182,13 +214,20 @@ impl Identified {
         }
         json!({
             "parameters": parameters,
-            "fit": {"y1": self.fit[0], "y2": self.fit[1], "y3": self.fit[2]},
+            "fit": self.fit.iter().map(|(n, v)| (n.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
             "fit_horizon": self.horizon,
             "fit_log": self.fit_log.display().to_string(),
             "log": self.log.display().to_string(),
             "ticks": self.ticks,
             "residual_variance": self.residual_variance,
             "filter_passes": self.passes,
+            "logs": self.logs.iter().map(|(p, d)| json!({"log": p.display().to_string(), "read": d})).collect::<Vec<_>>(),
+            "noise": self.noise.iter().map(|n| (n.name.clone(), json!({"sigma": n.variance.sqrt(), "source": n.source}))).collect::<serde_json::Map<_, _>>(),
+            "validation": validation_json(&self.validation),
+            "validation_prior": self.validation_prior.as_ref().map(validation_json),
+            "validation_logs": self.validation.logs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+            "validation_in_sample": self.validation.in_sample,
+            "unexplained": self.validation.readings.iter().filter(|r| !r.explained).map(|r| r.name.clone()).collect::<Vec<_>>(),
         })
     }
 
@@ -233,14 +272,55 @@ impl Identified {
         }
         let _ = writeln!(
             s,
-            "fit {:.3} s ahead on {}: y1 {:.1} %, y2 {:.1} %, y3 {:.1} % (residual variance {:.3})",
+            "fit {:.3} s ahead on {}: {} (residual variance {:.3})",
             self.horizon,
             comment_path(&self.fit_log),
-            self.fit[0],
-            self.fit[1],
-            self.fit[2],
+            self.fit_text(),
             self.residual_variance
         );
+        s
+    }
+
+    /// `y1 99.1 %, y2 97.0 %, …`: the fit per reading.
+    fn fit_text(&self) -> String {
+        self.fit
+            .iter()
+            .map(|(n, v)| format!("{n} {v:.1} %"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    /// The report beyond the fit: how each log was read, each reading's noise, the
+    /// validation against the scenario as given, and what the model does not explain.
+    #[must_use]
+    pub fn details(&self) -> String {
+        let mut s = String::new();
+        for (p, d) in &self.logs {
+            let _ = writeln!(s, "log {}: {d}", comment_path(p));
+        }
+        for n in &self.noise {
+            let _ = writeln!(
+                s,
+                "noise {}: σ = {:.4e} ({})",
+                n.name,
+                n.variance.sqrt(),
+                n.source
+            );
+        }
+        for e in self.estimates.iter().filter(|e| e.at_bound.is_some()) {
+            let _ = writeln!(
+                s,
+                "{} ended on its {} bound ({:.6}): the log wants it beyond; widen the bound or \
+                 doubt the model",
+                e.key,
+                e.at_bound.unwrap_or(""),
+                e.value
+            );
+        }
+        s.push_str(&validation_table(
+            &self.validation,
+            self.validation_prior.as_ref(),
+        ));
         s
     }
 
@@ -288,6 +368,8 @@ impl Identified {
                         .map(|b| toml::Value::Float(six(b)));
                     sensor.insert("bias".into(), toml::Value::Array(bias.to_vec()));
                 }
+                // The scenario's sensor model has no gyro: the bias is in the comment block.
+                FreeKey::RateBias => {}
                 FreeKey::Delay => {
                     sampling.insert(
                         "delay".into(),
@@ -309,7 +391,7 @@ impl Identified {
         let mut head = format!(
             "# Identified by `twip identify` (twip {}) from the log {} ({} ticks)\n\
              # on the robot of {}; free: {}.\n\
-             # fit {:.3} s ahead on {}: y1 {:.1} %, y2 {:.1} %, y3 {:.1} %.\n\
+             # fit {:.3} s ahead on {}: {}.\n\
              # key: fitted (95 % interval), initial\n",
             env!("CARGO_PKG_VERSION"),
             comment_path(&self.log),
@@ -322,9 +404,7 @@ impl Identified {
                 .join(", "),
             self.horizon,
             comment_path(&self.fit_log),
-            self.fit[0],
-            self.fit[1],
-            self.fit[2],
+            self.fit_text(),
         );
         for e in &self.estimates {
             let _ = write!(
@@ -352,13 +432,15 @@ impl Identified {
         scenario_text(&head, &table, &base.origin)
     }
 
-    /// The measured and predicted readings, one panel per output.
+    /// The measured and predicted readings, one panel per reading.
     #[must_use]
     pub fn figure(&self) -> Figure {
-        const UNITS: [&str; 3] = ["y1: position [m]", "y2: pitch [rad]", "y3: yaw [rad]"];
-        let panels = (0..3)
-            .map(|i| Panel {
-                ylabel: UNITS[i].into(),
+        let panels = self
+            .labels
+            .iter()
+            .enumerate()
+            .map(|(i, (label, unit))| Panel {
+                ylabel: format!("{label} [{unit}]"),
                 series: vec![
                     Series {
                         label: "measured".into(),
@@ -375,7 +457,8 @@ impl Identified {
                     Series {
                         label: format!(
                             "predicted {:.2} s ahead (fit {:.1} %)",
-                            self.horizon, self.fit[i]
+                            self.horizon,
+                            self.fit.get(i).map_or(f64::NAN, |f| f.1)
                         ),
                         color: plotters::style::RGBColor(0, 114, 178),
                         points: self
@@ -399,4 +482,153 @@ impl Identified {
             zoom: Some((t0, (t0 + 2.0).min(t1))),
         }
     }
+
+    /// The validation's one-step residuals' autocorrelation per reading, against the band a
+    /// white sequence stays in (±1.96/√N); the x axis is the lag in rows.
+    #[must_use]
+    pub fn whiteness_figure(&self) -> Figure {
+        let lags = self
+            .validation
+            .readings
+            .iter()
+            .map(|r| r.whiteness.acf.len())
+            .max()
+            .unwrap_or(1);
+        let panels = self
+            .validation
+            .readings
+            .iter()
+            .map(|r| {
+                let w = &r.whiteness;
+                let band = |sign: f64, label: &str| Series {
+                    label: label.into(),
+                    color: plotters::style::RGBColor(213, 94, 0),
+                    points: vec![(0.0, sign * w.band), (lags as f64, sign * w.band)],
+                    fell: false,
+                    dash: Some((4, 3)),
+                };
+                Panel {
+                    ylabel: format!("{}: ρ(lag)", r.name),
+                    series: vec![
+                        Series {
+                            label: format!(
+                                "residual autocorrelation (Ljung–Box Q {:.1} vs {:.1}: {})",
+                                w.q,
+                                w.critical,
+                                if w.white { "white" } else { "not white" }
+                            ),
+                            color: plotters::style::RGBColor(0, 114, 178),
+                            points: w
+                                .acf
+                                .iter()
+                                .enumerate()
+                                .map(|(k, v)| ((k + 1) as f64, *v))
+                                .collect(),
+                            fell: false,
+                            dash: None,
+                        },
+                        band(1.0, "±1.96/√N"),
+                        band(-1.0, ""),
+                    ],
+                }
+            })
+            .collect();
+        Figure {
+            title: "twip identify: one-step residuals' whiteness (x: lag in rows)".into(),
+            t_range: (0.0, lags as f64),
+            panels,
+            zoom: None,
+        }
+    }
+}
+
+/// A validation as JSON: `{"pitch": {"0.3": {"nrmse": …, "fit": …}, "whiteness": {…}}}`.
+fn validation_json(v: &Validation) -> Value {
+    let mut out = serde_json::Map::new();
+    for r in &v.readings {
+        let mut one = serde_json::Map::new();
+        for s in &r.scores {
+            one.insert(
+                format!("{}", s.horizon),
+                json!({"nrmse": s.nrmse, "fit": s.fit, "horizon": s.actual, "windows": s.windows}),
+            );
+        }
+        let w = &r.whiteness;
+        one.insert(
+            "whiteness".into(),
+            json!({"white": w.white, "q": w.q, "critical": w.critical, "lags": w.acf.len(),
+                   "band": w.band, "acf": w.acf, "n": w.n}),
+        );
+        one.insert("explained".into(), json!(r.explained));
+        out.insert(r.name.clone(), Value::Object(one));
+    }
+    Value::Object(out)
+}
+
+/// The validation as the CLI prints it: NRMSE per reading and horizon, fitted against the
+/// scenario as given, the whiteness verdict, and the readings the model does not explain.
+fn validation_table(v: &Validation, prior: Option<&Validation>) -> String {
+    let mut s = format!(
+        "validation on {} ({}): NRMSE of the prediction ahead, fitted (as given)\n",
+        v.logs
+            .iter()
+            .map(|p| comment_path(p))
+            .collect::<Vec<_>>()
+            .join(", "),
+        if v.in_sample {
+            "the fitting logs: in sample"
+        } else {
+            "logs the fit never saw"
+        }
+    );
+    let horizons: Vec<String> = v
+        .readings
+        .first()
+        .map(|r| {
+            r.scores
+                .iter()
+                .map(|s| format!("{} s", s.horizon))
+                .collect()
+        })
+        .unwrap_or_default();
+    let _ = write!(s, "{:<16}", "reading");
+    for h in &horizons {
+        let _ = write!(s, " {h:>18}");
+    }
+    s.push_str("  one-step residuals\n");
+    for (j, r) in v.readings.iter().enumerate() {
+        let _ = write!(s, "{:<16}", r.name);
+        for (hi, sc) in r.scores.iter().enumerate() {
+            let before = prior
+                .and_then(|p| p.readings.get(j))
+                .and_then(|p| p.scores.get(hi))
+                .map_or("—".to_string(), |p| format!("{:.3}", p.nrmse));
+            let _ = write!(s, " {:>18}", format!("{:.3} ({before})", sc.nrmse));
+        }
+        let w = &r.whiteness;
+        let _ = writeln!(
+            s,
+            "  {} (Q {:.0}, 95 % {:.0})",
+            if w.white { "white" } else { "not white" },
+            w.q,
+            w.critical
+        );
+    }
+    for r in v.readings.iter().filter(|r| !r.explained) {
+        let _ = writeln!(
+            s,
+            "the model does not explain {} ({}): its prediction {} s ahead errs by {:.2} of the \
+             signal's spread; a filter in the firmware (a tilt estimate leaning on the \
+             accelerometer), a lag or a sensor the model lacks — leave it out of --columns \
+             rather than let it bend the physical parameters",
+            r.name,
+            r.label,
+            r.scores.first().map_or(f64::NAN, |s| s.horizon),
+            r.scores.first().map_or(f64::NAN, |s| s.nrmse)
+        );
+    }
+    if prior.is_none() {
+        s.push_str("the scenario as given diverges on these logs: no validation before the fit\n");
+    }
+    s
 }

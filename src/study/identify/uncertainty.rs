@@ -57,6 +57,7 @@ pub(super) fn estimates_of(ctx: &Context, u: &[f64], cov: &DMatrix<f64>) -> Vec<
                 high: ctx.value(i, u[i] + Z95 * sd),
                 identifiable: sd < IDENTIFIABLE_SHRINK * ctx.prior(i),
                 combination: None,
+                at_bound: None,
             }
         })
         .collect()
