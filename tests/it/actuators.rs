@@ -394,27 +394,27 @@ fn identify_refuses_an_actuator_key_without_a_guess() {
 
 /// The driven TWIP of docs/actuators.md written again from that page, apart from the crate's
 /// code: the mass matrix solved by nalgebra, ẋ for the command c held on each wheel.
-struct Replay {
-    m_b: f64,
-    m_w: f64,
-    l: f64,
-    r: f64,
-    d: f64,
-    i1: f64,
-    i2: f64,
-    i3: f64,
-    j: f64,
-    j_v: f64,
-    g: f64,
+pub(crate) struct Replay {
+    pub(crate) m_b: f64,
+    pub(crate) m_w: f64,
+    pub(crate) l: f64,
+    pub(crate) r: f64,
+    pub(crate) d: f64,
+    pub(crate) i1: f64,
+    pub(crate) i2: f64,
+    pub(crate) i3: f64,
+    pub(crate) j: f64,
+    pub(crate) j_v: f64,
+    pub(crate) g: f64,
     /// n, J_m, b_m, b_w, c_f, ω_c.
-    n: f64,
-    jm: f64,
-    bm: f64,
-    bw: f64,
-    cf: f64,
-    wc: f64,
+    pub(crate) n: f64,
+    pub(crate) jm: f64,
+    pub(crate) bm: f64,
+    pub(crate) bw: f64,
+    pub(crate) cf: f64,
+    pub(crate) wc: f64,
     /// The motor's torque from (c, ω).
-    tau: Box<dyn Fn(f64, f64) -> f64>,
+    pub(crate) tau: Box<dyn Fn(f64, f64) -> f64>,
 }
 
 impl Replay {
@@ -459,7 +459,7 @@ impl Replay {
         [v, acc[0], w, acc[1], psi_dot, psi_dd]
     }
 
-    fn rk4(&self, x: &[f64; 6], c: [f64; 2], h: f64) -> [f64; 6] {
+    pub(crate) fn rk4(&self, x: &[f64; 6], c: [f64; 2], h: f64) -> [f64; 6] {
         let add = |a: &[f64; 6], k: &[f64; 6], s: f64| std::array::from_fn(|i| a[i] + s * k[i]);
         let k1 = self.deriv(x, c);
         let k2 = self.deriv(&add(x, &k1, h / 2.0), c);
@@ -481,7 +481,7 @@ fn geared(kind_table: &str) -> String {
 }
 
 /// A drive's torque at the wheel from the command and the shaft's speed, by hand.
-type Torque = Box<dyn Fn(f64, f64) -> f64>;
+pub(crate) type Torque = Box<dyn Fn(f64, f64) -> f64>;
 
 #[test]
 fn an_independent_simulator_replays_the_commands_of_dc_motor_and_speed_loop_traces() {

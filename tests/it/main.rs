@@ -14,6 +14,7 @@ mod design;
 mod export;
 mod firmware;
 mod fleet;
+mod foreign_log;
 mod hardware;
 mod hostile;
 mod identify;
