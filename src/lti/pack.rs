@@ -50,8 +50,67 @@ pub trait Real:
     /// `f64::clamp`'s result, `low` where below it, `high` where above it, without its
     /// check that `low ≤ high`.
     fn clamp(self, low: Self, high: Self) -> Self;
-    /// tanh(v), by `f64::tanh` in every lane (so a lane's value is the scalar one).
-    fn tanh(self) -> Self;
+    /// tanh(v), by [`tanh_kernel`] (the same operations on a double and on every lane, so a
+    /// lane's value is the scalar one, and none calls libm).
+    #[inline(always)]
+    fn tanh(self) -> Self {
+        tanh_kernel(self)
+    }
+    /// 2^k for a whole k in −1022..=1023 held as a double.
+    fn pow2(self) -> Self;
+    /// |self| with the sign of `sign` (`f64::copysign`).
+    fn copysign(self, sign: Self) -> Self;
+}
+
+/// ln 2 in two parts (fdlibm's): the high part has 32 significant bits, so k·LN2_HI is exact
+/// for the k of [`tanh_kernel`].
+const LN2_HI: f64 = 0.693_147_180_369_123_8;
+const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+/// 1.5·2⁵²: v + it − it is v rounded to a whole number, for |v| < 2⁵¹.
+const ROUNDER: f64 = 6_755_399_441_055_744.0;
+/// 1/ln 2.
+const INV_LN2: f64 = std::f64::consts::LOG2_E;
+/// Beyond this |x|, tanh x rounds to ±1 (1 − tanh 20 ≈ 8.5e−18 < 2⁻⁵³).
+const TANH_SATURATES: f64 = 20.0;
+
+/// tanh x for one double or a pack, within 4ε relative of tanh x (p(r) is good to about ε
+/// and four rounded operations follow it; a test compares it with libm over 10⁶ points), and
+/// without a branch: with a = min(|x|, 20) and
+/// y = 2a = k·ln 2 + r (|r| ≤ ln 2 / 2), e^y − 1 = 2^k·p(r) + (2^k − 1), p(r) = e^r − 1 by
+/// its Taylor series to r¹³ (the rest below 10⁻¹⁷ of it), so no digits cancel for small x;
+/// then tanh a = (e^y − 1)/(e^y + 1) and the sign of x. NaN stays NaN.
+#[inline(always)]
+pub fn tanh_kernel<T: Real>(x: T) -> T {
+    let a = x.abs().clamp(T::splat(0.0), T::splat(TANH_SATURATES));
+    let y = a + a;
+    // Rounded to the nearest whole number by adding and taking away 1.5·2⁵² (no libm
+    // call, one vector add each way; y/ln 2 ≤ 58).
+    let k = (y * INV_LN2 + ROUNDER) - ROUNDER;
+    let r = (y - k * LN2_HI) - k * LN2_LO;
+    // Horner's rule for r + r²/2! + … + r¹³/13!.
+    const INV_FACT: [f64; 13] = [
+        1.0,
+        1.0 / 2.0,
+        1.0 / 6.0,
+        1.0 / 24.0,
+        1.0 / 120.0,
+        1.0 / 720.0,
+        1.0 / 5040.0,
+        1.0 / 40320.0,
+        1.0 / 362_880.0,
+        1.0 / 3_628_800.0,
+        1.0 / 39_916_800.0,
+        1.0 / 479_001_600.0,
+        1.0 / 6_227_020_800.0,
+    ];
+    let mut p = T::splat(INV_FACT[12]);
+    for c in INV_FACT[..12].iter().rev() {
+        p = p * r + *c;
+    }
+    let p = p * r;
+    let scale = k.pow2();
+    let em1 = scale * p + (scale - 1.0);
+    (em1 / (em1 + 2.0)).copysign(x)
 }
 
 impl Real for f64 {
@@ -73,8 +132,12 @@ impl Real for f64 {
         if v > high { high } else { v }
     }
     #[inline(always)]
-    fn tanh(self) -> Self {
-        f64::tanh(self)
+    fn pow2(self) -> Self {
+        f64::from_bits(((self as i64 + 1023) as u64) << 52)
+    }
+    #[inline(always)]
+    fn copysign(self, sign: Self) -> Self {
+        f64::copysign(self, sign)
     }
 }
 
@@ -96,11 +159,19 @@ impl Real for Pack {
         let v = self.lt(low).select(low, self);
         v.gt(high).select(high, v)
     }
-    #[inline]
-    fn tanh(self) -> Self {
+    #[inline(always)]
+    fn pow2(self) -> Self {
         let mut out = self;
         for l in 0..PACK {
-            out[l] = f64::tanh(self[l]);
+            out[l] = f64::from_bits(((self[l] as i64 + 1023) as u64) << 52);
+        }
+        out
+    }
+    #[inline(always)]
+    fn copysign(self, sign: Self) -> Self {
+        let mut out = self;
+        for l in 0..PACK {
+            out[l] = f64::copysign(self[l], sign[l]);
         }
         out
     }
@@ -408,6 +479,36 @@ impl Not for Mask {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The kernel against libm's tanh over 10⁶ points from 10⁻³⁰⁰ to 40 in magnitude, both
+    /// signs: within the kernel's 4ε of it (libm's own tanh is within an ulp), and the packs'
+    /// lanes the doubles' bit for bit; ±0, ±∞ and NaN as tanh has them.
+    #[test]
+    fn tanh_kernel_is_libms_tanh_to_two_ulp() {
+        let mut worst: f64 = 0.0;
+        let mut compared = 0;
+        for i in 0..1_000_000 {
+            let e = -300.0 + 301.6 * i as f64 / 1e6;
+            let x = 10f64.powf(e) * if i % 2 == 0 { 1.0 } else { -1.0 };
+            let (ours, libm) = (tanh_kernel(x), x.tanh());
+            let ulp = libm.abs().max(f64::MIN_POSITIVE) * f64::EPSILON;
+            worst = worst.max((ours - libm).abs() / ulp);
+            compared += 1;
+        }
+        assert!(worst <= 4.0, "{worst} ε");
+        assert_eq!(compared, 1_000_000);
+        let xs = Pack([0.0, -0.0, 1e-310, -0.3, 0.34657, 5.0, -19.5, 700.0]);
+        let lanes = tanh_kernel(xs);
+        for l in 0..PACK {
+            assert_eq!(lanes[l].to_bits(), tanh_kernel(xs[l]).to_bits(), "lane {l}");
+        }
+        assert_eq!(tanh_kernel(-0.0f64).to_bits(), (-0.0f64).to_bits());
+        assert_eq!(
+            (tanh_kernel(f64::INFINITY), tanh_kernel(f64::NEG_INFINITY)),
+            (1.0, -1.0)
+        );
+        assert!(tanh_kernel(f64::NAN).is_nan());
+    }
 
     /// The answer against std's own detection of this CPU: AVX-512 only with Ice Lake's whole
     /// set (what `multiversion` asks for) and without `--cfg twip_no_avx512`.

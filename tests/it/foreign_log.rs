@@ -170,6 +170,13 @@ fn fit(every: usize) -> (serde_json::Value, crate::common::Scratch) {
         .collect();
     for (name, seed) in [("a.log", 11), ("b.log", 23), ("c.log", 37)] {
         write_log(&dir.join(name), &k, seed, every);
+        // docs/identify.md's worked example: `TWIP_LAB_LOGS=DIR cargo test --test it
+        // foreign_log` keeps the logs (the every-3-ticks ones as `lab_3_a.log`, …).
+        if let Ok(keep) = std::env::var("TWIP_LAB_LOGS") {
+            let kept = Path::new(&keep).join(format!("lab_{every}_{name}"));
+            std::fs::copy(dir.join(name), kept).expect("keep the log");
+            std::fs::write(Path::new(&keep).join("guess.toml"), GUESS).expect("keep the guess");
+        }
     }
     let started = std::time::Instant::now();
     let o = twip(
@@ -271,5 +278,81 @@ fn a_lab_robots_logs_every_three_ticks_give_it_within_ten_percent() {
             before.is_nan() || after < before,
             "{wheel}: {after} vs {before} before"
         );
+    }
+}
+
+#[test]
+fn bad_mappings_and_logs_exit_65_naming_the_log_line_and_column_and_write_nothing() {
+    let dir = temp_dir("foreign_log", "bad");
+    std::fs::write(dir.join("guess.toml"), GUESS).expect("write");
+    let rows: String = (0..400)
+        .map(|i| {
+            format!(
+                "{:.3} 2 {:.3} 0.1 0.01 0.02 0.5 0.01 11.7\n",
+                i as f64 * 0.004,
+                (i % 7) as f64 * 0.1
+            )
+        })
+        .collect();
+    std::fs::write(dir.join("lab.log"), format!("% a lab log\n{rows}")).expect("write");
+    let short = format!("% a lab log\n{rows}0.5 2 0.0 0.1 0.01 0.02 0.5 0.01 11.7\n");
+    std::fs::write(dir.join("back.log"), short).expect("write");
+    let cases: [(&str, &str, &str); 8] = [
+        (
+            "lab.log",
+            "t=1,cmd_l=3,cmd_r=4,pitch=12",
+            "line 2: column 12 (pitch) is past the row's end",
+        ),
+        (
+            "lab.log",
+            "t=1,cmd_l=3,cmd_r=4,tilt=8",
+            "`tilt` is not a quantity",
+        ),
+        (
+            "lab.log",
+            "t=1,cmd_l=3,cmd_r=4,pitch=8:grad",
+            "`grad` is not a unit of pitch",
+        ),
+        ("lab.log", "t=1,cmd_l=3,cmd_r=4", "no reading"),
+        (
+            "lab.log",
+            "t=1,cmd_l=3:duty,cmd_r=4:duty,pitch=8",
+            "battery",
+        ),
+        ("lab.log", "t=1,cmd_l=3,pitch=8", "no `cmd_r`"),
+        (
+            "lab.log",
+            "t=1,cmd_l=3,cmd_r=3,pitch=8",
+            "column 3 is mapped twice",
+        ),
+        (
+            "back.log",
+            "t=1,cmd_l=3,cmd_r=4,pitch=8",
+            "shorter than the fit needs",
+        ),
+    ];
+    for (log, columns, needle) in cases {
+        let o = twip(
+            &[
+                "identify",
+                log,
+                "--columns",
+                columns,
+                "--scenario",
+                "guess.toml",
+                "--free",
+                "l",
+                "--out",
+                "out.toml",
+                "--plot",
+                "fit.svg",
+            ],
+            &dir,
+        );
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(65), "{columns}: {err}");
+        assert!(err.contains(needle), "{columns}: `{needle}` not in {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{columns}: one line: {err}");
+        assert!(!dir.join("out.toml").exists() && !dir.join("fit.svg").exists());
     }
 }

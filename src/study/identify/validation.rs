@@ -16,14 +16,19 @@
 //! - A reading whose prediction at the shortest horizon has an NRMSE above
 //!   [`UNEXPLAINED_NRMSE`] is named as one the model does not explain.
 
+use std::fmt::Write as _;
 use std::path::PathBuf;
+
+use serde_json::{Value, json};
+
+use crate::study::scenario::written::comment_path;
 
 use super::log::{Log, Timing};
 use super::predictor::{Model, Noise, filter, predict_ahead};
 use crate::error::Result;
 
 /// The most windows a horizon's prediction takes per log.
-pub const MAX_WINDOWS: usize = 4000;
+pub const MAX_WINDOWS: usize = 1000;
 /// The most lags of the whiteness test.
 pub const MAX_LAGS: usize = 20;
 /// A reading predicted at the shortest horizon with an NRMSE above this is one the model does
@@ -221,6 +226,97 @@ pub(super) fn validate(
         in_sample,
         readings,
     })
+}
+
+/// A validation as JSON: `{"pitch": {"0.3": {"nrmse": …, "fit": …}, "whiteness": {…}}}`.
+pub(crate) fn validation_json(v: &Validation) -> Value {
+    let mut out = serde_json::Map::new();
+    for r in &v.readings {
+        let mut one = serde_json::Map::new();
+        for s in &r.scores {
+            one.insert(
+                format!("{}", s.horizon),
+                json!({"nrmse": s.nrmse, "fit": s.fit, "horizon": s.actual, "windows": s.windows}),
+            );
+        }
+        let w = &r.whiteness;
+        one.insert(
+            "whiteness".into(),
+            json!({"white": w.white, "q": w.q, "critical": w.critical, "lags": w.acf.len(),
+                   "band": w.band, "acf": w.acf, "n": w.n}),
+        );
+        one.insert("explained".into(), json!(r.explained));
+        out.insert(r.name.clone(), Value::Object(one));
+    }
+    Value::Object(out)
+}
+
+/// The validation as the CLI prints it: NRMSE per reading and horizon, fitted against the
+/// scenario as given, the whiteness verdict, and the readings the model does not explain.
+pub(crate) fn validation_table(v: &Validation, prior: Option<&Validation>) -> String {
+    let mut s = format!(
+        "validation on {} ({}): NRMSE of the prediction ahead, fitted (as given)\n",
+        v.logs
+            .iter()
+            .map(|p| comment_path(p))
+            .collect::<Vec<_>>()
+            .join(", "),
+        if v.in_sample {
+            "the fitting logs: in sample"
+        } else {
+            "logs the fit never saw"
+        }
+    );
+    let horizons: Vec<String> = v
+        .readings
+        .first()
+        .map(|r| {
+            r.scores
+                .iter()
+                .map(|s| format!("{} s", s.horizon))
+                .collect()
+        })
+        .unwrap_or_default();
+    let _ = write!(s, "{:<16}", "reading");
+    for h in &horizons {
+        let _ = write!(s, " {h:>18}");
+    }
+    s.push_str("  one-step residuals\n");
+    for (j, r) in v.readings.iter().enumerate() {
+        let _ = write!(s, "{:<16}", r.name);
+        for (hi, sc) in r.scores.iter().enumerate() {
+            let before = prior
+                .and_then(|p| p.readings.get(j))
+                .and_then(|p| p.scores.get(hi))
+                .map_or("—".to_string(), |p| format!("{:.3}", p.nrmse));
+            let _ = write!(s, " {:>18}", format!("{:.3} ({before})", sc.nrmse));
+        }
+        let w = &r.whiteness;
+        let _ = writeln!(
+            s,
+            "  {} (Q {:.0}, 95 % {:.0})",
+            if w.white { "white" } else { "not white" },
+            w.q,
+            w.critical
+        );
+    }
+    for r in v.readings.iter().filter(|r| !r.explained) {
+        let _ = writeln!(
+            s,
+            "the model does not explain {} ({}): its prediction {} s ahead errs by {:.2} of the \
+             signal's spread; a filter in the firmware (a tilt estimate leaning on the \
+             accelerometer), a lag or a sensor the model lacks — leave it out of --columns \
+             rather than let it bend the physical parameters",
+            r.name,
+            r.label,
+            r.scores.first().map_or(f64::NAN, |s| s.horizon),
+            r.scores.first().map_or(f64::NAN, |s| s.nrmse)
+        );
+    }
+    if prior.is_none() {
+        s.push_str("the scenario as given diverges on these logs: no validation before the fit\n");
+    }
+    s
 }
 
 #[cfg(test)]

@@ -1,0 +1,180 @@
+//! A log's rows cut into segments: values checked, repeats dropped, the period grid found, a
+//! wrapped heading unwrapped (the module docs of `log`).
+
+use std::path::Path;
+
+use super::{
+    Channel, GAP_FACTOR, Layout, Log, MIN_MAX_GAP, Rows, Segment, TICK_TOLERANCE, log_error,
+};
+use crate::error::{Error, Result};
+use crate::study::identify::reading::Quantity;
+
+impl Log {
+    /// The log of `rows`: every value finite, cut into segments, repeats dropped, a heading
+    /// unwrapped (see the module docs).
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for a period or largest gap that is not > 0; [`Error::Log`]
+    /// naming the line and the column of a value that is not finite; a log with no rows.
+    pub(crate) fn from_parts(
+        origin: &Path,
+        rows: Rows,
+        labels: Vec<String>,
+        layout: Layout,
+        period: f64,
+        max_gap: Option<f64>,
+    ) -> Result<Log> {
+        if !(period.is_finite() && period > 0.0) {
+            return Err(Error::input(
+                "sampling.period",
+                format!("{period:?} must be > 0"),
+            ));
+        }
+        if rows.len() == 0 {
+            return Err(log_error(origin, None, "the log has no rows"));
+        }
+        let m = rows.quantities.len();
+        for i in 0..rows.len() {
+            let bad = |what: &str, v: f64| {
+                log_error(
+                    origin,
+                    Some(rows.line[i]),
+                    format!("{what} = {v:?} is not a finite number"),
+                )
+            };
+            if !rows.t[i].is_finite() {
+                return Err(bad("t", rows.t[i]));
+            }
+            if let Some(c) = rows.cmd[i].iter().position(|v| !v.is_finite()) {
+                return Err(bad(["cmd_l", "cmd_r"][c], rows.cmd[i][c]));
+            }
+            if let Some(c) = rows.y(i).iter().position(|v| !v.is_finite()) {
+                return Err(bad(&labels[c], rows.y(i)[c]));
+            }
+        }
+        let max_gap = match max_gap {
+            Some(g) if g.is_finite() && g > 0.0 => g,
+            Some(g) => return Err(Error::input("--max-gap", format!("{g:?} must be > 0"))),
+            None => (GAP_FACTOR * median_gap(&rows.t)).max(MIN_MAX_GAP),
+        };
+        let mut log = Log {
+            origin: origin.to_path_buf(),
+            t: Vec::with_capacity(rows.len()),
+            cmd: Vec::with_capacity(rows.len()),
+            channels: rows
+                .quantities
+                .iter()
+                .zip(&labels)
+                .map(|(q, l)| Channel {
+                    quantity: *q,
+                    label: l.clone(),
+                    values: Vec::with_capacity(rows.len()),
+                })
+                .collect(),
+            segments: Vec::new(),
+            ticks: None,
+            layout,
+            repeats: 0,
+            unwrapped: 0,
+            period,
+            max_gap,
+        };
+        let mut ticks: Vec<u64> = Vec::with_capacity(rows.len());
+        let mut on_grid = true;
+        let mut seg_t0 = rows.t[0];
+        for i in 0..rows.len() {
+            let (t, cmd, y) = (rows.t[i], rows.cmd[i], rows.y(i));
+            let k = ((t - seg_t0) / period).round();
+            let grid = (t - seg_t0 - k * period).abs() <= TICK_TOLERANCE * period;
+            let why = match log.t.last() {
+                None => Some(None),
+                Some(&last) => {
+                    let repeat = log.cmd.last() == Some(&cmd)
+                        && (0..m).all(|c| log.channels[c].values.last() == Some(&y[c]));
+                    let gap = t - last;
+                    if repeat && gap >= 0.0 && (!grid || ticks.last() == Some(&(k as u64))) {
+                        // A trace's rows between ticks, or a row written twice.
+                        log.repeats += 1;
+                        continue;
+                    }
+                    if gap <= 0.0 {
+                        Some(Some(format!(
+                            "t = {t:?} does not increase (the row before has t = {last:?})"
+                        )))
+                    } else if gap > max_gap {
+                        Some(Some(format!(
+                            "t jumps by {gap:.6} s, more than the largest gap {max_gap:.6} s"
+                        )))
+                    } else {
+                        None
+                    }
+                }
+            };
+            let row = log.t.len();
+            let k = if let Some(why) = why {
+                if let Some(s) = log.segments.last_mut() {
+                    s.rows.end = row;
+                }
+                log.segments.push(Segment {
+                    rows: row..row,
+                    line: rows.line[i],
+                    why,
+                });
+                seg_t0 = t;
+                0.0
+            } else {
+                on_grid &= grid;
+                k
+            };
+            ticks.push(k as u64);
+            log.t.push(t);
+            log.cmd.push(cmd);
+            for (c, ch) in log.channels.iter_mut().enumerate() {
+                ch.values.push(y[c]);
+            }
+        }
+        let n = log.t.len();
+        if let Some(s) = log.segments.last_mut() {
+            s.rows.end = n;
+        }
+        if on_grid {
+            log.ticks = Some(ticks);
+        }
+        log.unwrap_heading();
+        Ok(log)
+    }
+
+    /// Unwraps a heading channel in each segment: a step of more than π between two rows is a
+    /// wrap, taken out by a whole turn.
+    fn unwrap_heading(&mut self) {
+        let tau = std::f64::consts::TAU;
+        for ch in &mut self.channels {
+            if ch.quantity != Quantity::Heading {
+                continue;
+            }
+            for s in &self.segments {
+                let mut offset = 0.0;
+                for k in s.rows.start + 1..s.rows.end {
+                    let step = ch.values[k] + offset - ch.values[k - 1];
+                    if step.abs() > std::f64::consts::PI {
+                        let turns = (step / tau).round();
+                        offset -= turns * tau;
+                        self.unwrapped += turns.abs() as usize;
+                    }
+                    ch.values[k] += offset;
+                }
+            }
+        }
+    }
+}
+
+/// The median of the positive gaps between successive times (the period of a regular log).
+pub(super) fn median_gap(t: &[f64]) -> f64 {
+    let mut gaps: Vec<f64> = t
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|g| *g > 0.0)
+        .collect();
+    gaps.sort_by(f64::total_cmp);
+    gaps.get(gaps.len() / 2).copied().unwrap_or(0.0)
+}
