@@ -379,6 +379,20 @@ pub fn identify(
         .model(&vec![0.0; p], base_delay)
         .and_then(|m| validation::validate(&m, &ctx.noise, &runs, burn, &spec.horizons, in_sample))
         .ok();
+    let mut warnings = Vec::new();
+    if let Some(log) = logs
+        .iter()
+        .find(|l| l.ticks.is_none() || l.row_period() > 1.5 * period)
+    {
+        warnings.push(format!(
+            "{} has a row every {:.4} s, not every tick ({period} s): the commands sent between \
+             rows are unseen and taken as held, which biases the fitted values by a few percent \
+             (the Coulomb friction most); the 95 % intervals do not cover that bias — log every \
+             tick to remove it",
+            log.origin.display(),
+            log.row_period()
+        ));
+    }
     let mut fitted = hardware;
     fitted.actuator = model.actuator;
     fitted.sensor.bias = model.bias;
@@ -410,12 +424,18 @@ pub fn identify(
         labels: shown
             .channels
             .iter()
-            .map(|c| (c.label.clone(), c.quantity.unit()))
+            .map(|c| {
+                (
+                    format!("{} ({})", c.quantity.name(), c.label),
+                    c.quantity.unit(),
+                )
+            })
             .collect(),
         measured,
         predicted,
         validation,
         validation_prior: prior,
+        warnings,
     })
 }
 

@@ -121,6 +121,8 @@ pub struct Identified {
     /// The scenario's robot as given, validated the same way (`None` where its filter
     /// diverges on the logs).
     pub validation_prior: Option<Validation>,
+    /// What the fit cannot vouch for (rows between ticks, …).
+    pub warnings: Vec<String>,
 }
 
 /// The name of a key inside a combination (`j_v`, `bias[1]`).
@@ -226,6 +228,7 @@ impl Identified {
             "validation_prior": self.validation_prior.as_ref().map(validation_json),
             "validation_logs": self.validation.logs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
             "validation_in_sample": self.validation.in_sample,
+            "warnings": self.warnings,
             "unexplained": self.validation.readings.iter().filter(|r| !r.explained).map(|r| r.name.clone()).collect::<Vec<_>>(),
         })
     }
@@ -320,6 +323,9 @@ impl Identified {
             &self.validation,
             self.validation_prior.as_ref(),
         ));
+        for w in &self.warnings {
+            let _ = writeln!(s, "warning: {w}");
+        }
         s
     }
 
