@@ -4,14 +4,16 @@ use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyMapping;
 
-use twip::study::identify::{FreeKey, IdentifySpec, LOG_COLUMNS, Log, identify as fit};
+use twip::study::identify::{
+    ColumnMap, FreeKey, IdentifySpec, LOG_COLUMNS, Log, LogOptions, identify as fit,
+};
 
 use crate::runs::names;
 use crate::{arg_err, err, float_of, fspath, given, shield, type_err};
 
 /// The log of `ob`: a path (`str` or `os.PathLike`), or a mapping of the columns `t, y1, y2,
 /// y3, cmd_l, cmd_r` to 1-D arrays (numpy, or anything `numpy.asarray` takes).
-fn log_of(ob: &Bound<'_, PyAny>, what: &str, period: f64) -> PyResult<Log> {
+fn log_of(ob: &Bound<'_, PyAny>, what: &str, period: f64, options: &LogOptions) -> PyResult<Log> {
     if let Ok(mapping) = ob.cast::<PyMapping>() {
         let numpy = ob.py().import("numpy")?;
         let mut columns: Vec<(&str, Vec<f64>)> = Vec::new();
@@ -29,12 +31,32 @@ fn log_of(ob: &Bound<'_, PyAny>, what: &str, period: f64) -> PyResult<Log> {
         return Log::from_columns(&borrowed, period).map_err(err);
     }
     let path = fspath(ob, what, "a path or a mapping of columns")?;
-    Log::read(&path, period).map_err(err)
+    Log::read_with(&path, period, options).map_err(err)
+}
+
+/// The logs of `ob`: one log (a path or a mapping), or a list or tuple of them.
+fn logs_of(
+    ob: &Bound<'_, PyAny>,
+    what: &str,
+    period: f64,
+    options: &LogOptions,
+) -> PyResult<Vec<Log>> {
+    let many =
+        ob.is_instance_of::<pyo3::types::PyList>() || ob.is_instance_of::<pyo3::types::PyTuple>();
+    if !many {
+        return Ok(vec![log_of(ob, what, period, options)?]);
+    }
+    ob.try_iter()?
+        .enumerate()
+        .map(|(i, item)| log_of(&item?, &format!("{what}[{i}]"), period, options))
+        .collect()
 }
 
 /// Fits the robot's own parameters to its log, as `twip identify --json` does.
 #[pyfunction]
-#[pyo3(signature = (log, scenario, free, validate=None, horizon=None, process_noise=None))]
+#[pyo3(signature = (log, scenario, free, validate=None, horizon=None, process_noise=None,
+    columns=None, counts_per_rev=None, noise=None, bounds=None, horizons=None))]
+#[allow(clippy::too_many_arguments)]
 pub fn identify<'py>(
     py: Python<'py>,
     log: &Bound<'py, PyAny>,
@@ -43,6 +65,11 @@ pub fn identify<'py>(
     validate: Option<&Bound<'py, PyAny>>,
     horizon: Option<&Bound<'py, PyAny>>,
     process_noise: Option<&Bound<'py, PyAny>>,
+    columns: Option<&str>,
+    counts_per_rev: Option<f64>,
+    noise: Option<std::collections::BTreeMap<String, f64>>,
+    bounds: Option<&str>,
+    horizons: Option<Vec<f64>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     shield(|| {
         let keys = names(Some(free), "free")?.unwrap_or_default();
@@ -51,20 +78,32 @@ pub fn identify<'py>(
         let period = base.hardware.map(|h| h.sampling.period).ok_or_else(|| {
             arg_err("scenario: has no [sampling]: identify needs the robot's period")
         })?;
-        let log = log_of(log, "log", period)?;
-        let mut spec = IdentifySpec::new(free);
+        let columns = columns.map(|c| ColumnMap::parse(c, counts_per_rev)).transpose();
+        let options = LogOptions {
+            columns: columns.map_err(|e| arg_err(format!("columns: {e}")))?.unwrap_or_default(),
+            max_gap: None,
+        };
+        let logs = logs_of(log, "log", period, &options)?;
+        let mut spec = IdentifySpec::new(free.clone());
+        if let Some(b) = bounds {
+            spec.bounds =
+                FreeKey::parse_bounds(b, &free).map_err(|e| arg_err(format!("bounds: {e}")))?;
+        }
+        spec.noise = noise.unwrap_or_default().into_iter().collect();
+        if let Some(h) = horizons {
+            spec.horizons = h;
+        }
         if let Some(h) = given(horizon) {
             spec.horizon = float_of(h, "horizon")?;
         }
         if let Some(q) = given(process_noise) {
             spec.process_torque = float_of(q, "process_noise")?;
         }
-        spec.validate = given(validate)
-            .map(|v| log_of(v, "validate", period))
-            .transpose()?
-            .into_iter()
-            .collect();
-        let found = crate::interruptible(py, || fit(&base, std::slice::from_ref(&log), &spec, &|_| {}))?;
+        spec.validate = match given(validate) {
+            Some(v) => logs_of(v, "validate", period, &options)?,
+            None => Vec::new(),
+        };
+        let found = crate::interruptible(py, || fit(&base, &logs, &spec, &|_| {}))?;
         let mut report = found.to_json();
         report["robot"] = found.robot_toml(&base).map_err(err)?.into();
         py.import("json")?.call_method1("loads", (report.to_string(),))

@@ -81,3 +81,31 @@ def test_bad_logs_and_keys_raise_typed_errors(experiment):
         twip.identify(trace.parent / "no_such_log.csv", guess, free=["l"])
     with pytest.raises(twip.ArgumentTypeError):
         twip.identify(3.5, guess, free=["l"])
+
+
+def test_identify_reads_a_foreign_log_through_columns_as_the_cli_does(experiment, tmp_path):
+    """The experiment rewritten as a lab logs it (blanks, `%` comments, no header, ms and
+    degrees, a row every tick), fitted through `columns=` as `--columns` fits it, and the
+    validation's shape."""
+    _, trace = experiment
+    guess = str(EXAMPLE / "guess.toml")
+    c = np.genfromtxt(trace, delimiter=",", names=True)
+    rows = np.column_stack([c["t"][::4] * 1e3, c["cmd_l"][::4], c["cmd_r"][::4],
+                            c["y1"][::4], np.degrees(c["y2"][::4]), c["y3"][::4]])
+    log = tmp_path / "lab.log"
+    np.savetxt(log, rows, fmt="%.10g", header="a lab log", comments="% ")
+    columns = "t=1:ms,cmd_l=2,cmd_r=3,position=4,pitch=5:deg,heading=6"
+    done = cli("identify", str(log), "--columns", columns, "--scenario", guess,
+               "--free", "l,i2", "--out", str(tmp_path / "robot.toml"), "--json")
+    assert done.returncode == 0, done.stderr
+    expected = json.loads(done.stdout)
+    found = twip.identify(log, guess, free="l,i2", columns=columns, horizons=[0.3])
+    assert found["parameters"] == expected["parameters"]
+    assert "whitespace-separated" in found["logs"][0]["read"]
+    assert set(found["validation"]) == {"position", "pitch", "heading"}
+    assert set(found["validation"]["pitch"]) == {"0.3", "whiteness", "explained"}
+    assert found["validation"]["pitch"]["0.3"]["nrmse"] < found["validation_prior"]["pitch"]["0.3"]["nrmse"]
+    for key, truth in TRUTH.items():
+        assert abs(found["parameters"][key]["value"] - truth) <= 0.03 * truth
+    with pytest.raises(twip.ArgumentError, match="tilt"):
+        twip.identify(log, guess, free="l", columns="t=1:ms,cmd_l=2,cmd_r=3,tilt=5")

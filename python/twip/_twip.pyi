@@ -216,12 +216,17 @@ def sweep(
     available is refused before it runs (``twip sweep`` streams them to a file instead)."""
 
 def identify(
-    log: Union[_Source, Mapping[str, npt.ArrayLike]],
+    log: Union[_Source, Mapping[str, npt.ArrayLike], list[Union[_Source, Mapping[str, npt.ArrayLike]]]],
     scenario: _Source,
     free: Union[str, list[str]],
-    validate: Optional[Union[_Source, Mapping[str, npt.ArrayLike]]] = None,
+    validate: Optional[Union[_Source, Mapping[str, npt.ArrayLike], list[Union[_Source, Mapping[str, npt.ArrayLike]]]]] = None,
     horizon: Optional[float] = None,
     process_noise: Optional[float] = None,
+    columns: Optional[str] = None,
+    counts_per_rev: Optional[float] = None,
+    noise: Optional[Mapping[str, float]] = None,
+    bounds: Optional[str] = None,
+    horizons: Optional[list[float]] = None,
 ) -> dict[str, Any]:
     """Fits the robot's own parameters to its log, as ``twip identify --json`` does, and
     returns that report as a dict: ``{"parameters": {"plant.l": {"value", "low", "high",
@@ -231,7 +236,11 @@ def identify(
     `log` (and `validate`) is a path or a mapping of the columns ``t, y1, y2, y3, cmd_l,
     cmd_r`` to 1-D arrays; `scenario` the robot's scenario; `free` the keys to fit (a list, or
     one string, comma-separated); `horizon` [s] and `process_noise` [N·m] as the CLI's flags
-    (0.2 and 0.02 by default)."""
+    (0.2 and 0.02 by default). `log` and `validate` may be lists of logs, fitted together;
+    `columns`, `counts_per_rev`, `bounds` (text) and `horizons` are the CLI's `--columns`,
+    `--counts-per-rev`, `--bounds` and `--horizons`, `noise` its `--noise` as a dict of σ by
+    reading (docs/identify.md, "Your robot's own log"). The report has ``"validation"`` and
+    ``"validation_prior"`` per reading and horizon."""
 
 def tune(
     scenario: _Source,

@@ -146,8 +146,10 @@ fn no_source_file_is_over_550_lines_and_the_thin_layers_stay_thin() {
     // `study::interrupt::watched`; the binding's glue is 12 lines); issue 55 replaces this
     // budget with rules on what the binding may import. 1,040 since issue 53: the env's
     // command limit, unit and action bound for DC-motor and speed-loop robots (13 lines of
-    // getters; the logic is `Fleet` and `BalanceTask`'s).
-    assert!(lines <= 1_040, "python/src holds {lines} lines of Rust");
+    // getters; the logic is `Fleet` and `BalanceTask`'s). 1,080 since issue 54: identify's
+    // columns, noise, bounds, horizons and lists of logs (argument glue; the parsing is
+    // `ColumnMap::parse` and `FreeKey::parse_bounds`).
+    assert!(lines <= 1_080, "python/src holds {lines} lines of Rust");
 }
 
 #[test]
