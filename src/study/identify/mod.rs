@@ -296,7 +296,7 @@ pub fn identify(
     }
     // The uncertainty at the optimum.
     let (sigma2, cov, fisher) = uncertainty(&ctx, &u, delay)?;
-    let mut estimates = estimates_of(&ctx, &u, &cov);
+    let mut estimates = estimates_of(&ctx, &u, &cov, &fisher);
     name_combinations(&ctx, &u, &fisher, &cov, &mut estimates);
     // A key the log does not see stays at its guess (its interval the prior's), and the keys
     // it sees are fitted again with those held there.
@@ -312,9 +312,9 @@ pub fn identify(
         };
         let start: Vec<f64> = seen.iter().map(|&i| u[i]).collect();
         let refit = fit_at(&sub, delay, &start, spec.max_evaluations)?;
-        let (s2, sub_cov, _) = uncertainty(&sub, &refit, delay)?;
+        let (s2, sub_cov, sub_fisher) = uncertainty(&sub, &refit, delay)?;
         sigma2 = s2;
-        let refitted = estimates_of(&sub, &refit, &sub_cov);
+        let refitted = estimates_of(&sub, &refit, &sub_cov, &sub_fisher);
         for (e, &i) in refitted.into_iter().zip(&seen) {
             estimates[i] = Estimate {
                 combination: estimates[i].combination.take(),

@@ -63,6 +63,9 @@ pub struct Estimate {
     pub combination: Option<Combination>,
     /// `Some("low")` or `Some("high")` when the fit ends on a bound of `--bounds`.
     pub at_bound: Option<&'static str>,
+    /// How much the logs excite the key: the prior's σ over the σ the logs alone give (above
+    /// 10 the logs decide it; near 0 they do not see it). NaN for the delay.
+    pub excitation: f64,
 }
 
 /// A reading's noise, as the filter assumed it.
@@ -163,6 +166,7 @@ pub(crate) fn delay_estimate(
         identifiable: low == high,
         combination: None,
         at_bound: None,
+        excitation: f64::NAN,
     }
 }
 
@@ -201,6 +205,9 @@ impl Identified {
             });
             if let Some(b) = e.at_bound {
                 v["at_bound"] = json!(b);
+            }
+            if e.excitation.is_finite() {
+                v["excitation"] = json!(e.excitation);
             }
             if let Some(c) = &e.combination {
                 v["determined"] = json!({
@@ -307,6 +314,19 @@ impl Identified {
                 n.name,
                 n.variance.sqrt(),
                 n.source
+            );
+        }
+        let excited: Vec<String> = self
+            .estimates
+            .iter()
+            .filter(|e| e.excitation.is_finite())
+            .map(|e| format!("{} {:.0}", e.key, e.excitation))
+            .collect();
+        if !excited.is_empty() {
+            let _ = writeln!(
+                s,
+                "excitation (prior σ / the logs' σ; above 10 the logs decide the key): {}",
+                excited.join(", ")
             );
         }
         for e in self.estimates.iter().filter(|e| e.at_bound.is_some()) {

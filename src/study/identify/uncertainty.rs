@@ -43,9 +43,15 @@ pub(super) fn uncertainty(
     Ok((sigma2, cov, fisher))
 }
 
-/// Each key's estimate at u with the covariance `cov`: its value, 95 % interval and whether
-/// the log shrinks its prior σ tenfold ([`IDENTIFIABLE_SHRINK`]).
-pub(super) fn estimates_of(ctx: &Context, u: &[f64], cov: &DMatrix<f64>) -> Vec<Estimate> {
+/// Each key's estimate at u with the covariance `cov`: its value, 95 % interval, whether
+/// the log shrinks its prior σ tenfold ([`IDENTIFIABLE_SHRINK`]), and how much the logs excite
+/// it: the prior σ over the σ the logs alone give (√F_ii·σ_prior, F the information).
+pub(super) fn estimates_of(
+    ctx: &Context,
+    u: &[f64],
+    cov: &DMatrix<f64>,
+    fisher: &DMatrix<f64>,
+) -> Vec<Estimate> {
     (0..u.len())
         .map(|i| {
             let sd = cov[(i, i)].max(0.0).sqrt();
@@ -58,6 +64,7 @@ pub(super) fn estimates_of(ctx: &Context, u: &[f64], cov: &DMatrix<f64>) -> Vec<
                 identifiable: sd < IDENTIFIABLE_SHRINK * ctx.prior(i),
                 combination: None,
                 at_bound: None,
+                excitation: fisher[(i, i)].max(0.0).sqrt() * ctx.prior(i),
             }
         })
         .collect()
