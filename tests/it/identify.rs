@@ -409,3 +409,59 @@ fn the_docs_chain_runs_from_the_experiment_to_the_exported_law() {
         "{table}"
     );
 }
+
+#[test]
+fn a_held_out_tail_is_validated_on_and_not_fitted() {
+    let dir = temp_dir("identify", "hold-out");
+    let log = experiment().join("log.csv");
+    let guess = example("guess.toml");
+    let run = |extra: &[&str]| -> Value {
+        let mut args = vec![
+            "identify",
+            log.to_str().expect("utf-8"),
+            "--scenario",
+            guess.to_str().expect("utf-8"),
+            "--free",
+            "l,i2",
+            "--out",
+            "robot.toml",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        let o = twip(&args, &dir);
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_str(&stdout(&o)).expect("JSON")
+    };
+    let all = run(&[]);
+    let held = run(&["--hold-out", "0.25"]);
+    let rows = |r: &Value| r["ticks"].as_u64().expect("ticks");
+    // The fit sees three quarters of the rows, and is validated on the rest, out of sample.
+    assert_eq!(rows(&held), (rows(&all) as f64 * 0.75).round() as u64);
+    assert_eq!(held["validation_in_sample"], Value::Bool(false));
+    let on = held["validation_logs"][0].as_str().unwrap_or("");
+    assert!(on.ends_with("(its last 25 %)"), "{on}");
+    assert_ne!(held["parameters"], all["parameters"]);
+    let o = twip(
+        &[
+            "identify",
+            "x.csv",
+            "--scenario",
+            "g.toml",
+            "--free",
+            "l",
+            "--out",
+            "r.toml",
+            "--hold-out",
+            "0.2",
+            "--validate",
+            "y.csv",
+        ],
+        &dir,
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "clap refuses both: {}",
+        stderr(&o)
+    );
+}

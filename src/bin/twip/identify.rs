@@ -58,6 +58,10 @@ pub struct IdentifyCmd {
     /// several).
     #[arg(long, value_name = "LOG")]
     validate: Vec<PathBuf>,
+    /// Hold out this fraction of each log's rows, its last, and validate on them (instead of
+    /// --validate).
+    #[arg(long, value_name = "FRACTION", conflicts_with = "validate")]
+    hold_out: Option<f64>,
     /// Draw the measured and predicted readings as an SVG, and the residuals' whiteness
     /// beside it (FIT_whiteness.svg).
     #[arg(long, value_name = "FIT.svg")]
@@ -139,13 +143,22 @@ pub fn run(cmd: &IdentifyCmd) -> Result<Done> {
         )
     })?;
     let read = |p: &PathBuf| Log::read_with(p, period, &options);
-    let logs = cmd.logs.iter().map(read).collect::<Result<Vec<_>>>()?;
+    let mut logs = cmd.logs.iter().map(read).collect::<Result<Vec<_>>>()?;
+    let mut held = Vec::new();
+    if let Some(tail) = cmd.hold_out {
+        let parts = logs
+            .iter()
+            .map(|l| l.hold_out(tail))
+            .collect::<Result<Vec<_>>>()?;
+        (logs, held) = parts.into_iter().unzip();
+    }
     let mut spec = IdentifySpec::new(free.clone());
     spec.horizon = cmd.horizon;
     spec.horizons.clone_from(&cmd.horizons);
     spec.process_torque = cmd.process_noise;
     spec.max_evaluations = cmd.max_evaluations;
     spec.validate = cmd.validate.iter().map(read).collect::<Result<Vec<_>>>()?;
+    spec.validate.extend(held);
     if let Some(text) = &cmd.noise {
         spec.noise = noise_of(text)?;
     }

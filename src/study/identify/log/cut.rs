@@ -166,6 +166,78 @@ impl Log {
             }
         }
     }
+
+    /// The log cut in two at the fraction `tail` of its rows from the end: the rows before, to
+    /// fit, and the rows after, held out to validate on (`--hold-out`). The cut segment's
+    /// second part starts a segment of its own.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] (`--hold-out`) for a fraction not strictly between 0 and 1.
+    pub fn hold_out(&self, tail: f64) -> Result<(Log, Log)> {
+        if !(tail > 0.0 && tail < 1.0) {
+            return Err(Error::input(
+                "--hold-out",
+                format!("{tail:?} must lie strictly between 0 and 1 (a fraction of the rows)"),
+            ));
+        }
+        let cut = ((1.0 - tail) * self.len() as f64).round() as usize;
+        let cut = cut.clamp(1, self.len().saturating_sub(1).max(1));
+        let part = |rows: std::ops::Range<usize>, origin: std::path::PathBuf| {
+            let shift = rows.start;
+            let mut segments: Vec<Segment> = self
+                .segments
+                .iter()
+                .filter(|s| s.rows.end > rows.start && s.rows.start < rows.end)
+                .map(|s| Segment {
+                    rows: s.rows.start.max(rows.start) - shift..s.rows.end.min(rows.end) - shift,
+                    line: s.line,
+                    why: s.why.clone(),
+                })
+                .collect();
+            if let Some(first) = segments.first_mut().filter(|_| shift > 0) {
+                first.why = Some(format!("the rows from {} on are held out", self.t[shift]));
+            }
+            let ticks = self.ticks.as_ref().map(|ticks| {
+                let mut out = ticks[rows.clone()].to_vec();
+                if let Some(s) = segments.first() {
+                    let base = out[s.rows.start];
+                    for v in &mut out[s.rows.clone()] {
+                        *v -= base;
+                    }
+                }
+                out
+            });
+            Log {
+                origin,
+                t: self.t[rows.clone()].to_vec(),
+                cmd: self.cmd[rows.clone()].to_vec(),
+                channels: self
+                    .channels
+                    .iter()
+                    .map(|c| Channel {
+                        values: c.values[rows.clone()].to_vec(),
+                        ..c.clone()
+                    })
+                    .collect(),
+                segments,
+                ticks,
+                layout: self.layout.clone(),
+                repeats: if shift == 0 { self.repeats } else { 0 },
+                unwrapped: if shift == 0 { self.unwrapped } else { 0 },
+                period: self.period,
+                max_gap: self.max_gap,
+            }
+        };
+        let held = std::path::PathBuf::from(format!(
+            "{} (its last {:.0} %)",
+            self.origin.display(),
+            100.0 * tail
+        ));
+        Ok((
+            part(0..cut, self.origin.clone()),
+            part(cut..self.len(), held),
+        ))
+    }
 }
 
 /// The median of the positive gaps between successive times (the period of a regular log).

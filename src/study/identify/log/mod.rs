@@ -489,6 +489,21 @@ mod tests {
     }
 
     #[test]
+    fn a_held_out_tail_is_its_own_segment_from_tick_zero() {
+        let p = Path::new("log.csv");
+        let ts: Vec<f64> = (0..8).map(|i| 0.004 * i as f64).collect();
+        let log = Log::from_rows(p, &rows(&ts), 0.004).expect("ok");
+        let (head, tail) = log.hold_out(0.25).expect("a fraction");
+        assert_eq!((head.len(), tail.len()), (6, 2));
+        assert_eq!(tail.t, vec![0.024, 0.028]);
+        assert_eq!(tail.ticks.as_deref(), Some(&[0, 1][..]));
+        assert_eq!(tail.segments[0].rows, 0..2);
+        assert!(tail.origin.to_string_lossy().ends_with("(its last 25 %)"));
+        assert_eq!(head.channels[0].values, vec![0.0, 1.0, 2.0, 3.0, 4.0, 5.0]);
+        assert!(log.hold_out(1.0).is_err() && log.hold_out(0.0).is_err());
+    }
+
+    #[test]
     fn a_traces_rows_between_ticks_collapse() {
         let p = Path::new("trace.csv");
         let r = |t: f64, y: f64| (0, [t, y, 0.0, 0.0, 1.0, 1.0]);
