@@ -206,104 +206,116 @@ pub enum Unit {
     Duty(f64),
 }
 
+/// The quantities a table row is for, their unit when none is named, and the units they may
+/// be written in, by name.
+type QuantityUnits = (
+    &'static [&'static str],
+    Unit,
+    &'static [(&'static str, Unit)],
+);
+
+/// π/180: a degree in radians.
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+/// Each quantity a column may hold, with the unit it is in when none is named (the model's;
+/// the actuator's for a command, which no suffix names) and the units it may be written in.
+const UNITS: [QuantityUnits; 8] = [
+    (
+        &["t"],
+        Unit::Scale(1.0),
+        &[
+            ("s", Unit::Scale(1.0)),
+            ("ms", Unit::Scale(1e-3)),
+            ("us", Unit::Scale(1e-6)),
+            ("µs", Unit::Scale(1e-6)),
+        ],
+    ),
+    (
+        &["cmd_l", "cmd_r"],
+        Unit::Scale(1.0),
+        &[("duty", Unit::Duty(1.0)), ("duty%", Unit::Duty(0.01))],
+    ),
+    (
+        &["battery"],
+        Unit::Scale(1.0),
+        &[("V", Unit::Scale(1.0)), ("mV", Unit::Scale(1e-3))],
+    ),
+    (
+        &["position"],
+        Unit::Scale(1.0),
+        &[
+            ("m", Unit::Scale(1.0)),
+            ("cm", Unit::Scale(1e-2)),
+            ("mm", Unit::Scale(1e-3)),
+        ],
+    ),
+    (
+        &["pitch", "heading"],
+        Unit::Scale(1.0),
+        &[("rad", Unit::Scale(1.0)), ("deg", Unit::Scale(DEG))],
+    ),
+    (
+        &["pitch_rate", "yaw_rate"],
+        Unit::Scale(1.0),
+        &[("rad/s", Unit::Scale(1.0)), ("deg/s", Unit::Scale(DEG))],
+    ),
+    (
+        &["wheel_angle_l", "wheel_angle_r"],
+        Unit::Scale(1.0),
+        &[
+            ("rad", Unit::Scale(1.0)),
+            ("deg", Unit::Scale(DEG)),
+            ("counts", Unit::Counts),
+        ],
+    ),
+    (
+        &["wheel_speed_l", "wheel_speed_r"],
+        Unit::Scale(1.0),
+        &[
+            ("rad/s", Unit::Scale(1.0)),
+            ("deg/s", Unit::Scale(DEG)),
+            ("rpm", Unit::Scale(std::f64::consts::TAU / 60.0)),
+            ("m/s", Unit::Linear),
+        ],
+    ),
+];
+
 /// The unit `text` of the column for `what` (a reading's name, `t`, `cmd_l`/`cmd_r` or
-/// `battery`); `None` takes the model's own.
+/// `battery`); `None` takes the model's own (the actuator's for a command).
 ///
 /// # Errors
 /// [`Error::InvalidInput`] (`--columns`) naming the quantity and the units it takes.
 pub fn unit_of(what: &str, text: Option<&str>) -> Result<Unit> {
-    let deg = std::f64::consts::PI / 180.0;
-    let (accepted, found): (&str, Option<Unit>) = match what {
-        "t" => (
-            "s, ms, us",
-            match text.unwrap_or("s") {
-                "s" => Some(Unit::Scale(1.0)),
-                "ms" => Some(Unit::Scale(1e-3)),
-                "us" | "µs" => Some(Unit::Scale(1e-6)),
-                _ => None,
-            },
-        ),
-        "cmd_l" | "cmd_r" => (
-            "the actuator's command unit (no unit), duty (−1..1) or duty% (with a battery column)",
-            match text {
-                None => Some(Unit::Scale(1.0)),
-                Some("duty") => Some(Unit::Duty(1.0)),
-                Some("duty%") => Some(Unit::Duty(0.01)),
-                _ => None,
-            },
-        ),
-        "battery" => (
-            "V, mV",
-            match text.unwrap_or("V") {
-                "V" => Some(Unit::Scale(1.0)),
-                "mV" => Some(Unit::Scale(1e-3)),
-                _ => None,
-            },
-        ),
-        "position" => (
-            "m, cm, mm",
-            match text.unwrap_or("m") {
-                "m" => Some(Unit::Scale(1.0)),
-                "cm" => Some(Unit::Scale(1e-2)),
-                "mm" => Some(Unit::Scale(1e-3)),
-                _ => None,
-            },
-        ),
-        "pitch" | "heading" => (
-            "rad, deg",
-            match text.unwrap_or("rad") {
-                "rad" => Some(Unit::Scale(1.0)),
-                "deg" => Some(Unit::Scale(deg)),
-                _ => None,
-            },
-        ),
-        "pitch_rate" | "yaw_rate" => (
-            "rad/s, deg/s",
-            match text.unwrap_or("rad/s") {
-                "rad/s" => Some(Unit::Scale(1.0)),
-                "deg/s" => Some(Unit::Scale(deg)),
-                _ => None,
-            },
-        ),
-        "wheel_angle_l" | "wheel_angle_r" => (
-            "rad, deg, counts (with --counts-per-rev)",
-            match text.unwrap_or("rad") {
-                "rad" => Some(Unit::Scale(1.0)),
-                "deg" => Some(Unit::Scale(deg)),
-                "counts" => Some(Unit::Counts),
-                _ => None,
-            },
-        ),
-        "wheel_speed_l" | "wheel_speed_r" => (
-            "rad/s, deg/s, rpm, m/s",
-            match text.unwrap_or("rad/s") {
-                "rad/s" => Some(Unit::Scale(1.0)),
-                "deg/s" => Some(Unit::Scale(deg)),
-                "rpm" => Some(Unit::Scale(std::f64::consts::TAU / 60.0)),
-                "m/s" => Some(Unit::Linear),
-                _ => None,
-            },
-        ),
-        _ => {
-            return Err(Error::input(
-                "--columns",
-                format!(
-                    "`{what}` is not a quantity a log holds: t, cmd_l, cmd_r, battery, or a \
-                     reading ({})",
-                    READING_NAMES.join(", ")
-                ),
-            ));
-        }
-    };
-    found.ok_or_else(|| {
-        Error::input(
+    let Some((_, default, units)) = UNITS.iter().find(|(names, _, _)| names.contains(&what)) else {
+        return Err(Error::input(
             "--columns",
             format!(
-                "`{}` is not a unit of {what}: it takes {accepted}",
-                text.unwrap_or("")
+                "`{what}` is not a quantity a log holds: t, cmd_l, cmd_r, battery, or a \
+                 reading ({})",
+                READING_NAMES.join(", ")
             ),
-        )
-    })
+        ));
+    };
+    let Some(text) = text else {
+        return Ok(*default);
+    };
+    units
+        .iter()
+        .find(|(name, _)| *name == text)
+        .map(|(_, unit)| *unit)
+        .ok_or_else(|| {
+            let mut takes: Vec<&str> = units.iter().map(|(name, _)| *name).collect();
+            if what.starts_with("cmd_") {
+                takes.insert(0, "none (the actuator's command unit)");
+            }
+            Error::input(
+                "--columns",
+                format!(
+                    "`{text}` is not a unit of {what}: it takes {}",
+                    takes.join(", ")
+                ),
+            )
+        })
 }
 
 #[cfg(test)]
