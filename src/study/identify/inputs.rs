@@ -126,7 +126,7 @@ pub(super) fn check_lengths(logs: &[Log], burn: usize, free: usize, row_period: 
         .flat_map(|l| l.segments.iter().map(|s| s.rows.len() - burn))
         .sum();
     let want = needed + TICKS_PER_UNKNOWN * 6 * (segments - 1);
-    if usable < want || (logs.len() == 1 && logs[0].len() < burn + needed) {
+    if usable < want {
         let log = &logs[0];
         let needed = burn + want;
         return Err(log.error(format!(

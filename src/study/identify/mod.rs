@@ -51,7 +51,7 @@ pub use log::{ColumnMap, LOG_COLUMNS, Log, LogOptions, TICK_TOLERANCE};
 pub use report::{Combination, Estimate, Identified, NoiseSource};
 pub use validation::{HORIZONS, Validation};
 
-use predictor::{Noise, filter, nrmse_fit, predict_ahead};
+use predictor::{Noise, filter, predict_ahead};
 
 /// A bias is fitted in units of this \[m or rad\].
 const BIAS_UNIT: f64 = 0.01;
@@ -361,8 +361,9 @@ pub fn identify(
         .iter()
         .map(|(k, _)| shown.channels.iter().map(|c| c.values[*k]).collect())
         .collect();
+    let shown_t: Vec<f64> = predicted.iter().map(|(k, _)| shown.t[*k]).collect();
     let predicted: Vec<Vec<f64>> = predicted.into_iter().map(|(_, y)| y).collect();
-    let fit = nrmse_fit(&measured, &predicted);
+    let fit = validation::fit_percent(&measured, &predicted);
     // The validation, of the fitted robot and of the scenario as given.
     let (checked, in_sample): (Vec<&Log>, bool) = if spec.validate.is_empty() {
         (fitted_logs.clone(), true)
@@ -420,7 +421,7 @@ pub fn identify(
         rate_bias: model.rate_bias,
         free: spec.free.clone(),
         noise: sources,
-        shown_t: states_times(shown, &measured, from, ahead),
+        shown_t,
         labels: shown
             .channels
             .iter()
@@ -437,17 +438,6 @@ pub fn identify(
         validation_prior: prior,
         warnings,
     })
-}
-
-/// The times of the fit's predictions: the rows of `shown` from `from` on in each segment.
-fn states_times(shown: &Log, measured: &[Vec<f64>], from: usize, ahead: usize) -> Vec<f64> {
-    let t: Vec<f64> = shown
-        .segments
-        .iter()
-        .flat_map(|s| (s.rows.start + from.max(ahead)..s.rows.end).map(|k| shown.t[k]))
-        .collect();
-    debug_assert_eq!(t.len(), measured.len());
-    t
 }
 
 /// `horizon` in whole ticks of `period` (at least one).

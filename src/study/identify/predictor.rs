@@ -475,28 +475,6 @@ pub(crate) fn predict_ahead(
         .collect()
 }
 
-/// MATLAB's `compare` fit in percent: 100·(1 − ‖y − ŷ‖ / ‖y − mean(y)‖), per reading (each
-/// row of `measured` and `predicted` holds one value per reading).
-pub(crate) fn nrmse_fit(measured: &[Vec<f64>], predicted: &[Vec<f64>]) -> Vec<f64> {
-    let m = measured.first().map_or(0, Vec::len);
-    (0..m)
-        .map(|i| {
-            let n = measured.len().max(1) as f64;
-            let mean = measured.iter().map(|y| y[i]).sum::<f64>() / n;
-            let (mut err, mut spread) = (0.0, 0.0);
-            for (y, p) in measured.iter().zip(predicted) {
-                err += (y[i] - p[i]).powi(2);
-                spread += (y[i] - mean).powi(2);
-            }
-            if spread > 0.0 {
-                100.0 * (1.0 - (err / spread).sqrt())
-            } else {
-                f64::NAN
-            }
-        })
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use std::path::Path;

@@ -84,8 +84,6 @@ pub struct ReadingCheck {
     pub whiteness: Whiteness,
     /// Whether the model explains it ([`UNEXPLAINED_NRMSE`]).
     pub explained: bool,
-    /// A reading's series for the figure: (t, measured, predicted) at the second horizon.
-    pub series: Vec<(f64, f64, f64)>,
 }
 
 /// A robot's validation on some logs.
@@ -143,6 +141,34 @@ pub fn whiteness(e: &[f64]) -> Whiteness {
     }
 }
 
+/// RMS(y − ŷ) / RMS(y − mean y) over the (y, ŷ) pairs: the NRMSE (NaN for a constant y).
+pub(crate) fn nrmse<I: Iterator<Item = (f64, f64)> + Clone>(pairs: I) -> f64 {
+    let n = pairs.clone().count().max(1) as f64;
+    let mean = pairs.clone().map(|(y, _)| y).sum::<f64>() / n;
+    let (mut err, mut spread) = (0.0, 0.0);
+    for (y, p) in pairs {
+        err += (y - p).powi(2);
+        spread += (y - mean).powi(2);
+    }
+    if spread > 0.0 {
+        (err / spread).sqrt()
+    } else {
+        f64::NAN
+    }
+}
+
+/// MATLAB's `compare` fit in percent, 100·(1 − NRMSE), per reading (each row of `measured`
+/// and `predicted` holds one value per reading).
+pub(crate) fn fit_percent(measured: &[Vec<f64>], predicted: &[Vec<f64>]) -> Vec<f64> {
+    let m = measured.first().map_or(0, Vec::len);
+    (0..m)
+        .map(|i| {
+            let pairs = measured.iter().zip(predicted).map(|(y, p)| (y[i], p[i]));
+            100.0 * (1.0 - nrmse(pairs))
+        })
+        .collect()
+}
+
 /// The validation of `model` on `runs` (see the module docs).
 ///
 /// # Errors
@@ -157,19 +183,6 @@ pub(super) fn validate(
 ) -> Result<Validation> {
     let first = runs[0].0;
     let m = first.channels.len();
-    let mut readings: Vec<ReadingCheck> = first
-        .channels
-        .iter()
-        .map(|c| ReadingCheck {
-            name: c.quantity.name(),
-            label: c.label.clone(),
-            unit: c.quantity.unit(),
-            scores: Vec::new(),
-            whiteness: whiteness(&[]),
-            explained: true,
-            series: Vec::new(),
-        })
-        .collect();
     let mut normalised: Vec<Vec<f64>> = vec![Vec::new(); m];
     // Per horizon and reading: the (measured, predicted) pairs of every log.
     let mut pairs: Vec<Vec<Vec<(f64, f64)>>> = vec![vec![Vec::new(); m]; horizons.len()];
@@ -185,42 +198,44 @@ pub(super) fn validate(
             let predicted = predict_ahead(model, run, &f.states, burn, ahead, stride);
             for (k, y) in &predicted {
                 for j in 0..m {
-                    let measured = log.channels[j].values[*k];
-                    pairs[hi][j].push((measured, y[j]));
-                    if hi == 1.min(horizons.len() - 1) && log.origin == first.origin {
-                        readings[j].series.push((log.t[*k], measured, y[j]));
-                    }
+                    pairs[hi][j].push((log.channels[j].values[*k], y[j]));
                 }
             }
         }
     }
     let period = first.row_period();
-    for (j, r) in readings.iter_mut().enumerate() {
-        r.scores = horizons
-            .iter()
-            .enumerate()
-            .map(|(hi, &h)| {
-                let p = &pairs[hi][j];
-                let n = p.len().max(1) as f64;
-                let mean = p.iter().map(|(y, _)| y).sum::<f64>() / n;
-                let err = (p.iter().map(|(y, q)| (y - q).powi(2)).sum::<f64>() / n).sqrt();
-                let spread = (p.iter().map(|(y, _)| (y - mean).powi(2)).sum::<f64>() / n).sqrt();
-                let nrmse = if spread > 0.0 { err / spread } else { f64::NAN };
-                Score {
-                    horizon: h,
-                    actual: ((h / period).round()).max(1.0) * period,
-                    nrmse,
-                    fit: 100.0 * (1.0 - nrmse),
-                    windows: p.len(),
-                }
-            })
-            .collect();
-        r.whiteness = whiteness(&normalised[j]);
-        r.explained = r
-            .scores
-            .first()
-            .is_none_or(|s| s.nrmse.is_nan() || s.nrmse <= UNEXPLAINED_NRMSE);
-    }
+    let readings = first
+        .channels
+        .iter()
+        .enumerate()
+        .map(|(j, c)| {
+            let scores: Vec<Score> = horizons
+                .iter()
+                .enumerate()
+                .map(|(hi, &h)| {
+                    let nrmse = nrmse(pairs[hi][j].iter().copied());
+                    Score {
+                        horizon: h,
+                        actual: ((h / period).round()).max(1.0) * period,
+                        nrmse,
+                        fit: 100.0 * (1.0 - nrmse),
+                        windows: pairs[hi][j].len(),
+                    }
+                })
+                .collect();
+            let explained = scores
+                .first()
+                .is_none_or(|s| s.nrmse.is_nan() || s.nrmse <= UNEXPLAINED_NRMSE);
+            ReadingCheck {
+                name: c.quantity.name(),
+                label: c.label.clone(),
+                unit: c.quantity.unit(),
+                scores,
+                whiteness: whiteness(&normalised[j]),
+                explained,
+            }
+        })
+        .collect();
     Ok(Validation {
         logs: runs.iter().map(|(l, _)| l.origin.clone()).collect(),
         in_sample,

@@ -183,7 +183,7 @@ impl Log {
     /// column (see `text::read_rows`), and for everything `Log::from_parts` refuses.
     pub fn read_with(path: &Path, period: f64, options: &LogOptions) -> Result<Log> {
         let (rows, layout) = text::read_rows(path, &options.columns)?;
-        let labels = labels(&options.columns, layout.header);
+        let labels = labels(&options.columns);
         Log::from_parts(path, rows, labels, layout, period, options.max_gap)
     }
 
@@ -248,7 +248,7 @@ impl Log {
             built.push(*line, r[0], [r[4], r[5]], &r[1..4]);
         }
         let layout = Layout::default();
-        Log::from_parts(origin, built, labels(&map, true), layout, period, None)
+        Log::from_parts(origin, built, labels(&map), layout, period, None)
     }
 
     /// The number of rows.
@@ -419,13 +419,13 @@ pub struct Timing {
 }
 
 /// The readings' labels: the header's names (`y2`) or `column 11`.
-fn labels(map: &ColumnMap, header: bool) -> Vec<String> {
+fn labels(map: &ColumnMap) -> Vec<String> {
     map.entries
         .iter()
         .filter(|e| e.reading.is_some())
-        .map(|e| match (&e.column, header) {
-            (Column::Name(n), _) => n.clone(),
-            (Column::Number(n), _) => format!("column {n}"),
+        .map(|e| match &e.column {
+            Column::Name(n) => n.clone(),
+            Column::Number(n) => format!("column {n}"),
         })
         .collect()
 }

@@ -70,12 +70,11 @@ struct Field {
 /// a cell that is not a number, more than [`MAX_ROWS`] rows, no rows.
 pub(super) fn read_rows(path: &Path, map: &ColumnMap) -> Result<(Rows, Layout)> {
     let file = crate::io::input::open(path)?;
-    let reader = std::io::BufReader::new(file);
+    let mut reader = std::io::BufReader::new(file);
     let mut layout = Layout::default();
     let mut fields: Option<Vec<Field>> = None;
     let mut rows = Rows::new(map.readings());
     let mut text = String::new();
-    let mut reader = reader;
     let mut line_no = 0usize;
     loop {
         text.clear();
@@ -112,18 +111,20 @@ pub(super) fn read_rows(path: &Path, map: &ColumnMap) -> Result<(Rows, Layout)> 
             .separator
             .get_or_insert_with(|| Separator::of(trimmed));
         let cells = sep.split(trimmed);
-        let Some(fields) = fields.as_ref() else {
-            let numeric = cells.iter().all(|c| c.parse::<f64>().is_ok());
-            let header = if numeric { None } else { Some(&cells) };
-            layout.header = header.is_some();
-            let found = resolve(path, line_no, map, header, cells.len())?;
-            fields = Some(found);
-            if !numeric {
-                continue;
+        // The first line that is not a comment places the columns: by its names when it is a
+        // header (and then holds no row), by number when it is the first row.
+        let fields = match &mut fields {
+            Some(f) => &*f,
+            slot @ None => {
+                let numeric = cells.iter().all(|c| c.parse::<f64>().is_ok());
+                layout.header = !numeric;
+                let header = (!numeric).then_some(&cells);
+                let found = slot.insert(resolve(path, line_no, map, header, cells.len())?);
+                if !numeric {
+                    continue;
+                }
+                &*found
             }
-            let f = fields.as_ref().unwrap_or_else(|| unreachable!());
-            push_row(path, line_no, map, f, &cells, &mut rows)?;
-            continue;
         };
         if rows.len() == MAX_ROWS {
             return Err(log_error(
