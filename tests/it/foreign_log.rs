@@ -91,11 +91,15 @@ impl Noise {
 
 /// A 30 s log of the true robot under the law u = −K·x (the scenario's pole placement, in
 /// volts, on the true state) plus a PRBS of ±1.5 V on the sum and ±0.6 V on the difference
-/// held 0.1 s (and 0.3 V of steady turn, so that the heading wraps), every `every`-th tick written in the lab's format.
-fn write_log(path: &Path, k: &[Vec<f64>], seed: u64, every: usize) {
+/// held 0.1 s (and 0.3 V of steady turn, so that the heading wraps), every `every`-th tick
+/// written in the lab's format. With `lag` = Some(τ), the tilt column is a firmware's
+/// filtered tilt: the biased pitch through a first-order lag of time constant τ, integrated
+/// exactly at the simulator's step (z ← z + (1 − e^(−h/τ))·(θ + b − z)).
+fn write_log(path: &Path, k: &[Vec<f64>], seed: u64, every: usize, lag: Option<f64>) {
     let sim = truth();
     let mut rng = Noise(seed);
     let mut x = [0.0, 0.0, 0.02, 0.0, 3.0, 0.0];
+    let mut tilt = x[2] + 0.01;
     let (sum, diff) = (1.5, 0.6);
     let mut exc = [0.0; 2];
     let mut text = String::from(
@@ -129,12 +133,16 @@ fn write_log(path: &Path, k: &[Vec<f64>], seed: u64, every: usize) {
                 sim.r * spin(-1.0) + rng.normal(0.002),
                 sim.r * spin(1.0) + rng.normal(0.002),
                 wrap(x[4] + rng.normal(0.0005)),
-                x[2] + 0.01 + rng.normal(0.001),
+                tilt + rng.normal(0.001),
                 11.7 - 0.00001 * tick as f64
             );
         }
         for _ in 0..16 {
             x = sim.rk4(&x, u, 0.25e-3);
+            tilt = match lag {
+                Some(tau) => tilt + (1.0 - (-0.25e-3 / tau).exp()) * (x[2] + 0.01 - tilt),
+                None => x[2] + 0.01,
+            };
         }
         assert!(
             x[2].abs() < 0.5,
@@ -151,7 +159,20 @@ const FREE: &str =
 
 /// Fits logs a and b written every `every` ticks, validates on c, and returns the report.
 fn fit(every: usize) -> (serde_json::Value, crate::common::Scratch) {
-    let dir = temp_dir("foreign_log", &format!("every{every}"));
+    fit_with(every, None, FREE)
+}
+
+/// [`fit`] of logs whose tilt lags by `lag`, freeing `free`.
+fn fit_with(
+    every: usize,
+    lag: Option<f64>,
+    free: &str,
+) -> (serde_json::Value, crate::common::Scratch) {
+    let name = match lag {
+        Some(_) => format!("every{every}_lagged"),
+        None => format!("every{every}"),
+    };
+    let dir = temp_dir("foreign_log", &name);
     std::fs::write(dir.join("guess.toml"), GUESS).expect("write");
     let o = twip(&["design", "guess.toml", "--json"], &dir);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -169,7 +190,7 @@ fn fit(every: usize) -> (serde_json::Value, crate::common::Scratch) {
         })
         .collect();
     for (name, seed) in [("a.log", 11), ("b.log", 23), ("c.log", 37)] {
-        write_log(&dir.join(name), &k, seed, every);
+        write_log(&dir.join(name), &k, seed, every, lag);
         // docs/identify.md's worked example: `TWIP_LAB_LOGS=DIR cargo test --test it
         // foreign_log` keeps the logs (the every-3-ticks ones as `lab_3_a.log`, …).
         if let Ok(keep) = std::env::var("TWIP_LAB_LOGS") {
@@ -191,7 +212,7 @@ fn fit(every: usize) -> (serde_json::Value, crate::common::Scratch) {
             "--scenario",
             "guess.toml",
             "--free",
-            FREE,
+            free,
             "--out",
             "fitted.toml",
             "--json",
@@ -279,6 +300,32 @@ fn a_lab_robots_logs_every_three_ticks_give_it_within_ten_percent() {
             "{wheel}: {after} vs {before} before"
         );
     }
+}
+
+#[test]
+fn a_firmwares_filtered_tilt_is_fitted_a_lag_and_the_body_stays_within_a_percent() {
+    // The tilt column lags the pitch by 50 ms. The model's backward-Euler lag on its 1 ms step
+    // has an effective time constant about dt/2 longer than its τ, so τ comes out within 2 %.
+    let tau = 0.05;
+    let free = format!("{FREE},sensor.pitch_lag");
+    let (report, _dir) = fit_with(1, Some(tau), &free);
+    let lag = &report["parameters"]["sensor.pitch_lag"];
+    eprintln!("LAGDBG {lag} {}", report["parameters"]);
+    let v = lag["value"].as_f64().expect("value");
+    assert!((v - tau).abs() <= 0.02 * tau, "{lag}");
+    assert_eq!(lag["identifiable"], serde_json::Value::Bool(true), "{lag}");
+    for (key, truth) in TRUTH {
+        let v = report["parameters"][key]["value"].as_f64().expect("value");
+        let scale = if key.starts_with("sensor") {
+            1.0
+        } else {
+            truth
+        };
+        assert!((v - truth).abs() <= 0.01 * scale, "{key}: {v} vs {truth}");
+    }
+    let after = nrmse(&report["validation"], "pitch", "0.3");
+    let before = nrmse(&report["validation_prior"], "pitch", "0.3");
+    assert!(before.is_nan() || after < before, "{after} vs {before}");
 }
 
 #[test]

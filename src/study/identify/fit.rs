@@ -10,7 +10,9 @@ use rayon::prelude::*;
 
 use super::log::{Log, Timing};
 use super::predictor::{Filtered, Model, Noise, filter};
-use super::{BIAS_UNIT, FreeKey, PRIOR_BIAS_SIGMA, PRIOR_LOG_SIGMA, U_MAX};
+use super::{
+    BIAS_UNIT, FreeKey, LAG_UNIT, PRIOR_BIAS_SIGMA, PRIOR_LAG_SIGMA, PRIOR_LOG_SIGMA, U_MAX,
+};
 use crate::error::{Error, Result};
 use crate::plant::actuator::ACTUATOR_KEYS;
 use crate::plant::model::{B4Sign, Twip};
@@ -48,6 +50,7 @@ impl Context<'_> {
             }
             FreeKey::Bias(b) => self.hardware.sensor.bias[b] + BIAS_UNIT * u,
             FreeKey::RateBias => self.rate_bias + BIAS_UNIT * u,
+            FreeKey::PitchLag => LAG_UNIT * u,
             FreeKey::Delay => f64::NAN,
         }
     }
@@ -56,6 +59,7 @@ impl Context<'_> {
     pub fn u_of(&self, i: usize, v: f64) -> f64 {
         match self.keys[i] {
             FreeKey::Bias(_) | FreeKey::RateBias => (v - self.value(i, 0.0)) / BIAS_UNIT,
+            FreeKey::PitchLag => v / LAG_UNIT,
             FreeKey::Delay => f64::NAN,
             _ => (v / self.value(i, 0.0)).ln(),
         }
@@ -66,6 +70,7 @@ impl Context<'_> {
         match self.keys[i] {
             FreeKey::Plant(_) | FreeKey::Actuator(_) => self.value(i, u),
             FreeKey::Bias(_) | FreeKey::RateBias => BIAS_UNIT,
+            FreeKey::PitchLag => LAG_UNIT,
             FreeKey::Delay => f64::NAN,
         }
     }
@@ -74,6 +79,7 @@ impl Context<'_> {
     pub fn prior(&self, i: usize) -> f64 {
         match self.keys[i] {
             FreeKey::Bias(_) | FreeKey::RateBias => PRIOR_BIAS_SIGMA / BIAS_UNIT,
+            FreeKey::PitchLag => PRIOR_LAG_SIGMA / LAG_UNIT,
             _ => PRIOR_LOG_SIGMA,
         }
     }
@@ -83,6 +89,7 @@ impl Context<'_> {
         let mut params = self.base.to_array();
         let mut bias = self.hardware.sensor.bias;
         let mut rate_bias = self.rate_bias;
+        let mut pitch_lag = None;
         let mut actuator = self.hardware.actuator;
         for (i, &ui) in u.iter().enumerate() {
             match self.keys[i] {
@@ -92,6 +99,7 @@ impl Context<'_> {
                 }
                 FreeKey::Bias(b) => bias[b] = self.value(i, ui),
                 FreeKey::RateBias => rate_bias = self.value(i, ui),
+                FreeKey::PitchLag => pitch_lag = Some(self.value(i, ui)),
                 FreeKey::Delay => {}
             }
         }
@@ -101,6 +109,7 @@ impl Context<'_> {
             bias,
             rate_bias,
             delay_steps: delay,
+            pitch_lag,
         })
     }
 
@@ -162,7 +171,7 @@ impl Context<'_> {
     /// `Some("high")`.
     pub fn on_bound(&self, i: usize, u: f64) -> Option<&'static str> {
         let (low, high) = self.bounds[i];
-        let near = |b: f64| b.abs() < U_MAX && (u - b).abs() <= 1e-6 * (1.0 + b.abs());
+        let near = |b: f64| b.abs() != U_MAX && (u - b).abs() <= 1e-6 * (1.0 + b.abs());
         if near(low) {
             Some("low")
         } else if near(high) {

@@ -14,6 +14,9 @@ pub enum FreeKey {
     Bias(usize),
     /// A gyro's bias on the pitch rate (`sensor.pitch_rate_bias`) \[rad/s\].
     RateBias,
+    /// The time constant of a first-order lag on the pitch reading (`sensor.pitch_lag`) \[s\]:
+    /// a firmware's filtered tilt.
+    PitchLag,
     /// An `[actuator]` key, by its index in [`ACTUATOR_KEYS`] (`actuator.back_emf`).
     Actuator(usize),
     /// The delay from a tick to its command at the wheels (`sampling.delay`), in whole steps
@@ -39,6 +42,9 @@ impl FreeKey {
         if t == "sensor.pitch_rate_bias" {
             return Ok(FreeKey::RateBias);
         }
+        if t == "sensor.pitch_lag" {
+            return Ok(FreeKey::PitchLag);
+        }
         if let Some(i) = t
             .strip_prefix("actuator.")
             .and_then(|n| ACTUATOR_KEYS.iter().position(|k| *k == n))
@@ -57,7 +63,7 @@ impl FreeKey {
             "--free",
             format!(
                 "`{t}` is not a key identify fits: a Table 1 parameter ({} or plant.NAME), \
-                 actuator.NAME ({}), sensor.bias[0..2], sensor.pitch_rate_bias or sampling.delay",
+                 actuator.NAME ({}), sensor.bias[0..2], sensor.pitch_rate_bias, sensor.pitch_lag or sampling.delay",
                 PARAM_NAMES.join(", "),
                 ACTUATOR_KEYS.join(", ")
             ),
@@ -95,6 +101,7 @@ impl FreeKey {
             FreeKey::Plant(i) => format!("plant.{}", PARAM_NAMES[i]),
             FreeKey::Bias(i) => format!("sensor.bias[{i}]"),
             FreeKey::RateBias => "sensor.pitch_rate_bias".into(),
+            FreeKey::PitchLag => "sensor.pitch_lag".into(),
             FreeKey::Actuator(i) => format!("actuator.{}", ACTUATOR_KEYS[i]),
             FreeKey::Delay => "sampling.delay".into(),
         }

@@ -59,6 +59,12 @@ const BIAS_UNIT: f64 = 0.01;
 const PRIOR_LOG_SIGMA: f64 = 1.0;
 /// The prior's standard deviation of a bias \[m or rad\].
 const PRIOR_BIAS_SIGMA: f64 = 0.05;
+/// A pitch lag is fitted in units of this \[s\], from no lag (τ = 0, its lower bound).
+const LAG_UNIT: f64 = 0.01;
+/// The prior's standard deviation of a pitch lag \[s\].
+const PRIOR_LAG_SIGMA: f64 = 0.05;
+/// The longest pitch lag a fit considers \[s\].
+const MAX_LAG: f64 = 1.0;
 /// A parameter is identifiable when the log shrinks its prior σ by at least this factor.
 pub const IDENTIFIABLE_SHRINK: f64 = 0.1;
 /// The filter's first ticks, dropped from the fit while it settles, in seconds.
@@ -224,15 +230,17 @@ pub fn identify(
         progress,
     };
     ctx.bounds = (0..ctx.keys.len())
-        .map(
-            |i| match spec.bounds.iter().find(|b| b.key == ctx.keys[i]) {
-                Some(b) => (
-                    ctx.u_of(i, b.low).max(-U_MAX),
-                    ctx.u_of(i, b.high).min(U_MAX),
-                ),
-                None => (-U_MAX, U_MAX),
-            },
-        )
+        .map(|i| {
+            // A lag is at least none and at most MAX_LAG; the rest move U_MAX either way.
+            let (low, high) = match ctx.keys[i] {
+                FreeKey::PitchLag => (0.0, ctx.u_of(i, MAX_LAG)),
+                _ => (-U_MAX, U_MAX),
+            };
+            match spec.bounds.iter().find(|b| b.key == ctx.keys[i]) {
+                Some(b) => (ctx.u_of(i, b.low).max(low), ctx.u_of(i, b.high).min(high)),
+                None => (low, high),
+            }
+        })
         .collect();
     if let Some(i) =
         (0..ctx.keys.len()).find(|&i| !(ctx.bounds[i].0 <= 0.0 && 0.0 <= ctx.bounds[i].1))
@@ -347,16 +355,15 @@ pub fn identify(
     // The fit in percent, on the first validation log when there is one.
     let model = ctx.model(&u, delay)?;
     let timing = shown.timing(dt, period_steps);
-    let states = filter(
+    let filtered = filter(
         &model,
         &ctx.noise,
         (shown, &timing),
         burn.min(shown.len()),
         true,
-    )?
-    .states;
+    )?;
     let from = burn.max(ahead);
-    let predicted = predict_ahead(&model, (shown, &timing), &states, from, ahead, 1);
+    let predicted = predict_ahead(&model, (shown, &timing), &filtered, from, ahead, 1);
     let measured: Vec<Vec<f64>> = predicted
         .iter()
         .map(|(k, _)| shown.channels.iter().map(|c| c.values[*k]).collect())
@@ -419,6 +426,7 @@ pub fn identify(
         params: *model.twip.params(),
         hardware: fitted,
         rate_bias: model.rate_bias,
+        pitch_lag: model.pitch_lag,
         free: spec.free.clone(),
         noise: sources,
         shown_t,

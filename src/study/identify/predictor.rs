@@ -20,7 +20,7 @@
 use std::ops::{Div, Sub};
 
 use multiversion::multiversion;
-use nalgebra::{Matrix6, SMatrix, SVector};
+use nalgebra::{SMatrix, SVector};
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
@@ -47,6 +47,12 @@ pub(crate) struct Model {
     pub rate_bias: f64,
     /// The delay from a tick to its command reaching the wheels, in steps of dt.
     pub delay_steps: usize,
+    /// The time constant τ \[s\] of a first-order lag on the pitch reading
+    /// (`sensor.pitch_lag`: a firmware's filtered tilt), or `None` for a reading of the pitch
+    /// itself. With a lag the filter carries a seventh state z, the lagged pitch, stepped
+    /// with the plant by backward Euler, z ← (τ·z + dt·θ)/(τ + dt), which is θ itself at
+    /// τ = 0 and smooth through it, so a fit can start there.
+    pub pitch_lag: Option<f64>,
 }
 
 /// The torque step of the Jacobian of a tick in the unknown wheel torques [N·m].
@@ -62,6 +68,8 @@ struct Numbers<T> {
     /// which of its optional terms it has.
     driven: Option<DrivenTerms<T>>,
     terms: Terms,
+    /// The pitch reading's lag τ \[s\] ([`Model::pitch_lag`]).
+    lag: Option<f64>,
 }
 
 impl<T: SinCos> Numbers<T>
@@ -103,6 +111,8 @@ pub(crate) struct Filtered {
     pub residuals: Vec<f64>,
     /// The filtered state x̂(k|k) at every row (kept on request).
     pub states: Vec<State>,
+    /// The filtered lagged pitch ẑ(k|k) at every row, with a pitch lag (kept on request).
+    pub lagged: Vec<f64>,
     /// Each reading's one-step innovation over the square root of its variance in S, row by
     /// row from each segment's burn-in on (kept on request; M per row).
     pub normalised: Vec<f64>,
@@ -139,15 +149,17 @@ impl Model {
             },
             driven: self.twip.driven_terms().map(DrivenTerms::splat),
             terms: Terms::of(&self.twip.drive()),
+            lag: self.pitch_lag,
         }
     }
 
     /// The state at row k + 1 from the state x at row k of the segment starting at row
     /// `first`, with torque `w` added at the wheels: the command clipped and delivered at each
     /// step's starting state, then RK4 of Eqs. (1)–(6) with it held, over the interval's
-    /// steps of [`Timing`]. For one state (T = f64) or eight at once (T = [`Pack`], the finite
-    /// differences of a row), the same operations in the same order either way, so each lane
-    /// is the scalar result bit for bit.
+    /// steps of [`Timing`]; with a pitch lag, the lagged pitch z after each step
+    /// ([`Model::pitch_lag`]; z is returned as given without one). For one state (T = f64)
+    /// or eight at once (T = [`Pack`], the finite differences of a row), the same operations
+    /// in the same order either way, so each lane is the scalar result bit for bit.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn advance_lanes<T: SinCos>(
@@ -156,16 +168,17 @@ impl Model {
         trig: &TrigPacks,
         (log, timing, first): (&Log, &Timing, usize),
         k: usize,
-        x: [T; 6],
+        (x, z): ([T; 6], T),
         w: [T; 2],
-    ) -> [T; 6]
+    ) -> ([T; 6], T)
     where
         f64: Div<T, Output = T> + Sub<T, Output = T>,
     {
         let (from, to) = (timing.at[k], timing.at[k + 1]);
         let dt = timing.h[k];
         let (h, sixth) = (0.5 * dt, sixth(dt));
-        let mut x = x;
+        let lag = numbers.lag.map(|tau| lag_weights(tau, dt));
+        let (mut x, mut z) = (x, z);
         for j in from..to {
             let sent = self.command(log, timing, first, k, j);
             let sent = [T::splat(sent[0]), T::splat(sent[1])];
@@ -186,8 +199,11 @@ impl Model {
             unrolled!(i in [0, 1, 2, 3, 4, 5] {
                 x[i] = x[i] + (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * sixth;
             });
+            if let Some((a, b)) = lag {
+                z = z * a + x[2] * b;
+            }
         }
-        x
+        (x, z)
     }
 
     /// The bias of a reading of `q` (`sensor.bias[i]`, `sensor.pitch_rate_bias`, or none).
@@ -199,31 +215,39 @@ impl Model {
         }
     }
 
-    /// The readings of `log` as this robot makes them: each one's row h and bias.
+    /// The readings of `log` as this robot makes them: each one's row h over (x, z) and its
+    /// bias. With a pitch lag the pitch reading reads z, the lagged pitch.
     pub(crate) fn sensors(&self, log: &Log) -> Sensors {
         let p = self.twip.params();
         Sensors(
             log.channels
                 .iter()
-                .map(|c| (c.quantity.row(p.d, p.r), self.bias_of(c.quantity)))
+                .map(|c| {
+                    let h = c.quantity.row(p.d, p.r);
+                    let mut full = [h[0], h[1], h[2], h[3], h[4], h[5], 0.0];
+                    if self.pitch_lag.is_some() && c.quantity == Quantity::Pitch {
+                        full.swap(2, LAGGED);
+                    }
+                    (full, self.bias_of(c.quantity))
+                })
                 .collect(),
         )
     }
 
-    /// The state `rows` rows after row k of the segment from row `first`, from x at row k,
-    /// with no correction.
+    /// The state and lagged pitch `rows` rows after row k of the segment from row `first`,
+    /// from (x, z) at row k, with no correction.
     pub(crate) fn run(
         &self,
         at: (&Log, &Timing, usize),
         k: usize,
-        x: &State,
+        (x, z): (&State, f64),
         rows: usize,
-    ) -> State {
+    ) -> (State, f64) {
         let (numbers, trig) = (self.numbers::<f64>(), TrigPacks::new());
-        let x = (k..k + rows).fold((*x).into(), |x, i| {
-            self.advance_lanes(&numbers, &trig, at, i, x, [0.0; 2])
+        let (x, z) = (k..k + rows).fold(((*x).into(), z), |xz, i| {
+            self.advance_lanes(&numbers, &trig, at, i, xz, [0.0; 2])
         });
-        State::from(x)
+        (State::from(x), z)
     }
 }
 
@@ -232,23 +256,33 @@ fn sixth(dt: f64) -> f64 {
     dt / 6.0
 }
 
-/// The readings of a log as a robot makes them: y_j = h_j·x + b_j ([`Quantity::row`]).
+/// The index of the lagged pitch z in the filter's state with a lag (after x1..x6).
+const LAGGED: usize = 6;
+
+/// (τ/(τ + dt), dt/(τ + dt)): the backward-Euler step of a first-order lag of time constant
+/// τ, z ← a·z + b·θ.
+fn lag_weights(tau: f64, dt: f64) -> (f64, f64) {
+    (tau / (tau + dt), dt / (tau + dt))
+}
+
+/// The readings of a log as a robot makes them: y_j = h_j·(x, z) + b_j ([`Quantity::row`],
+/// z the lagged pitch where there is one).
 #[derive(Debug, Clone)]
-pub(crate) struct Sensors(pub Vec<([f64; 6], f64)>);
+pub(crate) struct Sensors(pub Vec<([f64; 7], f64)>);
 
 impl Sensors {
-    /// Reading j at state x: h_j·x + b_j over h's nonzero entries (a plain copy is x_i + b
-    /// exactly).
+    /// Reading j at state x and lagged pitch z: h_j·(x, z) + b_j over h's nonzero entries (a
+    /// plain copy is x_i + b exactly).
     #[inline]
-    pub(crate) fn reading(&self, j: usize, x: &State) -> f64 {
+    pub(crate) fn reading(&self, j: usize, x: &State, z: f64) -> f64 {
         let (h, b) = &self.0[j];
-        dot(h, |i| x[i]) + b
+        dot(h, |i| if i < 6 { x[i] } else { z }) + b
     }
 }
 
 /// Σ h_i·v(i) over h's nonzero entries, from the first (no 0 + … in front).
 #[inline]
-fn dot(h: &[f64; 6], v: impl Fn(usize) -> f64) -> f64 {
+fn dot(h: &[f64; 7], v: impl Fn(usize) -> f64) -> f64 {
     let mut sum: Option<f64> = None;
     for (i, c) in h.iter().enumerate() {
         if *c != 0.0 {
@@ -281,10 +315,12 @@ pub(crate) fn filter(
     keep_states: bool,
 ) -> Result<Filtered> {
     let m = run.0.channels.len();
+    let lagged = model.pitch_lag.is_some();
     macro_rules! readings {
         ($($n:literal)*) => {
-            match m {
-                $($n => filter_of::<$n>(model, noise, run, burn, keep_states),)*
+            match (m, lagged) {
+                $(($n, false) => filter_of::<$n, 6>(model, noise, run, burn, keep_states),
+                  ($n, true) => filter_of::<$n, 7>(model, noise, run, burn, keep_states),)*
                 _ => Err(Error::Numerical(format!(
                     "{} has {m} readings: the filter takes 1 to {MAX_READINGS}",
                     run.0.origin.display()
@@ -298,8 +334,9 @@ pub(crate) fn filter(
 /// The most readings a log may map (one of each quantity).
 pub const MAX_READINGS: usize = 9;
 
-/// [`filter`] with M readings.
-fn filter_of<const M: usize>(
+/// [`filter`] with M readings and N states: the plant's six, and the lagged pitch z as the
+/// seventh when the model has a pitch lag.
+fn filter_of<const M: usize, const N: usize>(
     model: &Model,
     noise: &Noise,
     (log, timing): (&Log, &Timing),
@@ -310,6 +347,7 @@ fn filter_of<const M: usize>(
     let mut out = Filtered {
         residuals: Vec::with_capacity(M * rows),
         states: Vec::with_capacity(if keep_states { rows } else { 0 }),
+        lagged: Vec::new(),
         normalised: Vec::new(),
     };
     let sensors = model.sensors(log);
@@ -318,31 +356,38 @@ fn filter_of<const M: usize>(
     let q_torque = noise.torque * noise.torque;
     let (scalar, packed) = (model.numbers::<f64>(), model.numbers::<Pack>());
     let trig = TrigPacks::new();
+    let plant = |x: &SVector<f64, N>| -> [f64; 6] { std::array::from_fn(|i| x[i]) };
+    let lag_of = |x: &SVector<f64, N>| if N > LAGGED { x[LAGGED] } else { 0.0 };
     for seg in &log.segments {
         let first = seg.rows.start;
-        // The readings that copy a state set it, the rates start unknown.
-        let mut x = State::zeros();
-        let mut p0 = State::new(
-            UNSEEN_POSITION,
-            RATE_PRIOR,
-            UNSEEN_PITCH,
-            RATE_PRIOR,
-            UNSEEN_POSITION,
-            RATE_PRIOR,
-        );
+        // The readings that copy a state set it, the rates start unknown; a lagged pitch sets
+        // z, and θ starts there with the unseen pitch's variance.
+        let mut x = SVector::<f64, N>::zeros();
+        let mut p0 = SVector::<f64, N>::from_fn(|i, _| match i {
+            0 | 4 => UNSEEN_POSITION,
+            2 | LAGGED => UNSEEN_PITCH,
+            _ => RATE_PRIOR,
+        });
         for (j, c) in log.channels.iter().enumerate() {
             if let Some(o) = c.quantity.copies() {
-                x[o] = c.values[first] - sensors.0[j].1;
-                p0[o] = noise.variance[j];
+                let v = c.values[first] - sensors.0[j].1;
+                if N > LAGGED && o == 2 {
+                    x[2] = v;
+                    x[LAGGED] = v;
+                    p0[LAGGED] = noise.variance[j];
+                } else {
+                    x[o] = v;
+                    p0[o] = noise.variance[j];
+                }
             }
         }
-        let mut p = Matrix6::from_diagonal(&p0);
+        let mut p = SMatrix::<f64, N, N>::from_diagonal(&p0);
         for k in seg.rows.clone() {
             // The update with the readings of row k.
             let e = SVector::<f64, M>::from_fn(|j, _| {
-                log.channels[j].values[k] - sensors.reading(j, &x)
+                log.channels[j].values[k] - sensors.reading(j, &State::from(plant(&x)), lag_of(&x))
             });
-            let ph: SMatrix<f64, 6, M> =
+            let ph: SMatrix<f64, N, M> =
                 SMatrix::from_fn(|i, j| dot(&sensors.0[j].0, |c| p[(i, c)]));
             let s = SMatrix::<f64, M, M>::from_fn(|i, j| dot(&sensors.0[i].0, |c| ph[(c, j)])) + r;
             let Some(chol) = s.cholesky() else {
@@ -359,10 +404,10 @@ fn filter_of<const M: usize>(
             let gain = ph * chol.inverse();
             x += gain * e;
             // Joseph's form keeps P symmetric and positive.
-            let mut a = Matrix6::<f64>::identity();
+            let mut a = SMatrix::<f64, N, N>::identity();
             for (j, (h, _)) in sensors.0.iter().enumerate() {
                 for (c, hc) in h.iter().enumerate().filter(|(_, hc)| **hc != 0.0) {
-                    for i in 0..6 {
+                    for i in 0..N {
                         a[(i, c)] -= gain[(i, j)] * hc;
                     }
                 }
@@ -372,16 +417,22 @@ fn filter_of<const M: usize>(
                 return Err(diverged(log, k));
             }
             if keep_states {
-                out.states.push(x);
+                out.states.push(State::from(plant(&x)));
+                if N > LAGGED {
+                    out.lagged.push(x[LAGGED]);
+                }
             }
             if k + 1 == seg.rows.end {
                 break;
             }
             // The prediction to row k + 1, and its Jacobians by finite differences: the six
-            // states' and the two wheels' steps, one lane each.
+            // states' and the two wheels' steps, one lane each. The lagged pitch rides in every
+            // lane from the same start, so its row comes from the lanes too; its own column is
+            // the lag's decay over the interval, a^steps (z does not move the plant).
             let at = (log, timing, first);
-            let next = model.advance_lanes(&scalar, &trig, at, k, x.into(), [0.0; 2]);
-            let next = State::from(next);
+            let z = lag_of(&x);
+            let (next, next_z) =
+                model.advance_lanes(&scalar, &trig, at, k, (plant(&x), z), [0.0; 2]);
             let steps: [f64; PACK] = std::array::from_fn(|i| {
                 if i < 6 {
                     1e-6 * (1.0 + x[i].abs())
@@ -394,13 +445,33 @@ fn filter_of<const M: usize>(
             });
             let torque = [0, 1]
                 .map(|wheel| Pack::from_fn(|l| if l == 6 + wheel { TORQUE_STEP } else { 0.0 }));
-            let moved = advance_packed(model, &packed, &trig, at, k, start, torque);
-            let column = |l: usize| (State::from_fn(|j, _| moved[j][l]) - next) / steps[l];
-            let mut f = Matrix6::zeros();
+            let (moved, moved_z) = advance_packed(
+                model,
+                &packed,
+                &trig,
+                at,
+                k,
+                (start, Pack::splat(z)),
+                torque,
+            );
+            let column = |l: usize| {
+                SVector::<f64, N>::from_fn(|j, _| {
+                    if j < 6 {
+                        (moved[j][l] - next[j]) / steps[l]
+                    } else {
+                        (moved_z[l] - next_z) / steps[l]
+                    }
+                })
+            };
+            let mut f = SMatrix::<f64, N, N>::zeros();
             for i in 0..6 {
                 f.set_column(i, &column(i));
             }
-            let mut q = Matrix6::zeros();
+            if N > LAGGED {
+                let (a, _) = lag_weights(model.pitch_lag.unwrap_or(0.0), timing.h[k]);
+                f[(LAGGED, LAGGED)] = a.powi((timing.at[k + 1] - timing.at[k]) as i32);
+            }
+            let mut q = SMatrix::<f64, N, N>::zeros();
             if q_torque > 0.0 {
                 for wheel in 0..2 {
                     let g = column(6 + wheel);
@@ -408,7 +479,7 @@ fn filter_of<const M: usize>(
                 }
             }
             p = f * p * f.transpose() + q;
-            x = next;
+            x = SVector::<f64, N>::from_fn(|i, _| if i < 6 { next[i] } else { next_z });
         }
     }
     Ok(out)
@@ -428,10 +499,10 @@ fn advance_packed(
     trig: &TrigPacks,
     at: (&Log, &Timing, usize),
     k: usize,
-    x: [Pack; 6],
+    xz: ([Pack; 6], Pack),
     w: [Pack; 2],
-) -> [Pack; 6] {
-    model.advance_lanes(numbers, trig, at, k, x, w)
+) -> ([Pack; 6], Pack) {
+    model.advance_lanes(numbers, trig, at, k, xz, w)
 }
 
 fn diverged(log: &Log, k: usize) -> Error {
@@ -444,12 +515,12 @@ fn diverged(log: &Log, k: usize) -> Error {
 
 /// The readings predicted `ahead` rows before, from the filtered states: for each row k of
 /// each segment from its row `from` on (every `stride`-th), the model run from
-/// x̂(k − ahead | k − ahead) through the logged commands. Returns (row, readings) pairs, M
+/// x̂(k − ahead | k − ahead) (and ẑ, with a pitch lag) through the logged commands. Returns (row, readings) pairs, M
 /// readings each.
 pub(crate) fn predict_ahead(
     model: &Model,
     (log, timing): (&Log, &Timing),
-    states: &[State],
+    filtered: &Filtered,
     from: usize,
     ahead: usize,
     stride: usize,
@@ -469,8 +540,10 @@ pub(crate) fn predict_ahead(
     starts
         .into_par_iter()
         .map(|(first, k)| {
-            let x = model.run((log, timing, first), k - ahead, &states[k - ahead], ahead);
-            (k, (0..m).map(|j| sensors.reading(j, &x)).collect())
+            let at = k - ahead;
+            let z = filtered.lagged.get(at).copied().unwrap_or(0.0);
+            let (x, z) = model.run((log, timing, first), at, (&filtered.states[at], z), ahead);
+            (k, (0..m).map(|j| sensors.reading(j, &x, z)).collect())
         })
         .collect()
 }
@@ -498,6 +571,7 @@ mod tests {
             bias: [0.0; 3],
             rate_bias: 0.0,
             delay_steps: 1,
+            pitch_lag: Some(0.02),
         };
         let rows: Vec<(usize, [f64; 6])> = (0..4)
             .map(|i| {
@@ -521,20 +595,29 @@ mod tests {
             Pack::from_fn(|l| 1.5 * l as f64 - 4.0),
         ];
         let w = [Pack::from_fn(|l| 0.01 * l as f64), Pack::splat(-1e-3)];
+        let z = Pack::from_fn(|l| 0.05 * l as f64 - 0.1);
         let trig = TrigPacks::new();
         let (scalar, packed) = (model.numbers::<f64>(), model.numbers::<Pack>());
         let mut compared = 0;
         for k in 0..3 {
-            let lanes = advance_packed(&model, &packed, &trig, at, k, x, w);
+            let (lanes, lanes_z) = advance_packed(&model, &packed, &trig, at, k, (x, z), w);
             for l in 0..PACK {
-                let one =
-                    model.advance_lanes(&scalar, &trig, at, k, x.map(|p| p[l]), [w[0][l], w[1][l]]);
+                let (one, one_z) = model.advance_lanes(
+                    &scalar,
+                    &trig,
+                    at,
+                    k,
+                    (x.map(|p| p[l]), z[l]),
+                    [w[0][l], w[1][l]],
+                );
                 for (i, v) in one.iter().enumerate() {
                     assert_eq!(v.to_bits(), lanes[i][l].to_bits(), "tick {k} lane {l} x{i}");
                     compared += 1;
                 }
+                assert_eq!(one_z.to_bits(), lanes_z[l].to_bits(), "tick {k} lane {l} z");
+                compared += 1;
             }
         }
-        assert_eq!(compared, 3 * PACK * 6);
+        assert_eq!(compared, 3 * PACK * 7);
     }
 }

@@ -107,6 +107,8 @@ pub struct Identified {
     pub hardware: Hardware,
     /// A gyro's bias on the pitch rate \[rad/s\].
     pub rate_bias: f64,
+    /// The pitch reading's fitted lag \[s\] (`sensor.pitch_lag`), when it was freed.
+    pub pitch_lag: Option<f64>,
     /// Each reading's noise and its source.
     pub noise: Vec<NoiseSource>,
     /// The keys freed, in the order given.
@@ -134,6 +136,7 @@ pub(crate) fn short_name(k: FreeKey) -> String {
         FreeKey::Plant(i) => PARAM_NAMES[i].to_string(),
         FreeKey::Bias(i) => format!("bias[{i}]"),
         FreeKey::RateBias => "pitch_rate_bias".into(),
+        FreeKey::PitchLag => "pitch_lag".into(),
         FreeKey::Actuator(i) => crate::plant::actuator::ACTUATOR_KEYS[i].to_string(),
         FreeKey::Delay => "delay".into(),
     }
@@ -394,7 +397,7 @@ impl Identified {
                     sensor.insert("bias".into(), toml::Value::Array(bias.to_vec()));
                 }
                 // The scenario's sensor model has no gyro: the bias is in the comment block.
-                FreeKey::RateBias => {}
+                FreeKey::RateBias | FreeKey::PitchLag => {}
                 FreeKey::Delay => {
                     sampling.insert(
                         "delay".into(),

@@ -195,7 +195,7 @@ pub(super) fn validate(
         let stride = log.len().div_ceil(MAX_WINDOWS).max(1);
         for (hi, &h) in horizons.iter().enumerate() {
             let ahead = ((h / log.row_period()).round() as usize).max(1);
-            let predicted = predict_ahead(model, run, &f.states, burn, ahead, stride);
+            let predicted = predict_ahead(model, run, &f, burn, ahead, stride);
             for (k, y) in &predicted {
                 for j in 0..m {
                     pairs[hi][j].push((log.channels[j].values[*k], y[j]));
