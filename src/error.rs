@@ -213,6 +213,30 @@ impl Error {
     }
 }
 
+/// `text` with each field named in backticks (`` `max_steps` ``) named as `name_of` says; the
+/// rest of the text, and backticked words that are not fields (lower-case letters and `_`),
+/// as they are.
+fn renamed_in_ticks(text: &str, name_of: &impl Fn(&str) -> String) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut parts = text.split('`');
+    if let Some(first) = parts.next() {
+        out.push_str(first);
+    }
+    // Odd parts lie between a pair of backticks (an unpaired last one is kept as written).
+    let rest: Vec<&str> = parts.collect();
+    for (i, part) in rest.iter().enumerate() {
+        out.push('`');
+        let inside = i % 2 == 0 && i + 1 < rest.len();
+        let field = !part.is_empty() && part.chars().all(|c| c.is_ascii_lowercase() || c == '_');
+        if inside && field {
+            out.push_str(&name_of(part));
+        } else {
+            out.push_str(part);
+        }
+    }
+    out
+}
+
 /// `Result` with the crate's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
@@ -265,8 +289,10 @@ impl Error {
         }
     }
 
-    /// A [`Error::Spec`] with each field named as `name_of` says (the CLI's flags); any other
-    /// error as it is.
+    /// The error with each field it names (a [`Error::Spec`]'s problems, an
+    /// [`Error::InvalidInput`]'s `what` up to its first blank, an [`Error::Output`]'s
+    /// argument) named as `name_of` says: the CLI's flags, where the library names the field
+    /// (`max_hf`, `out`); any other error as it is.
     #[must_use]
     pub fn with_field_names(self, name_of: impl Fn(&str) -> String) -> Self {
         match self {
@@ -276,6 +302,32 @@ impl Error {
                     .into_iter()
                     .map(|(f, w)| (name_of(&f), w))
                     .collect(),
+            },
+            Error::InvalidInput { what, why } => {
+                let what = match what.split_once(' ') {
+                    Some((field, rest)) => format!("{} {rest}", name_of(field)),
+                    None => name_of(&what),
+                };
+                let why = renamed_in_ticks(&why, &name_of);
+                Error::InvalidInput { what, why }
+            }
+            Error::Output { flag, path, why } => Error::Output {
+                flag: name_of(&flag),
+                path,
+                why,
+            },
+            Error::Override {
+                flag,
+                key,
+                value,
+                why,
+                path,
+            } => Error::Override {
+                flag: name_of(&flag),
+                key,
+                value,
+                why,
+                path,
             },
             other => other,
         }
@@ -299,5 +351,32 @@ impl Error {
             what: what.into(),
             why: why.into(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn field_names_become_the_callers_names_in_what_and_in_backticks_only() {
+        let flag = |f: &str| match f {
+            "max_steps" => "--max-steps".to_string(),
+            "hold_out" => "--hold-out".to_string(),
+            other => other.to_string(),
+        };
+        let e = Error::input(
+            "hold_out",
+            "max_steps stays; `max_steps` and `hold_out` change, `ismc` and `Max_steps` do \
+             not, nor an unpaired `max_steps",
+        )
+        .with_field_names(flag);
+        assert_eq!(
+            e.to_string(),
+            "invalid --hold-out: max_steps stays; `--max-steps` and `--hold-out` change, \
+             `ismc` and `Max_steps` do not, nor an unpaired `max_steps"
+        );
+        let e = Error::input("set plant.l", "why").with_field_names(|f| format!("--{f}"));
+        assert_eq!(e.to_string(), "invalid --set plant.l: why");
     }
 }

@@ -55,7 +55,8 @@ fn logs_of(
 /// Fits the robot's own parameters to its log, as `twip identify --json` does.
 #[pyfunction]
 #[pyo3(signature = (log, scenario, free, validate=None, horizon=None, process_noise=None,
-    columns=None, counts_per_rev=None, noise=None, bounds=None, horizons=None))]
+    columns=None, counts_per_rev=None, noise=None, bounds=None, horizons=None, hold_out=None,
+    max_evaluations=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn identify<'py>(
     py: Python<'py>,
@@ -70,6 +71,8 @@ pub fn identify<'py>(
     noise: Option<std::collections::BTreeMap<String, f64>>,
     bounds: Option<&str>,
     horizons: Option<Vec<f64>>,
+    hold_out: Option<f64>,
+    max_evaluations: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>> {
     shield(|| {
         let keys = names(Some(free), "free")?.unwrap_or_default();
@@ -92,6 +95,10 @@ pub fn identify<'py>(
         spec.noise = noise.unwrap_or_default().into_iter().collect();
         if let Some(h) = horizons {
             spec.horizons = h;
+        }
+        spec.hold_out = hold_out;
+        if let Some(n) = max_evaluations {
+            spec.max_evaluations = n;
         }
         if let Some(h) = given(horizon) {
             spec.horizon = float_of(h, "horizon")?;

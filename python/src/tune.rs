@@ -82,7 +82,10 @@ pub fn tune<'py>(
         let held = held.into_py_dict(py)?;
         held.set_item("design", vec!["tuned", "untuned"])?;
         let out = PyDict::new(py);
-        out.set_item("scenario", &tuned.text)?;
+        out.set_item("stop", tuned.stop.name())?;
+        out.set_item("infeasible", tuned.infeasible.as_deref())?;
+        // Nothing to write when no design meets the hard goals.
+        out.set_item("scenario", (!tuned.text.is_empty()).then_some(&tuned.text))?;
         out.set_item("controller", kind.name())?;
         out.set_item("kept", tuned.kept)?;
         out.set_item("evaluations", tuned.evaluations)?;

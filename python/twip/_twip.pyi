@@ -48,6 +48,24 @@ _ControllerName = Literal[
 _Observe = Literal["state", "sensors"]
 _AutoresetMode = Literal["none", "next_step", "same_step", "NextStep", "SameStep"]
 _Objective = Literal["itse", "torque", "period", "disk"]
+_Stop = Literal["converged", "budget", "infeasible"]
+
+class _TuneResult(TypedDict):
+    """What `tune` returns. ``stop`` says why the search stopped: ``"converged"`` (its best
+    stood still over the last quarter of the generations), ``"budget"`` (still moving when the
+    budget ran out; the design meets every goal), ``"infeasible"`` (no design tried meets the
+    hard goals: ``scenario`` is None and ``infeasible`` says why, with the best one's
+    numbers)."""
+
+    stop: _Stop
+    infeasible: Optional[str]
+    scenario: Optional[str]
+    controller: str
+    kept: bool
+    evaluations: int
+    design: dict[str, float]
+    held_out: dict[str, Any]
+    front: dict[str, Any]
 
 class _DesignBase(TypedDict):
     A: npt.NDArray[np.float64]
@@ -227,6 +245,8 @@ def identify(
     noise: Optional[Mapping[str, float]] = None,
     bounds: Optional[str] = None,
     horizons: Optional[list[float]] = None,
+    hold_out: Optional[float] = None,
+    max_evaluations: Optional[int] = None,
 ) -> dict[str, Any]:
     """Fits the robot's own parameters to its log, as ``twip identify --json`` does, and
     returns that report as a dict: ``{"parameters": {"plant.l": {"value", "low", "high",
@@ -239,7 +259,9 @@ def identify(
     (0.2 and 0.02 by default). `log` and `validate` may be lists of logs, fitted together;
     `columns`, `counts_per_rev`, `bounds` (text) and `horizons` are the CLI's `--columns`,
     `--counts-per-rev`, `--bounds` and `--horizons`, `noise` its `--noise` as a dict of σ by
-    reading (docs/identify.md, "Your robot's own log"). The report has ``"validation"`` and
+    reading (docs/identify.md, "Your robot's own log"); `hold_out` the fraction of each log's
+    rows, its last, held out of the fit and validated on (not with `validate`), and
+    `max_evaluations` the fit's budget (200). The report has ``"validation"`` and
     ``"validation_prior"`` per reading and horizon."""
 
 def tune(
@@ -258,10 +280,12 @@ def tune(
     max_hf: Optional[float] = None,
     min_disk: Optional[float] = None,
     min_delay: Optional[float] = None,
-) -> dict[str, Any]:
+) -> _TuneResult:
     """Tunes `controller`'s design (``"ismc_antiwindup"`` by default) for the scenario's
     hardware as ``twip tune`` does, with the same defaults; the options are its flags. Returns
-    a dict: ``"scenario"`` (the TOML ``--out`` would write), ``"controller"``, ``"design"``
+    a `_TuneResult` dict: ``"stop"`` and ``"infeasible"`` (why it stopped: a search that found no
+    design meeting the hard goals returns, it does not raise), ``"scenario"`` (the TOML
+    ``--out`` would write, None when infeasible), ``"controller"``, ``"design"``
     (the written design's values by name; empty when the untuned design was kept), ``"kept"``,
     ``"evaluations"``, ``"held_out"`` (the held-out table: ``"design"`` = ``["tuned",
     "untuned"]`` and one array per measure) and ``"front"`` (the trade-off front, one array

@@ -14,6 +14,7 @@ pub mod interrupt;
 pub mod margins;
 pub mod paper;
 pub mod scenario;
+pub mod stop;
 pub mod sweep;
 pub mod tune;
 pub mod view;

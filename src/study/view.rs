@@ -219,7 +219,7 @@ pub fn view_dir(dir: &Path, out: Option<&Path>, robot: Option<&Params>) -> Resul
         );
     }
     let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
-    check_output(&path, "--out", &inputs)?;
+    check_output(&path, "out", &inputs)?;
     let views = dirs
         .iter()
         .map(|d| folder_view(d, robot))

@@ -272,7 +272,7 @@ fn verify_reruns_points_and_catches_a_consistently_edited_set() {
             seed: 1,
         }),
     );
-    assert!(matches!(lib, Err(Error::InvalidInput { ref what, .. }) if what == "--verify"));
+    assert!(matches!(lib, Err(Error::InvalidInput { ref what, .. }) if what == "verify"));
 }
 
 #[test]

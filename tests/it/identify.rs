@@ -265,20 +265,32 @@ fn bad_logs_and_keys_exit_65_name_the_line_and_write_nothing() {
 }
 
 #[test]
-fn a_fit_that_does_not_converge_says_so_with_its_best_and_writes_nothing() {
+fn a_fit_out_of_budget_stops_with_budget_and_its_best() {
+    use twip::study::stop::Stop;
     let log = Log::read(&experiment().join("log.csv"), 0.004).expect("log");
     let base = Scenario::load(&example("guess.toml")).expect("guess");
     let mut spec = IdentifySpec::new(FreeKey::parse_all(&["l", "i2", "j"]).expect("keys"));
-    spec.max_evaluations = 2;
-    let e = identify(&base, std::slice::from_ref(&log), &spec, &|_| {})
-        .expect_err("two evaluations are not enough");
-    let m = e.to_string();
+    spec.max_evaluations = 1;
+    let found = identify(&base, std::slice::from_ref(&log), &spec, &|_| {}).expect("a result");
+    assert_eq!(found.stop, Stop::Budget);
+    // The best so far moved off the guess, and the report says it is not an optimum.
+    let l = found
+        .estimates
+        .iter()
+        .find(|e| e.key == "plant.l")
+        .expect("l");
+    assert!(l.value.is_finite() && l.value != l.initial, "{l:?}");
     assert!(
-        m.contains("did not converge") && m.contains("plant.l = ") && m.contains("nothing written"),
-        "{m}"
+        found.warnings.iter().any(|w| w.contains("stop: budget")),
+        "{:?}",
+        found.warnings
     );
-    // The CLI writes nothing either: the same through its flag.
-    let dir = temp_dir("identify", "converge");
+    // Enough evaluations converge.
+    spec.max_evaluations = 200;
+    let found = identify(&base, std::slice::from_ref(&log), &spec, &|_| {}).expect("a fit");
+    assert_eq!(found.stop, Stop::Converged);
+    // The CLI: the JSON's `stop`, exit 5, the best written.
+    let dir = temp_dir("identify", "budget");
     let guess = example("guess.toml");
     let log = experiment().join("log.csv");
     let o = twip(
@@ -292,13 +304,17 @@ fn a_fit_that_does_not_converge_says_so_with_its_best_and_writes_nothing() {
             "--out",
             "robot.toml",
             "--max-evaluations",
-            "2",
+            "1",
+            "--json",
         ],
         &dir,
     );
-    assert_eq!(o.status.code(), Some(65), "{}", stderr(&o));
-    assert!(stderr(&o).contains("did not converge"), "{}", stderr(&o));
-    assert!(!dir.join("robot.toml").exists());
+    assert_eq!(o.status.code(), Some(5), "{}", stderr(&o));
+    let report: Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert_eq!(report["stop"], "budget");
+    assert!(report["parameters"]["plant.l"]["value"].as_f64().is_some());
+    assert!(stderr(&o).contains("stop: budget"), "{}", stderr(&o));
+    assert!(dir.join("robot.toml").exists());
 }
 
 #[test]

@@ -54,6 +54,7 @@ fn the_python_literals_are_the_closed_sets() {
     );
     assert_eq!(literal(&stubs, "_Observe"), names::<Observe>());
     assert_eq!(literal(&stubs, "_Objective"), names::<Objective>());
+    assert_eq!(literal(&stubs, "_Stop"), names::<twip::study::stop::Stop>());
     // The autoreset modes, then Gymnasium's two spellings the binding takes too.
     let mut modes = names::<Autoreset>();
     modes.extend(["NextStep".to_string(), "SameStep".to_string()]);
@@ -64,9 +65,10 @@ fn the_python_literals_are_the_closed_sets() {
 fn every_closed_set_parses_its_names_and_refuses_others_naming_them_all() {
     let checked = round_trip::<twip::ismc::ControllerKind>()
         + round_trip::<twip::study::tune::Objective>()
+        + round_trip::<twip::study::stop::Stop>()
         + round_trip::<twip::io::export::ExportFormat>()
         + round_trip::<twip::sweep::Criterion>()
         + round_trip::<twip::study::balance::Observe>()
         + round_trip::<twip::study::balance::Autoreset>();
-    assert_eq!(checked, 6 + 4 + 3 + 2 + 2 + 3);
+    assert_eq!(checked, 6 + 4 + 3 + 3 + 2 + 2 + 3);
 }

@@ -312,21 +312,29 @@ fn the_default_objective_meets_its_hard_goals_and_is_never_worse_than_the_start(
 }
 
 #[test]
-fn goals_no_design_can_meet_or_that_make_no_sense_are_refused_naming_the_flag() {
+fn goals_no_design_can_meet_or_that_make_no_sense_are_refused_naming_the_field() {
     let s = short_hardware("5.0");
-    let with = |goals: twip::study::tune::Goals, objective: Objective| {
-        tune(
-            &s,
-            &TuneSpec {
-                goals,
-                objective,
-                budget: 20,
-                ..spec(ControllerKind::StateFeedback)
-            },
-            &|_| {},
-        )
-        .unwrap_err()
-        .to_string()
+    // A spec that makes no sense is an error; goals no design meets are a result that says
+    // so (stop: infeasible), with nothing to write.
+    let with = |goals: twip::study::tune::Goals, objective: Objective| match tune(
+        &s,
+        &TuneSpec {
+            goals,
+            objective,
+            budget: 20,
+            ..spec(ControllerKind::StateFeedback)
+        },
+        &|_| {},
+    ) {
+        Err(e) => e.to_string(),
+        Ok(t) => {
+            assert_eq!(t.stop, twip::study::stop::Stop::Infeasible);
+            assert!(
+                t.text.is_empty(),
+                "an infeasible result has nothing to write"
+            );
+            t.infeasible.expect("the reason")
+        }
     };
     let g = twip::study::tune::Goals::default();
     let cases = [
@@ -373,15 +381,15 @@ fn goals_no_design_can_meet_or_that_make_no_sense_are_refused_naming_the_flag() 
     for (goals, objective, flag, why) in cases {
         let m = with(goals, objective);
         println!("{m}");
-        // A spec refused by TuneSpec::validate names its field, not the CLI's flag; a
-        // search's verdict (no design meets the goals) still speaks of the flags.
-        let field = format!("{}:", flag.trim_start_matches("--").replace('-', "_"));
+        // A spec refused by TuneSpec::validate names its field, and a search's verdict (no
+        // design meets the goals) the goal's field in backticks; never the CLI's flag.
+        let name = flag.trim_start_matches("--").replace('-', "_");
         let named = if m.starts_with("invalid tune spec") {
-            m.contains(&field) && !m.contains("--")
+            m.contains(&format!("{name}:"))
         } else {
-            m.contains(flag)
-        };
-        assert!(named && m.contains(why), "{field} {m}");
+            m.contains(&format!("`{name}`"))
+        } && !m.contains("--");
+        assert!(named && m.contains(why), "{name} {m}");
     }
 }
 
@@ -777,4 +785,59 @@ fn a_tune_judges_the_scenarios_own_precision_and_says_so() {
         "{}",
         &a.text[..600]
     );
+}
+
+#[test]
+fn the_cli_reports_why_the_search_stopped_in_its_json_and_exit_status() {
+    use crate::common::{stderr, temp_dir, twip};
+    let dir = temp_dir("tune", "stop");
+    let text = edited(
+        &edited(
+            &shipped("hardware.toml"),
+            "torque_limit = 10.0",
+            "torque_limit = 5.0",
+        ),
+        "t_end = 50.0",
+        "t_end = 3.0",
+    );
+    std::fs::write(dir.join("h5.toml"), &text).unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "tune",
+            "h5.toml",
+            "--controller",
+            "state_feedback",
+            "--samples",
+            "4",
+            "--particles",
+            "8",
+            "--held-out",
+            "4",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        let o = twip(&args, &dir);
+        let json: serde_json::Value =
+            serde_json::from_slice(&o.stdout).unwrap_or_else(|_| panic!("no JSON: {}", stderr(&o)));
+        (o.status.code(), json)
+    };
+    // The smallest budget the swarm takes, two rounds: too few to judge convergence by.
+    let (code, json) = run(&["--budget", "16", "--out", "small.toml"]);
+    assert_eq!(code, Some(0));
+    assert_eq!(json["stop"], "budget", "{json}");
+    assert_eq!(json["written"], true);
+    assert!(dir.join("small.toml").exists());
+    assert!(json["best"]["upright"].as_u64().is_some(), "{json}");
+    // A disk margin no design reaches: infeasible, its best reported, nothing written.
+    let (code, json) = run(&["--budget", "16", "--min-disk", "1.99", "--out", "none.toml"]);
+    assert_eq!(code, Some(6));
+    assert_eq!(json["stop"], "infeasible", "{json}");
+    let why = json["infeasible"].as_str().expect("the reason");
+    assert!(
+        why.contains("`min_disk`") || why.contains("`--min-disk`"),
+        "{why}"
+    );
+    assert_eq!(json["written"], false);
+    assert!(json["best"]["itse"][1].as_f64().is_some(), "{json}");
+    assert!(!dir.join("none.toml").exists());
 }

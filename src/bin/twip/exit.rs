@@ -1,5 +1,6 @@
 //! The exit statuses, in the sysexits tradition (README, "Exit status").
 
+use twip::study::stop::Stop;
 use twip::{Error, ErrorKind};
 
 /// Every run completed or fell; everything was written.
@@ -11,6 +12,12 @@ pub const USAGE: u8 = 2;
 pub const DIVERGED: u8 = 3;
 /// A limit search found holding not monotone in the key (`--allow-non-monotone` accepts it).
 pub const NON_MONOTONE: u8 = 4;
+/// A search (`tune`, `identify`) ran out of its evaluation budget before it converged
+/// (`stop: budget`): its best point is reported, and written where the verb writes one.
+pub const BUDGET: u8 = 5;
+/// A search found no point that meets the hard goals (`stop: infeasible`): its best point is
+/// reported, and no tuned scenario is written.
+pub const INFEASIBLE: u8 = 6;
 /// EX_DATAERR: a scenario file or a flag's value that cannot be right.
 pub const DATA: u8 = 65;
 /// EX_NOINPUT: an input file that is missing or unreadable.
@@ -33,5 +40,14 @@ pub fn status(e: &Error) -> u8 {
         ErrorKind::Write => IO,
         ErrorKind::Internal => SOFTWARE,
         ErrorKind::Interrupted => INTERRUPTED,
+    }
+}
+
+/// The exit status of a search that stopped for `stop`.
+pub fn of_stop(stop: Stop) -> u8 {
+    match stop {
+        Stop::Converged => OK,
+        Stop::Budget => BUDGET,
+        Stop::Infeasible => INFEASIBLE,
     }
 }

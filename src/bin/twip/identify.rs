@@ -8,6 +8,7 @@ use twip::scenario::Scenario;
 use twip::study::identify::{ColumnMap, FreeKey, IdentifySpec, Log, LogOptions, identify};
 use twip::{Error, Result};
 
+use crate::exit;
 use crate::shared::Done;
 
 /// `twip identify`.
@@ -143,22 +144,14 @@ pub fn run(cmd: &IdentifyCmd) -> Result<Done> {
         )
     })?;
     let read = |p: &PathBuf| Log::read_with(p, period, &options);
-    let mut logs = cmd.logs.iter().map(read).collect::<Result<Vec<_>>>()?;
-    let mut held = Vec::new();
-    if let Some(tail) = cmd.hold_out {
-        let parts = logs
-            .iter()
-            .map(|l| l.hold_out(tail))
-            .collect::<Result<Vec<_>>>()?;
-        (logs, held) = parts.into_iter().unzip();
-    }
+    let logs = cmd.logs.iter().map(read).collect::<Result<Vec<_>>>()?;
     let mut spec = IdentifySpec::new(free.clone());
     spec.horizon = cmd.horizon;
     spec.horizons.clone_from(&cmd.horizons);
     spec.process_torque = cmd.process_noise;
     spec.max_evaluations = cmd.max_evaluations;
     spec.validate = cmd.validate.iter().map(read).collect::<Result<Vec<_>>>()?;
-    spec.validate.extend(held);
+    spec.hold_out = cmd.hold_out;
     if let Some(text) = &cmd.noise {
         spec.noise = noise_of(text)?;
     }
@@ -185,10 +178,12 @@ pub fn run(cmd: &IdentifyCmd) -> Result<Done> {
         twip::io::figure::write_figure(white, &found.whiteness_figure())?;
     }
     write_text(&cmd.out, &robot)?;
+    let status = exit::of_stop(found.stop);
     if cmd.json {
-        return Ok(Done::text(
-            serde_json::to_string_pretty(&found.to_json())? + "\n",
-        ));
+        return Ok(Done {
+            text: serde_json::to_string_pretty(&found.to_json())? + "\n",
+            status,
+        });
     }
     let mut text = found.table();
     text.push_str(&found.details());
@@ -200,5 +195,5 @@ pub fn run(cmd: &IdentifyCmd) -> Result<Done> {
         ));
     }
     text.push_str(&format!("wrote {}\n", cmd.out.display()));
-    Ok(Done::text(text))
+    Ok(Done { text, status })
 }

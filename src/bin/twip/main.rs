@@ -5,7 +5,7 @@
 use std::io::Write as _;
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 
 mod choice;
 mod design;
@@ -99,6 +99,34 @@ enum Command {
     Design(design::DesignCmd),
 }
 
+/// The command line's name for the library's field `field` (`max_hf`, `hold_out`): the
+/// flag of the verb run whose clap id it is (`--max-hf`), or the argument's value name
+/// (`LOG`); the field itself where no argument of the verb has it. The library names fields,
+/// the command line flags (issue 55): this is the one place they meet.
+fn flag_of(field: &str) -> String {
+    let verb = std::env::args().nth(1).unwrap_or_default();
+    let cli = Cli::command();
+    let Some(sub) = cli.find_subcommand(&verb) else {
+        return field.to_string();
+    };
+    // The verb's own arguments, then its subcommands' (`twip sweep merge`).
+    let args = sub
+        .get_arguments()
+        .chain(sub.get_subcommands().flat_map(clap::Command::get_arguments));
+    for arg in args {
+        if arg.get_id().as_str() == field {
+            return match arg.get_long() {
+                Some(long) => format!("--{long}"),
+                None => arg
+                    .get_value_names()
+                    .and_then(|v| v.first())
+                    .map_or_else(|| field.to_uppercase(), ToString::to_string),
+            };
+        }
+    }
+    field.to_string()
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     // On SIGINT/SIGTERM, remove the temporary files and folders not yet committed: the old
@@ -150,10 +178,25 @@ fn main() -> ExitCode {
                     ));
                     ExitCode::from(exit::NON_MONOTONE)
                 }
+                _ if done.status == exit::BUDGET => {
+                    shared::say(format_args!(
+                        "twip: the search ran out of its budget before it converged (stop: \
+                         budget); its best is reported above"
+                    ));
+                    ExitCode::from(exit::BUDGET)
+                }
+                _ if done.status == exit::INFEASIBLE => {
+                    shared::say(format_args!(
+                        "twip: no design meets the hard goals (stop: infeasible); the best found \
+                         is reported above and nothing was written"
+                    ));
+                    ExitCode::from(exit::INFEASIBLE)
+                }
                 _ => ExitCode::from(exit::OK),
             }
         }
         Err(e) => {
+            let e = e.with_field_names(flag_of);
             shared::say(format_args!("twip: error: {e}"));
             ExitCode::from(exit::status(&e))
         }

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use twip::io::atomic::{check_output, protect_input, same_path, write_text};
 use twip::ismc::ControllerKind;
 use twip::scenario::Scenario;
+use twip::study::stop::Stop;
 use twip::study::tune::front::read_row;
 use twip::study::tune::{
     Evaluation, Goals, HELD_OUT_SAMPLES, TuneSpec, from_front, held_out_seed, search,
@@ -13,6 +14,7 @@ use twip::study::tune::{
 use twip::{Error, Result};
 
 use crate::choice::{Controller, Objective};
+use crate::exit;
 use crate::shared::Done;
 
 /// `twip tune`.
@@ -24,9 +26,13 @@ pub struct TuneCmd {
     /// front's, which is the default).
     #[arg(long)]
     controller: Option<Controller>,
-    /// The file to write: the scenario with the tuned [design].
+    /// The file to write: the scenario with the tuned [design] (not written when no design
+    /// meets the hard goals: exit 6, `stop: infeasible`).
     #[arg(long)]
     out: PathBuf,
+    /// Print the result as JSON (`stop`, the design, the training and held-out figures).
+    #[arg(long)]
+    json: bool,
     /// itse (default), torque (the least torque limit), period (the longest sample
     /// period), disk (the largest disk margin); each upright in every sample.
     #[arg(long, default_value = "itse")]
@@ -109,8 +115,7 @@ impl TuneCmd {
                 min_delay: self.min_delay,
             },
         };
-        spec.validate()
-            .map_err(|e| e.with_field_names(|f| format!("--{}", f.replace('_', "-"))))?;
+        spec.validate()?;
         Ok(spec)
     }
 }
@@ -187,14 +192,35 @@ pub fn run(cmd: &TuneCmd) -> Result<Done> {
         write_text(path, &found.front.render_svg(&title)?)?;
         wrote.push_str(&format!("wrote {}\n", path.display()));
     }
-    let tuned = found.finish().map_err(|e| match (&cmd.front, e) {
-        (Some(path), Error::InvalidInput { what, why }) => Error::InvalidInput {
-            what,
-            why: format!("{why} (the front is in {})", path.display()),
-        },
-        (_, e) => e,
-    })?;
-    write_text(&cmd.out, &tuned.text)?;
+    let tuned = found.finish()?;
+    // Budget: the design meets every goal and is written (a larger budget may find a better
+    // one), exit 0; infeasible: nothing written, exit 6.
+    let status = match tuned.stop {
+        Stop::Infeasible => exit::INFEASIBLE,
+        Stop::Converged | Stop::Budget => exit::OK,
+    };
+    if tuned.stop != Stop::Infeasible {
+        write_text(&cmd.out, &tuned.text)?;
+    }
+    if cmd.json {
+        return Ok(Done {
+            text: serde_json::to_string_pretty(&tuned.to_json(spec.controller))? + "\n",
+            status,
+        });
+    }
+    if let Some(why) = &tuned.infeasible {
+        let front = cmd.front.as_ref().map_or(String::new(), |p| {
+            format!(" (the front is in {})", p.display())
+        });
+        return Ok(Done {
+            text: format!(
+                "tune `{}` for {}: {why}{front}\n{wrote}",
+                spec.controller.name(),
+                cmd.file.display()
+            ),
+            status,
+        });
+    }
     let line = |name: &str, e: &Evaluation| {
         format!(
             "{name:<8} upright in {:>3} of {:<3} samples, mean ITSE x1 {:.5}  x3 {:.5}  x5 {:.5}  \
@@ -211,12 +237,13 @@ pub fn run(cmd: &TuneCmd) -> Result<Done> {
         )
     };
     Ok(Done::text(format!(
-        "tuned `{}` for {} ({} candidates; {}; objective: {})\n{}{}\
+        "tuned `{}` for {} ({} candidates, stop: {}; {}; objective: {})\n{}{}\
          held out: {} samples the search never saw (seed {}), nominal margins:\n{}\n{}\n\
          {wrote}wrote {}\n",
         spec.controller.name(),
         cmd.file.display(),
         tuned.evaluations,
+        tuned.stop,
         twip::study::tune::precision_note(&base),
         spec.objective.describe(),
         line("untuned", &tuned.untuned),

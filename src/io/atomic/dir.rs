@@ -63,15 +63,15 @@ impl StagedDir {
     /// [`Error::Create`] when the folder cannot be created.
     pub fn create(target: &Path) -> Result<Self> {
         let real = resolve(target)?;
-        refuse_holding_input(target, "--out")?;
+        refuse_holding_input(target, "out")?;
         // One look at the path: between two (`exists`, then `is_dir`), another commit into
         // the same place may move the folder aside, and a folder would pass for a file.
         if std::fs::metadata(&real).is_ok_and(|m| !m.is_dir()) {
             return Err(Error::output(
-                "--out",
+                "out",
                 target,
                 "is a file, not a folder: twip writes the scenario's folder there and does not \
-                 replace a file; move it or choose another --out",
+                 replace a file; move it or choose another folder",
             ));
         }
         let parent = parent_of(&real);

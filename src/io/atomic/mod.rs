@@ -138,7 +138,7 @@ pub fn refuse_holding_input(dir: &Path, flag: &str) -> Result<()> {
             dir,
             format!(
                 "holds the input {}: the folder is replaced as a whole, which would delete \
-                 it; choose another {flag}",
+                 it; choose another folder for {flag}",
                 input.display()
             ),
         )),

@@ -18,6 +18,7 @@ use crate::plant::actuator::ACTUATOR_KEYS;
 use crate::plant::model::{B4Sign, Twip};
 use crate::plant::params::Params;
 use crate::sim::sampled::Hardware;
+use crate::study::stop::Stop;
 
 /// The fixed part of a fit: the base robot, the logs, the keys.
 pub(super) struct Context<'a> {
@@ -244,19 +245,21 @@ pub(super) fn data_cost(r: &[f64], free: usize) -> f64 {
     r[..r.len() - free].iter().map(|v| v * v).sum()
 }
 
-/// Fits u at a fixed delay from `start`.
+/// Fits u at a fixed delay from `start`: the best u and why the search stopped
+/// ([`Stop::Budget`] when `max_evaluations` ran out first; u is then the best so far).
 ///
 /// # Errors
-/// [`Error::Numerical`] when the search does not converge, with its best fit.
+/// [`Error::Numerical`] when the search fails otherwise (a step it cannot take), with its
+/// best fit.
 pub(super) fn fit_at(
     ctx: &Context,
     delay: usize,
     start: &[f64],
     max_evaluations: usize,
-) -> Result<Vec<f64>> {
+) -> Result<(Vec<f64>, Stop)> {
     let p = start.len();
     if p == 0 {
-        return Ok(Vec::new());
+        return Ok((Vec::new(), Stop::Converged));
     }
     let mut problem = Problem {
         ctx,
@@ -277,7 +280,13 @@ pub(super) fn fit_at(
         .minimize(problem);
     let u: Vec<f64> = problem.u.as_slice().to_vec();
     if report.termination.was_successful() {
-        return Ok(u);
+        return Ok((u, Stop::Converged));
+    }
+    if matches!(
+        report.termination,
+        levenberg_marquardt::TerminationReason::LostPatience
+    ) {
+        return Ok((u, Stop::Budget));
     }
     let best: Vec<String> = u
         .iter()

@@ -19,7 +19,7 @@ pub(super) fn noise_of(
     for (name, sigma) in given {
         if !first.channels.iter().any(|c| c.quantity.name() == *name) {
             return Err(Error::input(
-                "--noise",
+                "noise",
                 format!(
                     "{name} is not a reading of the logs (they have {})",
                     names(first)
@@ -28,7 +28,7 @@ pub(super) fn noise_of(
         }
         if !(sigma.is_finite() && *sigma > 0.0) {
             return Err(Error::input(
-                "--noise",
+                "noise",
                 format!("{name} = {sigma:?} must be > 0"),
             ));
         }
@@ -43,7 +43,7 @@ pub(super) fn noise_of(
                 return NoiseSource {
                     name,
                     variance: s * s,
-                    source: "--noise",
+                    source: "noise",
                 };
             }
             if let Some(i) = c.quantity.sensor_index()
@@ -113,7 +113,7 @@ pub(super) fn check_lengths(logs: &[Log], burn: usize, free: usize, row_period: 
                         "the segment from here has {} rows ({:.2} s), shorter than the fit \
                          needs: {burn} to settle its filter and {TICKS_PER_UNKNOWN} to fit \
                          its own six initial states; drop it, or join it to its neighbour \
-                         (--max-gap){why}",
+                         (`max_gap`){why}",
                         s.rows.len(),
                         s.rows.len() as f64 * row_period,
                     ),

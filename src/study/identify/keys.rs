@@ -60,7 +60,7 @@ impl FreeKey {
             return Ok(FreeKey::Bias(i));
         }
         Err(Error::input(
-            "--free",
+            "free",
             format!(
                 "`{t}` is not a key identify fits: a Table 1 parameter ({} or plant.NAME), \
                  actuator.NAME ({}), sensor.bias[0..2], sensor.pitch_rate_bias, sensor.pitch_lag or sampling.delay",
@@ -84,7 +84,7 @@ impl FreeKey {
             return Ok(());
         }
         Err(Error::input(
-            "--free",
+            "free",
             format!(
                 "{} has no guess to start from ({}): give it a value > 0 in the scenario's \
                  [actuator] table (the fit scales it)",
@@ -119,14 +119,14 @@ impl FreeKey {
             let k = FreeKey::parse(t)?;
             if keys.contains(&k) {
                 return Err(Error::input(
-                    "--free",
+                    "free",
                     format!("{} is named twice", k.canonical()),
                 ));
             }
             keys.push(k);
         }
         if keys.is_empty() {
-            return Err(Error::input("--free", "names no key to fit"));
+            return Err(Error::input("free", "names no key to fit"));
         }
         Ok(keys)
     }
@@ -138,7 +138,7 @@ impl FreeKey {
     /// [`Error::InvalidInput`] (`--bounds`) naming the entry: not KEY=LOW:HIGH, a key that is
     /// not free (or the delay), a bound that is not a number, LOW ≥ HIGH, a key bounded twice.
     pub fn parse_bounds(text: &str, free: &[FreeKey]) -> Result<Vec<Bound>> {
-        let bad = |why: String| Error::input("--bounds", why);
+        let bad = |why: String| Error::input("bounds", why);
         let mut out: Vec<Bound> = Vec::new();
         for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
             let (key, range) = item
@@ -149,7 +149,7 @@ impl FreeKey {
                 FreeKey::parse(key).map_err(|_| bad(format!("`{item}`: `{key}` is not a key")))?;
             if !free.contains(&key) || key == FreeKey::Delay {
                 return Err(bad(format!(
-                    "`{item}`: {} is not a continuous key freed by --free",
+                    "`{item}`: {} is not a continuous key among the `free` ones",
                     key.canonical()
                 )));
             }

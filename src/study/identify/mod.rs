@@ -45,6 +45,7 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::sim::sampled::MAX_DELAY_PERIODS;
 use crate::study::scenario::Scenario;
+use crate::study::stop::Stop;
 
 pub use keys::{Bound, FreeKey};
 pub use log::{ColumnMap, LOG_COLUMNS, Log, LogOptions, TICK_TOLERANCE};
@@ -96,6 +97,9 @@ pub struct IdentifySpec {
     pub noise: Vec<(String, f64)>,
     /// The free keys' bounds (`--bounds`).
     pub bounds: Vec<Bound>,
+    /// The fraction of each log's rows, its last, held out of the fit and validated on
+    /// ([`Log::hold_out`]); `None` fits every row. It cannot go with `validate`.
+    pub hold_out: Option<f64>,
 }
 
 impl IdentifySpec {
@@ -113,6 +117,7 @@ impl IdentifySpec {
             max_evaluations: 200,
             noise: Vec::new(),
             bounds: Vec::new(),
+            hold_out: None,
         }
     }
 }
@@ -133,15 +138,16 @@ pub fn identify(
 ) -> Result<Identified> {
     let hardware = base.hardware.ok_or_else(|| {
         Error::input(
-            "--scenario",
+            "scenario",
             format!(
                 "{} has no [sampling]: identify needs the robot's period and delay",
                 base.origin.display()
             ),
         )
     })?;
+    let (logs, spec) = &held_out(logs, spec)?;
     let Some(first) = logs.first() else {
-        return Err(Error::input("LOG", "no log to fit"));
+        return Err(Error::input("log", "no log to fit"));
     };
     let dt = base.sim.dt;
     let (period_steps, base_delay) = hardware.sampling.steps(dt)?;
@@ -200,7 +206,7 @@ pub fn identify(
         }
     }
     if let Some(h) = spec.horizons.iter().find(|h| !(h.is_finite() && **h > 0.0)) {
-        return Err(Error::input("--horizons", format!("{h:?} must be > 0")));
+        return Err(Error::input("horizons", format!("{h:?} must be > 0")));
     }
     let fitted_logs: Vec<&Log> = logs.iter().collect();
     let trace = first
@@ -246,7 +252,7 @@ pub fn identify(
         (0..ctx.keys.len()).find(|&i| !(ctx.bounds[i].0 <= 0.0 && 0.0 <= ctx.bounds[i].1))
     {
         return Err(Error::input(
-            "--bounds",
+            "bounds",
             format!(
                 "{}'s guess {:?} lies outside its bounds",
                 ctx.keys[i].canonical(),
@@ -256,7 +262,7 @@ pub fn identify(
     }
     let p = ctx.keys.len();
     let mut delay = base_delay;
-    let mut u = fit_at(&ctx, delay, &vec![0.0; p], spec.max_evaluations)?;
+    let (mut u, mut stop) = fit_at(&ctx, delay, &vec![0.0; p], spec.max_evaluations)?;
     if sources.iter().any(|s| s.source == "estimated") {
         // The estimated noise again, from the fitted robot's one-step residuals, and the fit
         // from there.
@@ -274,7 +280,9 @@ pub fn identify(
             s.variance = (s.variance * sum / n.max(1) as f64).max(1e-12);
             ctx.noise.variance[j] = s.variance;
         }
-        u = fit_at(&ctx, delay, &u, spec.max_evaluations)?;
+        let again;
+        (u, again) = fit_at(&ctx, delay, &u, spec.max_evaluations)?;
+        stop = stop.and(again);
     }
     let mut scan = Vec::new();
     if search_delay {
@@ -299,7 +307,9 @@ pub fn identify(
                 break;
             }
             delay = best;
-            u = fit_at(&ctx, delay, &u, spec.max_evaluations)?;
+            let again;
+            (u, again) = fit_at(&ctx, delay, &u, spec.max_evaluations)?;
+            stop = stop.and(again);
         }
     }
     // The uncertainty at the optimum.
@@ -319,7 +329,8 @@ pub fn identify(
             ..ctx
         };
         let start: Vec<f64> = seen.iter().map(|&i| u[i]).collect();
-        let refit = fit_at(&sub, delay, &start, spec.max_evaluations)?;
+        let (refit, again) = fit_at(&sub, delay, &start, spec.max_evaluations)?;
+        stop = stop.and(again);
         let (s2, sub_cov, sub_fisher) = uncertainty(&sub, &refit, delay)?;
         sigma2 = s2;
         let refitted = estimates_of(&sub, &refit, &sub_cov, &sub_fisher);
@@ -401,6 +412,14 @@ pub fn identify(
             log.row_period()
         ));
     }
+    if stop == Stop::Budget {
+        warnings.push(format!(
+            "the fit ran out of its budget of {} evaluations before it converged (stop: budget): \
+             the values are the best it reached, not an optimum, and their intervals are taken \
+             there; raise `max_evaluations` to finish it",
+            spec.max_evaluations
+        ));
+    }
     let mut fitted = hardware;
     fitted.actuator = model.actuator;
     fitted.sensor.bias = model.bias;
@@ -427,6 +446,7 @@ pub fn identify(
         hardware: fitted,
         rate_bias: model.rate_bias,
         pitch_lag: model.pitch_lag,
+        stop,
         free: spec.free.clone(),
         noise: sources,
         shown_t,
@@ -446,6 +466,31 @@ pub fn identify(
         validation_prior: prior,
         warnings,
     })
+}
+
+/// The logs to fit and the spec to fit them by, with `spec.hold_out`'s tails moved from the
+/// logs to `validate`.
+fn held_out(logs: &[Log], spec: &IdentifySpec) -> Result<(Vec<Log>, IdentifySpec)> {
+    let Some(tail) = spec.hold_out else {
+        return Ok((logs.to_vec(), spec.clone()));
+    };
+    if !spec.validate.is_empty() {
+        return Err(Error::input(
+            "hold_out",
+            "validates on the logs' tails: it cannot go with validation logs (validate)",
+        ));
+    }
+    let parts = logs
+        .iter()
+        .map(|l| l.hold_out(tail))
+        .collect::<Result<Vec<_>>>()?;
+    let (fitted, held): (Vec<Log>, Vec<Log>) = parts.into_iter().unzip();
+    let spec = IdentifySpec {
+        validate: held,
+        hold_out: None,
+        ..spec.clone()
+    };
+    Ok((fitted, spec))
 }
 
 /// `horizon` in whole ticks of `period` (at least one).

@@ -288,7 +288,7 @@ const UNITS: [QuantityUnits; 8] = [
 pub fn unit_of(what: &str, text: Option<&str>) -> Result<Unit> {
     let Some((_, default, units)) = UNITS.iter().find(|(names, _, _)| names.contains(&what)) else {
         return Err(Error::input(
-            "--columns",
+            "columns",
             format!(
                 "`{what}` is not a quantity a log holds: t, cmd_l, cmd_r, battery, or a \
                  reading ({})",
@@ -309,7 +309,7 @@ pub fn unit_of(what: &str, text: Option<&str>) -> Result<Unit> {
                 takes.insert(0, "none (the actuator's command unit)");
             }
             Error::input(
-                "--columns",
+                "columns",
                 format!(
                     "`{text}` is not a unit of {what}: it takes {}",
                     takes.join(", ")

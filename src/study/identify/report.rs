@@ -12,6 +12,7 @@ use crate::study::identify::FreeKey;
 use crate::study::identify::validation::{Validation, validation_json, validation_table};
 use crate::study::scenario::Scenario;
 use crate::study::scenario::written::{comment_path, scenario_text};
+use crate::study::stop::Stop;
 
 /// A combination of free parameters that the log determines, where one alone is not.
 #[derive(Debug, Clone, PartialEq)]
@@ -109,6 +110,9 @@ pub struct Identified {
     pub rate_bias: f64,
     /// The pitch reading's fitted lag \[s\] (`sensor.pitch_lag`), when it was freed.
     pub pitch_lag: Option<f64>,
+    /// Why the fit stopped: [`Stop::Converged`], or [`Stop::Budget`] when `max_evaluations`
+    /// ran out first (the values are then the best so far, and not an optimum).
+    pub stop: Stop,
     /// Each reading's noise and its source.
     pub noise: Vec<NoiseSource>,
     /// The keys freed, in the order given.
@@ -224,6 +228,7 @@ impl Identified {
             parameters.insert(e.key.clone(), v);
         }
         json!({
+            "stop": self.stop.name(),
             "parameters": parameters,
             "fit": self.fit.iter().map(|(n, v)| (n.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
             "fit_horizon": self.horizon,

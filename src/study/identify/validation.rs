@@ -320,7 +320,7 @@ pub(crate) fn validation_table(v: &Validation, prior: Option<&Validation>) -> St
             s,
             "the model does not explain {} ({}): its prediction {} s ahead errs by {:.2} of the \
              signal's spread; a filter in the firmware (a tilt estimate leaning on the \
-             accelerometer), a lag or a sensor the model lacks — leave it out of --columns \
+             accelerometer), a lag or a sensor the model lacks — leave it out of `columns` \
              rather than let it bend the physical parameters",
             r.name,
             r.label,

@@ -47,7 +47,7 @@ pub fn check_confidence(confidence: f64) -> Result<()> {
         Ok(())
     } else {
         Err(Error::input(
-            "--confidence",
+            "confidence",
             format!("{confidence:?} must lie strictly between 0 and 1"),
         ))
     }
@@ -89,7 +89,7 @@ pub fn clopper_pearson(held: usize, runs: usize, confidence: f64) -> Result<(f64
 pub fn chernoff_samples(epsilon: f64, delta: f64) -> Result<usize> {
     if !(epsilon > 0.0 && epsilon < 1.0 && delta > 0.0 && delta < 1.0) {
         return Err(Error::input(
-            "--certify",
+            "certify",
             format!("EPS = {epsilon:?} and DELTA = {delta:?} must both lie in (0, 1)"),
         ));
     }

@@ -22,7 +22,7 @@ impl Spread {
     /// # Errors
     /// [`Error::InvalidInput`] for another form or a width out of range.
     pub fn parse(spec: &str) -> Result<Self> {
-        let bad = |why: &str| Error::input(format!("--spread {spec}"), why.to_string());
+        let bad = |why: &str| Error::input(format!("spread {spec}"), why.to_string());
         let (kind, w) = spec
             .split_once(':')
             .ok_or_else(|| bad("expected uniform:W or normal:SIGMA"))?;

@@ -67,14 +67,14 @@ impl SweepJob {
         let n = chernoff_samples(epsilon, delta)?;
         let Some(mc) = &mut spec.monte_carlo else {
             return Err(Error::input(
-                "--certify",
-                "needs Monte-Carlo sampling (--spread, --seed)",
+                "certify",
+                "needs Monte-Carlo sampling (`spread`, `seed`)",
             ));
         };
         if !spec.axes.is_empty() {
             return Err(Error::input(
-                "--certify",
-                "speaks of one distribution of samples: use it without --set",
+                "certify",
+                "speaks of one distribution of samples: use it without a grid (`set`)",
             ));
         }
         mc.samples = n;

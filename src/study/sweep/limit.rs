@@ -297,13 +297,13 @@ pub fn find_limit_by(
 ) -> Result<Limit> {
     if !(from.is_finite() && to.is_finite()) {
         return Err(Error::input(
-            "--find-limit",
+            "find_limit",
             format!("the range {from:?} to {to:?} must be finite"),
         ));
     }
     if !(tolerance.is_finite() && tolerance > 0.0) {
         return Err(Error::input(
-            "--tolerance",
+            "tolerance",
             format!("{tolerance:?} must be a positive number"),
         ));
     }
@@ -315,7 +315,7 @@ pub fn find_limit_by(
     let resolution = spacing(from).max(spacing(to));
     if grid.is_none() && tolerance < 2.0 * resolution {
         return Err(Error::input(
-            "--tolerance",
+            "tolerance",
             format!(
                 "{tolerance:?} is below what floating point can resolve between {from:?} and \
                  {to:?} (values there are {resolution:?} apart); use at least {:?}",
@@ -325,7 +325,7 @@ pub fn find_limit_by(
     }
     let eval = |v: f64| -> Result<bool> {
         let mut s = with_overrides(base, &[(key.to_string(), v)])
-            .map_err(|e| e.with_flag(|_| Some("--find-limit".into())))?;
+            .map_err(|e| e.with_flag(|_| Some("find_limit".into())))?;
         // A probe asks only whether the run holds.
         s.sim = s.sim.without_estimation_indices();
         Ok(criterion.holds(&s.run(kind, &mut ())?))

@@ -324,7 +324,7 @@ pub fn merge_verified(dirs: &[PathBuf], out: &Path, verify: Option<Verify>) -> R
             .find(|d| d.canonicalize().is_ok_and(|c| c == target))
     }) {
         return Err(bad(format!(
-            "the output folder {} is the input folder {}: merge into another --out",
+            "the output folder {} is the input folder {}: merge into another folder",
             dir.display(),
             d.display()
         )));
@@ -486,7 +486,7 @@ fn check_reruns(
         {
             let (p, m) = shards[point % n];
             return Err(Error::input(
-                "--verify",
+                "verify",
                 format!(
                     "point {point} ({}) rerun gives {} = `{}`, but the merged row, from {}, \
                      has `{}`: the set is not what its manifests say was run (draw seed {})",

@@ -43,7 +43,7 @@ fn grid_scenario(base: &Scenario, spec: &SweepSpec, values: &[f64]) -> Result<Sc
         return Ok(base.clone());
     }
     with_overrides(base, &axis_overrides(spec, values))
-        .map_err(|e| e.with_flag(|_| Some("--set".into())))
+        .map_err(|e| e.with_flag(|_| Some("set".into())))
 }
 
 /// (key, value) of each axis at the grid values `values`.
@@ -412,7 +412,7 @@ fn blame_perturbation(e: Error, spec: &SweepSpec, sample: usize, factors: &[f64]
             ..
         } => match spec.perturb_keys.iter().position(|k| *k == key) {
             Some(i) => Error::Override {
-                flag: "--perturb".into(),
+                flag: "perturb".into(),
                 why: format!(
                     "the perturbation produced this value (sample {sample}, factor {}), and \
                      the scenario refuses it: {why}; `{key}` can be perturbed only by a \
@@ -424,7 +424,7 @@ fn blame_perturbation(e: Error, spec: &SweepSpec, sample: usize, factors: &[f64]
                 path,
             },
             None => Error::Override {
-                flag: "--set".into(),
+                flag: "set".into(),
                 key,
                 value,
                 why,

@@ -38,13 +38,13 @@ impl Shard {
         get: &dyn Fn(&str) -> Option<String>,
         count: Option<usize>,
     ) -> Result<(Self, &'static str)> {
-        let bad = |why: String| Error::input("--shard auto", why);
+        let bad = |why: String| Error::input("shard auto", why);
         let num = |name: &str| -> Result<Option<usize>> {
             match get(name) {
                 None => Ok(None),
                 Some(v) => v.trim().parse().map(Some).map_err(|_| {
                     Error::input(
-                        "--shard auto",
+                        "shard auto",
                         format!("{name} = {v:?} is not a whole number"),
                     )
                 }),
@@ -74,7 +74,7 @@ impl Shard {
                     return Err(bad(format!(
                         "SLURM_ARRAY_TASK_COUNT = {n} disagrees with SLURM_ARRAY_TASK_MIN = \
                          {min}, SLURM_ARRAY_TASK_MAX = {max}, SLURM_ARRAY_TASK_STEP = {step} \
-                         ({} tasks); --shard auto needs an array MIN-MAX:STEP (not a list \
+                         ({} tasks); shard auto needs an array MIN-MAX:STEP (not a list \
                          of indices)",
                         (max - min) / step + 1
                     )));
@@ -101,7 +101,7 @@ impl Shard {
                 None => num("TWIP_SHARD_COUNT")?.ok_or_else(|| {
                     bad(
                         "JOB_COMPLETION_INDEX is set: give the number of completions with \
-                         --shard-count N or TWIP_SHARD_COUNT"
+                         `shard_count` or TWIP_SHARD_COUNT"
                             .into(),
                     )
                 })?,
@@ -116,7 +116,7 @@ impl Shard {
             return Err(bad(
                 "no array-job index in the environment: set SLURM_ARRAY_TASK_ID (Slurm), \
                  JOB_COMPLETION_INDEX (Kubernetes) or AWS_BATCH_JOB_ARRAY_INDEX (AWS Batch), \
-                 or give --shard K/N"
+                 or give the shard as K/N"
                     .into(),
             ));
         };
@@ -133,7 +133,7 @@ impl Shard {
     /// # Errors
     /// [`Error::InvalidInput`] unless 0 ≤ K < N.
     pub fn parse(spec: &str) -> Result<Self> {
-        let bad = || Error::input(format!("--shard {spec}"), "expected K/N with 0 <= K < N");
+        let bad = || Error::input(format!("shard {spec}"), "expected K/N with 0 <= K < N");
         let (k, n) = spec.split_once('/').ok_or_else(bad)?;
         let index: usize = k.trim().parse().map_err(|_| bad())?;
         let count: usize = n.trim().parse().map_err(|_| bad())?;

@@ -60,7 +60,7 @@ impl AxisWords {
 /// `KEY=START:STOP:N` or `KEY=V1,V2,…` split into the key and its words; N is checked to be a
 /// positive integer within [`MAX_AXIS_VALUES`], and nothing is built yet.
 fn axis_words(spec: &str) -> Result<(String, AxisWords)> {
-    let bad = |why: &str| Error::input(format!("--set {spec}"), why.to_string());
+    let bad = |why: &str| Error::input(format!("set {spec}"), why.to_string());
     let (key, rest) = spec
         .split_once('=')
         .ok_or_else(|| bad("expected KEY=START:STOP:N or KEY=V1,V2,…"))?;
@@ -145,9 +145,9 @@ impl Axis {
             let product: Vec<String> = counts.iter().map(u64::to_string).collect();
             // Name what makes the sweep large: the samples when there is no grid.
             let (flag, grid) = if product.is_empty() {
-                ("--monte-carlo (monte_carlo)", "1 point".to_string())
+                ("monte_carlo", "1 point".to_string())
             } else {
-                ("--set", format!("{} values", product.join(" × ")))
+                ("set", format!("{} values", product.join(" × ")))
             };
             return Err(Error::input(
                 flag,
@@ -225,15 +225,15 @@ impl SweepSpec {
             (None, _) => ParamMask::all_but_g(),
             (Some(_), true) => ParamMask::NONE,
             (Some(_), false) => ParamMask::from_names(&names).map_err(|e| match e {
-                Error::InvalidInput { why, .. } => Error::input("--perturb", why),
+                Error::InvalidInput { why, .. } => Error::input("perturb", why),
                 other => other,
             })?,
         };
         if flags.perturb.is_some() && flags.samples.is_none() {
             return Err(Error::input(
-                "--perturb",
-                "perturbs Monte-Carlo samples, and there are none: add --monte-carlo N or \
-                 --certify EPS,DELTA",
+                "perturb",
+                "perturbs Monte-Carlo samples, and there are none: add samples (`monte_carlo`) or \
+                 a certificate (`certify`)",
             ));
         }
         let n_controllers = flags
@@ -369,7 +369,7 @@ impl SweepSpec {
     pub fn check(&self) -> Result<()> {
         if let Some(k) = self.controllers.as_deref().and_then(first_duplicate) {
             return Err(Error::input(
-                "--controllers",
+                "controllers",
                 format!(
                     "`{}` is listed twice: every point would run it twice and count twice \
                      the runs",
@@ -384,16 +384,16 @@ impl SweepSpec {
         let keys: Vec<&str> = self.axes.iter().map(|a| a.key.as_str()).collect();
         if let Some(k) = first_duplicate(&keys) {
             return Err(Error::input(
-                format!("--set {k}"),
+                format!("set {k}"),
                 format!(
                     "the key `{k}` is given twice; a key is one axis (give its values in one \
-                     --set {k}=V1,V2,…)"
+                     a grid of it, `set` {k}=V1,V2,…)"
                 ),
             ));
         }
         if let Some(k) = first_duplicate(&self.perturb_keys) {
             return Err(Error::input(
-                format!("--perturb {k}"),
+                format!("perturb {k}"),
                 format!("the key `{k}` is given twice"),
             ));
         }
@@ -403,18 +403,18 @@ impl SweepSpec {
             .find(|k| UNPERTURBABLE_KEYS.contains(&k.as_str()))
         {
             return Err(Error::input(
-                format!("--perturb {k}"),
+                format!("perturb {k}"),
                 format!(
                     "`{k}` cannot be perturbed: its values must be whole numbers (of dt, or \
                      integers), and a factor would move them off that grid; sweep it with \
-                     --set {k}=V1,V2,… instead"
+                     a grid of it (`set` {k}=V1,V2,…) instead"
                 ),
             ));
         }
         if !self.perturb_keys.is_empty() && self.monte_carlo.is_none() {
             return Err(Error::input(
-                "--perturb",
-                "key paths are perturbed by Monte-Carlo samples: add --monte-carlo N",
+                "perturb",
+                "key paths are perturbed by Monte-Carlo samples: add samples (`monte_carlo`)",
             ));
         }
         Ok(())

@@ -137,9 +137,9 @@ impl Problem<'_> {
         };
         let torque = over(e.variation, g.max_variation) + over(e.hf_share, g.max_hf);
         if e.variation > g.max_variation {
-            e.missed = Some("--max-variation");
+            e.missed = Some("max_variation");
         } else if e.hf_share > g.max_hf {
-            e.missed = Some("--max-hf");
+            e.missed = Some("max_hf");
         }
         let margins = if torque > 0.0 {
             1.0
@@ -148,14 +148,14 @@ impl Problem<'_> {
             e.margins = Some(measured);
             match measured {
                 None => {
-                    e.missed = Some("--min-disk");
+                    e.missed = Some("min_disk");
                     2.0
                 }
                 Some((disk, delay)) => {
                     if disk < g.min_disk {
-                        e.missed = Some("--min-disk");
+                        e.missed = Some("min_disk");
                     } else if delay < g.min_delay {
-                        e.missed = Some("--min-delay");
+                        e.missed = Some("min_delay");
                     }
                     under(disk, g.min_disk) + under(delay, g.min_delay)
                 }

@@ -347,7 +347,7 @@ pub struct FrontRow {
 /// or `--row` for a file that is not a front (a column missing, a cell not a number, an
 /// unknown controller) or a row it does not have.
 pub fn read_row(path: &Path, row: usize) -> Result<FrontRow> {
-    let bad = |m: String| Error::input("--from-front", format!("{}: {m}", path.display()));
+    let bad = |m: String| Error::input("from_front", format!("{}: {m}", path.display()));
     let text = crate::io::input::read_text(path)?;
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(true)
@@ -361,7 +361,7 @@ pub fn read_row(path: &Path, row: usize) -> Result<FrontRow> {
     let col = |name: &str| {
         header.iter().position(|h| h == name).ok_or_else(|| {
             bad(format!(
-                "no `{name}` column: not a `twip tune --front` file"
+                "no `{name}` column: not a front file of `twip tune`"
             ))
         })
     };
@@ -414,7 +414,7 @@ pub fn read_row(path: &Path, row: usize) -> Result<FrontRow> {
         });
     }
     Err(Error::input(
-        "--row",
+        "row",
         format!(
             "{row}: {} has no such row (its rows are 1 to {rows})",
             path.display()

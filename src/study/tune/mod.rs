@@ -77,8 +77,8 @@ impl Objective {
         match self {
             Objective::Itse => {
                 "upright in every Monte-Carlo sample, the torque's variation and power above 10 Hz \
-                 at most 0.95 × the untuned design's (or --max-variation, --max-hf), a disk margin \
-                 of at least 0.6 and a delay margin of at least 20 ms (--min-disk, --min-delay); \
+                 at most 0.95 × the untuned design's (or `max_variation`, `max_hf`), a disk margin \
+                 of at least 0.6 and a delay margin of at least 20 ms (`min_disk`, `min_delay`); \
                  then the least mean ITSE(x3) + 0.005 × mean (ITSE(x1) + ITSE(x5))"
             }
             Objective::Torque => "upright in every Monte-Carlo sample with the least torque limit",

@@ -13,6 +13,7 @@ use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
 use crate::study::scenario::Scenario;
 use crate::study::scenario::written::{comment_path, scenario_text};
+use crate::study::stop::Stop;
 
 use super::design::{Family, apply};
 use super::evaluate::{
@@ -45,6 +46,13 @@ pub struct Tuned {
     pub values: Vec<f64>,
     /// The trade-off front of the designs the search met.
     pub front: Front,
+    /// Why the search stopped: [`Stop::Converged`] when the best design did not change over
+    /// the last quarter of at least four generations, [`Stop::Budget`] when it was still
+    /// changing (or the budget allowed fewer generations), [`Stop::Infeasible`] when no design tried meets the hard
+    /// goals: then `text` is empty (nothing to write) and `infeasible` says why.
+    pub stop: Stop,
+    /// Why no design is feasible, with the best one's numbers (for [`Stop::Infeasible`]).
+    pub infeasible: Option<String>,
 }
 
 /// The most Monte-Carlo samples per candidate the tuner takes (`--samples`).
@@ -83,6 +91,8 @@ pub struct Search<'a> {
     kept: bool,
     limits: Limits,
     evaluations: usize,
+    /// Converged or budget, as the swarm's last generations say.
+    stop: Stop,
     /// The trade-off front of the designs the search met.
     pub front: Front,
 }
@@ -106,7 +116,7 @@ pub fn search<'a>(
         | ControllerKind::IsmcAntiwindup => {}
         other => {
             return Err(Error::input(
-                "--controller",
+                "controller",
                 format!(
                     "`{}`: the tuner tunes state_feedback, lqr, ismc and ismc_antiwindup",
                     other.name()
@@ -162,6 +172,16 @@ pub fn search<'a>(
         .configure(|s| s.max_iters(iterations))
         .run()
         .map_err(|e| Error::Numerical(format!("the search failed: {e}")))?;
+    // The swarm has no convergence test of its own: a best that stood still over the last
+    // quarter of at least four generations has converged; one still moving, or a budget of
+    // fewer generations (the smallest, two rounds, has one after the first), ran out.
+    let state = result.state();
+    let (iter, last_best) = (state.get_iter(), state.get_last_best_iter());
+    let stop = if iter >= 4 && iter - last_best >= iter / 4 {
+        Stop::Converged
+    } else {
+        Stop::Budget
+    };
     let best = result
         .state()
         .get_best_param()
@@ -220,6 +240,7 @@ pub fn search<'a>(
         kept,
         limits,
         evaluations,
+        stop,
         front,
     })
 }
@@ -297,10 +318,11 @@ impl Search<'_> {
             kept,
             limits,
             evaluations,
+            stop,
             front,
         } = self;
-        if eval.upright < eval.samples {
-            return Err(Error::Numerical(format!(
+        let infeasible = if eval.upright < eval.samples {
+            Some(format!(
                 "no design tried stays upright in all {} samples: the best holds {} of them \
              (mean pitch ITSE {:.4}); the hardware may not allow `{}` to balance — try a \
              larger budget, or more torque",
@@ -308,41 +330,37 @@ impl Search<'_> {
                 eval.upright,
                 eval.itse[1],
                 spec.controller.name()
-            )));
-        }
-        // A bisecting objective whose every design, the untuned one too, fails at the bisection's
-        // easy end (the least period, twice the torque limit) has measured nothing.
-        if eval.cost >= INFEASIBLE && spec.objective != Objective::Itse {
-            return Err(Error::Numerical(format!(
+            ))
+        } else if eval.cost >= INFEASIBLE && spec.objective != Objective::Itse {
+            // A bisecting objective whose every design, the untuned one too, fails at the
+            // bisection's easy end (the least period, twice the torque limit) has measured
+            // nothing.
+            Some(format!(
                 "no design tried stays upright in all {} samples anywhere on the {} objective's \
              search: the hardware may not allow `{}` to balance — try a larger budget, or \
              more torque",
                 eval.samples,
                 spec.objective.name(),
                 spec.controller.name()
-            )));
-        }
-        if spec.objective == Objective::Itse
-            && let Some(goal) = eval.missed
-        {
-            return Err(Error::input(
-                goal,
-                format!(
-                    "no design tried meets every hard goal: the best (upright in all {} samples, \
+            ))
+        } else if let (Objective::Itse, Some(goal)) = (spec.objective, eval.missed) {
+            Some(format!(
+                "no design tried meets every hard goal: the best (upright in all {} samples, \
                  mean pitch ITSE {:.5}, torque variation {:.0} N·m/s, power above 10 Hz {:.0} %) \
-                 misses {goal} (goals: variation ≤ {:.0} N·m/s, above 10 Hz ≤ {:.0} %, disk \
+                 misses `{goal}` (goals: variation ≤ {:.0} N·m/s, above 10 Hz ≤ {:.0} %, disk \
                  margin ≥ {}, delay margin ≥ {} ms); relax it, or give a larger budget",
-                    eval.samples,
-                    eval.itse[1],
-                    eval.variation,
-                    100.0 * eval.hf_share,
-                    limits.max_variation,
-                    100.0 * limits.max_hf,
-                    limits.min_disk,
-                    1e3 * limits.min_delay
-                ),
-            ));
-        }
+                eval.samples,
+                eval.itse[1],
+                eval.variation,
+                100.0 * eval.hf_share,
+                limits.max_variation,
+                100.0 * limits.max_hf,
+                limits.min_disk,
+                1e3 * limits.min_delay
+            ))
+        } else {
+            None
+        };
         // The held-out check: both designs on samples the search never saw.
         let held = |t: &toml::Table| {
             judge(
@@ -428,7 +446,10 @@ impl Search<'_> {
             held_untuned.line("untuned"),
         );
         Ok(Tuned {
-            text: scenario_text(&header, &tuned, &base.origin)?,
+            text: match infeasible {
+                Some(_) => String::new(),
+                None => scenario_text(&header, &tuned, &base.origin)?,
+            },
             unit,
             best: eval,
             untuned,
@@ -438,6 +459,56 @@ impl Search<'_> {
             held_untuned,
             values,
             front,
+            stop: if infeasible.is_some() {
+                Stop::Infeasible
+            } else {
+                stop
+            },
+            infeasible,
+        })
+    }
+}
+
+impl Tuned {
+    /// The result as `twip tune --json` prints it: `stop`, the design found (its columns and
+    /// values; the untuned one's when kept), how it and the untuned design did in the
+    /// training and the held-out samples, and `infeasible`'s reason where there is one.
+    #[must_use]
+    pub fn to_json(&self, kind: ControllerKind) -> serde_json::Value {
+        let training = |e: &Evaluation| {
+            serde_json::json!({
+                "upright": e.upright,
+                "samples": e.samples,
+                "itse": e.itse,
+                "cost": e.cost,
+                "measure": e.measure,
+                "variation": e.variation,
+                "hf_share": e.hf_share,
+                "missed": e.missed,
+            })
+        };
+        let held = |j: &Judged| {
+            j.fields()
+                .into_iter()
+                .map(|(n, v)| (n.to_string(), serde_json::json!(v)))
+                .collect::<serde_json::Map<_, _>>()
+        };
+        serde_json::json!({
+            "stop": self.stop.name(),
+            "infeasible": self.infeasible,
+            "controller": kind.name(),
+            "evaluations": self.evaluations,
+            "kept": self.kept,
+            "design": Family::columns(kind)
+                .into_iter()
+                .zip(self.values.iter().copied())
+                .map(|(n, v)| (n.to_string(), serde_json::json!(v)))
+                .collect::<serde_json::Map<_, _>>(),
+            "unit": self.unit,
+            "best": training(&self.best),
+            "untuned": training(&self.untuned),
+            "held_out": {"tuned": held(&self.held_tuned), "untuned": held(&self.held_untuned)},
+            "written": !self.text.is_empty(),
         })
     }
 }

@@ -51,7 +51,7 @@ pub struct ColumnMap {
 
 /// The error of the mapping.
 fn bad(why: String) -> Error {
-    Error::input("--columns", why)
+    Error::input("columns", why)
 }
 
 impl Default for ColumnMap {
@@ -117,7 +117,7 @@ impl ColumnMap {
             }
             if unit == Unit::Counts && !counts_per_rev.is_some_and(|c| c.is_finite() && c > 0.0) {
                 return Err(bad(format!(
-                    "`{item}` is in counts: give --counts-per-rev (the encoder's counts per \
+                    "`{item}` is in counts: give `counts_per_rev` (the encoder's counts per \
                      wheel revolution, > 0)"
                 )));
             }
@@ -230,7 +230,7 @@ mod tests {
             ),
             (
                 "t=1,cmd_l=2,cmd_r=3,wheel_angle_l=4:counts",
-                "--counts-per-rev",
+                "counts_per_rev",
             ),
             ("t=0,cmd_l=2,cmd_r=3,pitch=4", "count from 1"),
             (

@@ -54,7 +54,7 @@ impl Log {
         }
         let max_gap = match max_gap {
             Some(g) if g.is_finite() && g > 0.0 => g,
-            Some(g) => return Err(Error::input("--max-gap", format!("{g:?} must be > 0"))),
+            Some(g) => return Err(Error::input("max_gap", format!("{g:?} must be > 0"))),
             None => (GAP_FACTOR * median_gap(&rows.t)).max(MIN_MAX_GAP),
         };
         let mut log = Log {
@@ -172,11 +172,11 @@ impl Log {
     /// second part starts a segment of its own.
     ///
     /// # Errors
-    /// [`Error::InvalidInput`] (`--hold-out`) for a fraction not strictly between 0 and 1.
+    /// [`Error::InvalidInput`] (`hold_out`) for a fraction not strictly between 0 and 1.
     pub fn hold_out(&self, tail: f64) -> Result<(Log, Log)> {
         if !(tail > 0.0 && tail < 1.0) {
             return Err(Error::input(
-                "--hold-out",
+                "hold_out",
                 format!("{tail:?} must lie strictly between 0 and 1 (a fraction of the rows)"),
             ));
         }

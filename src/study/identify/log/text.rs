@@ -171,7 +171,7 @@ fn resolve(
                             e.what,
                             h.join(", "),
                             if map == &ColumnMap::default() {
-                                "; a log that is not a twip trace needs --columns"
+                                "; a log that is not a twip trace needs a column map (`columns`)"
                             } else {
                                 ""
                             }
