@@ -290,8 +290,9 @@ impl Error {
     }
 
     /// The error with each field it names (a [`Error::Spec`]'s problems, an
-    /// [`Error::InvalidInput`]'s `what` up to its first blank, an [`Error::Output`]'s
-    /// argument) named as `name_of` says: the CLI's flags, where the library names the field
+    /// [`Error::InvalidInput`]'s `what` up to its first blank, an [`Error::Output`]'s and an
+    /// [`Error::Override`]'s argument, and any field in backticks in an input's or an
+    /// override's reason) named as `name_of` says: the CLI's flags, where the library names the field
     /// (`max_hf`, `out`); any other error as it is.
     #[must_use]
     pub fn with_field_names(self, name_of: impl Fn(&str) -> String) -> Self {
@@ -326,7 +327,7 @@ impl Error {
                 flag: name_of(&flag),
                 key,
                 value,
-                why,
+                why: renamed_in_ticks(&why, &name_of),
                 path,
             },
             other => other,

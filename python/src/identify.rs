@@ -104,7 +104,7 @@ pub fn identify<'py>(
             spec.horizon = float_of(h, "horizon")?;
         }
         if let Some(q) = given(process_noise) {
-            spec.process_torque = float_of(q, "process_noise")?;
+            spec.process_noise = float_of(q, "process_noise")?;
         }
         spec.validate = match given(validate) {
             Some(v) => logs_of(v, "validate", period, &options)?,

@@ -10,7 +10,9 @@ use pyo3::types::PyDict;
 use twip::io::trace::TraceTable;
 use twip::ismc::ControllerKind;
 use twip::scenario::Scenario;
-use twip::sweep::{Shard, SweepFlags, SweepSpec, csv_header, csv_record, run_sweep};
+use twip::sweep::{
+    CellKind, Shard, SweepColumn, SweepFlags, SweepSpec, csv_header, csv_record, run_sweep,
+};
 
 use crate::{arg_err, count, err, fits, fspath, given, repr, scenario, seed_of, shield, type_err};
 
@@ -229,13 +231,18 @@ pub fn sweep<'py>(
         for (c, name) in header.iter().enumerate() {
             let cells: Vec<&str> = records.iter().map(|r| r[c].as_str()).collect();
             let bad = |s: &str| arg_err(format!("{name}: {s:?}"));
-            let column: Bound<'py, PyAny> = match name.as_str() {
-                "point" | "sample" => {
+            // The sweep's own columns by their kind (twip::sweep::SweepColumn); the prefix's
+            // point and sample are whole numbers, its grid values and factors numbers.
+            let kind = SweepColumn::of_name(name).map(SweepColumn::kind);
+            let column: Bound<'py, PyAny> = match (name.as_str(), kind) {
+                ("point" | "sample", None) => {
                     let v = cells.iter().map(|s| s.parse::<i64>().map_err(|_| bad(s)));
                     PyArray1::from_vec(py, v.collect::<PyResult<_>>()?).into_any()
                 }
-                "controller" | "outcome" => numpy.call_method1("array", (cells,))?,
-                "holds" => PyArray1::from_iter(py, cells.iter().map(|s| *s == "true")).into_any(),
+                (_, Some(CellKind::Text)) => numpy.call_method1("array", (cells,))?,
+                (_, Some(CellKind::Flag)) => {
+                    PyArray1::from_iter(py, cells.iter().map(|s| *s == "true")).into_any()
+                }
                 _ => {
                     let v = cells.iter().map(|s| match *s {
                         "" => Ok(f64::NAN),

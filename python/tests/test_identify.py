@@ -109,3 +109,34 @@ def test_identify_reads_a_foreign_log_through_columns_as_the_cli_does(experiment
         assert abs(found["parameters"][key]["value"] - truth) <= 0.03 * truth
     with pytest.raises(twip.ArgumentError, match="tilt"):
         twip.identify(log, guess, free="l", columns="t=1:ms,cmd_l=2,cmd_r=3,tilt=5")
+
+
+def test_a_fit_out_of_budget_returns_stop_budget_with_its_best(experiment):
+    _, trace = experiment
+    guess = str(EXAMPLE / "guess.toml")
+    found = twip.identify(trace, guess, free=["l", "i2"], max_evaluations=1)
+    assert found["stop"] == "budget"
+    l = found["parameters"]["plant.l"]
+    assert np.isfinite(l["value"]) and l["value"] != l["initial"]
+    assert any("stop: budget" in w for w in found["warnings"])
+    assert twip.identify(trace, guess, free=["l", "i2"])["stop"] == "converged"
+
+
+def test_bad_keywords_are_named_by_their_keyword_never_a_flag(experiment):
+    _, trace = experiment
+    guess = str(EXAMPLE / "guess.toml")
+    bad = [
+        {"hold_out": 1.5},
+        {"horizons": [-0.1]},
+        {"bounds": "plant.l=0.5:0.1"},
+        {"columns": "t=1,cmd_l=2,cmd_r=3,tilt=4"},
+        {"noise": {"pitch": -1.0}},
+        {"process_noise": -1.0},
+    ]
+    for kwargs in bad:
+        with pytest.raises(twip.Error) as caught:
+            twip.identify(trace, guess, free=["l"], **kwargs)
+        message = str(caught.value)
+        keyword = next(iter(kwargs))
+        assert "--" not in message, message
+        assert keyword.split("_")[0] in message or "tilt" in message, (keyword, message)

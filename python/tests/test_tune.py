@@ -87,3 +87,14 @@ def test_tune_refuses_bad_options_by_name(short):
     with pytest.raises(twip.ArgumentError, match="max_hf: 1.5 must lie in") as caught:
         twip.tune(short, max_hf=1.5, **OPTIONS)
     assert "--" not in str(caught.value)
+
+
+def test_a_goal_no_design_meets_returns_stop_infeasible_with_the_best(short):
+    found = twip.tune(short, "state_feedback", min_disk=1.99,
+                      **{**OPTIONS, "budget": 16})
+    assert found["stop"] == "infeasible"
+    assert found["scenario"] is None
+    assert "`min_disk`" in found["infeasible"] and "--" not in found["infeasible"]
+    assert found["evaluations"] >= 16
+    small = twip.tune(short, "state_feedback", **{**OPTIONS, "budget": 16})
+    assert small["stop"] == "budget" and small["scenario"]

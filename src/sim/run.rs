@@ -246,8 +246,8 @@ impl SimConfig {
                 "t_end",
                 format!(
                     "{t_end:?} at dt = {dt:?} is {n:.4e} steps, more than the cap of {max_steps} \
-                     (a full trace would be about {}); raise simulation.max_steps, \
-                     or `max_steps`, to run it",
+                     (a full trace would be about {}); raise simulation.max_steps (or the \
+                     step cap the caller gives) to run it",
                     human_bytes(n * TRACE_ROW_BYTES as f64)
                 ),
             ));

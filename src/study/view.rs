@@ -13,6 +13,7 @@ use crate::io::view::data::{LineStyle, SweepCurve, SweepPanel, SweepView};
 use crate::io::view::{PAGE, ScenarioView, folder_name, read_view, write_page};
 use crate::plant::params::Params;
 use crate::study::sweep::clopper_pearson;
+use crate::study::sweep::{SweepColumn, SweepHeader};
 
 /// The sweep of `dir` (its `sweep.csv`, and `sweep.json` for the confidence), if it has one.
 ///
@@ -40,16 +41,16 @@ pub fn read_sweep(dir: &Path) -> Result<Option<SweepView>> {
         .iter()
         .map(String::from)
         .collect();
-    let at = |n: &str| names.iter().position(|c| c == n);
-    let (Some(controller), Some(holds)) = (at("controller"), at("holds")) else {
-        return Err(Error::input(
-            path.display().to_string(),
-            "needs `controller` and `holds` columns",
-        ));
-    };
+    let header = SweepHeader::of(names);
+    let controller = header.need(SweepColumn::Controller, &path)?;
+    let holds = header.need(SweepColumn::Holds, &path)?;
+    let names = &header.names;
     // The swept keys: the columns after `point` and before the samples and the controller.
-    let first = at("point").map_or(0, |p| p + 1);
-    let last = at("sample").unwrap_or(controller).min(controller);
+    let first = header.prefix("point").map_or(0, |p| p + 1);
+    let last = header
+        .prefix("sample")
+        .unwrap_or(controller)
+        .min(controller);
     let axes: Vec<usize> = (first..last)
         .filter(|&i| !names[i].starts_with("factor_"))
         .collect();

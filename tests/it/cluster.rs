@@ -209,7 +209,7 @@ fn each_schedulers_array_index_is_read_and_made_zero_based() {
     }
     let refused: [(&[(&str, &str)], &str); 5] = [
         (&[], "no array-job index"),
-        (&[("JOB_COMPLETION_INDEX", "1")], "--shard-count"),
+        (&[("JOB_COMPLETION_INDEX", "1")], "`shard_count`"),
         (&[("SLURM_ARRAY_TASK_ID", "4")], "SLURM_ARRAY_TASK_COUNT"),
         (
             &[

@@ -148,8 +148,10 @@ fn no_source_file_is_over_550_lines_and_the_thin_layers_stay_thin() {
     // command limit, unit and action bound for DC-motor and speed-loop robots (13 lines of
     // getters; the logic is `Fleet` and `BalanceTask`'s). 1,080 since issue 54: identify's
     // columns, noise, bounds, horizons and lists of logs (argument glue; the parsing is
-    // `ColumnMap::parse` and `FreeKey::parse_bounds`).
-    assert!(lines <= 1_080, "python/src holds {lines} lines of Rust");
+    // `ColumnMap::parse` and `FreeKey::parse_bounds`). 1,100 since issue 55's stop reasons
+    // (tune's `stop` and `infeasible`), identify's `hold_out` and `max_evaluations`, and the
+    // sweep's columns typed by `SweepColumn::kind` rather than by name (argument glue).
+    assert!(lines <= 1_100, "python/src holds {lines} lines of Rust");
 }
 
 #[test]

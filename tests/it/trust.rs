@@ -217,7 +217,10 @@ fn runaway_and_meaningless_horizons_are_refused_at_once() {
         &edited(&regulation, "t_end = 50.0", "t_end = 1e9"),
     );
     let msg = stderr(&twip(&["run", "s.toml"], &dir));
-    assert!(msg.contains("TB") && msg.contains("--max-steps"), "{msg}");
+    assert!(
+        msg.contains("TB") && msg.contains("simulation.max_steps"),
+        "{msg}"
+    );
     // A sweep that sets such a horizon is refused, not run.
     let start = Instant::now();
     let o = twip(

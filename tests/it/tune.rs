@@ -103,21 +103,22 @@ fn the_written_scenario_reruns_to_what_the_tuner_reports() {
 }
 
 #[test]
-fn a_robot_no_design_can_balance_is_refused_with_the_best_found() {
+fn a_robot_no_design_can_balance_is_infeasible_with_the_best_found() {
     let s = short_hardware("0.3");
-    let e = tune(&s, &spec(ControllerKind::StateFeedback), &|_| {}).unwrap_err();
-    let msg = e.to_string();
+    let t = tune(&s, &spec(ControllerKind::StateFeedback), &|_| {}).expect("a result");
+    assert_eq!(t.stop, twip::study::stop::Stop::Infeasible);
+    assert!(t.text.is_empty(), "nothing to write");
+    let msg = t.infeasible.clone().expect("why");
     println!("{msg}");
     assert!(
         msg.contains("no design tried stays upright") && msg.contains("the best holds"),
         "{msg}"
     );
-    assert!(
-        tune(&s, &spec(ControllerKind::SuperTwisting), &|_| {})
-            .unwrap_err()
-            .to_string()
-            .contains("--controller")
-    );
+    assert!(t.best.upright < t.best.samples, "{:?}", t.best);
+    let e = tune(&s, &spec(ControllerKind::SuperTwisting), &|_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("controller") && !e.contains("--"), "{e}");
 }
 
 #[test]
@@ -489,10 +490,13 @@ fn the_front_is_non_dominated_true_to_its_designs_and_each_row_can_be_written() 
         });
         assert_eq!(disk, rows[k].margins.map(|m| m.0), "row {}", k + 1);
     }
-    // A row the front does not have is refused naming --row; another controller names
-    // --controller.
+    // A row the front does not have is refused naming the field `row`; another controller
+    // names `controller`.
     let e = read_row(&csv, rows.len() + 1).unwrap_err().to_string();
-    assert!(e.contains("--row") && e.contains("no such row"), "{e}");
+    assert!(
+        e.contains("invalid row") && e.contains("no such row"),
+        "{e}"
+    );
     let read = read_row(&csv, 1).unwrap();
     let other = TuneSpec {
         controller: ControllerKind::Ismc,

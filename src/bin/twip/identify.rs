@@ -148,7 +148,7 @@ pub fn run(cmd: &IdentifyCmd) -> Result<Done> {
     let mut spec = IdentifySpec::new(free.clone());
     spec.horizon = cmd.horizon;
     spec.horizons.clone_from(&cmd.horizons);
-    spec.process_torque = cmd.process_noise;
+    spec.process_noise = cmd.process_noise;
     spec.max_evaluations = cmd.max_evaluations;
     spec.validate = cmd.validate.iter().map(read).collect::<Result<Vec<_>>>()?;
     spec.hold_out = cmd.hold_out;

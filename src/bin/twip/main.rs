@@ -11,6 +11,7 @@ mod choice;
 mod design;
 mod exit;
 mod export;
+mod flags;
 mod identify;
 mod margins;
 mod paper;
@@ -99,34 +100,6 @@ enum Command {
     Design(design::DesignCmd),
 }
 
-/// The command line's name for the library's field `field` (`max_hf`, `hold_out`): the
-/// flag of the verb run whose clap id it is (`--max-hf`), or the argument's value name
-/// (`LOG`); the field itself where no argument of the verb has it. The library names fields,
-/// the command line flags (issue 55): this is the one place they meet.
-fn flag_of(field: &str) -> String {
-    let verb = std::env::args().nth(1).unwrap_or_default();
-    let cli = Cli::command();
-    let Some(sub) = cli.find_subcommand(&verb) else {
-        return field.to_string();
-    };
-    // The verb's own arguments, then its subcommands' (`twip sweep merge`).
-    let args = sub
-        .get_arguments()
-        .chain(sub.get_subcommands().flat_map(clap::Command::get_arguments));
-    for arg in args {
-        if arg.get_id().as_str() == field {
-            return match arg.get_long() {
-                Some(long) => format!("--{long}"),
-                None => arg
-                    .get_value_names()
-                    .and_then(|v| v.first())
-                    .map_or_else(|| field.to_uppercase(), ToString::to_string),
-            };
-        }
-    }
-    field.to_string()
-}
-
 fn main() -> ExitCode {
     let cli = Cli::parse();
     // On SIGINT/SIGTERM, remove the temporary files and folders not yet committed: the old
@@ -196,7 +169,7 @@ fn main() -> ExitCode {
             }
         }
         Err(e) => {
-            let e = e.with_field_names(flag_of);
+            let e = e.with_field_names(|field| flags::flag_of(&Cli::command(), field));
             shared::say(format_args!("twip: error: {e}"));
             ExitCode::from(exit::status(&e))
         }

@@ -16,7 +16,7 @@ pub(super) fn noise_of(
     trace: bool,
 ) -> Result<Vec<NoiseSource>> {
     let first = logs[0];
-    for (name, sigma) in given {
+    for (name, _) in given {
         if !first.channels.iter().any(|c| c.quantity.name() == *name) {
             return Err(Error::input(
                 "noise",
@@ -24,12 +24,6 @@ pub(super) fn noise_of(
                     "{name} is not a reading of the logs (they have {})",
                     names(first)
                 ),
-            ));
-        }
-        if !(sigma.is_finite() && *sigma > 0.0) {
-            return Err(Error::input(
-                "noise",
-                format!("{name} = {sigma:?} must be > 0"),
             ));
         }
     }

@@ -90,7 +90,7 @@ pub struct IdentifySpec {
     /// The validation's horizons \[s\] (`--horizons`).
     pub horizons: Vec<f64>,
     /// The standard deviation of the unknown torque the filter allows for on each wheel [N·m].
-    pub process_torque: f64,
+    pub process_noise: f64,
     /// The most Levenberg–Marquardt evaluations of the residuals.
     pub max_evaluations: usize,
     /// Readings' noise σ by name (`--noise`), in the model's units.
@@ -113,11 +113,68 @@ impl IdentifySpec {
             validate: Vec::new(),
             horizon: 0.2,
             horizons: HORIZONS.to_vec(),
-            process_torque: 0.02,
+            process_noise: 0.02,
             max_evaluations: 200,
             noise: Vec::new(),
             bounds: Vec::new(),
             hold_out: None,
+        }
+    }
+
+    /// Checks every field that can be judged without the scenario and the logs: the
+    /// horizons, the process noise, the budget, the readings' noise and the held-out share,
+    /// each problem at once.
+    ///
+    /// # Errors
+    /// [`Error::Spec`] naming each bad field (`horizons`, `hold_out`), never a CLI flag.
+    pub fn validate(&self) -> Result<()> {
+        let mut problems: Vec<(String, String)> = Vec::new();
+        let mut bad = |field: &str, why: String| problems.push((field.to_string(), why));
+        if !(self.horizon.is_finite() && self.horizon > 0.0) {
+            bad(
+                "horizon",
+                format!("{:?} must be finite and > 0", self.horizon),
+            );
+        }
+        if let Some(h) = self.horizons.iter().find(|h| !(h.is_finite() && **h > 0.0)) {
+            bad("horizons", format!("{h:?} must be finite and > 0"));
+        }
+        if !(self.process_noise.is_finite() && self.process_noise >= 0.0) {
+            bad(
+                "process_noise",
+                format!("{:?} must be finite and >= 0", self.process_noise),
+            );
+        }
+        if self.max_evaluations == 0 {
+            bad("max_evaluations", "must be at least 1".into());
+        }
+        for (name, sigma) in &self.noise {
+            if !(sigma.is_finite() && *sigma > 0.0) {
+                bad(
+                    "noise",
+                    format!("{name} = {sigma:?}: a σ must be finite and > 0"),
+                );
+            }
+        }
+        match self.hold_out {
+            Some(f) if !(f > 0.0 && f < 1.0) => bad(
+                "hold_out",
+                format!("{f:?} must lie strictly between 0 and 1 (a fraction of the rows)"),
+            ),
+            Some(_) if !self.validate.is_empty() => bad(
+                "hold_out",
+                "validates on the logs' tails: it cannot go with validation logs (`validate`)"
+                    .into(),
+            ),
+            _ => {}
+        }
+        if problems.is_empty() {
+            Ok(())
+        } else {
+            Err(Error::Spec {
+                spec: "identify spec".into(),
+                problems,
+            })
         }
     }
 }
@@ -145,6 +202,7 @@ pub fn identify(
             ),
         )
     })?;
+    spec.validate()?;
     let (logs, spec) = &held_out(logs, spec)?;
     let Some(first) = logs.first() else {
         return Err(Error::input("log", "no log to fit"));
@@ -197,17 +255,6 @@ pub fn identify(
             ),
         ));
     }
-    for (name, v) in [
-        ("process_torque", spec.process_torque),
-        ("horizon", spec.horizon),
-    ] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(Error::input(name, format!("{v:?} must be finite and >= 0")));
-        }
-    }
-    if let Some(h) = spec.horizons.iter().find(|h| !(h.is_finite() && **h > 0.0)) {
-        return Err(Error::input("horizons", format!("{h:?} must be > 0")));
-    }
     let fitted_logs: Vec<&Log> = logs.iter().collect();
     let trace = first
         .channels
@@ -230,7 +277,7 @@ pub fn identify(
         burn,
         noise: Noise {
             variance: sources.iter().map(|s| s.variance).collect(),
-            torque: spec.process_torque,
+            torque: spec.process_noise,
         },
         passes: &passes,
         progress,
@@ -474,12 +521,6 @@ fn held_out(logs: &[Log], spec: &IdentifySpec) -> Result<(Vec<Log>, IdentifySpec
     let Some(tail) = spec.hold_out else {
         return Ok((logs.to_vec(), spec.clone()));
     };
-    if !spec.validate.is_empty() {
-        return Err(Error::input(
-            "hold_out",
-            "validates on the logs' tails: it cannot go with validation logs (validate)",
-        ));
-    }
     let parts = logs
         .iter()
         .map(|l| l.hold_out(tail))

@@ -49,4 +49,7 @@ pub use spec::{
     Axis, CustomLaw, MAX_AXIS_VALUES, MAX_RUNS, SweepFlags, SweepSpec, UNPERTURBABLE_KEYS,
 };
 pub use summary::{DEFAULT_CONFIDENCE, RowFacts, SummaryAcc, SweepSummary, summarize};
-pub use table::{SUMMARY_COLUMNS, csv_header, csv_record, write_csv, write_summary_csv};
+pub use table::{
+    CellKind, SUMMARY_COLUMNS, SweepColumn, SweepHeader, csv_header, csv_record, write_csv,
+    write_summary_csv,
+};

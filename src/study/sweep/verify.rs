@@ -4,7 +4,7 @@
 
 use crate::error::Result;
 use crate::study::sweep::spec::{SweepSpec, grid_values};
-use crate::study::sweep::table::prefix_cells;
+use crate::study::sweep::table::{SweepColumn, SweepHeader, prefix_cells};
 
 /// The columns of a row that the summary and the checks read.
 pub(crate) struct Columns {
@@ -20,15 +20,17 @@ pub(crate) struct Columns {
 
 impl Columns {
     pub(crate) fn of(header: &[String]) -> Self {
-        let at = |name: &str| header.iter().position(|h| h == name).unwrap_or(0);
+        use SweepColumn as C;
+        let h = SweepHeader::of(header.to_vec());
+        let at = |c: SweepColumn| h.get(c).unwrap_or(0);
         Columns {
-            controller: at("controller"),
-            outcome: at("outcome"),
-            holds: at("holds"),
-            t_end: at("t_end"),
-            fall_t: at("fall_t"),
-            settling: at("settling_time"),
-            itae: [at("itae_x1"), at("itae_x3"), at("itae_x5")],
+            controller: at(C::Controller),
+            outcome: at(C::Outcome),
+            holds: at(C::Holds),
+            t_end: at(C::TEnd),
+            fall_t: at(C::FallT),
+            settling: at(C::SettlingTime),
+            itae: [at(C::ItaeX1), at(C::ItaeX3), at(C::ItaeX5)],
         }
     }
 }
