@@ -5,75 +5,108 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 
-/// The physical parameters of the two-wheeled inverted pendulum, Table 1 of the paper.
-///
-/// `Default` is Table 1. All values are SI. The names are the paper's symbols in snake case.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct Params {
-    /// d: distance between the wheels \[m\]. Table 1: 0.6.
-    pub d: f64,
-    /// m_B: mass of the pendulum body \[kg\]. Table 1: 45.
-    pub m_b: f64,
-    /// m_W: mass of one wheel \[kg\]. Table 1: 2.
-    pub m_w: f64,
-    /// l: distance from the wheel axle to the body's centre of mass \[m\]. Table 1: 0.135.
-    pub l: f64,
-    /// r: wheel radius \[m\]. Table 1: 0.2032.
-    pub r: f64,
-    /// I1: body moment of inertia about its roll axis b1 [kg·m²]. Table 1: 1.9.
-    pub i1: f64,
-    /// I2: body moment of inertia about its pitch axis b2 [kg·m²]. Table 1: 2.1.
-    pub i2: f64,
-    /// I3: body moment of inertia about its yaw axis b3 [kg·m²]. Table 1: 1.6.
-    pub i3: f64,
-    /// J: moment of inertia of one wheel about the wheel axis [kg·m²]. Table 1: 0.02.
-    pub j: f64,
-    /// J_v: moment of inertia of one wheel about the vertical axis [kg·m²]. Table 1: 0.04.
-    pub j_v: f64,
-    /// g: acceleration due to gravity [m/s²]. Table 1: 9.81.
-    pub g: f64,
-}
-
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            d: 0.6,
-            m_b: 45.0,
-            m_w: 2.0,
-            l: 0.135,
-            r: 0.2032,
-            i1: 1.9,
-            i2: 2.1,
-            i3: 1.6,
-            j: 0.02,
-            j_v: 0.04,
-            g: 9.81,
+/// Table 1, once: each parameter's name (the paper's symbol in snake case, the scenario's
+/// key), its doc, its value in the paper and whether zero is physical. The macro writes the
+/// struct, its `Default`, [`PARAM_NAMES`], [`PARAM_COUNT`] and the by-name and by-index
+/// access from these rows; a new parameter is one row.
+macro_rules! table_1 {
+    ($($(#[doc = $doc:expr])+ $name:ident = $paper:expr, $zero:ident;)+) => {
+        /// The physical parameters of the two-wheeled inverted pendulum, Table 1 of the paper.
+        ///
+        /// `Default` is Table 1. All values are SI. The names are the paper's symbols in snake
+        /// case.
+        #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+        #[serde(deny_unknown_fields, default)]
+        pub struct Params {
+            $($(#[doc = $doc])+ pub $name: f64,)+
         }
-    }
+
+        impl Default for Params {
+            fn default() -> Self {
+                Params { $($name: $paper,)+ }
+            }
+        }
+
+        /// The names of the fields of [`Params`], in declaration order (the scenario file's
+        /// keys).
+        pub const PARAM_NAMES: [&str; PARAM_COUNT] = [$(stringify!($name),)+];
+
+        /// The number of Table 1 parameters.
+        pub const PARAM_COUNT: usize = [$(stringify!($name),)+].len();
+
+        /// Whether a parameter of Table 1 may be zero (g: no gravity; J_v: wheels whose
+        /// inertia about the vertical is left out, as Yamamoto's NXTway-GS model leaves it),
+        /// in the order of [`PARAM_NAMES`]. The rest must be > 0.
+        const ZERO_ALLOWED: [bool; PARAM_COUNT] = [$(table_1!(@zero $zero),)+];
+
+        impl Params {
+            /// A mutable reference to the field called `name` (one of [`PARAM_NAMES`]).
+            pub fn get_mut(&mut self, name: &str) -> Option<&mut f64> {
+                match name {
+                    $(stringify!($name) => Some(&mut self.$name),)+
+                    _ => None,
+                }
+            }
+
+            /// Every field as `(name, value)`, in the order of [`PARAM_NAMES`].
+            #[must_use]
+            pub fn fields(&self) -> [(&'static str, f64); PARAM_COUNT] {
+                [$((stringify!($name), self.$name),)+]
+            }
+
+            /// Parameters from values in the order of [`PARAM_NAMES`] (not validated).
+            #[must_use]
+            pub fn from_array(v: [f64; PARAM_COUNT]) -> Self {
+                let [$($name,)+] = v;
+                Params { $($name,)+ }
+            }
+        }
+    };
+    (@zero positive) => { false };
+    (@zero non_negative) => { true };
 }
 
-/// The names of the fields of [`Params`], in declaration order (the scenario file's keys).
-pub const PARAM_NAMES: [&str; 11] = [
-    "d", "m_b", "m_w", "l", "r", "i1", "i2", "i3", "j", "j_v", "g",
-];
+table_1! {
+    /// d: distance between the wheels \[m\]. Table 1: 0.6.
+    d = 0.6, positive;
+    /// m_B: mass of the pendulum body \[kg\]. Table 1: 45.
+    m_b = 45.0, positive;
+    /// m_W: mass of one wheel \[kg\]. Table 1: 2.
+    m_w = 2.0, positive;
+    /// l: distance from the wheel axle to the body's centre of mass \[m\]. Table 1: 0.135.
+    l = 0.135, positive;
+    /// r: wheel radius \[m\]. Table 1: 0.2032.
+    r = 0.2032, positive;
+    /// I1: body moment of inertia about its roll axis b1 [kg·m²]. Table 1: 1.9.
+    i1 = 1.9, positive;
+    /// I2: body moment of inertia about its pitch axis b2 [kg·m²]. Table 1: 2.1.
+    i2 = 2.1, positive;
+    /// I3: body moment of inertia about its yaw axis b3 [kg·m²]. Table 1: 1.6.
+    i3 = 1.6, positive;
+    /// J: moment of inertia of one wheel about the wheel axis [kg·m²]. Table 1: 0.02.
+    j = 0.02, positive;
+    /// J_v: moment of inertia of one wheel about the vertical axis [kg·m²]. Table 1: 0.04.
+    j_v = 0.04, non_negative;
+    /// g: acceleration due to gravity [m/s²]. Table 1: 9.81.
+    g = 9.81, non_negative;
+}
 
 /// A set of Table 1 parameters: which of them a variation scales or a Monte-Carlo sample
 /// perturbs. Indexed in the order of [`PARAM_NAMES`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub struct ParamMask([bool; 11]);
+pub struct ParamMask([bool; PARAM_COUNT]);
 
 impl ParamMask {
     /// No parameter.
-    pub const NONE: ParamMask = ParamMask([false; 11]);
+    pub const NONE: ParamMask = ParamMask([false; PARAM_COUNT]);
     /// Every parameter, g included.
-    pub const ALL: ParamMask = ParamMask([true; 11]);
+    pub const ALL: ParamMask = ParamMask([true; PARAM_COUNT]);
 
     /// Every parameter except g: the paper's parameter variation (Table 4), and the default
     /// set of a variation or a Monte-Carlo sweep.
     #[must_use]
     pub fn all_but_g() -> Self {
-        let mut m = [true; 11];
+        let mut m = [true; PARAM_COUNT];
         m[PARAM_NAMES.len() - 1] = false;
         ParamMask(m)
     }
@@ -84,7 +117,7 @@ impl ParamMask {
     /// [`Error::InvalidInput`] (`what` = "parameters") for a name that is not one of
     /// [`PARAM_NAMES`].
     pub fn from_names<S: AsRef<str>>(names: &[S]) -> Result<Self> {
-        let mut m = [false; 11];
+        let mut m = [false; PARAM_COUNT];
         for name in names {
             let name = name.as_ref().trim();
             let i = PARAM_NAMES.iter().position(|n| *n == name).ok_or_else(|| {
@@ -119,7 +152,7 @@ impl ParamMask {
 
     /// The membership of each parameter, in the order of [`PARAM_NAMES`].
     #[must_use]
-    pub fn as_array(self) -> [bool; 11] {
+    pub fn as_array(self) -> [bool; PARAM_COUNT] {
         self.0
     }
 }
@@ -134,65 +167,10 @@ impl Params {
             .map(|(_, v)| v)
     }
 
-    /// A mutable reference to the field called `name` (one of [`PARAM_NAMES`]).
-    pub fn get_mut(&mut self, name: &str) -> Option<&mut f64> {
-        Some(match name {
-            "d" => &mut self.d,
-            "m_b" => &mut self.m_b,
-            "m_w" => &mut self.m_w,
-            "l" => &mut self.l,
-            "r" => &mut self.r,
-            "i1" => &mut self.i1,
-            "i2" => &mut self.i2,
-            "i3" => &mut self.i3,
-            "j" => &mut self.j,
-            "j_v" => &mut self.j_v,
-            "g" => &mut self.g,
-            _ => return None,
-        })
-    }
-
-    /// Every field as `(name, value)`, in the order of [`PARAM_NAMES`].
-    #[must_use]
-    pub fn fields(&self) -> [(&'static str, f64); 11] {
-        [
-            ("d", self.d),
-            ("m_b", self.m_b),
-            ("m_w", self.m_w),
-            ("l", self.l),
-            ("r", self.r),
-            ("i1", self.i1),
-            ("i2", self.i2),
-            ("i3", self.i3),
-            ("j", self.j),
-            ("j_v", self.j_v),
-            ("g", self.g),
-        ]
-    }
-
     /// The values in the order of [`PARAM_NAMES`].
     #[must_use]
-    pub fn to_array(&self) -> [f64; 11] {
+    pub fn to_array(&self) -> [f64; PARAM_COUNT] {
         self.fields().map(|(_, v)| v)
-    }
-
-    /// Parameters from values in the order of [`PARAM_NAMES`] (not validated).
-    #[must_use]
-    pub fn from_array(v: [f64; 11]) -> Self {
-        let [d, m_b, m_w, l, r, i1, i2, i3, j, j_v, g] = v;
-        Params {
-            d,
-            m_b,
-            m_w,
-            l,
-            r,
-            i1,
-            i2,
-            i3,
-            j,
-            j_v,
-            g,
-        }
     }
 
     /// Checks that every parameter is finite and physical: masses, lengths, radius and
@@ -202,12 +180,10 @@ impl Params {
     /// [`Error::InvalidParameters`] listing each offending field with its value.
     pub fn validate(&self) -> Result<()> {
         let mut problems = Vec::new();
-        for (name, value) in self.fields() {
+        for ((name, value), zero) in self.fields().into_iter().zip(ZERO_ALLOWED) {
             if !value.is_finite() {
                 problems.push(format!("{name} = {value:?} is not finite"));
-            } else if name == "g" || name == "j_v" {
-                // No gravity, or wheels whose inertia about the vertical is left out (as
-                // Yamamoto's NXTway-GS model leaves it), are still a plant.
+            } else if zero {
                 if value < 0.0 {
                     problems.push(format!("{name} = {value:?} must be >= 0"));
                 }

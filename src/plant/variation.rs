@@ -3,7 +3,7 @@
 use crate::error::{Error, Result};
 use crate::plant::drive::Drive;
 use crate::plant::model::{B4Sign, Input, Plant, State, Twip};
-use crate::plant::params::{PARAM_NAMES, ParamMask, Params};
+use crate::plant::params::{PARAM_COUNT, PARAM_NAMES, ParamMask, Params};
 
 /// A change of the plant's parameters from the nominal (design) values.
 ///
@@ -12,7 +12,7 @@ use crate::plant::params::{PARAM_NAMES, ParamMask, Params};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Variation {
     /// The final factor of each parameter, in the order of [`PARAM_NAMES`] (1 = unchanged).
-    pub factors: [f64; 11],
+    pub factors: [f64; PARAM_COUNT],
     /// Ramp time \[s\]: `None` for a step change at t = 0.
     pub ramp: Option<f64>,
 }
@@ -22,7 +22,7 @@ impl Variation {
     #[must_use]
     pub fn none() -> Self {
         Variation {
-            factors: [1.0; 11],
+            factors: [1.0; PARAM_COUNT],
             ramp: None,
         }
     }

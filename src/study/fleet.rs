@@ -9,7 +9,7 @@
 use crate::error::{Error, Result};
 use crate::lti::pack::Pack;
 use crate::plant::model::{Input, Output, State};
-use crate::plant::params::PARAM_NAMES;
+use crate::plant::params::{PARAM_COUNT, PARAM_NAMES};
 use crate::plant::sensor::{Sensor, SensorSpec};
 use crate::plant::variation::PlantSchedule;
 use crate::sim::{Hardware, HeldPlant, InFlight, LANE_WIDTH, SamplingSpec};
@@ -35,7 +35,7 @@ pub struct Start {
     /// The initial state.
     pub x0: [f64; 6],
     /// Factors on Table 1's parameters (on top of the scenario's own variation).
-    pub factors: [f64; 11],
+    pub factors: [f64; PARAM_COUNT],
     /// The sensor noise's stream of the scenario's sensor seed.
     pub stream: u64,
     /// The delay in steps of dt (at most `MAX_DELAY_PERIODS` periods).
@@ -179,7 +179,7 @@ impl Fleet {
 
     /// The scenario's Table 1 parameters in [`PARAM_NAMES`] order.
     #[must_use]
-    pub fn params(&self) -> [f64; 11] {
+    pub fn params(&self) -> [f64; PARAM_COUNT] {
         self.base.design.spec.params.to_array()
     }
 
@@ -270,9 +270,9 @@ impl Fleet {
             return Err(Error::input("x0", format!("{x0:?} must be finite")));
         }
         let factors = match factors {
-            None => [1.0; 11],
+            None => [1.0; PARAM_COUNT],
             Some(f) => f.try_into().map_err(|_| {
-                Error::input("factors", format!("needs 11 values, got {}", f.len()))
+                Error::input("factors", format!("needs {PARAM_COUNT} values, got {}", f.len()))
             })?,
         };
         let delay = match delay {

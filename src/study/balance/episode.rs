@@ -3,7 +3,7 @@
 //! parameters, the delay, the sensors' noise and the drive's keys (`actuator.back_emf`).
 
 use crate::error::{Error, Result};
-use crate::plant::params::PARAM_NAMES;
+use crate::plant::params::{PARAM_COUNT, PARAM_NAMES};
 use crate::study::fleet::Fleet;
 
 /// The `[actuator]` keys an episode may scale or set (`actuator.NAME`): those of the drive's
@@ -41,7 +41,7 @@ fn expected() -> String {
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Randomize {
     /// The spread of each Table 1 factor, in [`PARAM_NAMES`] order.
-    pub spreads: [f64; 11],
+    pub spreads: [f64; PARAM_COUNT],
     /// The largest delay, in steps of dt.
     pub delay: Option<usize>,
     /// The spread of the sensors' σ (a factor 1 + w·U(−1, 1) on all three).

@@ -5,7 +5,7 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, Normal, Uniform};
 
 use crate::error::{Error, Result};
-use crate::plant::params::ParamMask;
+use crate::plant::params::{PARAM_COUNT, ParamMask};
 
 /// The distribution of a Monte-Carlo factor.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -94,8 +94,8 @@ impl MonteCarlo {
     ///
     /// # Errors
     /// [`Error::Numerical`] if the distribution cannot be built (not for parsed spreads).
-    pub fn draw(&self, index: usize, keys: usize) -> Result<([f64; 11], Vec<f64>)> {
-        let mut params = [1.0; 11];
+    pub fn draw(&self, index: usize, keys: usize) -> Result<([f64; PARAM_COUNT], Vec<f64>)> {
+        let mut params = [1.0; PARAM_COUNT];
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(sample_seed(self.seed, index));
         self.spread
             .fill(&mut rng, &mut params, &self.parameters.as_array())?;

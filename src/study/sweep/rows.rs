@@ -2,6 +2,7 @@
 //! [`holds`]).
 
 use crate::control::ismc::ControllerKind;
+use crate::plant::params::PARAM_COUNT;
 
 use crate::sim::run::RunSummary;
 
@@ -13,7 +14,7 @@ pub struct SweepRow {
     /// The values of the axes at this point.
     pub values: Vec<f64>,
     /// The Monte-Carlo sample index and its factors, if sampling.
-    pub sample: Option<(usize, [f64; 11])>,
+    pub sample: Option<(usize, [f64; PARAM_COUNT])>,
     /// The factors of the perturbed keys (`SweepSpec::perturb_keys`), in order.
     pub key_factors: Vec<f64>,
     /// The controller.

@@ -4,6 +4,7 @@ use rayon::prelude::*;
 
 use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
+use crate::plant::params::PARAM_COUNT;
 use crate::plant::variation::PlantSchedule;
 use crate::sim::closed_loop::ClosedLoop;
 use crate::sim::lanes::{LANE_WIDTH, SampledRun, simulate_lanes, simulate_sampled_lanes};
@@ -447,7 +448,7 @@ enum Prepared {
 struct RowOf {
     point: usize,
     values: Vec<f64>,
-    sample: Option<(usize, [f64; 11])>,
+    sample: Option<(usize, [f64; PARAM_COUNT])>,
     key_factors: Vec<f64>,
     controller: ControllerKind,
 }

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use crate::error::Result;
 use crate::io::csv::write_records;
-use crate::plant::params::PARAM_NAMES;
+use crate::plant::params::{PARAM_COUNT, PARAM_NAMES};
 use crate::sim::outcome::Outcome;
 use crate::study::sweep::rows::SweepRow;
 use crate::study::sweep::spec::SweepSpec;
@@ -14,7 +14,7 @@ use crate::study::sweep::summary::{RowFacts, SweepSummary};
 /// A column of `sweep.csv` after a row's prefix (its point, grid values, sample and factors):
 /// the one list of them, which the writer ([`csv_record`]) and every reader (merge, verify,
 /// `twip view`, Python's `twip.sweep`) go by. A new column is one entry here; the compiler
-/// then asks for its cell in [`SweepColumn::cell`] and its kind in [`SweepColumn::kind`].
+/// then asks for its cell in `SweepColumn::cell` and its kind in [`SweepColumn::kind`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SweepColumn {
     /// The controller's name.
@@ -227,7 +227,7 @@ pub(crate) fn prefix_cells(
     spec: &SweepSpec,
     point: usize,
     values: &[f64],
-    sample: Option<(usize, &[f64; 11])>,
+    sample: Option<(usize, &[f64; PARAM_COUNT])>,
     key_factors: &[f64],
 ) -> Vec<String> {
     let mut r = vec![point.to_string()];
