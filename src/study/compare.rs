@@ -3,6 +3,7 @@
 //! slowest settling time, peak torque, effort, and the two chattering measures. A run that
 //! diverged shows `-` instead of numbers.
 
+use crate::sim::indices::output::{PITCH, POSITION, YAW};
 use std::fmt::Write as _;
 
 use crate::sim::outcome::Outcome;
@@ -58,12 +59,12 @@ pub fn index_table(results: &[RunResult]) -> String {
             "{:<12} {:<16} {} {} {} {} {} {} {} {} {} {} {} {}  {}",
             r.scenario,
             r.controller.name(),
-            cell(v(s.outputs[0].itse), 9, 5),
-            cell(v(s.outputs[1].itse), 9, 5),
-            cell(v(s.outputs[2].itse), 9, 5),
-            cell(v(s.outputs[0].itae), 9, 4),
-            cell(v(s.outputs[1].itae), 9, 4),
-            cell(v(s.outputs[2].itae), 9, 4),
+            cell(v(s.outputs[POSITION].itse), 9, 5),
+            cell(v(s.outputs[PITCH].itse), 9, 5),
+            cell(v(s.outputs[YAW].itse), 9, 5),
+            cell(v(s.outputs[POSITION].itae), 9, 4),
+            cell(v(s.outputs[PITCH].itae), 9, 4),
+            cell(v(s.outputs[YAW].itae), 9, 4),
             cell(reach, 8, 3),
             cell(settle, 9, 3),
             cell(v(s.control.peak_torque), 8, 3),

@@ -272,7 +272,10 @@ impl Fleet {
         let factors = match factors {
             None => [1.0; PARAM_COUNT],
             Some(f) => f.try_into().map_err(|_| {
-                Error::input("factors", format!("needs {PARAM_COUNT} values, got {}", f.len()))
+                Error::input(
+                    "factors",
+                    format!("needs {PARAM_COUNT} values, got {}", f.len()),
+                )
             })?,
         };
         let delay = match delay {

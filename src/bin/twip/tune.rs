@@ -2,6 +2,7 @@
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use twip::indices::output::{PITCH, POSITION, YAW};
 
 use twip::io::atomic::{check_output, protect_input, same_path, write_text};
 use twip::ismc::ControllerKind;
@@ -227,9 +228,9 @@ pub fn run(cmd: &TuneCmd) -> Result<Done> {
              TV {:.0} N·m/s  HF>10 {:.0} %{}\n",
             e.upright,
             e.samples,
-            e.itse[0],
-            e.itse[1],
-            e.itse[2],
+            e.itse[POSITION],
+            e.itse[PITCH],
+            e.itse[YAW],
             e.variation,
             100.0 * e.hf_share,
             e.measure

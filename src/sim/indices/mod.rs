@@ -20,6 +20,17 @@
 //! The accumulator is fed one sample at a time, so indices of a long run need no trace in
 //! memory.
 
+/// The three outputs y = (x1, x3, x5) by name: indices into [`crate::sim::run::RunSummary`]'s
+/// `outputs`, and into every ITSE or ITAE triple made from them (`itse[PITCH]`).
+pub mod output {
+    /// x1, the wheels' position.
+    pub const POSITION: usize = 0;
+    /// x3, the pitch θ.
+    pub const PITCH: usize = 1;
+    /// x5, the yaw ψ.
+    pub const YAW: usize = 2;
+}
+
 use serde::Serialize;
 
 mod lanes;

@@ -1,6 +1,7 @@
 //! The sweep's CSV files: `sweep.csv` (one row per run) and `sweep_summary.csv` (one row per
 //! controller).
 
+use crate::sim::indices::output::{PITCH, POSITION, YAW};
 use std::path::Path;
 
 use crate::error::Result;
@@ -137,12 +138,12 @@ impl SweepColumn {
             }
             .to_string(),
             SweepColumn::FallT => number(RowFacts::of(row).fall_t),
-            SweepColumn::ItseX1 => s.outputs[0].itse.to_string(),
-            SweepColumn::ItseX3 => s.outputs[1].itse.to_string(),
-            SweepColumn::ItseX5 => s.outputs[2].itse.to_string(),
-            SweepColumn::ItaeX1 => s.outputs[0].itae.to_string(),
-            SweepColumn::ItaeX3 => s.outputs[1].itae.to_string(),
-            SweepColumn::ItaeX5 => s.outputs[2].itae.to_string(),
+            SweepColumn::ItseX1 => s.outputs[POSITION].itse.to_string(),
+            SweepColumn::ItseX3 => s.outputs[PITCH].itse.to_string(),
+            SweepColumn::ItseX5 => s.outputs[YAW].itse.to_string(),
+            SweepColumn::ItaeX1 => s.outputs[POSITION].itae.to_string(),
+            SweepColumn::ItaeX3 => s.outputs[PITCH].itae.to_string(),
+            SweepColumn::ItaeX5 => s.outputs[YAW].itae.to_string(),
             SweepColumn::SettlingTime => number(
                 s.outputs
                     .iter()

@@ -1,6 +1,7 @@
 //! A candidate's evaluation: its Monte-Carlo samples through the sweep engine, its margins,
 //! the cost the swarm minimises ([`Problem`]), and the held-out judgement ([`judge`]).
 
+use crate::sim::indices::output::{PITCH, POSITION, YAW};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -123,7 +124,7 @@ impl Problem<'_> {
     /// are computed only for a design whose torque meets its goals; one that does not counts
     /// them as missed).
     fn goals_cost(&self, s: &Scenario, e: &mut Evaluation) -> Result<f64> {
-        let mix = e.itse[1] + POSITION_WEIGHT * (e.itse[0] + e.itse[2]);
+        let mix = e.itse[PITCH] + POSITION_WEIGHT * (e.itse[POSITION] + e.itse[YAW]);
         let Some(g) = self.limits else {
             return Ok(mix);
         };
@@ -382,9 +383,9 @@ impl Judged {
         [
             ("upright", self.upright as f64),
             ("samples", self.samples as f64),
-            ("pitch_itse", self.itse[1]),
-            ("position_itse", self.itse[0]),
-            ("yaw_itse", self.itse[2]),
+            ("pitch_itse", self.itse[PITCH]),
+            ("position_itse", self.itse[POSITION]),
+            ("yaw_itse", self.itse[YAW]),
             ("torque_variation", self.variation),
             ("hf_share", self.hf_share),
             ("disk_margin", self.disk.unwrap_or(f64::NAN)),
@@ -401,8 +402,8 @@ impl Judged {
              TV {:.0} N·m/s  HF>10 {:.0} %  disk {}  delay margin {}",
             self.upright,
             self.samples,
-            self.itse[1],
-            self.itse[0],
+            self.itse[PITCH],
+            self.itse[POSITION],
             self.variation,
             100.0 * self.hf_share,
             margin(self.disk, &|d| format!("{d:.3}")),

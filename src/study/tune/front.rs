@@ -12,6 +12,7 @@
 use super::design::apply;
 use super::evaluate::{Judged, base_table, judge};
 use super::{TuneSpec, held_out_seed};
+use crate::sim::indices::output::{PITCH, POSITION, YAW};
 use crate::study::scenario::Scenario;
 use crate::study::scenario::written::{comment_path, comment_text, scenario_text};
 use std::path::Path;
@@ -48,7 +49,7 @@ impl Point {
     /// The four measures, each to be made smaller (the disk margin negated; no margin: 0).
     fn measures(&self) -> [f64; 4] {
         [
-            self.eval.itse[1],
+            self.eval.itse[PITCH],
             self.eval.variation,
             self.fell(),
             -self.margins.map_or(0.0, |m| m.0),
@@ -87,7 +88,7 @@ pub(crate) fn by_values(a: &[f64], b: &[f64]) -> std::cmp::Ordering {
 
 /// The simulated three of the four measures.
 pub(crate) fn simulated(e: &Evaluation) -> [f64; 3] {
-    [e.itse[1], e.variation, e.fell_share()]
+    [e.itse[PITCH], e.variation, e.fell_share()]
 }
 
 /// A search's trade-off front.
@@ -123,8 +124,8 @@ impl Front {
     /// Puts the points in order (pitch ITSE, then the values) — the front's rows.
     pub(crate) fn new(kind: ControllerKind, mut rows: Vec<Point>, untuned: Point) -> Self {
         rows.sort_by(|a, b| {
-            a.eval.itse[1]
-                .total_cmp(&b.eval.itse[1])
+            a.eval.itse[PITCH]
+                .total_cmp(&b.eval.itse[PITCH])
                 .then_with(|| by_values(&a.values, &b.values))
         });
         Front {
@@ -151,9 +152,9 @@ impl Front {
             [
                 (i + 1) as f64,
                 f64::from(u8::from(p.written)),
-                e.itse[1],
-                e.itse[0],
-                e.itse[2],
+                e.itse[PITCH],
+                e.itse[POSITION],
+                e.itse[YAW],
                 e.variation,
                 e.hf_share,
                 p.fell(),
@@ -237,7 +238,7 @@ impl Front {
                 })
         };
         let (x_lo, x_hi) = finite(|p| p.eval.variation);
-        let (y_lo, y_hi) = finite(|p| p.eval.itse[1]);
+        let (y_lo, y_hi) = finite(|p| p.eval.itse[PITCH]);
         let (x_lo, x_hi) = if x_lo < x_hi {
             (0.0, x_hi * 1.08)
         } else {
@@ -278,7 +279,11 @@ impl Front {
                 .partition(|p| p.eval.upright == p.eval.samples);
             chart
                 .draw_series(upright.iter().map(|p| {
-                    Circle::new((p.eval.variation, p.eval.itse[1]), size(p), blue.filled())
+                    Circle::new(
+                        (p.eval.variation, p.eval.itse[PITCH]),
+                        size(p),
+                        blue.filled(),
+                    )
                 }))
                 .map_err(|e| err(e.to_string()))?
                 .label("upright in every sample (size: disk margin)")
@@ -286,7 +291,7 @@ impl Front {
             chart
                 .draw_series(fell.iter().map(|p| {
                     Circle::new(
-                        (p.eval.variation, p.eval.itse[1]),
+                        (p.eval.variation, p.eval.itse[PITCH]),
                         size(p),
                         orange.stroke_width(2),
                     )
@@ -295,7 +300,7 @@ impl Front {
                 .label("fell in some samples")
                 .legend(move |(x, y)| Circle::new((x + 10, y), 5, orange.stroke_width(2)));
             let mut mark = |p: &Point, name: &str, color: RGBColor| {
-                let at = (p.eval.variation, p.eval.itse[1]);
+                let at = (p.eval.variation, p.eval.itse[PITCH]);
                 chart
                     .draw_series([EmptyElement::at(at)
                         + Cross::new((0, 0), 9, color.stroke_width(3))

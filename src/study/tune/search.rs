@@ -1,6 +1,7 @@
 //! The search: the particle swarm over the design box ([`search`]), the untuned design's
 //! values and goals first, then the trade-off front and the result ([`Search::finish`]).
 
+use crate::sim::indices::output::{PITCH, POSITION, YAW};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -328,7 +329,7 @@ impl Search<'_> {
              larger budget, or more torque",
                 eval.samples,
                 eval.upright,
-                eval.itse[1],
+                eval.itse[PITCH],
                 spec.controller.name()
             ))
         } else if eval.cost >= INFEASIBLE && spec.objective != Objective::Itse {
@@ -350,7 +351,7 @@ impl Search<'_> {
                  misses `{goal}` (goals: variation ≤ {:.0} N·m/s, above 10 Hz ≤ {:.0} %, disk \
                  margin ≥ {}, delay margin ≥ {} ms); relax it, or give a larger budget",
                 eval.samples,
-                eval.itse[1],
+                eval.itse[PITCH],
                 eval.variation,
                 100.0 * eval.hf_share,
                 limits.max_variation,
@@ -399,16 +400,16 @@ impl Search<'_> {
             evaluations,
             eval.upright,
             eval.samples,
-            eval.itse[0],
-            eval.itse[1],
-            eval.itse[2],
+            eval.itse[POSITION],
+            eval.itse[PITCH],
+            eval.itse[YAW],
             eval.measure
                 .map_or(String::new(), |m| format!(", measure {m:.6}")),
             untuned.upright,
             untuned.samples,
-            untuned.itse[0],
-            untuned.itse[1],
-            untuned.itse[2],
+            untuned.itse[POSITION],
+            untuned.itse[PITCH],
+            untuned.itse[YAW],
             untuned
                 .measure
                 .map_or(String::new(), |m| format!(", measure {m:.6}")),
