@@ -104,21 +104,34 @@ pub struct Front {
     pub untuned: Point,
 }
 
-/// The CSV's columns before the design's values.
-pub const MEASURE_COLUMNS: [&str; 12] = [
-    "row",
-    "controller",
-    "written",
-    "pitch_itse",
-    "position_itse",
-    "yaw_itse",
-    "torque_variation",
-    "hf_share",
-    "fell_share",
-    "disk_margin",
-    "delay_margin",
-    "cost",
+/// The front's measures, each its column's name and its cell for the row at index i: the one
+/// list the CSV's header, its cells, [`Front::table`] and the reader go by (a new measure is
+/// one entry). The controller's name, a text, is the CSV's second column.
+type Measure = (&'static str, fn(usize, &Point) -> f64);
+
+/// Every measure, in the CSV's order (after `row`, `controller` comes second).
+const MEASURES: [Measure; 11] = [
+    ("row", |i, _| (i + 1) as f64),
+    ("written", |_, p| f64::from(u8::from(p.written))),
+    ("pitch_itse", |_, p| p.eval.itse[PITCH]),
+    ("position_itse", |_, p| p.eval.itse[POSITION]),
+    ("yaw_itse", |_, p| p.eval.itse[YAW]),
+    ("torque_variation", |_, p| p.eval.variation),
+    ("hf_share", |_, p| p.eval.hf_share),
+    ("fell_share", |_, p| p.fell()),
+    ("disk_margin", |_, p| p.margins.map_or(f64::NAN, |m| m.0)),
+    ("delay_margin", |_, p| p.margins.map_or(f64::NAN, |m| m.1)),
+    ("cost", |_, p| p.eval.cost),
 ];
+
+/// The CSV's columns before the design's values: the measures' names with `controller`
+/// second.
+#[must_use]
+pub fn measure_columns() -> Vec<&'static str> {
+    let mut names: Vec<&'static str> = MEASURES.iter().map(|(n, _)| *n).collect();
+    names.insert(1, "controller");
+    names
+}
 
 impl Front {
     /// Puts the points in order (pitch ITSE, then the values) — the front's rows.
@@ -141,33 +154,16 @@ impl Front {
         non_dominated(&m)
     }
 
-    /// The front's numeric columns, one entry per row: [`MEASURE_COLUMNS`] but `controller`,
+    /// The front's numeric columns, one entry per row: the measures (`MEASURES`),
     /// then the design's values ([`Family::columns`]); `row` counts from 1, `written` is 1 or
     /// 0, a margin the loop does not have is NaN (an infinite delay margin is infinite).
     #[must_use]
     pub fn table(&self) -> Vec<(&'static str, Vec<f64>)> {
         let nan = f64::NAN;
-        let measures = |i: usize, p: &Point| -> [f64; 11] {
-            let e = &p.eval;
-            [
-                (i + 1) as f64,
-                f64::from(u8::from(p.written)),
-                e.itse[PITCH],
-                e.itse[POSITION],
-                e.itse[YAW],
-                e.variation,
-                e.hf_share,
-                p.fell(),
-                p.margins.map_or(nan, |m| m.0),
-                p.margins.map_or(nan, |m| m.1),
-                e.cost,
-            ]
-        };
-        let names = MEASURE_COLUMNS.iter().filter(|c| **c != "controller");
-        let mut out: Vec<(&'static str, Vec<f64>)> = names
-            .enumerate()
-            .map(|(j, c)| {
-                let column = self.rows.iter().enumerate().map(|(i, p)| measures(i, p)[j]);
+        let mut out: Vec<(&'static str, Vec<f64>)> = MEASURES
+            .iter()
+            .map(|(c, cell)| {
+                let column = self.rows.iter().enumerate().map(|(i, p)| cell(i, p));
                 (*c, column.collect())
             })
             .collect();
@@ -181,7 +177,7 @@ impl Front {
         out
     }
 
-    /// The front as CSV: [`MEASURE_COLUMNS`], then the design's values, one row per design
+    /// The front as CSV: [`measure_columns`], then the design's values, one row per design
     /// (the cells of [`Front::table`], the controller's name in the second column, a margin
     /// the loop does not have empty).
     #[must_use]
@@ -341,7 +337,7 @@ pub struct FrontRow {
     pub kind: ControllerKind,
     /// The design's values, in [`Family::columns`] order.
     pub values: Vec<f64>,
-    /// The row's cells of [`MEASURE_COLUMNS`] as written (for the comment block).
+    /// The row's cells of [`measure_columns`] as written (for the comment block).
     pub measures: Vec<(String, String)>,
 }
 
@@ -403,7 +399,7 @@ pub fn read_row(path: &Path, row: usize) -> Result<FrontRow> {
                     })
             })
             .collect::<Result<Vec<f64>>>()?;
-        let measures = MEASURE_COLUMNS
+        let measures = measure_columns()
             .iter()
             .filter_map(|c| {
                 header
