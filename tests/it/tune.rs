@@ -159,6 +159,28 @@ fn the_other_objectives_measure_what_they_say() {
                 -tuned
             }
         );
+        if objective == Objective::Torque {
+            // The limit is an edge, not a bound that holds by construction: the written
+            // design holds every training sample at it, and some sample falls at 0.97 × it.
+            let falls_at = |limit: f64| {
+                let text = edited(
+                    &t.text,
+                    "torque_limit = 5.0",
+                    &format!("torque_limit = {limit}"),
+                );
+                let at = Scenario::from_toml(&text, std::path::Path::new("t.toml")).unwrap();
+                let sweep =
+                    twip::sweep::SweepSpec::monte_carlo(6, twip::sweep::Spread::Uniform(0.1), 5);
+                let rows = twip::sweep::run_sweep(&at, &sweep, &|_, _| {}).unwrap();
+                rows.iter()
+                    .filter(|r| !r.summary.outcome.completed())
+                    .count()
+            };
+            assert_eq!(falls_at(tuned), 0, "at the reported limit {tuned}");
+            let below = falls_at(0.97 * tuned);
+            println!("at 0.97 × {tuned}: {below} of 6 samples fall");
+            assert!(below > 0, "nothing falls at 0.97 × {tuned}");
+        }
     }
 }
 
@@ -261,7 +283,7 @@ fn the_held_out_check_runs_both_designs_on_samples_the_search_never_saw() {
 }
 
 #[test]
-fn the_default_objective_meets_its_hard_goals_and_is_never_worse_than_the_start() {
+fn the_default_objective_meets_its_hard_goals_and_moves_off_the_start() {
     let s = short_hardware("5.0");
     let t = tune(&s, &spec(ControllerKind::IsmcAntiwindup), &|_| {}).unwrap();
     println!(
@@ -272,9 +294,11 @@ fn the_default_objective_meets_its_hard_goals_and_is_never_worse_than_the_start(
             .collect::<Vec<_>>()
             .join("\n")
     );
-    // Never worse than the start on the objective.
+    // The search moved: it writes a design of its own, strictly better on the objective
+    // than the start (`kept` would hold the untuned one, equal by construction).
+    assert!(!t.kept && !t.values.is_empty(), "the search kept the start");
     assert!(
-        t.best.cost <= t.untuned.cost,
+        t.best.cost < t.untuned.cost,
         "{:?} vs {:?}",
         t.best,
         t.untuned
