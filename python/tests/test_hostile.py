@@ -130,7 +130,7 @@ def test_regression_negative_seeds_and_counts_name_the_argument():
     robots = twip.Robots(DEFAULT_SCENARIO, 1)
     with pytest.raises(twip.ArgumentError, match="stream"):
         robots.reset(0, np.zeros(6), stream=-1)
-    with pytest.raises(twip.ArgumentError, match="i"):
+    with pytest.raises(twip.ArgumentError, match=r"^i: -1 is negative; expected 0 to 0"):
         robots.reset(-1, np.zeros(6))
 
 

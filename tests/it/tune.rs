@@ -554,14 +554,24 @@ fn the_observer_poles_stay_below_the_bound_the_sensors_give() {
     assert!(bounds[1] < 36.0 && bounds[1] > 35.0, "{bounds:?}");
     // Every design of the box has its pitch observer pole within the bound.
     let family = Family::new(&s, ControllerKind::IsmcAntiwindup);
-    let mut seen = 0;
+    let pitch_pole = Family::columns(ControllerKind::IsmcAntiwindup)
+        .iter()
+        .position(|c| *c == "observer2")
+        .expect("the pitch observer's column");
+    let (mut fastest, mut slowest) = (f64::INFINITY, f64::NEG_INFINITY);
     for i in 0..=20 {
         let u = vec![f64::from(i) / 20.0; family.dimension()];
         let v = family.values(&u);
-        assert!(v[7] >= -bounds[1] - 1e-9 && v[7] <= -3.0 + 1e-9, "{v:?}");
-        seen += 1;
+        let pole = v[pitch_pole];
+        assert!(pole >= -bounds[1] - 1e-9 && pole <= -3.0 + 1e-9, "{v:?}");
+        (fastest, slowest) = (fastest.min(pole), slowest.max(pole));
     }
-    assert_eq!(seen, 21);
+    // The box's corners reach both ends of the range: the bound is the search's, not a
+    // range the box never leaves.
+    assert!(
+        (fastest + bounds[1]).abs() < 1e-6 && (slowest + 3.0).abs() < 1e-6,
+        "{fastest} {slowest}"
+    );
     // Ideal sensors bound nothing.
     let ideal = Scenario::from_toml(
         &edited(
@@ -693,8 +703,17 @@ fn the_cli_writes_the_front_and_a_row_of_it_and_refuses_bad_outputs_before_the_s
     assert!(o.status.success(), "{}", stderr(&o));
     let r = std::fs::read_to_string(dir.join("r.toml")).unwrap();
     assert!(r.starts_with("# Row 1 of the front f.csv"), "{}", &r[..100]);
+    // Row 1's first observer pole, found by its column's name.
+    let at = header
+        .split(',')
+        .position(|c| c == "observer1")
+        .expect("an observer1 column");
     let first = csv.lines().nth(1).unwrap();
-    let observer1 = first.split(',').nth(18).unwrap();
+    let observer1 = first.split(',').nth(at).unwrap();
+    assert!(
+        observer1.parse::<f64>().is_ok_and(|v| v < 0.0),
+        "{observer1}"
+    );
     assert!(
         r.contains(observer1),
         "row 1's observer pole {observer1} in\n{r}"
