@@ -90,11 +90,12 @@ def test_tune_refuses_bad_options_by_name(short):
 
 
 def test_a_goal_no_design_meets_returns_stop_infeasible_with_the_best(short):
-    found = twip.tune(short, "state_feedback", min_disk=1.99,
-                      **{**OPTIONS, "budget": 16})
+    small = {"samples": 4, "particles": 8, "held_out": 4, "budget": 16}
+    found = twip.tune(short, "state_feedback", min_disk=1.99, **small)
     assert found["stop"] == "infeasible"
     assert found["scenario"] is None
     assert "`min_disk`" in found["infeasible"] and "--" not in found["infeasible"]
     assert found["evaluations"] >= 16
-    small = twip.tune(short, "state_feedback", **{**OPTIONS, "budget": 16})
-    assert small["stop"] == "budget" and small["scenario"]
+    # The smallest budget the swarm takes, two rounds: too few to call it converged.
+    done = twip.tune(short, "state_feedback", **small)
+    assert done["stop"] == "budget" and done["scenario"].startswith("# Tuned by")

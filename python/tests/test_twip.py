@@ -350,7 +350,7 @@ def test_sweep_equals_the_cli_sweep_csv_bit_for_bit(tmp_path):
                 assert value == float(cell), name  # shortest round-trip text: the same bits
     assert cols["point"].dtype == np.int64 and cols["itse_x3"].dtype == np.float64
     print(f"sweep: {len(rows)} rows x {len(cols)} columns equal to sweep.csv")
-    with pytest.raises(twip.Error, match="perturb m_b"):
+    with pytest.raises(twip.Error, match="^invalid perturb: perturbs Monte-Carlo samples"):
         twip.sweep(str(CONFIGS / "regulation.toml"), perturb=["m_b"])
 
 

@@ -37,7 +37,7 @@ def test_run_view_holds_the_run_and_shows_inline():
 
 def test_run_view_without_a_trace_says_so():
     runs = twip.run_scenario(twip.from_toml(SHORT, "short.toml"), controllers="ismc", trace=False)
-    with pytest.raises(twip.Error, match="t"):
+    with pytest.raises(twip.ArgumentError, match="has no row with a finite state to draw"):
         runs["ismc"].view()
 
 
