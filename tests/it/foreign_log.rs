@@ -159,21 +159,23 @@ const FREE: &str =
 
 /// Fits logs a and b written every `every` ticks, validates on c, and returns the report.
 fn fit(every: usize) -> (serde_json::Value, crate::common::Scratch) {
-    fit_with(every, None, FREE)
+    fit_with(every, None, FREE, GUESS)
 }
 
-/// [`fit`] of logs whose tilt lags by `lag`, freeing `free`.
+/// [`fit`] of logs whose tilt lags by `lag`, freeing `free`, from the scenario `guess`.
 fn fit_with(
     every: usize,
     lag: Option<f64>,
     free: &str,
+    guess: &str,
 ) -> (serde_json::Value, crate::common::Scratch) {
-    let name = match lag {
-        Some(_) => format!("every{every}_lagged"),
-        None => format!("every{every}"),
+    let name = match (lag, guess == GUESS) {
+        (Some(_), _) => format!("every{every}_lagged"),
+        (None, true) => format!("every{every}"),
+        (None, false) => format!("every{every}_other"),
     };
     let dir = temp_dir("foreign_log", &name);
-    std::fs::write(dir.join("guess.toml"), GUESS).expect("write");
+    std::fs::write(dir.join("guess.toml"), guess).expect("write");
     let o = twip(&["design", "guess.toml", "--json"], &dir);
     assert!(o.status.success(), "{}", stderr(&o));
     let design: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
@@ -193,7 +195,10 @@ fn fit_with(
         write_log(&dir.join(name), &k, seed, every, lag);
         // docs/identify.md's worked example: `TWIP_LAB_LOGS=DIR cargo test --test it
         // foreign_log` keeps the logs (the every-3-ticks ones as `lab_3_a.log`, …).
-        if let Ok(keep) = std::env::var("TWIP_LAB_LOGS") {
+        if let (Ok(keep), true) = (
+            std::env::var("TWIP_LAB_LOGS"),
+            guess == GUESS && lag.is_none(),
+        ) {
             let kept = Path::new(&keep).join(format!("lab_{every}_{name}"));
             std::fs::copy(dir.join(name), kept).expect("keep the log");
             std::fs::write(Path::new(&keep).join("guess.toml"), GUESS).expect("keep the guess");
@@ -308,7 +313,7 @@ fn a_firmwares_filtered_tilt_is_fitted_a_lag_and_the_body_stays_within_a_percent
     // has an effective time constant about dt/2 longer than its τ, so τ comes out within 2 %.
     let tau = 0.05;
     let free = format!("{FREE},sensor.pitch_lag");
-    let (report, _dir) = fit_with(1, Some(tau), &free);
+    let (report, _dir) = fit_with(1, Some(tau), &free, GUESS);
     let lag = &report["parameters"]["sensor.pitch_lag"];
     eprintln!("LAGDBG {lag} {}", report["parameters"]);
     let v = lag["value"].as_f64().expect("value");
@@ -325,6 +330,30 @@ fn a_firmwares_filtered_tilt_is_fitted_a_lag_and_the_body_stays_within_a_percent
     }
     let after = nrmse(&report["validation"], "pitch", "0.3");
     let before = nrmse(&report["validation_prior"], "pitch", "0.3");
+    assert!(before.is_nan() || after < before, "{after} vs {before}");
+}
+
+#[test]
+fn a_friction_the_model_lacks_moves_the_fit_by_a_stated_few_percent_not_more() {
+    // The true robot's wheels feel a floor friction of 0.05 N·m·s/rad; the scenario says none,
+    // and it is not freed: the fit absorbs it elsewhere. Measured here: every key within
+    // 1.2 % of the truth (i2 −0.6 %, R +1.2 %); the test holds the body to 2 % and the motor
+    // to 3 %.
+    let guess = GUESS.replace("floor_friction = 0.05", "floor_friction = 0.0");
+    assert_ne!(guess, GUESS);
+    let (report, _dir) = fit_with(1, None, FREE, &guess);
+    for (key, truth) in TRUTH {
+        let v = report["parameters"][key]["value"].as_f64().expect("value");
+        let within = match key {
+            "plant.l" | "plant.i2" => 0.02 * truth,
+            "sensor.bias[1]" => 0.002,
+            _ => 0.03 * truth,
+        };
+        println!("{key}: {v} (truth {truth})");
+        assert!((v - truth).abs() <= within, "{key}: {v} vs {truth}");
+    }
+    let after = nrmse(&report["validation"], "wheel_speed_l", "0.3");
+    let before = nrmse(&report["validation_prior"], "wheel_speed_l", "0.3");
     assert!(before.is_nan() || after < before, "{after} vs {before}");
 }
 
