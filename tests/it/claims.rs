@@ -13,8 +13,8 @@ use twip::Error;
 use twip::ismc::ControllerKind;
 use twip::scenario::Scenario;
 use twip::sweep::{
-    Axis, Criterion, Shard, Spread, SweepSpec, Verify, find_limit_by, merge, merge_verified,
-    run_points, run_sweep,
+    Axis, Criterion, LimitSpec, Shard, Spread, SweepSpec, Verify, find_limit, merge,
+    merge_verified, run_points, run_sweep,
 };
 
 use crate::common::{edited, shipped, stderr, stdout, twip};
@@ -738,14 +738,15 @@ fn a_limit_whose_holding_is_not_monotone_says_so() {
     // of what the limit says), and the checks are the same at one thread and at four.
     let base = Scenario::load(&dir.join("h.toml")).expect("scenario");
     let find = || {
-        find_limit_by(
+        find_limit(
             &base,
-            ControllerKind::StateFeedback,
-            "sampling.period",
-            (0.004, 0.2),
-            1e-3,
-            0,
-            Criterion::Upright,
+            &LimitSpec::new(
+                ControllerKind::StateFeedback,
+                "sampling.period",
+                (0.004, 0.2),
+                1e-3,
+            )
+            .with_criterion(Criterion::Upright),
         )
         .expect("limit")
     };
@@ -780,14 +781,14 @@ fn a_limit_whose_holding_is_not_monotone_says_so() {
         Path::new("r.toml"),
     )
     .expect("scenario");
-    let limit = find_limit_by(
+    let limit = find_limit(
         &reg,
-        ControllerKind::StateFeedback,
-        "variation.scale",
-        (1.0, 2.0),
-        1e-2,
-        0,
-        Criterion::Settles,
+        &LimitSpec::new(
+            ControllerKind::StateFeedback,
+            "variation.scale",
+            (1.0, 2.0),
+            1e-2,
+        ),
     )
     .expect("limit");
     println!("{limit}: {} checks", limit.checks.len());

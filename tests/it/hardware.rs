@@ -358,14 +358,10 @@ fn every_new_key_is_validated_with_its_name() {
 #[test]
 fn the_period_limit_is_found_on_the_dt_grid() {
     let s = scenario(&regulation(20.0, "[sampling]\nperiod = 0.005"));
-    let l = twip::sweep::find_limit_by(
+    let l = twip::sweep::find_limit(
         &s,
-        ControllerKind::Ismc,
-        "sampling.period",
-        (0.001, 0.3),
-        1e-6,
-        0,
-        twip::sweep::Criterion::Upright,
+        &twip::sweep::LimitSpec::new(ControllerKind::Ismc, "sampling.period", (0.001, 0.3), 1e-6)
+            .with_criterion(twip::sweep::Criterion::Upright),
     )
     .expect("runs");
     println!("{l} ({} runs, stop {:?})", l.evaluations, l.stop);

@@ -6,7 +6,8 @@ use std::path::Path;
 use twip::ismc::ControllerKind;
 use twip::scenario::Scenario;
 use twip::sweep::{
-    Axis, LimitFinding, MonteCarlo, Shard, Spread, SweepSpec, find_limit, run_sweep, with_overrides,
+    Axis, LimitFinding, LimitSpec, MonteCarlo, Shard, Spread, SweepSpec, find_limit, run_sweep,
+    with_overrides,
 };
 
 fn parameter() -> Scenario {
@@ -191,11 +192,12 @@ fn the_state_feedback_edge_is_found_and_bracketed() {
     let base = parameter();
     let limit = find_limit(
         &base,
-        ControllerKind::StateFeedback,
-        "variation.scale",
-        1.0,
-        1.45,
-        0.002,
+        &LimitSpec::new(
+            ControllerKind::StateFeedback,
+            "variation.scale",
+            (1.0, 1.45),
+            0.002,
+        ),
     )
     .expect("runs");
     println!("{limit} ({} runs)", limit.evaluations);
@@ -213,11 +215,7 @@ fn the_state_feedback_edge_is_found_and_bracketed() {
     // The ISMC holds over the same range.
     let ismc = find_limit(
         &base,
-        ControllerKind::Ismc,
-        "variation.scale",
-        1.0,
-        1.45,
-        0.002,
+        &LimitSpec::new(ControllerKind::Ismc, "variation.scale", (1.0, 1.45), 0.002),
     )
     .expect("runs");
     assert_eq!(ismc.finding, LimitFinding::HoldsThroughout, "{ismc}");

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use twip::ismc::ControllerKind;
 use twip::scenario::Scenario;
-use twip::sweep::{LimitFinding, LimitStop, find_limit};
+use twip::sweep::{LimitFinding, LimitSpec, LimitStop, find_limit};
 
 use crate::common::edited;
 use crate::common::{shipped, stderr, stdout, twip};
@@ -130,11 +130,7 @@ fn find_limit_at_float_resolution_terminates_and_says_so() {
     let tol = 2.0 * (2f64.next_up() - 2.0);
     let l = find_limit(
         &base,
-        ControllerKind::Ismc,
-        "variation.scale",
-        1.0,
-        2.0,
-        tol,
+        &LimitSpec::new(ControllerKind::Ismc, "variation.scale", (1.0, 2.0), tol),
     )
     .expect("terminates");
     println!(
@@ -169,11 +165,7 @@ fn find_limit_is_the_same_on_one_thread_and_on_two() {
             .install(|| {
                 find_limit(
                     &base,
-                    ControllerKind::Ismc,
-                    "variation.scale",
-                    1.0,
-                    2.0,
-                    1e-3,
+                    &LimitSpec::new(ControllerKind::Ismc, "variation.scale", (1.0, 2.0), 1e-3),
                 )
                 .expect("runs")
             })

@@ -9,7 +9,7 @@ use crate::study::paper::compare;
 use crate::study::paper::configs::PaperScenario;
 use crate::study::paper::published::paper_cells;
 use crate::study::scenario::Scenario;
-use crate::study::sweep::{Limit, LimitFinding, find_limit_with, with_overrides};
+use crate::study::sweep::{Limit, LimitFinding, LimitSpec, find_limit, with_overrides};
 
 /// The tolerance of the edge search on `variation.scale`.
 pub const EDGE_TOLERANCE: f64 = 0.002;
@@ -33,7 +33,7 @@ pub struct EdgeTable {
 /// already holds or the loop fails even without variation.
 ///
 /// # Errors
-/// As [`find_limit_with`] and [`run_all`].
+/// As [`find_limit`] and [`run_all`].
 pub fn edge_table(parameter: &Scenario) -> Result<Option<EdgeTable>> {
     let literal = parameter
         .plant
@@ -46,14 +46,14 @@ pub fn edge_table(parameter: &Scenario) -> Result<Option<EdgeTable>> {
         return Ok(None);
     }
     // Plain bisection: the fewest runs, while the main runs keep the other cores busy.
-    let limit = find_limit_with(
-        parameter,
+    let spec = LimitSpec::new(
         ControllerKind::StateFeedback,
         "variation.scale",
         (1.0, literal),
         EDGE_TOLERANCE,
-        1,
-    )?;
+    )
+    .with_probes(1);
+    let limit = find_limit(parameter, &spec)?;
     let LimitFinding::Edge { holds: scale, .. } = limit.finding else {
         return Ok(None);
     };

@@ -16,7 +16,7 @@ pub use crate::io::digest::{sha256_file, sha256_hex};
 use crate::study::scenario::Scenario;
 use crate::study::sweep::confidence::{check_confidence, chernoff_samples};
 use crate::study::sweep::draw::Spread;
-use crate::study::sweep::limit::{Limit, find_limit_by};
+use crate::study::sweep::limit::{Limit, LimitSpec, find_limit};
 use crate::study::sweep::rows::Criterion;
 use crate::study::sweep::runner::{point_count, run_sweep_each};
 use crate::study::sweep::spec::SweepSpec;
@@ -377,7 +377,7 @@ pub fn shard_files(index: usize, count: usize) -> (String, String, String) {
 /// the manifest. `progress` gets (done, total) as runs finish.
 ///
 /// # Errors
-/// As [`find_limit_by`] and [`run_sweep_each`]; [`Error::Create`] / [`Error::Io`] /
+/// As [`find_limit`] and [`run_sweep_each`]; [`Error::Create`] / [`Error::Io`] /
 /// [`Error::Csv`] for the outputs.
 pub fn run_job(
     base: &Scenario,
@@ -398,7 +398,11 @@ pub fn run_job(
                 .unwrap_or_else(|| base.controllers.clone());
             let limits = kinds
                 .iter()
-                .map(|&k| find_limit_by(base, k, key, *range, *tolerance, 0, *criterion))
+                .map(|&k| {
+                    let spec =
+                        LimitSpec::new(k, key, *range, *tolerance).with_criterion(*criterion);
+                    find_limit(base, &spec)
+                })
                 .collect::<Result<Vec<_>>>()?;
             Ok(SweepReport {
                 controllers: kinds.len(),

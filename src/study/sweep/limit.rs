@@ -237,76 +237,102 @@ fn spacing(x: f64) -> f64 {
     a.next_up() - a
 }
 
-/// Bisects `key` over [from, to] for the value at which `kind` stops holding (completed with
-/// every output settled), to `tolerance`, with [`DEFAULT_PROBES`] probes a round.
-///
-/// # Errors
-/// As [`find_limit_with`].
-pub fn find_limit(
-    base: &Scenario,
-    kind: ControllerKind,
-    key: &str,
-    from: f64,
-    to: f64,
-    tolerance: f64,
-) -> Result<Limit> {
-    find_limit_with(base, kind, key, (from, to), tolerance, 0)
+/// What a limit search is asked: which controller, which key over which range, to what
+/// tolerance, with how many probes a round, and what "holds" means.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LimitSpec {
+    /// The controller whose edge is sought.
+    pub controller: ControllerKind,
+    /// The key bisected (a sweep key path: `variation.scale`, `plant.l`, …).
+    pub key: String,
+    /// The range (from, to): the search expects `from` to hold and `to` to fail.
+    pub range: (f64, f64),
+    /// The bracket's width at which the search stops.
+    pub tolerance: f64,
+    /// Interior points per round (0: [`DEFAULT_PROBES`]). One is plain bisection, the fewest
+    /// runs in all; more take fewer rounds, the shorter wall time on several cores. The
+    /// result depends on it, never on the number of threads.
+    pub probes: usize,
+    /// What "holds" means.
+    pub criterion: Criterion,
 }
 
-/// [`find_limit`] with `probes` interior points per round (0: [`DEFAULT_PROBES`]). One probe a
-/// round is plain bisection, the fewest runs in all; more probes take fewer rounds, the
-/// shorter wall time on several cores. The result depends on `probes`, never on the number of
-/// threads.
+impl LimitSpec {
+    /// The search of `controller`'s edge in `key` over `range` to `tolerance`, with the
+    /// default probes and "holds" as completed with every output settled.
+    #[must_use]
+    pub fn new(controller: ControllerKind, key: &str, range: (f64, f64), tolerance: f64) -> Self {
+        LimitSpec {
+            controller,
+            key: key.to_string(),
+            range,
+            tolerance,
+            probes: 0,
+            criterion: Criterion::Settles,
+        }
+    }
+
+    /// The same search with `probes` interior points a round.
+    #[must_use]
+    pub fn with_probes(self, probes: usize) -> Self {
+        LimitSpec { probes, ..self }
+    }
+
+    /// The same search with "holds" meaning `criterion`.
+    #[must_use]
+    pub fn with_criterion(self, criterion: Criterion) -> Self {
+        LimitSpec { criterion, ..self }
+    }
+
+    /// Checks what can be judged without the scenario: a finite range and a positive
+    /// tolerance, each problem at once.
+    ///
+    /// # Errors
+    /// [`Error::Spec`] naming each bad field (`range`, `tolerance`), never a CLI flag.
+    pub fn validate(&self) -> Result<()> {
+        let mut problems = Vec::new();
+        let (from, to) = self.range;
+        if !(from.is_finite() && to.is_finite()) {
+            problems.push((
+                "range".to_string(),
+                format!("{from:?} to {to:?} must be finite"),
+            ));
+        }
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
+            problems.push((
+                "tolerance".to_string(),
+                format!("{:?} must be a positive number", self.tolerance),
+            ));
+        }
+        if problems.is_empty() {
+            Ok(())
+        } else {
+            Err(Error::Spec {
+                spec: "limit spec".into(),
+                problems,
+            })
+        }
+    }
+}
+
+/// Bisects `spec.key` over `spec.range` for the value at which `spec.controller` stops
+/// holding, to `spec.tolerance`.
 ///
 /// # Errors
-/// [`Error::InvalidInput`] (`--find-limit`) for a range that is not finite, a tolerance that
-/// is not positive, or a tolerance below the spacing of floating-point values over the range
-/// (the bracket could never get that narrow); otherwise as [`with_overrides`] and
-/// [`Scenario::run`].
-pub fn find_limit_with(
-    base: &Scenario,
-    kind: ControllerKind,
-    key: &str,
-    range: (f64, f64),
-    tolerance: f64,
-    probes: usize,
-) -> Result<Limit> {
-    find_limit_by(
-        base,
-        kind,
-        key,
-        range,
+/// As [`LimitSpec::validate`]; [`Error::InvalidInput`] (`tolerance`) for a tolerance below the
+/// spacing of floating-point values over the range (the bracket could never get that narrow);
+/// otherwise as [`with_overrides`] and [`Scenario::run`].
+pub fn find_limit(base: &Scenario, spec: &LimitSpec) -> Result<Limit> {
+    spec.validate()?;
+    let LimitSpec {
+        controller: kind,
+        ref key,
+        range: (from, to),
         tolerance,
         probes,
-        Criterion::Settles,
-    )
-}
-
-/// [`find_limit_with`] for a chosen meaning of "holds" ([`Criterion`]).
-///
-/// # Errors
-/// As [`find_limit_with`].
-pub fn find_limit_by(
-    base: &Scenario,
-    kind: ControllerKind,
-    key: &str,
-    (from, to): (f64, f64),
-    tolerance: f64,
-    probes: usize,
-    criterion: Criterion,
-) -> Result<Limit> {
-    if !(from.is_finite() && to.is_finite()) {
-        return Err(Error::input(
-            "find_limit",
-            format!("the range {from:?} to {to:?} must be finite"),
-        ));
-    }
-    if !(tolerance.is_finite() && tolerance > 0.0) {
-        return Err(Error::input(
-            "tolerance",
-            format!("{tolerance:?} must be a positive number"),
-        ));
-    }
+        criterion,
+    } = *spec;
+    let key = key.as_str();
     // Keys that live on the dt grid are bisected on it: the probes are whole numbers of dt.
     let grid = grid_of(base, key);
     let snap = |v: f64| grid.map_or(v, |g| (v / g).round() * g);

@@ -38,8 +38,7 @@ pub use confidence::{chernoff_samples, clopper_pearson};
 pub use draw::{MonteCarlo, Spread};
 pub use job::{Manifest, SweepJob, SweepReport, run_job};
 pub use limit::{
-    DEFAULT_PROBES, Limit, LimitFinding, LimitStop, MAX_ROUNDS, find_limit, find_limit_by,
-    find_limit_with,
+    DEFAULT_PROBES, Limit, LimitFinding, LimitSpec, LimitStop, MAX_ROUNDS, find_limit,
 };
 pub use merge::{Verify, merge, merge_verified, spec_of};
 pub use rows::{Criterion, SweepRow, holds};
