@@ -334,6 +334,22 @@ impl Error {
         }
     }
 
+    /// A spec's verdict: `Ok` when `problems` is empty, else [`Error::Spec`] of `spec` (`tune
+    /// spec`) with every problem, each its field's name and why.
+    ///
+    /// # Errors
+    /// [`Error::Spec`] when there is a problem.
+    pub fn spec_verdict(spec: &str, problems: Vec<(String, String)>) -> Result<()> {
+        if problems.is_empty() {
+            Ok(())
+        } else {
+            Err(Error::Spec {
+                spec: spec.to_string(),
+                problems,
+            })
+        }
+    }
+
     /// Shorthand for [`Error::Output`].
     #[must_use]
     pub fn output(flag: &str, path: &std::path::Path, why: impl Into<String>) -> Self {

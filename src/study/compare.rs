@@ -3,9 +3,9 @@
 //! slowest settling time, peak torque, effort, and the two chattering measures. A run that
 //! diverged shows `-` instead of numbers.
 
-use crate::sim::indices::output::{PITCH, POSITION, YAW};
 use std::fmt::Write as _;
 
+use crate::sim::indices::output::{PITCH, POSITION, YAW};
 use crate::sim::outcome::Outcome;
 use crate::study::batch::RunResult;
 

@@ -8,8 +8,9 @@ use twip::study::tune::{Objective, TORQUE_GOAL_SHARE, TuneSpec, held_out_seed, t
 use crate::common::{edited, shipped};
 
 /// configs/hardware.toml at 5 N·m, over 3 s (a cheap objective for the tests).
-fn short_hardware(limit: &str) -> Scenario {
-    let text = edited(
+/// configs/hardware.toml at a torque limit of `limit` N·m over 3 s: a cheap search's file.
+fn short_hardware_text(limit: &str) -> String {
+    edited(
         &edited(
             &shipped("hardware.toml"),
             "torque_limit = 10.0",
@@ -17,7 +18,11 @@ fn short_hardware(limit: &str) -> Scenario {
         ),
         "t_end = 50.0",
         "t_end = 3.0",
-    );
+    )
+}
+
+fn short_hardware(limit: &str) -> Scenario {
+    let text = short_hardware_text(limit);
     Scenario::from_toml(&text, std::path::Path::new("configs/hardware.toml")).unwrap()
 }
 
@@ -596,16 +601,7 @@ fn the_observer_poles_stay_below_the_bound_the_sensors_give() {
 fn the_cli_writes_the_front_and_a_row_of_it_and_refuses_bad_outputs_before_the_search() {
     use crate::common::{stderr, stdout, temp_dir, twip};
     let dir = temp_dir("tune", "cli_front");
-    let text = edited(
-        &edited(
-            &shipped("hardware.toml"),
-            "torque_limit = 10.0",
-            "torque_limit = 5.0",
-        ),
-        "t_end = 50.0",
-        "t_end = 3.0",
-    );
-    std::fs::write(dir.join("h5.toml"), &text).unwrap();
+    std::fs::write(dir.join("h5.toml"), short_hardware_text("5.0")).unwrap();
     let small = [
         "--samples",
         "4",
@@ -658,7 +654,10 @@ fn the_cli_writes_the_front_and_a_row_of_it_and_refuses_bad_outputs_before_the_s
             "refused only after the search"
         );
     }
-    assert_eq!(std::fs::read_to_string(dir.join("h5.toml")).unwrap(), text);
+    assert_eq!(
+        std::fs::read_to_string(dir.join("h5.toml")).unwrap(),
+        short_hardware_text("5.0")
+    );
 
     let o = run(tune_args(&[
         "--out",
@@ -838,16 +837,7 @@ fn a_tune_judges_the_scenarios_own_precision_and_says_so() {
 fn the_cli_reports_why_the_search_stopped_in_its_json_and_exit_status() {
     use crate::common::{stderr, temp_dir, twip};
     let dir = temp_dir("tune", "stop");
-    let text = edited(
-        &edited(
-            &shipped("hardware.toml"),
-            "torque_limit = 10.0",
-            "torque_limit = 5.0",
-        ),
-        "t_end = 50.0",
-        "t_end = 3.0",
-    );
-    std::fs::write(dir.join("h5.toml"), &text).unwrap();
+    std::fs::write(dir.join("h5.toml"), short_hardware_text("5.0")).unwrap();
     let run = |extra: &[&str]| {
         let mut args = vec![
             "tune",

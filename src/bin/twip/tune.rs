@@ -2,8 +2,8 @@
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use twip::indices::output::{PITCH, POSITION, YAW};
 
+use twip::indices::output::{PITCH, POSITION, YAW};
 use twip::io::atomic::{check_output, protect_input, same_path, write_text};
 use twip::ismc::ControllerKind;
 use twip::scenario::Scenario;

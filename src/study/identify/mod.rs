@@ -37,6 +37,7 @@ pub mod validation;
 use combinations::name_combinations;
 use fit::{Context, data_cost, fit_at};
 use inputs::{check_lengths, names, noise_of};
+use std::borrow::Cow;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use uncertainty::{estimates_of, uncertainty};
 
@@ -168,14 +169,7 @@ impl IdentifySpec {
             ),
             _ => {}
         }
-        if problems.is_empty() {
-            Ok(())
-        } else {
-            Err(Error::Spec {
-                spec: "identify spec".into(),
-                problems,
-            })
-        }
+        Error::spec_verdict("identify spec", problems)
     }
 }
 
@@ -203,7 +197,8 @@ pub fn identify(
         )
     })?;
     spec.validate()?;
-    let (logs, spec) = &held_out(logs, spec)?;
+    let (logs, spec) = held_out(logs, spec)?;
+    let (logs, spec) = (&*logs, &*spec);
     let Some(first) = logs.first() else {
         return Err(Error::input("log", "no log to fit"));
     };
@@ -492,7 +487,6 @@ pub fn identify(
         params: *model.twip.params(),
         hardware: fitted,
         rate_bias: model.rate_bias,
-        pitch_lag: model.pitch_lag,
         stop,
         free: spec.free.clone(),
         noise: sources,
@@ -516,10 +510,13 @@ pub fn identify(
 }
 
 /// The logs to fit and the spec to fit them by, with `spec.hold_out`'s tails moved from the
-/// logs to `validate`.
-fn held_out(logs: &[Log], spec: &IdentifySpec) -> Result<(Vec<Log>, IdentifySpec)> {
+/// logs to `validate`; the caller's own, uncopied, without a hold-out.
+fn held_out<'a>(
+    logs: &'a [Log],
+    spec: &'a IdentifySpec,
+) -> Result<(Cow<'a, [Log]>, Cow<'a, IdentifySpec>)> {
     let Some(tail) = spec.hold_out else {
-        return Ok((logs.to_vec(), spec.clone()));
+        return Ok((Cow::Borrowed(logs), Cow::Borrowed(spec)));
     };
     let parts = logs
         .iter()
@@ -531,7 +528,7 @@ fn held_out(logs: &[Log], spec: &IdentifySpec) -> Result<(Vec<Log>, IdentifySpec
         hold_out: None,
         ..spec.clone()
     };
-    Ok((fitted, spec))
+    Ok((Cow::Owned(fitted), Cow::Owned(spec)))
 }
 
 /// `horizon` in whole ticks of `period` (at least one).

@@ -271,12 +271,12 @@ fn lag_weights(tau: f64, dt: f64) -> (f64, f64) {
 pub(crate) struct Sensors(pub Vec<([f64; 7], f64)>);
 
 impl Sensors {
-    /// Reading j at state x and lagged pitch z: h_j·(x, z) + b_j over h's nonzero entries (a
-    /// plain copy is x_i + b exactly).
+    /// Reading j of the state whose entry i is `v(i)` (x1..x6, then the lagged pitch z):
+    /// h_j·(x, z) + b_j over h's nonzero entries (a plain copy is x_i + b exactly).
     #[inline]
-    pub(crate) fn reading(&self, j: usize, x: &State, z: f64) -> f64 {
+    pub(crate) fn reading(&self, j: usize, v: impl Fn(usize) -> f64) -> f64 {
         let (h, b) = &self.0[j];
-        dot(h, |i| if i < 6 { x[i] } else { z }) + b
+        dot(h, v) + b
     }
 }
 
@@ -385,7 +385,7 @@ fn filter_of<const M: usize, const N: usize>(
         for k in seg.rows.clone() {
             // The update with the readings of row k.
             let e = SVector::<f64, M>::from_fn(|j, _| {
-                log.channels[j].values[k] - sensors.reading(j, &State::from(plant(&x)), lag_of(&x))
+                log.channels[j].values[k] - sensors.reading(j, |i| x[i])
             });
             let ph: SMatrix<f64, N, M> =
                 SMatrix::from_fn(|i, j| dot(&sensors.0[j].0, |c| p[(i, c)]));
@@ -418,9 +418,7 @@ fn filter_of<const M: usize, const N: usize>(
             }
             if keep_states {
                 out.states.push(State::from(plant(&x)));
-                if N > LAGGED {
-                    out.lagged.push(x[LAGGED]);
-                }
+                out.lagged.extend((N > LAGGED).then(|| x[LAGGED]));
             }
             if k + 1 == seg.rows.end {
                 break;
@@ -543,7 +541,8 @@ pub(crate) fn predict_ahead(
             let at = k - ahead;
             let z = filtered.lagged.get(at).copied().unwrap_or(0.0);
             let (x, z) = model.run((log, timing, first), at, (&filtered.states[at], z), ahead);
-            (k, (0..m).map(|j| sensors.reading(j, &x, z)).collect())
+            let v = |i: usize| if i < 6 { x[i] } else { z };
+            (k, (0..m).map(|j| sensors.reading(j, v)).collect())
         })
         .collect()
 }

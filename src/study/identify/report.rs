@@ -108,8 +108,6 @@ pub struct Identified {
     pub hardware: Hardware,
     /// A gyro's bias on the pitch rate \[rad/s\].
     pub rate_bias: f64,
-    /// The pitch reading's fitted lag \[s\] (`sensor.pitch_lag`), when it was freed.
-    pub pitch_lag: Option<f64>,
     /// Why the fit stopped: [`Stop::Converged`], or [`Stop::Budget`] when `max_evaluations`
     /// ran out first (the values are then the best so far, and not an optimum).
     pub stop: Stop,

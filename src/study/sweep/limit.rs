@@ -304,14 +304,7 @@ impl LimitSpec {
                 format!("{:?} must be a positive number", self.tolerance),
             ));
         }
-        if problems.is_empty() {
-            Ok(())
-        } else {
-            Err(Error::Spec {
-                spec: "limit spec".into(),
-                problems,
-            })
-        }
+        Error::spec_verdict("limit spec", problems)
     }
 }
 

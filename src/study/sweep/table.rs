@@ -1,12 +1,12 @@
 //! The sweep's CSV files: `sweep.csv` (one row per run) and `sweep_summary.csv` (one row per
 //! controller).
 
-use crate::sim::indices::output::{PITCH, POSITION, YAW};
 use std::path::Path;
 
 use crate::error::Result;
 use crate::io::csv::write_records;
 use crate::plant::params::{PARAM_COUNT, PARAM_NAMES};
+use crate::sim::indices::output::{PITCH, POSITION, YAW};
 use crate::sim::outcome::Outcome;
 use crate::study::sweep::rows::SweepRow;
 use crate::study::sweep::spec::SweepSpec;

@@ -1,7 +1,6 @@
 //! A candidate's evaluation: its Monte-Carlo samples through the sweep engine, its margins,
 //! the cost the swarm minimises ([`Problem`]), and the held-out judgement ([`judge`]).
 
-use crate::sim::indices::output::{PITCH, POSITION, YAW};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -9,6 +8,7 @@ use argmin::core::CostFunction;
 
 use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
+use crate::sim::indices::output::{PITCH, POSITION, YAW};
 use crate::study::margins::{ControllerMargins, margins};
 use crate::study::scenario::Scenario;
 use crate::study::sweep::{Spread, SweepSpec, run_sweep};

@@ -12,7 +12,6 @@
 use super::design::apply;
 use super::evaluate::{Judged, base_table, judge};
 use super::{TuneSpec, held_out_seed};
-use crate::sim::indices::output::{PITCH, POSITION, YAW};
 use crate::study::scenario::Scenario;
 use crate::study::scenario::written::{comment_path, comment_text, scenario_text};
 use std::path::Path;
@@ -22,6 +21,7 @@ use plotters::prelude::*;
 use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
 use crate::io::atomic::write_text;
+use crate::sim::indices::output::{PITCH, POSITION, YAW};
 use crate::study::tune::Evaluation;
 use crate::study::tune::design::Family;
 

@@ -279,14 +279,7 @@ impl TuneSpec {
                 ),
             );
         }
-        if problems.is_empty() {
-            Ok(())
-        } else {
-            Err(Error::Spec {
-                spec: "tune spec".into(),
-                problems,
-            })
-        }
+        Error::spec_verdict("tune spec", problems)
     }
 }
 

@@ -1,7 +1,6 @@
 //! The search: the particle swarm over the design box ([`search`]), the untuned design's
 //! values and goals first, then the trade-off front and the result ([`Search::finish`]).
 
-use crate::sim::indices::output::{PITCH, POSITION, YAW};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -12,6 +11,7 @@ use rand_xoshiro::rand_core::SeedableRng;
 
 use crate::control::ismc::ControllerKind;
 use crate::error::{Error, Result};
+use crate::sim::indices::output::{PITCH, POSITION, YAW};
 use crate::study::scenario::Scenario;
 use crate::study::scenario::written::{comment_path, scenario_text};
 use crate::study::stop::Stop;
@@ -183,8 +183,7 @@ pub fn search<'a>(
     } else {
         Stop::Budget
     };
-    let best = result
-        .state()
+    let best = state
         .get_best_param()
         .map(|p| p.position.clone())
         .ok_or_else(|| Error::Numerical("the search found no design".into()))?;
